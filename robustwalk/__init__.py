@@ -1,0 +1,1 @@
+"""robustwalk: models, controllers and simulator of the compliant biped MABEL."""

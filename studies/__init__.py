@@ -1,0 +1,1 @@
+"""Batch studies and figures (App. H.4-H.5, Chs. V-VII): may import anything."""
