@@ -1,0 +1,431 @@
+"""Piecewise-flat ground profiles: flat segments joined by vertical risers.
+
+Conventions (SI units; x forward, y up, as in the sagittal plane of the thesis, Fig. 3.2):
+
+* A terrain is a list of segments.  Segment ``i`` has height ``heights[i]`` and covers
+  ``[x_starts[i], x_starts[i+1])``; the first segment extends to ``-inf`` whatever its
+  ``x_starts[0]`` (that value only anchors the profile), the last one to ``+inf``.
+* A riser is the vertical face at ``x_starts[i]`` (``i >= 1``) between two segments of
+  different height.  At a riser ``x`` exactly, the height is that of the segment starting there.
+* The robot starts at x = 0 on the run-in; ``step:H`` and every course put their first riser
+  about 1 m ahead (x = 1.0), as in the blind tests of Chs. V-VII.
+
+The contact rule of :func:`penetration` feeds the compliant ground model (3.22)-(3.26), which
+needs a penetration depth and the direction of the surface that was penetrated (Fig. 3.2).
+The top corners of the risers (:meth:`Terrain.edge_points`) are what presses on the front of a
+shin (the shin contact switch, Fig. 2.8 and Sec. 6.2).
+
+This module imports nothing else of the package (it depends only on numpy, numba and the
+standard library).
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import dataclass
+from numbers import Integral, Real
+from pathlib import Path
+
+import numba
+import numpy as np
+
+__all__ = [
+    "COURSES",
+    "Terrain",
+    "flat",
+    "from_profile",
+    "height_at",
+    "load_profile",
+    "parse_terrain",
+    "penetration",
+    "random_terrain",
+    "segment_index",
+    "step",
+]
+
+#: Where the first riser of ``step:H`` and of every course stands (m): "about 1 m ahead".
+FIRST_RISER_X = 1.0
+
+_UNKNOWN_TERRAIN = (
+    "unknown terrain {spec!r}: expected flat, step:H, course:NAME, random:SEED "
+    "or a JSON profile path"
+)
+
+
+# ---------------------------------------------------------------------------------------------
+# Array kernels (numba).  The simulator calls these at every integration step with the arrays
+# of Terrain.as_arrays(); the Terrain methods are thin wrappers around them.
+# ---------------------------------------------------------------------------------------------
+
+
+@numba.njit(cache=True)
+def segment_index(x_starts, x):
+    """Index of the segment under ``x``: the last ``i`` with ``x_starts[i] <= x``, else 0."""
+    lo = 0
+    hi = x_starts.shape[0]
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if x_starts[mid] <= x:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo - 1 if lo > 0 else 0
+
+
+@numba.njit(cache=True)
+def height_at(x_starts, heights, x):
+    """Height (m) of the top surface at ``x``."""
+    return heights[segment_index(x_starts, x)]
+
+
+@numba.njit(cache=True)
+def penetration(x_starts, heights, px, py):
+    """Penetration of the point (px, py) into the ground: ``(depth, nx, ny)``.
+
+    ``depth >= 0`` is the distance to the surface being penetrated and ``(nx, ny)`` its outward
+    unit normal.  Out of contact (``py >= height(px)``) the result is ``(0.0, 0.0, 1.0)``.
+
+    A point under the top of its own column (segment) is inside the solid.  The surfaces bounding
+    that column are its top (normal (0, 1), depth ``h - py``) and the faces of the risers for
+    which the column is the high side (normal pointing to the low side, depth the horizontal
+    distance to the face), a face counting only where it spans the point's height
+    (``py > h_low``).  The nearest of these wins; on a tie, the top.  A toe that runs into the
+    vertical face of a step-up is thus pushed back horizontally rather than popped onto the top.
+    """
+    n = x_starts.shape[0]
+    i = segment_index(x_starts, px)
+    h = heights[i]
+    if py >= h:
+        return 0.0, 0.0, 1.0
+    depth = h - py
+    nx = 0.0
+    ny = 1.0
+    # Riser at the left end of the column, low side to the left: face normal (-1, 0).
+    if i >= 1:
+        h_left = heights[i - 1]
+        if h_left < h and py > h_left:
+            d = px - x_starts[i]
+            if d < depth:
+                depth = d
+                nx = -1.0
+                ny = 0.0
+    # Riser at the right end of the column, low side to the right: face normal (+1, 0).
+    if i + 1 < n:
+        h_right = heights[i + 1]
+        if h_right < h and py > h_right:
+            d = x_starts[i + 1] - px
+            if d < depth:
+                depth = d
+                nx = 1.0
+                ny = 0.0
+    return depth, nx, ny
+
+
+# ---------------------------------------------------------------------------------------------
+# The terrain object
+# ---------------------------------------------------------------------------------------------
+
+
+def _frozen_float_array(values) -> np.ndarray:
+    array = np.array(values, dtype=np.float64).reshape(-1)
+    array.setflags(write=False)
+    return array
+
+
+@dataclass(frozen=True, eq=False)
+class Terrain:
+    """A piecewise-flat ground profile (immutable).
+
+    ``x_starts`` (m, strictly increasing) are the segment starts and ``heights`` (m) their
+    heights; see the module docstring for the segment convention.
+    """
+
+    x_starts: np.ndarray
+    heights: np.ndarray
+
+    def __post_init__(self):
+        x_starts = _frozen_float_array(self.x_starts)
+        heights = _frozen_float_array(self.heights)
+        if x_starts.size == 0:
+            raise ValueError("terrain needs at least one segment")
+        if x_starts.shape != heights.shape:
+            raise ValueError(
+                f"terrain needs one height per segment start: got {x_starts.size} starts "
+                f"and {heights.size} heights"
+            )
+        if not (np.all(np.isfinite(x_starts)) and np.all(np.isfinite(heights))):
+            raise ValueError("terrain segment starts and heights must be finite numbers")
+        if np.any(np.diff(x_starts) <= 0.0):
+            raise ValueError("terrain segment starts x must be strictly increasing")
+        object.__setattr__(self, "x_starts", x_starts)
+        object.__setattr__(self, "heights", heights)
+
+    # -- value semantics ----------------------------------------------------------------------
+    def __eq__(self, other):
+        if not isinstance(other, Terrain):
+            return NotImplemented
+        return np.array_equal(self.x_starts, other.x_starts) and np.array_equal(
+            self.heights, other.heights
+        )
+
+    def __hash__(self):
+        return hash((self.x_starts.tobytes(), self.heights.tobytes()))
+
+    def __len__(self):
+        """Number of flat segments."""
+        return int(self.x_starts.size)
+
+    # -- queries ------------------------------------------------------------------------------
+    def as_arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(x_starts, heights)`` as read-only contiguous float64 arrays, for the kernels."""
+        return self.x_starts, self.heights
+
+    def height(self, x):
+        """Height (m) of the top surface at ``x`` (a float, or an array for an array ``x``)."""
+        if np.ndim(x) == 0:
+            return float(height_at(self.x_starts, self.heights, float(x)))
+        index = np.searchsorted(self.x_starts, np.asarray(x, dtype=np.float64), side="right")
+        return self.heights[np.maximum(index - 1, 0)]
+
+    def contact_penetration(self, px: float, py: float) -> tuple[float, float, float]:
+        """``(depth, nx, ny)`` of the point (px, py); see :func:`penetration`."""
+        depth, nx, ny = penetration(self.x_starts, self.heights, float(px), float(py))
+        return float(depth), float(nx), float(ny)
+
+    def risers(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(x, h_low, h_high)`` of every riser (consecutive segments of different height)."""
+        h_before = self.heights[:-1]
+        h_after = self.heights[1:]
+        is_riser = h_before != h_after
+        x = self.x_starts[1:][is_riser]
+        h_low = np.minimum(h_before, h_after)[is_riser]
+        h_high = np.maximum(h_before, h_after)[is_riser]
+        return x.copy(), h_low, h_high
+
+    def edge_points(self) -> np.ndarray:
+        """Top corners ``(x_r, h_high)`` of the risers, shape (n_risers, 2): what can press on
+        the front of a shin (shin contact switch, Fig. 2.8)."""
+        x, _, h_high = self.risers()
+        return np.column_stack((x, h_high))
+
+    def to_profile(self) -> list[dict]:
+        """The JSON profile ``[{"x": start_m, "h": height_m}, ...]`` (inverse of from_profile)."""
+        return [{"x": float(x), "h": float(h)} for x, h in zip(self.x_starts, self.heights)]
+
+
+# ---------------------------------------------------------------------------------------------
+# Constructors
+# ---------------------------------------------------------------------------------------------
+
+
+def flat(height: float = 0.0) -> Terrain:
+    """Level ground at ``height`` (m)."""
+    return Terrain(np.array([0.0]), np.array([float(height)]))
+
+
+def step(height: float, at: float = FIRST_RISER_X) -> Terrain:
+    """Level ground at 0 with a rise (``height > 0``) or drop (``height < 0``) of ``height`` m at
+    ``x = at`` (Secs. 5.2, 6.1: the blind step-down and step-up tests)."""
+    height = float(height)
+    at = float(at)
+    if not (math.isfinite(height) and math.isfinite(at)):
+        raise ValueError(f"step height and position must be finite numbers, got {height}, {at}")
+    return Terrain(np.array([min(0.0, at - 1.0), at]), np.array([0.0, height]))
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, Real) and not isinstance(value, bool)
+
+
+def from_profile(profile) -> Terrain:
+    """Terrain from the JSON profile ``[{"x": start_m, "h": height_m}, ...]``.
+
+    Each entry starts a flat segment at ``x`` with height ``h``; the first extends to -inf, the
+    last to +inf.  Raises ``ValueError`` (one line) unless there is at least one segment, every
+    ``x`` and ``h`` is a finite number and the ``x`` are strictly increasing.
+    """
+    if not isinstance(profile, (list, tuple)):
+        raise ValueError(
+            'terrain profile must be a list of {"x": start_m, "h": height_m} objects, '
+            f"got {type(profile).__name__}"
+        )
+    if len(profile) == 0:
+        raise ValueError("terrain profile needs at least one segment")
+    x_starts = []
+    heights = []
+    for k, entry in enumerate(profile):
+        if not isinstance(entry, dict) or set(entry) != {"x", "h"}:
+            raise ValueError(
+                f'terrain profile entry {k} must be an object with exactly the keys "x" and "h", '
+                f"got {entry!r}"
+            )
+        x, h = entry["x"], entry["h"]
+        if not (_is_number(x) and _is_number(h) and math.isfinite(x) and math.isfinite(h)):
+            raise ValueError(
+                f"terrain profile entry {k}: x and h must be finite numbers, got {entry!r}"
+            )
+        if x_starts and not x > x_starts[-1]:
+            raise ValueError(
+                f"terrain profile entry {k}: x = {x} must be greater than the previous "
+                f"x = {x_starts[-1]} (segment starts strictly increasing)"
+            )
+        x_starts.append(float(x))
+        heights.append(float(h))
+    return Terrain(np.array(x_starts), np.array(heights))
+
+
+def _reject_json_constant(name: str):
+    raise ValueError(f"{name} is not a finite number")
+
+
+def load_profile(path) -> Terrain:
+    """Terrain from a JSON profile file (see :func:`from_profile`).
+
+    A missing or unreadable file, malformed JSON or an invalid profile raises ``ValueError``
+    with a one-line message naming the file.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ValueError(f"terrain profile file not found: {path}") from None
+    except (OSError, UnicodeDecodeError) as error:
+        raise ValueError(f"cannot read terrain profile {path}: {error}") from None
+    try:
+        profile = json.loads(text, parse_constant=_reject_json_constant)
+    except json.JSONDecodeError as error:
+        raise ValueError(
+            f"malformed JSON in terrain profile {path}: {error.msg} "
+            f"(line {error.lineno}, column {error.colno})"
+        ) from None
+    except ValueError as error:
+        raise ValueError(f"malformed JSON in terrain profile {path}: {error}") from None
+    try:
+        return from_profile(profile)
+    except ValueError as error:
+        raise ValueError(f"invalid terrain profile {path}: {error}") from None
+
+
+def random_terrain(
+    seed_or_generator,
+    n_steps: int = 12,
+    step_height_range: tuple[float, float] = (0.015, 0.05),
+    tread_length_range: tuple[float, float] = (0.35, 0.65),
+    run_in_end: float = FIRST_RISER_X,
+) -> Terrain:
+    """The random rough terrain of App. H.4 (Fig. H.8).
+
+    H.4: "12 steps with heights and depths from 1.5 cm to 5 cm and lengths from 35 cm to 65 cm
+    ... After 12 steps of random ground variations, the terrain becomes flat again."  Here:
+
+    * a flat run-in at height 0 from -inf to ``run_in_end`` (the robot starts at a fixed point
+      on flat floor, x = 0);
+    * ``n_steps`` risers; each changes the height relative to the previous level by a magnitude
+      drawn uniformly from ``step_height_range`` with a random sign (rise or drop, probability
+      1/2 each).  The thesis gives no sign rule and no bound on the accumulated level; none is
+      imposed, so the level is a random walk;
+    * the treads between consecutive risers (``n_steps - 1`` of them) have lengths drawn
+      uniformly from ``tread_length_range``; after the last riser the ground stays flat to +inf.
+
+    ``seed_or_generator`` is an int seed, a ``numpy.random.SeedSequence`` or a
+    ``numpy.random.Generator`` (drawn from in place); the same seed gives the same terrain.
+    """
+    if isinstance(seed_or_generator, np.random.Generator):
+        rng = seed_or_generator
+    elif isinstance(seed_or_generator, np.random.SeedSequence) or (
+        isinstance(seed_or_generator, Integral) and not isinstance(seed_or_generator, bool)
+    ):
+        rng = np.random.default_rng(seed_or_generator)
+    else:
+        raise ValueError(
+            "random_terrain needs an int seed, a SeedSequence or a numpy.random.Generator, "
+            f"got {type(seed_or_generator).__name__}"
+        )
+    if not (isinstance(n_steps, Integral) and n_steps >= 1):
+        raise ValueError(f"random_terrain needs n_steps >= 1, got {n_steps!r}")
+    h_min, h_max = (float(v) for v in step_height_range)
+    l_min, l_max = (float(v) for v in tread_length_range)
+    if not 0.0 <= h_min <= h_max:
+        raise ValueError(f"step_height_range must satisfy 0 <= min <= max, got {step_height_range}")
+    if not 0.0 < l_min <= l_max:
+        raise ValueError(f"tread_length_range must satisfy 0 < min <= max, got {tread_length_range}")
+
+    signs = np.where(rng.random(n_steps) < 0.5, -1.0, 1.0)
+    magnitudes = rng.uniform(h_min, h_max, n_steps)
+    treads = rng.uniform(l_min, l_max, n_steps - 1)
+
+    riser_x = float(run_in_end) + np.concatenate(([0.0], np.cumsum(treads)))
+    levels = np.cumsum(signs * magnitudes)
+    x_starts = np.concatenate(([min(0.0, float(run_in_end) - 1.0)], riser_x))
+    heights = np.concatenate(([0.0], levels))
+    return Terrain(x_starts, heights)
+
+
+# ---------------------------------------------------------------------------------------------
+# The thesis's blind courses (Chs. V-VII), first riser at x = 1.0, run-in at height 0.
+# ---------------------------------------------------------------------------------------------
+
+
+def _course(*segments: tuple[float, float]) -> list[dict]:
+    return [{"x": x, "h": h} for x, h in segments]
+
+
+COURSES: dict[str, list[dict]] = {
+    # Sec. 5.3: stepping off the 8 inch (20.32 cm) platform.
+    "stepdown20": _course((0.0, 0.0), (1.0, -0.2032)),
+    # Sec. 6.3: ascent of a platform up to 12.5 cm high; the platform top is taken as endless.
+    "stepup12_5": _course((0.0, 0.0), (1.0, 0.125)),
+    # Sec. 7.4.1: a 7 cm bump; its length is not given, 0.5 m is our choice.
+    "bump7": _course((0.0, 0.0), (1.0, 0.07), (1.5, 0.0)),
+    # Secs. 6.3 and 7.4.2: a 10.5 cm platform 1.9 m long (three steps on top), up and down.
+    "platform10_5": _course((0.0, 0.0), (1.0, 0.105), (2.9, 0.0)),
+    # Sec. 7.4.3: stair-steps of 10.5 cm and 8 cm up, two steps on top, one 18.5 cm step down.
+    # Lengths are not given: 0.5 m first tread (one footfall), 1.2 m top (two steps), our
+    # choice.  The intermediate stair-step on the far side, which the robot stepped over, is
+    # left out so that the descent is the single 18.5 cm drop.
+    "two_up_one_down": _course((0.0, 0.0), (1.0, 0.105), (1.5, 0.185), (2.7, 0.0)),
+    # Sec. 7.4.4: 10.5 cm step up, one regular step on top, step down; the platform length is
+    # not given, 0.8 m (landing plus one step) is our choice.
+    "up_walk_down": _course((0.0, 0.0), (1.0, 0.105), (1.8, 0.0)),
+}
+
+
+def parse_terrain(spec: str) -> Terrain:
+    """Terrain from a command-line string: ``flat``, ``step:H`` (a rise or drop of H m at
+    x = 1.0), ``course:NAME`` (a key of :data:`COURSES`), ``random:SEED`` (App. H.4, a
+    non-negative int seed) or the path of a JSON profile file.  Bad strings raise ``ValueError``
+    with a one-line message."""
+    if not isinstance(spec, str):
+        raise ValueError(_UNKNOWN_TERRAIN.format(spec=spec))
+    text = spec.strip()
+    kind, sep, argument = text.partition(":")
+    if text == "flat":
+        return flat()
+    if sep and kind == "step":
+        try:
+            height = float(argument)
+        except ValueError:
+            height = math.nan
+        if not math.isfinite(height):
+            raise ValueError(f"bad terrain {spec!r}: step:H needs H as a finite number of metres")
+        return step(height)
+    if sep and kind == "random":
+        try:
+            seed = int(argument)
+        except ValueError:
+            seed = -1
+        if seed < 0:
+            raise ValueError(f"bad terrain {spec!r}: random:SEED needs a non-negative integer seed")
+        return random_terrain(seed)
+    if sep and kind == "course":
+        if argument not in COURSES:
+            raise ValueError(
+                f"unknown course {argument!r}: expected one of {', '.join(sorted(COURSES))}"
+            )
+        return from_profile(COURSES[argument])
+    if text and os.path.isfile(text):
+        return load_profile(text)
+    if text.lower().endswith(".json") or os.sep in text or (os.altsep and os.altsep in text):
+        raise ValueError(f"terrain profile file not found: {text}")
+    raise ValueError(_UNKNOWN_TERRAIN.format(spec=spec))
