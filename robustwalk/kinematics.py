@@ -1,0 +1,213 @@
+"""Planar kinematics of MABEL, (2.1)-(2.4) and (5.5), compiled with numba.
+
+Conventions (the thesis leaves some open; they are fixed here, once):
+
+* World frame: x forward (the walking direction), y up. Angles are counter-clockwise positive
+  (Fig. 2.5) and measured from the upward vertical; a link at absolute angle phi has its axis
+  along ``u(phi) = (-sin phi, cos phi)`` and its frame x-axis along ``e(phi) = (cos phi, sin phi)``
+  (the axis turned 90 deg clockwise). Table 4.5's centre of mass [r_x, r_y] is read in that frame.
+* ``q_T`` is the torso's angle from the vertical; a forward lean is ``q_T < 0`` (App. H, (6.4)).
+* Thigh and shin angles relative to the torso (2.1)-(2.2): ``q_Th = q_LA + q_LS``,
+  ``q_Sh = q_LA - q_LS``. ``q_LA = pi`` is the leg straight down (App. D); the knee angle is
+  ``2 q_LS`` (Sec. 2.3). The virtual leg (hip to toe) has length ``2 l cos q_LS`` for equal
+  thigh and shin lengths l = 0.5 m and points along ``u(q_T + q_LA)``.
+* theta (5.5) = pi - q_LA_st - q_T, the stance leg's angle from the downward vertical, growing
+  as the robot walks forward.
+* C_Spring turns about the hip at ``2 q_LS`` relative to the torso: the thigh and shin
+  differentials add and subtract their A-inputs, so the leg shape follows half the C_Spring
+  angle, and (4.17)'s torque ``W sin(q_LS)/2`` at C_Spring is virtual work of the toe load for
+  that ratio. Its rest orientation (q_LS = 0) is taken hanging straight down from the hip.
+  C_Shin turns about the hip with the shin (it is the shin differential's output, which drives
+  the shin).
+
+Positions are computed as sums of rotating vectors ``r_x e(phi_k) + r_y u(phi_k)`` whose angles
+phi_k are linear in q, so Jacobians and velocity-product terms have closed forms
+(``d/dphi c = r_x u - r_y e``, ``d^2/dphi^2 c = -c``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from robustwalk import layout as L
+
+# Absolute link angles, as rows of a constant matrix applied to the detailed coordinates.
+ANGLE_TORSO, ANGLE_THIGH_0, ANGLE_SHIN_0, ANGLE_CSP_0, ANGLE_THIGH_1, ANGLE_SHIN_1, ANGLE_CSP_1 = range(7)
+N_ANGLES = 7
+
+
+def _angle_matrix() -> tuple[np.ndarray, np.ndarray]:
+    A = np.zeros((N_ANGLES, L.N_DETAILED))
+    c = np.zeros(N_ANGLES)
+    A[ANGLE_TORSO, L.TORSO] = 1.0
+    for k, (th, sh, csp) in enumerate(((ANGLE_THIGH_0, ANGLE_SHIN_0, ANGLE_CSP_0),
+                                       (ANGLE_THIGH_1, ANGLE_SHIN_1, ANGLE_CSP_1))):
+        base = L.LEG_BLOCK * k
+        A[th, [L.TORSO, base + L.LA, base + L.LS]] = (1.0, 1.0, 1.0)
+        A[sh, [L.TORSO, base + L.LA, base + L.LS]] = (1.0, 1.0, -1.0)
+        A[csp, [L.TORSO, base + L.LS]] = (1.0, 2.0)
+        c[csp] = math.pi
+    return A, c
+
+
+ANGLE_MATRIX, ANGLE_OFFSET = _angle_matrix()
+
+
+@nb.njit(cache=True)
+def thigh_shin_from_leg(q_la, q_ls):
+    """(2.1)-(2.2) inverted: thigh and shin angles relative to the torso."""
+    return q_la + q_ls, q_la - q_ls
+
+
+@nb.njit(cache=True)
+def leg_from_thigh_shin(q_th, q_sh):
+    """(2.1)-(2.2): leg angle and leg shape from thigh and shin angles."""
+    return 0.5 * (q_th + q_sh), 0.5 * (q_th - q_sh)
+
+
+@nb.njit(cache=True)
+def leg_shape_from_motor(q_mls, q_bsp, gamma_ls_mls, gamma_ls_bsp):
+    """(2.4), rigid cables: q_LS = q_mLS / gamma_LS->mLS + q_Bsp / gamma_LS->Bsp."""
+    return q_mls / gamma_ls_mls + q_bsp / gamma_ls_bsp
+
+
+@nb.njit(cache=True)
+def virtual_leg_length(q_ls, l_thigh, l_shin):
+    """Hip-to-toe distance; 2 l cos(q_LS) for equal link lengths."""
+    return math.sqrt(l_thigh**2 + l_shin**2 + 2.0 * l_thigh * l_shin * math.cos(2.0 * q_ls))
+
+
+@nb.njit(cache=True)
+def theta_stance(q_la_st, q_t):
+    """(5.5): theta = pi - q_LA_st - q_T."""
+    return math.pi - q_la_st - q_t
+
+
+@nb.njit(cache=True)
+def link_angles(q):
+    """Absolute angles of torso, thighs, shins and C_Spring links (see ANGLE_* indices)."""
+    return ANGLE_MATRIX @ q + ANGLE_OFFSET
+
+
+@nb.njit(cache=True)
+def _add_segment(A, k, rx, ry, phi, omega, p, J, Jdqd):
+    """Accumulate one rotating vector rx e(phi_k) + ry u(phi_k) into position, Jacobian and
+    the velocity-product term J-dot q-dot (angles phi = A q + c)."""
+    s, c = math.sin(phi[k]), math.cos(phi[k])
+    px = rx * c - ry * s
+    py = rx * s + ry * c
+    p[0] += px
+    p[1] += py
+    # d/dphi of the vector is (-py, px); its second derivative is minus the vector.
+    for j in range(J.shape[1]):
+        a = A[k, j]
+        if a != 0.0:
+            J[0, j] += -py * a
+            J[1, j] += px * a
+    w2 = omega[k] * omega[k]
+    Jdqd[0] -= px * w2
+    Jdqd[1] -= py * w2
+
+
+@nb.njit(cache=True)
+def point_in(q, dq, P, A, c, ix, iy, leg, which, rx, ry):
+    """Position, Jacobian (2 x n) and J-dot q-dot of a body point, in any coordinates q in
+    which the link angles are ``A q + c`` and the hip is ``(q[ix], q[iy])``.
+
+    which: 0 torso frame (leg ignored), 1 thigh frame, 2 shin frame (origin at the knee),
+    3 C_Spring frame, 4 C_Shin frame (origin at the hip, turning with the shin).
+    """
+    return point_at(q, A @ q + c, A @ dq, P, A, ix, iy, leg, which, rx, ry)
+
+
+@nb.njit(cache=True)
+def point_at(q, phi, omega, P, A, ix, iy, leg, which, rx, ry):
+    """:func:`point_in` with the link angles ``phi`` and rates ``omega`` already computed."""
+    p = np.zeros(2)
+    J = np.zeros((2, q.shape[0]))
+    Jdqd = np.zeros(2)
+    if ix >= 0:
+        p[0] = q[ix]
+        p[1] = q[iy]
+        J[0, ix] = 1.0
+        J[1, iy] = 1.0
+    off = L.GLOBAL_SIZE + L.LEG_SIZE * leg
+    k_th = ANGLE_THIGH_0 if leg == 0 else ANGLE_THIGH_1
+    k_sh = ANGLE_SHIN_0 if leg == 0 else ANGLE_SHIN_1
+    k_csp = ANGLE_CSP_0 if leg == 0 else ANGLE_CSP_1
+    if which == 0:
+        _add_segment(A, ANGLE_TORSO, rx, ry, phi, omega, p, J, Jdqd)
+    elif which == 1:
+        _add_segment(A, k_th, rx, ry, phi, omega, p, J, Jdqd)
+    elif which == 2:
+        _add_segment(A, k_th, 0.0, P[off + L.L_LEN_TH], phi, omega, p, J, Jdqd)
+        _add_segment(A, k_sh, rx, ry, phi, omega, p, J, Jdqd)
+    elif which == 3:
+        _add_segment(A, k_csp, rx, ry, phi, omega, p, J, Jdqd)
+    else:
+        _add_segment(A, k_sh, rx, ry, phi, omega, p, J, Jdqd)
+    return p, J, Jdqd
+
+
+@nb.njit(cache=True)
+def _point(q, dq, P, leg, which, rx, ry):
+    """:func:`point_in` for the detailed coordinates (3.14)."""
+    return point_in(q, dq, P, ANGLE_MATRIX, ANGLE_OFFSET, L.HIP_X, L.HIP_Y, leg, which, rx, ry)
+
+
+@nb.njit(cache=True)
+def toe(q, dq, P, leg):
+    """Toe position, Jacobian and J-dot q-dot of leg 0 or 1 (end of the shin)."""
+    off = L.GLOBAL_SIZE + L.LEG_SIZE * leg
+    return _point(q, dq, P, leg, 2, 0.0, P[off + L.L_LEN_SH])
+
+
+@nb.njit(cache=True)
+def knee(q, P, leg):
+    """Knee position of leg 0 or 1."""
+    off = L.GLOBAL_SIZE + L.LEG_SIZE * leg
+    p, _, _ = _point(q, np.zeros_like(q), P, leg, 1, 0.0, P[off + L.L_LEN_TH])
+    return p
+
+
+@nb.njit(cache=True)
+def toe_position(q, P, leg):
+    p, _, _ = toe(q, np.zeros_like(q), P, leg)
+    return p
+
+
+@nb.njit(cache=True)
+def body_coms(q, P):
+    """Centres of mass of the nine bodies, rows: torso, then per leg thigh, shin, C_Spring,
+    C_Shin; and their masses."""
+    coms = np.zeros((9, 2))
+    masses = np.zeros(9)
+    zero = np.zeros_like(q)
+    p, _, _ = _point(q, zero, P, 0, 0, P[L.G_TORSO_RX], P[L.G_TORSO_RY])
+    coms[0] = p
+    masses[0] = P[L.G_TORSO_M]
+    for leg in range(2):
+        off = L.GLOBAL_SIZE + L.LEG_SIZE * leg
+        for i, (which, moff) in enumerate(((1, L.L_TH), (2, L.L_SH), (3, L.L_CSP), (4, L.L_CSH))):
+            p, _, _ = _point(q, zero, P, leg, which, P[off + moff + 1], P[off + moff + 2])
+            coms[1 + 4 * leg + i] = p
+            masses[1 + 4 * leg + i] = P[off + moff]
+    return coms, masses
+
+
+@nb.njit(cache=True)
+def center_of_mass(q, P):
+    """Centre of mass of the robot (without the boom)."""
+    coms, masses = body_coms(q, P)
+    total = masses.sum()
+    return np.array([(coms[:, 0] * masses).sum() / total, (coms[:, 1] * masses).sum() / total])
+
+
+@nb.njit(cache=True)
+def shin_front_segment(q, P, leg):
+    """Knee and toe of a leg: the shin's front face, where the shin switch sits (Fig. 2.8a),
+    is the segment between them."""
+    return knee(q, P, leg), toe_position(q, P, leg)
