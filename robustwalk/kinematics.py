@@ -33,6 +33,7 @@ import numba as nb
 import numpy as np
 
 from robustwalk import layout as L
+from robustwalk._linalg import matvec
 
 # Absolute link angles, as rows of a constant matrix applied to the detailed coordinates.
 ANGLE_TORSO, ANGLE_THIGH_0, ANGLE_SHIN_0, ANGLE_CSP_0, ANGLE_THIGH_1, ANGLE_SHIN_1, ANGLE_CSP_1 = range(7)
@@ -89,7 +90,7 @@ def theta_stance(q_la_st, q_t):
 @nb.njit(cache=True)
 def link_angles(q):
     """Absolute angles of torso, thighs, shins and C_Spring links (see ANGLE_* indices)."""
-    return ANGLE_MATRIX @ q + ANGLE_OFFSET
+    return matvec(ANGLE_MATRIX, q) + ANGLE_OFFSET
 
 
 @nb.njit(cache=True)
@@ -120,7 +121,7 @@ def point_in(q, dq, P, A, c, ix, iy, leg, which, rx, ry):
     which: 0 torso frame (leg ignored), 1 thigh frame, 2 shin frame (origin at the knee),
     3 C_Spring frame, 4 C_Shin frame (origin at the hip, turning with the shin).
     """
-    return point_at(q, A @ q + c, A @ dq, P, A, ix, iy, leg, which, rx, ry)
+    return point_at(q, matvec(A, q) + c, matvec(A, dq), P, A, ix, iy, leg, which, rx, ry)
 
 
 @nb.njit(cache=True)

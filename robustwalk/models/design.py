@@ -24,6 +24,7 @@ import numba as nb
 import numpy as np
 
 from robustwalk import layout as L
+from robustwalk._linalg import congruence, matTvec, matvec, spd_solve
 from robustwalk.kinematics import ANGLE_MATRIX, ANGLE_OFFSET, point_in
 from robustwalk.models.forces import (add_motor_and_friction, spring_torque_soft, stop_active,
                                       stop_damping_decay)
@@ -93,8 +94,8 @@ def extended_state(qs, dqs, P, A, c, anchor):
 @nb.njit(cache=True)
 def _generalized_forces(qe, dqe, u, P, T, soft):
     """Gamma in q_e: T' (motor torques, joint friction, stance spring (3.19))."""
-    qd = T @ qe
-    dqd = T @ dqe
+    qd = matvec(T, qe)
+    dqd = matvec(T, dqe)
     gam = np.zeros(L.N_DETAILED)
     add_motor_and_friction(dqd, u, P, gam)
     if soft:
@@ -106,7 +107,7 @@ def _generalized_forces(qe, dqe, u, P, T, soft):
             if dqd[L.BSP] < 0.0:
                 tau += P[L.G_K_VD2] * math.sqrt(-dqd[L.BSP])
         gam[L.BSP] += tau
-    return T.T @ gam
+    return matTvec(T, gam)
 
 
 @nb.njit(cache=True)
@@ -123,7 +124,7 @@ def _stance_system(qs, dqs, P, T, A, c, R, anchor):
     a0 = np.zeros(N_EXT)
     a0[E_HIP_X] = -Jdqd[0]
     a0[E_HIP_Y] = -Jdqd[1]
-    Ms = Jphi.T @ Me @ Jphi
+    Ms = congruence(Jphi, Me)
     return qe, dqe, Me, he, Jphi, a0, Ms
 
 
@@ -136,10 +137,10 @@ def stance_dynamics(x, u, P, T, A, c, R, anchor, soft):
     dqs = x[6:]
     qe, dqe, Me, he, Jphi, a0, Ms = _stance_system(qs, dqs, P, T, A, c, R, anchor)
     gam = _generalized_forces(qe, dqe, u, P, T, soft)
-    rhs = Jphi.T @ (gam - he - Me @ a0)
-    ddqs = np.linalg.solve(Ms, rhs)
-    ddqe = Jphi @ ddqs + a0
-    resid = Me @ ddqe + he - gam
+    rhs = matTvec(Jphi, gam - he - matvec(Me, a0))
+    ddqs = spd_solve(Ms, rhs)
+    ddqe = matvec(Jphi, ddqs) + a0
+    resid = matvec(Me, ddqe) + he - gam
     dx = np.empty(12)
     dx[:6] = dqs
     dx[6:] = ddqs
@@ -155,7 +156,7 @@ def _apply_stop_damper(x, P, T, A, c, R, anchor, dt):
     qe, dqe, Me, he, Jphi, a0, Ms = _stance_system(x[:6], x[6:], P, T, A, c, R, anchor)
     e = np.zeros(6)
     e[L.S_BSP_ST] = 1.0
-    w = np.linalg.solve(Ms, e)
+    w = spd_solve(Ms, e)
     mu = 1.0 / w[L.S_BSP_ST]
     a_old = x[6 + L.S_BSP_ST]
     a_new = stop_damping_decay(a_old, mu, dt, P)
@@ -182,7 +183,7 @@ def swing_toe(x, P, A, c, anchor):
     qe, dqe, _, _ = extended_state(x[:6], x[6:], P, A, c, anchor)
     p, J, _ = point_in(qe, dqe, P, A, c, E_HIP_X, E_HIP_Y, 1, 2, 0.0,
                        P[L.GLOBAL_SIZE + L.LEG_SIZE + L.L_LEN_SH])
-    return p, J @ dqe
+    return p, matvec(J, dqe)
 
 
 @nb.njit(cache=True)

@@ -31,6 +31,7 @@ import numba as nb
 import numpy as np
 
 from robustwalk import layout as L
+from robustwalk._linalg import matvec, spd_solve
 from robustwalk.kinematics import _point, toe
 from robustwalk.models.forces import (add_cable_forces, add_motor_and_friction,
                                       spring_torque_soft, stop_active, stop_damping_decay)
@@ -56,7 +57,7 @@ def ground_force(depth, rate, P):
 def toe_contact(q, dq, d, P, xs, hs, leg):
     """Force on a toe (world frame), the bristle rate and the normal force (3.23)-(3.26)."""
     p, J, _ = toe(q, dq, P, leg)
-    v = J @ dq
+    v = matvec(J, dq)
     depth, nx, ny = penetration(xs, hs, p[0], p[1])
     if depth <= 0.0:
         return np.zeros(2), 0.0, 0.0, J
@@ -100,7 +101,7 @@ def shin_contact(q, dq, P, ex, ey, leg):
         if depth <= 0.0 or depth > SHIN_CONTACT_MAX_DEPTH:
             continue
         pc, Jc, _ = _point(q, dq, P, leg, 2, 0.0, along)
-        vc = Jc @ dq
+        vc = matvec(Jc, dq)
         rate = vc[0] * fx + vc[1] * fy  # the shin moving forward drives the corner deeper
         fn = ground_force(depth, rate, P)
         if fn <= 0.0:
@@ -145,7 +146,7 @@ def dynamics(x, u, P, xs, hs, ex, ey, soft):
             gam += gs
             out[4 + leg] = fs
     dx[:n] = dq
-    dx[n:2 * n] = np.linalg.solve(M, gam - h)
+    dx[n:2 * n] = spd_solve(M, gam - h)
     return dx, out
 
 
@@ -166,7 +167,7 @@ def _apply_stop_dampers(x, P, dt):
             y = y.copy()
         e = np.zeros(n)
         e[i] = 1.0
-        w = np.linalg.solve(M, e)
+        w = spd_solve(M, e)
         mu = 1.0 / w[i]
         a_old = y[n + i]
         a_new = stop_damping_decay(a_old, mu, dt, P)

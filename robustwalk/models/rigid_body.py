@@ -35,6 +35,7 @@ import numba as nb
 import numpy as np
 
 from robustwalk import layout as L
+from robustwalk._linalg import matvec
 from robustwalk.kinematics import (ANGLE_CSP_0, ANGLE_CSP_1, ANGLE_MATRIX, ANGLE_OFFSET,
                                    ANGLE_SHIN_0, ANGLE_SHIN_1, ANGLE_THIGH_0, ANGLE_THIGH_1,
                                    ANGLE_TORSO, body_coms, point_at)
@@ -82,8 +83,8 @@ def mass_matrix_and_bias_in(q, dq, P, A, c, R, ix, iy):
     M = np.zeros((n, n))
     h = np.zeros(n)
     g = P[L.G_GRAVITY]
-    phi = A @ q + c
-    omega = A @ dq
+    phi = matvec(A, q) + c
+    omega = matvec(A, dq)
     _add_body(M, h, P[L.G_TORSO_M], P[L.G_TORSO_I], A, ANGLE_TORSO,
               point_at(q, phi, omega, P, A, ix, iy, 0, 0, P[L.G_TORSO_RX], P[L.G_TORSO_RY]), g)
     for leg in range(2):
