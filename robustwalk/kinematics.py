@@ -130,6 +130,16 @@ def point_at(q, phi, omega, P, A, ix, iy, leg, which, rx, ry):
     p = np.zeros(2)
     J = np.zeros((2, q.shape[0]))
     Jdqd = np.zeros(2)
+    point_into(q, phi, omega, P, A, ix, iy, leg, which, rx, ry, p, J, Jdqd)
+    return p, J, Jdqd
+
+
+@nb.njit(cache=True)
+def point_into(q, phi, omega, P, A, ix, iy, leg, which, rx, ry, p, J, Jdqd):
+    """:func:`point_at` writing into the buffers p (2), J (2 x n), Jdqd (2)."""
+    p[:] = 0.0
+    J[:, :] = 0.0
+    Jdqd[:] = 0.0
     if ix >= 0:
         p[0] = q[ix]
         p[1] = q[iy]
@@ -150,7 +160,6 @@ def point_at(q, phi, omega, P, A, ix, iy, leg, which, rx, ry):
         _add_segment(A, k_csp, rx, ry, phi, omega, p, J, Jdqd)
     else:
         _add_segment(A, k_sh, rx, ry, phi, omega, p, J, Jdqd)
-    return p, J, Jdqd
 
 
 @nb.njit(cache=True)

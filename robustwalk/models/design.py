@@ -29,6 +29,7 @@ from robustwalk.kinematics import ANGLE_MATRIX, ANGLE_OFFSET, point_in
 from robustwalk.models.forces import (add_motor_and_friction, spring_torque_soft, stop_active,
                                       stop_damping_decay)
 from robustwalk.models.rigid_body import DETAILED_ROTORS, mass_matrix_and_bias_in
+from robustwalk.terrain import height_at, penetration
 
 N_EXT = 8  # extended coordinates: q_s plus the hip
 E_HIP_X, E_HIP_Y = 6, 7
@@ -166,15 +167,23 @@ def _apply_stop_damper(x, P, T, A, c, R, anchor, dt):
 
 
 @nb.njit(cache=True)
-def stance_step(x, u, P, T, A, c, R, anchor, h):
-    """One Strang step: exact stop damper h/2, RK4 of the rest over h, exact damper h/2."""
+def stance_step_with_force(x, u, P, T, A, c, R, anchor, h):
+    """One Strang step: exact stop damper h/2, RK4 of the rest over h, exact damper h/2.
+    Also returns the stance-toe force at the start of the step (from the first RK stage)."""
     x = _apply_stop_damper(x, P, T, A, c, R, anchor, 0.5 * h)
-    k1, _ = stance_dynamics(x, u, P, T, A, c, R, anchor, True)
+    k1, F = stance_dynamics(x, u, P, T, A, c, R, anchor, True)
     k2, _ = stance_dynamics(x + 0.5 * h * k1, u, P, T, A, c, R, anchor, True)
     k3, _ = stance_dynamics(x + 0.5 * h * k2, u, P, T, A, c, R, anchor, True)
     k4, _ = stance_dynamics(x + h * k3, u, P, T, A, c, R, anchor, True)
     x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-    return _apply_stop_damper(x, P, T, A, c, R, anchor, 0.5 * h)
+    return _apply_stop_damper(x, P, T, A, c, R, anchor, 0.5 * h), F
+
+
+@nb.njit(cache=True)
+def stance_step(x, u, P, T, A, c, R, anchor, h):
+    """One Strang step of the stance dynamics (see :func:`stance_step_with_force`)."""
+    x_new, _ = stance_step_with_force(x, u, P, T, A, c, R, anchor, h)
+    return x_new
 
 
 @nb.njit(cache=True)
@@ -246,6 +255,71 @@ def impact_map(x: np.ndarray, chart: DesignChart, anchor: np.ndarray):
 
 def to_detailed(x: np.ndarray, chart: DesignChart, anchor: np.ndarray):
     """(3.28): the relabelled detailed coordinates (3.27) and rates from a design state."""
-    qe, dqe, _, _ = extended_state(x[:6], x[6:], chart.P, chart.A, chart.c,
-                                   np.asarray(anchor, float))
-    return chart.T @ qe, chart.T @ dqe
+    return relabelled_reading(np.asarray(x, float), chart.P, chart.T, chart.A, chart.c,
+                              np.asarray(anchor, float))
+
+
+# --- events on the switching surface S^H (3.12) -------------------------------------------------
+EVENT_NONE, EVENT_IMPACT, EVENT_RISER, EVENT_SCUFF, EVENT_NUMERICAL = 0, 1, 2, 3, 4
+
+
+@nb.njit(cache=True)
+def _swing_guard(x, P, A, c, anchor, xs, hs, kind, riser_x, riser_nx):
+    """Signed distance of the swing toe to the surface it would cross: its height above the
+    top under it (kind 1), or its gap to the riser face at riser_x whose outward normal has
+    x-component riser_nx (kind 2); positive before the crossing."""
+    p, _ = swing_toe(x, P, A, c, anchor)
+    if kind == 2:
+        return riser_nx * (p[0] - riser_x)
+    return p[1] - height_at(xs, hs, p[0])
+
+
+@nb.njit(cache=True)
+def advance(x, u, P, T, A, c, R, anchor, h, n_sub, xs, hs):
+    """Integrate up to n_sub Strang steps of h with u held, stopping at the first crossing of
+    the switching surface (3.12) by the swing toe, located to 1e-12 s by bisection on the
+    step length. Returns (x, elapsed time, event code, stance-toe force at the start)."""
+    elapsed = 0.0
+    F0 = np.zeros(2)
+    for i_sub in range(n_sub):
+        x_new, F = stance_step_with_force(x, u, P, T, A, c, R, anchor, h)
+        if i_sub == 0:
+            F0 = F
+        for v in x_new:
+            if not math.isfinite(v) or abs(v) > 1e6:
+                return x, elapsed, EVENT_NUMERICAL, F0
+        p, v_sw = swing_toe(x_new, P, A, c, anchor)
+        depth, nx, ny = penetration(xs, hs, p[0], p[1])
+        if depth > 0.0:
+            kind = 2 if abs(nx) > abs(ny) else 1
+            riser_x = p[0] + nx * depth
+            lo, hi = 0.0, h
+            x_hit = x_new
+            for _it in range(60):
+                mid = 0.5 * (lo + hi)
+                x_mid = stance_step(x, u, P, T, A, c, R, anchor, mid)
+                g = _swing_guard(x_mid, P, A, c, anchor, xs, hs, kind, riser_x, nx)
+                if g > 0.0:  # not yet through the surface
+                    lo = mid
+                else:
+                    hi = mid
+                    x_hit = x_mid
+                if hi - lo < 1e-12:
+                    break
+            if kind == 2:
+                code = EVENT_RISER
+            elif p[0] <= anchor[0]:
+                code = EVENT_SCUFF
+            else:
+                code = EVENT_IMPACT
+            return x_hit, elapsed + hi, code, F0
+        x = x_new
+        elapsed += h
+    return x, elapsed, EVENT_NONE, F0
+
+
+@nb.njit(cache=True)
+def relabelled_reading(x, P, T, A, c, anchor):
+    """The sensors' view (3.27)-(3.28) of a design state: relabelled detailed coordinates."""
+    qe, dqe, _, _ = extended_state(x[:6], x[6:], P, A, c, anchor)
+    return matvec(T, qe), matvec(T, dqe)

@@ -36,7 +36,7 @@ from robustwalk.kinematics import _point, toe
 from robustwalk.models.forces import (add_cable_forces, add_motor_and_friction,
                                       spring_torque_soft, stop_active, stop_damping_decay)
 from robustwalk.models.rigid_body import mass_matrix_and_bias
-from robustwalk.terrain import penetration
+from robustwalk.terrain import height_at, penetration
 
 N_STATE = 2 * L.N_DETAILED + 2
 SHIN_CONTACT_MAX_DEPTH = 0.05  # m: deeper "crossings" are the corner behind the shin, not on it
@@ -201,16 +201,52 @@ def step(x, u, P, xs, hs, ex, ey, h):
 
 
 @nb.njit(cache=True)
-def advance(x, u, P, xs, hs, ex, ey, h, n_sub):
+def _toe_clearance(x, P, xs, hs, leg):
+    """Height of a toe above the top under it (negative inside the ground)."""
+    n = L.N_DETAILED
+    p, _, _ = toe(x[:n], x[n:2 * n], P, leg)
+    return p[1] - height_at(xs, hs, p[0])
+
+
+@nb.njit(cache=True)
+def advance(x, u, P, xs, hs, ex, ey, h, n_sub, watch_leg):
     """Integrate one control period (n_sub steps of h) with the torques held (zero-order hold).
-    Returns the final state, the contact outputs at the end and a finite-ness flag."""
+
+    If the toe of ``watch_leg`` (0/1; -1 for none) touches down during the period, the instant
+    is located by bisection on the step length (the state itself is integrated on as usual).
+    Returns the final state, the contact outputs at the end, the touchdown time within the
+    period (-1 if none) and a finite-ness flag."""
+    touchdown = -1.0
+    elapsed = 0.0
     for _ in range(n_sub):
-        x = step(x, u, P, xs, hs, ex, ey, h)
-        for v in x:
+        x_new = step(x, u, P, xs, hs, ex, ey, h)
+        for v in x_new:
             if not math.isfinite(v) or abs(v) > 1e6:
-                return x, np.zeros(6), False
+                return x, np.zeros(6), touchdown, False
+        if watch_leg >= 0 and touchdown < 0.0 and _toe_clearance(x_new, P, xs, hs, watch_leg) <= 0.0 \
+                and _toe_clearance(x, P, xs, hs, watch_leg) > 0.0:
+            lo, hi = 0.0, h
+            for _it in range(50):
+                mid = 0.5 * (lo + hi)
+                if _toe_clearance(step(x, u, P, xs, hs, ex, ey, mid), P, xs, hs, watch_leg) > 0.0:
+                    lo = mid
+                else:
+                    hi = mid
+                if hi - lo < 1e-10:
+                    break
+            touchdown = elapsed + hi
+        x = x_new
+        elapsed += h
     _, out = dynamics(x, u, P, xs, hs, ex, ey, True)
-    return x, out, True
+    return x, out, touchdown, True
+
+
+@nb.njit(cache=True)
+def toe_position_of(x, P, leg):
+    """Toe position of leg 0 (left) or 1 (right) in a detailed state."""
+    n = L.N_DETAILED
+    p, _, _ = toe(x[:n], x[n:2 * n], P, leg)
+    return p
 
 
 def from_design(q_hat: np.ndarray, dq_hat: np.ndarray, stance: str = "left") -> np.ndarray:

@@ -38,7 +38,7 @@ from robustwalk import layout as L
 from robustwalk._linalg import matvec
 from robustwalk.kinematics import (ANGLE_CSP_0, ANGLE_CSP_1, ANGLE_MATRIX, ANGLE_OFFSET,
                                    ANGLE_SHIN_0, ANGLE_SHIN_1, ANGLE_THIGH_0, ANGLE_THIGH_1,
-                                   ANGLE_TORSO, body_coms, point_at)
+                                   ANGLE_TORSO, body_coms, point_into)
 
 
 def detailed_rotor_matrix(n: int = L.N_DETAILED) -> np.ndarray:
@@ -57,20 +57,19 @@ DETAILED_ROTORS = detailed_rotor_matrix()
 
 
 @nb.njit(cache=True)
-def _add_body(M, h, m, I_com, A, k_angle, p_J_Jdqd, g):
-    _, J, Jdqd = p_J_Jdqd
+def _add_body(M, h, m, I_com, A, k_angle, J, Jdqd, g):
     n = M.shape[0]
     for i in range(n):
         Ji0, Ji1 = J[0, i], J[1, i]
         if Ji0 == 0.0 and Ji1 == 0.0:
             continue
         h[i] += m * (Ji0 * Jdqd[0] + Ji1 * Jdqd[1]) + m * g * Ji1
-        for j in range(n):
+        for j in range(i, n):  # upper triangle; mirrored once in mass_matrix_and_bias_in
             M[i, j] += m * (Ji0 * J[0, j] + Ji1 * J[1, j])
     for i in range(n):
         ai = A[k_angle, i]
         if ai != 0.0:
-            for j in range(n):
+            for j in range(i, n):
                 M[i, j] += I_com * ai * A[k_angle, j]
 
 
@@ -85,33 +84,39 @@ def mass_matrix_and_bias_in(q, dq, P, A, c, R, ix, iy):
     g = P[L.G_GRAVITY]
     phi = matvec(A, q) + c
     omega = matvec(A, dq)
-    _add_body(M, h, P[L.G_TORSO_M], P[L.G_TORSO_I], A, ANGLE_TORSO,
-              point_at(q, phi, omega, P, A, ix, iy, 0, 0, P[L.G_TORSO_RX], P[L.G_TORSO_RY]), g)
+    pb = np.zeros(2)
+    Jb = np.zeros((2, n))
+    Jdb = np.zeros(2)
+    point_into(q, phi, omega, P, A, ix, iy, 0, 0, P[L.G_TORSO_RX], P[L.G_TORSO_RY], pb, Jb, Jdb)
+    _add_body(M, h, P[L.G_TORSO_M], P[L.G_TORSO_I], A, ANGLE_TORSO, Jb, Jdb, g)
     for leg in range(2):
         off = L.GLOBAL_SIZE + L.LEG_SIZE * leg
         k_th = ANGLE_THIGH_0 if leg == 0 else ANGLE_THIGH_1
         k_sh = ANGLE_SHIN_0 if leg == 0 else ANGLE_SHIN_1
         k_csp = ANGLE_CSP_0 if leg == 0 else ANGLE_CSP_1
-        _add_body(M, h, P[off + L.L_TH], P[off + L.L_TH + 3], A, k_th,
-                  point_at(q, phi, omega, P, A, ix, iy, leg, 1, P[off + L.L_TH + 1], P[off + L.L_TH + 2]), g)
-        _add_body(M, h, P[off + L.L_SH], P[off + L.L_SH + 3], A, k_sh,
-                  point_at(q, phi, omega, P, A, ix, iy, leg, 2, P[off + L.L_SH + 1], P[off + L.L_SH + 2]), g)
-        _add_body(M, h, P[off + L.L_CSP], P[off + L.L_CSP + 3], A, k_csp,
-                  point_at(q, phi, omega, P, A, ix, iy, leg, 3, P[off + L.L_CSP + 1], P[off + L.L_CSP + 2]), g)
-        _add_body(M, h, P[off + L.L_CSH], P[off + L.L_CSH + 3], A, k_sh,
-                  point_at(q, phi, omega, P, A, ix, iy, leg, 4, P[off + L.L_CSH + 1], P[off + L.L_CSH + 2]), g)
+        point_into(q, phi, omega, P, A, ix, iy, leg, 1, P[off + L.L_TH + 1], P[off + L.L_TH + 2], pb, Jb, Jdb)
+        _add_body(M, h, P[off + L.L_TH], P[off + L.L_TH + 3], A, k_th, Jb, Jdb, g)
+        point_into(q, phi, omega, P, A, ix, iy, leg, 2, P[off + L.L_SH + 1], P[off + L.L_SH + 2], pb, Jb, Jdb)
+        _add_body(M, h, P[off + L.L_SH], P[off + L.L_SH + 3], A, k_sh, Jb, Jdb, g)
+        point_into(q, phi, omega, P, A, ix, iy, leg, 3, P[off + L.L_CSP + 1], P[off + L.L_CSP + 2], pb, Jb, Jdb)
+        _add_body(M, h, P[off + L.L_CSP], P[off + L.L_CSP + 3], A, k_csp, Jb, Jdb, g)
+        point_into(q, phi, omega, P, A, ix, iy, leg, 4, P[off + L.L_CSH + 1], P[off + L.L_CSH + 2], pb, Jb, Jdb)
+        _add_body(M, h, P[off + L.L_CSH], P[off + L.L_CSH + 3], A, k_sh, Jb, Jdb, g)
         for i, idx in enumerate((L.L_J_MLA, L.L_J_MLS, L.L_J_BSP)):
             J_rot = P[off + idx]
             row = 3 * leg + i
             for a in range(n):
                 ra = R[row, a]
                 if ra != 0.0:
-                    for b in range(n):
+                    for b in range(a, n):
                         M[a, b] += J_rot * ra * R[row, b]
     if ix >= 0:
         M[ix, ix] += P[L.G_BOOM_MASS]
         M[iy, iy] += P[L.G_BOOM_MASS]
         h[iy] += P[L.G_BOOM_WEIGHT] * g
+    for i in range(n):
+        for j in range(i):
+            M[i, j] = M[j, i]
     return M, h
 
 

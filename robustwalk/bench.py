@@ -1,0 +1,163 @@
+"""``python -m robustwalk.bench [--json [FILE]]``: simulator and solver speed on one core.
+
+Until a gait exists (the regular-walking issue), the model timings use representative motions:
+the design model vaulting over its stance leg for one stance phase under a PD posture
+controller, and the detailed model standing on both feet and rocking under PD motor loops.
+Each figure is the best of a few repeats (the machines are noisy; report ratios).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numba as nb
+import numpy as np
+
+from robustwalk import layout as L
+from robustwalk._cli import emit_json, make_parser, run_cli
+from robustwalk.controller import CompiledController
+from robustwalk.models import design as D
+from robustwalk.simulator import (DesignModel, DesignState, DetailedModel, DetailedState,
+                                  SimOptions, simulate)
+
+
+@nb.njit(cache=True)
+def posture_pd_kernel(t, step_time, q, dq, switches, params, state):
+    """PD posture law of :class:`PosturePD`; params = [target (13), gamma_LA, Kp_T, Kd_T,
+    Kp_sw, Kd_sw, kp_LS, kd_LS, rock amplitude, rock frequency]."""
+    sw = L.LEG_BLOCK
+    g_la = params[13]
+    q_t_ref = params[L.TORSO] + params[21] * math.sin(2.0 * math.pi * params[22] * t)
+    tau_la_st = params[14] * (q[L.TORSO] - q_t_ref) + params[15] * dq[L.TORSO]
+    tau_la_sw = -params[16] * (q[sw + L.LA] - params[sw + L.LA]) - params[17] * dq[sw + L.LA]
+    u = np.empty(4)
+    u[0] = -params[18] * (q[L.MLS] - params[L.MLS]) - params[19] * dq[L.MLS]
+    u[1] = tau_la_st / g_la
+    u[2] = -params[18] * (q[sw + L.MLS] - params[sw + L.MLS]) - params[19] * dq[sw + L.MLS]
+    u[3] = tau_la_sw / g_la
+    return u
+
+
+class PosturePD(CompiledController):
+    """PD posture control in joint units: torso through the stance leg-angle motor, swing leg
+    angle through its motor, both leg-shape motors at fixed angles. Leg-angle gains are at the
+    joint and divided by the gear ratio gamma_LA->mLA = -23.53 (2.3); leg-shape gains are at
+    the motor. An optional sinusoid rocks the torso reference."""
+
+    mode = "PD"
+    kernel = posture_pd_kernel
+
+    def __init__(self, q_hat_target, gamma_la=-23.53, torso=(300.0, 30.0), swing=(150.0, 8.0),
+                 leg_shape=(5.0, 0.05), rock=(0.0, 0.0)):
+        self.params = np.concatenate([np.asarray(q_hat_target, float),
+                                      [gamma_la, *torso, *swing, *leg_shape, *rock]])
+        self.state = np.zeros(0)
+
+
+def design_stance_phase() -> tuple[DesignModel, DesignState, PosturePD]:
+    """The design model at the start of a stance phase, vaulting forward at about 1 m/s."""
+    model = DesignModel()
+    g_ls = model.params.transmission.ls_to_mls
+    x = np.zeros(12)
+    x[L.S_LA_ST] = np.pi + 0.22
+    x[L.S_MLS_ST] = 0.12 * g_ls
+    x[L.S_LA_SW] = np.pi - 0.30
+    x[L.S_MLS_SW] = 0.45 * g_ls
+    x[L.S_T] = -0.10
+    x[6 + L.S_LA_ST] = -1.1  # theta grows: the hip moves forward over the toe
+    state = DesignState(x)
+    q_hat, _ = D.to_detailed(x, model.chart("left"), state.anchor)
+    target = q_hat.copy()
+    target[L.LEG_BLOCK + L.LA] = np.pi + 0.25  # bring the swing leg forward
+    return model, state, PosturePD(target)
+
+
+def detailed_standing() -> tuple[DetailedModel, DetailedState, PosturePD]:
+    """The detailed model on both feet, legs apart, toes just on the ground, rocking its torso."""
+    from robustwalk.kinematics import toe_position
+
+    model = DetailedModel()
+    tr = model.params.transmission
+    q = np.zeros(L.N_DETAILED)
+    for leg, la in ((0, np.pi + 0.12), (1, np.pi - 0.12)):
+        b = L.LEG_BLOCK * leg
+        q[b + L.LA] = la
+        q[b + L.MLA] = tr.la_to_mla * la
+        q[b + L.LS] = 0.25
+        q[b + L.MLS] = tr.ls_to_mls * 0.25
+    q[L.HIP_Y] = -toe_position(q, model.P, 0)[1] + 5e-4
+    x = np.concatenate([q, np.zeros(L.N_DETAILED), np.zeros(2)])
+    target = q.copy()
+    ctrl = PosturePD(target, torso=(300.0, 30.0), swing=(300.0, 20.0), rock=(0.05, 1.0))
+    return model, DetailedState(x, "left"), ctrl
+
+
+def _best_of(fn, repeats):
+    best = None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        out = fn()
+        wall = time.perf_counter() - t0
+        if best is None or wall < best[0]:
+            best = (wall, out)
+    return best
+
+
+def realtime_factor(model, state, controller, duration, options=SimOptions(), repeats=3):
+    """Simulated seconds per wall-clock second, and the run it timed."""
+    simulate(model, controller, state, duration=min(duration, 0.01), options=options)  # compile
+    wall, traj = _best_of(lambda: simulate(model, controller, state, duration=duration,
+                                           options=options), repeats)
+    return traj.duration / wall, traj
+
+
+def run_bench(quick: bool = False) -> dict:
+    repeats = 1 if quick else 3
+    dm, ds, dc = design_stance_phase()
+    rt_design, tr_design = realtime_factor(dm, ds, dc, duration=0.45, repeats=repeats)
+    mm, ms, mc = detailed_standing()
+    rt_detailed, tr_detailed = realtime_factor(mm, ms, mc, duration=0.5 if quick else 1.0,
+                                               repeats=repeats)
+    result = {
+        "design_model": {"realtime_factor": rt_design, "motion": "one stance phase, PD posture",
+                         "simulated_s": tr_design.duration, "outcome": tr_design.outcome,
+                         "failure": tr_design.failure},
+        "detailed_model": {"realtime_factor": rt_detailed,
+                           "motion": "standing on both feet, torso rocking 0.05 rad at 1 Hz",
+                           "simulated_s": tr_detailed.duration, "outcome": tr_detailed.outcome,
+                           "failure": tr_detailed.failure},
+        "rollout_ms": None,
+        "lmi_solve_ms": None,
+        "targets": {"design_model.realtime_factor": {"must": 50, "goal": 200},
+                    "detailed_model.realtime_factor": {"must": 3, "goal": 20}},
+    }
+    return result
+
+
+def main(argv=None) -> int:
+    parser = make_parser("python -m robustwalk.bench", "Simulator and solver speed on one core.")
+    parser.add_argument("--json", nargs="?", const="-", default=None, metavar="FILE",
+                        help="write one JSON object to stdout, or to FILE")
+    parser.add_argument("--quick", action="store_true", help="one repeat, shorter runs")
+
+    def body(args) -> int:
+        result = run_bench(quick=args.quick)
+        if args.json is not None:
+            emit_json(result, args.json)
+        else:
+            for key in ("design_model", "detailed_model"):
+                r = result[key]
+                t = result["targets"][f"{key}.realtime_factor"]
+                print(f"{key:15s} {r['realtime_factor']:8.1f}x real time "
+                      f"(must {t['must']}x, goal {t['goal']}x)  [{r['motion']}: {r['outcome']}]")
+            for key in ("rollout_ms", "lmi_solve_ms"):
+                v = result[key]
+                print(f"{key:15s} {'n/a' if v is None else f'{v:8.1f} ms'}")
+        return 0
+
+    return run_cli(parser, body, argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

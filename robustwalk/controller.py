@@ -1,0 +1,86 @@
+"""The interface between the simulator and a controller (SPEC: neither imports the other's
+internals).
+
+Every sample period (1 ms, Sec. 2.4) the simulator hands the controller a :class:`Sensors`
+reading and holds the returned motor torques until the next sample (zero-order hold). The
+reading is what MABEL's encoders and switches give (Sec. 2.3), relabelled so that the stance
+leg comes first, (3.27): positions and rates of ``q_LA, q_mLA, q_LS, q_mLS, q_Bsp`` of the
+stance leg, the same of the swing leg, ``q_T`` and the hip position (boom encoders). Rates are
+exact by default; a controller that wants the robot's own numerical differentiation does it on
+the positions.
+
+Torques are returned in the relabelled order ``[tau_mLS_st, tau_mLA_st, tau_mLS_sw, tau_mLA_sw]``
+(the index set (2.5) with stance first).
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+import numpy as np
+
+from robustwalk import layout as L
+
+
+@dataclass
+class Sensors:
+    """One sample of the robot's sensors, stance leg first (3.27)."""
+
+    t: float
+    q: np.ndarray  # (13,) relabelled detailed coordinates (3.27)
+    dq: np.ndarray  # (13,) their rates
+    toe_switch: tuple[bool, bool]  # (stance, swing), Fig. 2.8b
+    shin_switch: tuple[bool, bool]  # (stance, swing), Fig. 2.8a
+    stance: str  # "left" or "right": which physical leg is in stance
+    step: int  # steps completed (impacts / relabellings so far)
+    step_time: float  # time since the current step began (s)
+
+
+class Controller(ABC):
+    """Base class of controllers: explicit state, stepped by the simulator.
+
+    Subclasses implement :meth:`torques`; the hooks have safe defaults.
+    """
+
+    #: the finite-state-machine mode of the current step ("RW", "SD", ...), recorded per step
+    mode: str = "--"
+
+    def reset(self, sensors: Sensors) -> None:
+        """Called once before the first sample."""
+
+    @abstractmethod
+    def torques(self, sensors: Sensors) -> np.ndarray:
+        """Motor torques [tau_mLS_st, tau_mLA_st, tau_mLS_sw, tau_mLA_sw] (N m)."""
+
+    def allow_relabel(self, sensors: Sensors) -> bool:
+        """Detailed model: may the legs swap now that the swing toe touched down? (3.18)'s
+        ``s >= s_early`` test belongs here; by default any touchdown after 50 ms of step."""
+        return sensors.step_time > 0.05
+
+    def on_step(self, sensors: Sensors) -> None:
+        """Called right after an impact (design model) or a relabelling (detailed model),
+        with the first reading of the new step."""
+
+
+class CompiledController(Controller):
+    """A controller whose per-sample law is a numba function, so that the simulator can run
+    whole stretches of samples without returning to Python.
+
+    ``kernel(t, step_time, q, dq, switches, params, state) -> u`` must be an
+    ``@numba.njit`` function; ``params`` and ``state`` are float64 arrays (``state`` may be
+    updated in place: integrators, filters). ``switches`` is a float64 array
+    [toe_st, toe_sw, shin_st, shin_sw]. The Python hooks (``reset``, ``on_step``,
+    ``allow_relabel``) still run at events, and may change ``params`` (event-based updates,
+    App. H). :meth:`torques` calls the same kernel, so both paths give the same torques.
+    """
+
+    kernel = None  # set by subclasses: a numba function, see above
+    params: np.ndarray
+    state: np.ndarray
+
+    def torques(self, sensors: Sensors) -> np.ndarray:
+        sw = np.array([sensors.toe_switch[0], sensors.toe_switch[1],
+                       sensors.shin_switch[0], sensors.shin_switch[1]], dtype=float)
+        return type(self).kernel(sensors.t, sensors.step_time, sensors.q, sensors.dq, sw,
+                                 self.params, self.state)
