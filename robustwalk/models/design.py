@@ -323,3 +323,25 @@ def relabelled_reading(x, P, T, A, c, anchor):
     """The sensors' view (3.27)-(3.28) of a design state: relabelled detailed coordinates."""
     qe, dqe, _, _ = extended_state(x[:6], x[6:], P, A, c, anchor)
     return matvec(T, qe), matvec(T, dqe)
+
+
+@nb.njit(cache=True)
+def affine_dynamics(x, P, T, A, c, R, anchor):
+    """The stance dynamics (3.8)-(3.9) in the control-affine form ``M_s ddq = f0 + B_s u``:
+    returns (M_s (6x6), f0 (6), B_s (6x4)). The full (3.19) spring is in f0. This is the
+    model a computed-torque (input-output linearising) controller inverts (Sec. 5.1.1)."""
+    qs = x[:6]
+    dqs = x[6:]
+    qe, dqe, Me, he, Jphi, a0, Ms = _stance_system(qs, dqs, P, T, A, c, R, anchor)
+    gam0 = _generalized_forces(qe, dqe, np.zeros(4), P, T, False)
+    f0 = matTvec(Jphi, gam0 - he - matvec(Me, a0))
+    Bs = np.zeros((6, 4))
+    for j in range(4):
+        e = np.zeros(4)
+        e[j] = 1.0
+        gd = np.zeros(L.N_DETAILED)
+        # torque columns: motor coordinates only (friction is in f0)
+        base = L.LEG_BLOCK * (j // 2)
+        gd[base + (L.MLS if j % 2 == 0 else L.MLA)] = 1.0
+        Bs[:, j] = matTvec(Jphi, matTvec(T, gd))
+    return Ms, f0, Bs
