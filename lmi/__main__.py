@@ -1,0 +1,65 @@
+"""``python -m lmi --system FILE --nu DEG [--lambda M] [--json [OUT]]``: Theorem H.1 design.
+
+nu is read in degrees (App. H speaks of nu in deg) and converted to radians once,
+here; inside, nu is in the units of u (rad for the robot's Bezier-coefficient
+changes). Exit codes: 0 ok, 2 bad input, 3 infeasible / solver failure / failed check.
+"""
+from __future__ import annotations
+
+import math
+import sys
+
+from ._cli import (EXIT_BAD_INPUT, EXIT_OK, EXIT_SOLVER, OneLineParser, add_json_arg,
+                   emit_json, fail, positive_float)
+from .record import design_record
+from .synthesis import SynthesisError, design
+from .system import SystemError_, example_system_path, load_system
+from .verify import verify_design
+
+
+def build_parser() -> OneLineParser:
+    ap = OneLineParser(prog="python -m lmi",
+                       description="Quasilinear H-infinity design for saturated inputs "
+                                   "(Theorem H.1) on a discrete linear map.")
+    ap.add_argument("--system", default=None, metavar="FILE",
+                    help="linear-map JSON (A, B, Bw, C; optional D, E, lambda, sigma_w); "
+                         "default: the shipped 24-state example")
+    ap.add_argument("--nu", required=True, type=positive_float("--nu"), metavar="DEG",
+                    help="saturation level of each input, in degrees")
+    ap.add_argument("--lambda", dest="lam", type=positive_float("--lambda"), default=None,
+                    metavar="M", help="w uniform in [-M, M]; sigma_w = M/sqrt(3) (overrides the file)")
+    ap.add_argument("--no-scs", action="store_true", help="never fall back to SCS")
+    add_json_arg(ap)
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    path = args.system or str(example_system_path())
+    try:
+        sys_ = load_system(path)
+        lam, sigma_w = sys_.disturbance_level(args.lam)
+    except SystemError_ as exc:
+        return fail(EXIT_BAD_INPUT, f"python -m lmi: {exc}")
+    nu = math.radians(args.nu)                     # the one deg -> rad conversion
+    try:
+        result = design(sys_, nu, sigma_w, allow_scs=not args.no_scs)
+    except SynthesisError as exc:
+        return fail(EXIT_SOLVER, f"python -m lmi: {exc}")
+    rec = design_record(sys_, result, lam, path)
+    rec["verification"] = verify_design(rec)
+    emit_json(rec, args.json)
+    if args.json != "-":
+        v = rec["verification"]
+        print(f"nu = {args.nu:g} deg: gamma_min = {rec['gamma_min']:.6g}, N = "
+              f"{[round(x, 6) for x in rec['qlc']['N']]}, status {rec['solver']['status']}, "
+              f"{rec['solver']['time_s']:.2f} s, verification {'passed' if v['passed'] else 'FAILED'}")
+    if not rec["verification"]["passed"]:
+        failed = [c for c in rec["verification"]["checks"] if not rec["verification"][c]]
+        return fail(EXIT_SOLVER, f"python -m lmi: design at nu = {args.nu:g} deg failed "
+                                 f"verification: {', '.join(failed)}")
+    return EXIT_OK
+
+
+if __name__ == "__main__":
+    sys.exit(main())

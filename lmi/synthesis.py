@@ -1,0 +1,266 @@
+"""Theorem H.1: quasilinear H-infinity state feedback for saturated inputs, in cvxpy + Clarabel.
+
+Problem (for given nu and sigma_w): minimise g = gamma^2 over Pbar = Pbar^T and L s.t.
+
+  (H.24)  [ Pbar          A Pbar + B L   Bw    0                    ]
+          [ (.)^T         Pbar           0     Pbar C^T + L^T D^T   ]  >  0
+          [ Bw^T          0              I_q   E^T                  ]
+          [ 0             (.)^T          E     g I_p                ]
+
+  (H.25)  [ 2 nu^2/(pi sigma_w^2)   L_i  ]
+          [ L_i^T                   Pbar ]  >  0,   i = 1..m (one per input row).
+
+Then Kt = L Pbar^-1 is the quasilinear loop gain N K, and N, K follow from the QLC
+fixed point (:func:`lmi.qlc.quasilinear_gains_for_loop`).
+
+Derivation notes / departures from the text (see docs/outer_loop.md):
+* (H.24) is the discrete bounded-real lemma for the loop (H.19): its Schur complement
+  is Pbar - Bw Bw^T - Acl (Pbar^-1 - Ccl^T Ccl / g)^-1 Acl^T > 0 with Acl = A + B Kt,
+  Ccl = C + D Kt, the dual H-infinity Riccati inequality of ||T_wy||_inf < gamma.
+  D and E (zero in the thesis) enter as written above.
+* (H.25) as printed has a scalar corner next to the m x n matrix L. What the QLC
+  existence condition needs is, per input, (Kt P Kt^T)_ii < 2 nu^2/(pi sigma_w^2)
+  (see lmi.qlc), and Pbar > P follows from (H.24), so we impose it row by row.
+* (H.26) is the leading 3x3 block principal submatrix of (H.24), hence implied by
+  it, and is dropped (it only made the solve 3x slower).
+* Strict inequalities become ">= margin * I" in the scaled problem below.
+
+Scaling. With rho = nu / sigma_w, a basis T (xi = T xi_s) and an output scale r:
+  As = T^-1 A T, Bs = rho T^-1 B, Bws = T^-1 Bw, Cs = C T / r, Ds = rho D / r,
+  Es = E / r,  Pbar = T Pbar_s T^T,  L = rho L_s T^T,  g = r^2 g_s,
+and the congruences diag(T^-1, T^-1, I, 1/r) on (H.24) and diag(1/rho, T^-1) on
+(H.25) turn the problem into the same LMIs in scaled data, with the corner of
+(H.25) normalised to 2/pi. Only nu/sigma_w matters. All scaled matrices are cvxpy
+Parameters, so one compiled problem per shape (n, m, q, p) serves every nu and
+every basis. A first pass (loose gap tolerance) in a rough basis gives Pbar; the
+final pass uses T = Pbar^(1/2) and r = gamma of the first pass, so that Pbar_s ~ I,
+g_s ~ 1 and the margin is relative. Only the final pass's status counts.
+"""
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from dataclasses import dataclass, field
+
+import cvxpy as cp
+import numpy as np
+import scipy.linalg as sla
+
+from .qlc import quasilinear_gains_for_loop
+from .system import LinearMap
+
+MARGIN = 1e-6            # strictness margin of every LMI, in scaled units
+LOOSE = {"tol_gap_abs": 1e-4, "tol_gap_rel": 1e-4, "tol_feas": 1e-6}
+
+
+class SynthesisError(RuntimeError):
+    """Theorem H.1 returned no usable solution (infeasible, inaccurate, ...)."""
+
+    def __init__(self, nu: float, status: str, detail: str = ""):
+        self.nu, self.status = nu, status
+        msg = f"Theorem H.1 at nu = {math.degrees(nu):.6g} deg: solver status '{status}'"
+        super().__init__(msg + (f" ({detail})" if detail else ""))
+
+
+@dataclass
+class Basis:
+    """Scaling of one solve: xi = T xi_s, y = r y_s."""
+    T: np.ndarray
+    r: float
+
+
+@dataclass
+class RawSolution:
+    status: str
+    g: float
+    Pbar: np.ndarray
+    L: np.ndarray
+    solve_time: float
+    iterations: int
+    solver: str
+    basis: Basis = field(repr=False, default=None)
+
+
+class TheoremH1:
+    """The compiled LMI problem for systems of shape (n, m, q, p)."""
+
+    def __init__(self, n: int, m: int, q: int, p: int, margin: float = MARGIN):
+        self.shape = (n, m, q, p)
+        self.As = cp.Parameter((n, n), name="As")
+        self.Bs = cp.Parameter((n, m), name="Bs")
+        self.Bws = cp.Parameter((n, q), name="Bws")
+        self.Cs = cp.Parameter((p, n), name="Cs")
+        self.Ds = cp.Parameter((p, m), name="Ds")
+        self.Es = cp.Parameter((p, q), name="Es")
+        self.Pbar = cp.Variable((n, n), symmetric=True, name="Pbar_s")
+        self.L = cp.Variable((m, n), name="L_s")
+        self.g = cp.Variable((1, 1), name="g_s")
+        Pb, L = self.Pbar, self.L
+        # Every block as an explicit 2-D piece; the lower triangle is the transpose
+        # of the upper one, so the matrix is symmetric by construction.
+        X12 = self.As @ Pb + self.Bs @ L                    # A Pbar + B L
+        X24 = Pb @ self.Cs.T + L.T @ self.Ds.T               # (C Pbar + D L)^T
+        Z = np.zeros
+        H24 = cp.bmat([
+            [Pb, X12, self.Bws, Z((n, p))],
+            [X12.T, Pb, Z((n, q)), X24],
+            [self.Bws.T, Z((q, n)), np.eye(q), self.Es.T],
+            [Z((p, n)), X24.T, self.Es, self.g if p == 1 else cp.kron(np.eye(p), self.g)],
+        ])
+        cons = [H24 >> margin * np.eye(2 * n + q + p)]
+        corner = np.full((1, 1), 2.0 / math.pi)              # 2 nu^2/(pi sigma_w^2), scaled
+        for i in range(m):
+            Li = L[i:i + 1, :]
+            cons.append(cp.bmat([[corner, Li], [Li.T, Pb]]) >> margin * np.eye(n + 1))
+        self.problem = cp.Problem(cp.Minimize(self.g[0, 0]), cons)
+
+    def set_data(self, sys: LinearMap, rho: float, basis: Basis) -> None:
+        T, r = basis.T, basis.r
+        Ti_A = np.linalg.solve(T, np.column_stack([sys.A @ T, sys.B, sys.Bw]))
+        n, m = sys.n, sys.m
+        self.As.value = Ti_A[:, :n]
+        self.Bs.value = rho * Ti_A[:, n:n + m]
+        self.Bws.value = Ti_A[:, n + m:]
+        self.Cs.value = sys.C @ T / r
+        self.Ds.value = rho * sys.D / r
+        self.Es.value = sys.E / r
+
+    def solve(self, sys: LinearMap, rho: float, basis: Basis, solver: str = "CLARABEL",
+              **opts) -> RawSolution:
+        self.set_data(sys, rho, basis)
+        kw = {"direct_solve_method": "faer"} if solver == "CLARABEL" else {}
+        kw.update(opts)
+        t0 = time.perf_counter()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")      # the status is checked below, not warned about
+            try:
+                self.problem.solve(solver=solver, **kw)
+            except cp.error.SolverError as exc:
+                return RawSolution(f"solver_error: {exc}", math.nan, None, None,
+                                   time.perf_counter() - t0, 0, solver, basis)
+        elapsed = time.perf_counter() - t0
+        status = self.problem.status
+        stats = self.problem.solver_stats
+        if status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
+            return RawSolution(status, math.nan, None, None, elapsed,
+                               stats.num_iters or 0, solver, basis)
+        T, r = basis.T, basis.r
+        Pb_s = 0.5 * (self.Pbar.value + self.Pbar.value.T)
+        return RawSolution(status, float(self.g.value[0, 0]) * r * r, Pb_s, self.L.value.copy(),
+                           elapsed, stats.num_iters or 0, solver, basis)
+
+
+_PROBLEMS: dict[tuple, TheoremH1] = {}
+
+
+def compiled_problem(n: int, m: int, q: int, p: int) -> TheoremH1:
+    """One compiled problem per shape and process (a sweep compiles once)."""
+    key = (n, m, q, p)
+    if key not in _PROBLEMS:
+        _PROBLEMS[key] = TheoremH1(n, m, q, p)
+    return _PROBLEMS[key]
+
+
+def rough_basis(sys: LinearMap) -> Basis:
+    """A first basis T = t I: t^2 the mean variance of a stabilised loop (cheap, robust)."""
+    A, B, Bw = sys.A, sys.B, sys.Bw
+    n = sys.n
+    try:
+        if max(abs(np.linalg.eigvals(A))) < 1.0:
+            Acl = A
+        else:
+            X = sla.solve_discrete_are(A, B, np.eye(n), np.eye(sys.m))
+            Acl = A - B @ np.linalg.solve(np.eye(sys.m) + B.T @ X @ B, B.T @ X @ A)
+        P = sla.solve_discrete_lyapunov(Acl, Bw @ Bw.T)
+        t2 = float(np.trace(P)) / n
+    except (np.linalg.LinAlgError, ValueError):
+        t2 = float(np.sum(Bw * Bw)) / n
+    if not (math.isfinite(t2) and t2 > 0):
+        t2 = 1.0
+    t = math.sqrt(t2)
+    r = max(float(np.linalg.norm(sys.C)) * t, 1e-12)
+    return Basis(t * np.eye(n), r)
+
+
+def basis_from(raw: RawSolution) -> Basis:
+    """T = Pbar^(1/2) (symmetric square root) and r = gamma of a previous solve."""
+    T0 = raw.basis.T
+    Pbar = T0 @ raw.Pbar @ T0.T
+    w, V = np.linalg.eigh(0.5 * (Pbar + Pbar.T))
+    w = np.maximum(w, w.max() * 1e-12)
+    return Basis((V * np.sqrt(w)) @ V.T, math.sqrt(max(raw.g, 1e-300)))
+
+
+def unscale(raw: RawSolution, rho: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(Pbar, L, Kt) in the coordinates of the system file."""
+    T = raw.basis.T
+    Pbar = T @ raw.Pbar @ T.T
+    L = rho * raw.L @ T.T
+    # Kt = L Pbar^-1 = rho L_s Pbar_s^-1 T^-1, formed in the well-conditioned scaled basis.
+    Kt = rho * np.linalg.solve(T.T, np.linalg.solve(raw.Pbar, raw.L.T)).T
+    return 0.5 * (Pbar + Pbar.T), L, Kt
+
+
+def solve_h1(sys: LinearMap, nu: float, sigma_w: float, basis: Basis | None = None,
+             allow_scs: bool = True) -> tuple[RawSolution, list[RawSolution]]:
+    """Minimise gamma^2 of Theorem H.1 at saturation level nu (rad, units of u).
+
+    Without a basis: a loose first pass in :func:`rough_basis`, then the final pass in
+    the basis of its solution. With a basis (a sweep's warm start): one pass, and a
+    re-scaled retry if it is not 'optimal'. SCS is tried only if Clarabel fails.
+    Raises SynthesisError unless the final status is 'optimal'.
+    """
+    if not (math.isfinite(nu) and nu > 0):
+        raise ValueError(f"nu must be positive, got {nu}")
+    prob = compiled_problem(sys.n, sys.m, sys.q, sys.p)
+    rho = nu / sigma_w
+    passes: list[RawSolution] = []
+    if basis is None:
+        first = prob.solve(sys, rho, rough_basis(sys), **LOOSE)
+        passes.append(first)
+        if first.Pbar is None:
+            raise SynthesisError(nu, first.status)
+        basis = basis_from(first)
+    for _attempt in range(3):
+        raw = prob.solve(sys, rho, basis)
+        passes.append(raw)
+        if raw.status == cp.OPTIMAL:
+            return raw, passes
+        if raw.Pbar is None:
+            break
+        basis = basis_from(raw)          # inaccurate: re-scale on what it found, retry
+    if allow_scs and not str(raw.status).startswith(("infeasible", "unbounded")):
+        scs = prob.solve(sys, rho, basis, solver="SCS", eps_abs=1e-9, eps_rel=1e-9,
+                         max_iters=200_000)
+        passes.append(scs)
+        if scs.status == cp.OPTIMAL:
+            return scs, passes
+    raise SynthesisError(nu, raw.status)
+
+
+def design(sys: LinearMap, nu: float, sigma_w: float, basis: Basis | None = None,
+           allow_scs: bool = True) -> dict:
+    """Theorem H.1 design at nu (rad): gamma_min, K, N and the LMI certificate.
+
+    Returns plain arrays/floats; :mod:`lmi.__main__` turns them into the design JSON.
+    """
+    raw, passes = solve_h1(sys, nu, sigma_w, basis, allow_scs)
+    rho = nu / sigma_w
+    Pbar, L, Kt = unscale(raw, rho)
+    try:
+        qlc = quasilinear_gains_for_loop(sys.A, sys.B, sys.Bw, Kt, nu, sigma_w)
+    except ValueError as exc:
+        raise SynthesisError(nu, "optimal", f"but {exc}") from None
+    if not qlc.exists:
+        raise SynthesisError(nu, "optimal", qlc.message)
+    return {
+        "nu": nu, "sigma_w": sigma_w, "gamma_min": math.sqrt(raw.g), "gamma_sq": raw.g,
+        "K": qlc.K, "N": qlc.N, "Kt": Kt, "P": qlc.P, "sigma_u": qlc.sigma,
+        "qlc_residual": qlc.residual, "Pbar": Pbar, "L": L,
+        "status": raw.status, "solver": raw.solver,
+        "solve_time_s": sum(p.solve_time for p in passes),
+        "final_solve_time_s": raw.solve_time,
+        "iterations": [p.iterations for p in passes],
+        "basis": basis_from(raw),
+    }
