@@ -25,12 +25,17 @@ from robustwalk.simulator import (DesignModel, DesignState, DetailedModel, Detai
 @nb.njit(cache=True)
 def posture_pd_kernel(t, step_time, q, dq, switches, params, state):
     """PD posture law of :class:`PosturePD`; params = [target (13), gamma_LA, Kp_T, Kd_T,
-    Kp_sw, Kd_sw, kp_LS, kd_LS, rock amplitude, rock frequency]."""
+    Kp_LA, Kd_LA, kp_LS, kd_LS, rock amplitude, rock frequency, double support (0/1)]."""
     sw = L.LEG_BLOCK
     g_la = params[13]
-    q_t_ref = params[L.TORSO] + params[21] * math.sin(2.0 * math.pi * params[22] * t)
-    tau_la_st = params[14] * (q[L.TORSO] - q_t_ref) + params[15] * dq[L.TORSO]
-    tau_la_sw = -params[16] * (q[sw + L.LA] - params[sw + L.LA]) - params[17] * dq[sw + L.LA]
+    rock = params[21] * math.sin(2.0 * math.pi * params[22] * t)
+    if params[23] != 0.0:
+        # double support: both leg angles held relative to the torso; rocking turns both
+        tau_la_st = -params[16] * (q[L.LA] - params[L.LA] - rock) - params[17] * dq[L.LA]
+    else:
+        tau_la_st = params[14] * (q[L.TORSO] - params[L.TORSO] - rock) + params[15] * dq[L.TORSO]
+        rock = 0.0
+    tau_la_sw = -params[16] * (q[sw + L.LA] - params[sw + L.LA] - rock) - params[17] * dq[sw + L.LA]
     u = np.empty(4)
     u[0] = -params[18] * (q[L.MLS] - params[L.MLS]) - params[19] * dq[L.MLS]
     u[1] = tau_la_st / g_la
@@ -40,19 +45,26 @@ def posture_pd_kernel(t, step_time, q, dq, switches, params, state):
 
 
 class PosturePD(CompiledController):
-    """PD posture control in joint units: torso through the stance leg-angle motor, swing leg
-    angle through its motor, both leg-shape motors at fixed angles. Leg-angle gains are at the
-    joint and divided by the gear ratio gamma_LA->mLA = -23.53 (2.3); leg-shape gains are at
-    the motor. An optional sinusoid rocks the torso reference."""
+    """PD posture control in joint units. Single support: torso through the stance leg-angle
+    motor, swing leg angle through its motor. Double support: both leg angles held relative to
+    the torso (the legs and the ground then form a closed chain that fixes hip and torso).
+    Leg-shape motors at fixed angles. Leg-angle gains are at the joint and divided by the gear
+    ratio gamma_LA->mLA = -23.53 (2.3); leg-shape gains are at the motor. An optional sinusoid
+    rocks the torso (single support) or both legs (double support)."""
 
     mode = "PD"
     kernel = posture_pd_kernel
 
-    def __init__(self, q_hat_target, gamma_la=-23.53, torso=(300.0, 30.0), swing=(150.0, 8.0),
-                 leg_shape=(5.0, 0.05), rock=(0.0, 0.0)):
+    def __init__(self, q_hat_target, gamma_la=-23.53, torso=(300.0, 30.0), leg_angle=(150.0, 8.0),
+                 leg_shape=(5.0, 0.05), rock=(0.0, 0.0), double_support=False):
         self.params = np.concatenate([np.asarray(q_hat_target, float),
-                                      [gamma_la, *torso, *swing, *leg_shape, *rock]])
+                                      [gamma_la, *torso, *leg_angle, *leg_shape, *rock,
+                                       1.0 if double_support else 0.0]])
         self.state = np.zeros(0)
+
+    def allow_relabel(self, sensors) -> bool:
+        """A posture is held, not walked: the legs keep their roles on touchdown."""
+        return False
 
 
 def design_stance_phase() -> tuple[DesignModel, DesignState, PosturePD]:
@@ -80,16 +92,19 @@ def detailed_standing() -> tuple[DetailedModel, DetailedState, PosturePD]:
     model = DetailedModel()
     tr = model.params.transmission
     q = np.zeros(L.N_DETAILED)
-    for leg, la in ((0, np.pi + 0.12), (1, np.pi - 0.12)):
+    # Feet wide apart and knees nearly straight: on its compliant legs (spring and cables in
+    # series, about 2.4e4 N/m each at q_LS = 0.25) a narrow stance cannot hold the 65 kg
+    # inverted pendulum against gravity without balance feedback.
+    for leg, la in ((0, np.pi + 0.25), (1, np.pi - 0.25)):
         b = L.LEG_BLOCK * leg
         q[b + L.LA] = la
         q[b + L.MLA] = tr.la_to_mla * la
-        q[b + L.LS] = 0.25
-        q[b + L.MLS] = tr.ls_to_mls * 0.25
+        q[b + L.LS] = 0.15
+        q[b + L.MLS] = tr.ls_to_mls * 0.15
     q[L.HIP_Y] = -toe_position(q, model.P, 0)[1] + 5e-4
     x = np.concatenate([q, np.zeros(L.N_DETAILED), np.zeros(2)])
     target = q.copy()
-    ctrl = PosturePD(target, torso=(300.0, 30.0), swing=(300.0, 20.0), rock=(0.05, 1.0))
+    ctrl = PosturePD(target, leg_angle=(400.0, 15.0), rock=(0.05, 1.0), double_support=True)
     return model, DetailedState(x, "left"), ctrl
 
 
@@ -124,7 +139,7 @@ def run_bench(quick: bool = False) -> dict:
                          "simulated_s": tr_design.duration, "outcome": tr_design.outcome,
                          "failure": tr_design.failure},
         "detailed_model": {"realtime_factor": rt_detailed,
-                           "motion": "standing on both feet, torso rocking 0.05 rad at 1 Hz",
+                           "motion": "standing on both feet, legs rocking 0.05 rad at 1 Hz",
                            "simulated_s": tr_detailed.duration, "outcome": tr_detailed.outcome,
                            "failure": tr_detailed.failure},
         "rollout_ms": None,

@@ -1,0 +1,204 @@
+"""Physics checks of the detailed model (3.14)-(3.26) and its agreement with the design model."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from robustwalk import bench, layout as L, simulator as S
+from robustwalk.kinematics import toe_position
+from robustwalk.models import detailed as Dm
+from robustwalk.models.rigid_body import mass_matrix_and_bias, potential_energy
+from robustwalk.params import MabelParams
+from robustwalk.terrain import flat
+
+NO_EDGES = np.zeros(0)
+
+
+def _flight_state(rng):
+    """Both legs in the air, 0.5 m above the ground, random rates: a free flight."""
+    q = np.zeros(L.N_DETAILED)
+    for leg in range(2):
+        b = L.LEG_BLOCK * leg
+        q[b + L.LA] = np.pi + rng.uniform(-0.3, 0.3)
+        q[b + L.LS] = rng.uniform(0.1, 0.4)
+        q[b + L.MLA] = -23.53 * q[b + L.LA] + rng.uniform(-0.2, 0.2)
+        q[b + L.MLS] = 31.42 * q[b + L.LS] + rng.uniform(-0.2, 0.2)
+        q[b + L.BSP] = rng.uniform(-0.02, 0.1)
+    q[L.TORSO] = rng.uniform(-0.2, 0.2)
+    q[L.HIP_Y] = 1.5
+    dq = rng.normal(scale=0.5, size=L.N_DETAILED)
+    dq[[L.MLA, L.MLS, L.LEG_BLOCK + L.MLA, L.LEG_BLOCK + L.MLS]] *= 10.0
+    return np.concatenate([q, dq, np.zeros(2)])
+
+
+def _conservative(P, springs: bool):
+    """P with every damper, friction and (optionally) spring switched off."""
+    P = P.copy()
+    for k in (L.G_KD_B, L.G_K_VD1, L.G_K_VD2):
+        P[k] = 0.0
+    if not springs:
+        P[L.G_K_D1] = 0.0
+    for leg in range(2):
+        o = L.leg_offset(leg)
+        for k in (L.L_MU_MLA, L.L_MU_MLS, L.L_KDC_MLA, L.L_KDC_MLS):
+            P[o + k] = 0.0
+        if not springs:
+            for k in (L.L_K_B, L.L_KC_MLA, L.L_KC_MLS):
+                P[o + k] = 0.0
+    return P
+
+
+def _energy(x, P):
+    """Kinetic + gravity + the spring potentials: (3.19) without dampers is the potential
+    K_B q^2/2 (+ K_d1 q^4/4 on the stop side) and (3.22) is K_C c^2/2 per cable."""
+    n = L.N_DETAILED
+    q, dq = x[:n], x[n:2 * n]
+    M, _ = mass_matrix_and_bias(q, np.zeros(n), P)
+    e = 0.5 * dq @ M @ dq + potential_energy(q, P)
+    g_la, g_ls, g_bsp = P[L.G_GAMMA_LA_MLA], P[L.G_GAMMA_LS_MLS], P[L.G_GAMMA_LS_BSP]
+    for leg in range(2):
+        b, o = L.LEG_BLOCK * leg, L.leg_offset(leg)
+        qb = q[b + L.BSP]
+        e += 0.5 * P[o + L.L_K_B] * qb**2 + (0.25 * P[L.G_K_D1] * qb**4 if qb <= 0 else 0.0)
+        c1 = q[b + L.MLA] - g_la * q[b + L.LA]
+        c2 = q[b + L.MLS] - g_ls * q[b + L.LS] + g_ls / g_bsp * q[b + L.BSP]
+        e += 0.5 * P[o + L.L_KC_MLA] * c1**2 + 0.5 * P[o + L.L_KC_MLS] * c2**2
+    return e
+
+
+@pytest.mark.parametrize("springs", [False, True])
+def test_energy_conserved_in_flight(springs):
+    """With dampers, friction and torques off the flight is conservative: K + V constant to
+    1e-6 relative over 1 s (gravity on; with ``springs`` the cable and spring potentials count)."""
+    P = _conservative(L.pack(MabelParams()), springs)
+    xs, hs = flat(-10.0).as_arrays()
+    x = _flight_state(np.random.default_rng(3))
+    e0 = _energy(x, P)
+    h = 1e-4
+    for _ in range(int(round(1.0 / h))):
+        x = Dm.step(x, np.zeros(4), P, xs, hs, NO_EDGES, NO_EDGES, h)
+    assert abs(_energy(x, P) - e0) <= 1e-6 * abs(e0)
+
+
+def test_horizontal_momentum_in_flight_without_boom_gravity_is_conserved():
+    """No horizontal external force in flight: the total horizontal momentum sum m v_x (links,
+    plus the boom's equivalent mass at the hip) is constant; rate = D[hip_x, :] dq."""
+    P = L.pack(MabelParams())
+    xs, hs = flat(-10.0).as_arrays()
+    x = _flight_state(np.random.default_rng(5))
+    n = L.N_DETAILED
+
+    def momentum(x):
+        M, _ = mass_matrix_and_bias(x[:n], np.zeros(n), P)
+        return M[L.HIP_X] @ x[n:2 * n]
+
+    p0 = momentum(x)
+    for _ in range(2000):
+        x = Dm.step(x, np.array([0.3, -0.2, 0.1, 0.4]), P, xs, hs, NO_EDGES, NO_EDGES, 2.5e-4)
+    assert abs(momentum(x) - p0) < 1e-8 * max(1.0, abs(p0))
+
+
+def _standing():
+    model, state, ctrl = bench.detailed_standing()
+    return model, state, ctrl
+
+
+def test_standing_weight_on_toes():
+    """Standing still, the toes carry the weight of robot and boom share, (3.23)."""
+    model, state, ctrl = _standing()
+    ctrl.params[21] = 0.0  # no rocking (see bench.posture_pd_kernel for the layout)
+    tr = S.simulate(model, ctrl, state, duration=2.0)
+    assert tr.outcome == "completed"
+    p = model.params
+    weight = (p.robot_mass + p.boom.equivalent_hip_weight_mass) * p.gravity
+    fn = tr.grf[-1000:-1, 1] + tr.grf[-1000:-1, 3]
+    assert abs(fn.mean() - weight) < 0.01 * weight
+
+
+def test_halving_the_step_changes_positions_little():
+    """0.5 s of the rocking stance: positions with 0.25 ms and 0.125 ms steps agree to 1e-4."""
+    model, state, ctrl = _standing()
+    a = S.simulate(model, ctrl, state, duration=0.5, options=S.SimOptions(detailed_substeps=4))
+    b = S.simulate(model, ctrl, state, duration=0.5, options=S.SimOptions(detailed_substeps=8))
+    n = L.N_DETAILED
+    assert np.abs(a.final_state.x[:n] - b.final_state.x[:n]).max() < 1e-4
+
+
+def _stiffened(p: MabelParams) -> MabelParams:
+    """Cables 1000x stiffer, ground and bristles 100x stiffer (dampers scaled to stay damped):
+    the detailed model's constraints approach the design model's rigid ones."""
+    legs = {}
+    for side in ("left", "right"):
+        lg = p.leg(side)
+        legs[side] = dataclasses.replace(
+            lg, cable_stiffness_leg_shape=lg.cable_stiffness_leg_shape * 1e3,
+            cable_stiffness_leg_angle=lg.cable_stiffness_leg_angle * 1e3,
+            cable_damping_leg_shape=lg.cable_damping_leg_shape * 30,
+            cable_damping_leg_angle=lg.cable_damping_leg_angle * 30)
+    g = dataclasses.replace(p.ground, stiffness=p.ground.stiffness * 100,
+                            damping_linear=p.ground.damping_linear * 10,
+                            bristle_stiffness=p.ground.bristle_stiffness * 100,
+                            bristle_damping=p.ground.bristle_damping * 10)
+    return dataclasses.replace(p, left=legs["left"], right=legs["right"], ground=g)
+
+
+@pytest.mark.slow
+def test_stiff_detailed_model_follows_design_model():
+    """(3.28) maps a design-model stance start into the detailed model; with cables and ground
+    made very stiff the two follow each other within 1 mm and 0.5 deg for 100 ms."""
+    dm, ds, ctrl = bench.design_stance_phase()
+    design = S.simulate(dm, ctrl, ds, duration=0.1)
+    detailed_model = S.DetailedModel(_stiffened(dm.params))
+    start = S.design_to_detailed_state(ds, dm)
+    detailed = S.simulate(detailed_model, ctrl, start, duration=0.1,
+                          options=S.SimOptions(detailed_substeps=50))
+    assert design.outcome == detailed.outcome == "completed"
+    n = min(len(design.t), len(detailed.t))
+    diff = detailed.q[:n] - design.q[:n]
+    assert np.abs(diff[:, [L.HIP_X, L.HIP_Y]]).max() < 1e-3
+    angles = [L.LA, L.LS, L.LEG_BLOCK + L.LA, L.LEG_BLOCK + L.LS, L.TORSO]
+    assert np.degrees(np.abs(diff[:, angles]).max()) < 0.5
+
+
+def test_design_to_detailed_round_trip():
+    """(3.28) both ways: design -> detailed -> design is the identity; the reconstructed
+    states satisfy (2.3)-(2.4) with q_Bsp_sw = 0, and the stance toe sits on the anchor."""
+    dm, ds, _ = bench.design_stance_phase()
+    for stance in ("left", "right"):
+        ds.stance = stance
+        st = S.design_to_detailed_state(ds, dm)
+        q_hat, dq_hat = Dm.to_relabelled(st.x, stance)
+        np.testing.assert_allclose(Dm.to_design(q_hat, dq_hat), ds.x, atol=1e-12)
+        for v in (q_hat, dq_hat):
+            for leg in range(2):
+                b = L.LEG_BLOCK * leg
+                assert v[b + L.MLA] == pytest.approx(-23.53 * v[b + L.LA])
+                assert v[b + L.LS] == pytest.approx(v[b + L.MLS] / 31.42 + v[b + L.BSP] / 5.18)
+            assert v[L.LEG_BLOCK + L.BSP] == 0.0
+        P = L.pack(dm.params, first=stance)
+        np.testing.assert_allclose(toe_position(q_hat, P, 0), ds.anchor, atol=1e-12)
+
+
+def test_relabelling_twice_is_identity():
+    x = _flight_state(np.random.default_rng(9))
+    q, dq = Dm.to_relabelled(x, "right")
+    back = Dm.from_design(q, dq, "right")
+    np.testing.assert_array_equal(back[:2 * L.N_DETAILED], x[:2 * L.N_DETAILED])
+
+
+def test_toe_on_riser_face_is_pushed_back():
+    """A toe that has entered a step-up's vertical face feels a horizontal force backwards."""
+    from robustwalk.terrain import step
+
+    P = L.pack(MabelParams())
+    xs, hs = step(0.10, at=0.5).as_arrays()
+    x = _flight_state(np.random.default_rng(1))
+    q = x[:L.N_DETAILED]
+    q[L.HIP_Y] = 0.0
+    toe = toe_position(q, P, 0)
+    q[L.HIP_X] += 0.5 + 0.002 - toe[0]  # toe 2 mm into the face at x = 0.5
+    q[L.HIP_Y] += 0.05 - toe[1]  # halfway up the 10 cm riser
+    x[L.N_DETAILED:] = 0.0
+    f, _, fn, _ = Dm.toe_contact(q, np.zeros(L.N_DETAILED), 0.0, P, xs, hs, 0)
+    assert fn > 0 and f[0] < 0 and abs(f[1]) <= abs(f[0])
