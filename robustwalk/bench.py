@@ -22,24 +22,32 @@ from robustwalk.simulator import (DesignModel, DesignState, DetailedModel, Detai
                                   SimOptions, simulate)
 
 
+# layout of PosturePD.params after the 13 targets
+PD_GAMMA_LA, PD_KP_T, PD_KD_T, PD_KP_LA, PD_KD_LA, PD_KP_LS, PD_KD_LS = range(13, 20)
+PD_ROCK_AMPLITUDE, PD_ROCK_FREQUENCY, PD_DOUBLE_SUPPORT = 20, 21, 22
+
+
 @nb.njit(cache=True)
 def posture_pd_kernel(t, step_time, q, dq, switches, params, state):
     """PD posture law of :class:`PosturePD`; params = [target (13), gamma_LA, Kp_T, Kd_T,
     Kp_LA, Kd_LA, kp_LS, kd_LS, rock amplitude, rock frequency, double support (0/1)]."""
     sw = L.LEG_BLOCK
-    g_la = params[13]
-    rock = params[21] * math.sin(2.0 * math.pi * params[22] * t)
-    if params[23] != 0.0:
+    g_la = params[PD_GAMMA_LA]
+    rock = params[PD_ROCK_AMPLITUDE] * math.sin(2.0 * math.pi * params[PD_ROCK_FREQUENCY] * t)
+    kp_la, kd_la = params[PD_KP_LA], params[PD_KD_LA]
+    if params[PD_DOUBLE_SUPPORT] != 0.0:
         # double support: both leg angles held relative to the torso; rocking turns both
-        tau_la_st = -params[16] * (q[L.LA] - params[L.LA] - rock) - params[17] * dq[L.LA]
+        tau_la_st = -kp_la * (q[L.LA] - params[L.LA] - rock) - kd_la * dq[L.LA]
     else:
-        tau_la_st = params[14] * (q[L.TORSO] - params[L.TORSO] - rock) + params[15] * dq[L.TORSO]
+        tau_la_st = (params[PD_KP_T] * (q[L.TORSO] - params[L.TORSO] - rock)
+                     + params[PD_KD_T] * dq[L.TORSO])
         rock = 0.0
-    tau_la_sw = -params[16] * (q[sw + L.LA] - params[sw + L.LA] - rock) - params[17] * dq[sw + L.LA]
+    tau_la_sw = -kp_la * (q[sw + L.LA] - params[sw + L.LA] - rock) - kd_la * dq[sw + L.LA]
+    kp_ls, kd_ls = params[PD_KP_LS], params[PD_KD_LS]
     u = np.empty(4)
-    u[0] = -params[18] * (q[L.MLS] - params[L.MLS]) - params[19] * dq[L.MLS]
+    u[0] = -kp_ls * (q[L.MLS] - params[L.MLS]) - kd_ls * dq[L.MLS]
     u[1] = tau_la_st / g_la
-    u[2] = -params[18] * (q[sw + L.MLS] - params[sw + L.MLS]) - params[19] * dq[sw + L.MLS]
+    u[2] = -kp_ls * (q[sw + L.MLS] - params[sw + L.MLS]) - kd_ls * dq[sw + L.MLS]
     u[3] = tau_la_sw / g_la
     return u
 

@@ -107,7 +107,7 @@ def _standing():
 def test_standing_weight_on_toes():
     """Standing still, the toes carry the weight of robot and boom share, (3.23)."""
     model, state, ctrl = _standing()
-    ctrl.params[21] = 0.0  # no rocking (see bench.posture_pd_kernel for the layout)
+    ctrl.params[bench.PD_ROCK_AMPLITUDE] = 0.0
     tr = S.simulate(model, ctrl, state, duration=2.0)
     assert tr.outcome == "completed"
     p = model.params

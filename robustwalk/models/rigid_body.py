@@ -57,20 +57,23 @@ DETAILED_ROTORS = detailed_rotor_matrix()
 
 
 @nb.njit(cache=True)
-def _add_body(M, h, m, I_com, A, k_angle, J, Jdqd, g):
+def _add_body(M, h, m, I_com, A, k_angle, J, Jdqd, g, nz):
+    """Add one body's m J'J + I_com a'a to the upper triangle of M and its velocity-product
+    and gravity terms to h. Only the few columns a body moves (hip, torso, its own leg) are
+    nonzero, so the products run over those (``nz`` is scratch space)."""
     n = M.shape[0]
+    cnt = 0
     for i in range(n):
-        Ji0, Ji1 = J[0, i], J[1, i]
-        if Ji0 == 0.0 and Ji1 == 0.0:
-            continue
+        if J[0, i] != 0.0 or J[1, i] != 0.0 or A[k_angle, i] != 0.0:
+            nz[cnt] = i
+            cnt += 1
+    for a in range(cnt):
+        i = nz[a]
+        Ji0, Ji1, ai = J[0, i], J[1, i], A[k_angle, i]
         h[i] += m * (Ji0 * Jdqd[0] + Ji1 * Jdqd[1]) + m * g * Ji1
-        for j in range(i, n):  # upper triangle; mirrored once in mass_matrix_and_bias_in
-            M[i, j] += m * (Ji0 * J[0, j] + Ji1 * J[1, j])
-    for i in range(n):
-        ai = A[k_angle, i]
-        if ai != 0.0:
-            for j in range(i, n):
-                M[i, j] += I_com * ai * A[k_angle, j]
+        for b in range(a, cnt):  # upper triangle (nz is increasing); mirrored at the end
+            j = nz[b]
+            M[i, j] += m * (Ji0 * J[0, j] + Ji1 * J[1, j]) + I_com * ai * A[k_angle, j]
 
 
 @nb.njit(cache=True)
@@ -87,21 +90,22 @@ def mass_matrix_and_bias_in(q, dq, P, A, c, R, ix, iy):
     pb = np.zeros(2)
     Jb = np.zeros((2, n))
     Jdb = np.zeros(2)
+    nz = np.zeros(n, np.int64)
     point_into(q, phi, omega, P, A, ix, iy, 0, 0, P[L.G_TORSO_RX], P[L.G_TORSO_RY], pb, Jb, Jdb)
-    _add_body(M, h, P[L.G_TORSO_M], P[L.G_TORSO_I], A, ANGLE_TORSO, Jb, Jdb, g)
+    _add_body(M, h, P[L.G_TORSO_M], P[L.G_TORSO_I], A, ANGLE_TORSO, Jb, Jdb, g, nz)
     for leg in range(2):
         off = L.GLOBAL_SIZE + L.LEG_SIZE * leg
         k_th = ANGLE_THIGH_0 if leg == 0 else ANGLE_THIGH_1
         k_sh = ANGLE_SHIN_0 if leg == 0 else ANGLE_SHIN_1
         k_csp = ANGLE_CSP_0 if leg == 0 else ANGLE_CSP_1
         point_into(q, phi, omega, P, A, ix, iy, leg, 1, P[off + L.L_TH + 1], P[off + L.L_TH + 2], pb, Jb, Jdb)
-        _add_body(M, h, P[off + L.L_TH], P[off + L.L_TH + 3], A, k_th, Jb, Jdb, g)
+        _add_body(M, h, P[off + L.L_TH], P[off + L.L_TH + 3], A, k_th, Jb, Jdb, g, nz)
         point_into(q, phi, omega, P, A, ix, iy, leg, 2, P[off + L.L_SH + 1], P[off + L.L_SH + 2], pb, Jb, Jdb)
-        _add_body(M, h, P[off + L.L_SH], P[off + L.L_SH + 3], A, k_sh, Jb, Jdb, g)
+        _add_body(M, h, P[off + L.L_SH], P[off + L.L_SH + 3], A, k_sh, Jb, Jdb, g, nz)
         point_into(q, phi, omega, P, A, ix, iy, leg, 3, P[off + L.L_CSP + 1], P[off + L.L_CSP + 2], pb, Jb, Jdb)
-        _add_body(M, h, P[off + L.L_CSP], P[off + L.L_CSP + 3], A, k_csp, Jb, Jdb, g)
+        _add_body(M, h, P[off + L.L_CSP], P[off + L.L_CSP + 3], A, k_csp, Jb, Jdb, g, nz)
         point_into(q, phi, omega, P, A, ix, iy, leg, 4, P[off + L.L_CSH + 1], P[off + L.L_CSH + 2], pb, Jb, Jdb)
-        _add_body(M, h, P[off + L.L_CSH], P[off + L.L_CSH + 3], A, k_sh, Jb, Jdb, g)
+        _add_body(M, h, P[off + L.L_CSH], P[off + L.L_CSH + 3], A, k_sh, Jb, Jdb, g, nz)
         for i, idx in enumerate((L.L_J_MLA, L.L_J_MLS, L.L_J_BSP)):
             J_rot = P[off + idx]
             row = 3 * leg + i
