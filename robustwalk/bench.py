@@ -129,7 +129,7 @@ def _best_of(fn, repeats):
 
 def realtime_factor(model, state, controller, duration, options=SimOptions(), repeats=3):
     """Simulated seconds per wall-clock second, and the run it timed."""
-    simulate(model, controller, state, duration=min(duration, 0.01), options=options)  # compile
+    simulate(model, controller, state, duration=duration, options=options)  # compile everything
     wall, traj = _best_of(lambda: simulate(model, controller, state, duration=duration,
                                            options=options), repeats)
     return traj.duration / wall, traj
@@ -142,6 +142,10 @@ def run_bench(quick: bool = False) -> dict:
     mm, ms, mc = detailed_standing()
     rt_detailed, tr_detailed = realtime_factor(mm, ms, mc, duration=0.5 if quick else 1.0,
                                                repeats=repeats)
+    from lmi.bench import bench_solve
+
+    lmi_info = bench_solve(n_states=24, seed=0, nu_deg=5.14, repeats=2 if quick else 5)
+    lmi_ms = lmi_info["ms"]
     result = {
         "design_model": {"realtime_factor": rt_design, "motion": "one stance phase, PD posture",
                          "simulated_s": tr_design.duration, "outcome": tr_design.outcome,
@@ -151,7 +155,8 @@ def run_bench(quick: bool = False) -> dict:
                            "simulated_s": tr_detailed.duration, "outcome": tr_detailed.outcome,
                            "failure": tr_detailed.failure},
         "rollout_ms": None,
-        "lmi_solve_ms": None,
+        "lmi_solve_ms": lmi_ms,
+        "lmi": lmi_info,
         "targets": {"design_model.realtime_factor": {"must": 50, "goal": 200},
                     "detailed_model.realtime_factor": {"must": 3, "goal": 20}},
     }
