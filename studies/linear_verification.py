@@ -1,0 +1,153 @@
+"""Figs. H.6-H.7: the saturated linear loop (H.18) of a design under random w(k) in W.
+
+``python -m studies.linear_verification --gain FILE [--runs 500] [--steps 100]
+[--seed 0] [--json [FILE]] [--out DIR]``. FILE is a design JSON (``python -m lmi``
+or ``robustwalk.design``). Each run draws w(k) uniform in [-lambda, lambda] from a
+SeedSequence child of --seed, starts at xi = 0, and compares ||y||_2/||w||_2 (H.16)
+of the saturated closed loop and of the open loop (u = 0) with gamma_min. Figures:
+fig_h6 (one run: running ratio against gamma; u(k) in deg against +/- nu) and
+fig_h7 (ratios of all runs).
+"""
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from lmi._cli import (EXIT_BAD_INPUT, EXIT_OK, OneLineParser, add_json_arg, atomic_savefig,
+                      emit_json, fail, positive_float, positive_int)
+from lmi.simulate import l2_ratios, running_l2_ratio, simulate_saturated, uniform_disturbances
+from lmi.system import SystemError_, from_dict
+
+import json
+
+
+def load_gain(path: str) -> dict:
+    """The design JSON, validated: matrices, K shape, nu_deg, gamma_min, lambda."""
+    try:
+        obj = json.loads(Path(path).read_text())
+    except FileNotFoundError:
+        raise SystemError_(f"gain file not found: {path}") from None
+    except json.JSONDecodeError as exc:
+        raise SystemError_(f"malformed JSON in {path}: {exc.msg} at line {exc.lineno}") from None
+    except OSError as exc:
+        raise SystemError_(f"cannot read {path}: {exc.strerror}") from None
+    sys_ = from_dict(obj if isinstance(obj, dict) else None)
+    for key in ("K", "nu_deg", "gamma_min"):
+        if key not in obj:
+            raise SystemError_(f"the gain file lacks '{key}'")
+    try:
+        K = np.asarray(obj["K"], float).reshape(sys_.m, sys_.n)
+    except (TypeError, ValueError):
+        raise SystemError_(f"'K' must be {sys_.m}x{sys_.n}") from None
+    if not np.all(np.isfinite(K)):
+        raise SystemError_("'K' has non-finite entries")
+    nu_deg, gamma = obj["nu_deg"], obj["gamma_min"]
+    for name, val in (("nu_deg", nu_deg), ("gamma_min", gamma)):
+        if not (isinstance(val, (int, float)) and math.isfinite(val) and val > 0):
+            raise SystemError_(f"'{name}' must be a positive number, got {val!r}")
+    lam, _sw = sys_.disturbance_level()
+    return {"sys": sys_, "K": K, "nu": math.radians(nu_deg), "nu_deg": float(nu_deg),
+            "gamma": float(gamma), "lambda": lam}
+
+
+def run_study(g: dict, runs: int, steps: int, seed: int, lam: float | None = None) -> dict:
+    sys_ = g["sys"]
+    lam = g["lambda"] if lam is None else lam
+    rng = np.random.default_rng(np.random.SeedSequence(seed))
+    w = uniform_disturbances(rng, runs, steps, lam, sys_.q)
+    y_cl, u_cl = simulate_saturated(sys_.A, sys_.B, sys_.Bw, sys_.C, g["K"], g["nu"], w,
+                                    D=sys_.D, E=sys_.E)
+    y_ol, _ = simulate_saturated(sys_.A, sys_.B, sys_.Bw, sys_.C, g["K"], g["nu"], w,
+                                 D=sys_.D, E=sys_.E, closed_loop=False)
+    r_cl, r_ol = l2_ratios(y_cl, w), l2_ratios(y_ol, w)
+    gamma = g["gamma"]
+    return {
+        "gamma": gamma, "nu_deg": g["nu_deg"], "lambda": lam, "runs": runs, "steps": steps,
+        "seed": seed,
+        "max_ratio_closed_loop": float(r_cl.max()), "mean_ratio_closed_loop": float(r_cl.mean()),
+        "min_ratio_open_loop": float(r_ol.min()), "max_ratio_open_loop": float(r_ol.max()),
+        "fraction_closed_below_gamma": float(np.mean(r_cl < gamma)),
+        "fraction_open_above_gamma": float(np.mean(r_ol > gamma)),
+        "saturated_fraction": float(np.mean(np.abs(u_cl) >= g["nu"] * (1 - 1e-12))),
+        "_arrays": {"w": w, "y_cl": y_cl, "y_ol": y_ol, "u_cl": u_cl, "r_cl": r_cl, "r_ol": r_ol},
+    }
+
+
+def write_figures(res: dict, out: Path) -> list[str]:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    a = res["_arrays"]
+    gamma = res["gamma"]
+    k = np.arange(res["steps"])
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(6, 5.5), sharex=True)
+    ax1.plot(k, running_l2_ratio(a["y_cl"][:1], a["w"][:1])[0], label="closed loop (saturated)")
+    ax1.plot(k, running_l2_ratio(a["y_ol"][:1], a["w"][:1])[0], label="open loop")
+    ax1.axhline(gamma, color="k", ls="--", label=r"$\gamma$")
+    ax1.set_ylabel(r"$\|y\|_2 / \|w\|_2$ up to step k")
+    ax1.legend(fontsize=8)
+    u_deg = np.degrees(a["u_cl"][0])
+    for i in range(u_deg.shape[1]):
+        ax2.step(k, u_deg[:, i], where="post", label=fr"$u_{i + 1}$")
+    for s in (1, -1):
+        ax2.axhline(s * res["nu_deg"], color="k", ls="--")
+    ax2.set_ylabel("u (deg)")
+    ax2.set_xlabel("step k")
+    ax2.legend(fontsize=8)
+    fig.suptitle("Saturated linear loop (H.18), one run")
+    files = []
+    for ext in ("png", "pdf"):
+        atomic_savefig(fig, out / f"fig_h6.{ext}")
+        files.append(str(out / f"fig_h6.{ext}"))
+    plt.close(fig)
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    runs = np.arange(1, res["runs"] + 1)
+    ax.plot(runs, a["r_cl"], ".", ms=3, label="closed loop (saturated)")
+    ax.plot(runs, a["r_ol"], ".", ms=3, label="open loop")
+    ax.axhline(gamma, color="k", ls="--", label=r"$\gamma$")
+    ax.set_xlabel("run")
+    ax.set_ylabel(r"$\|y\|_2 / \|w\|_2$")
+    ax.legend(fontsize=8)
+    ax.set_title(f"{res['runs']} random disturbance sequences")
+    for ext in ("png", "pdf"):
+        atomic_savefig(fig, out / f"fig_h7.{ext}")
+        files.append(str(out / f"fig_h7.{ext}"))
+    plt.close(fig)
+    return files
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = OneLineParser(prog="python -m studies.linear_verification",
+                       description=__doc__.split("\n\n")[0])
+    ap.add_argument("--gain", required=True, metavar="FILE", help="design JSON")
+    ap.add_argument("--runs", type=positive_int("--runs"), default=500)
+    ap.add_argument("--steps", type=positive_int("--steps"), default=100)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--lambda", dest="lam", type=positive_float("--lambda"), default=None,
+                    metavar="M", help="w uniform in [-M, M] (default: the gain file's lambda)")
+    ap.add_argument("--out", default="results/linear_verification", metavar="DIR")
+    add_json_arg(ap)
+    args = ap.parse_args(argv)
+    try:
+        g = load_gain(args.gain)
+    except SystemError_ as exc:
+        return fail(EXIT_BAD_INPUT, f"python -m studies.linear_verification: {exc}")
+    res = run_study(g, args.runs, args.steps, args.seed, args.lam)
+    res["files"] = write_figures(res, Path(args.out))
+    res["gain_file"] = args.gain
+    res.pop("_arrays")
+    emit_json(res, args.json)
+    if args.json != "-":
+        print(f"gamma = {res['gamma']:.5g}; closed loop max ratio {res['max_ratio_closed_loop']:.5g} "
+              f"({100 * res['fraction_closed_below_gamma']:.1f}% below gamma); open loop ratio "
+              f"{res['min_ratio_open_loop']:.5g}..{res['max_ratio_open_loop']:.5g} "
+              f"({100 * res['fraction_open_above_gamma']:.1f}% above gamma); "
+              f"u saturated {100 * res['saturated_fraction']:.1f}% of steps")
+    return EXIT_OK
+
+
+if __name__ == "__main__":
+    sys.exit(main())

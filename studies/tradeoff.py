@@ -1,0 +1,144 @@
+"""Fig. H.5: the trade-off gamma_min(nu) of Theorem H.1 over nu in [0.114, 11.43] deg.
+
+``python -m studies.tradeoff [--system FILE] [--points 30] [--lambda M] [--jobs J]
+[--json [FILE]] [--out DIR]``. nu is log-spaced (the thesis's range spans a factor
+100). One pilot design at the geometric middle of the range gives the LMI basis
+(scaling) used by every point, so each point's answer depends on nothing but its nu:
+the sweep is the same serial or in parallel (joblib), and a sweep compiles the cvxpy
+problem once per worker. Every point is verified independently (lmi.verify).
+Default system: the shipped example map (until the robot's regressed map exists).
+"""
+from __future__ import annotations
+
+import csv
+import io
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from joblib import Parallel, delayed
+from tqdm import tqdm
+
+from lmi._cli import (EXIT_BAD_INPUT, EXIT_OK, EXIT_SOLVER, OneLineParser, add_json_arg,
+                      atomic_savefig, atomic_write_text, emit_json, fail, positive_float,
+                      positive_int)
+from lmi.record import design_record
+from lmi.synthesis import Basis, SynthesisError, design
+from lmi.system import LinearMap, SystemError_, example_system_path, load_system
+from lmi.verify import verify_design
+
+NU_RANGE_DEG = (0.114, 11.43)
+
+
+def nu_grid(points: int, lo: float = NU_RANGE_DEG[0], hi: float = NU_RANGE_DEG[1]) -> np.ndarray:
+    return np.geomspace(lo, hi, points) if points > 1 else np.array([lo])
+
+
+def _point(sys_: LinearMap, lam: float, sigma_w: float, nu_deg: float, T, r) -> dict:
+    try:
+        res = design(sys_, math.radians(nu_deg), sigma_w, basis=Basis(np.asarray(T), r))
+    except SynthesisError as exc:
+        return {"nu_deg": nu_deg, "gamma_min": None, "status": exc.status, "error": str(exc)}
+    rec = design_record(sys_, res, lam)
+    ver = verify_design(rec)
+    return {"nu_deg": nu_deg, "gamma_min": res["gamma_min"], "N": res["N"].tolist(),
+            "status": res["status"], "solver": res["solver"],
+            "solve_time_s": res["solve_time_s"], "iterations": res["iterations"],
+            "hinf": ver["hinf_sweep"], "verified": ver["passed"]}
+
+
+def sweep(sys_: LinearMap, lam: float, sigma_w: float, points: int = 30, jobs: int = 1,
+          progress: bool = True) -> dict:
+    """gamma_min at ``points`` log-spaced nu; returns the study's JSON object."""
+    grid = nu_grid(points)
+    t0 = time.perf_counter()
+    pilot_nu = math.sqrt(NU_RANGE_DEG[0] * NU_RANGE_DEG[1])
+    pilot = design(sys_, math.radians(pilot_nu), sigma_w)
+    T, r = pilot["basis"].T, pilot["basis"].r
+    tasks = (delayed(_point)(sys_, lam, sigma_w, float(nu), T, r) for nu in grid)
+    par = Parallel(n_jobs=jobs, return_as="generator")
+    out = list(tqdm(par(tasks), total=len(grid), desc="gamma_min(nu)", file=sys.stderr,
+                    disable=not progress))
+    elapsed = time.perf_counter() - t0
+    gam = [p["gamma_min"] for p in out]
+    ok = all(g is not None for g in gam)
+    # Non-increasing up to the solver's accuracy (relative 1e-6 of gamma).
+    non_increasing = ok and all(b <= a * (1 + 1e-6) for a, b in zip(gam, gam[1:]))
+    return {"points": out, "lambda": lam, "sigma_w": sigma_w, "pilot_nu_deg": pilot_nu,
+            "pilot_time_s": pilot["solve_time_s"], "sweep_time_s": elapsed, "jobs": jobs,
+            "all_optimal": ok and all(p["status"] == "optimal" for p in out),
+            "all_verified": ok and all(p["verified"] for p in out),
+            "non_increasing": non_increasing,
+            "solve_time_median_s": float(np.median([p["solve_time_s"] for p in out if "solve_time_s" in p]))
+            if ok else None}
+
+
+def write_outputs(result: dict, out: Path) -> list[str]:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    pts = [p for p in result["points"] if p["gamma_min"] is not None]
+    nu = [p["nu_deg"] for p in pts]
+    g = [p["gamma_min"] for p in pts]
+    fig, ax = plt.subplots(figsize=(5, 3.5))
+    ax.plot(nu, g, "o-", ms=3)
+    ax.set_xlabel(r"saturation level $\nu$ (deg)")
+    ax.set_ylabel(r"$\gamma_{\min}$")
+    ax.set_title(r"Trade-off of $\nu$ and $\gamma_{\min}$ (Theorem H.1)")
+    ax.grid(True, alpha=0.3)
+    files = []
+    for ext in ("png", "pdf"):
+        atomic_savefig(fig, out / f"tradeoff.{ext}")
+        files.append(str(out / f"tradeoff.{ext}"))
+    plt.close(fig)
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    w.writerow(["nu_deg", "gamma_min", "status", "verified", "solve_time_s"])
+    for p in result["points"]:
+        w.writerow([p["nu_deg"], p["gamma_min"], p["status"], p.get("verified"), p.get("solve_time_s")])
+    atomic_write_text(out / "tradeoff.csv", buf.getvalue())
+    files.append(str(out / "tradeoff.csv"))
+    return files
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = OneLineParser(prog="python -m studies.tradeoff", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--system", default=None, metavar="FILE",
+                    help="linear-map JSON (default: the shipped example)")
+    ap.add_argument("--points", type=positive_int("--points"), default=30)
+    ap.add_argument("--lambda", dest="lam", type=positive_float("--lambda"), default=None, metavar="M")
+    ap.add_argument("--jobs", type=positive_int("--jobs"), default=1, help="joblib workers")
+    ap.add_argument("--out", default="results/tradeoff", metavar="DIR",
+                    help="directory for tradeoff.png/.pdf/.csv (default results/tradeoff)")
+    add_json_arg(ap)
+    args = ap.parse_args(argv)
+    path = args.system or str(example_system_path())
+    try:
+        sys_ = load_system(path)
+        lam, sigma_w = sys_.disturbance_level(args.lam)
+    except SystemError_ as exc:
+        return fail(EXIT_BAD_INPUT, f"python -m studies.tradeoff: {exc}")
+    try:
+        result = sweep(sys_, lam, sigma_w, args.points, args.jobs)
+    except SynthesisError as exc:
+        return fail(EXIT_SOLVER, f"python -m studies.tradeoff: pilot design failed: {exc}")
+    result["system_file"] = path
+    result["files"] = write_outputs(result, Path(args.out))
+    emit_json(result, args.json)
+    if args.json != "-":
+        for p in result["points"]:
+            print(f"nu = {p['nu_deg']:8.4f} deg  gamma_min = "
+                  + (f"{p['gamma_min']:.5f}" if p["gamma_min"] is not None else p["status"]))
+        print(f"sweep {result['sweep_time_s']:.1f} s; non-increasing: {result['non_increasing']}; "
+              f"all verified: {result['all_verified']}")
+    if not result["all_optimal"]:
+        bad = [p for p in result["points"] if p["gamma_min"] is None]
+        return fail(EXIT_SOLVER, f"python -m studies.tradeoff: {len(bad)} point(s) failed, first: "
+                                 f"{bad[0]['error']}")
+    return EXIT_OK
+
+
+if __name__ == "__main__":
+    sys.exit(main())
