@@ -1,0 +1,136 @@
+"""Theorem H.1: known answers derived by hand, random systems, trends, infeasibility."""
+import math
+
+import numpy as np
+import pytest
+import scipy.optimize as sopt
+
+from lmi.bench import random_stable_map
+from lmi.qlc import solve_fixed_point
+from lmi.record import design_record
+from lmi.synthesis import SynthesisError, design
+from lmi.system import LinearMap
+from lmi.verify import verify_design
+
+
+def _map(A, B, Bw, C, lam=None, sigma_w=None):
+    A, B, Bw, C = (np.atleast_2d(np.asarray(x, float)) for x in (A, B, Bw, C))
+    return LinearMap(A, B, Bw, C, np.zeros((C.shape[0], B.shape[1])),
+                     np.zeros((C.shape[0], Bw.shape[1])), lam, sigma_w)
+
+
+def scalar_gamma_sq(a, b, bw, c, c_sat, grid=200001):
+    """gamma_min^2 of Theorem H.1 for n = m = q = p = 1, derived by hand.
+
+    With Kt the loop gain, a_cl = a + b Kt, p = Pbar > 0, L = Kt p:
+    (H.25) [c_sat, L; L, p] >= 0  <=>  Kt^2 p <= c_sat,   c_sat = 2 nu^2/(pi sigma_w^2).
+    (H.24): the Schur complement on the (I, g) blocks and then on p gives
+        p - bw^2 - a_cl^2 p^2 / (p - c^2 p^2 / g) > 0
+    <=> g > f(p) := c^2 p (p - bw^2) / (p (1 - a_cl^2) - bw^2),  p > bw^2/(1 - a_cl^2).
+    df/dp = 0 <=> (1 - a_cl^2) p^2 - 2 bw^2 p + bw^4 = 0, whose admissible root is
+    p* = bw^2 / (1 - |a_cl|), where f(p*) = c^2 bw^2 / (1 - |a_cl|)^2 (the H-inf norm
+    of c bw / (z - a_cl) squared, as it must be); f falls on (bw^2/(1-a_cl^2), p*)
+    and rises after. So for a given Kt the smallest g is f(min(p*, c_sat / Kt^2)),
+    provided c_sat / Kt^2 > bw^2/(1 - a_cl^2) (else infeasible), and gamma_min^2 is
+    the minimum of that one-variable function over Kt, found here on a dense grid
+    and polished by a bounded scalar search (no LMI involved).
+    """
+    def h(kt):
+        acl = a + b * kt
+        if abs(acl) >= 1:
+            return math.inf
+        beta = 1 - acl * acl
+        p = bw * bw / (1 - abs(acl))
+        if kt != 0:
+            p = min(p, c_sat / kt ** 2)
+        if p <= bw * bw / beta:
+            return math.inf
+        return c * c * p * (p - bw * bw) / (p * beta - bw * bw)
+    ks = np.linspace(-(1 + abs(a)) / abs(b), (1 + abs(a)) / abs(b), grid)
+    vals = np.array([h(k) for k in ks])
+    i = int(np.argmin(vals))
+    res = sopt.minimize_scalar(h, bounds=(ks[max(i - 1, 0)], ks[min(i + 1, grid - 1)]),
+                               method="bounded", options={"xatol": 1e-12})
+    return min(res.fun, vals[i]), res.x
+
+
+def _design_and_verify(sys_, nu, sigma_w):
+    res = design(sys_, nu, sigma_w)
+    rec = design_record(sys_, res, math.sqrt(3) * sigma_w)
+    return res, verify_design(rec)
+
+
+def test_scalar_known_answer():
+    a, b, bw, c = 0.9, 1.0, 1.0, 1.0
+    nu, sigma_w = 0.05, 0.1
+    c_sat = 2 * nu ** 2 / (math.pi * sigma_w ** 2)
+    g_hand, kt_hand = scalar_gamma_sq(a, b, bw, c, c_sat)
+    # the saturation constraint binds: the unconstrained optimum Kt = -0.9 is not allowed
+    assert g_hand > 1.0 + 1e-3
+    res, ver = _design_and_verify(_map([[a]], [[b]], [[bw]], [[c]]), nu, sigma_w)
+    assert res["gamma_sq"] == pytest.approx(g_hand, rel=2e-4)
+    assert res["Kt"][0, 0] == pytest.approx(kt_hand, abs=2e-3)
+    assert ver["passed"], ver
+
+
+def test_diagonal_system_is_worst_channel():
+    """Two decoupled channels (A, B, Bw, C diagonal): flipping the sign of one
+    coordinate maps feasible (Pbar, L) to feasible ones, so averaging (convexity)
+    gives a diagonal optimum and gamma_min^2 = max of the two scalar answers."""
+    a1, a2 = 0.9, -0.7
+    nu, sigma_w = 0.05, 0.1
+    c_sat = 2 * nu ** 2 / (math.pi * sigma_w ** 2)
+    g1, _ = scalar_gamma_sq(a1, 1.0, 1.0, 1.0, c_sat)
+    g2, _ = scalar_gamma_sq(a2, 1.0, 1.0, 1.0, c_sat)
+    res, ver = _design_and_verify(_map(np.diag([a1, a2]), np.eye(2), np.eye(2), np.eye(2)),
+                                  nu, sigma_w)
+    assert res["gamma_sq"] == pytest.approx(max(g1, g2), rel=2e-4)
+    assert ver["passed"], ver
+
+
+def _random_unstable(n, seed, radius=1.05):
+    rng = np.random.default_rng(seed)
+    A = rng.normal(size=(n, n))
+    A *= radius / max(abs(np.linalg.eigvals(A)))
+    return _map(A, rng.normal(size=(n, 2)), rng.normal(size=(n, 1)), rng.normal(size=(1, n)),
+                lam=0.05 * math.sqrt(3))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", ["stable", "unstable"])
+def test_random_systems_pass_verification(kind):
+    sys_ = random_stable_map(20, seed=3) if kind == "stable" else _random_unstable(20, seed=4)
+    if kind == "unstable":
+        assert max(abs(np.linalg.eigvals(sys_.A))) > 1
+    _lam, sigma_w = sys_.disturbance_level()
+    nu = math.radians(5.14)
+    res, ver = _design_and_verify(sys_, nu, sigma_w)
+    assert res["status"] == "optimal"
+    assert ver["passed"], ver
+    assert ver["qlc_residual"] <= 1e-8
+    assert ver["hinf_sweep"] <= res["gamma_min"]
+    # The gain-first QLC solver, started away from the design's N, lands on it.
+    fp = solve_fixed_point(sys_.A, sys_.B, sys_.Bw, res["K"], nu, sigma_w)
+    assert fp.exists and fp.residual <= 1e-8
+    np.testing.assert_allclose(fp.N, res["N"], atol=1e-7)
+
+
+def test_N_tends_to_identity_and_gamma_non_increasing():
+    sys_ = random_stable_map(6, seed=11)
+    _lam, sigma_w = sys_.disturbance_level()
+    gammas, Ns = [], []
+    for nu_deg in (0.3, 3.0, 30.0, 300.0):
+        res = design(sys_, math.radians(nu_deg), sigma_w)
+        gammas.append(res["gamma_min"])
+        Ns.append(res["N"].min())
+    assert all(b <= a * (1 + 1e-6) for a, b in zip(gammas, gammas[1:])), gammas
+    assert gammas[-1] < gammas[0]
+    assert Ns[-1] > 0.999 and Ns[-1] >= Ns[0], Ns
+
+
+def test_uncontrollable_unstable_mode_is_infeasible():
+    sys_ = _map(np.diag([1.2, 0.5]), [[0.0], [1.0]], [[1.0], [1.0]], [[1.0, 1.0]])
+    with pytest.raises(SynthesisError) as info:
+        design(sys_, math.radians(5.0), 0.05)
+    assert info.value.status.startswith("infeasible")
+    assert "nu = 5 deg" in str(info.value)
