@@ -1,0 +1,103 @@
+"""Contracts of the hybrid simulator: identical compiled and Python paths, precise events,
+failures reported instead of raised, and the benchmark command."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+
+from robustwalk import bench, layout as L, simulator as S
+from robustwalk.controller import Controller
+from robustwalk.models import design as D
+from robustwalk.terrain import flat, step
+
+
+def test_compiled_and_python_loops_agree():
+    """The compiled sample loop and the Python loop give the same run, impact included."""
+    dm, ds, ctrl = bench.design_stance_phase()
+    fast = S.simulate(dm, ctrl, ds, duration=0.6)
+    slow = S.simulate(dm, ctrl, ds, duration=0.6, options=S.SimOptions(compiled=False))
+    assert fast.steps == slow.steps == 1
+    np.testing.assert_array_equal(fast.t, slow.t)
+    np.testing.assert_array_equal(fast.q, slow.q)
+    np.testing.assert_array_equal(fast.u, slow.u)
+    assert fast.events == slow.events
+
+
+def test_impact_is_located_on_the_surface():
+    """The event state returned by the design model's integrator has the swing toe on the
+    ground to within a nanometre, not at the first sample past the crossing."""
+    dm, ds, ctrl = bench.design_stance_phase()
+    chart = dm.chart("left")
+    xs, hs = flat().as_arrays()
+    x = ds.x.copy()
+    for k in range(1000):
+        q_hat, dq_hat = D.relabelled_reading(x, chart.P, chart.T, chart.A, chart.c, ds.anchor)
+        from robustwalk.controller import Sensors
+        u = ctrl.torques(Sensors(k * 1e-3, q_hat, dq_hat, (True, False), (False, False),
+                                 "left", 0, k * 1e-3))
+        x, elapsed, code, _ = D.advance(x, u, chart.P, chart.T, chart.A, chart.c, chart.R,
+                                        ds.anchor, 1e-3, 1, xs, hs)
+        if code != D.EVENT_NONE:
+            break
+    assert code == D.EVENT_IMPACT and 0.0 < elapsed <= 1e-3
+    toe, vel = D.swing_toe(x, chart.P, chart.A, chart.c, ds.anchor)
+    assert abs(toe[1]) < 1e-9 and vel[1] < 0
+
+
+class _NaNController(Controller):
+    def torques(self, sensors):
+        return np.full(4, np.nan) if sensors.t > 0.01 else np.zeros(4)
+
+
+def test_bad_torques_end_the_run_as_numerical():
+    dm, ds, _ = bench.design_stance_phase()
+    tr = S.simulate(dm, _NaNController(), ds, duration=0.1)
+    assert tr.outcome == "fell" and tr.failure == "numerical"
+    mm, ms, _ = bench.detailed_standing()
+    tr = S.simulate(mm, _NaNController(), ms, duration=0.1)
+    assert tr.outcome == "fell" and tr.failure == "numerical"
+
+
+def test_swing_toe_into_a_riser_is_a_trip():
+    """A step-up in the swing toe's path: the design model reports a trip, located at the face."""
+    dm, ds, ctrl = bench.design_stance_phase()
+    tr = S.simulate(dm, ctrl, ds, terrain=step(0.05, at=0.45), duration=0.6)
+    assert tr.failure == "tripping"
+    assert any(e["kind"] == "riser_contact" for e in tr.events)
+
+
+def test_requires_an_end():
+    dm, ds, ctrl = bench.design_stance_phase()
+    try:
+        S.simulate(dm, ctrl, ds)
+    except ValueError as exc:
+        assert "steps" in str(exc)
+    else:
+        raise AssertionError("simulate without steps or duration must refuse")
+
+
+def test_zero_order_hold_torques_are_constant_within_a_period():
+    """The recorded torque of each sample is what the controller returned at that sample."""
+    dm, ds, ctrl = bench.design_stance_phase()
+    tr = S.simulate(dm, ctrl, ds, duration=0.05, options=S.SimOptions(compiled=False))
+    from robustwalk.controller import Sensors
+    for i in (0, 10, 30):
+        s = Sensors(tr.t[i], tr.q[i], tr.dq[i], (True, False), (False, False), "left", 0, tr.t[i])
+        np.testing.assert_allclose(ctrl.torques(s), tr.u[i], rtol=1e-12)
+
+
+def test_bench_cli_json_fields(tmp_path):
+    out = tmp_path / "bench.json"
+    r = subprocess.run([sys.executable, "-m", "robustwalk.bench", "--quick", "--json", str(out)],
+                       capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stderr
+    data = json.loads(out.read_text())
+    assert data["design_model"]["realtime_factor"] > 0
+    assert data["detailed_model"]["realtime_factor"] > 0
+    assert data["lmi_solve_ms"] > 0
+    assert "rollout_ms" in data
+    r = subprocess.run([sys.executable, "-m", "robustwalk.bench", "--nonsense"],
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1
