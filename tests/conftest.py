@@ -25,28 +25,8 @@ exact to rounding for analytic position functions (no subtraction error).
 
 from __future__ import annotations
 
-import hashlib
 import math
-import os
-import tempfile
-from pathlib import Path
 from types import SimpleNamespace
-
-
-def _numba_cache_dir() -> str:
-    """numba's ``cache=True`` re-checks only the file that defines a function: a compiled
-    caller in design.py keeps its inlined copy of rigid_body/kinematics code after those files
-    change. The tests must see the code as it is, so they compile into a cache directory keyed
-    by a hash of every source file of the package (set before numba is first imported)."""
-    root = Path(__file__).resolve().parents[1] / "robustwalk"
-    h = hashlib.sha256()
-    for path in sorted(root.rglob("*.py")):
-        h.update(str(path.relative_to(root)).encode())
-        h.update(path.read_bytes())
-    return os.path.join(tempfile.gettempdir(), f"robustwalk-numba-{h.hexdigest()[:16]}")
-
-
-os.environ.setdefault("NUMBA_CACHE_DIR", _numba_cache_dir())
 
 import numpy as np
 import pytest

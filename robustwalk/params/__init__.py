@@ -170,7 +170,7 @@ class Encoders:
     joint: float = 2.0 * 3.141592653589793 / 2048  # motors, pulleys, knee: 0.1758 deg/count
     thigh: float = 2.0 * 3.141592653589793 / 40550.4  # 2048 x 19.8: 0.008878 deg/count
     torso: float = 2.0 * 3.141592653589793 / 6144  # 2048 x 3: 0.05859 deg/count
-    boom_pitch: float = 2.0 * 3.141592653589793 / 36044.8  # 2048 x 17.6: 0.09988 deg/count
+    boom_pitch: float = 2.0 * 3.141592653589793 / 36044.8  # 2048 x 17.6: 0.009988 deg/count (text: 0.09988)
     tower: float = 2.0 * 3.141592653589793 / 295948  # 40000 x 7.3987: 0.001216 deg/count
 
 
@@ -360,7 +360,8 @@ def parameter_table(params: MabelParams | None = None) -> list[Parameter]:
     add("encoder_joint", e.joint, "rad/count", "Sec. 2.3 (2048 counts/rev)")
     add("encoder_thigh", e.thigh, "rad/count", "Sec. 2.3 (2048 x 19.8)")
     add("encoder_torso", e.torso, "rad/count", "Sec. 2.3 (2048 x 3)")
-    add("encoder_boom_pitch", e.boom_pitch, "rad/count", "Sec. 2.3 (2048 x 17.6)")
+    add("encoder_boom_pitch", e.boom_pitch, "rad/count",
+        "Sec. 2.3 (2048 x 17.6 = 36044.8 counts/rev; the text misprints 0.09988 for 0.009988 deg/count)")
     add("encoder_tower", e.tower, "rad/count", "Sec. 2.3 (40000 x 7.3987)")
     add("sample_period", p.sample_period, "s", "Sec. 2.4")
     add("gravity", p.gravity, "m/s^2", "standard gravity (assumed)")
