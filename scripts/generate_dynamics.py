@@ -1,0 +1,504 @@
+"""Generate ``robustwalk/models/_generated.py``: closed forms of D(q) and C(q,dq)dq + G(q).
+
+The generic assembly ``robustwalk.models.rigid_body.mass_matrix_and_bias_in`` builds the mass
+matrix body by body from Jacobians, with loops, branches and scratch arrays on every call. The
+mechanism is fixed, so the same quantities can be derived once with sympy, simplified by common
+subexpression elimination and written out as straight-line numba code. Two functions are
+generated:
+
+* ``detailed_mass_matrix_and_bias(q, dq, P)``: the 13 detailed coordinates (3.14);
+* ``extended_mass_matrix_and_bias(qe, dqe, P)``: the 8 extended design coordinates
+  ``(q_LA_st, q_mLS_st, q_Bsp_st, q_LA_sw, q_mLS_sw, q_T, p_hip_h, p_hip_v)`` of
+  ``models.design`` (rigid cables ``q_mLA = gamma_LA q_LA``,
+  ``q_LS = q_mLS/gamma_LS + q_Bsp/gamma_Bsp``, swing spring at rest ``q_Bsp_sw = 0``), i.e.
+  the generic assembly with the DesignChart's ``A = ANGLE_MATRIX T``, ``R = DETAILED_ROTORS T``.
+
+Every physical parameter (masses, centres of mass, inertias, lengths, rotor inertias, gear
+ratios, gravity, boom terms) is read from the parameter vector ``P`` at run time, so the
+generated code serves any parameter set and either leg ordering of ``layout.pack``.
+
+Derivation (the same Lagrangian as ``models.rigid_body``): each body's centre of mass is a sum
+of rotating vectors ``r_x e(phi) + r_y u(phi)`` whose angles phi are linear in q (the angle
+matrix of ``robustwalk.kinematics``), so with phi as intermediate symbols
+
+    J = (dp/dphi) A,   J-dot q-dot = sum_kl d2p/(dphi_k dphi_l) omega_k omega_l,  omega = A dq,
+    D = sum_bodies m J'J + I_com a'a + sum_rotors J_r r r' + boom,
+    h = sum_bodies m J'(J-dot q-dot) + m g J_y' + boom weight.
+
+``--check`` also derives h from the Christoffel symbols of D and the gradient of V and compares
+the two at random points.
+
+Run from the repository root (needs sympy, ``pip install -e .[codegen]``)::
+
+    python scripts/generate_dynamics.py                 # rewrites robustwalk/models/_generated.py
+    python scripts/generate_dynamics.py OUT.py          # writes elsewhere (tests use this)
+    python scripts/generate_dynamics.py --check         # also runs the Christoffel cross-check
+
+The output is deterministic: symbols are named by index, expressions are emitted in a fixed
+order, and the script re-executes itself with ``PYTHONHASHSEED=0`` so that no set or dict
+ordering inside sympy can depend on the interpreter's hash seed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+DEFAULT_OUTPUT = ROOT / "robustwalk" / "models" / "_generated.py"
+
+if os.environ.get("PYTHONHASHSEED") != "0":  # pragma: no cover - re-exec for determinism
+    os.environ["PYTHONHASHSEED"] = "0"
+    os.execv(sys.executable, [sys.executable, os.path.abspath(__file__), *sys.argv[1:]])
+
+sys.path.insert(0, str(ROOT))
+
+import numpy as np  # noqa: E402
+import sympy as sp  # noqa: E402
+from sympy.printing.pycode import PythonCodePrinter  # noqa: E402
+
+from robustwalk import layout as L  # noqa: E402
+
+# --- the mechanism's constant structure, mirrored from kinematics / rigid_body -----------------
+# Absolute link angles (kinematics.ANGLE_MATRIX / ANGLE_OFFSET): index, name.
+ANGLE_TORSO, ANGLE_THIGH, ANGLE_SHIN, ANGLE_CSP = 0, (1, 4), (2, 5), (3, 6)
+N_ANGLES = 7
+
+
+def P_sym(i: int) -> sp.Symbol:
+    """The symbol of entry i of the parameter vector P (read as ``p{i} = P[i]``)."""
+    return sp.Symbol(f"p{i}", real=True)
+
+
+def leg_p(leg: int, i: int) -> sp.Symbol:
+    return P_sym(L.leg_offset(leg) + i)
+
+
+class Coordinates:
+    """Symbolic generalized coordinates and the detailed coordinates (3.14) they map to."""
+
+    def __init__(self, name: str, n: int):
+        self.n = n
+        self.q = [sp.Symbol(f"q{i}", real=True) for i in range(n)]
+        self.dq = [sp.Symbol(f"dq{i}", real=True) for i in range(n)]
+        self.detailed: list[sp.Expr] = []  # 13 expressions, linear in q
+        self.hip = (0, 0)
+
+
+def detailed_coordinates() -> Coordinates:
+    c = Coordinates("detailed", L.N_DETAILED)
+    c.detailed = list(c.q)
+    c.hip = (L.HIP_X, L.HIP_Y)
+    return c
+
+
+def extended_coordinates() -> Coordinates:
+    """q_d = T q_e of ``models.design.embedding`` with the gear ratios taken from P."""
+    c = Coordinates("extended", 8)
+    g_la, g_ls, g_bsp = P_sym(L.G_GAMMA_LA_MLA), P_sym(L.G_GAMMA_LS_MLS), P_sym(L.G_GAMMA_LS_BSP)
+    q = c.q
+    d = [sp.Integer(0)] * L.N_DETAILED
+    st, sw = 0, L.LEG_BLOCK
+    d[st + L.LA] = q[L.S_LA_ST]
+    d[st + L.MLA] = g_la * q[L.S_LA_ST]
+    d[st + L.LS] = q[L.S_MLS_ST] / g_ls + q[L.S_BSP_ST] / g_bsp
+    d[st + L.MLS] = q[L.S_MLS_ST]
+    d[st + L.BSP] = q[L.S_BSP_ST]
+    d[sw + L.LA] = q[L.S_LA_SW]
+    d[sw + L.MLA] = g_la * q[L.S_LA_SW]
+    d[sw + L.LS] = q[L.S_MLS_SW] / g_ls
+    d[sw + L.MLS] = q[L.S_MLS_SW]
+    d[sw + L.BSP] = sp.Integer(0)  # swing spring held at rest
+    d[L.TORSO] = q[L.S_T]
+    d[L.HIP_X] = q[6]
+    d[L.HIP_Y] = q[7]
+    c.detailed = d
+    c.hip = (6, 7)
+    return c
+
+
+def link_angles(qd: list[sp.Expr]) -> list[sp.Expr]:
+    """kinematics.ANGLE_MATRIX qd + ANGLE_OFFSET, written out."""
+    phi = [sp.Integer(0)] * N_ANGLES
+    phi[ANGLE_TORSO] = qd[L.TORSO]
+    for k in range(2):
+        b = L.LEG_BLOCK * k
+        phi[ANGLE_THIGH[k]] = qd[L.TORSO] + qd[b + L.LA] + qd[b + L.LS]
+        phi[ANGLE_SHIN[k]] = qd[L.TORSO] + qd[b + L.LA] - qd[b + L.LS]
+        phi[ANGLE_CSP[k]] = qd[L.TORSO] + 2 * qd[b + L.LS] + sp.pi
+    return phi
+
+
+def check_angle_matrix() -> None:
+    """The written-out angles must be the package's ANGLE_MATRIX (single source of truth)."""
+    from robustwalk.kinematics import ANGLE_MATRIX, ANGLE_OFFSET
+
+    c = detailed_coordinates()
+    phi = link_angles(c.detailed)
+    for k in range(N_ANGLES):
+        row = [float(sp.diff(phi[k], qi)) for qi in c.q]
+        off = float(phi[k].subs({qi: 0 for qi in c.q}))
+        assert np.array_equal(np.array(row), ANGLE_MATRIX[k]), k
+        assert off == ANGLE_OFFSET[k], k
+
+
+# Trig of the absolute angles: intermediate symbols s_k = sin(phi_k), c_k = cos(phi_k).
+PHI = [sp.Symbol(f"phi{k}", real=True) for k in range(N_ANGLES)]
+SIN = [sp.Symbol(f"s{k}", real=True) for k in range(N_ANGLES)]
+COS = [sp.Symbol(f"c{k}", real=True) for k in range(N_ANGLES)]
+
+
+def segment(k: int, rx, ry):
+    """rx e(phi_k) + ry u(phi_k), e = (cos, sin), u = (-sin, cos), in the phi symbols."""
+    s, c = sp.sin(PHI[k]), sp.cos(PHI[k])
+    return sp.Matrix([rx * c - ry * s, rx * s + ry * c])
+
+
+def bodies():
+    """[(mass, I_com, angle index, COM relative to the hip as a function of PHI)] in the order
+    of rigid_body.mass_matrix_and_bias_in: torso, then per leg thigh, shin, C_Spring, C_Shin."""
+    out = [(P_sym(L.G_TORSO_M), P_sym(L.G_TORSO_I), ANGLE_TORSO,
+            segment(ANGLE_TORSO, P_sym(L.G_TORSO_RX), P_sym(L.G_TORSO_RY)))]
+    for leg in range(2):
+        th, sh, csp = ANGLE_THIGH[leg], ANGLE_SHIN[leg], ANGLE_CSP[leg]
+        knee = segment(th, 0, leg_p(leg, L.L_LEN_TH))
+        for k, origin, off in ((th, None, L.L_TH), (sh, knee, L.L_SH), (csp, None, L.L_CSP),
+                               (sh, None, L.L_CSH)):
+            r = segment(k, leg_p(leg, off + 1), leg_p(leg, off + 2))
+            if origin is not None:
+                r = r + origin
+            out.append((leg_p(leg, off), leg_p(leg, off + 3), k, r))
+    return out
+
+
+def rotors(qd_rate):
+    """[(J, absolute rate)] of the six rotors/pulleys: dq_m + dq_T (DETAILED_ROTORS)."""
+    out = []
+    for leg in range(2):
+        b = L.LEG_BLOCK * leg
+        for idx, pidx in ((L.MLA, L.L_J_MLA), (L.MLS, L.L_J_MLS), (L.BSP, L.L_J_BSP)):
+            out.append((leg_p(leg, pidx), qd_rate[b + idx] + qd_rate[L.TORSO]))
+    return out
+
+
+def to_trig_symbols(e: sp.Expr) -> sp.Expr:
+    return e.xreplace({sp.sin(PHI[k]): SIN[k] for k in range(N_ANGLES)}
+                      | {sp.cos(PHI[k]): COS[k] for k in range(N_ANGLES)})
+
+
+def reduce_trig(e: sp.Expr) -> sp.Expr:
+    """Expand a polynomial in the SIN/COS symbols and use s_k^2 = 1 - c_k^2."""
+    e = sp.expand(to_trig_symbols(e))
+    return sp.expand(e.xreplace({SIN[k] ** 2: 1 - COS[k] ** 2 for k in range(N_ANGLES)}))
+
+
+# Rates of the absolute angles, omega = A dq: intermediate symbols w_k.
+OMEGA = [sp.Symbol(f"w{k}", real=True) for k in range(N_ANGLES)]
+N_Z = 2 + N_ANGLES  # z = (hip x, hip y, phi_0 .. phi_6)
+
+
+class Derivation:
+    """The Lagrangian in two stages. Stage 1, in the 9 "link" coordinates z = (hip, phi) in
+    which every body's COM is hip + a sum of rotating vectors: D_z (9 x 9) and h_z (9), whose
+    entries are short trigonometric polynomials. Stage 2, in the coordinates c: with the
+    constant map z = B q + const (B: hip identity rows and the angle matrix A),
+    D = B' D_z B + rotors + boom and h = B' h_z + boom weight (B constant: no extra velocity
+    terms)."""
+
+    def __init__(self, c: Coordinates):
+        n = c.n
+        self.c = c
+        self.phi_q = link_angles(c.detailed)
+        self.A = sp.Matrix(N_ANGLES, n, lambda k, j: sp.diff(self.phi_q[k], c.q[j]))
+        self.omega_q = list(self.A * sp.Matrix(c.dq))
+        ix, iy = c.hip
+        B = sp.zeros(N_Z, n)
+        B[0, ix] = 1
+        B[1, iy] = 1
+        B[2:, :] = self.A
+        self.B = B
+        g = P_sym(L.G_GRAVITY)
+        Mz = sp.zeros(N_Z, N_Z)
+        hz = sp.zeros(N_Z, 1)
+        for m, I_com, k, r in bodies():
+            J = sp.zeros(2, N_Z)
+            J[0, 0] = 1
+            J[1, 1] = 1
+            J[:, 2:] = r.jacobian(PHI)
+            jdqd = sp.zeros(2, 1)
+            for a in range(N_ANGLES):
+                for b in range(N_ANGLES):
+                    d2 = sp.diff(r, PHI[a], PHI[b])
+                    if d2 != sp.zeros(2, 1):
+                        jdqd += d2 * OMEGA[a] * OMEGA[b]
+            Mz += m * (J.T * J)
+            Mz[2 + k, 2 + k] += I_com
+            hz += m * (J.T * jdqd) + m * g * J[1, :].T
+        self.Mz = Mz.applyfunc(reduce_trig)
+        self.hz = hz.applyfunc(reduce_trig)
+        hz_boom = sp.zeros(n, 1)
+        hz_boom[iy] = P_sym(L.G_BOOM_WEIGHT) * g
+        rates = [sp.expand(sum(sp.diff(qd, qj) * dqj for qj, dqj in zip(c.q, c.dq)))
+                 for qd in c.detailed]
+        Mrot = sp.zeros(n, n)
+        for Jr, w in rotors(rates):
+            rrow = sp.Matrix([[sp.diff(w, dqj) for dqj in c.dq]])
+            Mrot += Jr * (rrow.T * rrow)
+        Mrot[ix, ix] += P_sym(L.G_BOOM_MASS)
+        Mrot[iy, iy] += P_sym(L.G_BOOM_MASS)
+        self.Mrot = Mrot
+        self.h_boom = hz_boom
+
+    def stage2(self, Z, H):
+        """D and h in c with placeholders Z (9 x 9 symmetric) for D_z and H (9) for h_z."""
+        B = self.B
+        M = B.T * Z * B + self.Mrot
+        h = B.T * H + self.h_boom
+        return M.applyfunc(sp.expand), h.applyfunc(sp.expand)
+
+    def full(self):
+        """D and h in c written out in the SIN/COS/w symbols (for checks)."""
+        Z = sp.Matrix(N_Z, N_Z, lambda a, b: self.Mz[min(a, b), max(a, b)])
+        return self.stage2(Z, self.hz)
+
+
+# --- cross-check: h from the Christoffel symbols of D and the gradient of V --------------------
+def christoffel_check(d: Derivation, n_points: int = 3, seed: int = 0) -> float:
+    """Largest relative difference between h (body-Jacobian form) and C(q,dq)dq + G(q) from
+    the Christoffel symbols of D and the gradient of V, at random points (random parameters
+    too: the identity must hold for any P)."""
+    c = d.c
+    n = c.n
+    M, h = d.full()
+    trig = {SIN[k]: sp.sin(d.phi_q[k]) for k in range(N_ANGLES)}
+    trig |= {COS[k]: sp.cos(d.phi_q[k]) for k in range(N_ANGLES)}
+    trig |= {OMEGA[k]: d.omega_q[k] for k in range(N_ANGLES)}
+    Mq = M.applyfunc(lambda e: e.xreplace(trig))
+    g = P_sym(L.G_GRAVITY)
+    iy = c.hip[1]
+    V = g * P_sym(L.G_BOOM_WEIGHT) * c.q[iy]
+    for m, _, _, r in bodies():
+        ry = r[1].xreplace({PHI[k]: d.phi_q[k] for k in range(N_ANGLES)})
+        V += m * g * (c.q[iy] + ry)
+    dM = [Mq.diff(qk) for qk in c.q]
+    hc = sp.zeros(n, 1)
+    for i in range(n):
+        e = sp.diff(V, c.q[i])
+        for j in range(n):
+            for k in range(n):
+                gam = (dM[k][i, j] + dM[j][i, k] - dM[i][j, k]) / 2
+                if gam != 0:
+                    e += gam * c.dq[j] * c.dq[k]
+        hc[i] = e
+    hq = h.applyfunc(lambda e: e.xreplace(trig))
+    syms = sorted(hq.free_symbols | hc.free_symbols, key=lambda s: s.name)
+    f1 = sp.lambdify(syms, hq, "numpy")
+    f2 = sp.lambdify(syms, hc, "numpy")
+    rng = np.random.default_rng(seed)
+    worst = 0.0
+    for _ in range(n_points):
+        vals = [rng.uniform(0.5, 2.0) if s.name.startswith("p") else rng.uniform(-2, 2)
+                for s in syms]
+        a = np.asarray(f1(*vals), float).ravel()
+        b = np.asarray(f2(*vals), float).ravel()
+        worst = max(worst, float(np.abs(a - b).max() / np.abs(b).max()))
+    return worst
+
+
+# --- code generation ----------------------------------------------------------------------------
+class ScalarPrinter(PythonCodePrinter):
+    """Plain scalar Python for numba: integer powers as products, float literals, math.*."""
+
+    def _print_Pow(self, expr, rational=False):
+        b, e = expr.as_base_exp()
+        if e.is_Integer:
+            k = int(e)
+            base = self.parenthesize(b, 100)
+            if k == 1:
+                return base
+            if k > 0:
+                return "*".join([base] * k)
+            return "(1.0/(" + "*".join([base] * (-k)) + "))"
+        return super()._print_Pow(expr, rational=rational)
+
+    def _print_Rational(self, expr):
+        return repr(float(expr))
+
+    def _print_Integer(self, expr):
+        return f"{int(expr)}.0"
+
+    def _print_Float(self, expr):
+        return repr(float(expr))
+
+
+PRINTER = ScalarPrinter({"standard": "python3", "fully_qualified_modules": True})
+
+
+def emit(expr: sp.Expr) -> str:
+    return PRINTER.doprint(expr)
+
+
+def _free(exprs) -> set:
+    out = set()
+    for e in exprs:
+        out |= e.free_symbols
+    return out
+
+
+def _p_index(s: sp.Symbol) -> int | None:
+    name = s.name
+    return int(name[1:]) if name[0] == "p" and name[1:].isdigit() else None
+
+
+def trig_lines(d: Derivation, angles: list[int]) -> list[str]:
+    """Sines and cosines of the seven link angles from five sin/cos pairs (one call costs
+    about as much as the whole stage 2): the torso angle T, and per leg a = T + q_LA and
+    b = q_LS, with thigh = a + b, shin = a - b, C_Spring = T + 2 b + pi."""
+    assert angles == list(range(N_ANGLES))
+    phi = d.phi_q
+    out = [f"    aT = {emit(phi[ANGLE_TORSO])}", "    sT = math.sin(aT)", "    cT = math.cos(aT)"]
+    for k in range(2):
+        th, sh, csp = ANGLE_THIGH[k], ANGLE_SHIN[k], ANGLE_CSP[k]
+        a = sp.expand((phi[th] + phi[sh]) / 2)
+        b = sp.expand((phi[th] - phi[sh]) / 2)
+        # the structure the formulas below rely on
+        assert sp.expand(phi[csp] - phi[ANGLE_TORSO] - 2 * b - sp.pi) == 0
+        out += [f"    a{k} = {emit(a)}", f"    b{k} = {emit(b)}",
+                f"    sa{k} = math.sin(a{k})", f"    ca{k} = math.cos(a{k})",
+                f"    sb{k} = math.sin(b{k})", f"    cb{k} = math.cos(b{k})",
+                f"    s{th} = sa{k}*cb{k} + ca{k}*sb{k}", f"    c{th} = ca{k}*cb{k} - sa{k}*sb{k}",
+                f"    s{sh} = sa{k}*cb{k} - ca{k}*sb{k}", f"    c{sh} = ca{k}*cb{k} + sa{k}*sb{k}",
+                f"    s2b{k} = 2.0*sb{k}*cb{k}", f"    c2b{k} = cb{k}*cb{k} - sb{k}*sb{k}",
+                f"    s{csp} = -(sT*c2b{k} + cT*s2b{k})", f"    c{csp} = sT*s2b{k} - cT*c2b{k}"]
+    out += [f"    s{ANGLE_TORSO} = sT", f"    c{ANGLE_TORSO} = cT"]
+    return out
+
+
+def generate_function(name: str, doc: str, c: Coordinates, qname: str, dqname: str):
+    """Source of one numba function and the Derivation it came from."""
+    d = Derivation(c)
+    n = c.n
+    # stage 1: D_z, h_z
+    z_pairs = [(a, b) for a in range(N_Z) for b in range(a, N_Z) if d.Mz[a, b] != 0]
+    h_idx = [a for a in range(N_Z) if d.hz[a] != 0]
+    Zsym = {(a, b): sp.Symbol(f"Dz{a}_{b}", real=True) for a, b in z_pairs}
+    Hsym = {a: sp.Symbol(f"hz{a}", real=True) for a in h_idx}
+    out1 = [d.Mz[a, b] for a, b in z_pairs] + [d.hz[a] for a in h_idx]
+    subs1, red1 = sp.cse(out1, symbols=sp.numbered_symbols("t"), order="canonical")
+    # stage 2: D, h in c from the placeholders
+    Z = sp.Matrix(N_Z, N_Z, lambda a, b: Zsym.get((min(a, b), max(a, b)), sp.Integer(0)))
+    H = sp.Matrix(N_Z, 1, lambda a, _: Hsym.get(a, sp.Integer(0)))
+    M, h = d.stage2(Z, H)
+    out2 = [M[i, j] for i in range(n) for j in range(i, n)] + [h[i] for i in range(n)]
+    subs2, red2 = sp.cse(out2, symbols=sp.numbered_symbols("u"), order="canonical")
+
+    body_exprs = [e for _, e in subs1] + red1 + [e for _, e in subs2] + red2
+    used = _free(body_exprs)
+    angles = [k for k in range(N_ANGLES) if SIN[k] in used or COS[k] in used]
+    rates = [k for k in range(N_ANGLES) if OMEGA[k] in used]
+    used |= _free([d.phi_q[k] for k in angles] + [d.omega_q[k] for k in rates])
+
+    lines = ["@nb.njit(cache=True)", f"def {name}({qname}, {dqname}, P):", f'    """{doc}"""']
+    for i in sorted(i for i in map(_p_index, used) if i is not None):
+        lines.append(f"    p{i} = P[{i}]")
+    for i in range(n):
+        if c.q[i] in used:
+            lines.append(f"    q{i} = {qname}[{i}]")
+    for i in range(n):
+        if c.dq[i] in used:
+            lines.append(f"    dq{i} = {dqname}[{i}]")
+    lines.extend(trig_lines(d, angles))
+    for k in rates:
+        lines.append(f"    w{k} = {emit(d.omega_q[k])}")
+    lines.append("    # link coordinates z = (hip, link angles): D_z, h_z")
+    for sym, e in subs1:
+        lines.append(f"    {sym} = {emit(e)}")
+    for (a, b), e in zip(z_pairs, red1[:len(z_pairs)]):
+        lines.append(f"    {Zsym[(a, b)]} = {emit(e)}")
+    for a, e in zip(h_idx, red1[len(z_pairs):]):
+        lines.append(f"    {Hsym[a]} = {emit(e)}")
+    lines.append(f"    # generalized coordinates: D = B' D_z B + rotors + boom, h = B' h_z + boom")
+    for sym, e in subs2:
+        lines.append(f"    {sym} = {emit(e)}")
+    lines.append(f"    M = np.empty(({n}, {n}))")
+    lines.append(f"    h = np.empty({n})")
+    pos = 0
+    for i in range(n):
+        for j in range(i, n):
+            v = emit(red2[pos])
+            pos += 1
+            if i == j:
+                lines.append(f"    M[{i}, {i}] = {v}")
+            else:
+                lines.append(f"    M[{i}, {j}] = M[{j}, {i}] = {v}")
+    for i in range(n):
+        lines.append(f"    h[{i}] = {emit(red2[pos])}")
+        pos += 1
+    lines.append("    return M, h")
+    return "\n".join(lines) + "\n", d
+
+
+HEADER = '''"""Closed-form D(q) and C(q,dq)dq + G(q) of MABEL's Lagrangian (``models.rigid_body``).
+
+GENERATED by ``scripts/generate_dynamics.py`` from the same mechanism as
+``rigid_body.mass_matrix_and_bias_in`` (the reference implementation, used by the tests).
+DO NOT EDIT BY HAND: change the script and regenerate from the repository root with
+
+    python scripts/generate_dynamics.py
+
+All parameters are read from the vector P (``robustwalk.layout``), so these functions serve any
+parameter set and either leg ordering.
+"""
+
+# fmt: off
+# flake8: noqa
+
+import math
+
+import numba as nb
+import numpy as np
+
+'''
+
+
+def generate() -> tuple[str, dict]:
+    check_angle_matrix()
+    det_src, det = generate_function(
+        "detailed_mass_matrix_and_bias",
+        "D(q) (13 x 13) and C(q,dq)dq + G(q) (13) in the detailed coordinates (3.14).",
+        detailed_coordinates(), "q", "dq")
+    ext_src, ext = generate_function(
+        "extended_mass_matrix_and_bias",
+        "D and C dq + G (8 x 8, 8) in the extended design coordinates q_e of models.design\n"
+        "    (rigid cables, swing spring at rest, gear ratios from P).",
+        extended_coordinates(), "qe", "dqe")
+    src = HEADER + "\n" + det_src + "\n\n" + ext_src
+    return src, {"detailed": det, "extended": ext}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("output", nargs="?", default=str(DEFAULT_OUTPUT),
+                    help=f"where to write the module (default {DEFAULT_OUTPUT.relative_to(ROOT)})")
+    ap.add_argument("--check", action="store_true",
+                    help="also compare h with the Christoffel-symbol form at random points")
+    args = ap.parse_args(argv)
+    src, derived = generate()
+    out = Path(args.output)
+    tmp = out.with_name(out.name + ".tmp")
+    tmp.write_text(src)
+    os.replace(tmp, out)
+    print(f"wrote {out}", file=sys.stderr)
+    if args.check:
+        for name, d in derived.items():
+            err = christoffel_check(d)
+            print(f"{name}: max relative |h_jacobian - h_christoffel| = {err:.2e}", file=sys.stderr)
+            if err > 1e-10:
+                return 1
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
