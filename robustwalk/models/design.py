@@ -294,6 +294,15 @@ def advance(x, u, P, T, A, c, R, anchor, h, n_sub, xs, hs):
         p, v_sw = swing_toe(x_new, P, A, c, anchor)
         depth, nx, ny = penetration(xs, hs, p[0], p[1])
         if depth > 0.0:
+            # The impact map leaves the new swing toe below the surface by the straightening of
+            # its spring (set to rest, Sec. 3.1.2): a toe that started the step below and is
+            # rising out is not crossing the surface; one that goes deeper is.
+            p0, _ = swing_toe(x, P, A, c, anchor)
+            depth0, _, _ = penetration(xs, hs, p0[0], p0[1])
+            if depth0 > 0.0 and depth <= depth0:
+                x = x_new
+                elapsed += h
+                continue
             kind = 2 if abs(nx) > abs(ny) else 1
             riser_x = p[0] + nx * depth
             lo, hi = 0.0, h
