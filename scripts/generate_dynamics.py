@@ -463,6 +463,96 @@ import numpy as np
 '''
 
 
+def generate_toe_function(name: str, doc: str, c: Coordinates, leg: int) -> str:
+    """Position, Jacobian (2 x n) and J-dot q-dot of the toe of leg block ``leg``:
+    ``kinematics.point_in(q, dq, P, A, c, ix, iy, leg, 2, 0, l_shin)`` in closed form."""
+    d = Derivation(c)
+    n = c.n
+    ix, iy = c.hip
+    th, sh = ANGLE_THIGH[leg], ANGLE_SHIN[leg]
+    r = segment(th, 0, leg_p(leg, L.L_LEN_TH)) + segment(sh, 0, leg_p(leg, L.L_LEN_SH))
+    J = r.jacobian(PHI) * d.A
+    jdqd = sp.zeros(2, 1)
+    for a in (th, sh):
+        jdqd += sp.diff(r, PHI[a], PHI[a]) * OMEGA[a] * OMEGA[a]
+    pos = [to_trig_symbols(e) for e in r]
+    outs = pos + [sp.expand(to_trig_symbols(J[i, j])) for i in range(2) for j in range(n)]
+    outs += [sp.expand(to_trig_symbols(e)) for e in jdqd]
+    subs, red = sp.cse(outs, symbols=sp.numbered_symbols("t"), order="canonical")
+    used = _free([e for _, e in subs] + red) | {c.q[ix], c.q[iy]}
+    a = sp.expand((d.phi_q[th] + d.phi_q[sh]) / 2)
+    b = sp.expand((d.phi_q[th] - d.phi_q[sh]) / 2)
+    used |= _free([a, b] + [d.omega_q[k] for k in (th, sh) if OMEGA[k] in used])
+    lines = ["@nb.njit(cache=True)", f"def {name}(q, dq, P):", f'    """{doc}"""']
+    for i in sorted(i for i in map(_p_index, used) if i is not None):
+        lines.append(f"    p{i} = P[{i}]")
+    for i in range(n):
+        if c.q[i] in used:
+            lines.append(f"    q{i} = q[{i}]")
+    for i in range(n):
+        if c.dq[i] in used:
+            lines.append(f"    dq{i} = dq[{i}]")
+    lines += [f"    a = {emit(a)}", f"    b = {emit(b)}",
+              "    sa = math.sin(a)", "    ca = math.cos(a)", "    sb = math.sin(b)", "    cb = math.cos(b)",
+              f"    s{th} = sa*cb + ca*sb", f"    c{th} = ca*cb - sa*sb",
+              f"    s{sh} = sa*cb - ca*sb", f"    c{sh} = ca*cb + sa*sb"]
+    for k in (th, sh):
+        if OMEGA[k] in used:
+            lines.append(f"    w{k} = {emit(d.omega_q[k])}")
+    for sym, e in subs:
+        lines.append(f"    {sym} = {emit(e)}")
+    lines += ["    p = np.empty(2)", f"    J = np.empty((2, {n}))", "    Jdqd = np.empty(2)"]
+    lines.append(f"    p[0] = q{ix} + {emit(red[0])}")
+    lines.append(f"    p[1] = q{iy} + {emit(red[1])}")
+    pos_ = 2
+    for i in range(2):
+        for j in range(n):
+            v = red[pos_] + (1 if (i, j) in ((0, ix), (1, iy)) else 0)
+            lines.append(f"    J[{i}, {j}] = {emit(v)}")
+            pos_ += 1
+    for i in range(2):
+        lines.append(f"    Jdqd[{i}] = {emit(red[pos_])}")
+        pos_ += 1
+    lines.append("    return p, J, Jdqd")
+    return "\n".join(lines) + "\n"
+
+
+def generate_reduced_mass_matrix() -> str:
+    """M_s = J_phi' M_e J_phi of models.design, with J_phi = [I_6; -J_toe[:, :6]]: the
+    stance toe pinned, the hip eliminated (written out instead of a dense triple product)."""
+    n, m = 8, 6
+    Me = sp.Matrix(n, n, lambda i, j: sp.Symbol(f"m{min(i, j)}_{max(i, j)}", real=True))
+    Jt = sp.Matrix(2, m, lambda i, j: sp.Symbol(f"j{i}_{j}", real=True))
+    Jphi = sp.zeros(n, m)
+    Jphi[:m, :m] = sp.eye(m)
+    Jphi[m:, :] = -Jt
+    Ms = (Jphi.T * Me * Jphi).applyfunc(sp.expand)
+    outs = [Ms[i, j] for i in range(m) for j in range(i, m)]
+    subs, red = sp.cse(outs, symbols=sp.numbered_symbols("t"), order="canonical")
+    used = _free([e for _, e in subs] + red)
+    lines = ["@nb.njit(cache=True)", "def stance_reduced_mass_matrix(Me, Jt):",
+             '    """J_phi\' Me J_phi (6 x 6) with J_phi = [I_6; -Jt[:, :6]] (models.design)."""']
+    for i in range(n):
+        for j in range(i, n):
+            if Me[i, j] in used:
+                lines.append(f"    {Me[i, j]} = Me[{i}, {j}]")
+    for i in range(2):
+        for j in range(m):
+            if Jt[i, j] in used:
+                lines.append(f"    {Jt[i, j]} = Jt[{i}, {j}]")
+    for sym, e in subs:
+        lines.append(f"    {sym} = {emit(e)}")
+    lines.append(f"    Ms = np.empty(({m}, {m}))")
+    pos = 0
+    for i in range(m):
+        for j in range(i, m):
+            v = emit(red[pos])
+            pos += 1
+            lines.append(f"    Ms[{i}, {j}] = {v}" if i == j else f"    Ms[{i}, {j}] = Ms[{j}, {i}] = {v}")
+    lines.append("    return Ms")
+    return "\n".join(lines) + "\n"
+
+
 def generate() -> tuple[str, dict]:
     check_angle_matrix()
     det_src, det = generate_function(
@@ -474,7 +564,12 @@ def generate() -> tuple[str, dict]:
         "D and C dq + G (8 x 8, 8) in the extended design coordinates q_e of models.design\n"
         "    (rigid cables, swing spring at rest, gear ratios from P).",
         extended_coordinates(), "qe", "dqe")
-    src = HEADER + "\n" + det_src + "\n\n" + ext_src
+    toe_src = [generate_toe_function(
+        f"extended_{which}_toe",
+        f"The {which} toe (leg block {leg}) in q_e: position, J (2 x 8) and J-dot q-dot, as\n"
+        f"    kinematics.point_in(qe, dqe, P, A, c, 6, 7, {leg}, 2, 0.0, l_shin) for a DesignChart.",
+        extended_coordinates(), leg) for leg, which in ((0, "stance"), (1, "swing"))]
+    src = "\n\n".join([HEADER + "\n" + det_src, ext_src, *toe_src, generate_reduced_mass_matrix()])
     return src, {"detailed": det, "extended": ext}
 
 

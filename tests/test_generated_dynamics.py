@@ -132,3 +132,37 @@ def test_generator_reproduces_the_committed_module(tmp_path):
                    check=True, cwd=ROOT, capture_output=True, timeout=600)
     committed = (ROOT / "robustwalk" / "models" / "_generated.py").read_bytes()
     assert out.read_bytes() == committed
+
+
+@pytest.mark.parametrize("name,P", PARAMS, ids=IDS)
+def test_extended_toes_equal_generic_point_kinematics(name, P):
+    from robustwalk.kinematics import point_in
+
+    chart = DesignChart(P)
+    rng = np.random.default_rng(4000 + IDS.index(name))
+    for _ in range(25):
+        q, dq = _extended_point(rng)
+        for leg, fn in ((0, G.extended_stance_toe), (1, G.extended_swing_toe)):
+            l_sh = chart.P[L.leg_offset(leg) + L.L_LEN_SH]
+            ref = point_in(q, dq, chart.P, chart.A, chart.c, 6, 7, leg, 2, 0.0, l_sh)
+            got = fn(q, dq, chart.P)
+            for a, b in zip(got, ref):
+                assert a.shape == b.shape
+                assert np.allclose(a, b, rtol=0.0, atol=1e-12 * max(1.0, np.abs(b).max()))
+
+
+def test_stance_reduced_mass_matrix_is_the_congruence():
+    from robustwalk._linalg import congruence
+
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        X = rng.normal(size=(N_EXT, N_EXT))
+        Me = X @ X.T
+        Jt = rng.normal(size=(2, N_EXT))
+        Jphi = np.zeros((N_EXT, 6))
+        Jphi[:6, :6] = np.eye(6)
+        Jphi[6:, :] = -Jt[:, :6]
+        ref = congruence(Jphi, Me)
+        got = G.stance_reduced_mass_matrix(Me, Jt)
+        assert _close(got, ref)
+        assert np.array_equal(got, got.T)

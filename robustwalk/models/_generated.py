@@ -669,3 +669,233 @@ def extended_mass_matrix_and_bias(qe, dqe, P):
     h[6] = hz0
     h[7] = hz1 + p0*p6
     return M, h
+
+
+@nb.njit(cache=True)
+def extended_stance_toe(q, dq, P):
+    """The stance toe (leg block 0) in q_e: position, J (2 x 8) and J-dot q-dot, as
+    kinematics.point_in(qe, dqe, P, A, c, 6, 7, 0, 2, 0.0, l_shin) for a DesignChart."""
+    p11 = P[11]
+    p13 = P[13]
+    p32 = P[32]
+    p33 = P[33]
+    q0 = q[0]
+    q1 = q[1]
+    q2 = q[2]
+    q5 = q[5]
+    q6 = q[6]
+    q7 = q[7]
+    dq0 = dq[0]
+    dq1 = dq[1]
+    dq2 = dq[2]
+    dq5 = dq[5]
+    a = q0 + q5
+    b = q2/p13 + q1/p11
+    sa = math.sin(a)
+    ca = math.cos(a)
+    sb = math.sin(b)
+    cb = math.cos(b)
+    s1 = sa*cb + ca*sb
+    c1 = ca*cb - sa*sb
+    s2 = sa*cb - ca*sb
+    c2 = ca*cb + sa*sb
+    w1 = dq0 + dq1/p11 + dq2/p13 + dq5
+    w2 = dq0 - dq1/p11 - dq2/p13 + dq5
+    t0 = p32*s1
+    t1 = p33*s2
+    t2 = -t0 - t1
+    t3 = c1*p32
+    t4 = c2*p33
+    t5 = t3 + t4
+    t6 = -t5
+    t7 = (1.0/(p11))
+    t8 = (1.0/(p13))
+    t9 = w1*w1
+    t10 = w2*w2
+    p = np.empty(2)
+    J = np.empty((2, 8))
+    Jdqd = np.empty(2)
+    p[0] = q6 + t2
+    p[1] = q7 + t5
+    J[0, 0] = t6
+    J[0, 1] = c2*p33*t7 - t3*t7
+    J[0, 2] = c2*p33*t8 - t3*t8
+    J[0, 3] = 0.0
+    J[0, 4] = 0.0
+    J[0, 5] = t6
+    J[0, 6] = 1.0
+    J[0, 7] = 0.0
+    J[1, 0] = t2
+    J[1, 1] = p33*s2*t7 - t0*t7
+    J[1, 2] = p33*s2*t8 - t0*t8
+    J[1, 3] = 0.0
+    J[1, 4] = 0.0
+    J[1, 5] = t2
+    J[1, 6] = 0.0
+    J[1, 7] = 1.0
+    Jdqd[0] = t0*t9 + t1*t10
+    Jdqd[1] = -t10*t4 - t3*t9
+    return p, J, Jdqd
+
+
+@nb.njit(cache=True)
+def extended_swing_toe(q, dq, P):
+    """The swing toe (leg block 1) in q_e: position, J (2 x 8) and J-dot q-dot, as
+    kinematics.point_in(qe, dqe, P, A, c, 6, 7, 1, 2, 0.0, l_shin) for a DesignChart."""
+    p11 = P[11]
+    p64 = P[64]
+    p65 = P[65]
+    q3 = q[3]
+    q4 = q[4]
+    q5 = q[5]
+    q6 = q[6]
+    q7 = q[7]
+    dq3 = dq[3]
+    dq4 = dq[4]
+    dq5 = dq[5]
+    a = q3 + q5
+    b = q4/p11
+    sa = math.sin(a)
+    ca = math.cos(a)
+    sb = math.sin(b)
+    cb = math.cos(b)
+    s4 = sa*cb + ca*sb
+    c4 = ca*cb - sa*sb
+    s5 = sa*cb - ca*sb
+    c5 = ca*cb + sa*sb
+    w4 = dq3 + dq4/p11 + dq5
+    w5 = dq3 - dq4/p11 + dq5
+    t0 = p64*s4
+    t1 = p65*s5
+    t2 = -t0 - t1
+    t3 = c4*p64
+    t4 = c5*p65
+    t5 = t3 + t4
+    t6 = -t5
+    t7 = (1.0/(p11))
+    t8 = w4*w4
+    t9 = w5*w5
+    p = np.empty(2)
+    J = np.empty((2, 8))
+    Jdqd = np.empty(2)
+    p[0] = q6 + t2
+    p[1] = q7 + t5
+    J[0, 0] = 0.0
+    J[0, 1] = 0.0
+    J[0, 2] = 0.0
+    J[0, 3] = t6
+    J[0, 4] = c5*p65*t7 - t3*t7
+    J[0, 5] = t6
+    J[0, 6] = 1.0
+    J[0, 7] = 0.0
+    J[1, 0] = 0.0
+    J[1, 1] = 0.0
+    J[1, 2] = 0.0
+    J[1, 3] = t2
+    J[1, 4] = p65*s5*t7 - t0*t7
+    J[1, 5] = t2
+    J[1, 6] = 0.0
+    J[1, 7] = 1.0
+    Jdqd[0] = t0*t8 + t1*t9
+    Jdqd[1] = -t3*t8 - t4*t9
+    return p, J, Jdqd
+
+
+@nb.njit(cache=True)
+def stance_reduced_mass_matrix(Me, Jt):
+    """J_phi' Me J_phi (6 x 6) with J_phi = [I_6; -Jt[:, :6]] (models.design)."""
+    m0_0 = Me[0, 0]
+    m0_1 = Me[0, 1]
+    m0_2 = Me[0, 2]
+    m0_3 = Me[0, 3]
+    m0_4 = Me[0, 4]
+    m0_5 = Me[0, 5]
+    m0_6 = Me[0, 6]
+    m0_7 = Me[0, 7]
+    m1_1 = Me[1, 1]
+    m1_2 = Me[1, 2]
+    m1_3 = Me[1, 3]
+    m1_4 = Me[1, 4]
+    m1_5 = Me[1, 5]
+    m1_6 = Me[1, 6]
+    m1_7 = Me[1, 7]
+    m2_2 = Me[2, 2]
+    m2_3 = Me[2, 3]
+    m2_4 = Me[2, 4]
+    m2_5 = Me[2, 5]
+    m2_6 = Me[2, 6]
+    m2_7 = Me[2, 7]
+    m3_3 = Me[3, 3]
+    m3_4 = Me[3, 4]
+    m3_5 = Me[3, 5]
+    m3_6 = Me[3, 6]
+    m3_7 = Me[3, 7]
+    m4_4 = Me[4, 4]
+    m4_5 = Me[4, 5]
+    m4_6 = Me[4, 6]
+    m4_7 = Me[4, 7]
+    m5_5 = Me[5, 5]
+    m5_6 = Me[5, 6]
+    m5_7 = Me[5, 7]
+    m6_6 = Me[6, 6]
+    m6_7 = Me[6, 7]
+    m7_7 = Me[7, 7]
+    j0_0 = Jt[0, 0]
+    j0_1 = Jt[0, 1]
+    j0_2 = Jt[0, 2]
+    j0_3 = Jt[0, 3]
+    j0_4 = Jt[0, 4]
+    j0_5 = Jt[0, 5]
+    j1_0 = Jt[1, 0]
+    j1_1 = Jt[1, 1]
+    j1_2 = Jt[1, 2]
+    j1_3 = Jt[1, 3]
+    j1_4 = Jt[1, 4]
+    j1_5 = Jt[1, 5]
+    t0 = 2.0*j0_0
+    t1 = j1_0*m6_7
+    t2 = j0_0*m6_6
+    t3 = j0_0*m6_7
+    t4 = j1_0*m7_7
+    t5 = 2.0*j0_1
+    t6 = j1_1*m6_7
+    t7 = j0_1*m6_6
+    t8 = j0_1*m6_7
+    t9 = j1_1*m7_7
+    t10 = 2.0*j0_2
+    t11 = j1_2*m6_7
+    t12 = j0_2*m6_6
+    t13 = j0_2*m6_7
+    t14 = j1_2*m7_7
+    t15 = 2.0*j0_3
+    t16 = j1_3*m6_7
+    t17 = j0_3*m6_6
+    t18 = j0_3*m6_7
+    t19 = j1_3*m7_7
+    t20 = 2.0*j0_4
+    t21 = j1_4*m6_7
+    t22 = j1_5*m6_7
+    t23 = 2.0*j0_5
+    Ms = np.empty((6, 6))
+    Ms[0, 0] = j0_0*j0_0*m6_6 + j1_0*j1_0*m7_7 - 2.0*j1_0*m0_7 + m0_0 - m0_6*t0 + t0*t1
+    Ms[0, 1] = Ms[1, 0] = -j0_0*m1_6 - j0_1*m0_6 + j0_1*t1 + j0_1*t2 - j1_0*m1_7 - j1_1*m0_7 + j1_1*t3 + j1_1*t4 + m0_1
+    Ms[0, 2] = Ms[2, 0] = -j0_0*m2_6 - j0_2*m0_6 + j0_2*t1 + j0_2*t2 - j1_0*m2_7 - j1_2*m0_7 + j1_2*t3 + j1_2*t4 + m0_2
+    Ms[0, 3] = Ms[3, 0] = -j0_0*m3_6 - j0_3*m0_6 + j0_3*t1 + j0_3*t2 - j1_0*m3_7 - j1_3*m0_7 + j1_3*t3 + j1_3*t4 + m0_3
+    Ms[0, 4] = Ms[4, 0] = -j0_0*m4_6 - j0_4*m0_6 + j0_4*t1 + j0_4*t2 - j1_0*m4_7 - j1_4*m0_7 + j1_4*t3 + j1_4*t4 + m0_4
+    Ms[0, 5] = Ms[5, 0] = -j0_0*m5_6 - j0_5*m0_6 + j0_5*t1 + j0_5*t2 - j1_0*m5_7 - j1_5*m0_7 + j1_5*t3 + j1_5*t4 + m0_5
+    Ms[1, 1] = j0_1*j0_1*m6_6 + j1_1*j1_1*m7_7 - 2.0*j1_1*m1_7 + m1_1 - m1_6*t5 + t5*t6
+    Ms[1, 2] = Ms[2, 1] = -j0_1*m2_6 - j0_2*m1_6 + j0_2*t6 + j0_2*t7 - j1_1*m2_7 - j1_2*m1_7 + j1_2*t8 + j1_2*t9 + m1_2
+    Ms[1, 3] = Ms[3, 1] = -j0_1*m3_6 - j0_3*m1_6 + j0_3*t6 + j0_3*t7 - j1_1*m3_7 - j1_3*m1_7 + j1_3*t8 + j1_3*t9 + m1_3
+    Ms[1, 4] = Ms[4, 1] = -j0_1*m4_6 - j0_4*m1_6 + j0_4*t6 + j0_4*t7 - j1_1*m4_7 - j1_4*m1_7 + j1_4*t8 + j1_4*t9 + m1_4
+    Ms[1, 5] = Ms[5, 1] = -j0_1*m5_6 - j0_5*m1_6 + j0_5*t6 + j0_5*t7 - j1_1*m5_7 - j1_5*m1_7 + j1_5*t8 + j1_5*t9 + m1_5
+    Ms[2, 2] = j0_2*j0_2*m6_6 + j1_2*j1_2*m7_7 - 2.0*j1_2*m2_7 + m2_2 - m2_6*t10 + t10*t11
+    Ms[2, 3] = Ms[3, 2] = -j0_2*m3_6 - j0_3*m2_6 + j0_3*t11 + j0_3*t12 - j1_2*m3_7 - j1_3*m2_7 + j1_3*t13 + j1_3*t14 + m2_3
+    Ms[2, 4] = Ms[4, 2] = -j0_2*m4_6 - j0_4*m2_6 + j0_4*t11 + j0_4*t12 - j1_2*m4_7 - j1_4*m2_7 + j1_4*t13 + j1_4*t14 + m2_4
+    Ms[2, 5] = Ms[5, 2] = -j0_2*m5_6 - j0_5*m2_6 + j0_5*t11 + j0_5*t12 - j1_2*m5_7 - j1_5*m2_7 + j1_5*t13 + j1_5*t14 + m2_5
+    Ms[3, 3] = j0_3*j0_3*m6_6 + j1_3*j1_3*m7_7 - 2.0*j1_3*m3_7 + m3_3 - m3_6*t15 + t15*t16
+    Ms[3, 4] = Ms[4, 3] = -j0_3*m4_6 - j0_4*m3_6 + j0_4*t16 + j0_4*t17 - j1_3*m4_7 - j1_4*m3_7 + j1_4*t18 + j1_4*t19 + m3_4
+    Ms[3, 5] = Ms[5, 3] = -j0_3*m5_6 - j0_5*m3_6 + j0_5*t16 + j0_5*t17 - j1_3*m5_7 - j1_5*m3_7 + j1_5*t18 + j1_5*t19 + m3_5
+    Ms[4, 4] = j0_4*j0_4*m6_6 + j1_4*j1_4*m7_7 - 2.0*j1_4*m4_7 + m4_4 - m4_6*t20 + t20*t21
+    Ms[4, 5] = Ms[5, 4] = j0_4*j0_5*m6_6 - j0_4*m5_6 + j0_4*t22 - j0_5*m4_6 + j0_5*t21 + j1_4*j1_5*m7_7 - j1_4*m5_7 - j1_5*m4_7 + m4_5
+    Ms[5, 5] = j0_5*j0_5*m6_6 + j1_5*j1_5*m7_7 - 2.0*j1_5*m5_7 + m5_5 - m5_6*t23 + t22*t23
+    return Ms

@@ -24,11 +24,12 @@ import numba as nb
 import numpy as np
 
 from robustwalk import layout as L
-from robustwalk._linalg import congruence, matTvec, matvec, spd_solve
+from robustwalk._linalg import matTvec, matvec, spd_solve
 from robustwalk.kinematics import ANGLE_MATRIX, ANGLE_OFFSET, point_in
 from robustwalk.models.forces import (add_motor_and_friction, spring_torque_soft, stop_active,
                                       stop_damping_decay)
-from robustwalk.models._generated import extended_mass_matrix_and_bias
+from robustwalk.models._generated import (extended_mass_matrix_and_bias, extended_stance_toe,
+                                          extended_swing_toe, stance_reduced_mass_matrix)
 from robustwalk.models.rigid_body import DETAILED_ROTORS
 from robustwalk.terrain import height_at, penetration
 
@@ -81,8 +82,8 @@ def extended_state(qs, dqs, P, A, c, anchor):
     dqe = np.zeros(N_EXT)
     qe[:6] = qs
     dqe[:6] = dqs
-    p_rel, J, Jdqd = point_in(qe, dqe, P, A, c, E_HIP_X, E_HIP_Y, 0, 2, 0.0,
-                              P[L.GLOBAL_SIZE + L.L_LEN_SH])
+    # closed form of point_in(qe, dqe, P, A, c, E_HIP_X, E_HIP_Y, 0, 2, 0.0, l_shin_st)
+    p_rel, J, Jdqd = extended_stance_toe(qe, dqe, P)
     qe[E_HIP_X] = anchor[0] - p_rel[0]
     qe[E_HIP_Y] = anchor[1] - p_rel[1]
     for i in range(2):
@@ -128,7 +129,7 @@ def _stance_system(qs, dqs, P, T, A, c, R, anchor):
     a0 = np.zeros(N_EXT)
     a0[E_HIP_X] = -Jdqd[0]
     a0[E_HIP_Y] = -Jdqd[1]
-    Ms = congruence(Jphi, Me)
+    Ms = stance_reduced_mass_matrix(Me, Jt)  # congruence(Jphi, Me), written out
     return qe, dqe, Me, he, Jphi, a0, Ms
 
 
@@ -193,8 +194,8 @@ def stance_step(x, u, P, T, A, c, R, anchor, h):
 def swing_toe(x, P, A, c, anchor):
     """Swing-toe position and velocity (world frame)."""
     qe, dqe, _, _ = extended_state(x[:6], x[6:], P, A, c, anchor)
-    p, J, _ = point_in(qe, dqe, P, A, c, E_HIP_X, E_HIP_Y, 1, 2, 0.0,
-                       P[L.GLOBAL_SIZE + L.LEG_SIZE + L.L_LEN_SH])
+    # closed form of point_in(qe, dqe, P, A, c, E_HIP_X, E_HIP_Y, 1, 2, 0.0, l_shin_sw)
+    p, J, _ = extended_swing_toe(qe, dqe, P)
     return p, matvec(J, dqe)
 
 
