@@ -46,12 +46,16 @@ from dataclasses import dataclass, field
 import cvxpy as cp
 import numpy as np
 import scipy.linalg as sla
+import scipy.sparse as sp
 
 from .qlc import quasilinear_gains_for_loop
 from .system import LinearMap
 
 MARGIN = 1e-6            # strictness margin of every LMI, in scaled units
 LOOSE = {"tol_gap_abs": 1e-4, "tol_gap_rel": 1e-4, "tol_feas": 1e-6}
+IPM_TOL = 1e-8           # residuals and relative gap of an 'optimal' structured IPM solve
+                         # (Clarabel's default optimality tolerances); it aims at 1e-9
+IPM_LOOSE = 1e-5         # the same for the first (rough-basis) pass
 
 
 class SynthesisError(RuntimeError):
@@ -82,11 +86,344 @@ class RawSolution:
     basis: Basis = field(repr=False, default=None)
 
 
+class _StructuredSDP:
+    """Primal-dual interior-point method specialised to the LMIs of Theorem H.1.
+
+    The problem is  min g  s.t.  S_k(x) = sum_t sym(U_t X_t V_t^T) + C_k >= 0  for the
+    blocks k = (H.24), (H.25)_1..m, with X_t one of Pbar (n x n symmetric), L (m x n)
+    or g, sym(Y) = Y + Y^T, and x = [triu(Pbar), vec L, g] (349 numbers at n = 24).
+    A generic conic solver factors a KKT matrix holding the dense 1275 x 1275 scaling
+    block of the 50 x 50 cone (~0.7 GFlop per iteration). Here each iteration forms
+    the Schur complement M_ij = sum_k <F_ki, W_k^-1 F_kj W_k^-1> of the Nesterov-Todd
+    direction directly from the structure: every (i, j) block of M is a sum of
+    Kronecker products of small Gram matrices U_s^T G U_t, V_s^T G V_t (G = W^-1), so M
+    costs O(terms^2 n^4) and its Cholesky factor (349 x 349) is the only dense solve.
+    Mehrotra predictor-corrector, infeasible start S = Z = I, separate primal and dual
+    step lengths. The answer is accepted by the caller only with small residuals and
+    duality gap, and its LMIs are re-evaluated from x (see ``_ipm_solve``).
+    """
+
+    def __init__(self, n: int, m: int, q: int, p: int):
+        self.n, self.m, self.q, self.p = n, m, q, p
+        self.shapes = {"P": (n, n), "L": (m, n), "g": (1, 1)}
+        self.offs = {"P": 0, "L": n * n, "g": n * n + m * n}
+        self.nvec = n * n + m * n + 1
+        iu, ju = np.triu_indices(n)
+        nP = len(iu)
+        self.nx = nP + m * n + 1
+        Q = np.zeros((self.nvec, self.nx))              # x -> [vec P; vec L; g] (column-major)
+        Q[iu + n * ju, np.arange(nP)] = 1.0
+        Q[ju + n * iu, np.arange(nP)] = 1.0
+        Q[np.arange(n * n, self.nvec), np.arange(nP, self.nx)] = 1.0
+        self.Q = sp.csc_matrix(Q)
+        self.QT = self.Q.T.tocsr()
+        self.iu, self.ju = iu, ju
+        self.c = np.zeros(self.nx)
+        self.c[-1] = 1.0
+        self.perm = {}
+        for v, (r, c) in self.shapes.items():
+            ii, jj = np.meshgrid(np.arange(r), np.arange(c), indexing="ij")
+            self.perm[v] = (jj + c * ii).reshape(-1, order="F")     # vec(Y) -> vec(Y^T)
+        self.blocks = None
+
+    def set_data(self, As, Bs, Bws, Cs, Ds, Es, margin: float, corner: float) -> None:
+        n, m, q, p = self.n, self.m, self.q, self.p
+        N1 = 2 * n + q + p
+        o2, o3, o4 = n, 2 * n, 2 * n + q
+        I1 = np.eye(N1)
+        E1, E2, E4 = I1[:, :o2], I1[:, o2:o3], I1[:, o4:]
+        # (H.24): sym(E1 A P E2^T) is the (1,2) block A Pbar and its transpose, etc.
+        t1 = [("P", 0.5 * E1, E1), ("P", 0.5 * E2, E2), ("P", E1 @ As, E2),
+              ("L", E1 @ Bs, E2), ("P", E2, E4 @ Cs), ("L", E4 @ Ds, E2)]
+        t1 += [("g", 0.5 * E4[:, k:k + 1], E4[:, k:k + 1]) for k in range(p)]
+        C1 = -margin * I1
+        C1[:o2, o3:o4] += Bws
+        C1[o3:o4, :o2] += Bws.T
+        C1[o3:o4, o3:o4] += np.eye(q)
+        C1[o4:, o3:o4] += Es
+        C1[o3:o4, o4:] += Es.T
+        blocks = [(t1, C1)]
+        I2 = np.eye(n + 1)
+        for i in range(m):                                   # (H.25), one per row of L
+            Ui = np.zeros((n + 1, m))
+            Ui[0, i] = 1.0
+            C2 = -margin * I2
+            C2[0, 0] += corner
+            blocks.append(([("L", Ui, I2[:, 1:]), ("P", 0.5 * I2[:, 1:], I2[:, 1:])], C2))
+        self.blocks = blocks
+        self.groups = []
+        for terms, _C in blocks:
+            Ucat = np.hstack([U for _v, U, _V in terms])
+            Vcat = np.hstack([V for _v, _U, V in terms])
+            ro = np.cumsum([0] + [U.shape[1] for _v, U, _V in terms])
+            co = np.cumsum([0] + [V.shape[1] for _v, _U, V in terms])
+            pairs: dict = {}
+            for s_, (vs, _a, _b) in enumerate(terms):
+                for t_, (vt, _c, _d) in enumerate(terms):
+                    pairs.setdefault((vs, vt), []).append((s_, t_))
+            self.groups.append((Ucat, Vcat, ro, co, pairs))
+
+    def unpack(self, x):
+        v = self.Q @ x
+        return {k: v[self.offs[k]:self.offs[k] + r * c].reshape((r, c), order="F")
+                for k, (r, c) in self.shapes.items()}
+
+    def op(self, x):
+        """The linear part A(x) of every block."""
+        X = self.unpack(x)
+        out = []
+        for terms, C in self.blocks:
+            Y = np.zeros_like(C)
+            for var, U, V in terms:
+                Y += U @ X[var] @ V.T
+            out.append(Y + Y.T)
+        return out
+
+    def adj(self, Zs):
+        """A^*(Z): <A(x), Z> = x^T A^*(Z)."""
+        v = np.zeros(self.nvec)
+        for (terms, _C), Z in zip(self.blocks, Zs):
+            for var, U, V in terms:
+                o = self.offs[var]
+                r, c = self.shapes[var]
+                v[o:o + r * c] += 2.0 * (U.T @ Z @ V).reshape(-1, order="F")
+        return self.QT @ v
+
+    def schur(self, Gs):
+        """M = sum_k A_k^*(G_k A_k(.) G_k) in x coordinates."""
+        Mv = np.zeros((self.nvec, self.nvec))
+        for (Ucat, Vcat, ro, co, pairs), G in zip(self.groups, Gs):
+            GU, GV = G @ Ucat, G @ Vcat
+            UGU, VGV, UGV = Ucat.T @ GU, Vcat.T @ GV, Ucat.T @ GV
+            for (vs, vt), st in pairs.items():
+                rs, cs = self.shapes[vs]
+                rt, ct = self.shapes[vt]
+                # <sym(U_s X V_s^T), G sym(U_t Y V_t^T) G> = 2 vec(X)^T [(V_s^T G V_t) kron
+                # (U_s^T G U_t) + ((V_s^T G U_t) kron (U_s^T G V_t)) Perm] vec(Y)
+                A1 = np.stack([UGU[ro[a]:ro[a + 1], ro[b]:ro[b + 1]] for a, b in st])
+                B1 = np.stack([VGV[co[a]:co[a + 1], co[b]:co[b + 1]] for a, b in st])
+                A2 = np.stack([UGV[ro[a]:ro[a + 1], co[b]:co[b + 1]] for a, b in st])
+                B2 = np.stack([UGV[ro[b]:ro[b + 1], co[a]:co[a + 1]].T for a, b in st])
+                k1 = np.tensordot(B1, A1, axes=(0, 0)).transpose(0, 2, 1, 3).reshape(cs * rs, ct * rt)
+                k2 = np.tensordot(B2, A2, axes=(0, 0)).transpose(0, 2, 1, 3).reshape(cs * rs, rt * ct)
+                os_, ot = self.offs[vs], self.offs[vt]
+                Mv[os_:os_ + rs * cs, ot:ot + rt * ct] += 2.0 * (k1 + k2[:, self.perm[vt]])
+        return self.QT @ (self.QT @ Mv.T).T
+
+
+class _OneBlasThread:
+    """Context manager: OpenBLAS (numpy's and scipy's copies) on one thread.
+
+    The structured IPM makes thousands of small LAPACK/BLAS calls; with two OpenBLAS
+    thread pools spinning on a busy 2-core machine they cost 10-100x their single-thread
+    time (a 349 x 349 Cholesky: 0.6 ms alone, ~40 ms inside the solve loop). Uses
+    threadpoolctl when installed, else the libraries' own set_num_threads entry points
+    found in the process's loaded objects; a no-op where neither is available."""
+
+    _libs = None
+    _NAMES = ("scipy_openblas_set_num_threads64_", "scipy_openblas_set_num_threads",
+              "openblas_set_num_threads64_", "openblas_set_num_threads")
+
+    @classmethod
+    def _find(cls):
+        if cls._libs is None:
+            cls._libs = []
+            try:
+                import ctypes
+                with open("/proc/self/maps") as fh:
+                    paths = {ln.split()[-1] for ln in fh if "openblas" in ln.lower() and ".so" in ln}
+                for path in sorted(paths):
+                    lib = ctypes.CDLL(path)
+                    for name in cls._NAMES:
+                        if hasattr(lib, name):
+                            get = getattr(lib, name.replace("set_", "get_"), None)
+                            cls._libs.append((getattr(lib, name), get))
+                            break
+            except (OSError, AttributeError, IndexError):
+                pass
+        return cls._libs
+
+    def __enter__(self):
+        self._saved = []
+        try:
+            from threadpoolctl import threadpool_limits
+            self._tp = threadpool_limits(1, user_api="blas")
+            return self
+        except ImportError:
+            self._tp = None
+        for set_, get in self._find():
+            self._saved.append((set_, get() if get is not None else None))
+            set_(1)
+        return self
+
+    def __exit__(self, *exc):
+        if self._tp is not None:
+            self._tp.restore_original_limits()
+        for set_, n in self._saved:
+            if n is not None:
+                set_(n)
+        return False
+
+
+def _nt_scaling(S, Z):
+    """R with R^-1 S R^-T = R^T Z R = diag(lam) (Nesterov-Todd); returns (R^-1, lam).
+
+    scipy's LAPACK drivers throughout: numpy's gesdd/syevd spin up BLAS threads that
+    cost ~100x on a busy 2-core machine for these 50 x 50 matrices."""
+    L1 = sla.cholesky(S, lower=True)
+    L2 = sla.cholesky(Z, lower=True)
+    _U, lam, Vt = sla.svd(L2.T @ L1, lapack_driver="gesvd")
+    Ri = (np.sqrt(lam)[:, None] * Vt) @ sla.solve_triangular(L1, np.eye(len(lam)), lower=True)
+    return Ri, lam
+
+
+def _max_step(lam, D) -> float:
+    """Largest alpha with diag(lam) + alpha D >= 0."""
+    s = 1.0 / np.sqrt(lam)
+    w = sla.eigvalsh(s[:, None] * D * s[None, :], driver="evr", subset_by_index=[0, 0])[0]
+    return math.inf if w >= 0 else -1.0 / w
+
+
+def _all_pd(Ms) -> bool:
+    try:
+        for M in Ms:
+            sla.cholesky(M, lower=True)
+        return True
+    except np.linalg.LinAlgError:
+        return False
+
+
+def _ipm_solve(sdp: _StructuredSDP, tol: float, max_iter: int = 80, log: list | None = None):
+    """(status, x, iterations). status 'optimal' iff primal and dual residuals and the
+    relative duality gap are <= tol and the LMIs evaluated at x hold (>= margin I up to
+    tol); anything else is 'stalled' / 'max_iter' / 'numerical' (the caller falls back)."""
+    Cs = [C for _t, C in sdp.blocks]
+    Ntot = sum(C.shape[0] for C in Cs)
+    c = sdp.c
+    x = np.zeros(sdp.nx)
+    S = [np.eye(C.shape[0]) for C in Cs]
+    Z = [np.eye(C.shape[0]) for C in Cs]
+    normC = 1.0 + math.sqrt(sum(float(np.sum(C * C)) for C in Cs))
+    slow = 0
+    best = (math.inf, None, 0)          # (max residual, x, iteration) of the best iterate
+    stale = 0
+
+    def finish(reason: str, it: int):
+        """The best iterate if it meets tol and its LMIs hold at x, else the reason."""
+        m_, xb, itb = best
+        if xb is not None and m_ <= tol:
+            lmin = min(sla.eigvalsh(a + C, driver="evr", subset_by_index=[0, 0])[0]
+                       for a, C in zip(sdp.op(xb), Cs))
+            if lmin >= -tol:
+                return "optimal", xb, it
+            reason = "numerical (LMI at x)"
+        return reason, x, it
+
+    for it in range(max_iter + 1):
+        AX = sdp.op(x)
+        E = [a + C - s_ for a, C, s_ in zip(AX, Cs, S)]          # dS = A(dx) + E
+        rd = c - sdp.adj(Z)
+        gap = sum(float(np.sum(s_ * z)) for s_, z in zip(S, Z))
+        mu = gap / Ntot
+        pobj = float(c @ x)
+        dobj = -sum(float(np.sum(z * C)) for z, C in zip(Z, Cs))
+        pres = math.sqrt(sum(float(np.sum(e * e)) for e in E)) / normC
+        dres = float(np.linalg.norm(rd)) / (1.0 + float(np.linalg.norm(c)))
+        relgap = max(abs(pobj - dobj), gap) / (1.0 + abs(pobj) + abs(dobj))
+        if log is not None:
+            log.append((it, pobj, pres, dres, relgap))
+        merit = max(pres, dres, relgap)
+        if merit < best[0]:
+            best, stale = (merit, x, it), 0
+        else:
+            stale += 1
+        # Stop at tol/10, or once the residuals stop falling (round-off floor).
+        if merit <= 0.1 * tol or (best[0] <= tol and stale >= 2):
+            return finish("optimal", it)
+        if it == max_iter or slow >= 3 or stale >= 5:
+            return finish("max_iter" if it == max_iter else "stalled", it)
+        try:
+            sc = [_nt_scaling(s_, z) for s_, z in zip(S, Z)]
+            Gs = [Ri.T @ Ri for Ri, _l in sc]
+            M = sdp.schur(Gs)
+        except np.linalg.LinAlgError:
+            return finish("numerical (scaling)", it)
+        # M is positive definite in exact arithmetic but loses that in round-off near
+        # the optimum: then a tiny diagonal shift, undone by iterative refinement.
+        reg, dM = 0.0, float(np.diag(M).max())
+        while True:
+            try:
+                cf = sla.cho_factor(M + reg * np.eye(len(M)) if reg else M, lower=True)
+                break
+            except np.linalg.LinAlgError:
+                reg = max(100.0 * reg, 1e-14 * dM)
+                if reg > 1e-6 * dM:
+                    return "numerical (Schur matrix)", x, it
+
+        def msolve(rhs):
+            dx = sla.cho_solve(cf, rhs)
+            if reg:
+                for _ in range(3):
+                    dx += sla.cho_solve(cf, rhs - M @ dx)
+            return dx
+
+        def direction(Ys):
+            W = [Ri.T @ Y @ Ri - G @ e @ G for (Ri, _l), Y, G, e in zip(sc, Ys, Gs, E)]
+            dx = msolve(sdp.adj(W) - rd)
+            dS = [a + e for a, e in zip(sdp.op(dx), E)]
+            dSt = [Ri @ d @ Ri.T for (Ri, _l), d in zip(sc, dS)]
+            dZt = [Y - d for Y, d in zip(Ys, dSt)]
+            dZ = [Ri.T @ d @ Ri for (Ri, _l), d in zip(sc, dZt)]
+            return dx, dS, dZ, dSt, dZt
+
+        def steps(dSt, dZt):
+            ap = min([1.0] + [_max_step(l, d) for (_R, l), d in zip(sc, dSt)])
+            ad = min([1.0] + [_max_step(l, d) for (_R, l), d in zip(sc, dZt)])
+            return ap, ad
+
+        # predictor (affine scaling), then Mehrotra's corrector with sigma = (mu_aff/mu)^3
+        dx, dS, dZ, dSt, dZt = direction([-np.diag(l) for _Ri, l in sc])
+        ap, ad = steps(dSt, dZt)
+        gap_aff = sum(float(np.sum((s_ + ap * ds) * (z + ad * dz)))
+                      for s_, ds, z, dz in zip(S, dS, Z, dZ))
+        sigma = min(1.0, (gap_aff / gap) ** 3)
+        Ys = []
+        for (_Ri, l), a, b in zip(sc, dSt, dZt):
+            H = sigma * mu * np.eye(len(l)) - np.diag(l * l) - 0.5 * (a @ b + b @ a)
+            Ys.append(2.0 * H / (l[:, None] + l[None, :]))
+        dx, dS, dZ, dSt, dZt = direction(Ys)
+        ap, ad = steps(dSt, dZt)
+        ap, ad = min(1.0, 0.98 * ap), min(1.0, 0.98 * ad)
+        for _ in range(20):                       # guard against round-off at the boundary
+            Sn = [s_ + ap * d for s_, d in zip(S, dS)]
+            if _all_pd(Sn):
+                break
+            ap *= 0.8
+        for _ in range(20):
+            Zn = [z + ad * d for z, d in zip(Z, dZ)]
+            if _all_pd(Zn):
+                break
+            ad *= 0.8
+        slow = slow + 1 if max(ap, ad) < 1e-2 else 0
+        x = x + ap * dx
+        S, Z = Sn, Zn
+    return finish("max_iter", max_iter)
+
+
 class TheoremH1:
-    """The compiled LMI problem for systems of shape (n, m, q, p)."""
+    """Theorem H.1 for systems of shape (n, m, q, p): the structured interior-point
+    solver (default) and the cvxpy + Clarabel problem (built on first use, compiled
+    once; the fallback and the reference)."""
 
     def __init__(self, n: int, m: int, q: int, p: int, margin: float = MARGIN):
         self.shape = (n, m, q, p)
+        self.margin = margin
+        self.sdp = _StructuredSDP(n, m, q, p)
+        self._cvx = None
+
+    def _build_cvxpy(self) -> None:
+        n, m, q, p = self.shape
+        margin = self.margin
         self.As = cp.Parameter((n, n), name="As")
         self.Bs = cp.Parameter((n, m), name="Bs")
         self.Bws = cp.Parameter((n, q), name="Bws")
@@ -113,21 +450,32 @@ class TheoremH1:
         for i in range(m):
             Li = L[i:i + 1, :]
             cons.append(cp.bmat([[corner, Li], [Li.T, Pb]]) >> margin * np.eye(n + 1))
-        self.problem = cp.Problem(cp.Minimize(self.g[0, 0]), cons)
+        self._cvx = cp.Problem(cp.Minimize(self.g[0, 0]), cons)
 
-    def set_data(self, sys: LinearMap, rho: float, basis: Basis) -> None:
+    @property
+    def problem(self) -> cp.Problem:
+        if self._cvx is None:
+            self._build_cvxpy()
+        return self._cvx
+
+    @staticmethod
+    def scaled_data(sys: LinearMap, rho: float, basis: Basis):
+        """(As, Bs, Bws, Cs, Ds, Es) of the scaled problem."""
         T, r = basis.T, basis.r
         Ti_A = np.linalg.solve(T, np.column_stack([sys.A @ T, sys.B, sys.Bw]))
         n, m = sys.n, sys.m
-        self.As.value = Ti_A[:, :n]
-        self.Bs.value = rho * Ti_A[:, n:n + m]
-        self.Bws.value = Ti_A[:, n + m:]
-        self.Cs.value = sys.C @ T / r
-        self.Ds.value = rho * sys.D / r
-        self.Es.value = sys.E / r
+        return (Ti_A[:, :n], rho * Ti_A[:, n:n + m], Ti_A[:, n + m:], sys.C @ T / r,
+                rho * sys.D / r, sys.E / r)
 
-    def solve(self, sys: LinearMap, rho: float, basis: Basis, solver: str = "CLARABEL",
+    def set_data(self, sys: LinearMap, rho: float, basis: Basis) -> None:
+        self.problem            # builds the cvxpy problem if needed
+        (self.As.value, self.Bs.value, self.Bws.value, self.Cs.value, self.Ds.value,
+         self.Es.value) = self.scaled_data(sys, rho, basis)
+
+    def solve(self, sys: LinearMap, rho: float, basis: Basis, solver: str = "IPM",
               **opts) -> RawSolution:
+        if solver == "IPM":
+            return self._solve_ipm(sys, rho, basis, **opts)
         self.set_data(sys, rho, basis)
         kw = {"direct_solve_method": "faer"} if solver == "CLARABEL" else {}
         kw.update(opts)
@@ -149,6 +497,20 @@ class TheoremH1:
         Pb_s = 0.5 * (self.Pbar.value + self.Pbar.value.T)
         return RawSolution(status, float(self.g.value[0, 0]) * r * r, Pb_s, self.L.value.copy(),
                            elapsed, stats.num_iters or 0, solver, basis)
+
+    def _solve_ipm(self, sys: LinearMap, rho: float, basis: Basis, tol: float = IPM_TOL,
+                   **_ignored) -> RawSolution:
+        t0 = time.perf_counter()
+        self.sdp.set_data(*self.scaled_data(sys, rho, basis), self.margin, 2.0 / math.pi)
+        with _OneBlasThread():
+            status, x, iters = _ipm_solve(self.sdp, tol)
+        elapsed = time.perf_counter() - t0
+        if status != "optimal":
+            return RawSolution(status, math.nan, None, None, elapsed, iters, "IPM", basis)
+        X = self.sdp.unpack(x)
+        r = basis.r
+        return RawSolution(cp.OPTIMAL, float(X["g"][0, 0]) * r * r, X["P"].copy(),
+                           X["L"].copy(), elapsed, iters, "IPM", basis)
 
 
 _PROBLEMS: dict[tuple, TheoremH1] = {}
@@ -217,13 +579,20 @@ def solve_h1(sys: LinearMap, nu: float, sigma_w: float, basis: Basis | None = No
     rho = nu / sigma_w
     passes: list[RawSolution] = []
     if basis is None:
-        first = prob.solve(sys, rho, rough_basis(sys), **LOOSE)
+        first = prob.solve(sys, rho, rough_basis(sys), tol=IPM_LOOSE)
         passes.append(first)
+        if first.Pbar is None:           # the structured IPM gave up: Clarabel's rough pass
+            first = prob.solve(sys, rho, rough_basis(sys), solver="CLARABEL", **LOOSE)
+            passes.append(first)
         if first.Pbar is None:
             raise SynthesisError(nu, first.status)
         basis = basis_from(first)
+    raw = prob.solve(sys, rho, basis)
+    passes.append(raw)
+    if raw.status == cp.OPTIMAL:
+        return raw, passes
     for _attempt in range(3):
-        raw = prob.solve(sys, rho, basis)
+        raw = prob.solve(sys, rho, basis, solver="CLARABEL")
         passes.append(raw)
         if raw.status == cp.OPTIMAL:
             return raw, passes
