@@ -21,9 +21,11 @@ def random_stable_map(n: int, m: int = 2, seed: int = 0, radius: float = 0.9) ->
 
 
 def bench_solve(n_states: int = 24, seed: int = 0, nu_deg: float = 5.14, repeats: int = 3,
-                system: LinearMap | None = None) -> dict:
-    """Cold design (compile + two passes) then warm solves (compiled problem, basis of the
-    cold solution, one pass). ``ms`` is the median warm wall time in milliseconds."""
+                system: LinearMap | None = None, solver: str = "IPM") -> dict:
+    """Cold design (two passes) then warm solves (one pass in the basis of the cold
+    solution) with ``solver``: "IPM" (the structured interior-point method that
+    :func:`lmi.synthesis.design` uses) or "CLARABEL" (the cvxpy reference). ``ms`` is the
+    median warm wall time in milliseconds, ``ms_min`` the fastest."""
     sys_ = system if system is not None else random_stable_map(n_states, seed=seed)
     _lam, sigma_w = sys_.disturbance_level()
     nu = math.radians(nu_deg)
@@ -34,11 +36,12 @@ def bench_solve(n_states: int = 24, seed: int = 0, nu_deg: float = 5.14, repeats
     warm, iters = [], []
     for _ in range(repeats):
         t0 = time.perf_counter()
-        raw = prob.solve(sys_, nu / sigma_w, cold["basis"])
+        raw = prob.solve(sys_, nu / sigma_w, cold["basis"], solver=solver)
         warm.append(1e3 * (time.perf_counter() - t0))
         iters.append(raw.iterations)
         if raw.status != "optimal":
             raise RuntimeError(f"warm bench solve returned {raw.status}")
-    return {"ms": statistics.median(warm), "cold_ms": cold_ms, "warm_ms_all": warm,
-            "iterations": iters, "n_states": sys_.n, "gamma_min": cold["gamma_min"],
-            "nu_deg": nu_deg, "solver": "CLARABEL"}
+    return {"ms": statistics.median(warm), "ms_min": min(warm), "cold_ms": cold_ms,
+            "warm_ms_all": warm, "iterations": iters, "n_states": sys_.n,
+            "gamma_min": cold["gamma_min"], "gamma_min_warm": math.sqrt(raw.g),
+            "nu_deg": nu_deg, "solver": raw.solver, "cold_solver": cold["solver"]}

@@ -134,3 +134,75 @@ def test_uncontrollable_unstable_mode_is_infeasible():
         design(sys_, math.radians(5.0), 0.05)
     assert info.value.status.startswith("infeasible")
     assert "nu = 5 deg" in str(info.value)
+
+
+def _random_map(n, m, q, p, seed):
+    rng = np.random.default_rng(seed)
+    A = rng.normal(size=(n, n))
+    A *= 0.95 / max(abs(np.linalg.eigvals(A)))
+    return LinearMap(A, rng.normal(size=(n, m)), rng.normal(size=(n, q)), rng.normal(size=(p, n)),
+                     0.3 * rng.normal(size=(p, m)), 0.3 * rng.normal(size=(p, q)), None, 0.05)
+
+
+def test_structured_operators_match_brute_force():
+    """The structured IPM's A, A^* and Schur matrix sum_k <F_ki, G_k F_kj G_k>, checked
+    against the explicit basis matrices F_ki = A_k(e_i), with D, E != 0 and q = p = 2."""
+    from lmi.synthesis import Basis, TheoremH1
+    sys_ = _random_map(3, 2, 2, 2, seed=1)
+    prob = TheoremH1(3, 2, 2, 2)
+    sdp = prob.sdp
+    sdp.set_data(*prob.scaled_data(sys_, 1.7, Basis(np.eye(3), 1.0)), 1e-6, 2 / math.pi)
+    rng = np.random.default_rng(2)
+    F = [sdp.op(e) for e in np.eye(sdp.nx)]
+    Zs = [(lambda Y: Y + Y.T)(rng.normal(size=C.shape)) for _t, C in sdp.blocks]
+    x = rng.normal(size=sdp.nx)
+    lhs = sum(np.sum(a * z) for a, z in zip(sdp.op(x), Zs))
+    assert lhs == pytest.approx(x @ sdp.adj(Zs), rel=1e-12)
+    Gs = [(lambda Y: Y @ Y.T)(rng.normal(size=C.shape)) for _t, C in sdp.blocks]
+    M = np.array([[sum(np.sum(Fi[k] * (Gs[k] @ Fj[k] @ Gs[k])) for k in range(len(Gs)))
+                   for Fj in F] for Fi in F])
+    np.testing.assert_allclose(sdp.schur(Gs), M, rtol=1e-10, atol=1e-10 * abs(M).max())
+    # The blocks are (H.24) and (H.25) as cvxpy writes them: compare at a random point.
+    prob.set_data(sys_, 1.7, Basis(np.eye(3), 1.0))
+    X = sdp.unpack(x)
+    prob.Pbar.value, prob.L.value, prob.g.value = X["P"], X["L"], X["g"]
+    for con, a, (_t, C) in zip(prob.problem.constraints, sdp.op(x), sdp.blocks):
+        np.testing.assert_allclose(con.args[0].value, a + C, atol=1e-12)
+
+
+@pytest.mark.parametrize("seed", [5, 6])
+def test_structured_ipm_matches_clarabel(seed):
+    """Same scaled problem, two solvers: both 'optimal', same gamma^2 to 1e-5 relative.
+
+    (Clarabel's 'optimal' point may violate the margined LMIs by its feasibility
+    tolerance, ~5e-7 here, which lowers its g by a few 1e-6; the structured IPM's point
+    satisfies them, checked below.)"""
+    from lmi.synthesis import compiled_problem, rough_basis, basis_from
+    sys_ = _random_map(10, 2, 1, 1, seed=seed)
+    prob = compiled_problem(10, 2, 1, 1)
+    rho = math.radians(5.0) / 0.05
+    first = prob.solve(sys_, rho, rough_basis(sys_), solver="CLARABEL",
+                       tol_gap_abs=1e-4, tol_gap_rel=1e-4, tol_feas=1e-6)
+    basis = basis_from(first)
+    ipm = prob.solve(sys_, rho, basis)
+    ref = prob.solve(sys_, rho, basis, solver="CLARABEL")
+    assert ipm.status == ref.status == "optimal"
+    assert ipm.solver == "IPM"
+    assert ipm.g == pytest.approx(ref.g, rel=1e-5)
+    sdp = prob.sdp
+    x = np.concatenate([ipm.Pbar[np.triu_indices(10)], ipm.L.reshape(-1, order="F"),
+                        [ipm.g / basis.r ** 2]])
+    for a, (_t, C) in zip(sdp.op(x), sdp.blocks):
+        assert np.linalg.eigvalsh(a + C)[0] >= -1e-9      # >= margin I, up to round-off
+
+
+def test_ipm_failure_falls_back_to_clarabel(monkeypatch):
+    import lmi.synthesis as syn
+    sys_ = random_stable_map(6, seed=11)
+    _lam, sigma_w = sys_.disturbance_level()
+    ref = design(sys_, math.radians(3.0), sigma_w)
+    assert ref["solver"] == "IPM"
+    monkeypatch.setattr(syn, "_ipm_solve", lambda sdp, tol, **kw: ("stalled", None, 0))
+    res, ver = _design_and_verify(sys_, math.radians(3.0), sigma_w)
+    assert res["solver"] == "CLARABEL" and res["status"] == "optimal" and ver["passed"]
+    assert res["gamma_sq"] == pytest.approx(ref["gamma_sq"], rel=1e-6)
