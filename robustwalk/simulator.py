@@ -188,11 +188,15 @@ class _Recorder:
             self._grow()
 
     def fill_design_range(self, n_new: int, stance: str, step: int) -> None:
-        """Complete the samples the compiled loop wrote (it fills t, q, dq, u, grf[:2])."""
+        """Complete the samples the compiled design loop wrote (t, q, dq, u, grf[:2])."""
+        self.grf[self.n:n_new, 2:] = 0.0
+        self.switches[self.n:n_new] = (True, False, False, False)
+        self.fill_range(n_new, 0 if stance == "left" else 1, step)
+
+    def fill_range(self, n_new: int, stance_code: int, step: int) -> None:
+        """Complete the samples a compiled loop wrote: their stance and step labels."""
         sl = slice(self.n, n_new)
-        self.stance[sl] = 0 if stance == "left" else 1
-        self.grf[sl, 2:] = 0.0
-        self.switches[sl] = (True, False, False, False)
+        self.stance[sl] = stance_code
         self.step[sl] = step
         self.n = n_new
 
@@ -413,9 +417,12 @@ def _simulate_detailed(model: DetailedModel, controller: Controller, state: Deta
     step_starts = [0.0]
     step = 0
     k = 0
-    t = 0.0
+    k_end = int(math.floor(max_t / T + 1e-9)) if math.isfinite(max_t) else 2**62
     failure = None
     tripped = False
+    compiled = isinstance(controller, CompiledController) and opts.compiled
+    checks = np.array([0.0, opts.min_hip_height, opts.max_torso_angle,
+                       1.0 if opts.record else 0.0, opts.slip_distance])
     _, out = Dm.dynamics(x, np.zeros(4), P, xs, hs, ex, ey, True)
 
     def reading(t_now):
@@ -429,33 +436,56 @@ def _simulate_detailed(model: DetailedModel, controller: Controller, state: Deta
     def stance_toe_x():
         return Dm.toe_position_of(x, P, 0 if stance == "left" else 1)[0]
 
+    def record(sensors, u_rel):
+        if opts.record:
+            st = 0 if stance == "left" else 1
+            grf = (out[2 * st], out[2 * st + 1], out[2 * (1 - st)], out[2 * (1 - st) + 1])
+            rec.add(sensors.t, sensors.q, sensors.dq, u_rel, st, grf,
+                    sensors.toe_switch + sensors.shin_switch, step)
+
     sensors = reading(0.0)
     controller.reset(sensors)
     modes = [controller.mode]
     toe_x0 = stance_toe_x()
-    while True:
-        if step >= max_steps or t >= max_t - 1e-12:
-            break
-        u_rel = np.asarray(controller.torques(sensors), float)
-        if u_rel.shape != (4,) or not np.all(np.isfinite(u_rel)):
-            failure = "numerical"
-            events.append({"t": t, "kind": "bad_torque"})
-            break
+    while failure is None and step < max_steps and k < k_end:
         st = 0 if stance == "left" else 1
-        u = u_rel if st == 0 else _swap_torques(u_rel)
-        if opts.record:
-            grf = (out[2 * st], out[2 * st + 1], out[2 * (1 - st)], out[2 * (1 - st) + 1])
-            rec.add(t, sensors.q, sensors.dq, u_rel, st, grf,
-                    sensors.toe_switch + sensors.shin_switch, step)
-        x, out, touchdown, ok = Dm.advance(x, u, P, xs, hs, ex, ey, h, n_sub, 1 - st)
+        # The compiled loop runs while the swing toe is in the air; while its switch is closed
+        # and the legs are not relabelled (double support, a posture) Python asks the
+        # controller each sample.
+        if compiled and not sensors.toe_switch[1]:
+            if opts.record:
+                rec.reserve(min(k_end - k, 200_000))
+            reason, x, out, k, n_rec, u_rel, touchdown, ok = _fastloop.detailed_samples(
+                type(controller).kernel, controller.params, controller.state, x, out, st == 1,
+                P, xs, hs, ex, ey, k, step_starts[-1], toe_x0, tripped, T, n_sub, k_end, checks,
+                rec.t, rec.q, rec.dq, rec.u, rec.grf, rec.switches, rec.n)
+            if opts.record:
+                rec.fill_range(n_rec, st, step)
+            if reason in (_fastloop.STOP_LIMIT, _fastloop.STOP_BUFFER):
+                sensors = reading(k * T)
+                continue
+            if reason == _fastloop.STOP_BAD_TORQUE:
+                failure = "numerical"
+                events.append({"t": k * T, "kind": "bad_torque"})
+                break
+        else:
+            u_rel = np.asarray(controller.torques(sensors), float)
+            if u_rel.shape != (4,) or not np.all(np.isfinite(u_rel)):
+                failure = "numerical"
+                events.append({"t": k * T, "kind": "bad_torque"})
+                break
+            record(sensors, u_rel)
+            u = u_rel if st == 0 else _swap_torques(u_rel)
+            x, out, touchdown, ok = Dm.advance(x, u, P, xs, hs, ex, ey, h, n_sub, 1 - st)
+            k += 1
+        # the period that started at (k - 1) T has been integrated
+        t = k * T
         if not ok:
             failure = "numerical"
-            events.append({"t": t, "kind": "numerical"})
+            events.append({"t": t - T, "kind": "numerical"})
             break
         if touchdown >= 0.0:
-            events.append({"t": t + touchdown, "kind": "touchdown"})
-        k += 1
-        t = k * T
+            events.append({"t": t - T + touchdown, "kind": "touchdown"})
         sensors = reading(t)
         if sensors.shin_switch[1] or sensors.shin_switch[0]:
             if not tripped:
@@ -482,11 +512,7 @@ def _simulate_detailed(model: DetailedModel, controller: Controller, state: Deta
             failure = fell
             events.append({"t": t, "kind": "fall"})
             break
-    if opts.record:
-        st = 0 if stance == "left" else 1
-        grf = (out[2 * st], out[2 * st + 1], out[2 * (1 - st)], out[2 * (1 - st) + 1])
-        rec.add(t, sensors.q, sensors.dq, np.zeros(4), st, grf,
-                sensors.toe_switch + sensors.shin_switch, step)
+    record(sensors, np.zeros(4))
     return Trajectory("detailed", **rec.arrays(), events=events, step_modes=modes,
                       step_start_times=step_starts,
                       outcome="completed" if failure is None else "fell", failure=failure,
