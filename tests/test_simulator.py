@@ -101,3 +101,16 @@ def test_bench_cli_json_fields(tmp_path):
     r = subprocess.run([sys.executable, "-m", "robustwalk.bench", "--nonsense"],
                        capture_output=True, text=True)
     assert r.returncode == 2 and r.stderr.count("\n") == 1
+
+
+def test_detailed_compiled_and_python_loops_agree():
+    """Detailed model: rocking hard enough to lift a toe and land it again (touchdown events,
+    switch changes, both loops handing over to each other) is the same run in the compiled
+    and the Python sample loops (same samples, torques, forces, switches, events)."""
+    mm, ms, ctrl = bench.detailed_standing()
+    ctrl.params[bench.PD_ROCK_AMPLITUDE] = 0.2  # rock hard enough to lift and land a toe
+    a = S.simulate(mm, ctrl, ms, duration=1.0)
+    b = S.simulate(mm, ctrl, ms, duration=1.0, options=S.SimOptions(compiled=False))
+    for field in ("t", "q", "dq", "u", "grf", "switches", "step", "stance"):
+        np.testing.assert_array_equal(getattr(a, field), getattr(b, field))
+    assert a.events == b.events and a.failure == b.failure
