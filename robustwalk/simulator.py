@@ -251,10 +251,26 @@ def simulate(model, controller: Controller, state, *, terrain: Terrain | None = 
     max_t = duration if duration is not None else math.inf
     max_steps = steps if steps is not None else 10**9
     if isinstance(model, DesignModel):
-        return _simulate_design(model, controller, state, terrain, max_steps, max_t, options)
-    if isinstance(model, DetailedModel):
-        return _simulate_detailed(model, controller, state, terrain, max_steps, max_t, options)
-    raise TypeError(f"unknown model {model!r}")
+        run = _simulate_design
+    elif isinstance(model, DetailedModel):
+        run = _simulate_detailed
+    else:
+        raise TypeError(f"unknown model {model!r}")
+    try:
+        return run(model, controller, state, terrain, max_steps, max_t, options)
+    except (ArithmeticError, np.linalg.LinAlgError) as exc:
+        # a singular impact system or an overflow inside the compiled dynamics: a numerical
+        # failure of this run, reported like any other so that batches carry on
+        return _numerical_failure(model, state, exc)
+
+
+def _numerical_failure(model, state, exc) -> Trajectory:
+    empty = np.zeros((0, 13))
+    return Trajectory(model.name, np.zeros(0), empty, empty, np.zeros((0, 4)), np.zeros(0, np.int8),
+                      np.zeros((0, 4)), np.zeros((0, 4), bool), np.zeros(0, np.int32),
+                      events=[{"t": None, "kind": "numerical", "error": f"{type(exc).__name__}: {exc}"}],
+                      step_modes=[], step_start_times=[0.0], outcome="fell", failure="numerical",
+                      final_state=state)
 
 
 def _simulate_design(model: DesignModel, controller: Controller, state: DesignState,
