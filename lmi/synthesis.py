@@ -32,7 +32,9 @@ and the congruences diag(T^-1, T^-1, I, 1/r) on (H.24) and diag(1/rho, T^-1) on
 (H.25) turn the problem into the same LMIs in scaled data, with the corner of
 (H.25) normalised to 2/pi. Only nu/sigma_w matters. All scaled matrices are cvxpy
 Parameters, so one compiled problem per shape (n, m, q, p) serves every nu and
-every basis. A first pass (loose gap tolerance) in a rough basis gives Pbar; the
+every basis. The default solver is not Clarabel but :class:`_StructuredSDP`, an
+interior-point method for exactly these LMIs (~10x faster, see docs/outer_loop.md);
+Clarabel is the fallback and the reference. A first pass (loose gap tolerance) in a rough basis gives Pbar; the
 final pass uses T = Pbar^(1/2) and r = gamma of the first pass, so that Pbar_s ~ I,
 g_s ~ 1 and the margin is relative. Only the final pass's status counts.
 """
@@ -55,6 +57,7 @@ MARGIN = 1e-6            # strictness margin of every LMI, in scaled units
 LOOSE = {"tol_gap_abs": 1e-4, "tol_gap_rel": 1e-4, "tol_feas": 1e-6}
 IPM_TOL = 1e-8           # residuals and relative gap of an 'optimal' structured IPM solve
                          # (Clarabel's default optimality tolerances); it aims at 1e-9
+STEP = 0.98
 IPM_LOOSE = 1e-5         # the same for the first (rough-basis) pass
 
 
@@ -370,10 +373,18 @@ def _ipm_solve(sdp: _StructuredSDP, tol: float, max_iter: int = 80, log: list | 
         def direction(Ys):
             W = [Ri.T @ Y @ Ri - G @ e @ G for (Ri, _l), Y, G, e in zip(sc, Ys, Gs, E)]
             dx = msolve(sdp.adj(W) - rd)
-            dS = [a + e for a, e in zip(sdp.op(dx), E)]
+            # Refine against the operators themselves (not the rounded M): the dual
+            # equation A^*(dZ) = rd, dZ = W - G A(dx) G, is what stalls otherwise.
+            for _ in range(2):
+                res = sdp.adj([w - G @ a @ G for w, G, a in zip(W, Gs, sdp.op(dx))]) - rd
+                dx += msolve(res)
+            AdX = sdp.op(dx)
+            dS = [a + e for a, e in zip(AdX, E)]
             dSt = [Ri @ d @ Ri.T for (Ri, _l), d in zip(sc, dS)]
             dZt = [Y - d for Y, d in zip(Ys, dSt)]
-            dZ = [Ri.T @ d @ Ri for (Ri, _l), d in zip(sc, dZt)]
+            # dZ from the same expression the refinement used, so A^*(dZ) = rd holds to
+            # round-off (R^-T dZt R^-1 loses digits when R is ill-conditioned).
+            dZ = [(lambda D: 0.5 * (D + D.T))(w - G @ a @ G) for w, G, a in zip(W, Gs, AdX)]
             return dx, dS, dZ, dSt, dZt
 
         def steps(dSt, dZt):
@@ -393,7 +404,7 @@ def _ipm_solve(sdp: _StructuredSDP, tol: float, max_iter: int = 80, log: list | 
             Ys.append(2.0 * H / (l[:, None] + l[None, :]))
         dx, dS, dZ, dSt, dZt = direction(Ys)
         ap, ad = steps(dSt, dZt)
-        ap, ad = min(1.0, 0.98 * ap), min(1.0, 0.98 * ad)
+        ap, ad = min(1.0, STEP * ap), min(1.0, STEP * ad)
         for _ in range(20):                       # guard against round-off at the boundary
             Sn = [s_ + ap * d for s_, d in zip(S, dS)]
             if _all_pd(Sn):
@@ -405,6 +416,8 @@ def _ipm_solve(sdp: _StructuredSDP, tol: float, max_iter: int = 80, log: list | 
                 break
             ad *= 0.8
         slow = slow + 1 if max(ap, ad) < 1e-2 else 0
+        if log is not None:
+            log.append(("step", ap, ad, sigma, mu))
         x = x + ap * dx
         S, Z = Sn, Zn
     return finish("max_iter", max_iter)
@@ -505,12 +518,20 @@ class TheoremH1:
         with _OneBlasThread():
             status, x, iters = _ipm_solve(self.sdp, tol)
         elapsed = time.perf_counter() - t0
-        if status != "optimal":
+        if x is None or not np.all(np.isfinite(x)):
             return RawSolution(status, math.nan, None, None, elapsed, iters, "IPM", basis)
         X = self.sdp.unpack(x)
         r = basis.r
-        return RawSolution(cp.OPTIMAL, float(X["g"][0, 0]) * r * r, X["P"].copy(),
-                           X["L"].copy(), elapsed, iters, "IPM", basis)
+        if status != "optimal":
+            # A failed solve still hands back its last iterate when that satisfies the
+            # LMIs (to 1e-6): not an answer, but a better basis for a retry.
+            lmin = min(sla.eigvalsh(a + C, driver="evr", subset_by_index=[0, 0])[0]
+                       for a, (_t, C) in zip(self.sdp.op(x), self.sdp.blocks))
+            if not lmin >= -1e-6:
+                return RawSolution(status, math.nan, None, None, elapsed, iters, "IPM", basis)
+        return RawSolution(cp.OPTIMAL if status == "optimal" else status,
+                           float(X["g"][0, 0]) * r * r, X["P"].copy(), X["L"].copy(),
+                           elapsed, iters, "IPM", basis)
 
 
 _PROBLEMS: dict[tuple, TheoremH1] = {}
@@ -569,9 +590,11 @@ def solve_h1(sys: LinearMap, nu: float, sigma_w: float, basis: Basis | None = No
     """Minimise gamma^2 of Theorem H.1 at saturation level nu (rad, units of u).
 
     Without a basis: a loose first pass in :func:`rough_basis`, then the final pass in
-    the basis of its solution. With a basis (a sweep's warm start): one pass, and a
-    re-scaled retry if it is not 'optimal'. SCS is tried only if Clarabel fails.
-    Raises SynthesisError unless the final status is 'optimal'.
+    the basis of its solution. With a basis (a sweep's warm start): one pass. Each pass
+    is the structured IPM first; if it stalls on a feasible point it is re-scaled there
+    and retried, and if it still cannot certify the optimum, the cvxpy + Clarabel path
+    takes over (with its own re-scaled retries, then SCS). Clarabel also supplies the
+    infeasibility certificate. Raises SynthesisError unless the final status is 'optimal'.
     """
     if not (math.isfinite(nu) and nu > 0):
         raise ValueError(f"nu must be positive, got {nu}")
@@ -587,10 +610,14 @@ def solve_h1(sys: LinearMap, nu: float, sigma_w: float, basis: Basis | None = No
         if first.Pbar is None:
             raise SynthesisError(nu, first.status)
         basis = basis_from(first)
-    raw = prob.solve(sys, rho, basis)
-    passes.append(raw)
-    if raw.status == cp.OPTIMAL:
-        return raw, passes
+    for _attempt in range(3):
+        raw = prob.solve(sys, rho, basis)
+        passes.append(raw)
+        if raw.status == cp.OPTIMAL:
+            return raw, passes
+        if raw.Pbar is None:
+            break
+        basis = basis_from(raw)          # stalled on a feasible point: re-scale there, retry
     for _attempt in range(3):
         raw = prob.solve(sys, rho, basis, solver="CLARABEL")
         passes.append(raw)
