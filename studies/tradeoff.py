@@ -4,8 +4,8 @@
 [--json [FILE]] [--out DIR]``. nu is log-spaced (the thesis's range spans a factor
 100). One pilot design at the geometric middle of the range gives the LMI basis
 (scaling) used by every point, so each point's answer depends on nothing but its nu:
-the sweep is the same serial or in parallel (joblib), and a sweep compiles the cvxpy
-problem once per worker. Every point is verified independently (lmi.verify).
+the sweep is the same serial or in parallel (joblib). Each point is one structured-IPM
+solve (Clarabel only as its fallback). Every point is verified independently (lmi.verify).
 Default system: the shipped example map (until the robot's regressed map exists).
 """
 from __future__ import annotations
