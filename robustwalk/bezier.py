@@ -12,7 +12,9 @@ differences M (alpha_{k+1} - alpha_k), which is how the derivatives are evaluate
 
 The phase variable (5.4) is the normalised stance-leg angle theta (5.5),
 ``s = (theta - theta_plus) / (theta_minus - theta_plus)`` clipped to [0, 1]; its derivative
-with respect to theta is zero where it is clipped.
+with respect to theta is zero where it is clipped (strictly outside [theta+, theta-]; on the
+boundary the inside derivative is used, so that right after an impact, at theta = theta+, the
+output rates are those of the constraint).
 
 All functions are numba-compiled so that controller kernels can call them.
 """
@@ -89,11 +91,11 @@ def phase(theta, theta_plus, theta_minus):
     """(5.4): s and ds/dtheta (zero where s is clipped to 0 or 1)."""
     span = theta_minus - theta_plus
     s = (theta - theta_plus) / span
-    if s <= 0.0:
+    if s < 0.0:
         return 0.0, 0.0
-    if s >= 1.0:
+    if s > 1.0:
         return 1.0, 0.0
-    return s, 1.0 / span
+    return s, 1.0 / span  # at theta = theta+/- exactly: the one-sided (inside) derivative
 
 
 def evaluate(alpha, s):

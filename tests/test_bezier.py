@@ -50,11 +50,13 @@ def test_phase_monotone_and_clipped():
     s = np.array([phase(t, th_p, th_m)[0] for t in thetas])
     ds = np.array([phase(t, th_p, th_m)[1] for t in thetas])
     assert np.all(np.diff(s) >= 0.0)
-    inside = (thetas > th_p) & (thetas < th_m)
+    inside = (thetas >= th_p) & (thetas <= th_m)
     assert np.all(np.diff(s[inside]) > 0.0)
     assert np.all(s[thetas <= th_p] == 0.0) and np.all(s[thetas >= th_m] == 1.0)
     assert np.all(ds[~inside] == 0.0)
     assert np.allclose(ds[inside], 1.0 / (th_m - th_p))
+    # on the boundary: s clipped value, inside derivative
+    assert phase(th_p, th_p, th_m) == (0.0, pytest.approx(1.0 / (th_m - th_p)))
     assert phase(th_p + 0.3 * (th_m - th_p), th_p, th_m)[0] == pytest.approx(0.3)
 
 

@@ -1,0 +1,37 @@
+"""Controllers: Bezier virtual constraints (Sec. 5.1), the virtual compliance (5.7) and the
+regular-walking controller (7.1). :func:`make_controller` builds one by name."""
+
+from __future__ import annotations
+
+from robustwalk.controllers.baseline import Baseline
+from robustwalk.controllers.regular import GAMMA_VC_DETAILED, RegularWalking
+
+CONTROLLERS = ("baseline", "rw")
+
+
+def make_controller(name: str, gait=None, *, model: str = "design", sensing: str = "exact",
+                    law: str | None = None, **kw):
+    """A controller by its command-line name (``baseline`` or ``rw``) for the design or the
+    detailed model. On the detailed model the App. E / 7.3 modifications are switched on and the
+    default law is the feedforward + PD law (5.6); on the design model it is the gait's
+    (computed torque)."""
+    if gait is None:
+        from robustwalk.gait import load_gait
+        gait = load_gait()
+    if model not in ("design", "detailed"):
+        raise ValueError(f"model must be 'design' or 'detailed', not {model!r}")
+    detailed = model == "detailed"
+    if law is None and detailed:
+        # the feedforward + PD law (5.6), as on the robot: computed torque on the design model
+        # fights the detailed model's cable stretch and compliant ground at touchdown
+        law = "pd"
+    if name == "baseline":
+        return Baseline(gait, sensing=sensing, law=law, **kw)
+    if name == "rw":
+        kw.setdefault("gamma_vc", GAMMA_VC_DETAILED if detailed else 1.0)
+        kw.setdefault("detailed_mods", detailed)
+        return RegularWalking(gait, sensing=sensing, law=law, **kw)
+    raise ValueError(f"unknown controller {name!r}: expected one of {', '.join(CONTROLLERS)}")
+
+
+__all__ = ["Baseline", "RegularWalking", "CONTROLLERS", "make_controller"]

@@ -1,0 +1,63 @@
+"""The regular-walking controller of Sec. 7.1: three virtual constraints (q_LA_sw, q_mLS_sw,
+q_T) and the stance leg-shape motor as the virtual compliance (5.7) with
+alpha_vc^RW = [k_vc, k_vd, q_mLS_vr] = [1.8, 0.1297, 2.7] (7.1).
+
+On the detailed model (Sec. 7.3):
+* 7.3.1.1 / App. E: k_vc is multiplied by gamma_vc = 2.5 (E.1) so that in series with the
+  cable stretch it realises the designed stiffness;
+* 7.3.1.3 (b): if the stance leg shape q_LS_st exceeds 10 deg at the start of a step, the two
+  middle Bezier coefficients of the swing leg-shape motor are raised by ``scuff_gain`` times
+  the excess (motor rad per rad of leg shape), so the swing toe does not scuff;
+* 7.3.2: if the stance knee (2 q_LS_st) is bent beyond ``knee_nominal`` at the start of a step,
+  the virtual compliance is softened: k_vc is divided by ``1 + soften_gain * excess``.
+* 7.3.1.2 (10 % stiffer inner leg) compensates the boom's spherical geometry, which a planar
+  model does not have: not applied.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from robustwalk import layout as L
+from robustwalk.controller import Sensors
+from robustwalk.controllers import outputs as O
+from robustwalk.controllers.base import VirtualConstraintController
+
+#: alpha_vc^RW of (7.1): N m/rad, N m s/rad at the motor, rad at the motor
+ALPHA_VC_RW = (1.8, 0.1297, 2.7)
+#: App. E (E.1)
+GAMMA_VC_DETAILED = 2.5
+
+
+class RegularWalking(VirtualConstraintController):
+    """Three outputs and the virtual compliance (5.7), (7.1)."""
+
+    kind = 1
+    mode = "RW"
+
+    def __init__(self, gait, *, detailed_mods: bool = False, scuff_threshold: float = math.radians(10.0),
+                 scuff_gain: float = 31.42, knee_nominal: float = math.radians(60.0),
+                 soften_gain: float = 2.0, **kw):
+        super().__init__(gait, **kw)
+        self.detailed_mods = detailed_mods
+        self.scuff_threshold = scuff_threshold
+        self.scuff_gain = scuff_gain
+        self.knee_nominal = knee_nominal
+        self.soften_gain = soften_gain
+        self.k_vc_nominal = float(self.params[O.K_KVC])
+
+    def start_of_step(self, sensors: Sensors) -> None:
+        self.params[O.K_KVC] = self.k_vc_nominal
+        if not self.detailed_mods:
+            return
+        q_ls = float(sensors.q[L.LS])
+        excess = q_ls - self.scuff_threshold
+        if excess > 0.0:
+            a = self.alpha  # view into params
+            a[2, 2] += self.scuff_gain * excess
+            a[2, 3] += self.scuff_gain * excess
+        knee_excess = 2.0 * q_ls - self.knee_nominal
+        if knee_excess > 0.0:
+            self.params[O.K_KVC] = self.k_vc_nominal / (1.0 + self.soften_gain * knee_excess)
