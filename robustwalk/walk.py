@@ -1,0 +1,224 @@
+"""``python -m robustwalk.walk``: one walk of a controller on a model and a terrain.
+
+    python -m robustwalk.walk --model design|detailed --controller baseline|rw --terrain T
+        --steps N [--gain FILE] [--sensing exact|realistic] [--law ct|pd] [--gait FILE]
+        [--json [FILE]] [--plot FILE]
+
+The walk starts on the stored gait's fixed point (the design model's post-impact state; on the
+detailed model through (3.28)). JSON fields: ``outcome``, ``failure``, ``steps``, ``distance``,
+``mean_speed``, ``modes``, ``torso_p2p_deg`` (SPEC), and ``duration``, ``step_times``,
+``last10_speed`` (speed over the last 10 steps), ``post_impact_change_last10`` (the largest
+change, in the design coordinates (3.1) and rates, of the state at the start of a step from
+one step to the next over the last 10 steps; on the design model these are exact post-impact
+states, on the detailed model the reading at relabelling). The detailed model is integrated
+with 0.125 ms RK4 steps (``DETAILED_SUBSTEPS``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from robustwalk._cli import UsageError, emit_json, make_parser, run_cli
+from robustwalk.controllers import CONTROLLERS, make_controller
+from robustwalk.controllers.outputs import design_state
+from robustwalk.layout import DESIGN_NAMES as _DESIGN_NAMES
+
+#: RK4 steps per 1 ms sample on the detailed model: 0.125 ms. At the simulator's default 0.25 ms
+#: the touchdown of the new stance leg on the compliant ground is not resolved (the toe bounces
+#: off and the walk ends as a slip after one step); 0.125 ms and 0.0625 ms agree.
+DETAILED_SUBSTEPS = 8
+
+#: controllers with an outer loop (App. H) accept --gain; none of this issue's do
+OUTER_LOOP_CONTROLLERS: tuple[str, ...] = ()
+
+
+class _StepLog:
+    """Wraps a controller's on_step to log the reading at each step start (and show progress)."""
+
+    def __init__(self, controller, bar=None):
+        self.controller = controller
+        self.bar = bar
+        self.starts = []
+        inner = controller.on_step
+
+        def on_step(sensors):
+            inner(sensors)
+            self.starts.append(design_state(np.asarray(sensors.q, float),
+                                            np.asarray(sensors.dq, float)))
+            if self.bar is not None:
+                self.bar.update(1)
+
+        controller.on_step = on_step
+
+
+def load_gain(path: str) -> dict:
+    """An outer-loop gain file: JSON with a matrix K."""
+    p = Path(path)
+    if not p.is_file():
+        raise UsageError(f"gain file not found: {path}")
+    try:
+        with open(p) as fh:
+            data = json.load(fh)
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise UsageError(f"malformed gain file {path}: {exc.msg if hasattr(exc, 'msg') else exc}")
+    if not isinstance(data, dict) or "K" not in data:
+        raise UsageError(f"gain file {path} has no K")
+    K = np.asarray(data["K"], dtype=float) if _numeric(data["K"]) else None
+    if K is None or K.ndim not in (1, 2) or not np.all(np.isfinite(K)):
+        raise UsageError(f"gain file {path}: K must be a finite numeric matrix")
+    return data
+
+
+def _numeric(v) -> bool:
+    try:
+        np.asarray(v, dtype=float)
+        return True
+    except (TypeError, ValueError):
+        return False
+
+
+def run_walk(model: str = "design", controller: str = "rw", terrain: str = "flat",
+             steps: int = 10, sensing: str = "exact", law: str | None = None,
+             gait_path: str | None = None, progress: bool = False):
+    """Run one walk; returns (result dict, trajectory, controller, terrain object)."""
+    from robustwalk.gait import load_gait
+    from robustwalk.simulator import DesignModel, DesignState, DetailedModel, SimOptions, simulate
+    from robustwalk.terrain import parse_terrain
+
+    ter = parse_terrain(terrain)
+    gait = load_gait(gait_path)
+    ctrl = make_controller(controller, gait, model=model, sensing=sensing, law=law)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=steps, desc=f"{model}/{controller}", unit="step", file=sys.stderr,
+                   leave=False)
+    log = _StepLog(ctrl, bar)
+    start = DesignState(np.array(gait.fixed_point, float))
+    try:
+        if model == "design":
+            traj = simulate(DesignModel(), ctrl, start, terrain=ter, steps=steps)
+        else:
+            from robustwalk.gait import detailed_start
+
+            det, _ = detailed_start(gait)
+            traj = simulate(DetailedModel(), ctrl, det, terrain=ter, steps=steps,
+                            options=SimOptions(detailed_substeps=DETAILED_SUBSTEPS))
+    finally:
+        if bar is not None:
+            bar.close()
+    starts = np.array(log.starts) if log.starts else np.zeros((0, 12))
+    times = list(traj.step_start_times)
+    last = min(10, traj.steps)
+    change = None
+    change_by = None
+    if len(starts) >= 2:
+        d = np.abs(np.diff(starts[-(last + 1):], axis=0)) if last >= 1 else np.zeros((0, 12))
+        change = float(d.max()) if d.size else None
+        if d.size:
+            names = [n for n in _DESIGN_NAMES] + ["d" + n for n in _DESIGN_NAMES]
+            change_by = {n: float(v) for n, v in zip(names, d.max(axis=0))}
+    last10_speed = None
+    if traj.steps >= 2 and last >= 1:
+        k0 = traj.steps - last
+        t0, t1 = times[k0], times[traj.steps]
+        x0 = np.interp(t0, traj.t, traj.q[:, 11])
+        x1 = np.interp(t1, traj.t, traj.q[:, 11])
+        last10_speed = (x1 - x0) / (t1 - t0) if t1 > t0 else None
+    result = {
+        "model": model, "controller": controller, "terrain": terrain, "sensing": sensing,
+        "law": ctrl.law,
+        "outcome": traj.outcome, "failure": traj.failure, "steps": traj.steps,
+        "distance": traj.distance, "mean_speed": traj.mean_speed,
+        "modes": list(traj.step_modes[:traj.steps + 1]) if traj.steps >= 0 else [],
+        "torso_p2p_deg": traj.torso_p2p_deg(),
+        "duration": traj.duration, "step_times": times,
+        "last10_speed": last10_speed, "post_impact_change_last10": change,
+        "post_impact_change_last10_by_coordinate": change_by,
+        "events": [e for e in traj.events if e["kind"] not in ("impact", "relabel", "touchdown")],
+    }
+    return result, traj, ctrl, ter
+
+
+def main(argv=None) -> int:
+    parser = make_parser("python -m robustwalk.walk",
+                         "Walk a controller on a model and a terrain.")
+    parser.add_argument("--model", default="design", help="design or detailed (default design)")
+    parser.add_argument("--controller", default="rw",
+                        help=f"one of {', '.join(CONTROLLERS)} (default rw)")
+    parser.add_argument("--terrain", default="flat",
+                        help="flat, step:H, course:NAME, random:SEED or a JSON profile path")
+    parser.add_argument("--steps", default="10", help="number of steps (default 10)")
+    parser.add_argument("--gain", metavar="FILE", default=None,
+                        help="outer-loop gain (JSON with K), for controllers with an outer loop")
+    parser.add_argument("--sensing", default="exact",
+                        help="exact (default) or realistic (quantised encoders, numerical rates)")
+    parser.add_argument("--law", default=None,
+                        help="ct (computed torque) or pd (feedforward + PD, (5.6)); default the gait's")
+    parser.add_argument("--gait", metavar="FILE", default=None, help="gait file (default: stored)")
+    parser.add_argument("--json", nargs="?", const="-", default=None, metavar="FILE",
+                        help="write one JSON object to stdout, or to FILE")
+    parser.add_argument("--plot", metavar="FILE", default=None,
+                        help="figure of the walk (.png, .pdf or .svg)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+
+    def body(args) -> int:
+        if args.model not in ("design", "detailed"):
+            raise UsageError(f"unknown model {args.model!r}: expected design or detailed")
+        if args.controller not in CONTROLLERS:
+            raise UsageError(f"unknown controller {args.controller!r}: expected one of "
+                             f"{', '.join(CONTROLLERS)}")
+        try:
+            steps = int(args.steps)
+        except ValueError:
+            raise UsageError(f"--steps must be a positive integer, not {args.steps!r}")
+        if steps < 1:
+            raise UsageError(f"--steps must be a positive integer, not {args.steps!r}")
+        if args.sensing not in ("exact", "realistic"):
+            raise UsageError(f"unknown sensing {args.sensing!r}: expected exact or realistic")
+        if args.law not in (None, "ct", "pd"):
+            raise UsageError(f"unknown law {args.law!r}: expected ct or pd")
+        if args.plot is not None and Path(args.plot).suffix.lower() not in (".png", ".pdf", ".svg"):
+            raise UsageError(f"--plot needs a .png, .pdf or .svg file name, not {args.plot!r}")
+        if args.gait is not None and not Path(args.gait).is_file():
+            raise UsageError(f"gait file not found: {args.gait}")
+        from robustwalk.terrain import parse_terrain
+
+        try:
+            parse_terrain(args.terrain)
+        except ValueError as exc:
+            raise UsageError(str(exc))
+        if args.gain is not None:
+            load_gain(args.gain)
+            if args.controller not in OUTER_LOOP_CONTROLLERS:
+                raise UsageError(f"gain not supported by controller {args.controller}")
+        result, traj, ctrl, ter = run_walk(args.model, args.controller, args.terrain, steps,
+                                           args.sensing, args.law, args.gait,
+                                           progress=not args.no_progress)
+        if args.plot is not None:
+            from robustwalk.plotting import plot_walk
+
+            g = ctrl.gait
+            plot_walk(traj, args.plot, g.theta_plus, g.theta_minus, terrain=ter,
+                      title=f"{args.model} model, {args.controller}, {args.terrain}: "
+                            f"{result['outcome']} ({result['steps']} steps)")
+        if args.json is not None:
+            emit_json(result, args.json)
+        else:
+            print(f"{result['outcome']}"
+                  f"{'' if result['failure'] is None else ' (' + result['failure'] + ')'}: "
+                  f"{result['steps']} steps, {result['distance']:.3f} m, "
+                  f"{result['mean_speed']:.3f} m/s mean speed")
+        return 0
+
+    return run_cli(parser, body, argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
