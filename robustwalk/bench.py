@@ -1,8 +1,8 @@
 """``python -m robustwalk.bench [--json [FILE]]``: simulator and solver speed on one core.
 
-Until a gait exists (the regular-walking issue), the model timings use representative motions:
-the design model vaulting over its stance leg for one stance phase under a PD posture
-controller, and the detailed model standing on both feet and rocking under PD motor loops.
+The model timings walk the stored regular-walking gait (``robustwalk.gait``) on flat ground
+under the ``rw`` controller (computed torque). The PD posture motions
+(:func:`design_stance_phase`, :func:`detailed_standing`) remain as simple examples.
 Each figure is the best of a few repeats (the machines are noisy; report ratios).
 """
 
@@ -116,6 +116,25 @@ def detailed_standing() -> tuple[DetailedModel, DetailedState, PosturePD]:
     return model, DetailedState(x, "left"), ctrl
 
 
+def design_walking():
+    """The design model on the stored gait's fixed point, walking on flat ground under rw."""
+    from robustwalk.controllers import make_controller
+    from robustwalk.gait import load_gait
+
+    gait = load_gait()
+    return DesignModel(), DesignState(np.array(gait.fixed_point, float)), make_controller("rw", gait)
+
+
+def detailed_walking():
+    """The detailed model started on the stored gait, walking on flat ground under rw."""
+    from robustwalk.controllers import make_controller
+    from robustwalk.gait import detailed_start, load_gait
+
+    gait = load_gait()
+    state, _ = detailed_start(gait)
+    return DetailedModel(), state, make_controller("rw", gait, model="detailed")
+
+
 def _best_of(fn, repeats):
     best = None
     for _ in range(repeats):
@@ -137,21 +156,30 @@ def realtime_factor(model, state, controller, duration, options=SimOptions(), re
 
 def run_bench(quick: bool = False) -> dict:
     repeats = 1 if quick else 3
-    dm, ds, dc = design_stance_phase()
-    rt_design, tr_design = realtime_factor(dm, ds, dc, duration=0.45, repeats=repeats)
-    mm, ms, mc = detailed_standing()
-    rt_detailed, tr_detailed = realtime_factor(mm, ms, mc, duration=0.5 if quick else 1.0,
+    dm, ds, dc = design_walking()
+    rt_design, tr_design = realtime_factor(dm, ds, dc, duration=2.0 if quick else 5.0,
+                                           repeats=repeats)
+    mm, ms, mc = detailed_walking()
+    from robustwalk.walk import DETAILED_SUBSTEPS
+
+    rt_detailed, tr_detailed = realtime_factor(mm, ms, mc, duration=1.0 if quick else 2.0,
+                                               options=SimOptions(detailed_substeps=DETAILED_SUBSTEPS),
                                                repeats=repeats)
     from lmi.bench import bench_solve
+    from lmi.system import example_system_path, load_system
 
-    lmi_info = bench_solve(n_states=24, seed=0, nu_deg=5.14, repeats=2 if quick else 5)
+    # the shipped 24-state example stands in for the robot's regressed Poincare map
+    lmi_info = bench_solve(system=load_system(example_system_path()), nu_deg=5.14,
+                           repeats=2 if quick else 5)
+    lmi_info["system"] = "lmi/data/example_system.json (24 states)"
     lmi_ms = lmi_info["ms"]
     result = {
-        "design_model": {"realtime_factor": rt_design, "motion": "one stance phase, PD posture",
+        "design_model": {"realtime_factor": rt_design,
+                         "motion": "walking on flat ground, rw controller, stored gait",
                          "simulated_s": tr_design.duration, "outcome": tr_design.outcome,
                          "failure": tr_design.failure},
         "detailed_model": {"realtime_factor": rt_detailed,
-                           "motion": "standing on both feet, legs rocking 0.05 rad at 1 Hz",
+                           "motion": "walking on flat ground, rw controller, stored gait",
                            "simulated_s": tr_detailed.duration, "outcome": tr_detailed.outcome,
                            "failure": tr_detailed.failure},
         "rollout_ms": None,
