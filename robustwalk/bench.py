@@ -160,10 +160,7 @@ def run_bench(quick: bool = False) -> dict:
     rt_design, tr_design = realtime_factor(dm, ds, dc, duration=2.0 if quick else 5.0,
                                            repeats=repeats)
     mm, ms, mc = detailed_walking()
-    from robustwalk.walk import DETAILED_SUBSTEPS
-
     rt_detailed, tr_detailed = realtime_factor(mm, ms, mc, duration=1.0 if quick else 2.0,
-                                               options=SimOptions(detailed_substeps=DETAILED_SUBSTEPS),
                                                repeats=repeats)
     from lmi.bench import bench_solve
     from lmi.system import example_system_path, load_system

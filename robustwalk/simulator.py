@@ -5,8 +5,10 @@ trajectory record.
 Integration (measured, see ``robustwalk.bench``): fixed-step RK4 for everything but the hard
 stop's dampers, which are applied in closed form in a Strang splitting (``models.forces``).
 The design model takes one 1 ms step per sample (its stiffest remaining mode, the stance
-spring on the leg's reflected inertia, is about 55 rad/s); the detailed model takes four
-0.25 ms steps (ground contact about 800 rad/s at touchdown, the B_Spring pulley 250 rad/s).
+spring on the leg's reflected inertia, is about 55 rad/s); the detailed model takes eight
+0.125 ms steps. Touchdown sets that: at 4-5 kN the friction damping (sigma_h1 + alpha_h2) F_n
+on the landing toe's few kilograms is a rate of several thousand 1/s, and with 0.25 ms steps
+the new stance toe bounces off and slips; 0.125 ms and 0.0625 ms agree.
 
 Events: the design model's impact with the ground (3.12) and a swing toe hitting a riser face
 are located by bisection on the step length to 1e-12 s, inside the period they occur in; the
@@ -47,7 +49,7 @@ class SimOptions:
 
     sample_period: float = 1.0e-3  # s, Sec. 2.4
     design_substeps: int = 1  # RK4 steps per sample, design model
-    detailed_substeps: int = 4  # RK4 steps per sample, detailed model (0.25 ms)
+    detailed_substeps: int = 8  # RK4 steps per sample, detailed model (0.125 ms, see above)
     friction_limit: float = 1.0  # design model: |F_t / F_n| beyond this is a slip
     slip_distance: float = 0.02  # m, detailed model: stance-toe slide that counts as a slip
     min_hip_height: float = 0.5  # m above the ground under the hip: below it the robot fell

@@ -11,7 +11,7 @@ detailed model through (3.28)). JSON fields: ``outcome``, ``failure``, ``steps``
 change, in the design coordinates (3.1) and rates, of the state at the start of a step from
 one step to the next over the last 10 steps; on the design model these are exact post-impact
 states, on the detailed model the reading at relabelling). The detailed model is integrated
-with 0.125 ms RK4 steps (``DETAILED_SUBSTEPS``).
+at the simulator's default step (0.125 ms, see ``robustwalk.simulator``).
 """
 
 from __future__ import annotations
@@ -27,11 +27,6 @@ from robustwalk._cli import UsageError, emit_json, make_parser, run_cli
 from robustwalk.controllers import CONTROLLERS, make_controller
 from robustwalk.controllers.outputs import design_state
 from robustwalk.layout import DESIGN_NAMES as _DESIGN_NAMES
-
-#: RK4 steps per 1 ms sample on the detailed model: 0.125 ms. At the simulator's default 0.25 ms
-#: the touchdown of the new stance leg on the compliant ground is not resolved (the toe bounces
-#: off and the walk ends as a slip after one step); 0.125 ms and 0.0625 ms agree.
-DETAILED_SUBSTEPS = 8
 
 #: controllers with an outer loop (App. H) accept --gain; none of this issue's do
 OUTER_LOOP_CONTROLLERS: tuple[str, ...] = ()
@@ -87,7 +82,7 @@ def run_walk(model: str = "design", controller: str = "rw", terrain: str = "flat
              gait_path: str | None = None, progress: bool = False):
     """Run one walk; returns (result dict, trajectory, controller, terrain object)."""
     from robustwalk.gait import load_gait
-    from robustwalk.simulator import DesignModel, DesignState, DetailedModel, SimOptions, simulate
+    from robustwalk.simulator import DesignModel, DesignState, DetailedModel, simulate
     from robustwalk.terrain import parse_terrain
 
     ter = parse_terrain(terrain)
@@ -108,8 +103,7 @@ def run_walk(model: str = "design", controller: str = "rw", terrain: str = "flat
             from robustwalk.gait import detailed_start
 
             det, _ = detailed_start(gait)
-            traj = simulate(DetailedModel(), ctrl, det, terrain=ter, steps=steps,
-                            options=SimOptions(detailed_substeps=DETAILED_SUBSTEPS))
+            traj = simulate(DetailedModel(), ctrl, det, terrain=ter, steps=steps)
     finally:
         if bar is not None:
             bar.close()

@@ -117,10 +117,12 @@ def test_standing_weight_on_toes():
 
 
 def test_halving_the_step_changes_positions_little():
-    """0.5 s of the rocking stance: positions with 0.25 ms and 0.125 ms steps agree to 1e-4."""
+    """0.5 s of the rocking stance: positions with the default step and half of it agree to 1e-4."""
     model, state, ctrl = _standing()
-    a = S.simulate(model, ctrl, state, duration=0.5, options=S.SimOptions(detailed_substeps=4))
-    b = S.simulate(model, ctrl, state, duration=0.5, options=S.SimOptions(detailed_substeps=8))
+    n_sub = S.SimOptions().detailed_substeps
+    a = S.simulate(model, ctrl, state, duration=0.5)
+    b = S.simulate(model, ctrl, state, duration=0.5,
+                   options=S.SimOptions(detailed_substeps=2 * n_sub))
     n = L.N_DETAILED
     assert np.abs(a.final_state.x[:n] - b.final_state.x[:n]).max() < 1e-4
 
