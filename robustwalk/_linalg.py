@@ -102,3 +102,38 @@ def cholesky_solve(Lf, b):
 def spd_solve(M, b):
     """Solve M x = b for symmetric positive definite M."""
     return cholesky_solve(cholesky(M), b)
+
+
+@nb.njit(cache=True)
+def gauss_solve(M, b):
+    """Solve M x = b for a small general M by Gaussian elimination with partial pivoting
+    (no LAPACK call: its overhead exceeds the arithmetic at these sizes). NaN if singular."""
+    n = b.shape[0]
+    a = M.copy()
+    x = b.copy()
+    for col in range(n):
+        piv = col
+        best = abs(a[col, col])
+        for r in range(col + 1, n):
+            if abs(a[r, col]) > best:
+                best = abs(a[r, col])
+                piv = r
+        if best == 0.0:
+            x[:] = np.nan
+            return x
+        if piv != col:
+            for j in range(n):
+                a[col, j], a[piv, j] = a[piv, j], a[col, j]
+            x[col], x[piv] = x[piv], x[col]
+        for r in range(col + 1, n):
+            f = a[r, col] / a[col, col]
+            if f != 0.0:
+                for j in range(col, n):
+                    a[r, j] -= f * a[col, j]
+                x[r] -= f * x[col]
+    for i in range(n - 1, -1, -1):
+        t = x[i]
+        for j in range(i + 1, n):
+            t -= a[i, j] * x[j]
+        x[i] = t / a[i, i]
+    return x

@@ -114,3 +114,17 @@ def test_detailed_compiled_and_python_loops_agree():
     for field in ("t", "q", "dq", "u", "grf", "switches", "step", "stance"):
         np.testing.assert_array_equal(getattr(a, field), getattr(b, field))
     assert a.events == b.events and a.failure == b.failure
+
+
+def test_small_dense_solvers_match_lapack():
+    """The loop-based solvers used inside compiled code agree with LAPACK."""
+    from robustwalk._linalg import gauss_solve, spd_solve
+
+    rng = np.random.default_rng(0)
+    for n in (1, 3, 6, 13):
+        M = rng.normal(size=(n, n))
+        b = rng.normal(size=n)
+        np.testing.assert_allclose(gauss_solve(M, b), np.linalg.solve(M, b), rtol=1e-9, atol=1e-12)
+        S_ = M @ M.T + n * np.eye(n)
+        np.testing.assert_allclose(spd_solve(S_, b), np.linalg.solve(S_, b), rtol=1e-12, atol=1e-14)
+    assert np.isnan(gauss_solve(np.zeros((2, 2)), np.ones(2))).all()

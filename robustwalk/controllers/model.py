@@ -37,16 +37,28 @@ def model_block(params: MabelParams | None = None, stance: str = "left") -> np.n
 
 
 @nb.njit(cache=True)
+def _unflatten(mb, o, rows, cols):
+    """A C-ordered (rows x cols) copy of mb[o:o + rows*cols], filled element by element: a
+    reshaped slice is typed with a non-contiguous layout, which slows every function it is
+    passed to about threefold."""
+    out = np.empty((rows, cols))
+    for i in range(rows):
+        for j in range(cols):
+            out[i, j] = mb[o + cols * i + j]
+    return out
+
+
+@nb.njit(cache=True)
 def affine(x, mb):
     """(M_s, f0, B_s) of the controller's model at design state x (12), model block mb."""
     o = 0
-    P = mb[o:o + _NP].copy()
+    P = _unflatten(mb, o, 1, _NP)[0]
     o += _NP
-    T = mb[o:o + _NT].copy().reshape((L.N_DETAILED, 8))
+    T = _unflatten(mb, o, L.N_DETAILED, 8)
     o += _NT
-    A = mb[o:o + _NA].copy().reshape((7, 8))
+    A = _unflatten(mb, o, 7, 8)
     o += _NA
-    c = mb[o:o + _NC].copy()
+    c = _unflatten(mb, o, 1, _NC)[0]
     o += _NC
-    R = mb[o:o + _NR].copy().reshape((6, 8))
+    R = _unflatten(mb, o, 6, 8)
     return affine_dynamics(x, P, T, A, c, R, np.zeros(2))

@@ -48,6 +48,7 @@ import numba as nb
 import numpy as np
 
 from robustwalk import layout as L
+from robustwalk._linalg import cholesky, cholesky_solve, gauss_solve
 from robustwalk.bezier import N_COEFF, bezier_all, phase
 from robustwalk.controllers.model import MODEL_SIZE, affine
 
@@ -124,11 +125,6 @@ def outputs(x, params):
 
 
 @nb.njit(cache=True)
-def _solve(Mat, rhs):
-    return np.linalg.solve(Mat, rhs)
-
-
-@nb.njit(cache=True)
 def feedforward(s, params):
     """u*(s): linear interpolation of the tabulated nominal torques."""
     n = int(params[K_FF_N])
@@ -196,8 +192,11 @@ def vc_kernel(t, step_time, q, dq, switches, params, state):
     first = 1 if rw else 0
     if params[K_LAW] == 0.0:
         Ms, f0, Bs = affine(x, params[K_MODEL:K_MODEL + MODEL_SIZE])
-        MiB = _solve(Ms, Bs)
-        Mif = _solve(Ms, f0)
+        chol = cholesky(Ms)  # M_s is symmetric positive definite: factor once
+        Mif = cholesky_solve(chol, f0)
+        MiB = np.empty((6, 4))
+        for j in range(4):
+            MiB[:, j] = cholesky_solve(chol, np.ascontiguousarray(Bs[:, j]))
         m = N_OUT - first
         D = np.zeros((m, m))
         r = np.zeros(m)
@@ -215,7 +214,7 @@ def vc_kernel(t, step_time, q, dq, switches, params, state):
                 for k in range(6):
                     hb += H[i, k] * MiB[k, b + first]
                 D[a, b] = hb
-        sol = _solve(D, r)
+        sol = gauss_solve(D, r)
         for b in range(m):
             u[b + first] = sol[b]
     else:

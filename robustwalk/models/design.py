@@ -348,13 +348,12 @@ def affine_dynamics(x, P, T, A, c, R, anchor):
     qe, dqe, Me, he, Jphi, a0, Ms = _stance_system(qs, dqs, P, T, A, c, R, anchor)
     gam0 = _generalized_forces(qe, dqe, np.zeros(4), P, T, False)
     f0 = matTvec(Jphi, gam0 - he - matvec(Me, a0))
+    # Torque columns (friction is in f0): a motor torque is a generalized force on its motor
+    # coordinate, T' maps it to q_e, and it has no hip component, so J_phi' keeps the first
+    # six entries: B_s is the motor rows of T, constant.
     Bs = np.zeros((6, 4))
     for j in range(4):
-        e = np.zeros(4)
-        e[j] = 1.0
-        gd = np.zeros(L.N_DETAILED)
-        # torque columns: motor coordinates only (friction is in f0)
-        base = L.LEG_BLOCK * (j // 2)
-        gd[base + (L.MLS if j % 2 == 0 else L.MLA)] = 1.0
-        Bs[:, j] = matTvec(Jphi, matTvec(T, gd))
+        k = L.LEG_BLOCK * (j // 2) + (L.MLS if j % 2 == 0 else L.MLA)
+        for i in range(6):
+            Bs[i, j] = T[k, i]
     return Ms, f0, Bs
