@@ -87,7 +87,10 @@ def plot_walk(traj, path: str | Path, theta_plus: float, theta_minus: float, ter
         a.set_ylabel(label)
         for k, ts in enumerate(starts):
             a.axvline(ts, color="0.7", lw=0.6)
-            if i == 0 and k < len(modes):
+            # every step's mode on short walks; on long ones only where the mode changes,
+            # so the labels stay readable
+            changed = k == 0 or (k < len(modes) and modes[k] != modes[k - 1])
+            if i == 0 and k < len(modes) and (len(starts) <= 20 or changed):
                 a.text(ts, 1.0, modes[k], transform=a.get_xaxis_transform(), fontsize=7,
                        va="bottom", ha="left", color="tab:green")
         if i == len(series) - 1:
