@@ -223,6 +223,11 @@ class _Recorder:
                     switches=self.switches[:n].copy(), step=self.step[:n].copy())
 
 
+def _sample_count(max_t: float, T: float) -> int:
+    """Number of whole sample periods in max_t (a float duration; unbounded if infinite)."""
+    return int(math.floor(max_t / T + 1e-9)) if math.isfinite(max_t) else 2**62
+
+
 def _swap_torques(u):
     return np.array([u[2], u[3], u[0], u[1]])
 
@@ -288,7 +293,7 @@ def _simulate_design(model: DesignModel, controller: Controller, state: DesignSt
     step_starts = [0.0]
     step = 0
     k = 0
-    k_end = int(math.floor(max_t / T + 1e-9)) if math.isfinite(max_t) else 2**62
+    k_end = _sample_count(max_t, T)
     failure = None
     compiled = isinstance(controller, CompiledController) and opts.compiled
     checks = np.array([opts.friction_limit, opts.min_hip_height, opts.max_torso_angle,
@@ -435,7 +440,7 @@ def _simulate_detailed(model: DetailedModel, controller: Controller, state: Deta
     step_starts = [0.0]
     step = 0
     k = 0
-    k_end = int(math.floor(max_t / T + 1e-9)) if math.isfinite(max_t) else 2**62
+    k_end = _sample_count(max_t, T)
     failure = None
     tripped = False
     compiled = isinstance(controller, CompiledController) and opts.compiled
