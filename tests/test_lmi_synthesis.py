@@ -206,3 +206,16 @@ def test_ipm_failure_falls_back_to_clarabel(monkeypatch):
     res, ver = _design_and_verify(sys_, math.radians(3.0), sigma_w)
     assert res["solver"] == "CLARABEL" and res["status"] == "optimal" and ver["passed"]
     assert res["gamma_sq"] == pytest.approx(ref["gamma_sq"], rel=1e-6)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind, seed", [("stable", 5), ("unstable", 2)])
+def test_thirty_state_designs_pass_verification(kind, seed):
+    """n = 30: the stable seed-5 map is badly conditioned (its solve falls back to Clarabel),
+    the unstable one has gamma_min near 21; both designs must pass the independent checks."""
+    sys_ = random_stable_map(30, seed=seed) if kind == "stable" else _random_unstable(30, seed)
+    _lam, sigma_w = sys_.disturbance_level()
+    res, ver = _design_and_verify(sys_, math.radians(5.14), sigma_w)
+    assert res["status"] == "optimal"
+    assert ver["passed"], ver
+    assert ver["hinf_sweep"] <= res["gamma_min"] * (1 + 1e-7)
