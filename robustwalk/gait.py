@@ -460,6 +460,8 @@ def optimize(gait: Gait | None = None, z0: np.ndarray | None = None, maxiter: in
     scale = np.array([0.1 if r in (1, 3) else 3.0 for r, _ in FREE])
     cache = {"z": z_star, "J": J}
     memo = {}
+    fixed_points = {}  # xi -> its fixed point, to restart the final Newton solve there
+    best = {"J": math.inf, "xi": None}  # the best feasible design evaluated
 
     def evaluate(xi):
         key = tuple(np.round(xi, 12))
@@ -489,6 +491,9 @@ def optimize(gait: Gait | None = None, z0: np.ndarray | None = None, maxiter: in
                 TOUCHDOWN_VY + fig["touchdown_velocity"][1],
             ])
             out = (fig["energy_per_length"], cons)
+            fixed_points[key] = z
+            if cons.min() >= 0.0 and out[0] < best["J"]:
+                best["J"], best["xi"] = out[0], np.array(xi, float)
         except (StepFailed, np.linalg.LinAlgError, StopIteration):
             out = (1e3, -10.0 * np.ones(9))  # worse than any real violation
         memo[key] = out
@@ -505,15 +510,36 @@ def optimize(gait: Gait | None = None, z0: np.ndarray | None = None, maxiter: in
             print(f"opt iter {it[0]}: J = {f:.4f}, min constraint = {c.min():.4f}",
                   file=sys.stderr)
 
-    res = minimize(lambda xi: evaluate(xi)[0] / 10.0, np.zeros(len(phi0)), method="COBYLA",
-                   constraints=[{"type": "ineq", "fun": lambda xi: evaluate(xi)[1]}],
-                   bounds=[(-5.0, 5.0)] * len(phi0),
-                   options={"maxiter": maxiter, "rhobeg": 0.5, "tol": 1e-4}, callback=callback)
-    g = _with_free(gait, phi0 + scale * res.x)
-    z, r, _ = fixed_point(g, cache["z"], tol=1e-12, verbose=verbose)
+    # COBYLA's trust region can shrink to its tolerance just outside the feasible set (the
+    # hand-designed start violates the constraints); a restart from there with a fresh,
+    # smaller trust region recovers feasibility. At most three rounds.
+    xi_start, rhobeg, nfev = np.zeros(len(phi0)), 0.5, 0
+    for _round in range(3):
+        res = minimize(lambda xi: evaluate(xi)[0] / 10.0, xi_start, method="COBYLA",
+                       constraints=[{"type": "ineq", "fun": lambda xi: evaluate(xi)[1]}],
+                       bounds=[(-5.0, 5.0)] * len(phi0),
+                       options={"maxiter": maxiter, "rhobeg": rhobeg, "tol": 1e-4},
+                       callback=callback)
+        nfev += int(res.nfev)
+        if evaluate(res.x)[1].min() >= 0.0:
+            break
+        xi_start, rhobeg = np.array(res.x, float), 0.5 * rhobeg
+    res.nfev = nfev
+    # COBYLA may stop slightly outside the feasible set; the answer is then the best feasible
+    # design it evaluated (every evaluation solved its own periodic orbit).
+    xi = np.array(res.x, float)
+    f_end, c_end = evaluate(xi)
+    if c_end.min() < 0.0:
+        if best["xi"] is None:
+            raise StepFailed("the optimiser found no design that meets every constraint")
+        xi = best["xi"]
+    g = _with_free(gait, phi0 + scale * xi)
+    z, r, _ = fixed_point(g, fixed_points[tuple(np.round(xi, 12))], tol=1e-12, verbose=verbose)
     out = finalize(g, z, r)
     out.figures["optimizer"] = {"method": "COBYLA", "evaluations": int(res.nfev),
-                                "success": bool(res.success), "message": str(res.message)}
+                                "success": bool(res.success), "message": str(res.message),
+                                "returned": "final iterate" if c_end.min() >= 0.0
+                                else "best feasible evaluation"}
     return out
 
 
