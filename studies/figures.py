@@ -1,0 +1,90 @@
+"""``python -m studies.figures --out DIR [--quick] [--json [FILE]]``: regenerate every figure.
+
+Figures are never committed; this command makes them all, as PNG and PDF, from the package's
+own commands (so each figure is exactly what its command produces):
+
+* ``outer_loop/``: Fig. H.5 (gamma_min over nu, ``studies.tradeoff``) and Figs. H.6-H.7 (the
+  saturated linear loop under 500 random disturbance sequences, ``studies.linear_verification``)
+  on the design of ``python -m lmi --nu 5.14`` for the shipped example map;
+* ``walks/``: the stored gait walked on the design model on flat ground, and on the detailed
+  model over a blind 7.5 cm step-down and a 7 cm step-up (the panels of Figs. 5.8-5.9).
+
+``--quick`` uses 5 trade-off points, 50 disturbance runs and short walks (for tests).
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from robustwalk._cli import emit_json, make_parser, run_cli
+
+#: (file stem, model, terrain, steps, quick steps)
+WALKS = (
+    ("design_flat", "design", "flat", 6, 3),
+    ("detailed_stepdown_7_5cm", "detailed", "step:-0.075", 8, 3),
+    ("detailed_stepup_7cm", "detailed", "step:0.07", 8, 3),
+)
+
+
+def _run(label: str, main, argv: list[str]) -> dict:
+    """Run one command's main in-process; a nonzero exit becomes part of the report."""
+    sys.stderr.write(f"[figures] {label}: {' '.join(argv)}\n")
+    code = main(argv)
+    return {"figure": label, "exit_code": code, "argv": argv}
+
+
+def make_figures(out: Path, quick: bool = False) -> list[dict]:
+    import lmi.__main__ as lmi_cli
+    from robustwalk import walk
+    from studies import linear_verification, tradeoff
+
+    out = Path(out)
+    ol = out / "outer_loop"
+    ol.mkdir(parents=True, exist_ok=True)
+    gain = ol / "design_example_nu5.14.json"
+    done = [_run("design", lmi_cli.main, ["--nu", "5.14", "--json", str(gain)])]
+    done.append(_run("fig_h5", tradeoff.main,
+                     ["--points", "5" if quick else "30", "--out", str(ol / "tradeoff"),
+                      "--json", str(ol / "tradeoff.json")]))
+    if done[0]["exit_code"] == 0:
+        done.append(_run("fig_h6_h7", linear_verification.main,
+                         ["--gain", str(gain), "--runs", "50" if quick else "500",
+                          "--out", str(ol / "linear_verification"),
+                          "--json", str(ol / "linear_verification.json")]))
+    walks = out / "walks"
+    for stem, model, terrain, steps, quick_steps in WALKS:
+        for ext in ("png", "pdf"):
+            done.append(_run(f"{stem}.{ext}", walk.main,
+                             ["--model", model, "--controller", "rw", "--terrain", terrain,
+                              "--steps", str(quick_steps if quick else steps), "--no-progress",
+                              "--plot", str(walks / f"{stem}.{ext}"),
+                              "--json", str(walks / f"{stem}.json")]))
+    return done
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = make_parser("python -m studies.figures", "Regenerate every figure (PNG and PDF).")
+    parser.add_argument("--out", default="results/figures", metavar="DIR",
+                        help="output directory (default results/figures)")
+    parser.add_argument("--quick", action="store_true",
+                        help="fewer sweep points, runs and steps (for tests)")
+    parser.add_argument("--json", nargs="?", const="-", default=None, metavar="FILE",
+                        help="write one JSON object to stdout, or to FILE")
+
+    def body(args) -> int:
+        done = make_figures(Path(args.out), quick=args.quick)
+        files = sorted(str(p) for p in Path(args.out).rglob("*") if p.suffix in (".png", ".pdf"))
+        failed = [d for d in done if d["exit_code"] != 0]
+        if args.json is not None:
+            emit_json({"out": args.out, "figures": files, "commands": done,
+                       "failed": [d["figure"] for d in failed]}, args.json)
+        else:
+            print("\n".join(files))
+        return 1 if failed else 0
+
+    return run_cli(parser, body, argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
