@@ -170,9 +170,37 @@ def _point(q, dq, P, leg, which, rx, ry):
 
 @nb.njit(cache=True)
 def toe(q, dq, P, leg):
-    """Toe position, Jacobian and J-dot q-dot of leg 0 or 1 (end of the shin)."""
+    """Toe position, Jacobian and J-dot q-dot of leg 0 or 1 in the detailed coordinates.
+
+    The same point as ``_point(q, dq, P, leg, 2, 0, l_shin)``, written out because the contact
+    model needs it for both toes at every evaluation: toe = hip + l_th u(phi_th) + l_sh u(phi_sh)
+    with phi_th = q_T + q_LA + q_LS, phi_sh = q_T + q_LA - q_LS; du/dphi = (-cos, -sin) and
+    d^2u/dphi^2 = -u."""
     off = L.GLOBAL_SIZE + L.LEG_SIZE * leg
-    return _point(q, dq, P, leg, 2, 0.0, P[off + L.L_LEN_SH])
+    base = L.LEG_BLOCK * leg
+    l1, l2 = P[off + L.L_LEN_TH], P[off + L.L_LEN_SH]
+    a_th = q[L.TORSO] + q[base + L.LA] + q[base + L.LS]
+    a_sh = q[L.TORSO] + q[base + L.LA] - q[base + L.LS]
+    s1, c1 = math.sin(a_th), math.cos(a_th)
+    s2, c2 = math.sin(a_sh), math.cos(a_sh)
+    w1 = dq[L.TORSO] + dq[base + L.LA] + dq[base + L.LS]
+    w2 = dq[L.TORSO] + dq[base + L.LA] - dq[base + L.LS]
+    p = np.empty(2)
+    p[0] = q[L.HIP_X] - l1 * s1 - l2 * s2
+    p[1] = q[L.HIP_Y] + l1 * c1 + l2 * c2
+    J = np.zeros((2, q.shape[0]))
+    J[0, L.HIP_X] = 1.0
+    J[1, L.HIP_Y] = 1.0
+    d1x, d1y = -l1 * c1, -l1 * s1  # l1 du/dphi at phi_th
+    d2x, d2y = -l2 * c2, -l2 * s2
+    J[0, L.TORSO] = J[0, base + L.LA] = d1x + d2x
+    J[1, L.TORSO] = J[1, base + L.LA] = d1y + d2y
+    J[0, base + L.LS] = d1x - d2x
+    J[1, base + L.LS] = d1y - d2y
+    Jdqd = np.empty(2)
+    Jdqd[0] = l1 * s1 * w1 * w1 + l2 * s2 * w2 * w2
+    Jdqd[1] = -l1 * c1 * w1 * w1 - l2 * c2 * w2 * w2
+    return p, J, Jdqd
 
 
 @nb.njit(cache=True)

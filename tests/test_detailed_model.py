@@ -204,3 +204,19 @@ def test_toe_on_riser_face_is_pushed_back():
     x[L.N_DETAILED:] = 0.0
     f, _, fn, _ = Dm.toe_contact(q, np.zeros(L.N_DETAILED), 0.0, P, xs, hs, 0)
     assert fn > 0 and f[0] < 0 and abs(f[1]) <= abs(f[0])
+
+
+def test_closed_form_toe_equals_generic_chain():
+    """kinematics.toe (written out for speed) equals the generic rotating-vector chain."""
+    from robustwalk.kinematics import _point, toe
+
+    P = L.pack(MabelParams())
+    rng = np.random.default_rng(11)
+    for _ in range(20):
+        x = _flight_state(rng)
+        q, dq = x[:L.N_DETAILED], x[L.N_DETAILED:2 * L.N_DETAILED]
+        q[L.HIP_X] = rng.normal()
+        for leg in range(2):
+            ref = _point(q, dq, P, leg, 2, 0.0, 0.5)
+            for a, b in zip(toe(q, dq, P, leg), ref):
+                np.testing.assert_allclose(a, b, rtol=1e-13, atol=1e-13)
