@@ -19,5 +19,12 @@ def _numba_cache_dir() -> str:
     return _os.path.join(_tempfile.gettempdir(), f"robustwalk-numba-{h.hexdigest()[:16]}")
 
 
-# Must happen before numba is first imported (numba reads it once).
+# numba reads NUMBA_CACHE_DIR when it is first imported; if a program imported numba before
+# this package, set its configuration directly (it is consulted when each function of ours is
+# decorated, which happens after this point).
 _os.environ.setdefault("NUMBA_CACHE_DIR", _numba_cache_dir())
+if "numba" in __import__("sys").modules:
+    import numba as _numba
+
+    if not _numba.config.CACHE_DIR:
+        _numba.config.CACHE_DIR = _os.environ["NUMBA_CACHE_DIR"]
