@@ -13,7 +13,7 @@ from ._cli import (EXIT_BAD_INPUT, EXIT_OK, EXIT_SOLVER, OneLineParser, add_json
                    emit_json, fail, positive_float)
 from .record import design_record
 from .synthesis import SynthesisError, design
-from .system import SystemError_, example_system_path, load_system
+from .system import SystemError_, example_system_path, load_system_and_disturbance
 from .verify import verify_design
 
 
@@ -37,8 +37,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     path = args.system or str(example_system_path())
     try:
-        sys_ = load_system(path)
-        lam, sigma_w = sys_.disturbance_level(args.lam)
+        sys_, lam, sigma_w = load_system_and_disturbance(path, args.lam)
     except SystemError_ as exc:
         return fail(EXIT_BAD_INPUT, f"python -m lmi: {exc}")
     nu = math.radians(args.nu)                     # the one deg -> rad conversion

@@ -155,6 +155,14 @@ def load_system(path: str | Path) -> LinearMap:
     return from_dict(obj)
 
 
+def load_system_and_disturbance(path: str | Path | None, lam: float | None = None):
+    """The map in ``path`` (the shipped example if None) and its disturbance level
+    (lambda, sigma_w), ``lam`` overriding the file's. Raises SystemError_ on bad input."""
+    sys_ = load_system(path if path is not None else example_system_path())
+    lam_, sigma_w = sys_.disturbance_level(lam)
+    return sys_, lam_, sigma_w
+
+
 def example_system_path() -> Path:
     """The shipped 24-state example map (see lmi/data/make_example.py)."""
     return Path(str(resources.files("lmi").joinpath("data/example_system.json")))

@@ -26,7 +26,7 @@ from lmi._cli import (EXIT_BAD_INPUT, EXIT_OK, EXIT_SOLVER, OneLineParser, add_j
                       positive_int)
 from lmi.record import design_record
 from lmi.synthesis import Basis, SynthesisError, design
-from lmi.system import LinearMap, SystemError_, example_system_path, load_system
+from lmi.system import LinearMap, SystemError_, example_system_path, load_system_and_disturbance
 from lmi.verify import verify_design
 
 NU_RANGE_DEG = (0.114, 11.43)
@@ -116,8 +116,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     path = args.system or str(example_system_path())
     try:
-        sys_ = load_system(path)
-        lam, sigma_w = sys_.disturbance_level(args.lam)
+        sys_, lam, sigma_w = load_system_and_disturbance(path, args.lam)
     except SystemError_ as exc:
         return fail(EXIT_BAD_INPUT, f"python -m studies.tradeoff: {exc}")
     try:
