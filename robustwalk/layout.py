@@ -41,6 +41,7 @@ G_GAMMA_LS_MLS, G_GAMMA_LA_MLA, G_GAMMA_LS_BSP = 11, 12, 13
 G_LAMBDA_A, G_LAMBDA_B, G_N, G_K_GROUND = 14, 15, 16, 17
 G_SIGMA0, G_SIGMA1, G_ALPHA0, G_ALPHA2 = 18, 19, 20, 21
 G_USE_PRELOAD = 22
+G_STOP_PUSHES_ONLY = 23
 GLOBAL_SIZE = 32
 
 # --- leg block of P ------------------------------------------------------------------------------
@@ -104,6 +105,7 @@ def pack(params: MabelParams, first: str = "left") -> np.ndarray:
                                   g.bristle_stiffness, g.bristle_damping, g.static_coefficient,
                                   g.viscous_coefficient)
     P[G_USE_PRELOAD] = 1.0 if params.use_spring_preload else 0.0
+    P[G_STOP_PUSHES_ONLY] = 1.0 if hs.stop_pushes_only else 0.0
     P[leg_offset(0):leg_offset(0) + LEG_SIZE] = _leg_block(params.leg(first))
     P[leg_offset(1):leg_offset(1) + LEG_SIZE] = _leg_block(params.leg(second))
     return P

@@ -24,10 +24,11 @@ import numba as nb
 import numpy as np
 
 from robustwalk import layout as L
-from robustwalk._linalg import matTvec, matvec, spd_solve
+from robustwalk._linalg import cholesky, cholesky_solve, matTvec, matvec, spd_solve
 from robustwalk.kinematics import ANGLE_MATRIX, ANGLE_OFFSET, point_in
-from robustwalk.models.forces import (add_motor_and_friction, spring_torque_soft, stop_active,
-                                      stop_damping_decay)
+from robustwalk.models.forces import (add_motor_and_friction, spring_torque_soft,
+                                      stop_engaged, stop_entry_time, stop_has_dampers,
+                                      stop_relax, stop_torque)
 from robustwalk.models._generated import (extended_mass_matrix_and_bias, extended_stance_toe,
                                           extended_swing_toe, stance_reduced_mass_matrix)
 from robustwalk.models.rigid_body import DETAILED_ROTORS
@@ -101,15 +102,9 @@ def _generalized_forces(qe, dqe, u, P, T, soft):
     dqd = matvec(T, dqe)
     gam = np.zeros(L.N_DETAILED)
     add_motor_and_friction(dqd, u, P, gam)
-    if soft:
-        gam[L.BSP] += spring_torque_soft(qd[L.BSP], dqd[L.BSP], P, 0)
-    else:
-        tau = spring_torque_soft(qd[L.BSP], dqd[L.BSP], P, 0)
-        if stop_active(qd[L.BSP]):
-            tau -= P[L.G_K_VD1] * dqd[L.BSP]
-            if dqd[L.BSP] < 0.0:
-                tau += P[L.G_K_VD2] * math.sqrt(-dqd[L.BSP])
-        gam[L.BSP] += tau
+    gam[L.BSP] += spring_torque_soft(qd[L.BSP], dqd[L.BSP], P, 0)
+    if not soft:
+        gam[L.BSP] += stop_torque(qd[L.BSP], dqd[L.BSP], P)
     return matTvec(T, gam)
 
 
@@ -134,58 +129,100 @@ def _stance_system(qs, dqs, P, T, A, c, R, anchor):
 
 
 @nb.njit(cache=True)
-def stance_dynamics(x, u, P, T, A, c, R, anchor, soft):
-    """(3.7)-(3.9): dx/dt and the ground reaction force on the stance toe (F_t, F_n).
-
-    ``soft`` leaves out the hard stop's dampers (applied exactly by :func:`stance_step`)."""
+def _stance_rates(x, u, P, T, A, c, R, anchor, soft, hold):
+    """(3.7)-(3.9): dx/dt and the ground reaction on the stance toe (F_t, F_n); with ``hold``
+    the stance pulley's rate is held (its acceleration taken off along M_s^-1 e_Bsp, Gauss's
+    principle) and the third output is the stop's reaction that holds it."""
     qs = x[:6]
     dqs = x[6:]
     qe, dqe, Me, he, Jphi, a0, Ms = _stance_system(qs, dqs, P, T, A, c, R, anchor)
     gam = _generalized_forces(qe, dqe, u, P, T, soft)
     rhs = matTvec(Jphi, gam - he - matvec(Me, a0))
-    ddqs = spd_solve(Ms, rhs)
+    Lf = cholesky(Ms)
+    ddqs = cholesky_solve(Lf, rhs)
+    reaction = 0.0
+    if hold:
+        e = np.zeros(6)
+        e[L.S_BSP_ST] = 1.0
+        w = cholesky_solve(Lf, e)
+        reaction = ddqs[L.S_BSP_ST] / w[L.S_BSP_ST]
+        ddqs = ddqs - w * reaction
     ddqe = matvec(Jphi, ddqs) + a0
     resid = matvec(Me, ddqe) + he - gam
     dx = np.empty(12)
     dx[:6] = dqs
     dx[6:] = ddqs
     F = np.array([resid[E_HIP_X], resid[E_HIP_Y]])
+    return dx, F, reaction
+
+
+@nb.njit(cache=True)
+def stance_dynamics(x, u, P, T, A, c, R, anchor, soft):
+    """(3.7)-(3.9): dx/dt and the ground reaction force on the stance toe (F_t, F_n).
+
+    ``soft`` leaves out the hard stop's dampers (integrated by :func:`stance_step`)."""
+    dx, F, _ = _stance_rates(x, u, P, T, A, c, R, anchor, soft, False)
     return dx, F
 
 
 @nb.njit(cache=True)
-def _apply_stop_damper(x, P, T, A, c, R, anchor, dt):
-    """Exact half-step of the hard stop's dampers on q_Bsp_st (see models.forces)."""
-    if not stop_active(x[L.S_BSP_ST]):
-        return x
-    qe, dqe, Me, he, Jphi, a0, Ms = _stance_system(x[:6], x[6:], P, T, A, c, R, anchor)
+def _stop_half_step(x, forcing, held, P, T, A, c, R, anchor, dt):
+    """The stiff sub-problem over dt, positions held: the pulley's rate relaxes under the force
+    on it and the stop (``forces.stop_relax``); its impulse moves the rates along M_s^-1 e."""
+    i = L.S_BSP_ST
+    _, _, _, _, _, _, Ms = _stance_system(x[:6], x[6:], P, T, A, c, R, anchor)
     e = np.zeros(6)
-    e[L.S_BSP_ST] = 1.0
+    e[i] = 1.0
     w = spd_solve(Ms, e)
-    mu = 1.0 / w[L.S_BSP_ST]
-    a_old = x[6 + L.S_BSP_ST]
-    a_new = stop_damping_decay(a_old, mu, dt, P)
+    mu = 1.0 / w[i]
+    a_old = x[6 + i]
+    a_new = stop_relax(a_old, forcing, mu, x[i] <= 0.0 or held, dt, P)
     y = x.copy()
     y[6:] += w * (mu * (a_new - a_old))
     return y
 
 
 @nb.njit(cache=True)
+def _balanced_step(x, u, P, T, A, c, R, anchor, h, held):
+    """One step of h: RK4 when the stop is not engaged, else the splitting of docs/model.md
+    (the stop relaxes the pulley's rate under the force on it, h/2; the rest moves with that
+    rate held, RK4 over h; the stop relaxes it under the new force, h/2). Also returns the
+    stance-toe force of the first RK stage."""
+    i = L.S_BSP_ST
+    engaged = False
+    if stop_has_dampers(P) and (x[i] <= 0.0 or held):
+        _, _, forcing = _stance_rates(x, u, P, T, A, c, R, anchor, True, True)
+        engaged = stop_engaged(min(x[i], 0.0), x[6 + i], forcing, P)
+    y = x
+    if engaged:
+        y = _stop_half_step(y, forcing, held, P, T, A, c, R, anchor, 0.5 * h)
+    k1, F, _ = _stance_rates(y, u, P, T, A, c, R, anchor, True, engaged)
+    k2, _, _ = _stance_rates(y + 0.5 * h * k1, u, P, T, A, c, R, anchor, True, engaged)
+    k3, _, _ = _stance_rates(y + 0.5 * h * k2, u, P, T, A, c, R, anchor, True, engaged)
+    k4, _, forcing_end = _stance_rates(y + h * k3, u, P, T, A, c, R, anchor, True, engaged)
+    y = y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    if engaged:
+        y = _stop_half_step(y, forcing_end, held, P, T, A, c, R, anchor, 0.5 * h)
+    return y, F
+
+
+@nb.njit(cache=True)
 def stance_step_with_force(x, u, P, T, A, c, R, anchor, h):
-    """One Strang step: exact stop damper h/2, RK4 of the rest over h, exact damper h/2.
-    Also returns the stance-toe force at the start of the step (from the first RK stage)."""
-    x = _apply_stop_damper(x, P, T, A, c, R, anchor, 0.5 * h)
-    k1, F = stance_dynamics(x, u, P, T, A, c, R, anchor, True)
-    k2, _ = stance_dynamics(x + 0.5 * h * k1, u, P, T, A, c, R, anchor, True)
-    k3, _ = stance_dynamics(x + 0.5 * h * k2, u, P, T, A, c, R, anchor, True)
-    k4, _ = stance_dynamics(x + h * k3, u, P, T, A, c, R, anchor, True)
-    x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-    return _apply_stop_damper(x, P, T, A, c, R, anchor, 0.5 * h), F
+    """One integration step of h (docs/model.md, "The hard stop"), split at the instant the
+    stance pulley reaches its stop if it does inside the step. Also returns the stance-toe
+    force at the start of the step (from the first RK stage)."""
+    i = L.S_BSP_ST
+    y, F = _balanced_step(x, u, P, T, A, c, R, anchor, h, False)
+    if stop_has_dampers(P) and x[i] > 0.0 and y[i] <= 0.0:
+        t_hit = stop_entry_time(x[i], x[6 + i], y[i], y[6 + i], h)
+        y, F = _balanced_step(x, u, P, T, A, c, R, anchor, t_hit, False)
+        y, _ = _balanced_step(y, u, P, T, A, c, R, anchor, h - t_hit, True)
+    return y, F
 
 
 @nb.njit(cache=True)
 def stance_step(x, u, P, T, A, c, R, anchor, h):
-    """One Strang step of the stance dynamics (see :func:`stance_step_with_force`)."""
+    """One step of the stance dynamics (see :func:`stance_step_with_force`)."""
     x_new, _ = stance_step_with_force(x, u, P, T, A, c, R, anchor, h)
     return x_new
 

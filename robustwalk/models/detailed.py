@@ -31,10 +31,11 @@ import numba as nb
 import numpy as np
 
 from robustwalk import layout as L
-from robustwalk._linalg import matvec, spd_solve
+from robustwalk._linalg import cholesky, cholesky_solve, matvec, spd_solve
 from robustwalk.kinematics import _point, toe
 from robustwalk.models.forces import (add_cable_forces, add_motor_and_friction,
-                                      spring_torque_soft, stop_active, stop_damping_decay)
+                                      spring_torque_soft, stop_engaged, stop_entry_time,
+                                      stop_has_dampers, stop_relax, stop_torque)
 from robustwalk.models.rigid_body import mass_matrix_and_bias
 from robustwalk.terrain import height_at, penetration
 
@@ -113,10 +114,10 @@ def shin_contact(q, dq, P, ex, ey, leg):
 
 
 @nb.njit(cache=True)
-def dynamics(x, u, P, xs, hs, ex, ey, soft):
-    """dx/dt of (3.15)-(3.16) and the contact outputs [Ft_L, Fn_L, Ft_R, Fn_R, shin_L, shin_R]
-    (world-frame toe forces as (F_x, F_y) per toe, then the shin contact force sizes).
-    ``soft`` leaves the hard-stop dampers to the splitting."""
+def equations_of_motion(x, u, P, xs, hs, ex, ey, soft):
+    """The pieces of (3.15)-(3.16), ``M ddq = rhs``: M, rhs, the bristle rates (3.25) and the
+    contact outputs [Fx_L, Fy_L, Fx_R, Fy_R, shin_L, shin_R] (world-frame toe forces, then the
+    shin contact force sizes). ``soft`` leaves out the hard stop's dampers."""
     n = L.N_DETAILED
     q = x[:n]
     dq = x[n:2 * n]
@@ -124,54 +125,206 @@ def dynamics(x, u, P, xs, hs, ex, ey, soft):
     gam = np.zeros(n)
     add_motor_and_friction(dq, u, P, gam)
     out = np.zeros(6)
-    dx = np.empty(N_STATE)
+    dd = np.zeros(2)
     for leg in range(2):
         base = L.LEG_BLOCK * leg
         add_cable_forces(q, dq, P, leg, gam)
         qb, dqb = q[base + L.BSP], dq[base + L.BSP]
         tau = spring_torque_soft(qb, dqb, P, leg)
-        if not soft and stop_active(qb):
-            tau -= P[L.G_K_VD1] * dqb
-            if dqb < 0.0:
-                tau += P[L.G_K_VD2] * math.sqrt(-dqb)
+        if not soft:
+            tau += stop_torque(qb, dqb, P)
         gam[base + L.BSP] += tau
-        f, dd, fn, J = toe_contact(q, dq, x[2 * n + leg], P, xs, hs, leg)
+        f, dd_leg, fn, J = toe_contact(q, dq, x[2 * n + leg], P, xs, hs, leg)
         for j in range(n):
             gam[j] += J[0, j] * f[0] + J[1, j] * f[1]
-        dx[2 * n + leg] = dd
+        dd[leg] = dd_leg
         out[2 * leg] = f[0]
         out[2 * leg + 1] = f[1]
         if ex.shape[0] > 0:
             gs, fs = shin_contact(q, dq, P, ex, ey, leg)
             gam += gs
             out[4 + leg] = fs
-    dx[:n] = dq
-    dx[n:2 * n] = spd_solve(M, gam - h)
+    return M, gam - h, dd, out
+
+
+@nb.njit(cache=True)
+def _held_rates(acc, Lf, held_rows):
+    """Accelerations with the pulleys in ``held_rows`` (-1: unused slot) held at their rates:
+    ``acc - M^-1 E lam`` with ``E' (acc - M^-1 E lam) = 0``. ``lam`` is the stop's reaction that
+    holds them (Gauss's principle), returned in the slots' order."""
+    n = acc.shape[0]
+    lam = np.zeros(2)
+    k = 0
+    cols = np.zeros((2, n))
+    rows = np.zeros(2, np.int64)
+    for r in held_rows:
+        if r >= 0:
+            e = np.zeros(n)
+            e[r] = 1.0
+            cols[k] = cholesky_solve(Lf, e)
+            rows[k] = r
+            k += 1
+    if k == 0:
+        return acc, lam
+    if k == 1:
+        lam[0] = acc[rows[0]] / cols[0, rows[0]]
+    else:
+        s11, s12 = cols[0, rows[0]], cols[1, rows[0]]
+        s21, s22 = cols[0, rows[1]], cols[1, rows[1]]
+        det = s11 * s22 - s12 * s21
+        lam[0] = (s22 * acc[rows[0]] - s12 * acc[rows[1]]) / det
+        lam[1] = (s11 * acc[rows[1]] - s21 * acc[rows[0]]) / det
+    out = acc.copy()
+    for j in range(k):
+        for i in range(n):
+            out[i] -= cols[j, i] * lam[j]
+    # a pair of slots used in order: lam[j] belongs to the j-th used slot
+    res = np.zeros(2)
+    j = 0
+    for slot in range(2):
+        if held_rows[slot] >= 0:
+            res[slot] = lam[j]
+            j += 1
+    return out, res
+
+
+@nb.njit(cache=True)
+def _rates(x, u, P, xs, hs, ex, ey, soft, held_rows):
+    """dx/dt with the pulley rates in ``held_rows`` held, the contact outputs and the stop's
+    reaction that holds them."""
+    n = L.N_DETAILED
+    M, rhs, dd, out = equations_of_motion(x, u, P, xs, hs, ex, ey, soft)
+    Lf = cholesky(M)
+    acc, lam = _held_rates(cholesky_solve(Lf, rhs), Lf, held_rows)
+    dx = np.empty(N_STATE)
+    dx[:n] = x[n:2 * n]
+    dx[n:2 * n] = acc
+    dx[2 * n] = dd[0]
+    dx[2 * n + 1] = dd[1]
+    return dx, out, lam
+
+
+NOT_HELD = np.array([-1, -1], np.int64)
+
+
+@nb.njit(cache=True)
+def dynamics(x, u, P, xs, hs, ex, ey, soft):
+    """dx/dt of (3.15)-(3.16) and the contact outputs (see :func:`equations_of_motion`)."""
+    dx, out, _ = _rates(x, u, P, xs, hs, ex, ey, soft, NOT_HELD)
     return dx, out
 
 
 @nb.njit(cache=True)
-def _apply_stop_dampers(x, P, dt):
-    """Exact sub-step of the hard-stop dampers (each spring pulley in turn)."""
+def _rk4(x, u, P, xs, hs, ex, ey, h, held_rows):
+    """Classical RK4 over h of the soft dynamics with the pulleys in ``held_rows`` held at
+    their rates; also the stop's reaction at the last stage."""
+    k1, _, _ = _rates(x, u, P, xs, hs, ex, ey, True, held_rows)
+    k2, _, _ = _rates(x + 0.5 * h * k1, u, P, xs, hs, ex, ey, True, held_rows)
+    k3, _, _ = _rates(x + 0.5 * h * k2, u, P, xs, hs, ex, ey, True, held_rows)
+    k4, _, lam = _rates(x + h * k3, u, P, xs, hs, ex, ey, True, held_rows)
+    return x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4), lam
+
+
+@nb.njit(cache=True)
+def _stop_forcing(x, u, P, xs, hs, ex, ey, held):
+    """At the start of a step: which legs' stops are engaged for the step and the force each
+    must balance: the reaction that would hold the pulley's rate (its soft acceleration over
+    (M^-1)_BspBsp). Leg ``held`` (-1: none) has just reached its stop and counts as on it."""
+    engaged = np.zeros(2, np.bool_)
+    forcing = np.zeros(2)
+    if not stop_has_dampers(P):
+        return engaged, forcing
+    if x[L.BSP] > 0.0 and x[L.LEG_BLOCK + L.BSP] > 0.0 and held < 0:
+        return engaged, forcing
     n = L.N_DETAILED
-    y = x
-    M = np.zeros((1, 1))
-    have_M = False
+    candidates = np.array([-1, -1], np.int64)
     for leg in range(2):
         i = L.LEG_BLOCK * leg + L.BSP
-        if not stop_active(y[i]):
+        if x[i] <= 0.0 or leg == held:
+            candidates[leg] = i
+    _, _, lam = _rates(x, u, P, xs, hs, ex, ey, True, candidates)
+    for leg in range(2):
+        i = candidates[leg]
+        if i >= 0 and stop_engaged(min(x[i], 0.0), x[n + i], lam[leg], P):
+            engaged[leg] = True
+            forcing[leg] = lam[leg]
+    if engaged[0] != (candidates[0] >= 0) or engaged[1] != (candidates[1] >= 0):
+        # a candidate that is not engaged moves freely: the others' reactions without it
+        rows = np.array([-1, -1], np.int64)
+        for leg in range(2):
+            if engaged[leg]:
+                rows[leg] = candidates[leg]
+        _, _, lam = _rates(x, u, P, xs, hs, ex, ey, True, rows)
+        for leg in range(2):
+            if engaged[leg]:
+                forcing[leg] = lam[leg]
+    return engaged, forcing
+
+
+@nb.njit(cache=True)
+def _stop_half_step(x, engaged, forcing, held, P, dt):
+    """The stiff sub-problem over dt, positions held: each engaged pulley's rate relaxes under
+    its forcing and the stop (``forces.stop_relax``); the impulse on q_Bsp moves the
+    velocities along M^-1 e_Bsp (so momentum is untouched: e_Bsp has no hip component)."""
+    n = L.N_DETAILED
+    y = x.copy()
+    M, _ = mass_matrix_and_bias(y[:n], y[n:2 * n], P)
+    Lf = cholesky(M)
+    for leg in range(2):
+        if not engaged[leg]:
             continue
-        if not have_M:
-            M, _ = mass_matrix_and_bias(y[:n], y[n:2 * n], P)
-            have_M = True
-            y = y.copy()
+        i = L.LEG_BLOCK * leg + L.BSP
         e = np.zeros(n)
         e[i] = 1.0
-        w = spd_solve(M, e)
+        w = cholesky_solve(Lf, e)
         mu = 1.0 / w[i]
         a_old = y[n + i]
-        a_new = stop_damping_decay(a_old, mu, dt, P)
-        y[n:2 * n] += w * (mu * (a_new - a_old))
+        a_new = stop_relax(a_old, forcing[leg], mu, y[i] <= 0.0 or leg == held, dt, P)
+        impulse = mu * (a_new - a_old)
+        for j in range(n):
+            y[n + j] += w[j] * impulse
+    return y
+
+
+@nb.njit(cache=True)
+def _balanced_step(x, u, P, xs, hs, ex, ey, h, held):
+    """One step of h: RK4 where no stop is engaged, else the splitting of docs/model.md: the
+    stop relaxes each engaged pulley's rate under the force on it (h/2), the rest moves with
+    those rates held (RK4, h; the held rates' reaction is the stop's force), the stop relaxes
+    them under the new force (h/2)."""
+    engaged, forcing = _stop_forcing(x, u, P, xs, hs, ex, ey, held)
+    rows = np.array([-1, -1], np.int64)
+    if not (engaged[0] or engaged[1]):
+        y, _ = _rk4(x, u, P, xs, hs, ex, ey, h, rows)
+        return y
+    for leg in range(2):
+        if engaged[leg]:
+            rows[leg] = L.LEG_BLOCK * leg + L.BSP
+    y = _stop_half_step(x, engaged, forcing, held, P, 0.5 * h)
+    y, forcing_end = _rk4(y, u, P, xs, hs, ex, ey, h, rows)
+    return _stop_half_step(y, engaged, forcing_end, held, P, 0.5 * h)
+
+
+@nb.njit(cache=True)
+def step(x, u, P, xs, hs, ex, ey, h):
+    """One integration step of h (see docs/model.md, "The hard stop"). A pulley that reaches
+    its stop inside the step is stopped there: the step is split at that instant, so the stop
+    acts from the moment of contact rather than from the next step."""
+    n = L.N_DETAILED
+    y = _balanced_step(x, u, P, xs, hs, ex, ey, h, -1)
+    if stop_has_dampers(P):
+        t_hit = h
+        hit = -1
+        for leg in range(2):
+            i = L.LEG_BLOCK * leg + L.BSP
+            if x[i] > 0.0 and y[i] <= 0.0:
+                t = stop_entry_time(x[i], x[n + i], y[i], y[n + i], h)
+                if t < t_hit:
+                    t_hit, hit = t, leg
+        if hit >= 0:
+            y = _balanced_step(x, u, P, xs, hs, ex, ey, t_hit, -1)
+            y = _balanced_step(y, u, P, xs, hs, ex, ey, h - t_hit, hit)
+    _relax_bristles(y, P, xs, hs)
     return y
 
 
@@ -184,20 +337,6 @@ def _relax_bristles(x, P, xs, hs):
         depth, _, _ = penetration(xs, hs, p[0], p[1])
         if depth <= 0.0:
             x[2 * n + leg] = 0.0
-
-
-@nb.njit(cache=True)
-def step(x, u, P, xs, hs, ex, ey, h):
-    """One Strang step: exact stop dampers h/2, RK4 of the rest over h, dampers h/2."""
-    x = _apply_stop_dampers(x, P, 0.5 * h)
-    k1, _ = dynamics(x, u, P, xs, hs, ex, ey, True)
-    k2, _ = dynamics(x + 0.5 * h * k1, u, P, xs, hs, ex, ey, True)
-    k3, _ = dynamics(x + 0.5 * h * k2, u, P, xs, hs, ex, ey, True)
-    k4, _ = dynamics(x + h * k3, u, P, xs, hs, ex, ey, True)
-    x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-    x = _apply_stop_dampers(x, P, 0.5 * h)
-    _relax_bristles(x, P, xs, hs)
-    return x
 
 
 @nb.njit(cache=True)

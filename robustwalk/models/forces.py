@@ -38,42 +38,95 @@ def spring_torque_soft(q_bsp, dq_bsp, P, leg):
 
 
 @nb.njit(cache=True)
+def stop_torque(q_bsp, dq_bsp, P):
+    """The hard stop's dampers of (3.19): ``-K_vd1 a - K_vd2 sqrt|a| sgn(a)`` (K_vd2 only
+    while a = dq_Bsp < 0) on the stop, q_Bsp <= 0. With ``G_STOP_PUSHES_ONLY`` they act only
+    while the pulley moves into the stop (a < 0): a stop pushes, it cannot pull."""
+    if q_bsp > 0.0:
+        return 0.0
+    if dq_bsp >= 0.0:
+        if P[L.G_STOP_PUSHES_ONLY] != 0.0:
+            return 0.0
+        return -P[L.G_K_VD1] * dq_bsp
+    return -P[L.G_K_VD1] * dq_bsp + P[L.G_K_VD2] * math.sqrt(-dq_bsp)
+
+
+@nb.njit(cache=True)
 def spring_torque(q_bsp, dq_bsp, P, leg):
     """The full (3.19): linear spring-damper when deflected, stiff damper on the stop."""
-    tau = spring_torque_soft(q_bsp, dq_bsp, P, leg)
-    if q_bsp <= 0.0:
-        tau -= P[L.G_K_VD1] * dq_bsp
-        if dq_bsp < 0.0:
-            tau += P[L.G_K_VD2] * math.sqrt(-dq_bsp)
-    return tau
+    return spring_torque_soft(q_bsp, dq_bsp, P, leg) + stop_torque(q_bsp, dq_bsp, P)
 
 
 @nb.njit(cache=True)
-def stop_active(q_bsp):
-    """The hard-stop branch of (3.19) applies."""
-    return q_bsp <= 0.0
+def stop_has_dampers(P):
+    """The stop's dampers are present (zero K_vd1 and K_vd2 leave a non-stiff model)."""
+    return P[L.G_K_VD1] != 0.0 or P[L.G_K_VD2] != 0.0
 
 
 @nb.njit(cache=True)
-def stop_damping_decay(a0, mu, dt, P):
-    """Exact solution over dt of ``mu da/dt = -K_vd1 a - K_vd2 sqrt|a| sgn(a)`` (K_vd2 only
-    while a < 0, (3.19)), with mu > 0 the effective inertia of q_Bsp.
+def stop_engaged(q_bsp, dq_bsp, forcing, P):
+    """The stop's dampers can act on the pulley during the coming step: it is on the stop and
+    either the stop pulls (3.19 as printed) or the pulley moves, or is pushed, into it."""
+    if q_bsp > 0.0 or not stop_has_dampers(P):
+        return False
+    if P[L.G_STOP_PUSHES_ONLY] == 0.0:
+        return True
+    return dq_bsp < 0.0 or forcing < 0.0
 
-    For a >= 0 it is an exponential decay. For a = -b^2 < 0 the equation becomes linear in b:
-    ``db/dt = -(K_vd1 b + K_vd2) / (2 mu)``, so b reaches 0 in finite time and stays there.
-    """
+
+STOP_RELAX_SUBSTEPS = 4  # implicit Euler sub-steps per half step (see stop_relax)
+
+
+@nb.njit(cache=True)
+def stop_relax(a0, forcing, mu, on_stop, dt, P):
+    """The stiff half of the balanced splitting: the pulley rate a = dq_Bsp over dt under
+    ``mu da/dt = forcing + stop_torque(q_Bsp, a)`` with q_Bsp (on the stop or not) and
+    ``forcing`` (the rest of the generalized force on the pulley, frozen at the start of the
+    step) held.
+
+    Implicit Euler in ``STOP_RELAX_SUBSTEPS`` sub-steps: each is solved exactly (the damper is
+    monotone in a; on a < 0 the equation is a quadratic in b = sqrt(-a)), so the scheme is
+    L-stable and its fixed point is the exact creep rate of the stop (forcing/K_vd1 without
+    K_vd2); a transient decays by (1 + x/n)^-n in place of e^-x, x = K_vd1 dt/mu (>= 12 at the
+    models' steps, so both are below 4e-3)."""
     k1 = P[L.G_K_VD1]
     k2 = P[L.G_K_VD2]
-    if a0 >= 0.0:
-        return a0 * math.exp(-k1 * dt / mu)
-    b0 = math.sqrt(-a0)
-    if k1 > 0.0:
-        b = (b0 + k2 / k1) * math.exp(-k1 * dt / (2.0 * mu)) - k2 / k1
-    else:
-        b = b0 - k2 * dt / (2.0 * mu)
-    if b <= 0.0:
-        return 0.0
-    return -b * b
+    pulls = P[L.G_STOP_PUSHES_ONLY] == 0.0
+    h = dt / STOP_RELAX_SUBSTEPS
+    beta = mu / h
+    a = a0
+    for _ in range(STOP_RELAX_SUBSTEPS):
+        r = forcing + beta * a
+        if not on_stop:
+            a = r / beta
+        elif r >= 0.0:
+            a = r / (beta + k1) if pulls else r / beta
+        else:
+            # beta a = r + K_vd1 b^2 + K_vd2 b with a = -b^2, b > 0
+            c2 = beta + k1
+            b = (-k2 + math.sqrt(k2 * k2 - 4.0 * c2 * r)) / (2.0 * c2)
+            a = -b * b
+    return a
+
+
+@nb.njit(cache=True)
+def stop_entry_time(q0, v0, q1, v1, h):
+    """Time in (0, h] at which a pulley reaches the stop (q_Bsp = 0), from the cubic Hermite
+    interpolant of its angle and rate at the ends of the step (bisection)."""
+    lo, hi = 0.0, h
+    for _ in range(40):
+        t = 0.5 * (lo + hi)
+        s = t / h
+        h00 = 2 * s**3 - 3 * s**2 + 1
+        h10 = s**3 - 2 * s**2 + s
+        h01 = -2 * s**3 + 3 * s**2
+        h11 = s**3 - s**2
+        q = h00 * q0 + h10 * h * v0 + h01 * q1 + h11 * h * v1
+        if q > 0.0:
+            lo = t
+        else:
+            hi = t
+    return hi
 
 
 @nb.njit(cache=True)

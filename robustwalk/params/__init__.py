@@ -117,6 +117,10 @@ class HardStop:
     stop_damping: float = 1000.0  # N m s/rad, K_vd1
     stop_cubic_stiffness: float = 100.0  # N m/rad^3, K_d1
     stop_sqrt_damping: float = 50.0  # N m/(rad/s)^0.5, K_vd2
+    # (3.19) as printed keeps K_vd1 on while the pulley leaves the stop (q_Bsp <= 0,
+    # dq_Bsp >= 0), so the stop can pull; True makes it a stop that only pushes (the dampers act
+    # only while the pulley moves into the stop). Chosen in docs/model.md ("The hard stop").
+    stop_pushes_only: bool = True
 
 
 @dataclass(frozen=True)
@@ -340,6 +344,8 @@ def parameter_table(params: MabelParams | None = None) -> list[Parameter]:
     hs = p.hard_stop
     add("Kd_B", hs.spring_damping, "N m s/rad", "Table 4.7")
     add("K_vd1", hs.stop_damping, "N m s/rad", "Table 4.7")
+    add("stop_pushes_only", float(hs.stop_pushes_only), "-",
+        "(3.19) reading: 1 = dampers only while moving into the stop (docs/model.md)")
     add("K_d1", hs.stop_cubic_stiffness, "N m/rad^3", "Table 4.7")
     add("K_vd2", hs.stop_sqrt_damping, "N m/(rad/s)^0.5", "Table 4.7")
     g = p.ground
