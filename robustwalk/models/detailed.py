@@ -305,11 +305,53 @@ def _balanced_step(x, u, P, xs, hs, ex, ey, h, held):
     return _stop_half_step(y, engaged, forcing_end, held, P, 0.5 * h)
 
 
+# A step resolves the fastest contact mode to rate x step <= this (RK4 is stable to 2.78; at
+# 0.5 its damping error on that mode is below 0.03 %).
+CONTACT_RATE_STEP = 0.5
+MAX_CONTACT_REFINEMENT = 64
+
+
 @nb.njit(cache=True)
-def step(x, u, P, xs, hs, ex, ey, h):
-    """One integration step of h (see docs/model.md, "The hard stop"). A pulley that reaches
-    its stop inside the step is stopped there: the step is split at that instant, so the stop
-    acts from the moment of contact rather than from the next step."""
+def contact_rate(x, P, xs, hs):
+    """The fastest rate of the toe contacts (1/s): the LuGre damping (sigma_h1 + alpha_h2) F_n
+    of (3.24)-(3.26) on the toe's effective mass along the surface, (J M^-1 J')_tt, and the
+    bristle relaxation |v| sigma_h0 / alpha_h0 of (3.25). At a 5 kN touchdown on a leg of a few
+    kilograms it is about 1e4 1/s."""
+    n = L.N_DETAILED
+    q = x[:n]
+    dq = x[n:2 * n]
+    rate = 0.0
+    Lf = np.zeros((0, 0))
+    damping = P[L.G_SIGMA1] + P[L.G_ALPHA2]
+    for leg in range(2):
+        p, J, _ = toe(q, dq, P, leg)
+        depth, nx, ny = penetration(xs, hs, p[0], p[1])
+        if depth <= 0.0:
+            continue
+        v = matvec(J, dq)
+        fn = ground_force(depth, -(v[0] * nx + v[1] * ny), P)
+        if fn <= 0.0:
+            continue
+        if Lf.shape[0] == 0:
+            M, _ = mass_matrix_and_bias(q, dq, P)
+            Lf = cholesky(M)
+        tx, ty = ny, -nx
+        jt = np.empty(n)
+        for j in range(n):
+            jt[j] = J[0, j] * tx + J[1, j] * ty
+        z = cholesky_solve(Lf, jt)
+        inv_mass = 0.0
+        for j in range(n):
+            inv_mass += jt[j] * z[j]
+        vt = v[0] * tx + v[1] * ty
+        rate = max(rate, damping * fn * inv_mass + abs(vt) * P[L.G_SIGMA0] / P[L.G_ALPHA0])
+    return rate
+
+
+@nb.njit(cache=True)
+def _step_once(x, u, P, xs, hs, ex, ey, h):
+    """One step of h with a pulley that reaches its stop inside the step stopped there: the
+    step is split at that instant, so the stop acts from the moment of contact."""
     n = L.N_DETAILED
     y = _balanced_step(x, u, P, xs, hs, ex, ey, h, -1)
     if stop_has_dampers(P):
@@ -325,6 +367,21 @@ def step(x, u, P, xs, hs, ex, ey, h):
             y = _balanced_step(x, u, P, xs, hs, ex, ey, t_hit, -1)
             y = _balanced_step(y, u, P, xs, hs, ex, ey, h - t_hit, hit)
     _relax_bristles(y, P, xs, hs)
+    return y
+
+
+@nb.njit(cache=True)
+def step(x, u, P, xs, hs, ex, ey, h):
+    """One integration step of h (docs/model.md, "Integration"): the hard stop as in
+    :func:`_step_once`, and h divided into as many equal parts as the contacts' fastest rate
+    needs (``CONTACT_RATE_STEP``), so a hard touchdown is resolved at any nominal step."""
+    m = int(math.ceil(contact_rate(x, P, xs, hs) * h / CONTACT_RATE_STEP))
+    if m <= 1:
+        return _step_once(x, u, P, xs, hs, ex, ey, h)
+    m = min(m, MAX_CONTACT_REFINEMENT)
+    y = x
+    for _ in range(m):
+        y = _step_once(y, u, P, xs, hs, ex, ey, h / m)
     return y
 
 
