@@ -317,7 +317,7 @@ def _swing_guard(x, P, A, c, anchor, xs, hs, kind, riser_x, riser_nx):
 
 @nb.njit(cache=True)
 def advance(x, u, P, T, A, c, R, anchor, h, n_sub, xs, hs):
-    """Integrate up to n_sub Strang steps of h with u held, stopping at the first crossing of
+    """Integrate up to n_sub steps of h (:func:`stance_step`) with u held, stopping at the first crossing of
     the switching surface (3.12) by the swing toe, located to 1e-12 s by bisection on the
     step length. Returns (x, elapsed time, event code, stance-toe force at the start)."""
     elapsed = 0.0

@@ -20,7 +20,8 @@ Contact (Fig. 3.2, (3.23)-(3.26)) against a terrain of flat segments and vertica
   (Fig. 2.8a). The toe switch closes when the toe's normal force is positive.
 
 The hard-stop dampers on q_Bsp_L, q_Bsp_R act on the pulley B_Spring alone (1.9e-3 kg m^2):
-a 2 us time constant, applied exactly by the splitting of ``models.forces``.
+a 2 us time constant, integrated by the splitting of docs/model.md ("The hard stop"); hard
+touchdowns are resolved by dividing the step (:func:`step`, "Stiff contacts").
 """
 
 from __future__ import annotations

@@ -1,12 +1,12 @@
 """Generalized forces shared by both models: the unilateral spring with hard stop (3.19), cable
 stretch (3.20)-(3.22), joint friction (Table 4.6) and motor torques, all by virtual work (3.6).
 
-The hard stop's damper is split off (:func:`stop_damping_decay`): K_vd1 = 1000 N m s/rad on
-the few 1e-2 kg m^2 (design model) or 1.9e-3 kg m^2 (detailed model, pulley alone) that q_Bsp
-carries is a time constant of 2-40 us, far below the 1 ms control period. Alone, that damper
-``mu da/dt = -K_vd1 a - K_vd2 sqrt|a| sgn(a)`` (a = dq_Bsp, mu the effective inertia of q_Bsp)
-has a closed-form solution, so the integrators apply it exactly in a Strang splitting and
-integrate everything else explicitly.
+The hard stop's dampers (:func:`stop_torque`) are stiff: K_vd1 = 1000 N m s/rad on the
+1.9e-3 kg m^2 (detailed model, pulley alone) or few 1e-2 kg m^2 (design model) that q_Bsp
+carries is a time constant of 2-40 us, far below the integration step. The models integrate
+them by the splitting of docs/model.md ("The hard stop"), whose stiff half is
+:func:`stop_relax`. Reading of (3.19): by default the stop only pushes
+(``HardStop.stop_pushes_only``), the choice and its evidence are in docs/model.md.
 
 Spring preload: (3.19) has none; Fig. 4.13's fit ``tau = K_B q + tau_0`` does. With
 ``MabelParams.use_spring_preload`` the preload is added to the deflected branch (q_Bsp > 0),
