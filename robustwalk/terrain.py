@@ -90,8 +90,12 @@ def penetration(x_starts, heights, px, py):
     that column are its top (normal (0, 1), depth ``h - py``) and the faces of the risers for
     which the column is the high side (normal pointing to the low side, depth the horizontal
     distance to the face), a face counting only where it spans the point's height
-    (``py > h_low``).  The nearest of these wins; on a tie, the top.  A toe that runs into the
-    vertical face of a step-up is thus pushed back horizontally rather than popped onto the top.
+    (``py > h_low``); below ``h_low`` the face has ended and its foot, the inner corner
+    ``(x_riser, h_low)``, is the nearest exterior point (normal from the point to the corner).
+    The nearest of these wins; on a tie, the top.  A toe that runs into the vertical face of a
+    step-up is thus pushed back horizontally rather than popped onto the top, and one that slides
+    down a face past the lower tread stays pushed out of the corner instead of being found deep
+    under the higher top.
     """
     n = x_starts.shape[0]
     i = segment_index(x_starts, px)
@@ -101,24 +105,43 @@ def penetration(x_starts, heights, px, py):
     depth = h - py
     nx = 0.0
     ny = 1.0
-    # Riser at the left end of the column, low side to the left: face normal (-1, 0).
+    # Riser at the left end of the column, low side to the left: face normal (-1, 0). Below
+    # the low side's top the face has ended and the nearest exterior point is the inner corner
+    # at its foot (the point is inside both columns' material there), so depth and normal stay
+    # continuous as a toe slides down the face past the lower tread.
     if i >= 1:
         h_left = heights[i - 1]
-        if h_left < h and py > h_left:
+        if h_left < h:
             d = px - x_starts[i]
-            if d < depth:
-                depth = d
-                nx = -1.0
-                ny = 0.0
+            if py > h_left:
+                if d < depth:
+                    depth = d
+                    nx = -1.0
+                    ny = 0.0
+            else:
+                dy = h_left - py
+                dc = math.sqrt(d * d + dy * dy)
+                if dc < depth and dc > 0.0:
+                    depth = dc
+                    nx = -d / dc
+                    ny = dy / dc
     # Riser at the right end of the column, low side to the right: face normal (+1, 0).
     if i + 1 < n:
         h_right = heights[i + 1]
-        if h_right < h and py > h_right:
+        if h_right < h:
             d = x_starts[i + 1] - px
-            if d < depth:
-                depth = d
-                nx = 1.0
-                ny = 0.0
+            if py > h_right:
+                if d < depth:
+                    depth = d
+                    nx = 1.0
+                    ny = 0.0
+            else:
+                dy = h_right - py
+                dc = math.sqrt(d * d + dy * dy)
+                if dc < depth and dc > 0.0:
+                    depth = dc
+                    nx = d / dc
+                    ny = dy / dc
     return depth, nx, ny
 
 

@@ -118,9 +118,16 @@ def test_near_the_corner_the_nearer_surface_wins(ground):
 
 
 def test_face_counts_only_where_it_spans_the_point(ground):
-    # Below the low side of the rise (y < 0): the face does not bound the point; top wins.
+    # Below the low side of the rise (y < 0) the face has ended: the nearest exterior point is
+    # the inner corner at its foot (1, 0), not the top 11 cm above.
     depth, nx, ny = ground.contact_penetration(1.002, -0.01)
-    assert depth == pytest.approx(0.11) and (nx, ny) == (0.0, 1.0)
+    assert depth == pytest.approx(np.hypot(0.002, 0.01))
+    assert (nx, ny) == pytest.approx((-0.002 / depth, 0.01 / depth))
+    # Continuous where the face ends: just above the low side it is the face.
+    above = ground.contact_penetration(1.002, 1e-9)
+    below = ground.contact_penetration(1.002, -1e-9)
+    assert above[0] == pytest.approx(below[0], abs=1e-8)
+    assert above[1:] == pytest.approx(below[1:], abs=1e-5)
     # In the low column next to the rise: only its own top bounds it.
     depth, nx, ny = ground.contact_penetration(0.999, -0.004)
     assert depth == pytest.approx(0.004) and (nx, ny) == (0.0, 1.0)
@@ -144,7 +151,7 @@ def test_kernels_equal_class_methods_on_random_points():
         assert result == ground.contact_penetration(px[k], py[k])
         assert result == penetration.py_func(x_starts, heights, px[k], py[k])
         depth, nx, ny = result
-        assert depth >= 0.0 and nx * nx + ny * ny == 1.0
+        assert depth >= 0.0 and nx * nx + ny * ny == pytest.approx(1.0, abs=1e-14)
         if py[k] >= expected_heights[k]:
             assert depth == 0.0
         else:

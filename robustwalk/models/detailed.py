@@ -313,39 +313,58 @@ MAX_CONTACT_REFINEMENT = 64
 
 
 @nb.njit(cache=True)
+def _inverse_mass_along(Lf, J, dx, dy):
+    """(J M^-1 J') along the unit direction (dx, dy): the inverse effective mass of a point."""
+    n = J.shape[1]
+    j = np.empty(n)
+    for k in range(n):
+        j[k] = J[0, k] * dx + J[1, k] * dy
+    z = cholesky_solve(Lf, j)
+    s = 0.0
+    for k in range(n):
+        s += j[k] * z[k]
+    return s
+
+
+MIN_SQRT_RATE = 1.0e-3  # m/s: below it the sqrt damping's slope is taken at this penetration rate
+
+
+@nb.njit(cache=True)
 def contact_rate(x, P, xs, hs):
-    """The fastest rate of the toe contacts (1/s): the LuGre damping (sigma_h1 + alpha_h2) F_n
-    of (3.24)-(3.26) on the toe's effective mass along the surface, (J M^-1 J')_tt, and the
-    bristle relaxation |v| sigma_h0 / alpha_h0 of (3.25). At a 5 kN touchdown on a leg of a few
-    kilograms it is about 1e4 1/s."""
+    """The fastest rate of the toe contacts (1/s), on each toe's effective mass (J M^-1 J'):
+    along the surface the LuGre damping (sigma_h1 + alpha_h2) F_n of (3.24)-(3.26) and the
+    bristle relaxation |v| sigma_h0 / alpha_h0 of (3.25); along the normal the ground's
+    frequency sqrt(dF_n/dz / m) and damping dF_n/d(dz) / m of (3.23) (its sqrt term's slope
+    taken at no less than MIN_SQRT_RATE). A 5 kN touchdown on a leg of a few kilograms is about
+    1e4 1/s; a light toe with its spring pulley free can be faster."""
     n = L.N_DETAILED
     q = x[:n]
     dq = x[n:2 * n]
     rate = 0.0
     Lf = np.zeros((0, 0))
     damping = P[L.G_SIGMA1] + P[L.G_ALPHA2]
+    expo = P[L.G_N]
     for leg in range(2):
         p, J, _ = toe(q, dq, P, leg)
         depth, nx, ny = penetration(xs, hs, p[0], p[1])
         if depth <= 0.0:
             continue
         v = matvec(J, dq)
-        fn = ground_force(depth, -(v[0] * nx + v[1] * ny), P)
-        if fn <= 0.0:
-            continue
+        dz = -(v[0] * nx + v[1] * ny)
+        fn = ground_force(depth, dz, P)
         if Lf.shape[0] == 0:
             M, _ = mass_matrix_and_bias(q, dq, P)
             Lf = cholesky(M)
         tx, ty = ny, -nx
-        jt = np.empty(n)
-        for j in range(n):
-            jt[j] = J[0, j] * tx + J[1, j] * ty
-        z = cholesky_solve(Lf, jt)
-        inv_mass = 0.0
-        for j in range(n):
-            inv_mass += jt[j] * z[j]
+        inv_t = _inverse_mass_along(Lf, J, tx, ty)
+        inv_n = _inverse_mass_along(Lf, J, nx, ny)
         vt = v[0] * tx + v[1] * ty
-        rate = max(rate, damping * fn * inv_mass + abs(vt) * P[L.G_SIGMA0] / P[L.G_ALPHA0])
+        tangential = damping * fn * inv_t + abs(vt) * P[L.G_SIGMA0] / P[L.G_ALPHA0]
+        zn = depth ** expo
+        stiffness = expo * depth ** (expo - 1.0) * (P[L.G_K_GROUND] + P[L.G_LAMBDA_A] * dz)
+        slope = zn * (P[L.G_LAMBDA_A] + P[L.G_LAMBDA_B] / (2.0 * math.sqrt(max(abs(dz), MIN_SQRT_RATE))))
+        normal = math.sqrt(max(stiffness, 0.0) * inv_n) + slope * inv_n
+        rate = max(rate, tangential, normal)
     return rate
 
 
