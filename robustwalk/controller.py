@@ -43,7 +43,8 @@ class Controller(ABC):
     Subclasses implement :meth:`torques`; the hooks have safe defaults.
     """
 
-    #: the finite-state-machine mode of the current step ("RW", "SD", ...), recorded per step
+    #: the finite-state-machine mode ("RW", "SD", ...): recorded at the start of each step, and
+    #: every change of it (after any hook) as a "mode" event
     mode: str = "--"
 
     def reset(self, sensors: Sensors) -> None:
@@ -54,13 +55,23 @@ class Controller(ABC):
         """Motor torques [tau_mLS_st, tau_mLA_st, tau_mLS_sw, tau_mLA_sw] (N m)."""
 
     def allow_relabel(self, sensors: Sensors) -> bool:
-        """Detailed model: may the legs swap now that the swing toe touched down? (3.18)'s
-        ``s >= s_early`` test belongs here; by default any touchdown after 50 ms of step."""
+        """Detailed model: may the legs swap now that the swing toe touched down? Asked only
+        when the simulator's step rule holds (the toe ahead of the stance toe, minimum step
+        time and swing travel); (3.18)'s ``s >= s_early`` test belongs here. By default yes
+        after 50 ms of step."""
         return sensors.step_time > 0.05
 
     def on_step(self, sensors: Sensors) -> None:
         """Called right after an impact (design model) or a relabelling (detailed model),
         with the first reading of the new step."""
+
+    def on_event(self, sensors: Sensors, kind: str) -> None:
+        """Called inside a step when something happens, with the reading of the sample that
+        saw it: ``kind`` is ``"touchdown"`` (the swing toe reached the ground; on the design
+        model the reading just before its impact), ``"shin_contact"`` (a shin switch closed,
+        Fig. 2.8a) or ``"relabel"`` (a new step begins; called just before :meth:`on_step`).
+        A finite-state machine may change :attr:`mode` (and a compiled controller its
+        ``params``) here: the simulator records the change with its time."""
 
 
 class CompiledController(Controller):
@@ -71,8 +82,8 @@ class CompiledController(Controller):
     ``@numba.njit`` function; ``params`` and ``state`` are float64 arrays (``state`` may be
     updated in place: integrators, filters). ``switches`` is a float64 array
     [toe_st, toe_sw, shin_st, shin_sw]. The Python hooks (``reset``, ``on_step``,
-    ``allow_relabel``) still run at events, and may change ``params`` (event-based updates,
-    App. H). :meth:`torques` calls the same kernel, so both paths give the same torques.
+    ``on_event``, ``allow_relabel``) still run at events, and may change ``params``
+    (event-based updates, App. H). :meth:`torques` calls the same kernel, so both paths give the same torques.
     """
 
     kernel = None  # set by subclasses: a numba function, see above
