@@ -32,25 +32,6 @@ from robustwalk.layout import DESIGN_NAMES as _DESIGN_NAMES
 OUTER_LOOP_CONTROLLERS: tuple[str, ...] = ()
 
 
-class _StepLog:
-    """Wraps a controller's on_step to log the reading at each step start (and show progress)."""
-
-    def __init__(self, controller, bar=None):
-        self.controller = controller
-        self.bar = bar
-        self.starts = []
-        inner = controller.on_step
-
-        def on_step(sensors):
-            inner(sensors)
-            self.starts.append(design_state(np.asarray(sensors.q, float),
-                                            np.asarray(sensors.dq, float)))
-            if self.bar is not None:
-                self.bar.update(1)
-
-        controller.on_step = on_step
-
-
 def load_gain(path: str) -> dict:
     """An outer-loop gain file: JSON with a matrix K."""
     p = Path(path)
@@ -94,20 +75,25 @@ def run_walk(model: str = "design", controller: str = "rw", terrain: str = "flat
 
         bar = tqdm(total=steps, desc=f"{model}/{controller}", unit="step", file=sys.stderr,
                    leave=False)
-    log = _StepLog(ctrl, bar)
+    step_done = (lambda n: bar.update(1)) if bar is not None else None
     start = DesignState(np.array(gait.fixed_point, float))
     try:
         if model == "design":
-            traj = simulate(DesignModel(), ctrl, start, terrain=ter, steps=steps)
+            traj = simulate(DesignModel(), ctrl, start, terrain=ter, steps=steps,
+                            progress=step_done)
         else:
             from robustwalk.gait import detailed_start
 
             det, _ = detailed_start(gait)
-            traj = simulate(DetailedModel(), ctrl, det, terrain=ter, steps=steps)
+            traj = simulate(DetailedModel(), ctrl, det, terrain=ter, steps=steps,
+                            progress=step_done)
     finally:
         if bar is not None:
             bar.close()
-    starts = np.array(log.starts) if log.starts else np.zeros((0, 12))
+    # the reading at the start of each step after the first (post-impact / at relabelling)
+    starts = np.array([design_state(np.asarray(r.q, float), np.asarray(r.dq, float))
+                       for r in traj.step_start_readings[1:]])
+    starts = starts if len(starts) else np.zeros((0, 12))
     times = list(traj.step_start_times)
     last = min(10, traj.steps)
     change = None
