@@ -30,31 +30,41 @@ design model with the reading just before the impact), ``shin_contact`` and ``re
 
 **Step counting** (3.17)-(3.18). (3.18)'s switching surface is the swing toe reaching the
 ground (any height H) with s >= s_early, the controller's ``allow_relabel``. A new step
-begins only when, in addition, the swing toe touches down *ahead of* the stance toe, at least
-``SimOptions.min_step_time`` after the step began, and at least ``min_swing_travel`` forward of
-where the swing toe was when the step began (``_fastloop.is_step``). On the detailed model a
-touchdown that fails the rule is just a swing toe on the ground (the robot may lift it again,
-stall, or fall); so legs relabelled back and forth while both toes are down (a "relabel storm")
-can never count as steps. The rigid design model cannot go on with a toe on the ground: a
-touchdown behind the stance toe ends the run as a ``scuff``, one that is too early or too short
-as a ``premature_touchdown`` (Fig. 6.4b), both trips.
+begins only when, in addition, the swing toe lands ahead of the stance toe, at least
+``SimOptions.min_step_time`` after the step began, at least ``min_swing_travel`` forward of
+where it was when the step began, and while the stance toe is on the ground or has been off it
+for at most ``max_stance_flight`` (``_fastloop.is_step``). The rule is judged at the landing
+and holds while that contact lasts. On the detailed model a touchdown that fails it is just a
+swing toe on the ground (the robot may lift it again, stall, or fall); so legs relabelled back
+and forth while both toes are down (a "relabel storm") can never count as steps. The rigid
+design model cannot go on with a toe on the ground: a touchdown behind the stance toe ends the
+run as a ``scuff``, one that fails the rule as a ``premature_touchdown`` (Fig. 6.4b), both
+trips. ``docs/model.md`` gives the measurements behind the limits.
 
 **Every run ends.** With ``steps`` requested a run ends ``stalled`` when one step lasts longer
 than ``stall_periods`` gait periods (``SimOptions.step_period``), so a run of N steps lasts at
-most N ``stall_periods`` gait periods; with ``duration`` it also ends then ("completed").
+most N ``stall_periods`` gait periods. A ``duration`` ends a run too, as "completed" if nothing
+failed before it.
 
 **Failure causes** are decided in one place, :func:`failure_cause`, from the events alone,
-first match wins: ``tripping`` (a physical end -- fall, slip, stall, or the design model's
-riser contact, scuff or premature touchdown -- in a step in which the swing leg was blocked: a
-shin contact, riser contact, scuff or premature touchdown since the last relabelling; it takes
-precedence over a slip or fall that follows it), ``falling_back`` (a fall while the hip moves
-backwards), ``slipping`` (detailed model: the stance toe slid more than ``slip_distance`` since
-the step began with its LuGre bristles saturated, |d| >= ``slip_saturation`` alpha_h0/sigma_h0,
-(3.25); design model: the stance-toe force outside the friction limit), ``numerical`` (NaN,
-blow-up, torques that are not finite: a defect, never blamed on the robot, so a trip before it
-does not make it a trip), ``stalled``, ``other`` (a forward fall, the design model's stance toe
-unloading or an invalid impact). Nothing raises out of :func:`simulate` for a physical or
-numerical failure, so batches run unattended.
+first match wins:
+
+1. ``tripping``: a physical end (fall, slip, stall, or the design model's riser contact, scuff
+   or premature touchdown) in a step in which the swing leg was blocked -- a shin contact,
+   riser contact, scuff or premature touchdown since the last relabelling. It takes precedence
+   over the slip or fall that follows the trip.
+2. ``falling_back``: a fall while the hip moves backwards.
+3. ``slipping``: detailed model, the stance toe slid more than ``slip_distance`` on the ground
+   (since the step began, or since it last landed) with its LuGre bristles saturated,
+   |d| >= ``slip_saturation`` alpha_h0/sigma_h0 (3.25); design model, the stance-toe force
+   outside the friction limit.
+4. ``numerical``: NaN, blow-up, torques that are not finite, a singular impact: a defect of
+   the simulation, never blamed on the robot, so a trip before it does not make it a trip.
+5. ``stalled``.
+6. ``other``: a forward fall, the design model's stance toe unloading or an invalid impact.
+
+Nothing raises out of :func:`simulate` for a physical or numerical failure, so batches run
+unattended.
 """
 
 from __future__ import annotations
@@ -593,7 +603,7 @@ def simulate(model, controller: Controller, state, *, terrain: Terrain | None = 
 
 
 class _End(Exception):
-    """The run is over (steps done or a terminal event recorded)."""
+    """The requested steps are done."""
 
 
 class _Run:
