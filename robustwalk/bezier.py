@@ -11,12 +11,16 @@ derivative of a Bezier polynomial is the Bezier polynomial of degree M-1 of the 
 differences M (alpha_{k+1} - alpha_k), which is how the derivatives are evaluated here.
 
 The phase variable (5.4) is the normalised stance-leg angle theta (5.5),
+``theta = pi - q_LA_st - q_T`` (this module is its one definition; a stance leg straight down
+under an upright torso is theta = 0, and theta grows as the hip passes over the stance toe),
 ``s = (theta - theta_plus) / (theta_minus - theta_plus)`` clipped to [0, 1]; its derivative
 with respect to theta is zero where it is clipped (strictly outside [theta+, theta-]; on the
 boundary the inside derivative is used, so that right after an impact, at theta = theta+, the
 output rates are those of the constraint).
 
-All functions are numba-compiled so that controller kernels can call them.
+This module is the one home of theta, s and the Bezier basis: the controllers' outputs, the
+gait's impact-compatible coefficients and orbit metrics, and the walk figures all call it.
+The scalar functions are numba-compiled so that controller kernels can call them.
 """
 
 from __future__ import annotations
@@ -82,8 +86,14 @@ def bezier_all(alpha, s):
 
 @nb.njit(cache=True)
 def theta_of(q_la_st, q_t):
-    """(5.5): theta = pi - q_LA_st - q_T."""
+    """(5.5): theta = pi - q_LA_st - q_T (scalars, or arrays of samples)."""
     return math.pi - q_la_st - q_t
+
+
+@nb.njit(cache=True)
+def theta_rate_of(dq_la_st, dq_t):
+    """d theta / dt = -(dq_LA_st + dq_T), the rate of (5.5)."""
+    return -(dq_la_st + dq_t)
 
 
 @nb.njit(cache=True)
@@ -96,6 +106,31 @@ def phase(theta, theta_plus, theta_minus):
     if s > 1.0:
         return 1.0, 0.0
     return s, 1.0 / span  # at theta = theta+/- exactly: the one-sided (inside) derivative
+
+
+@nb.njit(cache=True)
+def phase_series(theta, theta_plus, theta_minus):
+    """s (5.4) of every sample of an array of theta (5.5)."""
+    out = np.empty(theta.shape[0])
+    for i in range(theta.shape[0]):
+        out[i] = phase(theta[i], theta_plus, theta_minus)[0]
+    return out
+
+
+def start_coefficients(value, rate, s_rate, degree=DEGREE):
+    """(alpha_0, alpha_1) of a Bezier output that starts at ``value`` with time derivative
+    ``rate`` when s moves at ``s_rate`` (ds/dt): the endpoint identities b(0) = alpha_0 and
+    b'(0) = M (alpha_1 - alpha_0), with db/dt = b'(s) ds/dt."""
+    return value, value + rate / (degree * s_rate)
+
+
+def basis_matrix(s, degree=DEGREE):
+    """The Bernstein basis of (5.3) at the points ``s``: an (len(s), degree + 1) matrix whose
+    row i holds C(M, k) s_i^k (1 - s_i)^(M - k), k = 0..M. Column k is the Bezier polynomial
+    of the k-th unit coefficient vector, so the basis is :func:`bezier`'s own."""
+    s = np.atleast_1d(np.asarray(s, float))
+    unit = np.eye(degree + 1)
+    return np.array([[bezier(unit[k], float(si)) for k in range(degree + 1)] for si in s])
 
 
 def evaluate(alpha, s):

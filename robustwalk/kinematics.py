@@ -1,4 +1,4 @@
-"""Planar kinematics of MABEL, (2.1)-(2.4) and (5.5), compiled with numba.
+"""Planar kinematics of MABEL, (2.1)-(2.4), compiled with numba.
 
 Conventions (the thesis leaves some open; they are fixed here, once):
 
@@ -11,8 +11,7 @@ Conventions (the thesis leaves some open; they are fixed here, once):
   ``q_Sh = q_LA - q_LS``. ``q_LA = pi`` is the leg straight down (App. D); the knee angle is
   ``2 q_LS`` (Sec. 2.3). The virtual leg (hip to toe) has length ``2 l cos q_LS`` for equal
   thigh and shin lengths l = 0.5 m and points along ``u(q_T + q_LA)``.
-* theta (5.5) = pi - q_LA_st - q_T, the stance leg's angle from the downward vertical, growing
-  as the robot walks forward.
+* theta (5.5), the phase angle of the virtual constraints, is defined in ``robustwalk.bezier``.
 * C_Spring turns about the hip at ``2 q_LS`` relative to the torso: the thigh and shin
   differentials add and subtract their A-inputs, so the leg shape follows half the C_Spring
   angle, and (4.17)'s torque ``W sin(q_LS)/2`` at C_Spring is virtual work of the toe load for
@@ -79,12 +78,6 @@ def leg_shape_from_motor(q_mls, q_bsp, gamma_ls_mls, gamma_ls_bsp):
 def virtual_leg_length(q_ls, l_thigh, l_shin):
     """Hip-to-toe distance; 2 l cos(q_LS) for equal link lengths."""
     return math.sqrt(l_thigh**2 + l_shin**2 + 2.0 * l_thigh * l_shin * math.cos(2.0 * q_ls))
-
-
-@nb.njit(cache=True)
-def theta_stance(q_la_st, q_t):
-    """(5.5): theta = pi - q_LA_st - q_T."""
-    return math.pi - q_la_st - q_t
 
 
 @nb.njit(cache=True)

@@ -31,6 +31,9 @@ DETAILED_NAMES = ("q_LA_{0}", "q_mLA_{0}", "q_LS_{0}", "q_mLS_{0}", "q_Bsp_{0}",
 S_LA_ST, S_MLS_ST, S_BSP_ST, S_LA_SW, S_MLS_SW, S_T = range(6)
 N_DESIGN = 6
 DESIGN_NAMES = ("q_LA_st", "q_mLS_st", "q_Bsp_st", "q_LA_sw", "q_mLS_sw", "q_T")
+#: the relabelled detailed index (3.27) of each design coordinate (3.1): the design state is
+#: read off a relabelled reading as ``q_hat[DESIGN_FROM_DETAILED]`` (and the same for rates)
+DESIGN_FROM_DETAILED = np.array([LA, MLS, BSP, LEG_BLOCK + LA, LEG_BLOCK + MLS, TORSO])
 
 # --- global block of P ---------------------------------------------------------------------------
 G_GRAVITY = 0

@@ -37,7 +37,7 @@ from robustwalk import _fastloop
 from robustwalk.controller import CompiledController, Controller, Sensors
 from robustwalk.models import design as D
 from robustwalk.models import detailed as Dm
-from robustwalk.params import MabelParams
+from robustwalk.params import SAMPLE_PERIOD, MabelParams
 from robustwalk.terrain import Terrain, flat
 
 FAILURES = ("falling_back", "tripping", "slipping", "numerical", "other")
@@ -47,7 +47,7 @@ FAILURES = ("falling_back", "tripping", "slipping", "numerical", "other")
 class SimOptions:
     """Integration and failure-detection settings."""
 
-    sample_period: float = 1.0e-3  # s, Sec. 2.4
+    sample_period: float = SAMPLE_PERIOD  # s, Sec. 2.4
     design_substeps: int = 1  # RK4 steps per sample, design model
     detailed_substeps: int = 8  # RK4 steps per sample, detailed model (0.125 ms, see above)
     friction_limit: float = 1.0  # design model: |F_t / F_n| beyond this is a slip

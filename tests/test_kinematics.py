@@ -13,6 +13,7 @@ import pytest
 
 from robustwalk import kinematics as kin
 from robustwalk import layout as L
+from robustwalk.bezier import theta_of
 
 
 def configuration(rng):
@@ -110,7 +111,7 @@ def test_theta_5_5_is_stance_leg_angle_from_downward_vertical(P, seed):
     toe = kin.toe_position(q, P, 0)
     d = hip - toe
     theta_geom = math.atan2(d[0], d[1])
-    theta = kin.theta_stance(q[L.LA], q[L.TORSO])
+    theta = theta_of(q[L.LA], q[L.TORSO])
     assert theta == pytest.approx(math.pi - q[L.LA] - q[L.TORSO], abs=1e-15)
     assert theta == pytest.approx(theta_geom, abs=1e-12)
 

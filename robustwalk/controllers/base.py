@@ -3,12 +3,10 @@ compiled law's params vector and the event hooks (step start, relabelling test (
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from robustwalk import layout as L
-from robustwalk.bezier import N_COEFF, phase
+from robustwalk.bezier import N_COEFF, phase, theta_of
 from robustwalk.controller import CompiledController, Sensors
 from robustwalk.controllers import outputs as O
 from robustwalk.controllers.model import model_block
@@ -100,6 +98,7 @@ class VirtualConstraintController(CompiledController):
         p[O.K_DQ_TAU] = DQ_TAU
         mp = params if params is not None else MabelParams()
         p[O.K_GLA] = mp.transmission.la_to_mla
+        p[O.K_DT] = mp.sample_period
         p[O.K_RES:O.K_RES + L.N_DETAILED] = encoder_resolutions(mp)
         ff = np.asarray(getattr(gait, "feedforward", np.zeros((4, 0))), float)
         if ff.size:
@@ -120,8 +119,7 @@ class VirtualConstraintController(CompiledController):
         return self.params[O.K_ALPHA:O.K_ALPHA + O.N_OUT * N_COEFF].reshape(O.N_OUT, N_COEFF)
 
     def phase_of(self, q: np.ndarray) -> float:
-        theta = math.pi - q[L.LA] - q[L.TORSO]
-        return phase(theta, self.params[O.K_THP], self.params[O.K_THM])[0]
+        return phase(theta_of(q[L.LA], q[L.TORSO]), self.params[O.K_THP], self.params[O.K_THM])[0]
 
     def output_values(self, q: np.ndarray, dq: np.ndarray):
         """(y, dy, s) of a relabelled reading, exact (no sensing model)."""

@@ -34,7 +34,7 @@ Two feedbacks drive y to zero (Sec. 5.1.1):
 
 Sensing. ``sensing = 0`` uses the simulator's exact rates. ``sensing = 1`` ("realistic")
 quantises each angle to its encoder's resolution (Sec. 2.3) and differentiates numerically
-(backward difference at the 1 ms sample period, then a first-order low-pass filter of time
+(backward difference over the sample period, then a first-order low-pass filter of time
 constant ``dq_tau``), as the robot must.
 
 Every torque is clipped to +/- ``u_max``.
@@ -49,7 +49,7 @@ import numpy as np
 
 from robustwalk import layout as L
 from robustwalk._linalg import cholesky, cholesky_solve, gauss_solve
-from robustwalk.bezier import N_COEFF, bezier_all, phase
+from robustwalk.bezier import N_COEFF, bezier_all, phase, theta_of, theta_rate_of
 from robustwalk.controllers.model import MODEL_SIZE, affine
 
 # --- the params vector of the compiled law ---------------------------------------------------
@@ -67,7 +67,8 @@ K_KVD, K_QVR, K_GVC = K_KVC + 1, K_KVC + 2, K_KVC + 3
 K_UMAX = K_KVC + 4
 K_DQ_TAU = K_UMAX + 1
 K_GLA = K_DQ_TAU + 1  # gamma_LA->mLA (2.3)
-K_RES = K_GLA + 1  # 13 encoder resolutions (rad, or m for the hip)
+K_DT = K_GLA + 1  # the robot's sample period (s), the time step of the integral term
+K_RES = K_DT + 1  # 13 encoder resolutions (rad, or m for the hip)
 K_FF_N = K_RES + L.N_DETAILED
 K_FF = K_FF_N + 1
 FF_MAX = 101
@@ -85,9 +86,6 @@ STATE_SIZE = S_IY + N_OUT
 #: design coordinate (3.1) of each output row
 OUTPUT_COORD = np.array([L.S_MLS_ST, L.S_LA_SW, L.S_MLS_SW, L.S_T])
 OUTPUT_NAMES = ("q_mLS_st", "q_LA_sw", "q_mLS_sw", "q_T")
-#: relabelled detailed index of each design coordinate (3.1)
-DESIGN_FROM_DETAILED = np.array([L.LA, L.MLS, L.BSP, L.LEG_BLOCK + L.LA, L.LEG_BLOCK + L.MLS,
-                                 L.TORSO])
 
 
 @nb.njit(cache=True)
@@ -95,16 +93,16 @@ def design_state(q, dq):
     """x_s = (q_s, dq_s) (3.1) from a relabelled reading (3.27)."""
     x = np.empty(12)
     for i in range(6):
-        x[i] = q[DESIGN_FROM_DETAILED[i]]
-        x[6 + i] = dq[DESIGN_FROM_DETAILED[i]]
+        x[i] = q[L.DESIGN_FROM_DETAILED[i]]
+        x[6 + i] = dq[L.DESIGN_FROM_DETAILED[i]]
     return x
 
 
 @nb.njit(cache=True)
 def outputs(x, params):
     """y (4), dy (4), s, s_dot, ds/dtheta, H (4 x 6), b'' s_dot^2 (4) at design state x."""
-    theta = math.pi - x[L.S_LA_ST] - x[L.S_T]
-    dtheta = -x[6 + L.S_LA_ST] - x[6 + L.S_T]
+    theta = theta_of(x[L.S_LA_ST], x[L.S_T])
+    dtheta = theta_rate_of(x[6 + L.S_LA_ST], x[6 + L.S_T])
     s, dsdth = phase(theta, params[K_THP], params[K_THM])
     sdot = dsdth * dtheta
     y = np.zeros(N_OUT)
@@ -222,7 +220,7 @@ def vc_kernel(t, step_time, q, dq, switches, params, state):
         g = params[K_GLA]
         e = np.zeros(N_OUT)
         for i in range(N_OUT):
-            state[S_IY + i] += y[i] * 1.0e-3 if step_time > 0.0 else 0.0
+            state[S_IY + i] += y[i] * params[K_DT] if step_time > 0.0 else 0.0
             e[i] = params[K_KP + i] * y[i] + params[K_KD + i] * dy[i] + params[K_KI + i] * state[S_IY + i]
         if not rw:
             u[0] = ff[0] - e[0]

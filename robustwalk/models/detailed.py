@@ -273,5 +273,5 @@ def to_relabelled(x: np.ndarray, stance: str) -> tuple[np.ndarray, np.ndarray]:
 def to_design(q_hat: np.ndarray, dq_hat: np.ndarray) -> np.ndarray:
     """(3.28) the other way: the design state (3.1) read off relabelled detailed coordinates
     (the states (3.27) has and (3.1) lacks are dropped)."""
-    idx = [L.LA, L.MLS, L.BSP, L.LEG_BLOCK + L.LA, L.LEG_BLOCK + L.MLS, L.TORSO]
+    idx = L.DESIGN_FROM_DETAILED
     return np.concatenate([np.asarray(q_hat)[idx], np.asarray(dq_hat)[idx]])
