@@ -9,18 +9,15 @@ from __future__ import annotations
 import math
 import sys
 
-from ._cli import (EXIT_BAD_INPUT, EXIT_OK, EXIT_SOLVER, OneLineParser, add_json_arg,
-                   emit_json, fail, positive_float)
-from .record import design_record
-from .synthesis import SynthesisError, design
+from .cli import (CommandFailed, UsageError, add_json_argument, emit_json, make_parser,
+                  positive_float, run_cli)
 from .system import SystemError_, example_system_path, load_system_and_disturbance
-from .verify import verify_design
 
 
-def build_parser() -> OneLineParser:
-    ap = OneLineParser(prog="python -m lmi",
-                       description="Quasilinear H-infinity design for saturated inputs "
-                                   "(Theorem H.1) on a discrete linear map.")
+def build_parser():
+    ap = make_parser("python -m lmi",
+                     "Quasilinear H-infinity design for saturated inputs (Theorem H.1) on a "
+                     "discrete linear map.")
     ap.add_argument("--system", default=None, metavar="FILE",
                     help="linear-map JSON (A, B, Bw, C; optional D, E, lambda, sigma_w); "
                          "default: the shipped 24-state example")
@@ -29,22 +26,25 @@ def build_parser() -> OneLineParser:
     ap.add_argument("--lambda", dest="lam", type=positive_float("--lambda"), default=None,
                     metavar="M", help="w uniform in [-M, M]; sigma_w = M/sqrt(3) (overrides the file)")
     ap.add_argument("--no-scs", action="store_true", help="never fall back to SCS")
-    add_json_arg(ap)
+    add_json_argument(ap)
     return ap
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+def body(args) -> int:
+    from .record import design_record
+    from .synthesis import SynthesisError, design
+    from .verify import verify_design
+
     path = args.system or str(example_system_path())
     try:
         sys_, lam, sigma_w = load_system_and_disturbance(path, args.lam)
     except SystemError_ as exc:
-        return fail(EXIT_BAD_INPUT, f"python -m lmi: {exc}")
+        raise UsageError(str(exc)) from None
     nu = math.radians(args.nu)                     # the one deg -> rad conversion
     try:
         result = design(sys_, nu, sigma_w, allow_scs=not args.no_scs)
     except SynthesisError as exc:
-        return fail(EXIT_SOLVER, f"python -m lmi: {exc}")
+        raise CommandFailed(str(exc)) from None
     rec = design_record(sys_, result, lam, path)
     rec["verification"] = verify_design(rec)
     emit_json(rec, args.json)
@@ -55,9 +55,13 @@ def main(argv: list[str] | None = None) -> int:
               f"{rec['solver']['time_s']:.2f} s, verification {'passed' if v['passed'] else 'FAILED'}")
     if not rec["verification"]["passed"]:
         failed = [c for c in rec["verification"]["checks"] if not rec["verification"][c]]
-        return fail(EXIT_SOLVER, f"python -m lmi: design at nu = {args.nu:g} deg failed "
-                                 f"verification: {', '.join(failed)}")
-    return EXIT_OK
+        raise CommandFailed(f"design at nu = {args.nu:g} deg failed verification: "
+                            f"{', '.join(failed)}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_cli(build_parser(), body, argv)
 
 
 if __name__ == "__main__":

@@ -12,14 +12,13 @@ example for the tools, not a model of MABEL.
 """
 from __future__ import annotations
 
-import argparse
-import json
 import math
 import os
 import sys
-import tempfile
 
 import numpy as np
+
+from .cli import json_text, make_parser, run_cli, write_text
 
 EXAMPLE_SEED = 20110513
 N_PHYSICAL = 21
@@ -75,20 +74,18 @@ def make_example_system(seed: int = EXAMPLE_SEED) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m lmi.example",
-                                 description="Print or (re)write the shipped example linear map.")
+    ap = make_parser("python -m lmi.example", "Print or (re)write the shipped example linear map.")
     ap.add_argument("--write", action="store_true", help="write lmi/data/example_system.json")
-    args = ap.parse_args(argv)
-    text = json.dumps(make_example_system(), indent=1) + "\n"
-    if not args.write:
-        sys.stdout.write(text)
+
+    def body(args) -> int:
+        text = json_text(make_example_system())
+        if not args.write:
+            sys.stdout.write(text)
+            return 0
+        write_text(os.path.join(os.path.dirname(__file__), "data", "example_system.json"), text)
         return 0
-    target = os.path.join(os.path.dirname(__file__), "data", "example_system.json")
-    fd, tmp = tempfile.mkstemp(dir=os.path.dirname(target), suffix=".tmp")
-    with os.fdopen(fd, "w") as fh:
-        fh.write(text)
-    os.replace(tmp, target)
-    return 0
+
+    return run_cli(ap, body, argv)
 
 
 if __name__ == "__main__":

@@ -3,17 +3,8 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
+from .cli import to_jsonable
 from .system import LinearMap
-
-
-def _clean(x):
-    if isinstance(x, np.ndarray):
-        return x.tolist()
-    if isinstance(x, (np.floating, np.integer)):
-        return x.item()
-    return x
 
 
 def design_record(sys: LinearMap, result: dict, lam: float, system_file: str | None = None) -> dict:
@@ -24,19 +15,20 @@ def design_record(sys: LinearMap, result: dict, lam: float, system_file: str | N
         "nu_deg": math.degrees(result["nu"]),
         "nu_rad": result["nu"],
         "gamma_min": result["gamma_min"],
-        "K": _clean(result["K"]),
-        "A": _clean(sys.A), "B": _clean(sys.B), "Bw": _clean(sys.Bw), "C": _clean(sys.C),
-        "D": _clean(sys.D), "E": _clean(sys.E),
+        "K": to_jsonable(result["K"]),
+        "A": to_jsonable(sys.A), "B": to_jsonable(sys.B), "Bw": to_jsonable(sys.Bw),
+        "C": to_jsonable(sys.C),
+        "D": to_jsonable(sys.D), "E": to_jsonable(sys.E),
         "sigma_w": result["sigma_w"],
         "lambda": lam,
         "fit": {"r2_holdout": None},
         "qlc": {
-            "N": _clean(result["N"]),
-            "sigma_u": _clean(result["sigma_u"]),
+            "N": to_jsonable(result["N"]),
+            "sigma_u": to_jsonable(result["sigma_u"]),
             "fixed_point_residual": result["qlc_residual"],
-            "loop_gain_NK": _clean(result["Kt"]),
+            "loop_gain_NK": to_jsonable(result["Kt"]),
         },
-        "certificate": {"P_bar": _clean(result["Pbar"]), "L": _clean(result["L"])},
+        "certificate": {"P_bar": to_jsonable(result["Pbar"]), "L": to_jsonable(result["L"])},
         "solver": {
             "name": result["solver"],
             "status": result["status"],

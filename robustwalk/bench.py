@@ -15,7 +15,7 @@ import numba as nb
 import numpy as np
 
 from robustwalk import layout as L
-from robustwalk._cli import emit_json, make_parser, run_cli
+from lmi.cli import emit_json, make_parser, run_cli
 from robustwalk.controller import CompiledController
 from robustwalk.models import design as D
 from robustwalk.simulator import (DesignModel, DesignState, DetailedModel, DetailedState,

@@ -101,7 +101,7 @@ class Gait:
              "feedforward": np.asarray(self.feedforward).tolist(),
              "fixed_point": np.asarray(self.fixed_point).tolist(),
              "fixed_point_names": list(L.DESIGN_NAMES) + ["d" + n for n in L.DESIGN_NAMES]}
-        d.update(_jsonable(self.figures))
+        d.update(self.figures)
         return d
 
     @classmethod
@@ -122,22 +122,6 @@ class Gait:
     @property
     def initial_state(self) -> DesignState:
         return DesignState(np.array(self.fixed_point, float))
-
-
-def _jsonable(obj):
-    if isinstance(obj, dict):
-        return {k: _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _jsonable(obj.tolist())
-    if isinstance(obj, (np.floating,)):
-        return float(obj)
-    if isinstance(obj, (np.integer,)):
-        return int(obj)
-    if isinstance(obj, complex):
-        return [obj.real, obj.imag]
-    return obj
 
 
 def load_gait(path: str | Path | None = None) -> Gait:
@@ -562,7 +546,7 @@ def check(gait: Gait | None = None) -> dict:
 
 
 def main(argv=None) -> int:
-    from robustwalk._cli import UsageError, atomic_write_text, emit_json, make_parser, run_cli
+    from lmi.cli import UsageError, emit_json, make_parser, run_cli, write_json
 
     parser = make_parser("python -m robustwalk.gait",
                          "Verify (--check) or regenerate (--optimize) the stored gait.")
@@ -591,8 +575,7 @@ def main(argv=None) -> int:
             result = check(gait)
         else:
             g = optimize(maxiter=args.maxiter, verbose=True)
-            text = json.dumps(_jsonable(g.to_dict()), indent=1) + "\n"
-            atomic_write_text(args.out or GAIT_PATH, text)
+            write_json(args.out or GAIT_PATH, g.to_dict())
             result = dict(g.figures)
             result["written"] = str(args.out or GAIT_PATH)
         if args.json is not None:

@@ -5,11 +5,11 @@ kind of panels of Figs. 5.8-5.9), with the steps and their controller modes mark
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 
 from robustwalk import layout as L
+from robustwalk.bezier import phase_series, theta_of
 
 
 def _agg():
@@ -19,12 +19,6 @@ def _agg():
     import matplotlib.pyplot as plt
 
     return plt
-
-
-def phase_series(q: np.ndarray, theta_plus: float, theta_minus: float) -> np.ndarray:
-    """s (5.4) of each sample of relabelled coordinates q (N, 13)."""
-    theta = math.pi - q[:, L.LA] - q[:, L.TORSO]
-    return np.clip((theta - theta_plus) / (theta_minus - theta_plus), 0.0, 1.0)
 
 
 def stick_points(q: np.ndarray, P: np.ndarray) -> dict:
@@ -40,13 +34,12 @@ def stick_points(q: np.ndarray, P: np.ndarray) -> dict:
             "toe": [toe_position(q, P, 0), toe_position(q, P, 1)]}
 
 
-def plot_walk(traj, path: str | Path, theta_plus: float, theta_minus: float, terrain=None,
-              title: str = "", max_figures: int = 40) -> Path:
-    """Write the walk's figure to ``path`` (format from its extension: .png, .pdf, .svg)."""
+def walk_figure(traj, theta_plus: float, theta_minus: float, terrain=None, title: str = "",
+                max_figures: int = 40):
+    """The walk's figure (a matplotlib Figure; the caller saves and closes it)."""
     from robustwalk.params import MabelParams
 
     plt = _agg()
-    path = Path(path)
     P = L.pack(MabelParams().symmetric(), "left")
     t, q = traj.t, traj.q
     starts = list(traj.step_start_times)
@@ -77,7 +70,8 @@ def plot_walk(traj, path: str | Path, theta_plus: float, theta_minus: float, ter
     ax.set_title(title or "walk (stance leg blue, swing leg red)")
     series = [
         (np.degrees(q[:, L.TORSO]) if n else [], "torso q_T (deg)"),
-        (phase_series(q, theta_plus, theta_minus) if n else [], "s"),
+        (phase_series(theta_of(q[:, L.LA], q[:, L.TORSO]), theta_plus, theta_minus)
+         if n else [], "s"),
         (q[:, L.BSP] if n else [], "q_Bsp_st (rad)"),
         (traj.grf[:, 1] if n else [], "F_n stance (N)"),
     ]
@@ -95,9 +89,4 @@ def plot_walk(traj, path: str | Path, theta_plus: float, theta_minus: float, ter
                        va="bottom", ha="left", color="tab:green")
         if i == len(series) - 1:
             a.set_xlabel("t (s)")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
-    fig.savefig(tmp, dpi=110)
-    plt.close(fig)
-    tmp.replace(path)
-    return path
+    return fig

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from robustwalk._cli import UsageError, emit_json, make_parser, run_cli
+from lmi.cli import UsageError, emit_json, make_parser, run_cli, save_figure
 from robustwalk.controllers import CONTROLLERS, make_controller
 from robustwalk.controllers.outputs import design_state
 from robustwalk.layout import DESIGN_NAMES as _DESIGN_NAMES
@@ -196,12 +196,16 @@ def main(argv=None) -> int:
                                            args.sensing, args.law, args.gait,
                                            progress=not args.no_progress)
         if args.plot is not None:
-            from robustwalk.plotting import plot_walk
+            import matplotlib.pyplot as plt
+
+            from robustwalk.plotting import walk_figure
 
             g = ctrl.gait
-            plot_walk(traj, args.plot, g.theta_plus, g.theta_minus, terrain=ter,
-                      title=f"{args.model} model, {args.controller}, {args.terrain}: "
-                            f"{result['outcome']} ({result['steps']} steps)")
+            fig = walk_figure(traj, g.theta_plus, g.theta_minus, terrain=ter,
+                              title=f"{args.model} model, {args.controller}, {args.terrain}: "
+                                    f"{result['outcome']} ({result['steps']} steps)")
+            save_figure(fig, args.plot, dpi=110)
+            plt.close(fig)
         if args.json is not None:
             emit_json(result, args.json)
         else:

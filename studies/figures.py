@@ -17,7 +17,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from robustwalk._cli import emit_json, make_parser, run_cli
+from lmi.cli import emit_json, make_parser, run_cli
 
 #: (file stem, model, terrain, steps, quick steps)
 WALKS = (
@@ -53,6 +53,7 @@ def make_figures(out: Path, quick: bool = False) -> list[dict]:
                           "--out", str(ol / "linear_verification"),
                           "--json", str(ol / "linear_verification.json")]))
     walks = out / "walks"
+    walks.mkdir(parents=True, exist_ok=True)
     for stem, model, terrain, steps, quick_steps in WALKS:
         for ext in ("png", "pdf"):
             done.append(_run(f"{stem}.{ext}", walk.main,

@@ -16,8 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-from lmi._cli import (EXIT_BAD_INPUT, EXIT_OK, OneLineParser, add_json_arg, atomic_savefig,
-                      emit_json, fail, positive_float, positive_int)
+from lmi.cli import (UsageError, add_json_argument, emit_json, make_parser, positive_float,
+                     positive_int, run_cli, save_figure)
 from lmi.simulate import l2_ratios, running_l2_ratio, simulate_saturated, uniform_disturbances
 from lmi.system import SystemError_, from_dict
 
@@ -83,6 +83,7 @@ def write_figures(res: dict, out: Path) -> list[str]:
     a = res["_arrays"]
     gamma = res["gamma"]
     k = np.arange(res["steps"])
+    out.mkdir(parents=True, exist_ok=True)
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(6, 5.5), sharex=True)
     ax1.plot(k, running_l2_ratio(a["y_cl"][:1], a["w"][:1])[0], label="closed loop (saturated)")
     ax1.plot(k, running_l2_ratio(a["y_ol"][:1], a["w"][:1])[0], label="open loop")
@@ -100,7 +101,7 @@ def write_figures(res: dict, out: Path) -> list[str]:
     fig.suptitle("Saturated linear loop (H.18), one run")
     files = []
     for ext in ("png", "pdf"):
-        atomic_savefig(fig, out / f"fig_h6.{ext}")
+        save_figure(fig, out / f"fig_h6.{ext}", dpi=150, bbox_inches="tight")
         files.append(str(out / f"fig_h6.{ext}"))
     plt.close(fig)
     fig, ax = plt.subplots(figsize=(6, 3.5))
@@ -113,15 +114,14 @@ def write_figures(res: dict, out: Path) -> list[str]:
     ax.legend(fontsize=8)
     ax.set_title(f"{res['runs']} random disturbance sequences")
     for ext in ("png", "pdf"):
-        atomic_savefig(fig, out / f"fig_h7.{ext}")
+        save_figure(fig, out / f"fig_h7.{ext}", dpi=150, bbox_inches="tight")
         files.append(str(out / f"fig_h7.{ext}"))
     plt.close(fig)
     return files
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = OneLineParser(prog="python -m studies.linear_verification",
-                       description=__doc__.split("\n\n")[0])
+def build_parser():
+    ap = make_parser("python -m studies.linear_verification", __doc__.split("\n\n")[0])
     ap.add_argument("--gain", required=True, metavar="FILE", help="design JSON")
     ap.add_argument("--runs", type=positive_int("--runs"), default=500)
     ap.add_argument("--steps", type=positive_int("--steps"), default=100)
@@ -129,12 +129,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--lambda", dest="lam", type=positive_float("--lambda"), default=None,
                     metavar="M", help="w uniform in [-M, M] (default: the gain file's lambda)")
     ap.add_argument("--out", default="results/linear_verification", metavar="DIR")
-    add_json_arg(ap)
-    args = ap.parse_args(argv)
+    add_json_argument(ap)
+    return ap
+
+
+def body(args) -> int:
     try:
         g = load_gain(args.gain)
     except SystemError_ as exc:
-        return fail(EXIT_BAD_INPUT, f"python -m studies.linear_verification: {exc}")
+        raise UsageError(str(exc)) from None
     res = run_study(g, args.runs, args.steps, args.seed, args.lam)
     res["files"] = write_figures(res, Path(args.out))
     res["gain_file"] = args.gain
@@ -146,7 +149,11 @@ def main(argv: list[str] | None = None) -> int:
               f"{res['min_ratio_open_loop']:.5g}..{res['max_ratio_open_loop']:.5g} "
               f"({100 * res['fraction_open_above_gamma']:.1f}% above gamma); "
               f"u saturated {100 * res['saturated_fraction']:.1f}% of steps")
-    return EXIT_OK
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_cli(build_parser(), body, argv)
 
 
 if __name__ == "__main__":

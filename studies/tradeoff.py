@@ -21,9 +21,8 @@ import numpy as np
 from joblib import Parallel, delayed
 from tqdm import tqdm
 
-from lmi._cli import (EXIT_BAD_INPUT, EXIT_OK, EXIT_SOLVER, OneLineParser, add_json_arg,
-                      atomic_savefig, atomic_write_text, emit_json, fail, positive_float,
-                      positive_int)
+from lmi.cli import (CommandFailed, UsageError, add_json_argument, emit_json, make_parser,
+                     positive_float, positive_int, run_cli, save_figure, write_text)
 from lmi.record import design_record
 from lmi.synthesis import Basis, SynthesisError, design
 from lmi.system import LinearMap, SystemError_, example_system_path, load_system_and_disturbance
@@ -82,6 +81,7 @@ def write_outputs(result: dict, out: Path) -> list[str]:
     pts = [p for p in result["points"] if p["gamma_min"] is not None]
     nu = [p["nu_deg"] for p in pts]
     g = [p["gamma_min"] for p in pts]
+    out.mkdir(parents=True, exist_ok=True)
     fig, ax = plt.subplots(figsize=(5, 3.5))
     ax.plot(nu, g, "o-", ms=3)
     ax.set_xlabel(r"saturation level $\nu$ (deg)")
@@ -90,7 +90,7 @@ def write_outputs(result: dict, out: Path) -> list[str]:
     ax.grid(True, alpha=0.3)
     files = []
     for ext in ("png", "pdf"):
-        atomic_savefig(fig, out / f"tradeoff.{ext}")
+        save_figure(fig, out / f"tradeoff.{ext}", dpi=150, bbox_inches="tight")
         files.append(str(out / f"tradeoff.{ext}"))
     plt.close(fig)
     buf = io.StringIO()
@@ -98,13 +98,13 @@ def write_outputs(result: dict, out: Path) -> list[str]:
     w.writerow(["nu_deg", "gamma_min", "status", "verified", "solve_time_s"])
     for p in result["points"]:
         w.writerow([p["nu_deg"], p["gamma_min"], p["status"], p.get("verified"), p.get("solve_time_s")])
-    atomic_write_text(out / "tradeoff.csv", buf.getvalue())
+    write_text(out / "tradeoff.csv", buf.getvalue())
     files.append(str(out / "tradeoff.csv"))
     return files
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = OneLineParser(prog="python -m studies.tradeoff", description=__doc__.split("\n\n")[0])
+def build_parser():
+    ap = make_parser("python -m studies.tradeoff", __doc__.split("\n\n")[0])
     ap.add_argument("--system", default=None, metavar="FILE",
                     help="linear-map JSON (default: the shipped example)")
     ap.add_argument("--points", type=positive_int("--points"), default=30)
@@ -112,17 +112,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--jobs", type=positive_int("--jobs"), default=1, help="joblib workers")
     ap.add_argument("--out", default="results/tradeoff", metavar="DIR",
                     help="directory for tradeoff.png/.pdf/.csv (default results/tradeoff)")
-    add_json_arg(ap)
-    args = ap.parse_args(argv)
+    add_json_argument(ap)
+    return ap
+
+
+def body(args) -> int:
     path = args.system or str(example_system_path())
     try:
         sys_, lam, sigma_w = load_system_and_disturbance(path, args.lam)
     except SystemError_ as exc:
-        return fail(EXIT_BAD_INPUT, f"python -m studies.tradeoff: {exc}")
+        raise UsageError(str(exc)) from None
     try:
         result = sweep(sys_, lam, sigma_w, args.points, args.jobs)
     except SynthesisError as exc:
-        return fail(EXIT_SOLVER, f"python -m studies.tradeoff: pilot design failed: {exc}")
+        raise CommandFailed(f"pilot design failed: {exc}") from None
     result["system_file"] = path
     result["files"] = write_outputs(result, Path(args.out))
     emit_json(result, args.json)
@@ -134,9 +137,12 @@ def main(argv: list[str] | None = None) -> int:
               f"all verified: {result['all_verified']}")
     if not result["all_optimal"]:
         bad = [p for p in result["points"] if p["gamma_min"] is None]
-        return fail(EXIT_SOLVER, f"python -m studies.tradeoff: {len(bad)} point(s) failed, first: "
-                                 f"{bad[0]['error']}")
-    return EXIT_OK
+        raise CommandFailed(f"{len(bad)} point(s) failed, first: {bad[0]['error']}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_cli(build_parser(), body, argv)
 
 
 if __name__ == "__main__":

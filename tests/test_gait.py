@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+from lmi.cli import json_text
 from robustwalk import gait as G
 from robustwalk import layout as L
 
@@ -62,7 +63,7 @@ def test_stored_figures_and_constraints(gait):
 
 def test_json_round_trip(gait, tmp_path):
     p = tmp_path / "g.json"
-    p.write_text(json.dumps(G._jsonable(gait.to_dict())))
+    p.write_text(json_text(gait.to_dict()))
     g2 = G.load_gait(p)
     assert np.array_equal(g2.alpha, gait.alpha) and np.array_equal(g2.fixed_point, gait.fixed_point)
     assert g2.theta_plus == gait.theta_plus and g2.vc == gait.vc

@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 import sys
 
-from robustwalk._cli import emit_json, make_parser, run_cli
+from lmi.cli import emit_json, make_parser, run_cli
 from robustwalk.params import parameter_table
 
 
