@@ -120,15 +120,17 @@ def design_walking():
     """The design model on the stored gait's fixed point, walking on flat ground under rw."""
     from robustwalk.controllers import make_controller
     from robustwalk.gait import load_gait
+    from robustwalk.gait.start import design_start
 
     gait = load_gait()
-    return DesignModel(), DesignState(np.array(gait.fixed_point, float)), make_controller("rw", gait)
+    return DesignModel(), design_start(gait), make_controller("rw", gait)
 
 
 def detailed_walking():
     """The detailed model started on the stored gait, walking on flat ground under rw."""
     from robustwalk.controllers import make_controller
-    from robustwalk.gait import detailed_start, load_gait
+    from robustwalk.gait import load_gait
+    from robustwalk.gait.start import detailed_start
 
     gait = load_gait()
     state, _ = detailed_start(gait)

@@ -82,7 +82,8 @@ def run_walk(model: str = "design", controller: str = "rw", terrain: str = "flat
              gait_path: str | None = None, progress: bool = False):
     """Run one walk; returns (result dict, trajectory, controller, terrain object)."""
     from robustwalk.gait import load_gait
-    from robustwalk.simulator import DesignModel, DesignState, DetailedModel, simulate
+    from robustwalk.gait.start import design_start, detailed_start
+    from robustwalk.simulator import DesignModel, DetailedModel, simulate
     from robustwalk.terrain import parse_terrain
 
     ter = parse_terrain(terrain)
@@ -95,13 +96,10 @@ def run_walk(model: str = "design", controller: str = "rw", terrain: str = "flat
         bar = tqdm(total=steps, desc=f"{model}/{controller}", unit="step", file=sys.stderr,
                    leave=False)
     log = _StepLog(ctrl, bar)
-    start = DesignState(np.array(gait.fixed_point, float))
     try:
         if model == "design":
-            traj = simulate(DesignModel(), ctrl, start, terrain=ter, steps=steps)
+            traj = simulate(DesignModel(), ctrl, design_start(gait), terrain=ter, steps=steps)
         else:
-            from robustwalk.gait import detailed_start
-
             det, _ = detailed_start(gait)
             traj = simulate(DetailedModel(), ctrl, det, terrain=ter, steps=steps)
     finally:

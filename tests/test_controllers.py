@@ -88,7 +88,7 @@ def test_torso_and_swing_errors_push_the_right_way(gait, model, law):
     (ddy drops): checked on the model itself, for both laws."""
     ctrl = RegularWalking(gait, law=law)
     chart = model.chart("left")
-    from robustwalk.gait import poincare, section_of
+    from robustwalk.gait.section import poincare, section_of
 
     _, tr = poincare(gait, section_of(gait.fixed_point), record=True)
     k = len(tr.t) // 2  # mid-step, on the orbit (y = 0)

@@ -9,15 +9,12 @@ from robustwalk.controllers.regular import GAMMA_VC_DETAILED, RegularWalking
 CONTROLLERS = ("baseline", "rw")
 
 
-def make_controller(name: str, gait=None, *, model: str = "design", sensing: str = "exact",
+def make_controller(name: str, gait, *, model: str = "design", sensing: str = "exact",
                     law: str | None = None, **kw):
-    """A controller by its command-line name (``baseline`` or ``rw``) for the design or the
-    detailed model. On the detailed model the App. E / 7.3 modifications are switched on and the
-    default law is the feedforward + PD law (5.6); on the design model it is the gait's
-    (computed torque)."""
-    if gait is None:
-        from robustwalk.gait import load_gait
-        gait = load_gait()
+    """A controller by its command-line name (``baseline`` or ``rw``) walking ``gait`` (a
+    ``robustwalk.gait.Gait``) on the design or the detailed model. On the detailed model the
+    App. E / 7.3 modifications are switched on and the default law is the feedforward + PD law
+    (5.6); on the design model it is the gait's (computed torque)."""
     if model not in ("design", "detailed"):
         raise ValueError(f"model must be 'design' or 'detailed', not {model!r}")
     detailed = model == "detailed"

@@ -1,0 +1,69 @@
+"""The design limits of the gait optimisation (Sec. 5.1.1), written once: the optimiser
+constrains them and ``gait --check`` verifies them.
+
+On the periodic orbit: average speed L_step / T_step in [0.95, 1.05] m/s (1.0 +/- 0.1 with
+margin); stance-toe friction |F_t / F_n| <= 0.5 and F_n >= 20 N at every sample; every
+commanded motor torque |u_j| <= 8 N m (the thesis reports up to about +/-10 N m; the
+controller saturates at 10); the swing toe at least 2 cm above the ground for s in
+[0.35, 0.65] (a 2 cm obstacle at mid-step); a valid impact (positive vertical impulse); a
+gentle touchdown, the swing toe's velocity just before impact at most 0.3 m/s horizontally and
+0.5 m/s downwards (a rigid impact does not care, the detailed model's compliant ground with
+friction does: a toe landing at 2 m/s forward slides).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from robustwalk.controllers.base import U_MAX
+
+SPEED_RANGE = (0.95, 1.05)  # m/s
+FRICTION_LIMIT = 0.5  # |F_t / F_n| at the stance toe
+MIN_NORMAL_FORCE = 20.0  # N
+TORQUE_LIMIT = 8.0  # N m at each motor
+CLEARANCE = 0.02  # m, swing-toe height for s in CLEARANCE_S
+CLEARANCE_S = (0.35, 0.65)
+TOUCHDOWN_VX = 0.3  # m/s, |horizontal swing-toe velocity| just before impact
+TOUCHDOWN_VY = 0.5  # m/s, downward swing-toe velocity just before impact
+
+#: (name, margin of the orbit figures, unit the optimiser measures it in). A margin is in SI
+#: units and >= 0 when the limit is met; COBYLA sees margin / unit, so that every constraint
+#: it balances is of order one.
+CONSTRAINTS = (
+    ("speed_min", lambda f: f["speed"] - SPEED_RANGE[0], 1.0),
+    ("speed_max", lambda f: SPEED_RANGE[1] - f["speed"], 1.0),
+    ("friction_ratio", lambda f: FRICTION_LIMIT - f["max_friction_ratio"], 1.0),
+    ("normal_force", lambda f: f["min_normal_force"] - MIN_NORMAL_FORCE, 100.0),
+    ("torque", lambda f: TORQUE_LIMIT - f["max_torque"], 1.0),
+    ("clearance", lambda f: f["min_mid_step_clearance"] - CLEARANCE, 0.1),
+    ("impulse", lambda f: f["impulse"][1], 10.0),
+    ("touchdown_vx", lambda f: TOUCHDOWN_VX - abs(f["touchdown_velocity"][0]), 1.0),
+    ("touchdown_vy", lambda f: TOUCHDOWN_VY + f["touchdown_velocity"][1], 1.0),
+)
+#: how far outside a limit a stored gait may be (rounding of the stored numbers)
+TOLERANCE = 1e-6
+
+
+def margins(figures: dict) -> dict[str, float]:
+    """Every constraint's margin (SI units, >= 0 met) on an orbit's figures."""
+    return {name: float(margin(figures)) for name, margin, _unit in CONSTRAINTS}
+
+
+def optimiser_margins(figures: dict) -> np.ndarray:
+    """The constraint vector COBYLA keeps >= 0: each margin in its unit."""
+    return np.array([margin(figures) / unit for _name, margin, unit in CONSTRAINTS])
+
+
+def satisfied(figures: dict) -> bool:
+    """Every limit met, to :data:`TOLERANCE` (the impulse strictly positive)."""
+    m = margins(figures)
+    return m["impulse"] > 0.0 and all(v >= -TOLERANCE for v in m.values())
+
+
+def limits() -> dict:
+    """The limits as stored with a gait."""
+    return {"speed_range": list(SPEED_RANGE), "friction_ratio": FRICTION_LIMIT,
+            "min_normal_force": MIN_NORMAL_FORCE, "torque_design": TORQUE_LIMIT,
+            "torque_saturation": U_MAX, "clearance": CLEARANCE,
+            "clearance_s": list(CLEARANCE_S), "touchdown_vx": TOUCHDOWN_VX,
+            "touchdown_vy": TOUCHDOWN_VY}
