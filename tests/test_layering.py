@@ -1,0 +1,176 @@
+"""SPEC's layers, read from the source (AST): what never imports what.
+
+Every ``import`` and ``from ... import`` statement counts, at module level or inside a
+function (a lazy import is still a dependency). The rules:
+
+* ``lmi`` imports only ``lmi`` (and third-party packages): it works on any linear map alone.
+  The command-line layer every command shares, ``lmi.cli``, is part of ``lmi`` for that reason.
+* The library layers of ``robustwalk`` (every module but its command modules) never import
+  ``lmi``, ``poincare`` or ``studies``, nor a ``robustwalk`` command module.
+* Nothing in ``robustwalk``, ``poincare`` or ``lmi`` imports ``studies``.
+* ``robustwalk.params`` and ``robustwalk.terrain`` import nothing of ours.
+* The models never import the controllers (nor the controller interface), even indirectly.
+* The controllers never import the simulator or the gait (``robustwalk.gait``, whose section,
+  map and optimiser run the simulator), even indirectly.
+* ``poincare`` never imports the gait optimiser.
+
+A command module is a ``__main__.py`` or a module with an ``if __name__ == "__main__"`` guard;
+:data:`ROBUSTWALK_COMMANDS` lists robustwalk's, and a test keeps the list and the source in step.
+"""
+
+from __future__ import annotations
+
+import ast
+from functools import lru_cache
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+OURS = ("robustwalk", "poincare", "lmi", "studies")
+ROBUSTWALK_COMMANDS = {"robustwalk.bench", "robustwalk.walk", "robustwalk.gait.__main__",
+                       "robustwalk.params.__main__"}
+
+
+def _module_files() -> dict[str, Path]:
+    out = {}
+    for pkg in OURS:
+        for path in sorted((ROOT / pkg).rglob("*.py")):
+            parts = list(path.relative_to(ROOT).with_suffix("").parts)
+            if parts[-1] == "__init__":
+                parts.pop()
+            out[".".join(parts)] = path
+    return out
+
+
+MODULES = _module_files()
+
+
+def _is_package(name: str) -> bool:
+    return MODULES.get(name, Path()).name == "__init__.py"
+
+
+def imports_of_source(source: str, module: str) -> set[str]:
+    """The modules of ours that ``source`` (the text of ``module``) imports, with every
+    package whose ``__init__`` the import runs."""
+    found = set()
+    package = module if _is_package(module) else module.rpartition(".")[0]
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Import):
+            names = [alias.name for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")
+                base = base[:len(base) - (node.level - 1)]
+                origin = ".".join(base + ([node.module] if node.module else []))
+            else:
+                origin = node.module
+            # "from pkg import name" imports the module pkg.name when there is one
+            names = [f"{origin}.{a.name}" if f"{origin}.{a.name}" in MODULES else origin
+                     for a in node.names]
+        else:
+            continue
+        for name in names:
+            if name.split(".")[0] not in OURS:
+                continue
+            parts = name.split(".")
+            found.update(".".join(parts[:k]) for k in range(1, len(parts) + 1))
+    found.discard(module)
+    return {m for m in found if m in MODULES}
+
+
+@lru_cache(maxsize=None)
+def direct_imports(module: str) -> frozenset[str]:
+    return frozenset(imports_of_source(MODULES[module].read_text(), module))
+
+
+def transitive_imports(module: str) -> set[str]:
+    seen, todo = set(), [module]
+    while todo:
+        for dep in direct_imports(todo.pop()):
+            if dep not in seen:
+                seen.add(dep)
+                todo.append(dep)
+    seen.discard(module)
+    return seen
+
+
+def _under(name: str, prefix: str) -> bool:
+    return name == prefix or name.startswith(prefix + ".")
+
+
+def _violations(modules, banned, deps=direct_imports) -> list[str]:
+    return sorted(f"{m} imports {d}" for m in modules for d in deps(m)
+                  if any(_under(d, b) for b in banned))
+
+
+def _in(prefix: str) -> list[str]:
+    return [m for m in MODULES if _under(m, prefix)]
+
+
+def _has_main_guard(path: Path) -> bool:
+    for node in ast.parse(path.read_text()).body:
+        if isinstance(node, ast.If) and isinstance(node.test, ast.Compare):
+            left = node.test.left
+            if isinstance(left, ast.Name) and left.id == "__name__":
+                return True
+    return False
+
+
+def test_the_command_list_is_the_source():
+    found = {m for m, p in MODULES.items()
+             if _under(m, "robustwalk") and (p.name == "__main__.py" or _has_main_guard(p))}
+    assert found == ROBUSTWALK_COMMANDS
+
+
+def test_the_scanner_sees_imports_of_every_form():
+    src = ("import robustwalk.layout as L\n"
+           "from robustwalk.gait import section\n"
+           "from .outputs import design_state\n"
+           "def f():\n    from lmi.cli import write_text\n"
+           "import numpy\n")
+    got = imports_of_source(src, "robustwalk.controllers.base")
+    assert {"robustwalk.layout", "robustwalk.gait.section", "robustwalk.gait",
+            "robustwalk.controllers.outputs", "lmi.cli", "lmi"} <= got
+    assert "numpy" not in got
+    assert _violations(["robustwalk.controllers.base"], ["robustwalk.gait"],
+                       deps=lambda m: got) == ["robustwalk.controllers.base imports robustwalk.gait",
+                                               "robustwalk.controllers.base imports "
+                                               "robustwalk.gait.section"]
+
+
+def test_lmi_imports_only_lmi():
+    assert _violations(_in("lmi"), ["robustwalk", "poincare", "studies"]) == []
+
+
+def test_robustwalk_library_layers_import_no_outer_package_and_no_command():
+    library = [m for m in _in("robustwalk") if m not in ROBUSTWALK_COMMANDS]
+    assert "robustwalk.simulator" in library and "robustwalk.gait.section" in library
+    banned = ["lmi", "poincare", "studies", *ROBUSTWALK_COMMANDS]
+    assert _violations(library, banned) == []
+
+
+def test_nothing_but_studies_imports_studies():
+    assert _violations(_in("robustwalk") + _in("poincare") + _in("lmi"), ["studies"]) == []
+
+
+@pytest.mark.parametrize("module", ["robustwalk.params", "robustwalk.terrain"])
+def test_params_and_terrain_import_nothing_of_ours(module):
+    assert direct_imports(module) <= {"robustwalk"}  # the package itself, which imports nothing
+    assert direct_imports("robustwalk") == frozenset()
+
+
+def test_models_never_import_controllers():
+    banned = ["robustwalk.controllers", "robustwalk.controller"]
+    assert _violations(_in("robustwalk.models"), banned, deps=transitive_imports) == []
+
+
+def test_controllers_import_neither_simulator_nor_gait():
+    banned = ["robustwalk.simulator", "robustwalk._fastloop", "robustwalk.gait"]
+    assert _violations(_in("robustwalk.controllers"), banned, deps=transitive_imports) == []
+
+
+def test_poincare_can_use_the_section_without_the_optimiser():
+    assert "robustwalk.gait.optimize" not in transitive_imports("robustwalk.gait.section")
+    assert _violations(_in("poincare"), ["robustwalk.gait.optimize"],
+                       deps=transitive_imports) == []
