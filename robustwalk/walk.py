@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from robustwalk._cli import UsageError, emit_json, make_parser, run_cli
+from lmi.cli import UsageError, emit_json, make_parser, run_cli, save_figure
 from robustwalk.controllers import CONTROLLERS, make_controller
 from robustwalk.controllers.outputs import design_state
 from robustwalk.layout import DESIGN_NAMES as _DESIGN_NAMES
@@ -63,7 +63,8 @@ def run_walk(model: str = "design", controller: str = "rw", terrain: str = "flat
              gait_path: str | None = None, progress: bool = False):
     """Run one walk; returns (result dict, trajectory, controller, terrain object)."""
     from robustwalk.gait import load_gait
-    from robustwalk.simulator import DesignModel, DesignState, DetailedModel, simulate
+    from robustwalk.gait.start import design_start, detailed_start
+    from robustwalk.simulator import DesignModel, DetailedModel, simulate
     from robustwalk.terrain import parse_terrain
 
     ter = parse_terrain(terrain)
@@ -76,14 +77,11 @@ def run_walk(model: str = "design", controller: str = "rw", terrain: str = "flat
         bar = tqdm(total=steps, desc=f"{model}/{controller}", unit="step", file=sys.stderr,
                    leave=False)
     step_done = (lambda n: bar.update(1)) if bar is not None else None
-    start = DesignState(np.array(gait.fixed_point, float))
     try:
         if model == "design":
-            traj = simulate(DesignModel(), ctrl, start, terrain=ter, steps=steps,
+            traj = simulate(DesignModel(), ctrl, design_start(gait), terrain=ter, steps=steps,
                             progress=step_done)
         else:
-            from robustwalk.gait import detailed_start
-
             det, _ = detailed_start(gait)
             traj = simulate(DetailedModel(), ctrl, det, terrain=ter, steps=steps,
                             progress=step_done)
@@ -182,12 +180,16 @@ def main(argv=None) -> int:
                                            args.sensing, args.law, args.gait,
                                            progress=not args.no_progress)
         if args.plot is not None:
-            from robustwalk.plotting import plot_walk
+            import matplotlib.pyplot as plt
+
+            from robustwalk.plotting import walk_figure
 
             g = ctrl.gait
-            plot_walk(traj, args.plot, g.theta_plus, g.theta_minus, terrain=ter,
-                      title=f"{args.model} model, {args.controller}, {args.terrain}: "
-                            f"{result['outcome']} ({result['steps']} steps)")
+            fig = walk_figure(traj, g.theta_plus, g.theta_minus, terrain=ter,
+                              title=f"{args.model} model, {args.controller}, {args.terrain}: "
+                                    f"{result['outcome']} ({result['steps']} steps)")
+            save_figure(fig, args.plot, dpi=110)
+            plt.close(fig)
         if args.json is not None:
             emit_json(result, args.json)
         else:
