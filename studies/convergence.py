@@ -21,7 +21,8 @@ import time
 
 import numpy as np
 
-from robustwalk._cli import make_parser, run_cli, emit_json, UsageError
+from lmi.cli import (UsageError, add_json_argument, emit_json, make_parser, positive_int,
+                     run_cli)
 
 #: flat ground, step-downs 2-20 cm and step-ups 2-12 cm, each about 1 m ahead
 TERRAINS = ("flat", "step:-0.02", "step:-0.04", "step:-0.06", "step:-0.08", "step:-0.10",
@@ -37,7 +38,8 @@ RATE_TOL = 0.1  # rad/s (m/s): post-impact rates
 def walk_at(terrain: str, factor: int, steps: int = STEPS) -> dict:
     """One rw walk on the detailed model with the integration step divided by ``factor``."""
     from robustwalk.controllers import make_controller
-    from robustwalk.gait import detailed_start, load_gait
+    from robustwalk.gait import load_gait
+    from robustwalk.gait.start import detailed_start
     from robustwalk.simulator import DetailedModel, SimOptions, simulate
     from robustwalk.terrain import parse_terrain
 
@@ -126,13 +128,13 @@ def format_table(result: dict) -> str:
     return "\n".join(lines)
 
 
-def _positive_int(text: str) -> int:
+def _factor(text: str) -> int:
     try:
         value = int(text)
     except ValueError:
-        raise UsageError(f"not an integer: {text!r}") from None
-    if value < 1:
-        raise UsageError(f"must be >= 1: {text!r}")
+        raise UsageError(f"--factors: not an integer: {text!r}") from None
+    if not 1 <= value <= 64:
+        raise UsageError(f"--factors: each must be 1-64 (a finer step is hours per walk), got {value}")
     return value
 
 
@@ -142,10 +144,10 @@ def main(argv=None) -> int:
                     help="comma-separated terrains (default: flat, step-downs 2-20 cm, step-ups 2-12 cm)")
     ap.add_argument("--factors", default=",".join(map(str, FACTORS)),
                     help="divide the default step by these (default 1,2,4,16; the first is the reference)")
-    ap.add_argument("--steps", type=_positive_int, default=STEPS, help=f"steps per walk (default {STEPS})")
-    ap.add_argument("--jobs", type=_positive_int, default=1, help="parallel walks (default 1)")
-    ap.add_argument("--json", nargs="?", const="-", default=None, metavar="FILE",
-                    help="write the result as JSON to stdout or FILE")
+    ap.add_argument("--steps", type=positive_int("--steps"), default=STEPS,
+                    help=f"steps per walk (default {STEPS})")
+    ap.add_argument("--jobs", type=positive_int("--jobs"), default=1, help="parallel walks (default 1)")
+    add_json_argument(ap)
 
     def body(args):
         from robustwalk.terrain import parse_terrain
@@ -156,12 +158,11 @@ def main(argv=None) -> int:
                 parse_terrain(t)
             except ValueError as exc:
                 raise UsageError(str(exc)) from None
-        factors = [_positive_int(f) for f in args.factors.split(",") if f.strip()]
+        factors = [_factor(f) for f in args.factors.split(",") if f.strip()]
         if not factors or factors[0] != 1:
             raise UsageError("--factors must start with 1 (the default step)")
         result = convergence(terrains, factors, args.steps, args.jobs)
-        if args.json is not None:
-            emit_json(result, args.json)
+        emit_json(result, args.json)
         if args.json != "-":
             print(format_table(result))
         return 0

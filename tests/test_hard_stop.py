@@ -10,7 +10,8 @@ import pytest
 
 from robustwalk import layout as L
 from robustwalk.controllers import make_controller
-from robustwalk.gait import detailed_start, load_gait
+from robustwalk.gait import load_gait
+from robustwalk.gait.start import detailed_start
 from robustwalk.models import detailed as Dm
 from robustwalk.models import forces
 from robustwalk.params import MabelParams

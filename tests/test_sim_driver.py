@@ -13,7 +13,8 @@ from robustwalk import bench, layout as L, simulator as S
 from robustwalk.controller import Controller
 from robustwalk.controllers import make_controller
 from robustwalk.controllers.regular import RegularWalking
-from robustwalk.gait import detailed_start, load_gait
+from robustwalk.gait import load_gait
+from robustwalk.gait.start import detailed_start
 from robustwalk.models import design as D
 from robustwalk.params import MabelParams
 from robustwalk.terrain import step
@@ -219,11 +220,12 @@ def test_failure_cause_order():
 
 
 def test_step_up_trip_is_tripping_not_slipping(gait, det_start):
-    """The issue's recorded case: rw on the detailed model at a 7.5 cm step-up. The swing
-    shin meets the riser in the step that ends the walk; the stance toe's slide that follows
-    is part of the trip."""
+    """A recorded case: rw on the detailed model at a 10 cm step-up (the issue's 7.5 cm
+    case now completes with the hard stop and contacts integrated as they are). The swing shin
+    meets the riser in the step that ends the walk; the stance toe's slide that follows is part
+    of the trip."""
     ctrl = make_controller("rw", gait, model="detailed")
-    tr = S.simulate(S.DetailedModel(), ctrl, det_start, terrain=step(0.075), steps=12)
+    tr = S.simulate(S.DetailedModel(), ctrl, det_start, terrain=step(0.10), steps=12)
     assert tr.failure == "tripping"
     t_last = tr.step_start_times[-1]
     assert any(e["kind"] == "shin_contact" and e["t"] >= t_last for e in tr.events)
