@@ -16,6 +16,7 @@ at the simulator's default step (0.125 ms, see ``robustwalk.simulator``).
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import sys
@@ -23,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lmi.cli import UsageError, emit_json, make_parser, run_cli, save_figure
+from lmi.cli import UsageError, emit_json, make_parser, positive_float, run_cli, save_figure
 from robustwalk.controllers import CONTROLLERS, make_controller
 from robustwalk.controllers.outputs import design_state
 from robustwalk.layout import DESIGN_NAMES as _DESIGN_NAMES
@@ -58,10 +59,30 @@ def _numeric(v) -> bool:
         return False
 
 
+def sim_options(model: str, dt: float | None):
+    """Simulator options with the integration step ``dt`` (s) on ``model``; the number of
+    steps per sample period must be a whole number."""
+    from robustwalk.simulator import SimOptions
+
+    base = SimOptions()
+    if dt is None:
+        return base
+    per_sample = base.sample_period / dt
+    n = int(round(per_sample))
+    if n < 1 or abs(per_sample - n) > 1e-6 * per_sample or n > 4096:
+        raise UsageError(f"--dt must divide the {base.sample_period * 1e3:g} ms sample period into "
+                         f"1 to 4096 equal steps, not {dt!r}")
+    if model == "design":
+        return dataclasses.replace(base, design_substeps=n)
+    return dataclasses.replace(base, detailed_substeps=n)
+
+
 def run_walk(model: str = "design", controller: str = "rw", terrain: str = "flat",
              steps: int = 10, sensing: str = "exact", law: str | None = None,
-             gait_path: str | None = None, progress: bool = False):
-    """Run one walk; returns (result dict, trajectory, controller, terrain object)."""
+             gait_path: str | None = None, progress: bool = False, dt: float | None = None):
+    """Run one walk; returns (result dict, trajectory, controller, terrain object). ``dt``
+    (s) is the integration step (a whole fraction of the 1 ms sample period); default, the
+    simulator's."""
     from robustwalk.gait import load_gait
     from robustwalk.gait.start import design_start, detailed_start
     from robustwalk.simulator import DesignModel, DetailedModel, simulate
@@ -80,11 +101,11 @@ def run_walk(model: str = "design", controller: str = "rw", terrain: str = "flat
     try:
         if model == "design":
             traj = simulate(DesignModel(), ctrl, design_start(gait), terrain=ter, steps=steps,
-                            progress=step_done)
+                            progress=step_done, options=sim_options(model, dt))
         else:
             det, _ = detailed_start(gait)
             traj = simulate(DetailedModel(), ctrl, det, terrain=ter, steps=steps,
-                            progress=step_done)
+                            progress=step_done, options=sim_options(model, dt))
     finally:
         if bar is not None:
             bar.close()
@@ -112,7 +133,7 @@ def run_walk(model: str = "design", controller: str = "rw", terrain: str = "flat
     result = {
         "model": model, "controller": controller, "terrain": terrain, "sensing": sensing,
         "law": ctrl.law,
-        "outcome": traj.outcome, "failure": traj.failure, "steps": traj.steps,
+        "dt": dt, "outcome": traj.outcome, "failure": traj.failure, "steps": traj.steps,
         "distance": traj.distance, "mean_speed": traj.mean_speed,
         "modes": list(traj.step_modes[:traj.steps + 1]) if traj.steps >= 0 else [],
         "torso_p2p_deg": traj.torso_p2p_deg(),
@@ -144,6 +165,9 @@ def main(argv=None) -> int:
                         help="write one JSON object to stdout, or to FILE")
     parser.add_argument("--plot", metavar="FILE", default=None,
                         help="figure of the walk (.png, .pdf or .svg)")
+    parser.add_argument("--dt", type=positive_float("--dt"), default=None, metavar="SECONDS",
+                        help="integration step, a whole fraction of the 1 ms sample period "
+                             "(default 1e-3 design, 1.25e-4 detailed); to check a verdict, divide it")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
 
     def body(args) -> int:
@@ -176,9 +200,10 @@ def main(argv=None) -> int:
             load_gain(args.gain)
             if args.controller not in OUTER_LOOP_CONTROLLERS:
                 raise UsageError(f"gain not supported by controller {args.controller}")
+        sim_options(args.model, args.dt)
         result, traj, ctrl, ter = run_walk(args.model, args.controller, args.terrain, steps,
                                            args.sensing, args.law, args.gait,
-                                           progress=not args.no_progress)
+                                           progress=not args.no_progress, dt=args.dt)
         if args.plot is not None:
             import matplotlib.pyplot as plt
 

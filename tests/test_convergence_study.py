@@ -28,3 +28,14 @@ def test_convergence_rejects_bad_input(capsys):
     assert convergence.main(["--factors", "2,4"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 2 and all("error" in line for line in err)
+
+
+def test_walk_dt_sets_the_integration_step():
+    """``walk --dt`` reaches the simulator; a step that does not divide 1 ms is refused."""
+    from robustwalk.walk import sim_options
+    from lmi.cli import UsageError
+
+    assert sim_options("detailed", 1.25e-4 / 16).detailed_substeps == 128
+    assert sim_options("design", 2.5e-4).design_substeps == 4
+    with pytest.raises(UsageError):
+        sim_options("detailed", 3e-4)
