@@ -34,11 +34,11 @@ HAND_NUMERICAL = 1  # a non-finite or exploding state
 HAND_TOUCHDOWN = 2  # the swing toe reached the ground (detailed: touchdown located; design:
 #                     any crossing of the switching surface (3.12): impact, riser or scuff)
 HAND_SHIN_0 = 4  # the shin switch of leg block 0 (left) closed during the period
-HAND_SHIN_1 = 128  # the same for leg block 1 (right)
 HAND_STEP = 8  # the swing toe is down, and it landed satisfying the step rule (:func:`is_step`)
 HAND_SLIP = 16  # the stance toe slid beyond the slip distance with its bristles saturated
 HAND_FALL = 32  # hip too low over the ground or torso beyond its limit
 HAND_FORCE = 64  # design model: stance-toe force at the period's start unloaded or outside friction
+HAND_SHIN_1 = 128  # the shin switch of leg block 1 (right) closed during the period
 
 # layout of the ``limits`` vector built by the simulator from SimOptions
 LIM_MIN_HIP, LIM_MAX_TORSO, LIM_SLIP_DISTANCE, LIM_SLIP_BRISTLE = 0, 1, 2, 3
@@ -63,9 +63,9 @@ def is_step(swing_x, stance_x, swing_x0, step_time, stance_flight, limits):
     """The step rule, added to (3.18)'s switching surface: a swing toe on the ground ends the
     step only if it is ahead of the stance toe, the step has lasted at least the minimum step
     time, the swing toe has travelled forward at least the minimum swing travel since the step
-    began, and the stance toe is still a stance toe: on the ground, or off it for no longer
-    than ``stance_flight`` allows (a bounce of the compliant ground), so that support passes
-    from one toe to the other. (3.18)'s own ``s >= s_early`` is the controller's
+    began, and the stance toe is still a stance toe: on the ground, or off it (for
+    ``stance_flight`` seconds) no longer than the maximum stance flight, a bounce of the
+    compliant ground, so that support passes from one toe to the other. (3.18)'s own ``s >= s_early`` is the controller's
     ``allow_relabel``."""
     return (swing_x > stance_x and step_time >= limits[LIM_MIN_STEP_TIME]
             and swing_x - swing_x0 >= limits[LIM_MIN_SWING_TRAVEL]
@@ -124,23 +124,23 @@ def _tolerant_cache_save(dispatcher):
 def design_period(x, u, P, T, A, c, R, anchor, h, n_sub, xs, hs, limits, at_sample):
     """Integrate up to n_sub steps of h with u held (``models.design.advance``) and detect.
 
-    Returns (x, elapsed, event code, stance-toe force at the start, detections). On an event
-    the state is the event state and the rest of the period is Python's to integrate. The
-    force is checked only for a segment that starts at a sample (``at_sample``), where it is
-    the force the controller's reading saw; the fall only at the end of a whole segment."""
+    Returns (x, elapsed, event code, stance-toe force at the start, detections, reading at
+    the end). On an event the state is the event state and the rest of the period is
+    Python's to integrate. The force is checked only for a segment that starts at a sample
+    (``at_sample``), where it is the force the controller's reading saw; the fall only at the
+    end of a whole segment, from its reading (3.28), which is returned for the next sample."""
     x_new, elapsed, code, F = D.advance(x, u, P, T, A, c, R, anchor, h, n_sub, xs, hs)
-    flags = 0
+    q_hat, dq_hat = D.relabelled_reading(x_new, P, T, A, c, anchor)
     if code == D.EVENT_NUMERICAL:
-        return x_new, elapsed, code, F, HAND_NUMERICAL
+        return x_new, elapsed, code, F, HAND_NUMERICAL, q_hat, dq_hat
+    flags = 0
     if code != D.EVENT_NONE:
         flags |= HAND_TOUCHDOWN
     if at_sample and force_outside_cone(F, limits):
         flags |= HAND_FORCE
-    if code == D.EVENT_NONE:
-        q_hat, _ = D.relabelled_reading(x_new, P, T, A, c, anchor)
-        if has_fallen(q_hat, xs, hs, limits):
-            flags |= HAND_FALL
-    return x_new, elapsed, code, F, flags
+    if code == D.EVENT_NONE and has_fallen(q_hat, xs, hs, limits):
+        flags |= HAND_FALL
+    return x_new, elapsed, code, F, flags, q_hat, dq_hat
 
 
 @nb.njit(cache=True)
@@ -159,17 +159,18 @@ def design_samples(kernel, cparams, cstate, x, anchor, P, T, A, c, R, xs, hs,
     u = np.zeros(4)
     F = np.zeros(2)
     record = limits[LIM_RECORD] != 0.0
+    # the sensors' reading of x (each period returns the reading of the state it ends in)
+    q_hat, dq_hat = D.relabelled_reading(x, P, T, A, c, anchor)
     while k < k_stop:
         if record and n_rec >= rec_t.shape[0]:
             return STOP_BUFFER, x, k, n_rec, u, F, 0, 0.0, 0
         t = k * Ts
-        q_hat, dq_hat = D.relabelled_reading(x, P, T, A, c, anchor)
         u = kernel(t, t - step_start, q_hat, dq_hat, sw, cparams, cstate)
         for v in u:
             if not math.isfinite(v):
                 return STOP_BAD_TORQUE, x, k, n_rec, u, F, 0, 0.0, 0
-        x_new, elapsed, code, F, flags = design_period(x, u, P, T, A, c, R, anchor, h, n_sub,
-                                                       xs, hs, limits, True)
+        x_new, elapsed, code, F, flags, q_next, dq_next = design_period(
+            x, u, P, T, A, c, R, anchor, h, n_sub, xs, hs, limits, True)
         if record:
             rec_t[n_rec] = t
             rec_q[n_rec] = q_hat
@@ -182,6 +183,7 @@ def design_samples(kernel, cparams, cstate, x, anchor, P, T, A, c, R, xs, hs,
         if flags != 0:
             return STOP_DETECT, x_new, k, n_rec, u, F, code, elapsed, flags
         x = x_new
+        q_hat, dq_hat = q_next, dq_next
     return STOP_LIMIT, x, k, n_rec, u, F, 0, 0.0, 0
 
 

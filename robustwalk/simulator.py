@@ -411,7 +411,7 @@ class _DesignAdapter:
 
     def python_sample(self, sensors: Sensors, u, k, step_start, step, rec, record) -> _Detection:
         c = self.chart
-        self.x, elapsed, code, Fst, flags = F.design_period(
+        self.x, elapsed, code, Fst, flags, _, _ = F.design_period(
             self.x, u, c.P, c.T, c.A, c.c, c.R, self.anchor, self.T / self.n_sub, self.n_sub,
             self.xs, self.hs, self.limits, True)
         if record:
@@ -444,7 +444,7 @@ class _DesignAdapter:
         m = max(1, int(math.ceil(remaining / (self.T / self.n_sub) - 1e-9)))
         u = F.swap_torques(det.u, True)
         c = self.chart
-        self.x, dt, code, Fst, flags = F.design_period(
+        self.x, dt, code, Fst, flags, _, _ = F.design_period(
             self.x, u, c.P, c.T, c.A, c.c, c.R, self.anchor, remaining / m, m, self.xs,
             self.hs, self.limits, False)
         k_next = int(round((det.period_start + self.T) / self.T))
@@ -632,7 +632,8 @@ class _Run:
         self.states: list = []
         self.readings: list[Sensors] = []
         self.mode = None
-        self.t_now = 0.0
+        self.t_now = 0.0  # the time of the adapter's state
+        self.blew_up = False  # the integration gave a state that is not finite
 
     # -- bookkeeping -----------------------------------------------------------------------
     def reading(self, t) -> Sensors:
@@ -719,7 +720,7 @@ class _Run:
             # a singular impact system or an overflow: a numerical failure of this run,
             # reported like any other so that batches carry on
             self.terminal(self.t_now, "numerical", error=f"{type(exc).__name__}: {exc}")
-        if self.record:
+        if self.record and not self.blew_up:
             ad.final_record(self.rec, self.t_now, self.reading(self.t_now), self.step)
         failure = failure_cause(self.events)
         return Trajectory(self.name, **self.rec.arrays(), events=self.events,
@@ -735,7 +736,11 @@ class _Run:
             self.t_now = det.t_end
             f = det.flags
             if f & F.HAND_NUMERICAL:
+                # the state is the last finite one, from inside the period: the sample that
+                # began the period is the last one recorded
                 self.terminal(det.t_start, "numerical")
+                self.t_now = det.t_start
+                self.blew_up = True
                 return True
             if f & F.HAND_FORCE:
                 # the force at the start of the period: before anything else in it
