@@ -101,7 +101,7 @@ class SimOptions:
     #                             of the gait period)
     min_swing_travel: float = 0.1  # m the swing toe must have moved forward in the step (a
     #                                quarter of the gait's 0.39 m step length)
-    max_stance_flight: float = 0.025  # s the stance toe may have been off the ground at the
+    max_stance_flight: float = 0.04  # s the stance toe may have been off the ground at the
     #                                   touchdown that ends its step (see the module docstring)
     step_period: float = 0.41  # s, the stored gait's period (0.408 s): the time limits' unit
     stall_periods: float = 4.0  # a step longer than this many gait periods ends the run stalled

@@ -47,7 +47,13 @@ class NaNTorques(Controller):
 
 
 class RelabelAnytime(bench.PosturePD):
-    """A posture held in double support by a controller that would relabel at any touchdown."""
+    """The standing posture of ``bench.detailed_standing``, held by a controller that would
+    relabel the legs at any touchdown."""
+
+    def __init__(self):
+        _, _, posture = bench.detailed_standing()
+        self.params = posture.params.copy()
+        self.state = posture.state.copy()
 
     def allow_relabel(self, sensors) -> bool:
         return True
@@ -87,14 +93,8 @@ def _detailed_numerical(g, d0):
 
 
 def _detailed_stalled(g, d0):
-    model, state, ctrl = bench.detailed_standing()
-    params = ctrl.params.copy()
-
-    def make():
-        c = RelabelAnytime(np.zeros(N))
-        c.params = params.copy()
-        return c
-    return model, make, state, dict(steps=2)
+    model, state, _ = bench.detailed_standing()
+    return model, RelabelAnytime, state, dict(steps=2)
 
 
 def _design_tripping(g, d0):
@@ -132,8 +132,7 @@ def _design_numerical(g, d0):
 def _design_stalled(g, d0):
     # the posture vault takes about 0.3 s to its impact: a step limit of 0.1 s stalls it
     dm, ds, _ = bench.design_stance_phase()
-    target = bench.design_stance_phase()[2].params[:N].copy()
-    return dm, lambda: bench.PosturePD(target), ds, \
+    return dm, lambda: bench.design_stance_phase()[2], ds, \
         dict(steps=1, options=S.SimOptions(stall_periods=0.1 / S.SimOptions().step_period))
 
 
@@ -294,10 +293,8 @@ def test_relabel_storm_is_not_counted_as_steps():
     relabelled every 50 ms and counted each as a step; a step now needs a swing toe that
     travelled and landed ahead, so the robot takes no step, and a run asking for steps ends
     stalled instead of completing."""
-    model, state, ctrl = bench.detailed_standing()
-    storm = RelabelAnytime(np.zeros(N))
-    storm.params = ctrl.params.copy()
-    tr = S.simulate(model, storm, state, steps=3)
+    model, state, _ = bench.detailed_standing()
+    tr = S.simulate(model, RelabelAnytime(), state, steps=3)
     assert tr.steps == 0 and not tr.events_of("relabel")
     assert tr.outcome == "fell" and tr.failure == "stalled"
     assert tr.duration == pytest.approx(S.SimOptions().stall_time, abs=2e-3)
