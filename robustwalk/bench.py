@@ -185,7 +185,7 @@ def run_bench(quick: bool = False) -> dict:
         "lmi_solve_ms": lmi_ms,
         "lmi": lmi_info,
         "targets": {"design_model.realtime_factor": {"must": 50, "goal": 200},
-                    "detailed_model.realtime_factor": {"must": 3, "goal": 20}},
+                    "detailed_model.realtime_factor": {"must": 8, "goal": 20}},
     }
     return result
 
