@@ -227,15 +227,14 @@ def _rk4(x, u, P, xs, hs, ex, ey, h, held_rows):
 
 
 @nb.njit(cache=True)
-def _stop_forcing(x, u, P, xs, hs, ex, ey, held):
-    """At the start of a step: which legs' stops are engaged for the step and the force each
-    must balance: the reaction that would hold the pulley's rate (its soft acceleration over
-    (M^-1)_BspBsp). Leg ``held`` (-1: none) has just reached its stop and counts as on it."""
+def _stop_forcing(x, acc, Lf, P, held):
+    """Which legs' stops are engaged for the coming step and the force each must balance: the
+    reaction that would hold the pulley's rate (Gauss's principle on the soft accelerations
+    ``acc``, with M's Cholesky factor ``Lf``). Leg ``held`` (-1: none) has just reached its stop
+    and counts as on it."""
     engaged = np.zeros(2, np.bool_)
     forcing = np.zeros(2)
     if not stop_has_dampers(P):
-        return engaged, forcing
-    if x[L.BSP] > 0.0 and x[L.LEG_BLOCK + L.BSP] > 0.0 and held < 0:
         return engaged, forcing
     n = L.N_DETAILED
     candidates = np.array([-1, -1], np.int64)
@@ -243,7 +242,9 @@ def _stop_forcing(x, u, P, xs, hs, ex, ey, held):
         i = L.LEG_BLOCK * leg + L.BSP
         if x[i] <= 0.0 or leg == held:
             candidates[leg] = i
-    _, _, lam = _rates(x, u, P, xs, hs, ex, ey, True, candidates)
+    if candidates[0] < 0 and candidates[1] < 0:
+        return engaged, forcing
+    _, lam = _held_rates(acc, Lf, candidates)
     for leg in range(2):
         i = candidates[leg]
         if i >= 0 and stop_engaged(min(x[i], 0.0), x[n + i], lam[leg], P):
@@ -255,7 +256,7 @@ def _stop_forcing(x, u, P, xs, hs, ex, ey, held):
         for leg in range(2):
             if engaged[leg]:
                 rows[leg] = candidates[leg]
-        _, _, lam = _rates(x, u, P, xs, hs, ex, ey, True, rows)
+        _, lam = _held_rates(acc, Lf, rows)
         for leg in range(2):
             if engaged[leg]:
                 forcing[leg] = lam[leg]
@@ -263,14 +264,16 @@ def _stop_forcing(x, u, P, xs, hs, ex, ey, held):
 
 
 @nb.njit(cache=True)
-def _stop_half_step(x, engaged, forcing, held, P, dt):
+def _stop_half_step(x, engaged, forcing, held, P, dt, Lf):
     """The stiff sub-problem over dt, positions held: each engaged pulley's rate relaxes under
     its forcing and the stop (``forces.stop_relax``); the impulse on q_Bsp moves the
-    velocities along M^-1 e_Bsp (so momentum is untouched: e_Bsp has no hip component)."""
+    velocities along M^-1 e_Bsp (so momentum is untouched: e_Bsp has no hip component).
+    ``Lf``: the Cholesky factor of M at these positions, or an empty array to compute it."""
     n = L.N_DETAILED
     y = x.copy()
-    M, _ = mass_matrix_and_bias(y[:n], y[n:2 * n], P)
-    Lf = cholesky(M)
+    if Lf.shape[0] == 0:
+        M, _ = mass_matrix_and_bias(y[:n], y[n:2 * n], P)
+        Lf = cholesky(M)
     for leg in range(2):
         if not engaged[leg]:
             continue
@@ -285,31 +288,6 @@ def _stop_half_step(x, engaged, forcing, held, P, dt):
         for j in range(n):
             y[n + j] += w[j] * impulse
     return y
-
-
-@nb.njit(cache=True)
-def _balanced_step(x, u, P, xs, hs, ex, ey, h, held):
-    """One step of h: RK4 where no stop is engaged, else the splitting of docs/model.md: the
-    stop relaxes each engaged pulley's rate under the force on it (h/2), the rest moves with
-    those rates held (RK4, h; the held rates' reaction is the stop's force), the stop relaxes
-    them under the new force (h/2)."""
-    engaged, forcing = _stop_forcing(x, u, P, xs, hs, ex, ey, held)
-    rows = np.array([-1, -1], np.int64)
-    if not (engaged[0] or engaged[1]):
-        y, _ = _rk4(x, u, P, xs, hs, ex, ey, h, rows)
-        return y
-    for leg in range(2):
-        if engaged[leg]:
-            rows[leg] = L.LEG_BLOCK * leg + L.BSP
-    y = _stop_half_step(x, engaged, forcing, held, P, 0.5 * h)
-    y, forcing_end = _rk4(y, u, P, xs, hs, ex, ey, h, rows)
-    return _stop_half_step(y, engaged, forcing_end, held, P, 0.5 * h)
-
-
-# A step resolves the fastest contact mode to rate x step <= this (RK4 is stable to 2.78; at
-# 0.5 its damping error on that mode is below 0.03 %).
-CONTACT_RATE_STEP = 0.5
-MAX_CONTACT_REFINEMENT = 64
 
 
 @nb.njit(cache=True)
@@ -330,18 +308,12 @@ MIN_SQRT_RATE = 1.0e-3  # m/s: below it the sqrt damping's slope is taken at thi
 
 
 @nb.njit(cache=True)
-def contact_rate(x, P, xs, hs):
-    """The fastest rate of the toe contacts (1/s), on each toe's effective mass (J M^-1 J'):
-    along the surface the LuGre damping (sigma_h1 + alpha_h2) F_n of (3.24)-(3.26) and the
-    bristle relaxation |v| sigma_h0 / alpha_h0 of (3.25); along the normal the ground's
-    frequency sqrt(dF_n/dz / m) and damping dF_n/d(dz) / m of (3.23) (its sqrt term's slope
-    taken at no less than MIN_SQRT_RATE). A 5 kN touchdown on a leg of a few kilograms is about
-    1e4 1/s; a light toe with its spring pulley free can be faster."""
+def _contact_rate(x, P, xs, hs, Lf):
+    """:func:`contact_rate` with M's Cholesky factor at x given."""
     n = L.N_DETAILED
     q = x[:n]
     dq = x[n:2 * n]
     rate = 0.0
-    Lf = np.zeros((0, 0))
     damping = P[L.G_SIGMA1] + P[L.G_ALPHA2]
     expo = P[L.G_N]
     for leg in range(2):
@@ -352,9 +324,6 @@ def contact_rate(x, P, xs, hs):
         v = matvec(J, dq)
         dz = -(v[0] * nx + v[1] * ny)
         fn = ground_force(depth, dz, P)
-        if Lf.shape[0] == 0:
-            M, _ = mass_matrix_and_bias(q, dq, P)
-            Lf = cholesky(M)
         tx, ty = ny, -nx
         inv_t = _inverse_mass_along(Lf, J, tx, ty)
         inv_n = _inverse_mass_along(Lf, J, nx, ny)
@@ -369,11 +338,60 @@ def contact_rate(x, P, xs, hs):
 
 
 @nb.njit(cache=True)
-def _step_once(x, u, P, xs, hs, ex, ey, h):
+def contact_rate(x, P, xs, hs):
+    """The fastest rate of the toe contacts (1/s), on each toe's effective mass (J M^-1 J'):
+    along the surface the LuGre damping (sigma_h1 + alpha_h2) F_n of (3.24)-(3.26) and the
+    bristle relaxation |v| sigma_h0 / alpha_h0 of (3.25); along the normal the ground's
+    frequency sqrt(dF_n/dz / m) and damping dF_n/d(dz) / m of (3.23) (its sqrt term's slope
+    taken at no less than MIN_SQRT_RATE). A 5 kN touchdown on a leg of a few kilograms is about
+    1e4 1/s; a light toe with its spring pulley free can be faster."""
+    n = L.N_DETAILED
+    M, _ = mass_matrix_and_bias(x[:n], x[n:2 * n], P)
+    return _contact_rate(x, P, xs, hs, cholesky(M))
+
+
+@nb.njit(cache=True)
+def _analyse(x, u, P, xs, hs, ex, ey, held):
+    """What a step needs to know of its starting state, from one evaluation and one
+    factorisation of M: the contacts' fastest rate, the engaged stops and their forcing, and
+    M's Cholesky factor."""
+    M, rhs, _, _ = equations_of_motion(x, u, P, xs, hs, ex, ey, True)
+    Lf = cholesky(M)
+    acc = cholesky_solve(Lf, rhs)
+    engaged, forcing = _stop_forcing(x, acc, Lf, P, held)
+    return _contact_rate(x, P, xs, hs, Lf), engaged, forcing, Lf
+
+
+@nb.njit(cache=True)
+def _balanced_step(x, u, P, xs, hs, ex, ey, h, held, engaged, forcing, Lf):
+    """One step of h from x (analysed by :func:`_analyse`): RK4 where no stop is engaged,
+    else the splitting of docs/model.md: the stop relaxes each engaged pulley's rate under the
+    force on it (h/2), the rest moves with those rates held (RK4, h; the held rates' reaction
+    is the stop's force), the stop relaxes them under the new force (h/2)."""
+    rows = np.array([-1, -1], np.int64)
+    if not (engaged[0] or engaged[1]):
+        y, _ = _rk4(x, u, P, xs, hs, ex, ey, h, rows)
+        return y
+    for leg in range(2):
+        if engaged[leg]:
+            rows[leg] = L.LEG_BLOCK * leg + L.BSP
+    y = _stop_half_step(x, engaged, forcing, held, P, 0.5 * h, Lf)
+    y, forcing_end = _rk4(y, u, P, xs, hs, ex, ey, h, rows)
+    return _stop_half_step(y, engaged, forcing_end, held, P, 0.5 * h, np.zeros((0, 0)))
+
+
+# A step resolves the fastest contact mode to rate x step <= this (RK4 is stable to 2.78; at
+# 0.5 its damping error on that mode is below 0.03 %).
+CONTACT_RATE_STEP = 0.5
+MAX_CONTACT_REFINEMENT = 64
+
+
+@nb.njit(cache=True)
+def _step_once(x, u, P, xs, hs, ex, ey, h, engaged, forcing, Lf):
     """One step of h with a pulley that reaches its stop inside the step stopped there: the
     step is split at that instant, so the stop acts from the moment of contact."""
     n = L.N_DETAILED
-    y = _balanced_step(x, u, P, xs, hs, ex, ey, h, -1)
+    y = _balanced_step(x, u, P, xs, hs, ex, ey, h, -1, engaged, forcing, Lf)
     if stop_has_dampers(P):
         t_hit = h
         hit = -1
@@ -384,8 +402,9 @@ def _step_once(x, u, P, xs, hs, ex, ey, h):
                 if t < t_hit:
                     t_hit, hit = t, leg
         if hit >= 0:
-            y = _balanced_step(x, u, P, xs, hs, ex, ey, t_hit, -1)
-            y = _balanced_step(y, u, P, xs, hs, ex, ey, h - t_hit, hit)
+            y = _balanced_step(x, u, P, xs, hs, ex, ey, t_hit, -1, engaged, forcing, Lf)
+            _, eng2, forcing2, Lf2 = _analyse(y, u, P, xs, hs, ex, ey, hit)
+            y = _balanced_step(y, u, P, xs, hs, ex, ey, h - t_hit, hit, eng2, forcing2, Lf2)
     _relax_bristles(y, P, xs, hs)
     return y
 
@@ -395,13 +414,15 @@ def step(x, u, P, xs, hs, ex, ey, h):
     """One integration step of h (docs/model.md, "Integration"): the hard stop as in
     :func:`_step_once`, and h divided into as many equal parts as the contacts' fastest rate
     needs (``CONTACT_RATE_STEP``), so a hard touchdown is resolved at any nominal step."""
-    m = int(math.ceil(contact_rate(x, P, xs, hs) * h / CONTACT_RATE_STEP))
+    rate, engaged, forcing, Lf = _analyse(x, u, P, xs, hs, ex, ey, -1)
+    m = int(math.ceil(rate * h / CONTACT_RATE_STEP))
     if m <= 1:
-        return _step_once(x, u, P, xs, hs, ex, ey, h)
+        return _step_once(x, u, P, xs, hs, ex, ey, h, engaged, forcing, Lf)
     m = min(m, MAX_CONTACT_REFINEMENT)
-    y = x
-    for _ in range(m):
-        y = _step_once(y, u, P, xs, hs, ex, ey, h / m)
+    y = _step_once(x, u, P, xs, hs, ex, ey, h / m, engaged, forcing, Lf)
+    for _ in range(m - 1):
+        _, engaged, forcing, Lf = _analyse(y, u, P, xs, hs, ex, ey, -1)
+        y = _step_once(y, u, P, xs, hs, ex, ey, h / m, engaged, forcing, Lf)
     return y
 
 
