@@ -24,16 +24,28 @@ import argparse
 import json
 import math
 import os
+import signal
 import sys
 import tempfile
+import threading
 from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
 
-EXIT_OK, EXIT_BAD_INPUT, EXIT_FAILED = 0, 2, 3
+EXIT_OK, EXIT_WRITE_FAILED, EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+#: what every command's exit codes mean (``--help`` lists them)
+EXIT_CODES = {
+    EXIT_OK: "success",
+    EXIT_WRITE_FAILED: "an output could not be written after all (e.g. the disk is full)",
+    EXIT_BAD_INPUT: "bad input, one line on stderr, nothing done",
+    EXIT_INTERRUPTED: "interrupted (Ctrl-C), no partial output",
+}
 #: permissions of every file written (before the umask), as a plain ``open`` would give
 FILE_MODE = 0o644
+#: run_cli calls active (commands may run other commands in-process), and whether a SIGINT
+#: arrived during the outermost one
+_state = {"depth": 0, "interrupted": False}
 
 
 class UsageError(Exception):
@@ -48,6 +60,13 @@ class CommandFailed(Exception):
         self.code = code
 
 
+class OutputError(CommandFailed):
+    """Writing an output failed although its path passed the checks (exit 1)."""
+
+    def __init__(self, message: str):
+        super().__init__(message, EXIT_WRITE_FAILED)
+
+
 class Parser(argparse.ArgumentParser):
     """argparse whose own errors (unknown flag, bad value) are a :class:`UsageError`."""
 
@@ -55,39 +74,146 @@ class Parser(argparse.ArgumentParser):
         raise UsageError(message)
 
 
-def make_parser(prog: str, description: str) -> Parser:
-    return Parser(prog=prog, description=description)
+class HelpFormatter(argparse.RawDescriptionHelpFormatter):
+    """Keeps the description's and epilog's line breaks; shows each option's default."""
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        if ("%(default)" in text or not action.option_strings
+                or any(action.default is d for d in (None, False, argparse.SUPPRESS))):
+            return text
+        return text + " (default: %(default)s)"
+
+
+def make_parser(prog: str, description: str, exit_codes: dict[int, str] | None = None,
+                epilog: str = "") -> Parser:
+    """The parser of a command; ``--help`` ends with ``epilog`` and the exit codes (the
+    common ones and the command's own ``exit_codes``)."""
+    codes = {**EXIT_CODES, **(exit_codes or {})}
+    lines = [epilog] if epilog else []
+    lines.append("exit codes:\n" + "\n".join(f"  {k:<4d} {codes[k]}" for k in sorted(codes)))
+    return Parser(prog=prog, description=description, epilog="\n\n".join(lines),
+                  formatter_class=HelpFormatter)
+
+
+# --------------------------------------------------------------------------------------------
+# Values and paths, checked while parsing: before any work
+# --------------------------------------------------------------------------------------------
+
+def number(kind: type = float, low: float | None = None, high: float | None = None, *,
+           low_open: bool = False, why: str = ""):
+    """argparse type: an integer (``kind=int``) or a finite number in [low, high] (low
+    excluded if ``low_open``); ``why`` gives the reason for the bounds in the message."""
+    def parse(text: str):
+        try:
+            val = kind(text)
+        except ValueError:
+            what = "an integer" if kind is int else "a number"
+            raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
+        if kind is float and not math.isfinite(val):
+            raise argparse.ArgumentTypeError(f"expected a finite number, got {text}")
+        below = low is not None and (val < low or (low_open and val == low))
+        above = high is not None and val > high
+        if below or above:
+            bounds = []
+            if low is not None:
+                bounds.append(f"{'>' if low_open else '>='} {low:g}")
+            if high is not None:
+                bounds.append(f"<= {high:g}")
+            reason = f" ({why})" if why else ""
+            raise argparse.ArgumentTypeError(f"must be {' and '.join(bounds)}{reason}, "
+                                             f"got {text}")
+        return val
+    return parse
+
+
+def positive_float(text: str) -> float:
+    """argparse type: a positive finite number."""
+    return number(float, 0.0, low_open=True)(text)
+
+
+def positive_int(text: str) -> int:
+    """argparse type: a positive integer."""
+    return number(int, 1)(text)
+
+
+def _writable_dir(directory: Path) -> str | None:
+    """Why files cannot be created in ``directory``, or None if they can."""
+    if not directory.exists():
+        return f"directory {directory} does not exist"
+    if not directory.is_dir():
+        return f"{directory} is not a directory"
+    if not os.access(directory, os.W_OK | os.X_OK):
+        return f"directory {directory} is not writable"
+    return None
+
+
+def check_output_file(path: str) -> Path:
+    """The file ``path`` can be written (atomically, through its directory): its directory
+    exists and is writable, and the path is not a directory. Raises :class:`UsageError`."""
+    p = Path(path)
+    if not path:
+        raise UsageError("empty output file name")
+    if p.is_dir():
+        raise UsageError(f"cannot write {path}: it is a directory, not a file name")
+    problem = _writable_dir(p.parent)
+    if problem is None and p.exists() and not p.is_file():
+        problem = "it exists and is not a regular file"
+    if problem:
+        raise UsageError(f"cannot write {path}: {problem}")
+    return p
+
+
+def check_output_dir(path: str) -> Path:
+    """``path`` is a writable directory, or one that can be created (its nearest existing
+    ancestor is a writable directory). Raises :class:`UsageError`."""
+    p = Path(path)
+    if not path:
+        raise UsageError("empty output directory name")
+    if p.exists() and not p.is_dir():
+        raise UsageError(f"cannot write into {path}: it is a file, not a directory")
+    ancestor = p
+    while not ancestor.exists() and ancestor != ancestor.parent:
+        ancestor = ancestor.parent
+    problem = _writable_dir(ancestor)
+    if problem:
+        raise UsageError(f"cannot write into {path}: {problem}")
+    return p
+
+
+def _as_type(check):
+    def parse(text: str) -> str:
+        try:
+            check(text)
+        except UsageError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+        return text
+    return parse
+
+
+#: argparse type of an output file (checked before any work)
+output_file = _as_type(check_output_file)
+#: argparse type of an output directory, created when the first file is written into it
+output_dir = _as_type(check_output_dir)
+#: argparse type of ``--json [FILE]``: '-' (stdout) or an output file
+json_target = _as_type(lambda text: None if text == "-" else check_output_file(text))
 
 
 def add_json_argument(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", nargs="?", const="-", default=None, metavar="FILE",
-                        help="write one JSON object to stdout, or to FILE")
+                        type=json_target,
+                        help="one JSON object on stdout (nothing else is printed there), or "
+                             "in FILE")
 
 
-def positive_float(name: str):
-    """argparse type: a positive finite number."""
-    def parse(text: str) -> float:
-        try:
-            val = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
-        if not (math.isfinite(val) and val > 0):
-            raise argparse.ArgumentTypeError(f"{name} must be positive and finite, got {text}")
-        return val
-    return parse
-
-
-def positive_int(name: str):
-    """argparse type: a positive integer."""
-    def parse(text: str) -> int:
-        try:
-            val = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be an integer, got {text!r}") from None
-        if val <= 0:
-            raise argparse.ArgumentTypeError(f"{name} must be positive, got {val}")
-        return val
-    return parse
+def make_output_dir(path: str | os.PathLike) -> Path:
+    """Create an output directory checked by :func:`check_output_dir` (and its parents)."""
+    p = Path(path)
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"cannot create {p}: {exc.strerror}") from None
+    return p
 
 
 # --------------------------------------------------------------------------------------------
@@ -133,10 +259,16 @@ def _umask() -> int:
 
 def _write_atomic(path: str | os.PathLike, write: Callable) -> Path:
     """Write through ``write(binary file)`` to a temporary file next to ``path``, fsync it,
-    give it mode 0644 less the umask and rename it over ``path``."""
+    give it mode 0644 less the umask and rename it over ``path``. The directory must exist
+    (a missing one is a mistyped path, not something to create silently)."""
     path = Path(path)
     directory = path.parent
-    fd, tmp = tempfile.mkstemp(dir=directory, prefix=f".{path.name}.", suffix=".part")
+    if _state["interrupted"]:  # Ctrl-C came and its KeyboardInterrupt was lost: write nothing
+        raise KeyboardInterrupt
+    try:
+        fd, tmp = tempfile.mkstemp(dir=directory, prefix=f".{path.name}.", suffix=".part")
+    except OSError as exc:
+        raise OutputError(f"cannot write {path}: {exc.strerror}") from None
     try:
         with os.fdopen(fd, "wb") as fh:
             write(fh)
@@ -144,11 +276,13 @@ def _write_atomic(path: str | os.PathLike, write: Callable) -> Path:
             os.fsync(fh.fileno())
         os.chmod(tmp, FILE_MODE & ~_umask())
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         try:
             os.unlink(tmp)
         except FileNotFoundError:
             pass
+        if isinstance(exc, OSError):
+            raise OutputError(f"cannot write {path}: {exc.strerror or exc}") from None
         raise
     try:  # make the rename itself durable
         dir_fd = os.open(directory, os.O_RDONLY)
@@ -190,6 +324,8 @@ def emit_json(obj: Any, target: str | None) -> None:
     if target is None:
         return
     if target == "-":
+        if _state["interrupted"]:  # as in _write_atomic
+            raise KeyboardInterrupt
         sys.stdout.write(json_text(obj))
         sys.stdout.flush()
     else:
@@ -203,14 +339,84 @@ def emit_json(obj: Any, target: str | None) -> None:
 def run_cli(parser: argparse.ArgumentParser, body: Callable[[argparse.Namespace], int],
             argv: list[str] | None = None) -> int:
     """Parse ``argv`` and run ``body``; a :class:`UsageError` (argparse's own errors
-    included) is one line and exit 2, a :class:`CommandFailed` one line and its code."""
+    included) is one line and exit 2, a :class:`CommandFailed` one line and its code, Ctrl-C
+    one line and exit 130 (the atomic writers have removed their temporary files by then)."""
+    outermost = _state["depth"] == 0
+    previous = _watch_interrupts() if outermost else {}
+    _state["depth"] += 1
     try:
         args = parser.parse_args(argv)
-        return int(body(args) or 0)
+        code = int(body(args) or 0)
+        if _state["interrupted"]:  # the interrupt was lost on its way (see _watch_interrupts)
+            raise KeyboardInterrupt
+        return code
     except UsageError as exc:
         return _fail(parser.prog, f"error: {exc}", EXIT_BAD_INPUT)
     except CommandFailed as exc:
         return _fail(parser.prog, str(exc), exc.code)
+    except BaseException:
+        # Ctrl-C raises KeyboardInterrupt wherever Python is; raised inside a callback of
+        # compiled code (numba) it reaches us wrapped in a SystemError, hence the flag
+        if not _state["interrupted"]:
+            raise
+        if not outermost:  # a command run by another (studies.figures): the outer one says it
+            raise KeyboardInterrupt from None
+        return _fail(parser.prog, "interrupted", EXIT_INTERRUPTED)
+    finally:
+        _state["depth"] -= 1
+        if outermost:
+            _state["interrupted"] = False
+            if hasattr(signal, "SIGALRM") and signal.SIGALRM in previous:
+                signal.setitimer(signal.ITIMER_REAL, 0.0)  # a retry still pending
+            for signum, handler in previous.items():
+                signal.signal(signum, handler)
+
+
+#: Python code that C calls back and whose exceptions C loses or mangles: numba's runtime
+#: callback that rebuilds Python objects for compiled code (a walk's compiled loop returns to
+#: Python through it first; an exception becomes a SystemError or is lost) and llvmlite's
+#: code-generation callbacks (an exception is printed and ignored). Ctrl-C waits until the
+#: interpreter is out of them, and out of any import (numba imports modules while it
+#: compiles; an interrupted import leaves a half-made module behind and makes the interpreter
+#: end by SIGINT whatever the exit code).
+_C_CALLBACKS = ("numba.core.serialize", "llvmlite.")
+_RETRY_S = 0.005
+
+
+def _unsafe_to_interrupt(frame) -> bool:
+    """Would a KeyboardInterrupt raised in ``frame`` be lost or do harm (see above)?"""
+    if frame is None:
+        return False
+    if frame.f_globals.get("__name__", "").startswith(_C_CALLBACKS):
+        return True
+    while frame is not None:
+        if frame.f_code.co_filename.startswith("<frozen importlib"):
+            return True
+        frame = frame.f_back
+    return False
+
+
+def _watch_interrupts() -> dict:
+    """Handle SIGINT: note it, and raise KeyboardInterrupt as Python would, but never where
+    it would be lost or do harm (:func:`_unsafe_to_interrupt`), retrying a few milliseconds
+    later instead. Returns the handlers it replaced (none outside the main thread, where
+    signals cannot be handled)."""
+    if threading.current_thread() is not threading.main_thread():
+        return {}
+
+    previous = {}
+
+    def interrupt(signum, frame):
+        _state["interrupted"] = True
+        if _unsafe_to_interrupt(frame) and hasattr(signal, "setitimer"):
+            if signal.SIGALRM not in previous:  # the timer is ours only once Ctrl-C came
+                previous[signal.SIGALRM] = signal.signal(signal.SIGALRM, interrupt)
+            signal.setitimer(signal.ITIMER_REAL, _RETRY_S)  # back here in a few ms
+            return
+        raise KeyboardInterrupt
+
+    previous[signal.SIGINT] = signal.signal(signal.SIGINT, interrupt)
+    return previous
 
 
 def _fail(prog: str, message: str, code: int) -> int:
