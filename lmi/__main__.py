@@ -2,28 +2,36 @@
 
 nu is read in degrees (App. H speaks of nu in deg) and converted to radians once,
 here; inside, nu is in the units of u (rad for the robot's Bezier-coefficient
-changes). Exit codes: 0 ok, 2 bad input, 3 infeasible / solver failure / failed check.
+changes). Exit codes: 0 ok, 2 bad input, 3 infeasible, numerical trouble in the solvers, or a
+design that fails its verification.
 """
 from __future__ import annotations
 
 import math
 import sys
 
-from .cli import (CommandFailed, UsageError, add_json_argument, emit_json, make_parser,
+from .cli import (CommandFailed, UsageError, add_json_argument, emit_json, make_parser, number,
                   positive_float, run_cli)
 from .system import SystemError_, example_system_path, load_system_and_disturbance
+
+#: the largest --nu (deg): u are angles, and a saturation beyond half a turn never acts
+NU_MAX_DEG = 180.0
+EXIT_CODES = {3: "Theorem H.1 infeasible, numerical trouble in the solvers, or a design that "
+                 "fails its verification (the JSON is written, with the failed checks)"}
 
 
 def build_parser():
     ap = make_parser("python -m lmi",
                      "Quasilinear H-infinity design for saturated inputs (Theorem H.1) on a "
-                     "discrete linear map.")
+                     "discrete linear map.", exit_codes=EXIT_CODES)
     ap.add_argument("--system", default=None, metavar="FILE",
                     help="linear-map JSON (A, B, Bw, C; optional D, E, lambda, sigma_w); "
                          "default: the shipped 24-state example")
-    ap.add_argument("--nu", required=True, type=positive_float("--nu"), metavar="DEG",
-                    help="saturation level of each input, in degrees")
-    ap.add_argument("--lambda", dest="lam", type=positive_float("--lambda"), default=None,
+    ap.add_argument("--nu", required=True, metavar="DEG",
+                    type=number(float, 0.0, NU_MAX_DEG, low_open=True,
+                                why="u are angles: beyond half a turn the saturation never acts"),
+                    help=f"saturation level of each input, in degrees, in (0, {NU_MAX_DEG:g}]")
+    ap.add_argument("--lambda", dest="lam", type=positive_float, default=None,
                     metavar="M", help="w uniform in [-M, M]; sigma_w = M/sqrt(3) (overrides the file)")
     ap.add_argument("--no-scs", action="store_true", help="never fall back to SCS")
     add_json_argument(ap)

@@ -18,7 +18,7 @@ import sys
 
 import numpy as np
 
-from .cli import json_text, make_parser, run_cli, write_text
+from .cli import add_json_argument, emit_json, make_parser, run_cli, write_json
 
 EXAMPLE_SEED = 20110513
 N_PHYSICAL = 21
@@ -76,13 +76,17 @@ def make_example_system(seed: int = EXAMPLE_SEED) -> dict:
 def main(argv: list[str] | None = None) -> int:
     ap = make_parser("python -m lmi.example", "Print or (re)write the shipped example linear map.")
     ap.add_argument("--write", action="store_true", help="write lmi/data/example_system.json")
+    add_json_argument(ap)
 
     def body(args) -> int:
-        text = json_text(make_example_system())
-        if not args.write:
-            sys.stdout.write(text)
-            return 0
-        write_text(os.path.join(os.path.dirname(__file__), "data", "example_system.json"), text)
+        example = make_example_system()
+        if args.write:
+            write_json(os.path.join(os.path.dirname(__file__), "data", "example_system.json"),
+                       example)
+        if args.json is not None:
+            emit_json(example, args.json)
+        elif not args.write:  # printing the map is what the command does by default
+            emit_json(example, "-")
         return 0
 
     return run_cli(ap, body, argv)

@@ -62,12 +62,25 @@ IPM_LOOSE = 1e-5         # the same for the first (rough-basis) pass
 
 
 class SynthesisError(RuntimeError):
-    """Theorem H.1 returned no usable solution (infeasible, inaccurate, ...)."""
+    """Theorem H.1 returned no usable solution. ``status`` is the last solver status (cvxpy's
+    name, without the solver's own advice); :attr:`infeasible` tells a certified infeasible
+    problem from numerical trouble. The message says which, in this package's words."""
 
     def __init__(self, nu: float, status: str, detail: str = ""):
-        self.nu, self.status = nu, status
-        msg = f"Theorem H.1 at nu = {math.degrees(nu):.6g} deg: solver status '{status}'"
-        super().__init__(msg + (f" ({detail})" if detail else ""))
+        self.nu = nu
+        self.status = str(status).split(":")[0]   # "solver_error: <cvxpy's advice>"
+        self.infeasible = self.status.startswith("infeasible")
+        at = f"nu = {math.degrees(nu):.6g} deg"
+        if detail:
+            msg = f"Theorem H.1 at {at}: {detail}"
+        elif self.infeasible:
+            accuracy = " (to the solver's reduced accuracy)" if "inaccurate" in self.status else ""
+            msg = (f"Theorem H.1 is infeasible at {at}: no gain meets (H.24)-(H.25) for this map"
+                   f"{accuracy}")
+        else:
+            msg = (f"Theorem H.1 at {at}: numerical trouble, the solvers certified neither an "
+                   f"optimum nor infeasibility (last status {self.status})")
+        super().__init__(msg)
 
 
 @dataclass
@@ -607,6 +620,11 @@ def solve_h1(sys: LinearMap, nu: float, sigma_w: float, basis: Basis | None = No
         if first.Pbar is None:           # the structured IPM gave up: Clarabel's rough pass
             first = prob.solve(sys, rho, rough_basis(sys), solver="CLARABEL", **LOOSE)
             passes.append(first)
+        if first.Pbar is None and not str(first.status).startswith("infeasible"):
+            # Clarabel fails numerically in the rough basis of a strongly unstable map (x100 of
+            # the example's A) but finds the certificate in the file's own coordinates
+            first = prob.solve(sys, rho, Basis(np.eye(sys.n), 1.0), solver="CLARABEL")
+            passes.append(first)
         if first.Pbar is None:
             raise SynthesisError(nu, first.status)
         basis = basis_from(first)
@@ -647,9 +665,9 @@ def design(sys: LinearMap, nu: float, sigma_w: float, basis: Basis | None = None
     try:
         qlc = quasilinear_gains_for_loop(sys.A, sys.B, sys.Bw, Kt, nu, sigma_w)
     except ValueError as exc:
-        raise SynthesisError(nu, "optimal", f"but {exc}") from None
+        raise SynthesisError(nu, "optimal", f"the LMIs are solved, but {exc}") from None
     if not qlc.exists:
-        raise SynthesisError(nu, "optimal", qlc.message)
+        raise SynthesisError(nu, "optimal", f"the LMIs are solved, but {qlc.message}")
     return {
         "nu": nu, "sigma_w": sigma_w, "gamma_min": math.sqrt(raw.g), "gamma_sq": raw.g,
         "K": qlc.K, "N": qlc.N, "Kt": Kt, "P": qlc.P, "sigma_u": qlc.sigma,

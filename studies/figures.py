@@ -14,10 +14,11 @@ own commands (so each figure is exactly what its command produces):
 
 from __future__ import annotations
 
+import contextlib
 import sys
 from pathlib import Path
 
-from lmi.cli import emit_json, make_parser, run_cli
+from lmi.cli import add_json_argument, emit_json, make_output_dir, make_parser, output_dir, run_cli
 
 #: (file stem, model, terrain, steps, quick steps)
 WALKS = (
@@ -28,9 +29,12 @@ WALKS = (
 
 
 def _run(label: str, main, argv: list[str]) -> dict:
-    """Run one command's main in-process; a nonzero exit becomes part of the report."""
+    """Run one command's main in-process (Ctrl-C propagates out of it); a nonzero exit
+    becomes part of the report. What the command prints for a reader goes to stderr, so that
+    stdout carries only this command's JSON."""
     sys.stderr.write(f"[figures] {label}: {' '.join(argv)}\n")
-    code = main(argv)
+    with contextlib.redirect_stdout(sys.stderr):
+        code = main(argv)
     return {"figure": label, "exit_code": code, "argv": argv}
 
 
@@ -40,8 +44,7 @@ def make_figures(out: Path, quick: bool = False) -> list[dict]:
     from studies import linear_verification, tradeoff
 
     out = Path(out)
-    ol = out / "outer_loop"
-    ol.mkdir(parents=True, exist_ok=True)
+    ol = make_output_dir(out / "outer_loop")
     gain = ol / "design_example_nu5.14.json"
     done = [_run("design", lmi_cli.main, ["--nu", "5.14", "--json", str(gain)])]
     done.append(_run("fig_h5", tradeoff.main,
@@ -52,26 +55,25 @@ def make_figures(out: Path, quick: bool = False) -> list[dict]:
                          ["--gain", str(gain), "--runs", "50" if quick else "500",
                           "--out", str(ol / "linear_verification"),
                           "--json", str(ol / "linear_verification.json")]))
-    walks = out / "walks"
-    walks.mkdir(parents=True, exist_ok=True)
+    walks = make_output_dir(out / "walks")
     for stem, model, terrain, steps, quick_steps in WALKS:
-        for ext in ("png", "pdf"):
-            done.append(_run(f"{stem}.{ext}", walk.main,
-                             ["--model", model, "--controller", "rw", "--terrain", terrain,
-                              "--steps", str(quick_steps if quick else steps), "--no-progress",
-                              "--plot", str(walks / f"{stem}.{ext}"),
-                              "--json", str(walks / f"{stem}.json")]))
+        done.append(_run(stem, walk.main,
+                         ["--model", model, "--controller", "rw", "--terrain", terrain,
+                          "--steps", str(quick_steps if quick else steps), "--no-progress",
+                          "--plot", str(walks / f"{stem}.png"),
+                          "--plot", str(walks / f"{stem}.pdf"),
+                          "--json", str(walks / f"{stem}.json")]))
     return done
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = make_parser("python -m studies.figures", "Regenerate every figure (PNG and PDF).")
-    parser.add_argument("--out", default="results/figures", metavar="DIR",
-                        help="output directory (default results/figures)")
+    parser = make_parser("python -m studies.figures", "Regenerate every figure (PNG and PDF).",
+                         exit_codes={3: "a figure's command failed (the report lists it)"})
+    parser.add_argument("--out", default="results/figures", metavar="DIR", type=output_dir,
+                        help="output directory, created if missing")
     parser.add_argument("--quick", action="store_true",
                         help="fewer sweep points, runs and steps (for tests)")
-    parser.add_argument("--json", nargs="?", const="-", default=None, metavar="FILE",
-                        help="write one JSON object to stdout, or to FILE")
+    add_json_argument(parser)
 
     def body(args) -> int:
         done = make_figures(Path(args.out), quick=args.quick)
@@ -82,7 +84,7 @@ def main(argv: list[str] | None = None) -> int:
                        "failed": [d["figure"] for d in failed]}, args.json)
         else:
             print("\n".join(files))
-        return 1 if failed else 0
+        return 3 if failed else 0
 
     return run_cli(parser, body, argv)
 

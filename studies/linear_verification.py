@@ -16,12 +16,24 @@ from pathlib import Path
 
 import numpy as np
 
-from lmi.cli import (UsageError, add_json_argument, emit_json, make_parser, positive_float,
-                     positive_int, run_cli, save_figure)
+from lmi.cli import (UsageError, add_json_argument, emit_json, make_output_dir, make_parser,
+                     number, output_dir, positive_float, run_cli, save_figure)
 from lmi.simulate import l2_ratios, running_l2_ratio, simulate_saturated, uniform_disturbances
 from lmi.system import SystemError_, from_dict
 
 import json
+
+MAX_RUNS = 1_000_000
+MAX_STEPS = 100_000
+#: every run's sequences w, y (closed and open loop) and u are kept: at most this many bytes
+MAX_BYTES = 2**30
+
+
+def sequence_bytes(g: dict, runs: int, steps: int) -> int:
+    """Memory of the float64 sequences :func:`run_study` makes: w, and y and u of the closed
+    and of the open loop."""
+    sys_ = g["sys"]
+    return 8 * runs * steps * (sys_.q + 2 * sys_.p + 2 * sys_.m)
 
 
 def load_gain(path: str) -> dict:
@@ -83,7 +95,7 @@ def write_figures(res: dict, out: Path) -> list[str]:
     a = res["_arrays"]
     gamma = res["gamma"]
     k = np.arange(res["steps"])
-    out.mkdir(parents=True, exist_ok=True)
+    make_output_dir(out)
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(6, 5.5), sharex=True)
     ax1.plot(k, running_l2_ratio(a["y_cl"][:1], a["w"][:1])[0], label="closed loop (saturated)")
     ax1.plot(k, running_l2_ratio(a["y_ol"][:1], a["w"][:1])[0], label="open loop")
@@ -94,10 +106,11 @@ def write_figures(res: dict, out: Path) -> list[str]:
     for i in range(u_deg.shape[1]):
         ax2.step(k, u_deg[:, i], where="post", label=fr"$u_{i + 1}$")
     for s in (1, -1):
-        ax2.axhline(s * res["nu_deg"], color="k", ls="--")
+        ax2.axhline(s * res["nu_deg"], color="k", ls="--", label=r"$\pm\nu$" if s > 0 else None)
     ax2.set_ylabel("u (deg)")
     ax2.set_xlabel("step k")
-    ax2.legend(fontsize=8)
+    # outside the panel: the saturated inputs fill it from -nu to +nu
+    ax2.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     fig.suptitle("Saturated linear loop (H.18), one run")
     files = []
     for ext in ("png", "pdf"):
@@ -121,14 +134,23 @@ def write_figures(res: dict, out: Path) -> list[str]:
 
 
 def build_parser():
-    ap = make_parser("python -m studies.linear_verification", __doc__.split("\n\n")[0])
+    ap = make_parser("python -m studies.linear_verification", __doc__.split("\n\n")[0],
+                     epilog=f"Every sequence is kept for the figures: runs x steps x (q + 2 p + "
+                            f"2 m) x 8 bytes (56 bytes a run-step on the example map) must stay "
+                            f"below {MAX_BYTES // 2**20} MiB.")
     ap.add_argument("--gain", required=True, metavar="FILE", help="design JSON")
-    ap.add_argument("--runs", type=positive_int("--runs"), default=500)
-    ap.add_argument("--steps", type=positive_int("--steps"), default=100)
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--lambda", dest="lam", type=positive_float("--lambda"), default=None,
+    ap.add_argument("--runs", type=number(int, 1, MAX_RUNS, why="memory"), default=500,
+                    help=f"random disturbance sequences, 1 to {MAX_RUNS:,}")
+    ap.add_argument("--steps", type=number(int, 1, MAX_STEPS, why="memory"), default=100,
+                    help=f"steps of each sequence, 1 to {MAX_STEPS:,}")
+    ap.add_argument("--seed", type=number(int, 0, 2**63 - 1,
+                                          why="a numpy SeedSequence takes non-negative seeds"),
+                    default=0, help="seed of the SeedSequence the sequences are drawn from, >= 0")
+    ap.add_argument("--lambda", dest="lam", type=positive_float, default=None,
                     metavar="M", help="w uniform in [-M, M] (default: the gain file's lambda)")
-    ap.add_argument("--out", default="results/linear_verification", metavar="DIR")
+    ap.add_argument("--out", default="results/linear_verification", metavar="DIR",
+                    type=output_dir, help="directory for fig_h6 and fig_h7 (PNG and PDF), "
+                                          "created if missing")
     add_json_argument(ap)
     return ap
 
@@ -138,6 +160,11 @@ def body(args) -> int:
         g = load_gain(args.gain)
     except SystemError_ as exc:
         raise UsageError(str(exc)) from None
+    need = sequence_bytes(g, args.runs, args.steps)
+    if need > MAX_BYTES:
+        raise UsageError(f"--runs {args.runs} x --steps {args.steps} would keep "
+                         f"{need / 2**30:.3g} GiB of sequences in memory; at most "
+                         f"{MAX_BYTES // 2**20} MiB")
     res = run_study(g, args.runs, args.steps, args.seed, args.lam)
     res["files"] = write_figures(res, Path(args.out))
     res["gain_file"] = args.gain

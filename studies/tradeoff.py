@@ -21,14 +21,17 @@ import numpy as np
 from joblib import Parallel, delayed
 from tqdm import tqdm
 
-from lmi.cli import (CommandFailed, UsageError, add_json_argument, emit_json, make_parser,
-                     positive_float, positive_int, run_cli, save_figure, write_text)
+from lmi.cli import (CommandFailed, UsageError, add_json_argument, emit_json, make_output_dir,
+                     make_parser, number, output_dir, positive_float, positive_int, run_cli,
+                     save_figure, write_text)
 from lmi.record import design_record
 from lmi.synthesis import Basis, SynthesisError, design
 from lmi.system import LinearMap, SystemError_, example_system_path, load_system_and_disturbance
 from lmi.verify import verify_design
 
 NU_RANGE_DEG = (0.114, 11.43)
+#: the most points a sweep takes: each is one Theorem H.1 solve and its verification
+MAX_POINTS = 1000
 
 
 def nu_grid(points: int, lo: float = NU_RANGE_DEG[0], hi: float = NU_RANGE_DEG[1]) -> np.ndarray:
@@ -78,12 +81,16 @@ def write_outputs(result: dict, out: Path) -> list[str]:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import ScalarFormatter
     pts = [p for p in result["points"] if p["gamma_min"] is not None]
     nu = [p["nu_deg"] for p in pts]
     g = [p["gamma_min"] for p in pts]
-    out.mkdir(parents=True, exist_ok=True)
+    make_output_dir(out)
     fig, ax = plt.subplots(figsize=(5, 3.5))
     ax.plot(nu, g, "o-", ms=3)
+    ax.set_xscale("log")  # the points are log-spaced over a factor of 100
+    ax.set_xticks([0.1, 0.2, 0.5, 1, 2, 5, 10])
+    ax.xaxis.set_major_formatter(ScalarFormatter())  # degrees as numbers, not powers of ten
     ax.set_xlabel(r"saturation level $\nu$ (deg)")
     ax.set_ylabel(r"$\gamma_{\min}$")
     ax.set_title(r"Trade-off of $\nu$ and $\gamma_{\min}$ (Theorem H.1)")
@@ -104,14 +111,20 @@ def write_outputs(result: dict, out: Path) -> list[str]:
 
 
 def build_parser():
-    ap = make_parser("python -m studies.tradeoff", __doc__.split("\n\n")[0])
+    ap = make_parser("python -m studies.tradeoff", __doc__.split("\n\n")[0],
+                     exit_codes={3: "the pilot design or a point of the sweep failed (infeasible "
+                                    "or numerical trouble)"})
     ap.add_argument("--system", default=None, metavar="FILE",
                     help="linear-map JSON (default: the shipped example)")
-    ap.add_argument("--points", type=positive_int("--points"), default=30)
-    ap.add_argument("--lambda", dest="lam", type=positive_float("--lambda"), default=None, metavar="M")
-    ap.add_argument("--jobs", type=positive_int("--jobs"), default=1, help="joblib workers")
-    ap.add_argument("--out", default="results/tradeoff", metavar="DIR",
-                    help="directory for tradeoff.png/.pdf/.csv (default results/tradeoff)")
+    ap.add_argument("--points", type=number(int, 1, MAX_POINTS,
+                                            why="each point is one Theorem H.1 solve"),
+                    default=30, help=f"log-spaced values of nu, 1 to {MAX_POINTS} (each is one "
+                                     "Theorem H.1 solve, about 0.1-1 s)")
+    ap.add_argument("--lambda", dest="lam", type=positive_float, default=None, metavar="M",
+                    help="w uniform in [-M, M] (default: the map file's lambda or sigma_w)")
+    ap.add_argument("--jobs", type=positive_int, default=1, help="joblib workers")
+    ap.add_argument("--out", default="results/tradeoff", metavar="DIR", type=output_dir,
+                    help="directory for tradeoff.png/.pdf/.csv, created if missing")
     add_json_argument(ap)
     return ap
 
