@@ -7,8 +7,11 @@ Conventions (SI units; x forward, y up, as in the sagittal plane of the thesis, 
   ``x_starts[0]`` (that value only anchors the profile), the last one to ``+inf``.
 * A riser is the vertical face at ``x_starts[i]`` (``i >= 1``) between two segments of
   different height.  At a riser ``x`` exactly, the height is that of the segment starting there.
-* The robot starts at x = 0 on the run-in; ``step:H`` and every course put their first riser
-  about 1 m ahead (x = 1.0), as in the blind tests of Chs. V-VII.
+* The robot starts at x = 0 on the run-in, at whatever height the ground has there;
+  ``step:H`` and every course put their first riser about 1 m ahead (x = 1.0), as in the blind
+  tests of Chs. V-VII.
+* A riser is at most :data:`MAX_RISER` (0.5 m) and a height at most :data:`MAX_HEIGHT`
+  (100 m) either way; every constructor refuses more with a one-line ``ValueError``.
 
 The contact rule of :func:`penetration` feeds the compliant ground model (3.22)-(3.26), which
 needs a penetration depth and the direction of the surface that was penetrated (Fig. 3.2).
@@ -40,12 +43,19 @@ __all__ = [
     "parse_terrain",
     "penetration",
     "random_terrain",
+    "read_json_file",
     "segment_index",
     "step",
 ]
 
 #: Where the first riser of ``step:H`` and of every course stands (m): "about 1 m ahead".
 FIRST_RISER_X = 1.0
+#: The tallest riser a terrain may have (m): half of MABEL's 1 m leg, beyond which no step up
+#: or down can be walked (the thesis's tallest is the 20 cm step-down of Sec. 5.3).
+MAX_RISER = 0.5
+#: The largest |height| of a segment (m): a walkway, not a mountain (a larger number is a unit
+#: mistake, and positions far from 0 lose precision in the contact model).
+MAX_HEIGHT = 100.0
 
 _UNKNOWN_TERRAIN = (
     "unknown terrain {spec!r}: expected flat, step:H, course:NAME, random:SEED "
@@ -158,6 +168,16 @@ class Terrain:
             raise ValueError("terrain segment starts and heights must be finite numbers")
         if np.any(np.diff(x_starts) <= 0.0):
             raise ValueError("terrain segment starts x must be strictly increasing")
+        tall = np.flatnonzero(np.abs(np.diff(heights)) > MAX_RISER)
+        if tall.size:
+            k = tall[0] + 1
+            raise ValueError(f"terrain riser of {heights[k] - heights[k - 1]:g} m at "
+                             f"x = {x_starts[k]:g}: at most {MAX_RISER:g} m (half of MABEL's 1 m "
+                             "leg)")
+        high = np.flatnonzero(np.abs(heights) > MAX_HEIGHT)
+        if high.size:
+            raise ValueError(f"terrain height {heights[high[0]]:g} m at x = {x_starts[high[0]]:g}: "
+                             f"heights are limited to +/-{MAX_HEIGHT:g} m")
         object.__setattr__(self, "x_starts", x_starts)
         object.__setattr__(self, "heights", heights)
 
@@ -279,28 +299,36 @@ def _reject_json_constant(name: str):
     raise ValueError(f"{name} is not a finite number")
 
 
+def read_json_file(path, what: str):
+    """The JSON value in the input file ``path`` (a ``what``, e.g. "gait file"), read
+    strictly: NaN and Infinity are refused. A missing or unreadable file or malformed JSON
+    raises ``ValueError`` with a one-line message naming the file. (The package's one reader
+    of input files; it lives here because this module may import nothing else of ours.)"""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ValueError(f"{what} not found: {path}") from None
+    except (OSError, UnicodeDecodeError) as error:
+        raise ValueError(f"cannot read {what} {path}: {error}") from None
+    try:
+        return json.loads(text, parse_constant=_reject_json_constant)
+    except json.JSONDecodeError as error:
+        raise ValueError(
+            f"malformed JSON in {what} {path}: {error.msg} "
+            f"(line {error.lineno}, column {error.colno})"
+        ) from None
+    except ValueError as error:
+        raise ValueError(f"malformed JSON in {what} {path}: {error}") from None
+
+
 def load_profile(path) -> Terrain:
     """Terrain from a JSON profile file (see :func:`from_profile`).
 
     A missing or unreadable file, malformed JSON or an invalid profile raises ``ValueError``
     with a one-line message naming the file.
     """
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ValueError(f"terrain profile file not found: {path}") from None
-    except (OSError, UnicodeDecodeError) as error:
-        raise ValueError(f"cannot read terrain profile {path}: {error}") from None
-    try:
-        profile = json.loads(text, parse_constant=_reject_json_constant)
-    except json.JSONDecodeError as error:
-        raise ValueError(
-            f"malformed JSON in terrain profile {path}: {error.msg} "
-            f"(line {error.lineno}, column {error.colno})"
-        ) from None
-    except ValueError as error:
-        raise ValueError(f"malformed JSON in terrain profile {path}: {error}") from None
+    profile = read_json_file(path, "terrain profile file")
     try:
         return from_profile(profile)
     except ValueError as error:

@@ -16,6 +16,6 @@ Only the record is imported here, so that the rollouts can use the section and t
 without the optimiser.
 """
 
-from robustwalk.gait.record import GAIT_PATH, Gait, load_gait
+from robustwalk.gait.record import GAIT_PATH, Gait, GaitFileError, load_gait
 
-__all__ = ["GAIT_PATH", "Gait", "load_gait"]
+__all__ = ["GAIT_PATH", "Gait", "GaitFileError", "load_gait"]
