@@ -28,3 +28,65 @@ if "numba" in __import__("sys").modules:
 
     if not _numba.config.CACHE_DIR:
         _numba.config.CACHE_DIR = _os.environ["NUMBA_CACHE_DIR"]
+
+
+#: what a command prints on stderr before numba first compiles the package's kernels
+COMPILE_NOTICE = ("compiling the numba kernels once, about 40 s (later runs load them from "
+                  "{cache})")
+_notice = {"installed": False}
+
+
+def _first_compilation(dispatcher) -> bool:
+    """Is numba about to compile one of our functions that has never been cached? (Kernels
+    that take another compiled function as an argument are compiled again in every process,
+    a few seconds, and are not what the notice is about.)"""
+    func = getattr(dispatcher, "py_func", None)
+    if func is None or not str(getattr(func, "__module__", "")).startswith(__name__):
+        return False
+    try:  # numba's cache index of the function; if this numba hides it, say it anyway
+        index = dispatcher._cache._cache_file._index_path
+    except AttributeError:
+        return True
+    return not _os.path.exists(index)
+
+
+def _notice_listener():
+    """The numba event listener behind :func:`announce_compilation` (a class made on first
+    use, so that importing the package does not import numba)."""
+    from numba.core import event
+
+    class CompileNotice(event.Listener):
+        """Writes :data:`COMPILE_NOTICE` once, on the first compilation of one of our
+        functions that numba's cache does not hold, to ``stream`` (stderr as it is then)."""
+
+        def __init__(self, stream=None):
+            self.stream = stream
+            self.shown = False
+
+        def on_start(self, ev):
+            if not self.shown and _first_compilation((ev.data or {}).get("dispatcher")):
+                self.shown = True
+                import sys
+
+                from tqdm import tqdm  # writes above any progress bar that is showing
+
+                tqdm.write(COMPILE_NOTICE.format(cache=_os.environ.get("NUMBA_CACHE_DIR", "")),
+                           file=self.stream if self.stream is not None else sys.stderr)
+
+        def on_end(self, ev):
+            pass
+
+    return CompileNotice
+
+
+def announce_compilation() -> None:
+    """Have :data:`COMPILE_NOTICE` printed on stderr once, when numba starts to compile a
+    function of ours that its cache does not hold yet (numba's ``numba:compile`` event fires on
+    every compilation; cache loads do not fire it), so that a first run does not sit silent for
+    its 40 s. For commands: the library itself prints nothing."""
+    if _notice["installed"]:
+        return
+    from numba.core import event
+
+    event.register("numba:compile", _notice_listener()())
+    _notice["installed"] = True
