@@ -15,12 +15,16 @@ import numba as nb
 import numpy as np
 
 from robustwalk import layout as L
-from lmi.cli import emit_json, make_parser, run_cli
+from lmi.cli import add_json_argument, emit_json, make_parser, run_cli
 from robustwalk.controller import CompiledController
 from robustwalk.models import design as D
 from robustwalk.simulator import (DesignModel, DesignState, DetailedModel, DetailedState,
                                   SimOptions, simulate)
 
+
+#: why rollout_ms is null ("n/a" in the table)
+ROLLOUT_NOTE = ("not measured yet: the two-step rollouts of the outer loop (poincare/) are not "
+                "written yet")
 
 # layout of PosturePD.params after the 13 targets
 PD_GAMMA_LA, PD_KP_T, PD_KD_T, PD_KP_LA, PD_KD_LA, PD_KP_LS, PD_KD_LS = range(13, 20)
@@ -182,6 +186,7 @@ def run_bench(quick: bool = False) -> dict:
                            "simulated_s": tr_detailed.duration, "outcome": tr_detailed.outcome,
                            "failure": tr_detailed.failure},
         "rollout_ms": None,
+        "rollout_ms_note": ROLLOUT_NOTE,
         "lmi_solve_ms": lmi_ms,
         "lmi": lmi_info,
         "targets": {"design_model.realtime_factor": {"must": 50, "goal": 200},
@@ -191,12 +196,15 @@ def run_bench(quick: bool = False) -> dict:
 
 
 def main(argv=None) -> int:
-    parser = make_parser("python -m robustwalk.bench", "Simulator and solver speed on one core.")
-    parser.add_argument("--json", nargs="?", const="-", default=None, metavar="FILE",
-                        help="write one JSON object to stdout, or to FILE")
+    parser = make_parser("python -m robustwalk.bench", "Simulator and solver speed on one core.",
+                         epilog=f"rollout_ms is n/a (null in the JSON): {ROLLOUT_NOTE}.")
+    add_json_argument(parser)
     parser.add_argument("--quick", action="store_true", help="one repeat, shorter runs")
 
     def body(args) -> int:
+        from robustwalk import announce_compilation
+
+        announce_compilation()
         result = run_bench(quick=args.quick)
         if args.json is not None:
             emit_json(result, args.json)
@@ -208,7 +216,7 @@ def main(argv=None) -> int:
                       f"(must {t['must']}x, goal {t['goal']}x)  [{r['motion']}: {r['outcome']}]")
             for key in ("rollout_ms", "lmi_solve_ms"):
                 v = result[key]
-                print(f"{key:15s} {'n/a' if v is None else f'{v:8.1f} ms'}")
+                print(f"{key:15s} {f'     n/a ({ROLLOUT_NOTE})' if v is None else f'{v:8.1f} ms'}")
         return 0
 
     return run_cli(parser, body, argv)

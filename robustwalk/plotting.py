@@ -34,40 +34,73 @@ def stick_points(q: np.ndarray, P: np.ndarray) -> dict:
             "toe": [toe_position(q, P, 0), toe_position(q, P, 1)]}
 
 
+def terrain_outline(terrain, x0: float, x1: float) -> tuple[np.ndarray, np.ndarray]:
+    """The ground's outline over [x0, x1]: flat tops joined by vertical risers."""
+    xs, ys = [x0], [terrain.height(x0)]
+    for xr in terrain.x_starts[1:]:
+        if x0 < xr < x1:
+            xs += [xr, xr]
+            ys += [terrain.height(np.nextafter(xr, -np.inf)), terrain.height(xr)]
+    xs.append(x1)
+    ys.append(terrain.height(x1))
+    return np.array(xs), np.array(ys)
+
+
 def walk_figure(traj, theta_plus: float, theta_minus: float, terrain=None, title: str = "",
-                max_figures: int = 40):
-    """The walk's figure (a matplotlib Figure; the caller saves and closes it)."""
+                max_figures: int = 40, steps_walked: int | None = None):
+    """The walk's figure (a matplotlib Figure; the caller saves and closes it): a stick-figure
+    strip drawn to scale over the ground, then the time panels, sharing their time axis, with
+    each step's start marked and its controller mode written at the top of the first panel.
+    ``steps_walked`` (default: all the trajectory's step starts) limits the modes written."""
+    from matplotlib.lines import Line2D
+    from matplotlib.ticker import MaxNLocator
+
     from robustwalk.params import MabelParams
+    from robustwalk.terrain import flat
 
     plt = _agg()
     P = L.pack(MabelParams().symmetric(), "left")
+    ground = terrain if terrain is not None else flat()
     t, q = traj.t, traj.q
     starts = list(traj.step_start_times)
-    modes = list(traj.step_modes)
-    fig = plt.figure(figsize=(11, 9))
-    gs = fig.add_gridspec(5, 1, height_ratios=[2.2, 1, 1, 1, 1], hspace=0.35)
-    ax = fig.add_subplot(gs[0])
+    modes = list(traj.step_modes)[:steps_walked]
+    fig = plt.figure(figsize=(11, 9.5))
+    strip = fig.add_gridspec(1, 1, top=0.90, bottom=0.60, left=0.09, right=0.97)
+    panels = fig.add_gridspec(4, 1, hspace=0.12, top=0.53, bottom=0.07, left=0.09, right=0.97)
+    fig.suptitle(title or "walk")
+    ax = fig.add_subplot(strip[0])
+    c_torso, c_st, c_sw, c_ground = "k", "tab:blue", "tab:red", "0.35"
     n = len(t)
     if n:
-        every = max(1, int(math.ceil(n / max_figures)))
+        figures = min(max_figures, 6 * len(starts))  # about six a step
+        every = max(1, int(math.ceil(n / figures)))
+        xs_all, ys_all = [], []
         for k in range(0, n, every):
             pts = stick_points(q[k], P)
-            c_st, c_sw = "tab:blue", "tab:red"
-            ax.plot(*np.array([pts["hip"], pts["top"]]).T, color="k", lw=2)
+            ax.plot(*np.array([pts["hip"], pts["top"]]).T, color=c_torso, lw=2)
             for leg, col in ((0, c_st), (1, c_sw)):
-                ax.plot(*np.array([pts["hip"], pts["knee"][leg], pts["toe"][leg]]).T,
-                        color=col, lw=1.2, alpha=0.8)
-        x0, x1 = q[:, L.HIP_X].min() - 0.6, q[:, L.HIP_X].max() + 0.6
-        if terrain is not None:
-            xs = np.linspace(x0, x1, 800)
-            ax.plot(xs, [terrain.height(x) for x in xs], color="0.3", lw=1)
-        else:
-            ax.axhline(0.0, color="0.3", lw=1)
+                line = np.array([pts["hip"], pts["knee"][leg], pts["toe"][leg]])
+                ax.plot(*line.T, color=col, lw=1.2, alpha=0.8)
+                xs_all += list(line[:, 0])
+                ys_all += list(line[:, 1])
+            xs_all.append(pts["top"][0])
+            ys_all.append(pts["top"][1])
+        # the walk's own extent, to scale: the axes box takes the shape of the data
+        x0, x1 = min(xs_all) - 0.15, max(xs_all) + 0.15
+        gx, gy = terrain_outline(ground, x0, x1)
+        ax.plot(gx, gy, color=c_ground, lw=1.2)
         ax.set_xlim(x0, x1)
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.set_xlabel("x (m)")
+        ax.set_ylim(min(min(ys_all), gy.min()) - 0.05, max(ys_all) + 0.05)
+    ax.set_aspect("equal", adjustable="box")
+    ax.set_anchor("S")  # a long walk's flat strip sits on the panels, the room above stays blank
+    ax.xaxis.set_major_locator(MaxNLocator(7))  # a short walk's narrow strip keeps few ticks
+    ax.set_xlabel("x (m)", labelpad=1)
     ax.set_ylabel("y (m)")
-    ax.set_title(title or "walk (stance leg blue, swing leg red)")
+    ax.legend([Line2D([], [], color=c, lw=w) for c, w in
+               ((c_torso, 2), (c_st, 1.2), (c_sw, 1.2), (c_ground, 1.2))],
+              ["torso", "stance leg", "swing leg", "ground"], loc="lower left",
+              bbox_to_anchor=(0.0, 1.0), ncol=4, frameon=False, fontsize=8,
+              borderaxespad=0.2)
     series = [
         (np.degrees(q[:, L.TORSO]) if n else [], "torso q_T (deg)"),
         (phase_series(theta_of(q[:, L.LA], q[:, L.TORSO]), theta_plus, theta_minus)
@@ -75,18 +108,22 @@ def walk_figure(traj, theta_plus: float, theta_minus: float, terrain=None, title
         (q[:, L.BSP] if n else [], "q_Bsp_st (rad)"),
         (traj.grf[:, 1] if n else [], "F_n stance (N)"),
     ]
+    first = None
     for i, (y, label) in enumerate(series):
-        a = fig.add_subplot(gs[i + 1])
+        a = fig.add_subplot(panels[i], sharex=first)
+        first = first or a
         a.plot(t, y, lw=1)
         a.set_ylabel(label)
         for k, ts in enumerate(starts):
             a.axvline(ts, color="0.7", lw=0.6)
             # every step's mode on short walks; on long ones only where the mode changes,
-            # so the labels stay readable
+            # so the labels stay readable; inside the panel, clear of the strip above
             changed = k == 0 or (k < len(modes) and modes[k] != modes[k - 1])
             if i == 0 and k < len(modes) and (len(starts) <= 20 or changed):
-                a.text(ts, 1.0, modes[k], transform=a.get_xaxis_transform(), fontsize=7,
-                       va="bottom", ha="left", color="tab:green")
+                a.text(ts, 0.96, f" {modes[k]}", transform=a.get_xaxis_transform(),
+                       fontsize=7, va="top", ha="left", color="tab:green")
         if i == len(series) - 1:
             a.set_xlabel("t (s)")
+        else:
+            a.tick_params(labelbottom=False)
     return fig

@@ -2,11 +2,14 @@
 
     python -m robustwalk.walk --model design|detailed --controller baseline|rw --terrain T
         --steps N [--gain FILE] [--sensing exact|realistic] [--law ct|pd] [--gait FILE]
-        [--json [FILE]] [--plot FILE]
+        [--json [FILE]] [--plot FILE ...]
 
 The walk starts on the stored gait's fixed point (the design model's post-impact state; on the
-detailed model through (3.28)). JSON fields: ``outcome``, ``failure``, ``steps``, ``distance``,
-``mean_speed``, ``modes``, ``torso_p2p_deg`` (SPEC), and ``duration``, ``step_times``,
+detailed model through (3.28)), with the stance toe at x = 0 on the terrain there, whatever its
+height. JSON fields: ``outcome``, ``failure``, ``steps``, ``distance``, ``mean_speed``,
+``modes`` and ``torso_p2p_deg`` (SPEC; one entry per step walked: each completed step, and the
+step a fall ended), and ``duration``, ``step_times`` (the start of every step and the end of
+the last),
 ``last10_speed`` (speed over the last 10 steps), ``post_impact_change_last10`` (the largest
 change, in the design coordinates (3.1) and rates, of the state at the start of a step from
 one step to the next over the last 10 steps; on the design model these are exact post-impact
@@ -17,7 +20,6 @@ at the simulator's default step (0.125 ms, see ``robustwalk.simulator``).
 from __future__ import annotations
 
 import json
-import math
 import sys
 from pathlib import Path
 
@@ -30,6 +32,8 @@ from robustwalk.layout import DESIGN_NAMES as _DESIGN_NAMES
 
 #: controllers with an outer loop (App. H) accept --gain; none of this issue's do
 OUTER_LOOP_CONTROLLERS: tuple[str, ...] = ()
+#: the longest walk (steps): every 1 ms sample is recorded (about 150 kB a step)
+MAX_STEPS = 1000
 
 
 class _StepLog:
@@ -98,14 +102,18 @@ def run_walk(model: str = "design", controller: str = "rw", terrain: str = "flat
     log = _StepLog(ctrl, bar)
     try:
         if model == "design":
-            traj = simulate(DesignModel(), ctrl, design_start(gait), terrain=ter, steps=steps)
+            traj = simulate(DesignModel(), ctrl, design_start(gait, ter), terrain=ter,
+                            steps=steps)
         else:
-            det, _ = detailed_start(gait)
+            det, _ = detailed_start(gait, ter)
             traj = simulate(DetailedModel(), ctrl, det, terrain=ter, steps=steps)
     finally:
         if bar is not None:
             bar.close()
     starts = np.array(log.starts) if log.starts else np.zeros((0, 12))
+    # one entry per step walked: the completed ones, and the one a fall ended (a completed walk
+    # stops at the impact that begins a step it does not walk)
+    walked = traj.steps + (1 if traj.outcome == "fell" else 0)
     times = list(traj.step_start_times)
     last = min(10, traj.steps)
     change = None
@@ -128,8 +136,8 @@ def run_walk(model: str = "design", controller: str = "rw", terrain: str = "flat
         "law": ctrl.law,
         "outcome": traj.outcome, "failure": traj.failure, "steps": traj.steps,
         "distance": traj.distance, "mean_speed": traj.mean_speed,
-        "modes": list(traj.step_modes[:traj.steps + 1]) if traj.steps >= 0 else [],
-        "torso_p2p_deg": traj.torso_p2p_deg(),
+        "modes": list(traj.step_modes[:walked]),
+        "torso_p2p_deg": traj.torso_p2p_deg()[:walked],
         "duration": traj.duration, "step_times": times,
         "last10_speed": last10_speed, "post_impact_change_last10": change,
         "post_impact_change_last10_by_coordinate": change_by,
@@ -138,62 +146,79 @@ def run_walk(model: str = "design", controller: str = "rw", terrain: str = "flat
     return result, traj, ctrl, ter
 
 
+def _terrain_help() -> str:
+    from robustwalk.terrain import COURSES, MAX_HEIGHT, MAX_RISER
+
+    return (f"flat; step:H (a rise, H > 0, or drop of H metres at x = 1 m); course:NAME with "
+            f"NAME one of {', '.join(COURSES)}; random:SEED (App. H.4, SEED >= 0); or the path "
+            f"of a JSON profile [{{\"x\": start_m, \"h\": height_m}}, ...] of flat segments "
+            f"joined by vertical risers (the first extends to -inf, the last to +inf). Risers up "
+            f"to {MAX_RISER:g} m, heights within +/-{MAX_HEIGHT:g} m; the robot starts with its "
+            f"stance toe at x = 0, on the ground there")
+
+
 def main(argv=None) -> int:
+    from lmi.cli import add_json_argument, number, output_file
+
     parser = make_parser("python -m robustwalk.walk",
                          "Walk a controller on a model and a terrain.")
-    parser.add_argument("--model", default="design", help="design or detailed (default design)")
-    parser.add_argument("--controller", default="rw",
-                        help=f"one of {', '.join(CONTROLLERS)} (default rw)")
-    parser.add_argument("--terrain", default="flat",
-                        help="flat, step:H, course:NAME, random:SEED or a JSON profile path")
-    parser.add_argument("--steps", default="10", help="number of steps (default 10)")
+    parser.add_argument("--model", default="design", help="design or detailed")
+    parser.add_argument("--controller", default="rw", help=f"one of {', '.join(CONTROLLERS)}")
+    parser.add_argument("--terrain", default="flat", help=_terrain_help())
+    parser.add_argument("--steps", default=10,
+                        type=number(int, 1, MAX_STEPS,
+                                    why="every 1 ms sample is recorded, about 150 kB a step"),
+                        help=f"number of steps, 1 to {MAX_STEPS}")
     parser.add_argument("--gain", metavar="FILE", default=None,
                         help="outer-loop gain (JSON with K), for controllers with an outer loop")
     parser.add_argument("--sensing", default="exact",
-                        help="exact (default) or realistic (quantised encoders, numerical rates)")
+                        help="exact or realistic (quantised encoders, numerical rates)")
     parser.add_argument("--law", default=None,
-                        help="ct (computed torque) or pd (feedforward + PD, (5.6)); default the gait's")
-    parser.add_argument("--gait", metavar="FILE", default=None, help="gait file (default: stored)")
-    parser.add_argument("--json", nargs="?", const="-", default=None, metavar="FILE",
-                        help="write one JSON object to stdout, or to FILE")
-    parser.add_argument("--plot", metavar="FILE", default=None,
-                        help="figure of the walk (.png, .pdf or .svg)")
+                        help="ct (computed torque) or pd (feedforward + PD, (5.6)); default: "
+                             "the gait's on the design model, pd on the detailed model")
+    parser.add_argument("--gait", metavar="FILE", default=None,
+                        help="gait file (default: the stored gait; format: robustwalk.gait.record)")
+    add_json_argument(parser)
+    parser.add_argument("--plot", metavar="FILE", default=None, action="append",
+                        type=output_file,
+                        help="figure of the walk (.png, .pdf or .svg); may be repeated")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
 
     def body(args) -> int:
+        from robustwalk import announce_compilation
+        from robustwalk.gait import GaitFileError, load_gait
+        from robustwalk.terrain import parse_terrain
+
         if args.model not in ("design", "detailed"):
             raise UsageError(f"unknown model {args.model!r}: expected design or detailed")
         if args.controller not in CONTROLLERS:
             raise UsageError(f"unknown controller {args.controller!r}: expected one of "
                              f"{', '.join(CONTROLLERS)}")
-        try:
-            steps = int(args.steps)
-        except ValueError:
-            raise UsageError(f"--steps must be a positive integer, not {args.steps!r}")
-        if steps < 1:
-            raise UsageError(f"--steps must be a positive integer, not {args.steps!r}")
         if args.sensing not in ("exact", "realistic"):
             raise UsageError(f"unknown sensing {args.sensing!r}: expected exact or realistic")
         if args.law not in (None, "ct", "pd"):
             raise UsageError(f"unknown law {args.law!r}: expected ct or pd")
-        if args.plot is not None and Path(args.plot).suffix.lower() not in (".png", ".pdf", ".svg"):
-            raise UsageError(f"--plot needs a .png, .pdf or .svg file name, not {args.plot!r}")
-        if args.gait is not None and not Path(args.gait).is_file():
-            raise UsageError(f"gait file not found: {args.gait}")
-        from robustwalk.terrain import parse_terrain
-
+        plots = args.plot or []
+        for plot in plots:
+            if Path(plot).suffix.lower() not in (".png", ".pdf", ".svg"):
+                raise UsageError(f"--plot needs a .png, .pdf or .svg file name, not {plot!r}")
+        try:
+            load_gait(args.gait)
+        except GaitFileError as exc:
+            raise UsageError(str(exc)) from None
         try:
             parse_terrain(args.terrain)
         except ValueError as exc:
-            raise UsageError(str(exc))
+            raise UsageError(str(exc)) from None
         if args.gain is not None:
             load_gain(args.gain)
             if args.controller not in OUTER_LOOP_CONTROLLERS:
                 raise UsageError(f"gain not supported by controller {args.controller}")
-        result, traj, ctrl, ter = run_walk(args.model, args.controller, args.terrain, steps,
+        announce_compilation()
+        result, traj, ctrl, ter = run_walk(args.model, args.controller, args.terrain, args.steps,
                                            args.sensing, args.law, args.gait,
                                            progress=not args.no_progress)
-        if args.plot is not None:
+        if plots:
             import matplotlib.pyplot as plt
 
             from robustwalk.plotting import walk_figure
@@ -201,8 +226,10 @@ def main(argv=None) -> int:
             g = ctrl.gait
             fig = walk_figure(traj, g.theta_plus, g.theta_minus, terrain=ter,
                               title=f"{args.model} model, {args.controller}, {args.terrain}: "
-                                    f"{result['outcome']} ({result['steps']} steps)")
-            save_figure(fig, args.plot, dpi=110)
+                                    f"{result['outcome']} ({result['steps']} steps)",
+                              steps_walked=len(result["modes"]))
+            for plot in plots:
+                save_figure(fig, plot, dpi=110)
             plt.close(fig)
         if args.json is not None:
             emit_json(result, args.json)

@@ -1,54 +1,79 @@
 """``python -m robustwalk.gait --check [--gait FILE] [--json [FILE]]`` re-verifies a gait (by
 default the stored one, package data ``robustwalk/data/gait.json``);
-``python -m robustwalk.gait --optimize [--out FILE]`` regenerates it (``robustwalk.gait``)."""
+``python -m robustwalk.gait --optimize --out FILE | --overwrite-packaged`` regenerates it
+(``robustwalk.gait``)."""
 
 from __future__ import annotations
 
-import json
-from pathlib import Path
-
-from lmi.cli import UsageError, emit_json, make_parser, run_cli, write_json
+from lmi.cli import (CommandFailed, UsageError, add_json_argument, emit_json, make_parser,
+                     number, output_file, run_cli, write_json)
+from robustwalk import announce_compilation
 from robustwalk.gait.metrics import check
-from robustwalk.gait.optimize import MAXITER, optimize
-from robustwalk.gait.record import GAIT_PATH, load_gait
+from robustwalk.gait.optimize import FREE, MAXITER, OptimizationFailed, optimize
+from robustwalk.gait.record import GAIT_PATH, GaitFileError, load_gait
+from robustwalk.gait.section import StepFailed
 
 #: what the command prints without --json
 SUMMARY = ("speed", "step_length", "period", "cost_of_transport", "energy_per_length",
            "spectral_radius", "fixed_point_residual", "max_torque", "max_friction_ratio",
            "min_normal_force", "min_mid_step_clearance")
+#: COBYLA needs the number of free coefficients plus two evaluations to start
+MIN_MAXITER = len(FREE) + 2
+#: each evaluation solves a periodic orbit (about 0.1 s); three rounds at most
+MAX_MAXITER = 10_000
 
 
 def main(argv=None) -> int:
     parser = make_parser("python -m robustwalk.gait",
-                         "Verify (--check) or regenerate (--optimize) the stored gait.")
+                         "Verify (--check) or regenerate (--optimize) the stored gait.",
+                         exit_codes={3: "--optimize found no gait that meets every constraint"})
     grp = parser.add_mutually_exclusive_group(required=True)
-    grp.add_argument("--check", action="store_true", help="re-verify the stored gait")
-    grp.add_argument("--optimize", action="store_true", help="regenerate the gait")
+    grp.add_argument("--check", action="store_true", help="re-verify a gait (the stored one "
+                                                          "unless --gait)")
+    grp.add_argument("--optimize", action="store_true",
+                     help="regenerate the gait (about 35 s); needs --out or --overwrite-packaged")
     parser.add_argument("--gait", metavar="FILE", default=None,
-                        help="gait file to check (default: the package's)")
-    parser.add_argument("--out", metavar="FILE", default=None,
-                        help="--optimize: where to write the gait (default: the package data)")
-    parser.add_argument("--maxiter", type=int, default=MAXITER,
-                        help="--optimize: COBYLA function evaluations")
-    parser.add_argument("--json", nargs="?", const="-", default=None, metavar="FILE",
-                        help="write one JSON object to stdout, or to FILE")
+                        help="--check: the gait file to check (default: the stored gait)")
+    parser.add_argument("--out", metavar="FILE", default=None, type=output_file,
+                        help="--optimize: where to write the new gait")
+    parser.add_argument("--overwrite-packaged", action="store_true",
+                        help="--optimize: replace the stored gait (package data "
+                             "robustwalk/data/gait.json)")
+    parser.add_argument("--maxiter", default=MAXITER,
+                        type=number(int, MIN_MAXITER, MAX_MAXITER,
+                                    why=f"COBYLA needs {MIN_MAXITER} evaluations to start; each "
+                                        "one solves a periodic orbit"),
+                        help=f"--optimize: COBYLA evaluations per round, {MIN_MAXITER} to "
+                             f"{MAX_MAXITER:,}")
+    add_json_argument(parser)
 
     def body(args) -> int:
-        if args.maxiter < 0:
-            raise UsageError("--maxiter must be >= 0")
         if args.check:
-            if args.gait is not None and not Path(args.gait).is_file():
-                raise UsageError(f"gait file not found: {args.gait}")
+            if args.out is not None or args.overwrite_packaged:
+                raise UsageError("--out and --overwrite-packaged go with --optimize")
             try:
                 gait = load_gait(args.gait)
-            except (json.JSONDecodeError, KeyError, ValueError) as exc:
-                raise UsageError(f"bad gait file {args.gait}: {exc}")
+            except GaitFileError as exc:
+                raise UsageError(str(exc)) from None
+            announce_compilation()
             result = check(gait)
         else:
-            g = optimize(maxiter=args.maxiter, verbose=True)
-            write_json(args.out or GAIT_PATH, g.to_dict())
+            if args.gait is not None:
+                raise UsageError("--gait goes with --check (--optimize starts from its own "
+                                 "hand-designed gait)")
+            if (args.out is None) == (not args.overwrite_packaged):
+                raise UsageError("--optimize writes the new gait to --out FILE, or over the "
+                                 "stored gait with --overwrite-packaged (one of the two)")
+            announce_compilation()
+            try:
+                g = optimize(maxiter=args.maxiter, verbose=True)
+            except (OptimizationFailed, StepFailed) as exc:
+                raise CommandFailed(f"optimisation failed: {exc} (try a larger --maxiter)") \
+                    from None
+            target = args.out or GAIT_PATH
+            write_json(target, g.to_dict())
             result = dict(g.figures)
-            result["written"] = str(args.out or GAIT_PATH)
+            result["written"] = str(target)
         if args.json is not None:
             emit_json(result, args.json)
         else:

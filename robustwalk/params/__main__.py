@@ -5,15 +5,14 @@ from __future__ import annotations
 import dataclasses
 import sys
 
-from lmi.cli import emit_json, make_parser, run_cli
+from lmi.cli import add_json_argument, emit_json, make_parser, run_cli
 from robustwalk.params import parameter_table
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = make_parser("python -m robustwalk.params",
                          "List every MABEL model parameter with unit and source.")
-    parser.add_argument("--json", nargs="?", const="-", default=None, metavar="FILE",
-                        help="write one JSON object to stdout, or to FILE")
+    add_json_argument(parser)
 
     def body(args) -> int:
         rows = parameter_table()
