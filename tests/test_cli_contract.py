@@ -1,0 +1,427 @@
+"""SPEC's command-line contract, command by command (issue: bad paths and values rejected up
+front with one line, clean Ctrl-C, pure JSON, a robot that starts on any terrain).
+
+Most cases run the command's ``main`` in-process (an exit-2 case stops before any work, so it
+is cheap); Ctrl-C runs each command in a subprocess and interrupts it with SIGINT.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import lmi.__main__ as lmi_command
+import lmi.example as lmi_example
+import robustwalk.bench as bench_command
+import robustwalk.gait.__main__ as gait_command
+import robustwalk.params.__main__ as params_command
+import robustwalk.walk as walk_command
+import studies.figures as figures_command
+import studies.linear_verification as lv_command
+import studies.tradeoff as tradeoff_command
+from lmi.cli import UsageError, check_output_file
+from lmi.system import example_system_path
+
+ROOT = Path(__file__).resolve().parents[1]
+GAIT = ROOT / "robustwalk" / "data" / "gait.json"
+
+#: every command: its main, the arguments it needs besides the ones under test
+COMMANDS = {
+    "params": (params_command.main, []),
+    "bench": (bench_command.main, ["--quick"]),
+    "gait": (gait_command.main, ["--check"]),
+    "walk": (walk_command.main, ["--steps", "2", "--no-progress"]),
+    "lmi": (lmi_command.main, ["--nu", "5.14"]),
+    "lmi.example": (lmi_example.main, []),
+    "tradeoff": (tradeoff_command.main, ["--points", "2"]),
+    "linear_verification": (lv_command.main, ["--runs", "20"]),
+    "figures": (figures_command.main, ["--quick"]),
+}
+
+
+@pytest.fixture(scope="module")
+def gain_file(tmp_path_factory) -> Path:
+    """A design file for linear_verification: the example map with a small gain."""
+    d = json.loads(example_system_path().read_text())
+    d.update({"K": (0.01 * np.ones((2, 24))).tolist(), "nu_deg": 5.14, "gamma_min": 3.0})
+    path = tmp_path_factory.mktemp("gain") / "gain.json"
+    path.write_text(json.dumps(d))
+    return path
+
+
+def _argv(name: str, gain_file: Path, extra: list[str]) -> tuple:
+    main, base = COMMANDS[name]
+    if name == "linear_verification":
+        base = base + ["--gain", str(gain_file)]
+    return main, base + extra
+
+
+def _run(main, argv, capsys):
+    code = main(argv)
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def _one_line_error(code, out, err, expected_code=2):
+    assert code == expected_code, err
+    assert "Traceback" not in err
+    assert err.count("\n") == 1 and err.endswith("\n"), err
+    assert out == ""
+
+
+# --------------------------------------------------------------------------------------------
+# output paths: checked before any work
+# --------------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("name", list(COMMANDS))
+def test_json_onto_a_directory_or_into_a_missing_one_exits_2(name, tmp_path, gain_file, capsys):
+    existing = tmp_path / "existing"
+    existing.mkdir()
+    for target, words in ((existing, "is a directory"),
+                          (tmp_path / "missing" / "x.json", "does not exist")):
+        main, argv = _argv(name, gain_file, ["--json", str(target)])
+        code, out, err = _run(main, argv, capsys)
+        _one_line_error(code, out, err)
+        assert words in err
+    assert list(existing.iterdir()) == [] and not (tmp_path / "missing").exists()
+
+
+@pytest.mark.parametrize("name, option", [("tradeoff", "--out"), ("linear_verification", "--out"),
+                                          ("figures", "--out"), ("walk", "--plot")])
+def test_other_outputs_are_checked_too(name, option, tmp_path, gain_file, capsys):
+    a_file = tmp_path / "a_file.png"
+    a_file.write_text("")
+    target = str(a_file) if option == "--out" else str(tmp_path)  # a file for a dir, and back
+    main, argv = _argv(name, gain_file, [option, target])
+    code, out, err = _run(main, argv, capsys)
+    _one_line_error(code, out, err)
+    assert "not a directory" in err or "is a directory" in err
+    main, argv = _argv(name, gain_file, [option, str(a_file / "below.png")])
+    code, out, err = _run(main, argv, capsys)
+    _one_line_error(code, out, err)
+    assert "not a directory" in err
+    assert a_file.read_text() == ""
+
+
+def test_gait_optimize_checks_out_first_and_needs_an_explicit_target(tmp_path, capsys):
+    code, out, err = _run(gait_command.main, ["--optimize", "--out", str(tmp_path)], capsys)
+    _one_line_error(code, out, err)
+    code, out, err = _run(gait_command.main, ["--optimize"], capsys)
+    _one_line_error(code, out, err)
+    assert "--overwrite-packaged" in err
+
+
+def test_an_unwritable_directory_is_refused_before_any_work(tmp_path, monkeypatch):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    real_access = os.access
+    monkeypatch.setattr(os, "access", lambda p, mode: False if Path(p) == ro
+                        else real_access(p, mode))
+    with pytest.raises(UsageError, match="not writable"):
+        check_output_file(str(ro / "x.json"))
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only directories")
+@pytest.mark.parametrize("name, option", [("params", "--json"), ("walk", "--plot"),
+                                          ("tradeoff", "--out")])
+def test_a_read_only_directory_exits_2(name, option, tmp_path, gain_file, capsys):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o555)
+    try:
+        main, argv = _argv(name, gain_file, [option, str(ro / "x.png")])
+        code, out, err = _run(main, argv, capsys)
+        _one_line_error(code, out, err)
+        assert "not writable" in err and list(ro.iterdir()) == []
+    finally:
+        ro.chmod(0o755)
+
+
+def test_files_are_written_0644_less_the_umask(tmp_path, capsys):
+    js, png = tmp_path / "w.json", tmp_path / "w.png"
+    old = os.umask(0o027)
+    try:
+        code, _, err = _run(walk_command.main, ["--steps", "1", "--no-progress", "--json", str(js),
+                                                "--plot", str(png)], capsys)
+    finally:
+        os.umask(old)
+    assert code == 0, err
+    for path in (js, png):
+        assert path.stat().st_mode & 0o777 == 0o640
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["w.json", "w.png"]  # no temporaries
+
+
+# --------------------------------------------------------------------------------------------
+# values and input files
+# --------------------------------------------------------------------------------------------
+
+def _gait_variant(tmp_path: Path, name: str, edit) -> Path:
+    text = GAIT.read_text()
+    path = tmp_path / f"{name}.json"
+    path.write_text(edit(text, json.loads(text)))
+    return path
+
+
+def _with(key, value):
+    def edit(_text, d):
+        d[key] = value
+        return json.dumps(d)
+    return edit
+
+
+def _nan_in_alpha(row):
+    def edit(_text, d):
+        d["alpha"][row][2] = float("nan")
+        return json.dumps(d)
+    return edit
+
+
+GAIT_FILES = {
+    "truncated": (lambda text, _d: text[:300], "malformed JSON"),
+    "wrong_shape": (_with("alpha", [[1.0, 2.0, 3.0]]), "'alpha' must be 4 x 6"),
+    "empty_object": (lambda _t, _d: "{}", "no 'theta_plus'"),
+    "a_list": (lambda _t, _d: "[1, 2]", "JSON object"),
+    "bad_law": (_with("law", "zz"), "'law' must be one of ct, pd"),
+    "inf_theta_plus": (lambda t, d: t.replace(str(d["theta_plus"]), "Infinity", 1),
+                       "Infinity is not a finite number"),
+    "nan_alpha_row0": (_nan_in_alpha(0), "NaN is not a finite number"),
+    "nan_alpha_row1": (_nan_in_alpha(1), "NaN is not a finite number"),
+    "theta_order": (_with("theta_plus", 1.0), "must be below theta_minus"),
+}
+
+
+@pytest.mark.parametrize("case", list(GAIT_FILES))
+@pytest.mark.parametrize("command", ["walk", "gait"])
+def test_bad_gait_files_exit_2(command, case, tmp_path, capsys):
+    edit, words = GAIT_FILES[case]
+    path = _gait_variant(tmp_path, case, edit)
+    argv = (["--gait", str(path), "--no-progress"] if command == "walk"
+            else ["--check", "--gait", str(path)])
+    main = walk_command.main if command == "walk" else gait_command.main
+    code, out, err = _run(main, argv, capsys)
+    _one_line_error(code, out, err)
+    assert words in err
+
+
+#: (command, its arguments, words of the message); later flags override the command's own
+BOUNDS = [
+    ("tradeoff", ["--points", "1000000000"], "<= 1000"),
+    ("linear_verification", ["--runs", "1000000000"], "<= 1e+06"),
+    ("linear_verification", ["--runs", "1000000", "--steps", "100000"], "GiB"),
+    ("linear_verification", ["--seed", "-1"], ">= 0"),
+    ("lmi", ["--nu", "1e9"], "<= 180"),
+    ("lmi", ["--nu", "-1"], "> 0"),
+    ("walk", ["--terrain", "step:1e9"], "at most 0.5 m"),
+    ("walk", ["--steps", "100000"], "<= 1000"),
+]
+
+
+@pytest.mark.parametrize("name, extra, words", BOUNDS)
+def test_counts_and_magnitudes_are_bounded(name, extra, words, gain_file, capsys):
+    main, argv = _argv(name, gain_file, extra)
+    code, out, err = _run(main, argv, capsys)
+    _one_line_error(code, out, err)
+    assert words in err
+
+
+@pytest.mark.parametrize("maxiter", ["0", "5"])
+def test_gait_optimize_refuses_a_budget_cobyla_cannot_start_with(maxiter, tmp_path, capsys):
+    code, out, err = _run(gait_command.main, ["--optimize", "--maxiter", maxiter, "--out",
+                                              str(tmp_path / "g.json")], capsys)
+    _one_line_error(code, out, err)
+    assert ">= 14" in err and not (tmp_path / "g.json").exists()
+
+
+def test_a_profile_off_the_bounds_is_refused(tmp_path, capsys):
+    profile = tmp_path / "p.json"
+    profile.write_text(json.dumps([{"x": -5.0, "h": 1e9}]))
+    code, out, err = _run(walk_command.main, ["--terrain", str(profile)], capsys)
+    _one_line_error(code, out, err)
+    assert "+/-100 m" in err
+
+
+@pytest.mark.slow
+def test_an_infeasible_map_is_called_infeasible(tmp_path, capsys):
+    d = json.loads(example_system_path().read_text())
+    d["A"] = (100.0 * np.array(d["A"])).tolist()
+    unstable = tmp_path / "unstable.json"
+    unstable.write_text(json.dumps(d))
+    out_file = tmp_path / "design.json"
+    code, out, err = _run(lmi_command.main, ["--system", str(unstable), "--nu", "5.14",
+                                             "--json", str(out_file)], capsys)
+    _one_line_error(code, out, err, expected_code=3)
+    assert "is infeasible at nu = 5.14 deg" in err
+    assert "verbose" not in err and "solver_error" not in err
+    assert not out_file.exists()
+
+
+def _help(main, capsys) -> str:
+    with pytest.raises(SystemExit) as info:
+        main(["--help"])
+    assert info.value.code == 0
+    return " ".join(capsys.readouterr().out.split())
+
+
+def test_every_help_lists_the_exit_codes_and_the_defaults(capsys):
+    helps = {name: _help(main, capsys) for name, (main, _) in COMMANDS.items()}
+    for name, text in helps.items():
+        assert "exit codes:" in text and "130 interrupted" in text, name
+    assert "3 Theorem H.1 infeasible" in helps["lmi"]
+    assert "--points POINTS log-spaced" in helps["tradeoff"] and "(default: 30)" in helps["tradeoff"]
+    assert "default: the map file's lambda" in helps["tradeoff"]
+    for default in ("(default: 500)", "(default: 100)", "(default: 0)",
+                    "(default: results/linear_verification)"):
+        assert default in helps["linear_verification"], default
+    assert "stepdown20" in helps["walk"] and "platform10_5" in helps["walk"]  # course names
+    assert "n/a" in helps["bench"]
+
+
+# --------------------------------------------------------------------------------------------
+# --json on stdout is the only thing on stdout
+# --------------------------------------------------------------------------------------------
+
+def _check_figures(report, tmp_path):
+    assert report["failed"] == []
+    names = {Path(p).name for p in report["figures"]}
+    for stem in ("tradeoff", "fig_h6", "fig_h7", "design_flat", "detailed_stepdown_7_5cm",
+                 "detailed_stepup_7cm"):
+        assert f"{stem}.png" in names and f"{stem}.pdf" in names
+    for p in report["figures"]:
+        assert Path(p).stat().st_size > 1000
+
+
+def _check_walk(report, _tmp):
+    assert report["steps"] == 2 and len(report["modes"]) == 2 == len(report["torso_p2p_deg"])
+    assert 0.0 not in report["torso_p2p_deg"]
+
+
+def _check_bench(report, _tmp):
+    assert report["design_model"]["realtime_factor"] > 0 and report["lmi_solve_ms"] > 0
+    assert report["rollout_ms"] is None and "rollout_ms_note" in report
+
+
+CHECKS = {"figures": _check_figures, "walk": _check_walk, "bench": _check_bench}
+
+
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow)
+                                  if n in ("bench", "figures") else n for n in COMMANDS])
+def test_json_on_stdout_parses(name, tmp_path, gain_file, capsys):
+    extra = ["--json"]
+    if name in ("tradeoff", "linear_verification", "figures"):
+        extra += ["--out", str(tmp_path / "out")]
+    main, argv = _argv(name, gain_file, extra)
+    code, out, err = _run(main, argv, capsys)
+    assert code == 0, err
+    report = json.loads(out)
+    assert isinstance(report, dict)
+    CHECKS.get(name, lambda r, t: None)(report, tmp_path)
+
+
+# --------------------------------------------------------------------------------------------
+# the robot starts on the terrain under it
+# --------------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("height", [0.05, -0.05])
+@pytest.mark.parametrize("model", ["design", "detailed"])
+def test_a_profile_off_zero_height_walks(model, height, tmp_path, capsys):
+    profile = tmp_path / "p.json"
+    profile.write_text(json.dumps([{"x": -5.0, "h": height}]))
+    code, out, err = _run(walk_command.main, ["--model", model, "--terrain", str(profile),
+                                              "--steps", "5", "--json", "--no-progress"], capsys)
+    assert code == 0, err
+    r = json.loads(out)
+    assert r["outcome"] == "completed" and r["steps"] == 5, r
+
+
+# --------------------------------------------------------------------------------------------
+# Ctrl-C: one line, exit 130, no partial output
+# --------------------------------------------------------------------------------------------
+
+#: stderr lines that report progress, not errors: tqdm bars, the compile notice, the gait
+#: optimiser's log, the figures command's list of sub-commands
+PROGRESS = re.compile(r"\d+%\||compiling the numba kernels|^\s*newton \d|^opt iter|^\[figures\]")
+
+
+def _interrupt(args: list[str], cwd: Path, ready: str, timeout: float = 120.0):
+    """Start ``python -m args``, wait until stderr shows ``ready`` (the command is at work),
+    send SIGINT, and return (exit code, stderr)."""
+    proc = subprocess.Popen([sys.executable, "-m", *args], cwd=cwd, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE)
+    err = b""
+    os.set_blocking(proc.stderr.fileno(), False)
+    deadline = time.monotonic() + timeout
+    while ready.encode() not in err and proc.poll() is None and time.monotonic() < deadline:
+        chunk = proc.stderr.read()
+        err += chunk or b""
+        time.sleep(0.05)
+    assert proc.poll() is None, err.decode()
+    os.set_blocking(proc.stderr.fileno(), True)
+    proc.send_signal(signal.SIGINT)
+    out, rest = proc.communicate(timeout=60)
+    return proc.returncode, out.decode(), (err + (rest or b"")).decode()
+
+
+INTERRUPTS = [
+    ("walk", ["robustwalk.walk", "--model", "detailed", "--steps", "1000", "--json", "{d}/w.json",
+              "--plot", "{d}/w.png"], "0/1000"),
+    ("gait", ["robustwalk.gait", "--optimize", "--out", "{d}/g.json"], "newton 0"),
+    ("tradeoff", ["studies.tradeoff", "--points", "1000", "--out", "{d}/to", "--json",
+                  "{d}/t.json"], "gamma_min(nu)"),
+    ("figures", ["studies.figures", "--out", "{d}/figs", "--json", "{d}/f.json"],
+     "[figures] fig_h5"),
+]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name, args, ready", INTERRUPTS)
+def test_ctrl_c_is_one_line_exit_130_and_leaves_no_partial_file(name, args, ready, tmp_path):
+    code, out, err = _interrupt([a.format(d=tmp_path) for a in args], ROOT, ready)
+    lines = [seg for seg in re.split(r"[\r\n]", err) if seg.strip() and not PROGRESS.search(seg)]
+    assert code == 130, err
+    assert "Traceback" not in err and lines[-1] == f"python -m {args[0]}: interrupted", err
+    if name != "figures":  # whose sub-commands report on stderr what they finished
+        assert len(lines) == 1, err
+    assert out == ""
+    left = [p.relative_to(tmp_path) for p in tmp_path.rglob("*") if p.is_file()]
+    partial = [p for p in left if p.name.startswith(".") or p.suffix == ".part"]
+    assert partial == []
+    if name != "figures":  # figures keeps the figures it finished before the interrupt
+        assert left == [], left
+
+
+# --------------------------------------------------------------------------------------------
+# the first compilation is announced
+# --------------------------------------------------------------------------------------------
+
+def test_the_first_compilation_of_our_code_is_announced_once():
+    import io
+
+    import numba
+    from numba.core import event
+
+    import robustwalk
+    from robustwalk.bezier import bezier
+
+    def probe(x):
+        return x + 1
+
+    probe.__module__ = "robustwalk.probe"  # ours, never cached (cache=False)
+    stream = io.StringIO()
+    listener = robustwalk._notice_listener()(stream)
+    with event.install_listener("numba:compile", listener):
+        compiled = numba.njit(probe)
+        assert compiled(1) == 2 and compiled(1.5) == 2.5  # two compilations
+    assert stream.getvalue().count("\n") == 1
+    assert stream.getvalue().startswith("compiling the numba kernels once, about 40 s")
+    bezier(np.ones(6), 0.5)  # compiled or loaded, and so in the cache from now on
+    assert not robustwalk._first_compilation(bezier)
+    assert not robustwalk._first_compilation(numba.njit(lambda x: x))  # not ours
