@@ -115,11 +115,12 @@ def number(kind: type = float, low: float | None = None, high: float | None = No
         below = low is not None and (val < low or (low_open and val == low))
         above = high is not None and val > high
         if below or above:
+            show = (lambda v: str(int(v))) if kind is int else (lambda v: f"{v:g}")
             bounds = []
             if low is not None:
-                bounds.append(f"{'>' if low_open else '>='} {low:g}")
+                bounds.append(f"{'>' if low_open else '>='} {show(low)}")
             if high is not None:
-                bounds.append(f"<= {high:g}")
+                bounds.append(f"<= {show(high)}")
             reason = f" ({why})" if why else ""
             raise argparse.ArgumentTypeError(f"must be {' and '.join(bounds)}{reason}, "
                                              f"got {text}")

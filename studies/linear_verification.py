@@ -143,7 +143,7 @@ def build_parser():
                     help=f"random disturbance sequences, 1 to {MAX_RUNS:,}")
     ap.add_argument("--steps", type=number(int, 1, MAX_STEPS, why="memory"), default=100,
                     help=f"steps of each sequence, 1 to {MAX_STEPS:,}")
-    ap.add_argument("--seed", type=number(int, 0, 2**63 - 1,
+    ap.add_argument("--seed", type=number(int, 0,
                                           why="a numpy SeedSequence takes non-negative seeds"),
                     default=0, help="seed of the SeedSequence the sequences are drawn from, >= 0")
     ap.add_argument("--lambda", dest="lam", type=positive_float, default=None,

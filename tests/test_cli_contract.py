@@ -215,7 +215,7 @@ def test_bad_gait_files_exit_2(command, case, tmp_path, capsys):
 #: (command, its arguments, words of the message); later flags override the command's own
 BOUNDS = [
     ("tradeoff", ["--points", "1000000000"], "<= 1000"),
-    ("linear_verification", ["--runs", "1000000000"], "<= 1e+06"),
+    ("linear_verification", ["--runs", "1000000000"], "<= 1000000"),
     ("linear_verification", ["--runs", "1000000", "--steps", "100000"], "GiB"),
     ("linear_verification", ["--seed", "-1"], ">= 0"),
     ("lmi", ["--nu", "1e9"], "<= 180"),
