@@ -188,7 +188,7 @@ def main(argv=None) -> int:
     parser.add_argument("--plot", metavar="FILE", default=None, action="append",
                         type=output_file,
                         help="figure of the walk (.png, .pdf or .svg); may be repeated")
-    parser.add_argument("--dt", type=positive_float("--dt"), default=None, metavar="SECONDS",
+    parser.add_argument("--dt", type=positive_float, default=None, metavar="SECONDS",
                         help="integration step, a whole fraction of the 1 ms sample period "
                              "(default 1e-3 design, 1.25e-4 detailed); to check a verdict, divide it")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")

@@ -21,8 +21,7 @@ import time
 
 import numpy as np
 
-from lmi.cli import (UsageError, add_json_argument, emit_json, make_parser, positive_int,
-                     run_cli)
+from lmi.cli import UsageError, add_json_argument, emit_json, make_parser, number, run_cli
 
 #: flat ground, step-downs 2-20 cm and step-ups 2-12 cm, each about 1 m ahead
 TERRAINS = ("flat", "step:-0.02", "step:-0.04", "step:-0.06", "step:-0.08", "step:-0.10",
@@ -44,13 +43,13 @@ def walk_at(terrain: str, factor: int, steps: int = STEPS) -> dict:
     from robustwalk.terrain import parse_terrain
 
     gait = load_gait()
+    ground = parse_terrain(terrain)
     ctrl = make_controller("rw", gait, model="detailed")
-    start, _ = detailed_start(gait)
+    start, _ = detailed_start(gait, ground)
     base = SimOptions()
     options = SimOptions(detailed_substeps=base.detailed_substeps * factor)
     t0 = time.perf_counter()
-    traj = simulate(DetailedModel(), ctrl, start, terrain=parse_terrain(terrain), steps=steps,
-                    options=options)
+    traj = simulate(DetailedModel(), ctrl, start, terrain=ground, steps=steps, options=options)
     wall = time.perf_counter() - t0
     post = []
     for t_step in traj.step_start_times[1:1 + POST_IMPACT_STEPS]:
@@ -141,12 +140,12 @@ def _factor(text: str) -> int:
 def main(argv=None) -> int:
     ap = make_parser("python -m studies.convergence", __doc__.split("\n\n")[0])
     ap.add_argument("--terrains", default=",".join(TERRAINS),
-                    help="comma-separated terrains (default: flat, step-downs 2-20 cm, step-ups 2-12 cm)")
+                    help="comma-separated terrains (flat, step-downs 2-20 cm, step-ups 2-12 cm)")
     ap.add_argument("--factors", default=",".join(map(str, FACTORS)),
-                    help="divide the default step by these (default 1,2,4,16; the first is the reference)")
-    ap.add_argument("--steps", type=positive_int("--steps"), default=STEPS,
-                    help=f"steps per walk (default {STEPS})")
-    ap.add_argument("--jobs", type=positive_int("--jobs"), default=1, help="parallel walks (default 1)")
+                    help="divide the default step by these, 1-64 each; the first must be 1")
+    ap.add_argument("--steps", type=number(int, 1, 1000, why="every sample of a walk is recorded"),
+                    default=STEPS, help="steps per walk")
+    ap.add_argument("--jobs", type=number(int, 1, 256), default=1, help="parallel walks")
     add_json_argument(ap)
 
     def body(args):

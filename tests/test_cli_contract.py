@@ -25,6 +25,7 @@ import robustwalk.bench as bench_command
 import robustwalk.gait.__main__ as gait_command
 import robustwalk.params.__main__ as params_command
 import robustwalk.walk as walk_command
+import studies.convergence as convergence_command
 import studies.figures as figures_command
 import studies.linear_verification as lv_command
 import studies.tradeoff as tradeoff_command
@@ -45,6 +46,7 @@ COMMANDS = {
     "tradeoff": (tradeoff_command.main, ["--points", "2"]),
     "linear_verification": (lv_command.main, ["--runs", "20"]),
     "figures": (figures_command.main, ["--quick"]),
+    "convergence": (convergence_command.main, ["--terrains", "flat", "--factors", "1", "--steps", "1"]),
 }
 
 
