@@ -367,8 +367,7 @@ def run_cli(parser: argparse.ArgumentParser, body: Callable[[argparse.Namespace]
         _state["depth"] -= 1
         if outermost:
             _state["interrupted"] = False
-            if hasattr(signal, "SIGALRM") and signal.SIGALRM in previous:
-                signal.setitimer(signal.ITIMER_REAL, 0.0)  # a retry still pending
+            sys.settrace(None)  # a raise still pending
             for signum, handler in previous.items():
                 signal.signal(signum, handler)
 
@@ -381,7 +380,6 @@ def run_cli(parser: argparse.ArgumentParser, body: Callable[[argparse.Namespace]
 #: compiles; an interrupted import leaves a half-made module behind and makes the interpreter
 #: end by SIGINT whatever the exit code).
 _C_CALLBACKS = ("numba.core.serialize", "llvmlite.")
-_RETRY_S = 0.005
 
 
 def _unsafe_to_interrupt(frame) -> bool:
@@ -399,20 +397,26 @@ def _unsafe_to_interrupt(frame) -> bool:
 
 def _watch_interrupts() -> dict:
     """Handle SIGINT: note it, and raise KeyboardInterrupt as Python would, but never where
-    it would be lost or do harm (:func:`_unsafe_to_interrupt`), retrying a few milliseconds
-    later instead. Returns the handlers it replaced (none outside the main thread, where
+    it would be lost or do harm (:func:`_unsafe_to_interrupt`): there, a trace function raises
+    it at the next call into a safe frame instead (a walk's compiled loop returns to Python
+    through numba's callback at every event, so waiting for a safe moment by the clock can miss
+    it for seconds). Returns the handlers it replaced (none outside the main thread, where
     signals cannot be handled)."""
     if threading.current_thread() is not threading.main_thread():
         return {}
 
     previous = {}
 
+    def raise_when_safe(frame, event, arg):
+        if event == "call" and not _unsafe_to_interrupt(frame):
+            sys.settrace(None)
+            raise KeyboardInterrupt
+        return None
+
     def interrupt(signum, frame):
         _state["interrupted"] = True
-        if _unsafe_to_interrupt(frame) and hasattr(signal, "setitimer"):
-            if signal.SIGALRM not in previous:  # the timer is ours only once Ctrl-C came
-                previous[signal.SIGALRM] = signal.signal(signal.SIGALRM, interrupt)
-            signal.setitimer(signal.ITIMER_REAL, _RETRY_S)  # back here in a few ms
+        if _unsafe_to_interrupt(frame):
+            sys.settrace(raise_when_safe)
             return
         raise KeyboardInterrupt
 
