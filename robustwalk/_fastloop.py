@@ -39,19 +39,21 @@ HAND_SLIP = 16  # the stance toe slid beyond the slip distance with its bristles
 HAND_FALL = 32  # hip too low over the ground or torso beyond its limit
 HAND_FORCE = 64  # design model: stance-toe force at the period's start unloaded or outside friction
 HAND_SHIN_1 = 128  # the shin switch of leg block 1 (right) closed during the period
+HAND_SHIN_BLOCKED = 256  # the shins' contact impulse in this step reached the trip impulse
 
 # layout of the ``limits`` vector built by the simulator from SimOptions
 LIM_MIN_HIP, LIM_MAX_TORSO, LIM_SLIP_DISTANCE, LIM_SLIP_BRISTLE = 0, 1, 2, 3
 LIM_MIN_STEP_TIME, LIM_MIN_SWING_TRAVEL, LIM_FRICTION, LIM_RECORD = 4, 5, 6, 7
-LIM_MAX_STANCE_FLIGHT = 8
-N_LIMITS = 9
+LIM_MAX_STANCE_FLIGHT, LIM_TRIP_IMPULSE = 8, 9
+N_LIMITS = 10
 
 # layout of the detailed model's per-step ``track`` vector (see :func:`detailed_period`)
 TRK_TOE_X0 = 0  # stance toe x when the step began or it last landed (the slip reference)
 TRK_SWING_X0 = 1  # swing toe x when the step began (the step rule's swing travel)
 TRK_STANCE_CONTACT = 2  # last sample instant the stance toe's switch was closed
 TRK_LANDING = 3  # 1 while the swing toe is down after a landing that satisfied the step rule
-N_TRACK = 4
+TRK_SHIN_IMPULSE = 4  # N s of riser corners on the shins in this step (sampled each period)
+N_TRACK = 5
 
 
 # --------------------------------------------------------------------------------------------
@@ -235,7 +237,8 @@ def detailed_period(x, out, u_rel, stance_right, P, xs, hs, ex, ey, h, n_sub, t_
     (:func:`is_step`, judged at the landing: a toe that lands behind the stance toe does not
     become a step when the stance toe later moves behind it).
 
-    Detections: a touchdown; a shin switch closing; the swing toe down after a landing that
+    Detections: a touchdown; a shin switch closing; the shins' contact impulse in the step
+    (the force at each period's end times the period) reaching the trip impulse; the swing toe down after a landing that
     satisfied the step rule; the slip test of (3.24)-(3.26) -- the stance toe has slid more
     than the slip distance on the ground (since the step began, or since it last landed if it
     left the ground in the step) and its bristle deflection d is saturated,
@@ -255,6 +258,12 @@ def detailed_period(x, out, u_rel, stance_right, P, xs, hs, ex, ey, h, n_sub, t_
         flags |= HAND_SHIN_0
     if out_new[5] > 0.0 and not out[5] > 0.0:
         flags |= HAND_SHIN_1
+    shin_force = out_new[4] + out_new[5]
+    if shin_force > 0.0:
+        before = track[TRK_SHIN_IMPULSE]
+        track[TRK_SHIN_IMPULSE] = before + shin_force * h * n_sub
+        if before < limits[LIM_TRIP_IMPULSE] <= track[TRK_SHIN_IMPULSE]:
+            flags |= HAND_SHIN_BLOCKED
     stance_x = Dm.toe_position_of(x_new, P, st)[0]
     if out_new[2 * st + 1] > 0.0:
         track[TRK_STANCE_CONTACT] = t_end

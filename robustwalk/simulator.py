@@ -50,8 +50,10 @@ failed before it.
 first match wins:
 
 1. ``tripping``: a physical end (fall, slip, stall, or the design model's riser contact, scuff
-   or premature touchdown) in a step in which the swing leg was blocked -- a shin contact,
-   riser contact, scuff or premature touchdown since the last relabelling. It takes precedence
+   or premature touchdown) in a step in which the swing leg was blocked -- riser corners
+   pressing on the shins with an impulse of at least ``trip_impulse`` (event ``shin_blocked``;
+   a shin switch that closes for a graze is a ``shin_contact`` but blocks nothing), a riser
+   contact, scuff or premature touchdown since the last relabelling. It takes precedence
    over the slip or fall that follows the trip.
 2. ``falling_back``: a fall while the hip moves backwards.
 3. ``slipping``: detailed model, the stance toe slid more than ``slip_distance`` on the ground
@@ -105,6 +107,9 @@ class SimOptions:
     #                                   touchdown that ends its step (see the module docstring)
     step_period: float = 0.41  # s, the stored gait's period (0.408 s): the time limits' unit
     stall_periods: float = 4.0  # a step longer than this many gait periods ends the run stalled
+    trip_impulse: float = 1.0  # N s of riser corners on the shins in a step that block a leg
+    #                            (a fifth of a swinging leg's ~5 kg m/s; trips measured 76-80 N s,
+    #                            a graze that closes the switch for 1 ms 0.0015 N s)
     record: bool = True
     compiled: bool = True  # run CompiledController kernels in the compiled sample loop
 
@@ -312,7 +317,7 @@ TERMINAL_EVENTS = ("fall", "slip", "friction_exceeded", "stance_toe_unloaded", "
                    "riser_contact", "scuff", "premature_touchdown", "numerical", "bad_torque",
                    "stalled")
 #: the swing leg blocked: a trip, if the run ends physically in the same step
-TRIP_EVIDENCE = ("shin_contact", "riser_contact", "scuff", "premature_touchdown")
+TRIP_EVIDENCE = ("shin_blocked", "riser_contact", "scuff", "premature_touchdown")
 #: physical ends (not defects of the simulation)
 _PHYSICAL_ENDS = ("fall", "slip", "friction_exceeded", "stalled", "riser_contact", "scuff",
                   "premature_touchdown")
@@ -519,6 +524,7 @@ class _DetailedAdapter:
         self.track[F.TRK_SWING_X0] = self.toe_x(1 - st)
         self.track[F.TRK_STANCE_CONTACT] = t
         self.track[F.TRK_LANDING] = 0.0
+        self.track[F.TRK_SHIN_IMPULSE] = 0.0
 
     def relabel(self) -> None:
         self.stance = "right" if self.stance == "left" else "left"
@@ -572,6 +578,7 @@ def _limits(model, opts: SimOptions) -> np.ndarray:
     lim[F.LIM_FRICTION] = opts.friction_limit
     lim[F.LIM_RECORD] = 1.0 if opts.record else 0.0
     lim[F.LIM_MAX_STANCE_FLIGHT] = opts.max_stance_flight
+    lim[F.LIM_TRIP_IMPULSE] = opts.trip_impulse
     return lim
 
 
@@ -814,6 +821,9 @@ class _Run:
                 self.events.append({"t": t, "kind": "shin_contact",
                                     "leg": "stance" if leg == st else "swing"})
                 self.notify(sensors, "shin_contact")
+        if f & F.HAND_SHIN_BLOCKED:
+            self.events.append({"t": t, "kind": "shin_blocked",
+                                "impulse": float(ad.track[F.TRK_SHIN_IMPULSE])})
         relabelled = False
         if f & F.HAND_STEP:
             allow = self.ctrl.allow_relabel(sensors)

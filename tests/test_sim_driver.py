@@ -187,7 +187,7 @@ def _end(t, kind, **kw):
 
 
 def test_failure_cause_order():
-    shin = _ev(1.0, "shin_contact", leg="swing")
+    shin = _ev(1.0, "shin_blocked", impulse=20.0)
     relabel = _ev(1.1, "relabel")
     slip = _end(1.2, "slip", slide=0.03, bristle_ratio=0.95)
     fall_back = _end(1.2, "fall", hip_velocity=-0.3)
@@ -209,6 +209,9 @@ def test_failure_cause_order():
     assert S.failure_cause([_end(1.3, "bad_torque")]) == "numerical"
     assert S.failure_cause([_end(2.0, "stalled")]) == "stalled"
     assert S.failure_cause([fall_fwd]) == "other"
+    # a shin switch that closed for a graze blocked nothing
+    graze = _ev(1.0, "shin_contact", leg="swing")
+    assert S.failure_cause([graze, fall_back]) == "falling_back"
     assert S.failure_cause([_end(0.1, "stance_toe_unloaded")]) == "other"
     # design model: the rigid model's blocked swing ends are trips of their own
     for kind in ("riser_contact", "scuff", "premature_touchdown"):
@@ -227,7 +230,8 @@ def test_step_up_trip_is_tripping_not_slipping(gait, det_start):
     tr = S.simulate(S.DetailedModel(), ctrl, det_start, terrain=step(0.10), steps=12)
     assert tr.failure == "tripping"
     t_last = tr.step_start_times[-1]
-    assert any(e["kind"] == "shin_contact" and e["t"] >= t_last for e in tr.events)
+    assert any(e["kind"] == "shin_blocked" and e["t"] >= t_last
+               and e["impulse"] >= S.SimOptions().trip_impulse for e in tr.events)
     end = [e for e in tr.events if e.get("terminal")]
     assert end and all(e["t"] >= t_last for e in end)
 
