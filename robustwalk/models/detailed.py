@@ -268,7 +268,8 @@ def _stop_half_step(x, engaged, forcing, held, P, dt, Lf):
     """The stiff sub-problem over dt, positions held: each engaged pulley's rate relaxes under
     its forcing and the stop (``forces.stop_relax``); the impulse on q_Bsp moves the
     velocities along M^-1 e_Bsp (so momentum is untouched: e_Bsp has no hip component).
-    ``Lf``: the Cholesky factor of M at these positions, or an empty array to compute it."""
+    ``Lf``: the Cholesky factor of M at these positions, or an empty array to compute it; the
+    factor used is returned with the state."""
     n = L.N_DETAILED
     y = x.copy()
     if Lf.shape[0] == 0:
@@ -287,7 +288,7 @@ def _stop_half_step(x, engaged, forcing, held, P, dt, Lf):
         impulse = mu * (a_new - a_old)
         for j in range(n):
             y[n + j] += w[j] * impulse
-    return y
+    return y, Lf
 
 
 @nb.njit(cache=True)
@@ -367,31 +368,36 @@ def _balanced_step(x, u, P, xs, hs, ex, ey, h, held, engaged, forcing, Lf):
     """One step of h from x (analysed by :func:`_analyse`): RK4 where no stop is engaged,
     else the splitting of docs/model.md: the stop relaxes each engaged pulley's rate under the
     force on it (h/2), the rest moves with those rates held (RK4, h; the held rates' reaction
-    is the stop's force), the stop relaxes them under the new force (h/2)."""
+    is the stop's force), the stop relaxes them under the new force (h/2). Also returns M's
+    Cholesky factor at the new positions and the force of the last RK stage (both empty /
+    zero without an engaged stop): what the next step starts from."""
     rows = np.array([-1, -1], np.int64)
     if not (engaged[0] or engaged[1]):
         y, _ = _rk4(x, u, P, xs, hs, ex, ey, h, rows)
-        return y
+        return y, np.zeros((0, 0)), np.zeros(2)
     for leg in range(2):
         if engaged[leg]:
             rows[leg] = L.LEG_BLOCK * leg + L.BSP
-    y = _stop_half_step(x, engaged, forcing, held, P, 0.5 * h, Lf)
+    y, _ = _stop_half_step(x, engaged, forcing, held, P, 0.5 * h, Lf)
     y, forcing_end = _rk4(y, u, P, xs, hs, ex, ey, h, rows)
-    return _stop_half_step(y, engaged, forcing_end, held, P, 0.5 * h, np.zeros((0, 0)))
+    y, Lf_end = _stop_half_step(y, engaged, forcing_end, held, P, 0.5 * h, np.zeros((0, 0)))
+    return y, Lf_end, forcing_end
 
 
-# A step resolves the fastest contact mode to rate x step <= this (RK4 is stable to 2.78; at
-# 0.5 its damping error on that mode is below 0.03 %).
-CONTACT_RATE_STEP = 0.5
+# A step resolves the fastest contact mode to rate x step <= this. RK4 is stable to 2.78; at 1
+# it decays a damped mode by 0.375 per step where the exact factor is 0.368 (2 % of a mode
+# that loses 63 % in the step), and an oscillation's amplitude by 0.14 % per step.
+CONTACT_RATE_STEP = 1.0
 MAX_CONTACT_REFINEMENT = 64
 
 
 @nb.njit(cache=True)
 def _step_once(x, u, P, xs, hs, ex, ey, h, engaged, forcing, Lf):
     """One step of h with a pulley that reaches its stop inside the step stopped there: the
-    step is split at that instant, so the stop acts from the moment of contact."""
+    step is split at that instant, so the stop acts from the moment of contact. Also returns
+    what the next step may start from (:func:`_balanced_step`; empty after a split)."""
     n = L.N_DETAILED
-    y = _balanced_step(x, u, P, xs, hs, ex, ey, h, -1, engaged, forcing, Lf)
+    y, Lf_end, forcing_end = _balanced_step(x, u, P, xs, hs, ex, ey, h, -1, engaged, forcing, Lf)
     if stop_has_dampers(P):
         t_hit = h
         hit = -1
@@ -402,27 +408,62 @@ def _step_once(x, u, P, xs, hs, ex, ey, h, engaged, forcing, Lf):
                 if t < t_hit:
                     t_hit, hit = t, leg
         if hit >= 0:
-            y = _balanced_step(x, u, P, xs, hs, ex, ey, t_hit, -1, engaged, forcing, Lf)
+            y, _, _ = _balanced_step(x, u, P, xs, hs, ex, ey, t_hit, -1, engaged, forcing, Lf)
             _, eng2, forcing2, Lf2 = _analyse(y, u, P, xs, hs, ex, ey, hit)
-            y = _balanced_step(y, u, P, xs, hs, ex, ey, h - t_hit, hit, eng2, forcing2, Lf2)
+            y, _, _ = _balanced_step(y, u, P, xs, hs, ex, ey, h - t_hit, hit, eng2, forcing2, Lf2)
+            Lf_end = np.zeros((0, 0))
     _relax_bristles(y, P, xs, hs)
-    return y
+    return y, Lf_end, forcing_end
+
+
+@nb.njit(cache=True)
+def _carried_analysis(x, P, xs, hs, engaged, forcing, Lf):
+    """The analysis of :func:`_analyse` from what the last step ended with (M's factor at these
+    positions and the stops' force at its last RK stage, as the merged stiff half-steps of a
+    Strang splitting share it), if that still describes x: the same stops on, and each still
+    engaged under that force. Returns (valid, contact rate)."""
+    if Lf.shape[0] == 0:
+        return False, 0.0
+    n = L.N_DETAILED
+    for leg in range(2):
+        i = L.LEG_BLOCK * leg + L.BSP
+        if (x[i] <= 0.0) != engaged[leg]:
+            return False, 0.0
+        if engaged[leg] and not stop_engaged(x[i], x[n + i], forcing[leg], P):
+            return False, 0.0
+    return True, _contact_rate(x, P, xs, hs, Lf)
+
+
+@nb.njit(cache=True)
+def _step_from(x, u, P, xs, hs, ex, ey, h, engaged, forcing, Lf):
+    """One integration step of h (docs/model.md, "Integration"), starting from a carried
+    analysis if it is valid (:func:`_carried_analysis`), else from a fresh one; h is divided
+    into as many equal parts as the contacts' fastest rate needs (``CONTACT_RATE_STEP``).
+    Returns the state and what the next step may start from."""
+    valid, rate = _carried_analysis(x, P, xs, hs, engaged, forcing, Lf)
+    if not valid:
+        rate, engaged, forcing, Lf = _analyse(x, u, P, xs, hs, ex, ey, -1)
+    m = int(math.ceil(rate * h / CONTACT_RATE_STEP))
+    if m <= 1:
+        y, Lf_end, forcing_end = _step_once(x, u, P, xs, hs, ex, ey, h, engaged, forcing, Lf)
+        return y, engaged, forcing_end, Lf_end
+    m = min(m, MAX_CONTACT_REFINEMENT)
+    y, Lf_end, forcing_end = _step_once(x, u, P, xs, hs, ex, ey, h / m, engaged, forcing, Lf)
+    for _ in range(m - 1):
+        valid, _ = _carried_analysis(y, P, xs, hs, engaged, forcing_end, Lf_end)
+        if valid:
+            forcing, Lf = forcing_end, Lf_end
+        else:
+            _, engaged, forcing, Lf = _analyse(y, u, P, xs, hs, ex, ey, -1)
+        y, Lf_end, forcing_end = _step_once(y, u, P, xs, hs, ex, ey, h / m, engaged, forcing, Lf)
+    return y, engaged, forcing_end, Lf_end
 
 
 @nb.njit(cache=True)
 def step(x, u, P, xs, hs, ex, ey, h):
-    """One integration step of h (docs/model.md, "Integration"): the hard stop as in
-    :func:`_step_once`, and h divided into as many equal parts as the contacts' fastest rate
-    needs (``CONTACT_RATE_STEP``), so a hard touchdown is resolved at any nominal step."""
-    rate, engaged, forcing, Lf = _analyse(x, u, P, xs, hs, ex, ey, -1)
-    m = int(math.ceil(rate * h / CONTACT_RATE_STEP))
-    if m <= 1:
-        return _step_once(x, u, P, xs, hs, ex, ey, h, engaged, forcing, Lf)
-    m = min(m, MAX_CONTACT_REFINEMENT)
-    y = _step_once(x, u, P, xs, hs, ex, ey, h / m, engaged, forcing, Lf)
-    for _ in range(m - 1):
-        _, engaged, forcing, Lf = _analyse(y, u, P, xs, hs, ex, ey, -1)
-        y = _step_once(y, u, P, xs, hs, ex, ey, h / m, engaged, forcing, Lf)
+    """One integration step of h from x alone (a fresh analysis): see :func:`_step_from`."""
+    y, _, _, _ = _step_from(x, u, P, xs, hs, ex, ey, h, np.zeros(2, np.bool_), np.zeros(2),
+                            np.zeros((0, 0)))
     return y
 
 
@@ -449,14 +490,18 @@ def _toe_clearance(x, P, xs, hs, leg):
 def advance(x, u, P, xs, hs, ex, ey, h, n_sub, watch_leg):
     """Integrate one control period (n_sub steps of h) with the torques held (zero-order hold).
 
+    Consecutive steps share the analysis the last one ended with (:func:`_step_from`).
     If the toe of ``watch_leg`` (0/1; -1 for none) touches down during the period, the instant
     is located by bisection on the step length (the state itself is integrated on as usual).
     Returns the final state, the contact outputs at the end, the touchdown time within the
     period (-1 if none) and a finite-ness flag."""
     touchdown = -1.0
     elapsed = 0.0
+    engaged = np.zeros(2, np.bool_)
+    forcing = np.zeros(2)
+    Lf = np.zeros((0, 0))
     for _ in range(n_sub):
-        x_new = step(x, u, P, xs, hs, ex, ey, h)
+        x_new, engaged, forcing, Lf = _step_from(x, u, P, xs, hs, ex, ey, h, engaged, forcing, Lf)
         for v in x_new:
             if not math.isfinite(v) or abs(v) > 1e6:
                 return x, np.zeros(6), touchdown, False
