@@ -28,6 +28,7 @@ import robustwalk.walk as walk_command
 import studies.convergence as convergence_command
 import studies.figures as figures_command
 import studies.linear_verification as lv_command
+import studies.random_terrain as random_terrain_command
 import studies.tradeoff as tradeoff_command
 from lmi.cli import UsageError, check_output_file
 from lmi.system import example_system_path
@@ -47,6 +48,8 @@ COMMANDS = {
     "linear_verification": (lv_command.main, ["--runs", "20"]),
     "figures": (figures_command.main, ["--quick"]),
     "convergence": (convergence_command.main, ["--terrains", "flat", "--factors", "1", "--steps", "1"]),
+    "random_terrain": (random_terrain_command.main, ["--runs", "1", "--model", "design",
+                                                     "--no-progress"]),
 }
 
 
@@ -98,7 +101,8 @@ def test_json_onto_a_directory_or_into_a_missing_one_exits_2(name, tmp_path, gai
 
 
 @pytest.mark.parametrize("name, option", [("tradeoff", "--out"), ("linear_verification", "--out"),
-                                          ("figures", "--out"), ("walk", "--plot")])
+                                          ("figures", "--out"), ("walk", "--plot"),
+                                          ("random_terrain", "--out")])
 def test_other_outputs_are_checked_too(name, option, tmp_path, gain_file, capsys):
     a_file = tmp_path / "a_file.png"
     a_file.write_text("")
@@ -224,6 +228,8 @@ BOUNDS = [
     ("lmi", ["--nu", "-1"], "> 0"),
     ("walk", ["--terrain", "step:1e9"], "at most 0.5 m"),
     ("walk", ["--steps", "100000"], "<= 1000"),
+    ("random_terrain", ["--runs", "100000"], "<= 10000"),
+    ("random_terrain", ["--controllers", "rw+outer"], "unknown controller 'rw+outer'"),
 ]
 
 
@@ -311,14 +317,23 @@ def _check_bench(report, _tmp):
     assert report["rollout_ms"] is None and "rollout_ms_note" in report
 
 
-CHECKS = {"figures": _check_figures, "walk": _check_walk, "bench": _check_bench}
+def _check_random_terrain(report, tmp_path):
+    rw = report["controllers"]["rw"]
+    assert rw["counts"]["runs"] == 1 and report["terrains"] == ["random:0"]
+    assert (tmp_path / "out" / "runs.csv").read_text().count("\n") == 2  # header and one run
+    assert json.loads((tmp_path / "out" / "summary.json").read_text())["controllers"] == \
+        report["controllers"]
+
+
+CHECKS = {"figures": _check_figures, "walk": _check_walk, "bench": _check_bench,
+          "random_terrain": _check_random_terrain}
 
 
 @pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow)
                                   if n in ("bench", "figures") else n for n in COMMANDS])
 def test_json_on_stdout_parses(name, tmp_path, gain_file, capsys):
     extra = ["--json"]
-    if name in ("tradeoff", "linear_verification", "figures"):
+    if name in ("tradeoff", "linear_verification", "figures", "random_terrain"):
         extra += ["--out", str(tmp_path / "out")]
     main, argv = _argv(name, gain_file, extra)
     code, out, err = _run(main, argv, capsys)
@@ -380,6 +395,8 @@ INTERRUPTS = [
                   "{d}/t.json"], "gamma_min(nu)"),
     ("figures", ["studies.figures", "--out", "{d}/figs", "--json", "{d}/f.json"],
      "[figures] fig_h5"),
+    ("random_terrain", ["studies.random_terrain", "--runs", "1000", "--out", "{d}/rt", "--json",
+                        "{d}/rt.json"], "0/1000"),
 ]
 
 

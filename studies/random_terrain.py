@@ -1,0 +1,401 @@
+"""App. H.4: failure rates of controllers walking random rough terrain (Fig. H.8).
+
+``python -m studies.random_terrain --runs N --seed S --controllers rw[,C...] --jobs J --out DIR
+[--model detailed|design] [--json [FILE]]``.
+
+Protocol. Run i (0 <= i < N) walks the H.4 terrain ``random:S+i``
+(:func:`robustwalk.terrain.random_terrain` with the int seed S + i: 12 risers of 1.5-5 cm up or
+down, treads of 35-65 cm, flat again after the last riser), so any run can be replayed alone
+with ``python -m robustwalk.walk --terrain random:SEED``. Every controller walks every terrain
+from the stored gait's start on that terrain (the detailed model by default). A run *completes*
+when the robot has taken five steps onto the flat after the last riser: five step starts whose
+new stance toe is beyond the last riser; a run that ends before that (a fall, a slip, a stall,
+a numerical failure) is a failure with the simulator's cause.
+
+Files. ``DIR/runs/<model>/<controller>/<seed>.json``: one walk, written atomically when it ends;
+a rerun walks only the runs not stored yet (a stored run made under another protocol, e.g. a
+changed gait, is walked again). ``DIR/runs.csv`` and ``DIR/summary.json`` are rebuilt from the
+stored runs in run order after every invocation, so they do not depend on ``--jobs``, on the
+order in which walks finished, or on interruptions.
+"""
+from __future__ import annotations
+
+import csv
+import hashlib
+import io
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from lmi.cli import (UsageError, add_json_argument, emit_json, make_output_dir, make_parser,
+                     number, output_dir, run_cli, write_json, write_text)
+
+#: the most terrains a study walks: 150 is the thesis's study; every walk is minutes of CPU
+MAX_RUNS = 10_000
+#: terrain seeds are the int seeds of ``random:SEED``; kept to 32 bits so every seed of a study
+#: (S + N - 1 included) is a plain non-negative integer
+MAX_SEED = 2**32 - 1 - MAX_RUNS
+#: steps onto the flat after the last riser that complete a run (H.4)
+FLAT_STEPS = 5
+#: a step length (m) shorter than any the walk should take on H.4 ground (the stored gait's is
+#: 0.39 m): the number of steps a walk is given is the distance to the last riser over it,
+#: plus FLAT_STEPS; a walk that ends its steps before completing is given twice as many
+STEP_LENGTH_LOWER = 0.30
+#: the longest walk a run is given (steps) before it is judged ``stalled``: at 0.1 m a step
+#: the robot would have covered 20 m
+MAX_WALK_STEPS = 200
+#: causes reported in summary.json; ``other`` there counts the simulator's ``other``,
+#: ``stalled`` and ``numerical`` (each also reported on its own, so none is hidden)
+SUMMARY_CAUSES = ("falling_back", "tripping", "slipping", "other")
+MODELS = ("detailed", "design")
+#: a change of the completion rule or of the row's fields changes this, and stored runs of the
+#: old protocol are walked again
+PROTOCOL_VERSION = 1
+#: z of the two-sided 95 % normal quantile, for the Wilson interval
+Z95 = 1.959963984540054
+
+CSV_FIELDS = ("run", "terrain_seed", "controller", "model", "outcome", "cause", "steps",
+              "distance_m", "fall_time_s", "fall_hip_x_m", "fall_riser", "fall_riser_change_m",
+              "fall_toe_x_m", "fall_tread", "step_speed_mps")
+
+
+# --------------------------------------------------------------------------------------------
+# Seeds, terrains, statistics
+# --------------------------------------------------------------------------------------------
+
+def terrain_seeds(seed: int, runs: int) -> list[int]:
+    """The terrain seed of each run: ``seed + i`` for run i (so run i is ``random:seed+i``)."""
+    return [seed + i for i in range(runs)]
+
+
+def wilson_interval(failures: int, runs: int, z: float = Z95) -> list[float] | None:
+    """Wilson score interval of a binomial proportion ``failures / runs`` (None for no runs):
+    ``(p + z^2/2n -/+ z sqrt(p(1-p)/n + z^2/4n^2)) / (1 + z^2/n)``."""
+    if runs <= 0:
+        return None
+    p = failures / runs
+    z2 = z * z
+    centre = p + z2 / (2 * runs)
+    half = z * math.sqrt(p * (1 - p) / runs + z2 / (4 * runs * runs))
+    scale = 1 + z2 / runs
+    return [max(0.0, (centre - half) / scale), min(1.0, (centre + half) / scale)]
+
+
+def _gait_digest() -> str:
+    from robustwalk.gait import GAIT_PATH
+
+    return hashlib.sha256(Path(GAIT_PATH).read_bytes()).hexdigest()[:16]
+
+
+def protocol(model: str, controller: str) -> dict:
+    """What a stored run was made under; a run stored under another protocol is redone."""
+    return {"version": PROTOCOL_VERSION, "model": model, "controller": controller,
+            "gait_sha256": _gait_digest(), "flat_steps": FLAT_STEPS}
+
+
+# --------------------------------------------------------------------------------------------
+# One walk
+# --------------------------------------------------------------------------------------------
+
+def _stance_toe_x(traj, i: int, packs: dict) -> float:
+    """x of the stance toe at sample ``i`` (leg 0 of the relabelled coordinates (3.27))."""
+    from robustwalk.kinematics import toe_position
+
+    P = packs["right" if int(traj.stance[i]) == 1 else "left"]
+    return float(toe_position(np.ascontiguousarray(traj.q[i]), P, 0)[0])
+
+
+def judge(traj, ground, params) -> dict:
+    """The run's verdict from a trajectory on ``ground`` (H.4 completion rule, see the module
+    docstring): ``{"outcome", "cause", "steps", "end_sample"}``, or None when the walk ended
+    its requested steps before completing (it needs more steps)."""
+    from robustwalk import layout as L
+
+    packs = {"left": L.pack(params, first="left"), "right": L.pack(params, first="right")}
+    last_riser = float(ground.risers()[0][-1])
+    on_flat = 0
+    for k in range(1, len(traj.step_start_times)):
+        samples = np.flatnonzero(traj.step == k)
+        if samples.size == 0:  # the impact that ends a completed walk starts no sample
+            break
+        if _stance_toe_x(traj, int(samples[0]), packs) > last_riser:
+            on_flat += 1
+            if on_flat == FLAT_STEPS:
+                return {"outcome": "completed", "cause": None, "steps": k,
+                        "end_sample": int(samples[0])}
+    if traj.outcome == "completed":
+        return None
+    return {"outcome": "fell", "cause": traj.failure, "steps": traj.steps,
+            "end_sample": len(traj.t) - 1}
+
+
+def walk_run(run: int, terrain_seed: int, controller: str, model: str) -> dict:
+    """Walk terrain ``random:terrain_seed`` with ``controller`` on ``model`` and return the run's
+    record (the row of runs.csv and what summary.json counts, plus the walk's wall time)."""
+    from robustwalk.controllers import make_controller
+    from robustwalk.gait import load_gait
+    from robustwalk.gait.start import design_start, detailed_start
+    from robustwalk.simulator import DesignModel, DetailedModel, simulate
+    from robustwalk.terrain import parse_terrain
+
+    t0 = time.perf_counter()
+    spec = f"random:{terrain_seed}"
+    ground = parse_terrain(spec)
+    gait = load_gait()
+    if model == "design":
+        sim_model, start = DesignModel(), design_start(gait, ground)
+    else:
+        sim_model, start = DetailedModel(), detailed_start(gait, ground)[0]
+    x, h_low, h_high = ground.risers()
+    changes = np.diff(ground.heights)[np.diff(ground.heights) != 0.0]
+    steps = math.ceil(float(x[-1]) / STEP_LENGTH_LOWER) + FLAT_STEPS  # the robot starts at x = 0
+    while True:
+        ctrl = make_controller(controller, gait, model=model)
+        traj = simulate(sim_model, ctrl, start, terrain=ground, steps=steps)
+        verdict = judge(traj, ground, sim_model.params)
+        if verdict is not None:
+            break
+        if steps >= MAX_WALK_STEPS:
+            verdict = {"outcome": "fell", "cause": "stalled", "steps": traj.steps,
+                       "end_sample": len(traj.t) - 1}
+            break
+        steps = min(2 * steps, MAX_WALK_STEPS)
+    end = verdict["end_sample"]
+    hip_x = traj.q[:, 11]
+    t_end = float(traj.t[end])
+    # the step the run ended in (a fall) or the last one it completed
+    k_end = verdict["steps"] if verdict["outcome"] == "fell" else verdict["steps"] - 1
+    k_end = max(0, min(k_end, len(traj.step_start_times) - 1))
+    t_step = float(traj.step_start_times[k_end])
+    t_step_end = t_end if verdict["outcome"] == "fell" else float(
+        traj.step_start_times[min(k_end + 1, len(traj.step_start_times) - 1)])
+    if t_step_end > t_step:
+        speed = float((np.interp(t_step_end, traj.t, hip_x) - np.interp(t_step, traj.t, hip_x))
+                      / (t_step_end - t_step))
+    else:
+        speed = None
+    record = {
+        "run": run, "terrain_seed": terrain_seed, "controller": controller, "model": model,
+        "outcome": verdict["outcome"], "cause": verdict["cause"], "steps": verdict["steps"],
+        "distance_m": float(hip_x[end] - hip_x[0]),
+        "fall_time_s": t_end if verdict["outcome"] == "fell" else None,
+        "fall_hip_x_m": None, "fall_riser": None, "fall_riser_change_m": None,
+        "fall_toe_x_m": None, "fall_tread": None,
+        "step_speed_mps": speed,
+    }
+    if verdict["outcome"] == "fell":
+        # the riser: how many risers the hip has passed at the fall (0: none, still over the
+        # run-in), with that last riser's height change; the tread: the segment under the
+        # stance toe at the fall (0 the run-in, 1..11 the treads, 12 the flat after the last
+        # riser). A robot pitching forward may have its hip a riser or two ahead of its toe.
+        from robustwalk import layout as L
+        from robustwalk.terrain import segment_index
+
+        passed = int(np.searchsorted(x, hip_x[end], side="right"))
+        record["fall_hip_x_m"] = float(hip_x[end])
+        record["fall_riser"] = passed
+        record["fall_riser_change_m"] = float(changes[passed - 1]) if passed else None
+        packs = {"left": L.pack(sim_model.params, first="left"),
+                 "right": L.pack(sim_model.params, first="right")}
+        toe_x = _stance_toe_x(traj, end, packs)
+        record["fall_toe_x_m"] = toe_x
+        record["fall_tread"] = int(segment_index(ground.x_starts, toe_x))
+    record["steps_requested"] = steps
+    record["protocol"] = protocol(model, controller)
+    record["wall_s"] = time.perf_counter() - t0
+    return record
+
+
+# --------------------------------------------------------------------------------------------
+# Stored runs and the tables rebuilt from them
+# --------------------------------------------------------------------------------------------
+
+def run_path(out: Path, model: str, controller: str, terrain_seed: int) -> Path:
+    return out / "runs" / model / controller / f"{terrain_seed}.json"
+
+
+def load_run(path: Path, expected_protocol: dict) -> dict | None:
+    """A stored run, or None if it is missing, unreadable or of another protocol."""
+    try:
+        record = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    if not isinstance(record, dict) or record.get("protocol") != expected_protocol:
+        return None
+    return record
+
+
+def store_run(out: Path, record: dict) -> None:
+    path = run_path(out, record["model"], record["controller"], record["terrain_seed"])
+    make_output_dir(path.parent)
+    write_json(path, record)
+
+
+def runs_csv(records: list[dict]) -> str:
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(CSV_FIELDS)
+    for r in records:
+        writer.writerow(["" if r[f] is None else (repr(r[f]) if isinstance(r[f], float) else r[f])
+                         for f in CSV_FIELDS])
+    return buf.getvalue()
+
+
+def summarise(records: list[dict], controllers: list[str]) -> dict:
+    """Per controller: failure rate and the rate of each cause, each with its Wilson 95 %
+    interval, and the counts."""
+    out = {}
+    for name in controllers:
+        mine = [r for r in records if r["controller"] == name]
+        n = len(mine)
+        counts = {"runs": n, "completed": sum(r["outcome"] == "completed" for r in mine)}
+        counts["failures"] = n - counts["completed"]
+        for cause in ("falling_back", "tripping", "slipping", "stalled", "numerical", "other"):
+            counts[cause] = sum(r["cause"] == cause for r in mine)
+        grouped = {"falling_back": counts["falling_back"], "tripping": counts["tripping"],
+                   "slipping": counts["slipping"],
+                   "other": counts["other"] + counts["stalled"] + counts["numerical"]}
+        entry = {"failure_rate": counts["failures"] / n if n else None}
+        entry.update({c: (grouped[c] / n if n else None) for c in SUMMARY_CAUSES})
+        entry["stalled"] = counts["stalled"] / n if n else None
+        entry["numerical"] = counts["numerical"] / n if n else None
+        entry["ci95"] = {"failure_rate": wilson_interval(counts["failures"], n),
+                         **{c: wilson_interval(grouped[c], n) for c in SUMMARY_CAUSES}}
+        entry["counts"] = counts
+        out[name] = entry
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# The study
+# --------------------------------------------------------------------------------------------
+
+def run_study(runs: int, seed: int, controllers: list[str], model: str, out: Path,
+              jobs: int = 1, progress: bool = True) -> dict:
+    """Walk every (terrain, controller) not stored yet in ``out``, store each as it ends, then
+    rebuild runs.csv and summary.json from the stored runs; returns the summary."""
+    from joblib import Parallel, delayed
+    from tqdm import tqdm
+
+    t0 = time.perf_counter()
+    seeds = terrain_seeds(seed, runs)
+    protocols = {c: protocol(model, c) for c in controllers}
+    tasks = [(i, s, c) for i, s in enumerate(seeds) for c in controllers]
+    stored = {}
+    for i, s, c in tasks:
+        record = load_run(run_path(out, model, c, s), protocols[c])
+        if record is not None:
+            stored[(s, c)] = record
+    todo = [(i, s, c) for i, s, c in tasks if (s, c) not in stored]
+    make_output_dir(out)
+    if todo:
+        results = Parallel(n_jobs=jobs, return_as="generator_unordered")(
+            delayed(walk_run)(i, s, c, model) for i, s, c in todo)
+        with tqdm(total=len(tasks), initial=len(tasks) - len(todo), desc="random terrain",
+                  unit="walk", file=sys.stderr, disable=not progress) as bar:
+            for record in results:
+                store_run(out, record)
+                stored[(record["terrain_seed"], record["controller"])] = record
+                bar.update(1)
+    records = []
+    for i, s, c in tasks:  # run order, whatever the order of completion
+        record = dict(stored[(s, c)])
+        record["run"] = i
+        records.append(record)
+    write_text(out / "runs.csv", runs_csv(records))
+    summary = {
+        "model": model, "controllers": summarise(records, controllers),
+        "runs": runs, "seed": seed, "terrain_seeds": seeds,
+        "terrains": [f"random:{s}" for s in seeds],
+        "completion": f"{FLAT_STEPS} steps onto the flat after the last riser",
+        "other_includes": ["other", "stalled", "numerical"],
+        "interval": "Wilson score, 95 %",
+        "gait_sha256": _gait_digest(),
+        "timing": {"wall_s": time.perf_counter() - t0, "walked_now": len(todo),
+                   "stored_before": len(tasks) - len(todo),
+                   "walk_cpu_s_total": float(sum(r["wall_s"] for r in records)), "jobs": jobs},
+    }
+    write_json(out / "summary.json", summary)
+    return summary
+
+
+def format_table(summary: dict) -> str:
+    lines = [f"{'controller':<12}{'runs':>6}{'failure rate (95 % CI)':>30}"
+             + "".join(f"{c:>14}" for c in SUMMARY_CAUSES)]
+    for name, e in summary["controllers"].items():
+        ci = e["ci95"]["failure_rate"]
+        rate = (f"{100 * e['failure_rate']:.1f} % ({100 * ci[0]:.1f}-{100 * ci[1]:.1f})"
+                if ci else "n/a")
+        causes = "".join(f"{100 * e[c]:>12.1f} %" if e[c] is not None else f"{'n/a':>14}"
+                         for c in SUMMARY_CAUSES)
+        lines.append(f"{name:<12}{e['counts']['runs']:>6}{rate:>30}{causes}")
+    t = summary["timing"]
+    lines.append(f"{summary['model']} model; terrains random:{summary['seed']}.."
+                 f"random:{summary['seed'] + summary['runs'] - 1}; walked {t['walked_now']} now, "
+                 f"{t['stored_before']} stored before; wall {t['wall_s']:.0f} s")
+    return "\n".join(lines)
+
+
+def _controllers(text: str) -> list[str]:
+    from robustwalk.controllers import CONTROLLERS
+
+    names = [c.strip() for c in text.split(",")]
+    if not names or any(not c for c in names):
+        raise UsageError(f"--controllers: a comma-separated list of names, got {text!r}")
+    for c in names:
+        if c not in CONTROLLERS:
+            raise UsageError(f"--controllers: unknown controller {c!r}: expected one of "
+                             f"{', '.join(CONTROLLERS)}")
+    if len(set(names)) != len(names):
+        raise UsageError(f"--controllers: each controller once, got {text!r}")
+    return names
+
+
+def build_parser():
+    from robustwalk.controllers import CONTROLLERS
+
+    ap = make_parser("python -m studies.random_terrain", __doc__.split("\n\n")[0],
+                     epilog="\n\n".join(__doc__.split("\n\n")[2:]))
+    ap.add_argument("--runs", type=number(int, 1, MAX_RUNS,
+                                          why="each terrain is one walk per controller, "
+                                              "minutes of CPU on the detailed model"),
+                    default=150, help=f"terrains, 1 to {MAX_RUNS} (the thesis: 150)")
+    ap.add_argument("--seed", type=number(int, 0, MAX_SEED,
+                                          why="run i walks random:SEED+i, a 32-bit seed"),
+                    default=0, help="terrain seed of run 0; run i walks random:SEED+i")
+    ap.add_argument("--controllers", default="rw",
+                    help=f"comma-separated, each one of {', '.join(CONTROLLERS)}")
+    ap.add_argument("--model", choices=MODELS, default="detailed", help="the robot model")
+    ap.add_argument("--jobs", type=number(int, 1, 256, why="joblib worker processes"),
+                    default=1, help="parallel walks (joblib, loky processes)")
+    ap.add_argument("--out", default="results/random_terrain", metavar="DIR", type=output_dir,
+                    help="directory for runs/, runs.csv and summary.json, created if missing; "
+                         "runs stored there are not walked again")
+    ap.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    add_json_argument(ap)
+    return ap
+
+
+def body(args) -> int:
+    from robustwalk import announce_compilation
+
+    controllers = _controllers(args.controllers)
+    announce_compilation()
+    summary = run_study(args.runs, args.seed, controllers, args.model, Path(args.out),
+                        jobs=args.jobs, progress=not args.no_progress)
+    emit_json({**summary, "out": args.out}, args.json)
+    if args.json != "-":
+        print(format_table(summary))
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_cli(build_parser(), body, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,253 @@
+"""The App. H.4 random-terrain study (``studies.random_terrain``): its terrains, its completion
+rule, its statistics, and that its results depend on nothing but the terrains and controllers
+(not on ``--jobs``, nor on being interrupted and resumed).
+
+Most study runs here use the design model, whose H.4 walks end within a few steps; the
+generator's own ranges for seeds 0-19 are in ``test_terrain.py``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import studies.random_terrain as study
+from robustwalk.terrain import parse_terrain, random_terrain, step
+
+
+def _run(argv, capsys):
+    code = study.main(argv)
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def _study(out: Path, runs: int, capsys, *extra) -> dict:
+    code, _, err = _run(["--runs", str(runs), "--seed", "9000", "--model", "design",
+                         "--no-progress", "--out", str(out), *extra], capsys)
+    assert code == 0, err
+    return json.loads((out / "summary.json").read_text())
+
+
+def _without_timing(summary: dict) -> dict:
+    return {k: v for k, v in summary.items() if k != "timing"}
+
+
+# --------------------------------------------------------------------------------------------
+# terrains and seeds
+# --------------------------------------------------------------------------------------------
+
+def test_run_i_walks_the_h4_terrain_of_seed_plus_i():
+    """Run i of a study with --seed S is random:S+i; for the 150 terrains of a thesis-sized
+    study each has H.4's 12 risers of 1.5-5 cm and treads of 35-65 cm, flat after the last."""
+    seeds = study.terrain_seeds(9000, 150)
+    assert seeds == list(range(9000, 9150))
+    for s in seeds:
+        ground = parse_terrain(f"random:{s}")
+        assert ground == random_terrain(s) == random_terrain(s)
+        x, _, _ = ground.risers()
+        change = np.diff(ground.heights)
+        assert x.size == 12 and np.all((np.abs(change) >= 0.015) & (np.abs(change) <= 0.05))
+        assert np.all((np.diff(x) >= 0.35) & (np.diff(x) <= 0.65))
+        assert ground.height(x[-1] + 50.0) == ground.heights[-1]
+
+
+# --------------------------------------------------------------------------------------------
+# Wilson interval
+# --------------------------------------------------------------------------------------------
+
+def test_wilson_interval_of_57_failures_in_150_runs():
+    """By hand, n = 150, k = 57 (the thesis's 38 %), z = 1.959964, z^2 = 3.841459:
+    p = 0.38; centre = p + z^2/2n = 0.38 + 0.012805 = 0.392805;
+    half = z sqrt(p(1-p)/n + z^2/4n^2) = 1.959964 sqrt(0.0015707 + 0.0000427) = 0.078725;
+    scale = 1 + z^2/n = 1.025610; interval = (0.314080, 0.471530) / 1.025610
+    = (0.30624, 0.45976)."""
+    lo, hi = study.wilson_interval(57, 150)
+    assert lo == pytest.approx(0.30624, abs=1e-5)
+    assert hi == pytest.approx(0.45976, abs=1e-5)
+
+
+def test_wilson_interval_at_the_ends():
+    """k = 0: (0, z^2/(n + z^2)) = (0, 3.841459/153.841459 = 0.024970); k = n mirrors it;
+    no runs: no interval."""
+    assert study.wilson_interval(0, 150) == pytest.approx([0.0, 0.024970], abs=1e-6)
+    assert study.wilson_interval(150, 150) == pytest.approx([1 - 0.024970, 1.0], abs=1e-6)
+    assert study.wilson_interval(0, 0) is None
+
+
+def test_summary_counts_stalled_and_numerical_as_other():
+    def rec(controller, outcome, cause):
+        return {"controller": controller, "outcome": outcome, "cause": cause}
+
+    records = ([rec("rw", "completed", None)] * 5 + [rec("rw", "fell", "slipping")] * 2
+               + [rec("rw", "fell", "numerical"), rec("rw", "fell", "stalled"),
+                  rec("rw", "fell", "other")] + [rec("baseline", "fell", "tripping")] * 2)
+    s = study.summarise(records, ["rw", "baseline"])
+    rw = s["rw"]
+    assert rw["counts"]["runs"] == 10 and rw["counts"]["failures"] == 5
+    assert rw["failure_rate"] == 0.5 and rw["slipping"] == 0.2 and rw["other"] == 0.3
+    assert rw["numerical"] == 0.1 and rw["stalled"] == 0.1 and rw["tripping"] == 0.0
+    assert rw["ci95"]["failure_rate"] == study.wilson_interval(5, 10)
+    assert rw["ci95"]["other"] == study.wilson_interval(3, 10)
+    assert s["baseline"]["failure_rate"] == 1.0 and s["baseline"]["tripping"] == 1.0
+
+
+# --------------------------------------------------------------------------------------------
+# the completion rule
+# --------------------------------------------------------------------------------------------
+
+def test_a_run_completes_at_the_fifth_step_onto_the_flat():
+    """On flat floor, judged against a terrain whose only riser is at x = 1 m: the run
+    completes at the step whose start is the fifth with the stance toe beyond 1 m (the design
+    model's stance-toe anchor, read independently of the study's kinematics)."""
+    from robustwalk.controllers import make_controller
+    from robustwalk.gait import load_gait
+    from robustwalk.gait.start import design_start
+    from robustwalk.simulator import DesignModel
+    from robustwalk.simulator import simulate
+
+    gait = load_gait()
+    model = DesignModel()
+    traj = simulate(model, make_controller("rw", gait, model="design"), design_start(gait),
+                    steps=12)
+    assert traj.outcome == "completed"
+    anchors = [float(s.anchor[0]) for s in traj.step_start_states]
+    beyond = [k for k in range(1, len(anchors)) if anchors[k] > 1.0]
+    verdict = study.judge(traj, step(0.02, at=1.0), model.params)
+    assert verdict["outcome"] == "completed" and verdict["cause"] is None
+    assert verdict["steps"] == beyond[4]
+    # judged against a riser too far to reach in 12 steps, the walk needs more steps
+    assert study.judge(traj, step(0.02, at=20.0), model.params) is None
+
+
+# --------------------------------------------------------------------------------------------
+# the study: stored, resumable, independent of --jobs
+# --------------------------------------------------------------------------------------------
+
+def test_an_interrupted_study_resumed_gives_the_same_results(tmp_path, capsys):
+    straight = tmp_path / "straight"
+    whole = _study(straight, 4, capsys)
+    assert whole["timing"]["walked_now"] == 4
+
+    resumed = tmp_path / "resumed"
+    _study(resumed, 2, capsys)  # stopped half way
+    again = _study(resumed, 4, capsys)
+    assert again["timing"]["walked_now"] == 2 and again["timing"]["stored_before"] == 2
+    assert _without_timing(again) == _without_timing(whole)
+    assert (resumed / "runs.csv").read_text() == (straight / "runs.csv").read_text()
+
+    # a walk lost in an interruption (its file never written) is walked again, alone
+    (resumed / "runs" / "design" / "rw" / "9001.json").unlink()
+    third = _study(resumed, 4, capsys)
+    assert third["timing"]["walked_now"] == 1
+    assert _without_timing(third) == _without_timing(whole)
+    assert (resumed / "runs.csv").read_text() == (straight / "runs.csv").read_text()
+    rows = (straight / "runs.csv").read_text().splitlines()
+    assert len(rows) == 5 and [r.split(",")[1] for r in rows[1:]] == ["9000", "9001", "9002",
+                                                                        "9003"]
+
+
+def test_a_run_stored_under_another_protocol_is_walked_again(tmp_path, capsys):
+    _study(tmp_path, 1, capsys)
+    path = tmp_path / "runs" / "design" / "rw" / "9000.json"
+    record = json.loads(path.read_text())
+    record["protocol"]["gait_sha256"] = "0" * 16  # stored with another gait
+    record["outcome"] = "completed"
+    path.write_text(json.dumps(record))
+    summary = _study(tmp_path, 1, capsys)
+    assert summary["timing"]["walked_now"] == 1
+    assert json.loads(path.read_text())["protocol"] == study.protocol("design", "rw")
+
+
+def test_jobs_1_and_jobs_2_agree(tmp_path, capsys):
+    one = _study(tmp_path / "one", 3, capsys, "--jobs", "1")
+    two = _study(tmp_path / "two", 3, capsys, "--jobs", "2")
+    assert _without_timing(one) == _without_timing(two)
+    assert (tmp_path / "one" / "runs.csv").read_text() == (tmp_path / "two" / "runs.csv").read_text()
+
+
+def test_rows_say_where_and_how_each_run_ended(tmp_path, capsys):
+    """Design-model walks of H.4 terrains end early (it cannot take a 1.5 cm change, issue 8):
+    each row is a fall with a simulator cause, at a riser the hip passed and the tread under
+    the stance toe, at a time within the walk."""
+    summary = _study(tmp_path, 2, capsys, "--controllers", "rw,baseline")
+    import csv
+
+    rows = list(csv.DictReader((tmp_path / "runs.csv").open()))
+    assert [(r["run"], r["controller"]) for r in rows] == [("0", "rw"), ("0", "baseline"),
+                                                           ("1", "rw"), ("1", "baseline")]
+    for r in rows:
+        ground = parse_terrain(f"random:{r['terrain_seed']}")
+        x, _, _ = ground.risers()
+        if r["outcome"] == "fell":
+            assert r["cause"] in ("falling_back", "tripping", "slipping", "stalled", "numerical",
+                                  "other")
+            riser, tread = int(r["fall_riser"]), int(r["fall_tread"])
+            hip, toe = float(r["fall_hip_x_m"]), float(r["fall_toe_x_m"])
+            edges = np.concatenate(([-np.inf], x, [np.inf]))
+            assert edges[riser] <= hip < edges[riser + 1]  # passed `riser` risers
+            assert edges[tread] <= toe < edges[tread + 1]  # on tread `tread`
+            assert abs(hip - toe) < 1.0  # hip and toe are a leg apart
+            assert 0.0 < float(r["fall_time_s"]) < 200.0
+            if riser:
+                assert float(r["fall_riser_change_m"]) == pytest.approx(
+                    ground.heights[riser] - ground.heights[riser - 1])
+            else:
+                assert r["fall_riser_change_m"] == ""
+        assert math.isfinite(float(r["step_speed_mps"]))
+    for name in ("rw", "baseline"):
+        e = summary["controllers"][name]
+        assert e["counts"]["runs"] == 2
+        assert set(e["ci95"]) == {"failure_rate", "falling_back", "tripping", "slipping", "other"}
+        assert e["failure_rate"] == pytest.approx(e["counts"]["failures"] / 2)
+
+
+@pytest.mark.slow
+def test_detailed_model_study_is_the_same_with_two_jobs(tmp_path, capsys):
+    """Two H.4 terrains on the detailed model, serially and with two workers."""
+    args = ["--runs", "2", "--seed", "9000", "--no-progress"]
+    for jobs, out in (("1", tmp_path / "one"), ("2", tmp_path / "two")):
+        code, _, err = _run(args + ["--jobs", jobs, "--out", str(out)], capsys)
+        assert code == 0, err
+    one = json.loads((tmp_path / "one" / "summary.json").read_text())
+    two = json.loads((tmp_path / "two" / "summary.json").read_text())
+    assert one["model"] == "detailed" and _without_timing(one) == _without_timing(two)
+    assert (tmp_path / "one" / "runs.csv").read_text() == (tmp_path / "two" / "runs.csv").read_text()
+
+
+# --------------------------------------------------------------------------------------------
+# bad input: one line, exit 2, before any work
+# --------------------------------------------------------------------------------------------
+
+BAD = [
+    (["--controllers", "rw+outer"], "unknown controller 'rw+outer'"),
+    (["--controllers", "rw,,baseline"], "comma-separated"),
+    (["--controllers", "rw,rw"], "each controller once"),
+    (["--runs", "0"], ">= 1"),
+    (["--runs", "100000"], "<= 10000"),
+    (["--runs", "two"], "expected an integer"),
+    (["--seed", "-1"], ">= 0"),
+    (["--seed", "1.5"], "expected an integer"),
+    (["--jobs", "0"], ">= 1"),
+    (["--model", "toy"], "invalid choice"),
+]
+
+
+@pytest.mark.parametrize("extra, words", BAD)
+def test_bad_input_exits_2_with_one_line(extra, words, tmp_path, capsys):
+    out = tmp_path / "out"
+    code, stdout, err = _run(["--out", str(out), *extra], capsys)
+    assert code == 2 and stdout == "" and "Traceback" not in err
+    assert err.count("\n") == 1 and words in err, err
+    assert not out.exists()
+
+
+def test_out_onto_a_file_exits_2(tmp_path, capsys):
+    a_file = tmp_path / "f"
+    a_file.write_text("")
+    code, _, err = _run(["--runs", "1", "--model", "design", "--out", str(a_file)], capsys)
+    assert code == 2 and "not a directory" in err and err.count("\n") == 1
+    assert a_file.read_text() == ""
