@@ -123,6 +123,38 @@ def test_a_run_completes_at_the_fifth_step_onto_the_flat():
     assert study.judge(traj, step(0.02, at=20.0), model.params) is None
 
 
+@pytest.fixture
+def one_millimetre_drop(monkeypatch):
+    """Replace the H.4 terrain of every run by a 1 mm drop at x = 1 m, which the design model
+    walks (it cannot take H.4's 1.5-5 cm, issue 8): a run that completes."""
+    import robustwalk.terrain as terrain_module
+
+    ground = terrain_module.from_profile([{"x": 0.0, "h": 0.0}, {"x": 1.0, "h": -0.001}])
+    monkeypatch.setattr(terrain_module, "parse_terrain", lambda spec: ground)
+    return ground
+
+
+def test_a_completed_walk_is_recorded_at_its_fifth_flat_step(one_millimetre_drop):
+    record = study.walk_run(0, 0, "rw", "design")
+    assert record["outcome"] == "completed" and record["cause"] is None
+    assert record["steps_requested"] == math.ceil(1.0 / study.STEP_LENGTH_LOWER) + 5
+    # 0.39 m steps from x = 0: the toe is beyond 1 m from the third step start on
+    assert record["steps"] == 7
+    assert record["fall_time_s"] is None and record["fall_riser"] is None
+    assert 0.9 <= record["step_speed_mps"] <= 1.1  # the gait's speed (Sec. 5.1.1)
+    assert 2.0 < record["distance_m"] < 3.5
+
+
+def test_a_walk_too_short_to_complete_is_given_more_steps(one_millimetre_drop, monkeypatch):
+    monkeypatch.setattr(study, "STEP_LENGTH_LOWER", 2.0)  # 1 + 5 = 6 steps: one too few
+    record = study.walk_run(0, 0, "rw", "design")
+    assert record["outcome"] == "completed" and record["steps"] == 7
+    assert record["steps_requested"] == 12
+    monkeypatch.setattr(study, "MAX_WALK_STEPS", 6)  # and if it may not walk longer: stalled
+    record = study.walk_run(0, 0, "rw", "design")
+    assert (record["outcome"], record["cause"], record["steps"]) == ("fell", "stalled", 6)
+
+
 # --------------------------------------------------------------------------------------------
 # the study: stored, resumable, independent of --jobs
 # --------------------------------------------------------------------------------------------
@@ -150,6 +182,45 @@ def test_an_interrupted_study_resumed_gives_the_same_results(tmp_path, capsys):
                                                                         "9003"]
 
 
+@pytest.mark.slow
+def test_a_study_killed_by_ctrl_c_and_run_again_equals_one_straight_through(tmp_path, capsys):
+    """SIGINT while the walks run (exit 130, the finished walks kept), then the same command
+    again: the same summary and rows as a study never interrupted."""
+    import os
+    import re
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    root = Path(__file__).resolve().parents[1]
+    killed = tmp_path / "killed"
+    argv = ["--runs", "60", "--seed", "9000", "--model", "design", "--out", str(killed)]
+    proc = subprocess.Popen([sys.executable, "-m", "studies.random_terrain", *argv], cwd=root,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            env={**os.environ, "PYTHONPATH": str(root)})
+    os.set_blocking(proc.stderr.fileno(), False)
+    err = b""
+    deadline = time.monotonic() + 120
+    started = re.compile(rb"\| [1-9]\d*/60 ")  # a walk is stored
+    while not started.search(err) and proc.poll() is None and time.monotonic() < deadline:
+        err += proc.stderr.read() or b""
+        time.sleep(0.02)
+    assert proc.poll() is None, err.decode()
+    proc.send_signal(signal.SIGINT)
+    proc.communicate(timeout=60)
+    assert proc.returncode == 130
+    stored = list((killed / "runs" / "design" / "rw").glob("*.json"))
+    assert 1 <= len(stored) < 60 and not (killed / "summary.json").exists()
+    assert not [p for p in killed.rglob("*") if p.name.startswith(".")]  # no temporaries
+
+    resumed = _study(killed, 60, capsys)
+    assert resumed["timing"]["stored_before"] == len(stored)
+    straight = _study(tmp_path / "straight", 60, capsys)
+    assert _without_timing(resumed) == _without_timing(straight)
+    assert (killed / "runs.csv").read_text() == (tmp_path / "straight" / "runs.csv").read_text()
+
+
 def test_a_run_stored_under_another_protocol_is_walked_again(tmp_path, capsys):
     _study(tmp_path, 1, capsys)
     path = tmp_path / "runs" / "design" / "rw" / "9000.json"
@@ -162,6 +233,7 @@ def test_a_run_stored_under_another_protocol_is_walked_again(tmp_path, capsys):
     assert json.loads(path.read_text())["protocol"] == study.protocol("design", "rw")
 
 
+@pytest.mark.slow  # two loky workers start and load the compiled kernels: about 10 s
 def test_jobs_1_and_jobs_2_agree(tmp_path, capsys):
     one = _study(tmp_path / "one", 3, capsys, "--jobs", "1")
     two = _study(tmp_path / "two", 3, capsys, "--jobs", "2")
