@@ -14,7 +14,8 @@ a numerical failure) is a failure with the simulator's cause.
 
 Files. ``DIR/runs/<model>/<controller>/<seed>.json``: one walk, written atomically when it ends;
 a rerun walks only the runs not stored yet (a stored run made under another protocol, e.g. a
-changed gait, is walked again). ``DIR/runs.csv`` and ``DIR/summary.json`` are rebuilt from the
+changed gait, is walked again; a change of the simulator's or a controller's code is not
+detected: give such a study a new DIR). ``DIR/runs.csv`` and ``DIR/summary.json`` are rebuilt from the
 stored runs in run order after every invocation, so they do not depend on ``--jobs``, on the
 order in which walks finished, or on interruptions.
 """
@@ -219,12 +220,15 @@ def run_path(out: Path, model: str, controller: str, terrain_seed: int) -> Path:
 
 
 def load_run(path: Path, expected_protocol: dict) -> dict | None:
-    """A stored run, or None if it is missing, unreadable or of another protocol."""
+    """A stored run, or None if it is missing, unreadable, of another protocol or lacks a
+    field of the record (then it is walked again)."""
     try:
         record = json.loads(path.read_text())
     except (OSError, ValueError):
         return None
     if not isinstance(record, dict) or record.get("protocol") != expected_protocol:
+        return None
+    if any(field not in record for field in (*CSV_FIELDS, "wall_s")):
         return None
     return record
 
@@ -317,7 +321,7 @@ def run_study(runs: int, seed: int, controllers: list[str], model: str, out: Pat
         "gait_sha256": _gait_digest(),
         "timing": {"wall_s": time.perf_counter() - t0, "walked_now": len(todo),
                    "stored_before": len(tasks) - len(todo),
-                   "walk_cpu_s_total": float(sum(r["wall_s"] for r in records)), "jobs": jobs},
+                   "walks_wall_s_total": float(sum(r["wall_s"] for r in records)), "jobs": jobs},
     }
     write_json(out / "summary.json", summary)
     return summary

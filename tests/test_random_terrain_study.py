@@ -231,6 +231,15 @@ def test_a_run_stored_under_another_protocol_is_walked_again(tmp_path, capsys):
     summary = _study(tmp_path, 1, capsys)
     assert summary["timing"]["walked_now"] == 1
     assert json.loads(path.read_text())["protocol"] == study.protocol("design", "rw")
+    assert summary["controllers"]["rw"]["counts"]["completed"] == 0
+
+    record = json.loads(path.read_text())
+    del record["fall_tread"]  # stored before the record had this field
+    path.write_text(json.dumps(record))
+    assert _study(tmp_path, 1, capsys)["timing"]["walked_now"] == 1
+    path.write_text(path.read_text()[:40])  # a truncated file (not from the atomic writer)
+    assert _study(tmp_path, 1, capsys)["timing"]["walked_now"] == 1
+    assert _study(tmp_path, 1, capsys)["timing"]["walked_now"] == 0
 
 
 @pytest.mark.slow  # two loky workers start and load the compiled kernels: about 10 s
