@@ -15,9 +15,9 @@ a numerical failure) is a failure with the simulator's cause.
 Files. ``DIR/runs/<model>/<controller>/<seed>.json``: one walk, written atomically when it ends;
 a rerun walks only the runs not stored yet (a stored run made under another protocol, e.g. a
 changed gait, is walked again; a change of the simulator's or a controller's code is not
-detected: give such a study a new DIR). ``DIR/runs.csv`` and ``DIR/summary.json`` are rebuilt from the
-stored runs in run order after every invocation, so they do not depend on ``--jobs``, on the
-order in which walks finished, or on interruptions.
+detected: give such a study a new DIR). ``DIR/runs.csv`` and ``DIR/summary.json`` are rebuilt
+from the stored runs in run order after every invocation, so they do not depend on ``--jobs``,
+on the order in which walks finished, or on interruptions.
 """
 from __future__ import annotations
 

@@ -247,7 +247,8 @@ def test_jobs_1_and_jobs_2_agree(tmp_path, capsys):
     one = _study(tmp_path / "one", 3, capsys, "--jobs", "1")
     two = _study(tmp_path / "two", 3, capsys, "--jobs", "2")
     assert _without_timing(one) == _without_timing(two)
-    assert (tmp_path / "one" / "runs.csv").read_text() == (tmp_path / "two" / "runs.csv").read_text()
+    rows = [(tmp_path / d / "runs.csv").read_text() for d in ("one", "two")]
+    assert rows[0] == rows[1]
 
 
 def test_rows_say_where_and_how_each_run_ended(tmp_path, capsys):
@@ -296,7 +297,8 @@ def test_detailed_model_study_is_the_same_with_two_jobs(tmp_path, capsys):
     one = json.loads((tmp_path / "one" / "summary.json").read_text())
     two = json.loads((tmp_path / "two" / "summary.json").read_text())
     assert one["model"] == "detailed" and _without_timing(one) == _without_timing(two)
-    assert (tmp_path / "one" / "runs.csv").read_text() == (tmp_path / "two" / "runs.csv").read_text()
+    rows = [(tmp_path / d / "runs.csv").read_text() for d in ("one", "two")]
+    assert rows[0] == rows[1]
 
 
 # --------------------------------------------------------------------------------------------
