@@ -444,3 +444,20 @@ def test_the_first_compilation_of_our_code_is_announced_once():
     bezier(np.ones(6), 0.5)  # compiled or loaded, and so in the cache from now on
     assert not robustwalk._first_compilation(bezier)
     assert not robustwalk._first_compilation(numba.njit(lambda x: x))  # not ours
+
+
+@pytest.mark.parametrize("package", ["robustwalk", "lmi", "studies"])
+def test_ctrl_c_while_a_command_is_still_importing_is_one_line_exit_130(package):
+    """Before a command's run_cli takes SIGINT over, importing its package under ``python -m``
+    (argv[0] is "-m" then) has installed a handler that says one line and exits 130; a plain
+    import keeps Python's own Ctrl-C."""
+    code = ("import os, signal, sys, time; sys.argv[0] = '-m'; "
+            f"sys.orig_argv[:] = [sys.executable, '-m', '{package}.cmd']; import {package}; "
+            "os.kill(os.getpid(), signal.SIGINT); time.sleep(30)")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, timeout=60, cwd=ROOT)
+    assert done.returncode == 130
+    assert done.stderr.decode().strip().splitlines() == [f"python -m {package}.cmd: interrupted"]
+    plain = subprocess.run([sys.executable, "-c", f"import signal, {package}; "
+                            "print(signal.getsignal(signal.SIGINT) is signal.default_int_handler)"],
+                           capture_output=True, timeout=60, cwd=ROOT)
+    assert plain.stdout.decode().strip() == "True"
