@@ -220,3 +220,42 @@ def test_closed_form_toe_equals_generic_chain():
             ref = _point(q, dq, P, leg, 2, 0.0, 0.5)
             for a, b in zip(toe(q, dq, P, leg), ref):
                 np.testing.assert_allclose(a, b, rtol=1e-13, atol=1e-13)
+
+
+def test_contact_rate_is_the_lugre_damping_on_the_toes_effective_mass():
+    """The rate that sets the step's refinement (docs/model.md, "Stiff contacts"): for a toe
+    pressed into flat ground, (sigma_h1 + alpha_h2) F_n / m_t with m_t the toe's horizontal
+    effective mass 1/(J M^-1 J')_xx, here from numpy's inverse and a finite-difference Jacobian,
+    the normal law (3.23) evaluated from Table 4.7; and a touchdown at several kN is refined."""
+    from robustwalk.gait import load_gait
+    from robustwalk.gait.start import detailed_start
+
+    params = MabelParams()
+    P = L.pack(params)
+    det, _ = detailed_start(load_gait())
+    x = det.x.copy()
+    n = L.N_DETAILED
+    x[n:2 * n] = 0.0  # at rest: the tangential term alone, no bristle or sqrt-damping terms
+    xs, hs = np.array([-1e3]), np.array([0.0])
+    q = x[:n]
+    eps = 1e-7
+    J = np.zeros((2, n))
+    for j in range(n):
+        dq = np.zeros(n)
+        dq[j] = eps
+        J[:, j] = (toe_position(q + dq, P, 0) - toe_position(q - dq, P, 0)) / (2 * eps)
+    M, _ = mass_matrix_and_bias(q, np.zeros(n), P)
+    inv_mass = np.linalg.inv(M)
+    depth = -toe_position(q, P, 0)[1]
+    assert depth > 0.0 and toe_position(q, P, 1)[1] > 0.0  # only the stance toe in the ground
+    g = params.ground
+    fn = g.stiffness * depth ** g.exponent
+    tangential = (g.bristle_damping + g.viscous_coefficient) * fn * (J @ inv_mass @ J.T)[0, 0]
+    normal = np.sqrt(g.exponent * g.stiffness * depth ** (g.exponent - 1) * (J @ inv_mass @ J.T)[1, 1])
+    normal += depth ** g.exponent * (g.damping_linear + g.damping_sqrt / (2 * np.sqrt(Dm.MIN_SQRT_RATE))) \
+        * (J @ inv_mass @ J.T)[1, 1]
+    assert Dm.contact_rate(x, P, xs, hs) == pytest.approx(max(tangential, normal), rel=1e-6)
+    # pressed ten times deeper (several kN): the default step is divided
+    x[L.HIP_Y] -= 9 * depth
+    h = S.SimOptions().sample_period / S.SimOptions().detailed_substeps
+    assert Dm.contact_rate(x, P, xs, hs) * h > Dm.CONTACT_RATE_STEP
