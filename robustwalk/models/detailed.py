@@ -190,12 +190,13 @@ def _held_rates(acc, Lf, held_rows):
 
 
 @nb.njit(cache=True)
-def _rates(x, u, P, xs, hs, ex, ey, soft, held_rows):
+def _rates(x, u, P, xs, hs, ex, ey, soft, held_rows, Lf_known):
     """dx/dt with the pulley rates in ``held_rows`` held, the contact outputs and the stop's
-    reaction that holds them."""
+    reaction that holds them. ``Lf_known``: M's Cholesky factor at these positions if known
+    (else an empty array)."""
     n = L.N_DETAILED
     M, rhs, dd, out = equations_of_motion(x, u, P, xs, hs, ex, ey, soft)
-    Lf = cholesky(M)
+    Lf = Lf_known if Lf_known.shape[0] > 0 else cholesky(M)
     acc, lam = _held_rates(cholesky_solve(Lf, rhs), Lf, held_rows)
     dx = np.empty(N_STATE)
     dx[:n] = x[n:2 * n]
@@ -211,18 +212,20 @@ NOT_HELD = np.array([-1, -1], np.int64)
 @nb.njit(cache=True)
 def dynamics(x, u, P, xs, hs, ex, ey, soft):
     """dx/dt of (3.15)-(3.16) and the contact outputs (see :func:`equations_of_motion`)."""
-    dx, out, _ = _rates(x, u, P, xs, hs, ex, ey, soft, NOT_HELD)
+    dx, out, _ = _rates(x, u, P, xs, hs, ex, ey, soft, NOT_HELD, np.zeros((0, 0)))
     return dx, out
 
 
 @nb.njit(cache=True)
-def _rk4(x, u, P, xs, hs, ex, ey, h, held_rows):
+def _rk4(x, u, P, xs, hs, ex, ey, h, held_rows, Lf0):
     """Classical RK4 over h of the soft dynamics with the pulleys in ``held_rows`` held at
-    their rates; also the stop's reaction at the last stage."""
-    k1, _, _ = _rates(x, u, P, xs, hs, ex, ey, True, held_rows)
-    k2, _, _ = _rates(x + 0.5 * h * k1, u, P, xs, hs, ex, ey, True, held_rows)
-    k3, _, _ = _rates(x + 0.5 * h * k2, u, P, xs, hs, ex, ey, True, held_rows)
-    k4, _, lam = _rates(x + h * k3, u, P, xs, hs, ex, ey, True, held_rows)
+    their rates; also the stop's reaction at the last stage. ``Lf0``: M's Cholesky factor at
+    x's positions if known (the stiff half-step before moves only velocities)."""
+    none = np.zeros((0, 0))
+    k1, _, _ = _rates(x, u, P, xs, hs, ex, ey, True, held_rows, Lf0)
+    k2, _, _ = _rates(x + 0.5 * h * k1, u, P, xs, hs, ex, ey, True, held_rows, none)
+    k3, _, _ = _rates(x + 0.5 * h * k2, u, P, xs, hs, ex, ey, True, held_rows, none)
+    k4, _, lam = _rates(x + h * k3, u, P, xs, hs, ex, ey, True, held_rows, none)
     return x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4), lam
 
 
@@ -292,25 +295,30 @@ def _stop_half_step(x, engaged, forcing, held, P, dt, Lf):
 
 
 @nb.njit(cache=True)
-def _inverse_mass_along(Lf, J, dx, dy):
-    """(J M^-1 J') along the unit direction (dx, dy): the inverse effective mass of a point."""
-    n = J.shape[1]
-    j = np.empty(n)
-    for k in range(n):
-        j[k] = J[0, k] * dx + J[1, k] * dy
-    z = cholesky_solve(Lf, j)
-    s = 0.0
-    for k in range(n):
-        s += j[k] * z[k]
-    return s
+def contact_mobility(x, P, Lf):
+    """Each toe's inverse effective mass J M^-1 J' (2 x 2, world axes) as rows
+    [G_xx, G_xy, G_yy] per toe, with M's Cholesky factor ``Lf`` at x."""
+    n = L.N_DETAILED
+    G = np.zeros((2, 3))
+    for leg in range(2):
+        _, J, _ = toe(x[:n], x[n:2 * n], P, leg)
+        zx = cholesky_solve(Lf, J[0].copy())
+        zy = cholesky_solve(Lf, J[1].copy())
+        gxx = gxy = gyy = 0.0
+        for k in range(n):
+            gxx += J[0, k] * zx[k]
+            gxy += J[0, k] * zy[k]
+            gyy += J[1, k] * zy[k]
+        G[leg, 0], G[leg, 1], G[leg, 2] = gxx, gxy, gyy
+    return G
 
 
 MIN_SQRT_RATE = 1.0e-3  # m/s: below it the sqrt damping's slope is taken at this penetration rate
 
 
 @nb.njit(cache=True)
-def _contact_rate(x, P, xs, hs, Lf):
-    """:func:`contact_rate` with M's Cholesky factor at x given."""
+def _contact_rate(x, P, xs, hs, G):
+    """:func:`contact_rate` with the toes' mobility ``G`` (:func:`contact_mobility`) given."""
     n = L.N_DETAILED
     q = x[:n]
     dq = x[n:2 * n]
@@ -326,8 +334,9 @@ def _contact_rate(x, P, xs, hs, Lf):
         dz = -(v[0] * nx + v[1] * ny)
         fn = ground_force(depth, dz, P)
         tx, ty = ny, -nx
-        inv_t = _inverse_mass_along(Lf, J, tx, ty)
-        inv_n = _inverse_mass_along(Lf, J, nx, ny)
+        gxx, gxy, gyy = G[leg, 0], G[leg, 1], G[leg, 2]
+        inv_t = tx * tx * gxx + 2.0 * tx * ty * gxy + ty * ty * gyy
+        inv_n = nx * nx * gxx + 2.0 * nx * ny * gxy + ny * ny * gyy
         vt = v[0] * tx + v[1] * ty
         tangential = damping * fn * inv_t + abs(vt) * P[L.G_SIGMA0] / P[L.G_ALPHA0]
         zn = depth ** expo
@@ -348,7 +357,7 @@ def contact_rate(x, P, xs, hs):
     1e4 1/s; a light toe with its spring pulley free can be faster."""
     n = L.N_DETAILED
     M, _ = mass_matrix_and_bias(x[:n], x[n:2 * n], P)
-    return _contact_rate(x, P, xs, hs, cholesky(M))
+    return _contact_rate(x, P, xs, hs, contact_mobility(x, P, cholesky(M)))
 
 
 @nb.njit(cache=True)
@@ -360,7 +369,7 @@ def _analyse(x, u, P, xs, hs, ex, ey, held):
     Lf = cholesky(M)
     acc = cholesky_solve(Lf, rhs)
     engaged, forcing = _stop_forcing(x, acc, Lf, P, held)
-    return _contact_rate(x, P, xs, hs, Lf), engaged, forcing, Lf
+    return _contact_rate(x, P, xs, hs, contact_mobility(x, P, Lf)), engaged, forcing, Lf
 
 
 @nb.njit(cache=True)
@@ -373,13 +382,13 @@ def _balanced_step(x, u, P, xs, hs, ex, ey, h, held, engaged, forcing, Lf):
     zero without an engaged stop): what the next step starts from."""
     rows = np.array([-1, -1], np.int64)
     if not (engaged[0] or engaged[1]):
-        y, _ = _rk4(x, u, P, xs, hs, ex, ey, h, rows)
+        y, _ = _rk4(x, u, P, xs, hs, ex, ey, h, rows, Lf)
         return y, np.zeros((0, 0)), np.zeros(2)
     for leg in range(2):
         if engaged[leg]:
             rows[leg] = L.LEG_BLOCK * leg + L.BSP
-    y, _ = _stop_half_step(x, engaged, forcing, held, P, 0.5 * h, Lf)
-    y, forcing_end = _rk4(y, u, P, xs, hs, ex, ey, h, rows)
+    y, Lf_start = _stop_half_step(x, engaged, forcing, held, P, 0.5 * h, Lf)
+    y, forcing_end = _rk4(y, u, P, xs, hs, ex, ey, h, rows, Lf_start)
     y, Lf_end = _stop_half_step(y, engaged, forcing_end, held, P, 0.5 * h, np.zeros((0, 0)))
     return y, Lf_end, forcing_end
 
@@ -417,32 +426,35 @@ def _step_once(x, u, P, xs, hs, ex, ey, h, engaged, forcing, Lf):
 
 
 @nb.njit(cache=True)
-def _carried_analysis(x, P, xs, hs, engaged, forcing, Lf):
-    """The analysis of :func:`_analyse` from what the last step ended with (M's factor at these
-    positions and the stops' force at its last RK stage, as the merged stiff half-steps of a
-    Strang splitting share it), if that still describes x: the same stops on, and each still
-    engaged under that force. Returns (valid, contact rate)."""
-    if Lf.shape[0] == 0:
-        return False, 0.0
+def _carried_analysis(x, P, engaged, forcing, Lf):
+    """Whether what the last step ended with (M's factor at these positions and the stops'
+    force at its last RK stage, as the merged stiff half-steps of a Strang splitting share it)
+    still describes x: the same stops on, and each still engaged under that force. With no
+    pulley on its stop there is nothing to describe."""
     n = L.N_DETAILED
+    on_stop = False
     for leg in range(2):
         i = L.LEG_BLOCK * leg + L.BSP
-        if (x[i] <= 0.0) != engaged[leg]:
-            return False, 0.0
+        if x[i] <= 0.0 and stop_has_dampers(P):
+            on_stop = True
+        if (x[i] <= 0.0 and stop_has_dampers(P)) != engaged[leg]:
+            return False
         if engaged[leg] and not stop_engaged(x[i], x[n + i], forcing[leg], P):
-            return False, 0.0
-    return True, _contact_rate(x, P, xs, hs, Lf)
+            return False
+    return Lf.shape[0] > 0 or not on_stop
 
 
 @nb.njit(cache=True)
-def _step_from(x, u, P, xs, hs, ex, ey, h, engaged, forcing, Lf):
+def _step_from(x, u, P, xs, hs, ex, ey, h, engaged, forcing, Lf, G):
     """One integration step of h (docs/model.md, "Integration"), starting from a carried
     analysis if it is valid (:func:`_carried_analysis`), else from a fresh one; h is divided
-    into as many equal parts as the contacts' fastest rate needs (``CONTACT_RATE_STEP``).
-    Returns the state and what the next step may start from."""
-    valid, rate = _carried_analysis(x, P, xs, hs, engaged, forcing, Lf)
-    if not valid:
-        rate, engaged, forcing, Lf = _analyse(x, u, P, xs, hs, ex, ey, -1)
+    into as many equal parts as the contacts' fastest rate needs (``CONTACT_RATE_STEP``),
+    judged with the toes' mobility ``G`` of the period (:func:`contact_mobility`: the
+    effective masses change little in 1 ms, the contact forces a lot). Returns the state and
+    what the next step may start from."""
+    if not _carried_analysis(x, P, engaged, forcing, Lf):
+        _, engaged, forcing, Lf = _analyse(x, u, P, xs, hs, ex, ey, -1)
+    rate = _contact_rate(x, P, xs, hs, G)
     m = int(math.ceil(rate * h / CONTACT_RATE_STEP))
     if m <= 1:
         y, Lf_end, forcing_end = _step_once(x, u, P, xs, hs, ex, ey, h, engaged, forcing, Lf)
@@ -450,8 +462,7 @@ def _step_from(x, u, P, xs, hs, ex, ey, h, engaged, forcing, Lf):
     m = min(m, MAX_CONTACT_REFINEMENT)
     y, Lf_end, forcing_end = _step_once(x, u, P, xs, hs, ex, ey, h / m, engaged, forcing, Lf)
     for _ in range(m - 1):
-        valid, _ = _carried_analysis(y, P, xs, hs, engaged, forcing_end, Lf_end)
-        if valid:
+        if _carried_analysis(y, P, engaged, forcing_end, Lf_end):
             forcing, Lf = forcing_end, Lf_end
         else:
             _, engaged, forcing, Lf = _analyse(y, u, P, xs, hs, ex, ey, -1)
@@ -460,10 +471,17 @@ def _step_from(x, u, P, xs, hs, ex, ey, h, engaged, forcing, Lf):
 
 
 @nb.njit(cache=True)
+def _period_mobility(x, P):
+    n = L.N_DETAILED
+    M, _ = mass_matrix_and_bias(x[:n], x[n:2 * n], P)
+    return contact_mobility(x, P, cholesky(M))
+
+
+@nb.njit(cache=True)
 def step(x, u, P, xs, hs, ex, ey, h):
     """One integration step of h from x alone (a fresh analysis): see :func:`_step_from`."""
     y, _, _, _ = _step_from(x, u, P, xs, hs, ex, ey, h, np.zeros(2, np.bool_), np.zeros(2),
-                            np.zeros((0, 0)))
+                            np.zeros((0, 0)), _period_mobility(x, P))
     return y
 
 
@@ -500,8 +518,9 @@ def advance(x, u, P, xs, hs, ex, ey, h, n_sub, watch_leg):
     engaged = np.zeros(2, np.bool_)
     forcing = np.zeros(2)
     Lf = np.zeros((0, 0))
+    G = _period_mobility(x, P)
     for _ in range(n_sub):
-        x_new, engaged, forcing, Lf = _step_from(x, u, P, xs, hs, ex, ey, h, engaged, forcing, Lf)
+        x_new, engaged, forcing, Lf = _step_from(x, u, P, xs, hs, ex, ey, h, engaged, forcing, Lf, G)
         for v in x_new:
             if not math.isfinite(v) or abs(v) > 1e6:
                 return x, np.zeros(6), touchdown, False
