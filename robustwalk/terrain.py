@@ -90,6 +90,25 @@ def height_at(x_starts, heights, x):
 
 
 @numba.njit(cache=True)
+def _nearer_riser(d, py, h_low, side, depth, nx, ny):
+    """The nearer of (depth, nx, ny) and a riser face at horizontal distance ``d`` >= 0 from
+    the point, whose low side (top ``h_low``) lies in x-direction ``side`` (+1 or -1). Above
+    ``h_low`` the face itself (normal (side, 0)); below it the face has ended and the nearest
+    exterior point is the inner corner at its foot (the point is inside both columns'
+    material there), so depth and normal stay continuous as a toe slides down the face past
+    the lower tread."""
+    if py > h_low:
+        if d < depth:
+            return d, side, 0.0
+        return depth, nx, ny
+    dy = h_low - py
+    dc = math.sqrt(d * d + dy * dy)
+    if 0.0 < dc < depth:
+        return dc, side * d / dc, dy / dc
+    return depth, nx, ny
+
+
+@numba.njit(cache=True)
 def penetration(x_starts, heights, px, py):
     """Penetration of the point (px, py) into the ground: ``(depth, nx, ny)``.
 
@@ -115,43 +134,12 @@ def penetration(x_starts, heights, px, py):
     depth = h - py
     nx = 0.0
     ny = 1.0
-    # Riser at the left end of the column, low side to the left: face normal (-1, 0). Below
-    # the low side's top the face has ended and the nearest exterior point is the inner corner
-    # at its foot (the point is inside both columns' material there), so depth and normal stay
-    # continuous as a toe slides down the face past the lower tread.
-    if i >= 1:
-        h_left = heights[i - 1]
-        if h_left < h:
-            d = px - x_starts[i]
-            if py > h_left:
-                if d < depth:
-                    depth = d
-                    nx = -1.0
-                    ny = 0.0
-            else:
-                dy = h_left - py
-                dc = math.sqrt(d * d + dy * dy)
-                if dc < depth and dc > 0.0:
-                    depth = dc
-                    nx = -d / dc
-                    ny = dy / dc
-    # Riser at the right end of the column, low side to the right: face normal (+1, 0).
-    if i + 1 < n:
-        h_right = heights[i + 1]
-        if h_right < h:
-            d = x_starts[i + 1] - px
-            if py > h_right:
-                if d < depth:
-                    depth = d
-                    nx = 1.0
-                    ny = 0.0
-            else:
-                dy = h_right - py
-                dc = math.sqrt(d * d + dy * dy)
-                if dc < depth and dc > 0.0:
-                    depth = dc
-                    nx = d / dc
-                    ny = dy / dc
+    # The riser at the column's left end (low side to the left, outward x-direction -1) and at
+    # its right end (+1), where the column is the high side.
+    if i >= 1 and heights[i - 1] < h:
+        depth, nx, ny = _nearer_riser(px - x_starts[i], py, heights[i - 1], -1.0, depth, nx, ny)
+    if i + 1 < n and heights[i + 1] < h:
+        depth, nx, ny = _nearer_riser(x_starts[i + 1] - px, py, heights[i + 1], 1.0, depth, nx, ny)
     return depth, nx, ny
 
 

@@ -54,6 +54,19 @@ def _reference_rk4(x, u, P, h, n):
     return np.array(out)
 
 
+def _default_step_and_reference(params, duration=0.02, h_ref=2.5e-7):
+    """20 ms of early swing from the same state with the torques held: the model's own step at
+    the default step, and the fine reference. Returns (x0, u, P, state at the end, reference)."""
+    P = L.pack(params, first="left")
+    x0, u = _early_swing(params)
+    ref = _reference_rk4(x0, u, P, h_ref, int(round(duration / h_ref)))
+    x = x0.copy()
+    e = np.zeros(0)
+    for _ in range(int(round(duration / DEFAULT_STEP))):
+        x = Dm.step(x, u, P, np.array([-1e3]), np.array([0.0]), e, e, DEFAULT_STEP)
+    return x0, u, P, x, ref
+
+
 def _effective_forcing(x, u, P):
     """The soft generalized force on the swing pulley, (M^-1 rhs)_i / (M^-1)_ii, by numpy."""
     e = np.zeros(0)
@@ -68,15 +81,9 @@ def test_swing_pulley_creeps_into_the_stop_at_the_damper_rate():
     constant is about 2 us). At the default step the creep over 20 ms matches both that rate
     integrated along a 0.25 us reference and the reference's own creep, within 1 %."""
     params = _params(stop_sqrt_damping=0.0)
-    P = L.pack(params, first="left")
-    x0, u = _early_swing(params)
+    duration = 0.02
+    x0, u, P, x, ref = _default_step_and_reference(params, duration)
     assert x0[SWING_BSP] <= 0.0 and x0[N + SWING_BSP] < 0.0  # on the stop, moving in
-    duration, h_ref = 0.02, 2.5e-7
-    ref = _reference_rk4(x0, u, P, h_ref, int(round(duration / h_ref)))
-    x = x0.copy()
-    e = np.zeros(0)
-    for _ in range(int(round(duration / DEFAULT_STEP))):
-        x = Dm.step(x, u, P, np.array([-1e3]), np.array([0.0]), e, e, DEFAULT_STEP)
     creep = x[SWING_BSP] - x0[SWING_BSP]
     creep_ref = ref[-1, SWING_BSP] - x0[SWING_BSP]
     k_vd1 = params.hard_stop.stop_damping
@@ -92,15 +99,7 @@ def test_swing_pulley_creeps_into_the_stop_at_the_damper_rate():
 def test_stop_with_sqrt_damper_matches_fine_reference(pushes_only):
     """The full (3.19), K_vd2 included, both readings of the stop: the swing pulley's creep
     at the default step within 1 % of the 0.25 us reference; the other coordinates too."""
-    params = _params(stop_pushes_only=pushes_only)
-    P = L.pack(params, first="left")
-    x0, u = _early_swing(params)
-    duration, h_ref = 0.02, 2.5e-7
-    ref = _reference_rk4(x0, u, P, h_ref, int(round(duration / h_ref)))
-    x = x0.copy()
-    e = np.zeros(0)
-    for _ in range(int(round(duration / DEFAULT_STEP))):
-        x = Dm.step(x, u, P, np.array([-1e3]), np.array([0.0]), e, e, DEFAULT_STEP)
+    x0, u, P, x, ref = _default_step_and_reference(_params(stop_pushes_only=pushes_only))
     creep = x[SWING_BSP] - x0[SWING_BSP]
     creep_ref = ref[-1, SWING_BSP] - x0[SWING_BSP]
     assert abs(creep - creep_ref) <= 0.01 * abs(creep_ref)
