@@ -52,12 +52,6 @@ def stop_torque(q_bsp, dq_bsp, P):
 
 
 @nb.njit(cache=True)
-def spring_torque(q_bsp, dq_bsp, P, leg):
-    """The full (3.19): linear spring-damper when deflected, stiff damper on the stop."""
-    return spring_torque_soft(q_bsp, dq_bsp, P, leg) + stop_torque(q_bsp, dq_bsp, P)
-
-
-@nb.njit(cache=True)
 def stop_has_dampers(P):
     """The stop's dampers are present (zero K_vd1 and K_vd2 leave a non-stiff model)."""
     return P[L.G_K_VD1] != 0.0 or P[L.G_K_VD2] != 0.0
