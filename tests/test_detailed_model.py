@@ -206,6 +206,44 @@ def test_toe_on_riser_face_is_pushed_back():
     assert fn > 0 and f[0] < 0 and abs(f[1]) <= abs(f[0])
 
 
+def _shin_point(q, P, leg, frac, normal_offset):
+    """A point ``frac`` of the way from knee to toe, moved ``normal_offset`` along the shin's
+    forward normal (negative: behind its front face)."""
+    from robustwalk.kinematics import knee
+
+    k, t = knee(q, P, leg), toe_position(q, P, leg)
+    u = (t - k) / np.linalg.norm(t - k)
+    n = np.array([-u[1], u[0]])
+    n = n if n[0] >= 0 else -n
+    return k + frac * (t - k) + normal_offset * n
+
+
+def test_shin_front_meets_corners_ahead_of_the_toe_only():
+    """A riser corner 3 mm behind the front face of a shin pushes the shin backwards when the
+    corner is ahead of the toe (a swing shin, knee leading, has run into a step-up's corner);
+    a corner behind the toe at the same depth (a toe-leading shin descending just past a drop's
+    edge) is on the shin's back, and gives no force."""
+    P = L.pack(MabelParams())
+    cases = {3: "knee leading", 4: "toe leading"}  # _flight_state seeds: leg 0's shin
+    for seed, kind in cases.items():
+        x = _flight_state(np.random.default_rng(seed))
+        q, dq = x[:L.N_DETAILED], np.zeros(L.N_DETAILED)
+        from robustwalk.kinematics import knee
+
+        leading = toe_position(q, P, 0)[0] > knee(q, P, 0)[0]
+        assert leading == (kind == "toe leading")
+        for frac in (0.3, 0.7, 0.98):
+            c = _shin_point(q, P, 0, frac, -0.003)
+            gen, fn = Dm.shin_contact(q, dq, P, np.array([c[0]]), np.array([c[1]]), 0)
+            if kind == "knee leading":
+                assert c[0] > toe_position(q, P, 0)[0]
+                # pushed back: a forward shift of the hip does negative work against it
+                assert fn > 0 and gen[L.HIP_X] < 0
+            else:
+                assert c[0] < toe_position(q, P, 0)[0]
+                assert fn == 0 and not gen.any()
+
+
 def test_closed_form_toe_equals_generic_chain():
     """kinematics.toe (written out for speed) equals the generic rotating-vector chain."""
     from robustwalk.kinematics import _point, toe

@@ -17,7 +17,10 @@ Contact (Fig. 3.2, (3.23)-(3.26)) against a terrain of flat segments and vertica
   the friction force ``-mu F_n t`` opposes slip. The bristle state rests at 0 out of contact;
 * the front of each shin (the segment from knee to toe) is pushed back by any riser corner it
   has crossed, with the same normal law (no friction); that contact closes the shin switch
-  (Fig. 2.8a). The toe switch closes when the toe's normal force is positive.
+  (Fig. 2.8a). Only a corner ahead of the toe can be on the front face: a shin reaches a corner
+  behind its toe (the toe descending just past a drop's edge) with its back, so such a corner
+  is not a front crossing. The back face is not modelled (a walking shin moves forward, away
+  from the corners behind it). The toe switch closes when the toe's normal force is positive.
 
 The hard-stop dampers on q_Bsp_L, q_Bsp_R act on the pulley B_Spring alone (1.9e-3 kg m^2):
 a 2 us time constant, integrated by the splitting of docs/model.md ("The hard stop"); hard
@@ -93,6 +96,8 @@ def shin_contact(q, dq, P, ex, ey, leg):
     gen = np.zeros(L.N_DETAILED)
     total = 0.0
     for i in range(ex.shape[0]):
+        if ex[i] < toe_p[0]:
+            continue  # behind the toe: the back face's side, not a crossing of the front
         rx = ex[i] - knee[0]
         ry = ey[i] - knee[1]
         along = rx * ux + ry * uy
