@@ -7,9 +7,14 @@ own commands (so each figure is exactly what its command produces):
   saturated linear loop under 500 random disturbance sequences, ``studies.linear_verification``)
   on the design of ``python -m lmi --nu 5.14`` for the shipped example map;
 * ``walks/``: the stored gait walked on the design model on flat ground, and on the detailed
-  model over a blind 7.5 cm step-down and a 7 cm step-up (the panels of Figs. 5.8-5.9).
+  model over a blind 7.5 cm step-down and a 7 cm step-up (the panels of Figs. 5.8-5.9);
+* ``falls/``: why rw fails on the H.4 random terrain (``studies.falls``), from the 150-terrain
+  study of ``studies.random_terrain --seed 9000`` stored in ``falls/study`` (resumable: a
+  second run of this command walks only what is not stored there; ``--jobs`` walks in
+  parallel).
 
-``--quick`` uses 5 trade-off points, 50 disturbance runs and short walks (for tests).
+``--quick`` uses 5 trade-off points, 50 disturbance runs, short walks and 2 random terrains
+(for tests).
 """
 
 from __future__ import annotations
@@ -18,7 +23,8 @@ import contextlib
 import sys
 from pathlib import Path
 
-from lmi.cli import add_json_argument, emit_json, make_output_dir, make_parser, output_dir, run_cli
+from lmi.cli import (add_json_argument, emit_json, make_output_dir, make_parser, number,
+                     output_dir, run_cli)
 
 #: (file stem, model, terrain, steps, quick steps)
 WALKS = (
@@ -26,6 +32,8 @@ WALKS = (
     ("detailed_stepdown_7_5cm", "detailed", "step:-0.075", 8, 3),
     ("detailed_stepup_7cm", "detailed", "step:0.07", 8, 3),
 )
+#: the fall analysis's study (App. H.4): terrains, quick terrains, seed of the first, controller
+FALLS_STUDY = (150, 2, 9000, "rw")
 
 
 def _run(label: str, main, argv: list[str]) -> dict:
@@ -38,10 +46,10 @@ def _run(label: str, main, argv: list[str]) -> dict:
     return {"figure": label, "exit_code": code, "argv": argv}
 
 
-def make_figures(out: Path, quick: bool = False) -> list[dict]:
+def make_figures(out: Path, quick: bool = False, jobs: int = 1) -> list[dict]:
     import lmi.__main__ as lmi_cli
     from robustwalk import walk
-    from studies import linear_verification, tradeoff
+    from studies import falls, linear_verification, random_terrain, tradeoff
 
     out = Path(out)
     ol = make_output_dir(out / "outer_loop")
@@ -63,6 +71,16 @@ def make_figures(out: Path, quick: bool = False) -> list[dict]:
                           "--plot", str(walks / f"{stem}.png"),
                           "--plot", str(walks / f"{stem}.pdf"),
                           "--json", str(walks / f"{stem}.json")]))
+    fall_dir = make_output_dir(out / "falls")
+    runs, quick_runs, seed, controller = FALLS_STUDY
+    done.append(_run("random_terrain", random_terrain.main,
+                     ["--runs", str(quick_runs if quick else runs), "--seed", str(seed),
+                      "--controllers", controller, "--jobs", str(jobs), "--no-progress",
+                      "--out", str(fall_dir / "study"), "--json", str(fall_dir / "study.json")]))
+    if done[-1]["exit_code"] == 0:
+        done.append(_run("falls", falls.main,
+                         [str(fall_dir / "study"), "--controller", controller, "--out",
+                          str(fall_dir), "--json", str(fall_dir / "falls.json")]))
     return done
 
 
@@ -73,10 +91,12 @@ def main(argv: list[str] | None = None) -> int:
                         help="output directory, created if missing")
     parser.add_argument("--quick", action="store_true",
                         help="fewer sweep points, runs and steps (for tests)")
+    parser.add_argument("--jobs", type=number(int, 1, 256, why="joblib worker processes"),
+                        default=1, help="parallel walks of the random-terrain study")
     add_json_argument(parser)
 
     def body(args) -> int:
-        done = make_figures(Path(args.out), quick=args.quick)
+        done = make_figures(Path(args.out), quick=args.quick, jobs=args.jobs)
         files = sorted(str(p) for p in Path(args.out).rglob("*") if p.suffix in (".png", ".pdf"))
         failed = [d for d in done if d["exit_code"] != 0]
         if args.json is not None:

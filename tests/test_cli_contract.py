@@ -15,6 +15,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -26,6 +27,7 @@ import robustwalk.gait.__main__ as gait_command
 import robustwalk.params.__main__ as params_command
 import robustwalk.walk as walk_command
 import studies.convergence as convergence_command
+import studies.falls as falls_command
 import studies.figures as figures_command
 import studies.linear_verification as lv_command
 import studies.random_terrain as random_terrain_command
@@ -50,6 +52,7 @@ COMMANDS = {
     "convergence": (convergence_command.main, ["--terrains", "flat", "--factors", "1", "--steps", "1"]),
     "random_terrain": (random_terrain_command.main, ["--runs", "1", "--model", "design",
                                                      "--no-progress"]),
+    "falls": (falls_command.main, ["--model", "design"]),  # and a study's directory
 }
 
 
@@ -63,10 +66,27 @@ def gain_file(tmp_path_factory) -> Path:
     return path
 
 
-def _argv(name: str, gain_file: Path, extra: list[str]) -> tuple:
+@pytest.fixture(scope="module")
+def study_dir(tmp_path_factory) -> Path:
+    """A random-terrain study for studies.falls: one design-model run (it ends in a few steps)."""
+    out = tmp_path_factory.mktemp("study") / "study"
+    assert random_terrain_command.main(["--runs", "1", "--model", "design", "--no-progress",
+                                        "--out", str(out)]) == 0
+    return out
+
+
+@pytest.fixture(scope="module")
+def inputs(gain_file, study_dir):
+    """The input files the commands need: a design file, a study's directory."""
+    return SimpleNamespace(gain=gain_file, study=study_dir)
+
+
+def _argv(name: str, inputs, extra: list[str]) -> tuple:
     main, base = COMMANDS[name]
     if name == "linear_verification":
-        base = base + ["--gain", str(gain_file)]
+        base = base + ["--gain", str(inputs.gain)]
+    if name == "falls":
+        base = [str(inputs.study)] + base
     return main, base + extra
 
 
@@ -88,12 +108,12 @@ def _one_line_error(code, out, err, expected_code=2):
 # --------------------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("name", list(COMMANDS))
-def test_json_onto_a_directory_or_into_a_missing_one_exits_2(name, tmp_path, gain_file, capsys):
+def test_json_onto_a_directory_or_into_a_missing_one_exits_2(name, tmp_path, inputs, capsys):
     existing = tmp_path / "existing"
     existing.mkdir()
     for target, words in ((existing, "is a directory"),
                           (tmp_path / "missing" / "x.json", "does not exist")):
-        main, argv = _argv(name, gain_file, ["--json", str(target)])
+        main, argv = _argv(name, inputs, ["--json", str(target)])
         code, out, err = _run(main, argv, capsys)
         _one_line_error(code, out, err)
         assert words in err
@@ -102,16 +122,16 @@ def test_json_onto_a_directory_or_into_a_missing_one_exits_2(name, tmp_path, gai
 
 @pytest.mark.parametrize("name, option", [("tradeoff", "--out"), ("linear_verification", "--out"),
                                           ("figures", "--out"), ("walk", "--plot"),
-                                          ("random_terrain", "--out")])
-def test_other_outputs_are_checked_too(name, option, tmp_path, gain_file, capsys):
+                                          ("random_terrain", "--out"), ("falls", "--out")])
+def test_other_outputs_are_checked_too(name, option, tmp_path, inputs, capsys):
     a_file = tmp_path / "a_file.png"
     a_file.write_text("")
     target = str(a_file) if option == "--out" else str(tmp_path)  # a file for a dir, and back
-    main, argv = _argv(name, gain_file, [option, target])
+    main, argv = _argv(name, inputs, [option, target])
     code, out, err = _run(main, argv, capsys)
     _one_line_error(code, out, err)
     assert "not a directory" in err or "is a directory" in err
-    main, argv = _argv(name, gain_file, [option, str(a_file / "below.png")])
+    main, argv = _argv(name, inputs, [option, str(a_file / "below.png")])
     code, out, err = _run(main, argv, capsys)
     _one_line_error(code, out, err)
     assert "not a directory" in err
@@ -139,12 +159,12 @@ def test_an_unwritable_directory_is_refused_before_any_work(tmp_path, monkeypatc
 @pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only directories")
 @pytest.mark.parametrize("name, option", [("params", "--json"), ("walk", "--plot"),
                                           ("tradeoff", "--out")])
-def test_a_read_only_directory_exits_2(name, option, tmp_path, gain_file, capsys):
+def test_a_read_only_directory_exits_2(name, option, tmp_path, inputs, capsys):
     ro = tmp_path / "ro"
     ro.mkdir()
     ro.chmod(0o555)
     try:
-        main, argv = _argv(name, gain_file, [option, str(ro / "x.png")])
+        main, argv = _argv(name, inputs, [option, str(ro / "x.png")])
         code, out, err = _run(main, argv, capsys)
         _one_line_error(code, out, err)
         assert "not writable" in err and list(ro.iterdir()) == []
@@ -230,12 +250,13 @@ BOUNDS = [
     ("walk", ["--steps", "100000"], "<= 1000"),
     ("random_terrain", ["--runs", "100000"], "<= 10000"),
     ("random_terrain", ["--controllers", "rw+outer"], "unknown controller 'rw+outer'"),
+    ("falls", ["--controller", "rw+outer"], "invalid choice: 'rw+outer'"),
 ]
 
 
 @pytest.mark.parametrize("name, extra, words", BOUNDS)
-def test_counts_and_magnitudes_are_bounded(name, extra, words, gain_file, capsys):
-    main, argv = _argv(name, gain_file, extra)
+def test_counts_and_magnitudes_are_bounded(name, extra, words, inputs, capsys):
+    main, argv = _argv(name, inputs, extra)
     code, out, err = _run(main, argv, capsys)
     _one_line_error(code, out, err)
     assert words in err
@@ -301,7 +322,7 @@ def _check_figures(report, tmp_path):
     assert report["failed"] == []
     names = {Path(p).name for p in report["figures"]}
     for stem in ("tradeoff", "fig_h6", "fig_h7", "design_flat", "detailed_stepdown_7_5cm",
-                 "detailed_stepup_7cm"):
+                 "detailed_stepup_7cm", "falls"):
         assert f"{stem}.png" in names and f"{stem}.pdf" in names
     for p in report["figures"]:
         assert Path(p).stat().st_size > 1000
@@ -325,17 +346,24 @@ def _check_random_terrain(report, tmp_path):
         report["controllers"]
 
 
+def _check_falls(report, tmp_path):
+    assert report["runs"] == 1 and report["model"] == "design"
+    assert report["failures"] + report["completed"] == 1
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == [
+        "falls.pdf", "falls.png", "falls_steps.csv"]
+
+
 CHECKS = {"figures": _check_figures, "walk": _check_walk, "bench": _check_bench,
-          "random_terrain": _check_random_terrain}
+          "random_terrain": _check_random_terrain, "falls": _check_falls}
 
 
 @pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow)
                                   if n in ("bench", "figures") else n for n in COMMANDS])
-def test_json_on_stdout_parses(name, tmp_path, gain_file, capsys):
+def test_json_on_stdout_parses(name, tmp_path, inputs, capsys):
     extra = ["--json"]
-    if name in ("tradeoff", "linear_verification", "figures", "random_terrain"):
+    if name in ("tradeoff", "linear_verification", "figures", "random_terrain", "falls"):
         extra += ["--out", str(tmp_path / "out")]
-    main, argv = _argv(name, gain_file, extra)
+    main, argv = _argv(name, inputs, extra)
     code, out, err = _run(main, argv, capsys)
     assert code == 0, err
     report = json.loads(out)

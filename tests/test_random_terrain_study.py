@@ -334,3 +334,24 @@ def test_out_onto_a_file_exits_2(tmp_path, capsys):
     code, _, err = _run(["--runs", "1", "--model", "design", "--out", str(a_file)], capsys)
     assert code == 2 and "not a directory" in err and err.count("\n") == 1
     assert a_file.read_text() == ""
+
+
+def test_every_stored_run_keeps_its_per_step_record(tmp_path, capsys):
+    """One value per step in each column, for the steps 0..k of the run (k: the step a fall
+    ended in); the height changes are those of the terrain under the stance toes, the last
+    step's speed the row's step_speed_mps; no touchdown bounces on the rigid design model."""
+    _study(tmp_path, 2, capsys)
+    for seed in (9000, 9001):
+        record = json.loads((tmp_path / "runs" / "design" / "rw" / f"{seed}.json").read_text())
+        steps = record["per_step"]
+        assert set(steps) == set(study.PER_STEP_DECIMALS)
+        last = record["steps"] if record["outcome"] == "fell" else record["steps"] - 1
+        assert steps["step"] == list(range(last + 1))
+        ground = parse_terrain(f"random:{seed}")
+        toe = steps["toe_x_m"]
+        expected = [0.0] + [ground.height(b) - ground.height(a) for a, b in zip(toe, toe[1:])]
+        assert steps["height_change_m"] == pytest.approx(expected, abs=1e-5)
+        assert steps["same_sign_run"] == study.same_sign_runs(steps["height_change_m"])[0]
+        assert steps["hip_speed_mps"][-1] == pytest.approx(record["step_speed_mps"], abs=1e-5)
+        assert steps["td_liftoffs"] == [None] * (last + 1)
+        assert steps["start_s"] == sorted(steps["start_s"]) and steps["start_s"][0] == 0.0
