@@ -11,9 +11,10 @@ falling back, tripping and slipping; this says where on the terrain each happens
 state the robot met it:
 
 * where: the sign of the fall step's ground-height change (drop, flat, rise) and of the step
-  before it; the row of same-sign terrain steps the robot was in (e.g. the third drop in a
-  row); the riser ahead of the fall step's stance toe (within one step, the one its swing leg
-  had to cross); and, per sign, falls per step taken (a hazard);
+  before it; the streak of same-sign terrain steps the robot was in (e.g. the third drop in
+  a row; a second step on one tread stays in its streak); the riser ahead of the fall step's
+  stance toe (within one step: the one its swing leg had to cross); and, per sign and per
+  streak, falls per step taken (a hazard);
 * the state: the hip's mean speed over the step, and the hip rate, torso angle q_T (a forward
   lean is q_T < 0) and its rate at the step's start, at the fall step, at the step before it
   and at the survived steps (median and quartiles);
@@ -66,7 +67,8 @@ CAUSE_COLOURS = {"falling_back": "#0072B2", "tripping": "#D55E00", "slipping": "
 CAUSE_LABELS = {"falling_back": "falling back", "tripping": "tripping", "slipping": "slipping",
                 "stalled": "stalled", "numerical": "numerical", "other": "other"}
 STEP_CSV_FIELDS = ("terrain_seed", "cause", "kind", *PER_STEP_DECIMALS, "previous_change_m",
-                   "run_sign", "run_length", "row_change_m", "ahead_change_m", "ahead_distance_m")
+                   "streak_sign", "streak_length", "streak_change_m", "ahead_change_m",
+                   "ahead_distance_m")
 
 
 def sign_of(change: float | None) -> str | None:
@@ -121,8 +123,8 @@ def _check_record(record: dict, path: Path) -> None:
         if field not in record:
             raise UsageError(f"stored run {path} has no {field!r}")
     steps = record["per_step"]
-    lengths = {len(steps.get(c) or []) for c in PER_STEP_DECIMALS} if isinstance(steps, dict) \
-        else {0}
+    lengths = ({len(steps.get(c) or []) for c in PER_STEP_DECIMALS} if isinstance(steps, dict)
+               else {0})
     if len(lengths) != 1 or 0 in lengths:
         raise UsageError(f"stored run {path}: its per-step record is not one value per step "
                          f"in each of {', '.join(PER_STEP_DECIMALS)}")
@@ -132,10 +134,10 @@ def step_rows(runs: list[dict]) -> list[dict]:
     """One row per step of every run: the per-step record's values, the run's seed and cause,
     ``kind`` ("fall": the step a failed run ended in; "survived": a step from the first
     landing on that is not one; "start": step 0, the stored start), the previous step's
-    height change, the same-sign row the step is in (``run_sign``, ``run_length``: the row of
-    the last nonzero change at or before it, "none" before any; ``row_change_m`` its summed
-    change) and the riser ahead of its
-    stance toe (``ahead_change_m``, ``ahead_distance_m``; H.4's terrain of the run's seed)."""
+    height change, the streak of same-sign terrain steps the step is in (``streak_sign``,
+    ``streak_length``, ``streak_change_m``: the same-sign run of the last nonzero change at or
+    before it, "none" before any) and the riser ahead of its stance toe (``ahead_change_m``,
+    ``ahead_distance_m``; H.4's terrain of the run's seed)."""
     from robustwalk.terrain import parse_terrain
 
     rows = []
@@ -144,7 +146,7 @@ def step_rows(runs: list[dict]) -> list[dict]:
         n = len(steps["step"])
         ground = parse_terrain(f"random:{run['terrain_seed']}")
         riser_x, _, _ = ground.risers()
-        run_sign, run_length, run_change = "none", 0, 0.0
+        streak_sign, streak_length, streak_change = "none", 0, 0.0
         for i in range(n):
             row = {c: steps[c][i] for c in PER_STEP_DECIMALS}
             row["terrain_seed"] = run["terrain_seed"]
@@ -152,11 +154,11 @@ def step_rows(runs: list[dict]) -> list[dict]:
             fell = run["outcome"] != "completed" and i == n - 1
             row["kind"] = "fall" if fell else "start" if steps["step"][i] == 0 else "survived"
             row["previous_change_m"] = steps["height_change_m"][i - 1] if i else None
-            if row["same_sign_run"]:
-                run_sign, run_length = sign_of(row["height_change_m"]), row["same_sign_run"]
-                run_change = row["run_change_m"]
-            row["run_sign"], row["run_length"] = run_sign, run_length
-            row["row_change_m"] = run_change
+            if row["same_sign_run"]:  # a flat step stays in the streak it is in
+                streak_sign = sign_of(row["height_change_m"])
+                streak_length, streak_change = row["same_sign_run"], row["same_sign_change_m"]
+            row["streak_sign"], row["streak_length"] = streak_sign, streak_length
+            row["streak_change_m"] = streak_change
             ahead = riser_x[riser_x > row["toe_x_m"]]
             if ahead.size:
                 row["ahead_change_m"] = float(ground.height(ahead[0])
@@ -186,14 +188,15 @@ def _count_by(rows, key, labels) -> dict:
     return {label: sum(1 for r in rows if key(r) == label) for label in labels}
 
 
-def _run_key(row) -> str:
-    """The same-sign row a step is in, as a table key: "drop 2" (its second drop in a row),
-    "rise 1", "none" (no height change yet)."""
-    return "none" if row["run_sign"] == "none" else f"{row['run_sign']} {row['run_length']}"
+def _streak_key(row) -> str:
+    """The streak a step is in, as a table key: "drop 2" (the second drop in a row), "rise 1",
+    "none" (no height change yet)."""
+    return ("none" if row["streak_sign"] == "none"
+            else f"{row['streak_sign']} {row['streak_length']}")
 
 
-def _run_keys(rows) -> list[str]:
-    keys = {_run_key(r) for r in rows}
+def _streak_keys(rows) -> list[str]:
+    keys = {_streak_key(r) for r in rows}
     order = lambda k: (0, 0) if k == "none" else (1 if k.startswith("drop") else 2,
                                                   int(k.split()[1]))
     return sorted(keys, key=order)
@@ -205,8 +208,8 @@ def _liftoff_counts(rows) -> dict:
     return {str(k): values.count(k) for k in range(max(values) + 1)} if values else {}
 
 
-def _where(falls, before, step_length) -> dict:
-    """Where the falls happened: the tables of the sign and row counts."""
+def _where(falls, step_length) -> dict:
+    """Where the falls happened: counts by sign, by streak and by the riser ahead."""
     previous = {p: _count_by([f for f in falls if sign_of(f["previous_change_m"]) == p],
                              lambda r: sign_of(r["height_change_m"]), SIGNS) for p in SIGNS}
 
@@ -217,8 +220,8 @@ def _where(falls, before, step_length) -> dict:
     return {
         "fall_step": _count_by(falls, lambda r: sign_of(r["height_change_m"]), SIGNS),
         "previous_then_fall": previous,
-        "run_before_fall": {k: sum(1 for f in falls if _run_key(f) == k)
-                            for k in _run_keys(falls)},
+        "streak_at_fall": {k: sum(1 for f in falls if _streak_key(f) == k)
+                           for k in _streak_keys(falls)},
         "riser_ahead": _count_by(falls, ahead, ("drop", "rise", "none")),
     }
 
@@ -265,14 +268,15 @@ def analyse(runs: list[dict]) -> dict:
     causes.update({c: sum(1 for f in falls if f["cause"] == c)
                    for c in sorted({f["cause"] for f in falls} - set(CAUSES), key=str)})
     steps_by_sign = _count_by(taken, lambda r: sign_of(r["height_change_m"]), SIGNS)
-    where = _where(falls, before, step_length)
+    where = _where(falls, step_length)
     where["steps_by_sign"] = steps_by_sign
     where["falls_per_step"] = {s: (where["fall_step"][s] / steps_by_sign[s]
                                    if steps_by_sign[s] else None) for s in SIGNS}
-    keys = _run_keys(taken)
-    where["steps_by_run"] = {k: sum(1 for r in taken if _run_key(r) == k) for k in keys}
-    where["falls_per_step_by_run"] = {
-        k: sum(1 for f in falls if _run_key(f) == k) / where["steps_by_run"][k] for k in keys}
+    keys = _streak_keys(taken)
+    where["steps_by_streak"] = {k: sum(1 for r in taken if _streak_key(r) == k) for k in keys}
+    where["falls_per_step_by_streak"] = {
+        k: sum(1 for f in falls if _streak_key(f) == k) / where["steps_by_streak"][k]
+        for k in keys}
     touchdown_groups = {"fall": falls, "survived": survived}
     for s in SIGNS:
         touchdown_groups[f"survived_{s}"] = [r for r in survived
@@ -282,7 +286,7 @@ def analyse(runs: list[dict]) -> dict:
         mine = [f for f in falls if f["cause"] == cause]
         mine_before = [by_run[f["terrain_seed"]][-2] for f in mine
                        if len(by_run[f["terrain_seed"]]) > 1]
-        per_cause[cause] = {"failures": len(mine), "where": _where(mine, mine_before, step_length),
+        per_cause[cause] = {"failures": len(mine), "where": _where(mine, step_length),
                             "state": _state(mine, mine_before),
                             "touchdown": _touchdown({"fall": mine})}
     return {
@@ -322,8 +326,8 @@ def format_report(a: dict) -> str:
     lines.append("previous step -> fall step: " + ", ".join(
         f"{p}->{s} {w['previous_then_fall'][p][s]}" for p in SIGNS for s in SIGNS
         if w["previous_then_fall"][p][s]))
-    lines.append("same-sign row at the fall: " + ", ".join(
-        f"{k} {n} of {w['steps_by_run'].get(k, 0)}" for k, n in w["run_before_fall"].items()))
+    lines.append("streak of same-sign terrain steps at the fall: " + ", ".join(
+        f"{k} {n} of {w['steps_by_streak'].get(k, 0)}" for k, n in w["streak_at_fall"].items()))
     lines.append("riser ahead within one step (%.2f m): " % a["step_length_m"] + ", ".join(
         f"{k} {n}" for k, n in w["riser_ahead"].items()))
     lines.append("")
@@ -348,8 +352,8 @@ def format_report(a: dict) -> str:
         lines.append("")
         cw = c["where"]
         lines.append(f"{cause} ({c['failures']}): fall step " + ", ".join(
-            f"{s} {cw['fall_step'][s]}" for s in SIGNS) + "; row " + ", ".join(
-            f"{k} {n}" for k, n in cw["run_before_fall"].items()) + "; riser ahead " + ", ".join(
+            f"{s} {cw['fall_step'][s]}" for s in SIGNS) + "; streak " + ", ".join(
+            f"{k} {n}" for k, n in cw["streak_at_fall"].items()) + "; riser ahead " + ", ".join(
             f"{k} {n}" for k, n in cw["riser_ahead"].items()))
         for column, label, factor, unit in STATE_COLUMNS:
             e = c["state"][column]
@@ -373,9 +377,6 @@ def steps_csv(rows: list[dict]) -> str:
 
 #: the figure's width: one column of a two-column paper (in)
 COLUMN_WIDTH_IN = 3.4
-#: the 1 cm bins of panel (a): drops and rises of up to this many cm (H.4's risers are at
-#: most 5 cm; a step that crosses two risers may change more)
-BIN_CM = 10
 
 
 def _bin_positions(changes_m) -> np.ndarray:
@@ -389,7 +390,7 @@ def falls_figure(rows: list[dict], analysis: dict, title: str = ""):
     """The fall figure (a matplotlib Figure; the caller saves and closes it), one column wide:
     (a) failures per cause against the fall step's ground-height change, in 1 cm bins;
     (b) the hip speed at each step's start against the summed height change of the same-sign
-    row the step is in, survived steps grey, fall steps coloured by cause;
+    streak the step is in, survived steps grey, fall steps coloured by cause;
     (c) the new stance toe's lift-offs in the 100 ms after touchdown, the share of landings
     with each count, on survived steps (flat, drop, rise) and on fall steps."""
     import matplotlib
@@ -431,20 +432,20 @@ def falls_figure(rows: list[dict], analysis: dict, title: str = ""):
         ax_a.legend(loc="upper right", frameon=False, title=f"{analysis['failures']} of "
                     f"{analysis['runs']} runs failed", title_fontsize=6.5)
         ax_a.set_title("(a) where the runs fail", loc="left")
-        # (b) speed against the height accumulated by the row of same-sign terrain steps
-        x = [100.0 * r["row_change_m"] for r in survived]
+        # (b) speed against the height accumulated by the streak of same-sign terrain steps
+        x = [100.0 * r["streak_change_m"] for r in survived]
         y = [r["hip_rate_start_mps"] for r in survived]
         ax_b.scatter(x, y, s=5, color="0.72", linewidths=0, label=f"survived ({len(survived)})",
                      zorder=1)
         for cause in causes:
             mine = [f for f in falls if f["cause"] == cause]
-            ax_b.scatter([100.0 * f["row_change_m"] for f in mine],
+            ax_b.scatter([100.0 * f["streak_change_m"] for f in mine],
                          [f["hip_rate_start_mps"] for f in mine], s=14, marker="o",
                          color=CAUSE_COLOURS.get(cause, "0.3"), edgecolors="white",
                          linewidths=0.4, label=f"fall step, {CAUSE_LABELS.get(cause, cause)}",
                          zorder=2)
         ax_b.axvline(0.0, color="0.5", linewidth=0.5, zorder=0)
-        ax_b.set_xlabel("height change summed over the row of same-sign\n"
+        ax_b.set_xlabel("height change summed over the streak of same-sign\n"
                         "terrain steps the step is in (cm; < 0 drops)")
         ax_b.set_ylabel("hip speed at the step start (m/s)")
         ax_b.legend(loc="upper right", frameon=False, markerscale=1.0, handletextpad=0.2)

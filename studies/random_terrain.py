@@ -14,9 +14,10 @@ a numerical failure) is a failure with the simulator's cause.
 
 Files. ``DIR/runs/<model>/<controller>/<seed>.json``: one walk, written atomically when it ends,
 with a compact per-step record (``per_step``, :func:`step_records`: where each step landed, the
-height change it made, speed and torso, the touchdown's bounces) for ``studies.falls``; a rerun walks only the runs not stored yet (a stored run made under another protocol, e.g. a
-changed gait, is walked again; a change of the simulator's or a controller's code is not
-detected: give such a study a new DIR). ``DIR/runs.csv`` and ``DIR/summary.json`` are rebuilt
+height change it made, speed and torso, the touchdown's bounces) for ``studies.falls``; a rerun
+walks only the runs not stored yet (a stored run made under another protocol, e.g. a changed
+gait, is walked again; a change of the simulator's or a controller's code is not detected: give
+such a study a new DIR). ``DIR/runs.csv`` and ``DIR/summary.json`` are rebuilt
 from the stored runs in run order after every invocation, so they do not depend on ``--jobs``,
 on the order in which walks finished, or on interruptions.
 """
@@ -69,7 +70,7 @@ TOUCHDOWN_WINDOW = 0.1
 #: rounded to the given decimals: well below what the study resolves, so the file stays small
 PER_STEP_DECIMALS = {
     "step": None, "start_s": 4, "toe_x_m": 5, "height_change_m": 6, "same_sign_run": None,
-    "run_change_m": 6, "hip_speed_mps": 5, "hip_rate_start_mps": 5, "torso_rad": 6,
+    "same_sign_change_m": 6, "hip_speed_mps": 5, "hip_rate_start_mps": 5, "torso_rad": 6,
     "torso_rate_radps": 5, "td_liftoffs": None, "td_airborne_s": 4, "td_peak_force_n": 1,
 }
 
@@ -251,7 +252,7 @@ def step_records(traj, ground, params, last_step: int, end_sample: int) -> dict:
         for name, value in zip(("td_liftoffs", "td_airborne_s", "td_peak_force_n"),
                                contact if contact is not None else (None, None, None)):
             cols[name].append(value)
-    cols["same_sign_run"], cols["run_change_m"] = same_sign_runs(cols["height_change_m"])
+    cols["same_sign_run"], cols["same_sign_change_m"] = same_sign_runs(cols["height_change_m"])
     return {name: [v if v is None or digits is None else round(v, digits) for v in cols[name]]
             for name, digits in PER_STEP_DECIMALS.items()}
 

@@ -68,7 +68,7 @@ def gain_file(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="module")
 def study_dir(tmp_path_factory) -> Path:
-    """A random-terrain study for studies.falls: one design-model run (it ends in a few steps)."""
+    """A random-terrain study for studies.falls: one design-model run (ends in a few steps)."""
     out = tmp_path_factory.mktemp("study") / "study"
     assert random_terrain_command.main(["--runs", "1", "--model", "design", "--no-progress",
                                         "--out", str(out)]) == 0

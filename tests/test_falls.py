@@ -120,7 +120,7 @@ def test_the_step_down_is_on_the_step_that_lands_past_the_riser(step_down_walk):
     expected[down] = -0.03
     assert rec["height_change_m"] == pytest.approx(expected, abs=1e-9)
     assert rec["same_sign_run"] == [1 if k == down else 0 for k in rec["step"]]
-    assert rec["run_change_m"] == pytest.approx(expected, abs=1e-9)
+    assert rec["same_sign_change_m"] == pytest.approx(expected, abs=1e-9)
     assert rec["start_s"] == pytest.approx(traj.step_start_times[:last + 1], abs=1e-4)
     assert all(0.5 < v < 2.0 for v in rec["hip_speed_mps"])
     assert all(-0.5 < v < 0.5 for v in rec["torso_rad"])
@@ -153,7 +153,7 @@ def _record(seed, outcome, cause, changes, speeds, liftoffs, version=study.PROTO
     per_step = {
         "step": list(range(n)), "start_s": [0.4 * k for k in range(n)],
         "toe_x_m": [0.39 * k for k in range(n)], "height_change_m": changes,
-        "same_sign_run": lengths, "run_change_m": sums, "hip_speed_mps": speeds,
+        "same_sign_run": lengths, "same_sign_change_m": sums, "hip_speed_mps": speeds,
         "hip_rate_start_mps": [s + 0.2 for s in speeds], "torso_rad": [-0.1] * n,
         "torso_rate_radps": [0.0] * n, "td_liftoffs": liftoffs,
         "td_airborne_s": [None if v is None else 0.01 * v for v in liftoffs],
@@ -194,7 +194,9 @@ def test_where_the_hand_made_runs_fall(hand_made_study):
     assert w["fall_step"] == {"drop": 2, "flat": 0, "rise": 1}
     assert w["previous_then_fall"]["drop"] == {"drop": 1, "flat": 0, "rise": 0}
     assert w["previous_then_fall"]["rise"] == {"drop": 1, "flat": 0, "rise": 1}
-    assert w["run_before_fall"] == {"drop 1": 1, "drop 3": 1, "rise 2": 1}
+    assert w["streak_at_fall"] == {"drop 1": 1, "drop 3": 1, "rise 2": 1}
+    assert w["steps_by_streak"] == {"none": 1, "drop 1": 3, "drop 2": 3, "drop 3": 1, "rise 1": 2,
+                                    "rise 2": 1}
     assert w["steps_by_sign"] == {"drop": 6, "flat": 2, "rise": 3}
     assert w["falls_per_step"] == pytest.approx({"drop": 2 / 6, "flat": 0.0, "rise": 1 / 3})
     assert sum(w["riser_ahead"].values()) == 3
