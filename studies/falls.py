@@ -339,15 +339,15 @@ def format_report(a: dict) -> str:
     lines.append("")
     t = a["touchdown"]
     groups = ("fall", "survived", "survived_flat", "survived_drop", "survived_rise")
-    lines.append(f"{'touchdown':<36}" + "".join(f"{g.replace('survived_', 'surv. '):>26}"
+    lines.append(f"{'touchdown':<36}" + "".join(f"{g.replace('survived_', 'surv. '):>28}"
                                                  for g in groups))
     for column, label, factor, unit in TOUCHDOWN_COLUMNS:
         lines.append(f"{label + (f' ({unit})' if unit else ''):<36}" + "".join(
-            f"{_stat(t[column][g], factor, 0 if column != 'td_liftoffs' else 1):>26}"
+            f"{_stat(t[column][g], factor, 0 if column != 'td_liftoffs' else 1):>28}"
             for g in groups))
     share = t["with_liftoff_fraction"]
     lines.append(f"{'landings with a lift-off':<36}" + "".join(
-        f"{'n/a' if share[g] is None else f'{100 * share[g]:.0f} %':>26}" for g in groups))
+        f"{'n/a' if share[g] is None else f'{100 * share[g]:.0f} %':>28}" for g in groups))
     for cause, c in a["per_cause"].items():
         lines.append("")
         cw = c["where"]
@@ -435,21 +435,21 @@ def falls_figure(rows: list[dict], analysis: dict, title: str = ""):
         # (b) speed against the height accumulated by the streak of same-sign terrain steps
         x = [100.0 * r["streak_change_m"] for r in survived]
         y = [r["hip_rate_start_mps"] for r in survived]
-        ax_b.scatter(x, y, s=5, color="0.72", linewidths=0, label=f"survived ({len(survived)})",
+        ax_b.scatter(x, y, s=3, color="0.7", linewidths=0, label=f"survived ({len(survived)})",
                      zorder=1)
         for cause in causes:
             mine = [f for f in falls if f["cause"] == cause]
             ax_b.scatter([100.0 * f["streak_change_m"] for f in mine],
-                         [f["hip_rate_start_mps"] for f in mine], s=14, marker="o",
+                         [f["hip_rate_start_mps"] for f in mine], s=9, marker="o",
                          color=CAUSE_COLOURS.get(cause, "0.3"), edgecolors="white",
-                         linewidths=0.4, label=f"fall step, {CAUSE_LABELS.get(cause, cause)}",
-                         zorder=2)
+                         linewidths=0.3, label=f"fall step, {CAUSE_LABELS.get(cause, cause)} "
+                         f"({len(mine)})", zorder=2)
         ax_b.axvline(0.0, color="0.5", linewidth=0.5, zorder=0)
         ax_b.set_xlabel("height change summed over the streak of same-sign\n"
                         "terrain steps the step is in (cm; < 0 drops)")
         ax_b.set_ylabel("hip speed at the step start (m/s)")
-        ax_b.legend(loc="upper right", frameon=False, markerscale=1.0, handletextpad=0.2)
-        ax_b.set_title("(b) speed at the fall step", loc="left")
+        ax_b.legend(loc="upper right", frameon=False, markerscale=1.6, handletextpad=0.2)
+        ax_b.set_title("(b) speed at each step", loc="left")
         # (c) lift-offs of the new stance toe after touchdown
         groups = [("survived, flat", [r for r in survived if r["height_change_m"] == 0.0]),
                   ("survived, drop", [r for r in survived if r["height_change_m"] < 0.0]),
