@@ -15,8 +15,9 @@ Conventions (SI units; x forward, y up, as in the sagittal plane of the thesis, 
 
 The contact rule of :func:`penetration` feeds the compliant ground model (3.22)-(3.26), which
 needs a penetration depth and the direction of the surface that was penetrated (Fig. 3.2).
-The top corners of the risers (:meth:`Terrain.edge_points`) are what presses on the front of a
-shin (the shin contact switch, Fig. 2.8 and Sec. 6.2).
+The top corners of the rises (:meth:`Terrain.edge_points`) are what presses on the front of a
+shin (the shin contact switch, Fig. 2.8 and Sec. 6.2). A drop's corner cannot: its face looks
+forward, so a shin that moves forward meets it only with its back.
 
 This module imports nothing else of the package (it depends only on numpy, numba and the
 standard library).
@@ -235,10 +236,12 @@ class Terrain:
         return x.copy(), h_low, h_high
 
     def edge_points(self) -> np.ndarray:
-        """Top corners ``(x_r, h_high)`` of the risers, shape (n_risers, 2): what can press on
-        the front of a shin (shin contact switch, Fig. 2.8)."""
-        x, _, h_high = self.risers()
-        return np.column_stack((x, h_high))
+        """Top corners ``(x_r, h_high)`` of the rises (risers whose ground is higher ahead),
+        shape (n_rises, 2): what can press on the front of a shin (shin contact switch,
+        Fig. 2.8). Below a drop's corner the ground lies behind, so a shin reaches that corner
+        from ahead, with its back (not modelled), never with its front."""
+        rising = self.heights[1:] > self.heights[:-1]
+        return np.column_stack((self.x_starts[1:][rising], self.heights[1:][rising]))
 
     def to_profile(self) -> list[dict]:
         """The JSON profile ``[{"x": start_m, "h": height_m}, ...]`` (inverse of from_profile)."""

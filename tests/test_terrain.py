@@ -78,8 +78,9 @@ def test_risers_skip_equal_heights(ground):
     assert flat().risers()[0].size == 0
 
 
-def test_edge_points_are_top_corners(ground):
-    np.testing.assert_allclose(ground.edge_points(), [[1.0, 0.1], [2.0, 0.1]])
+def test_edge_points_are_top_corners_of_the_rises(ground):
+    # the rise at x = 1 (0 -> 0.1); the drop at x = 2 (0.1 -> -0.05) cannot meet a shin's front
+    np.testing.assert_allclose(ground.edge_points(), [[1.0, 0.1]])
     assert flat().edge_points().shape == (0, 2)
 
 

@@ -15,8 +15,9 @@ Contact (Fig. 3.2, (3.23)-(3.26)) against a terrain of flat segments and vertica
 * LuGre friction (3.24)-(3.26): tangent t = (n_y, -n_x), slip velocity v = v_toe . t,
   ``dd/dt = v - |v| (sigma_0/alpha_0) d``, ``mu = sigma_0 d + sigma_1 dd/dt + alpha_2 v`` and
   the friction force ``-mu F_n t`` opposes slip. The bristle state rests at 0 out of contact;
-* the front of each shin (the segment from knee to toe) is pushed back by any riser corner it
-  has crossed, with the same normal law (no friction); that contact closes the shin switch
+* the front of each shin (the segment from knee to toe) is pushed back by any rise's top
+  corner it has crossed (``Terrain.edge_points``: a drop's corner can meet only a shin's back),
+  with the same normal law (no friction); that contact closes the shin switch
   (Fig. 2.8a). Only a corner ahead of the toe can be on the front face: a shin reaches a corner
   behind its toe (the toe descending just past a drop's edge) with its back, so such a corner
   is not a front crossing. The back face is not modelled (a walking shin moves forward, away
