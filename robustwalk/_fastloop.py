@@ -123,15 +123,17 @@ def _tolerant_cache_save(dispatcher):
 # --------------------------------------------------------------------------------------------
 
 @nb.njit(cache=True)
-def design_period(x, u, P, T, A, c, R, anchor, h, n_sub, xs, hs, limits, at_sample):
-    """Integrate up to n_sub steps of h with u held (``models.design.advance``) and detect.
+def design_period(x, u, P, T, A, c, R, anchor, h, n_sub, xs, hs, takeoff, limits, at_sample):
+    """Integrate up to n_sub steps of h with u held (``models.design.advance_from``, with the
+    step's takeoff tread ``takeoff``, updated in place) and detect.
 
     Returns (x, elapsed, event code, stance-toe force at the start, detections, reading at
     the end). On an event the state is the event state and the rest of the period is
     Python's to integrate. The force is checked only for a segment that starts at a sample
     (``at_sample``), where it is the force the controller's reading saw; the fall only at the
     end of a whole segment, from its reading (3.28), which is returned for the next sample."""
-    x_new, elapsed, code, F = D.advance(x, u, P, T, A, c, R, anchor, h, n_sub, xs, hs)
+    x_new, elapsed, code, F = D.advance_from(x, u, P, T, A, c, R, anchor, h, n_sub, xs, hs,
+                                             takeoff)
     q_hat, dq_hat = D.relabelled_reading(x_new, P, T, A, c, anchor)
     if code == D.EVENT_NUMERICAL:
         return x_new, elapsed, code, F, HAND_NUMERICAL, q_hat, dq_hat
@@ -146,7 +148,7 @@ def design_period(x, u, P, T, A, c, R, anchor, h, n_sub, xs, hs, limits, at_samp
 
 
 @nb.njit(cache=True)
-def design_samples(kernel, cparams, cstate, x, anchor, P, T, A, c, R, xs, hs,
+def design_samples(kernel, cparams, cstate, x, anchor, P, T, A, c, R, xs, hs, takeoff,
                    k, k_stop, step_start, Ts, n_sub, limits,
                    rec_t, rec_q, rec_dq, rec_u, rec_grf, n_rec):
     """Run design-model samples k, k+1, ... below k_stop until a detection.
@@ -172,7 +174,7 @@ def design_samples(kernel, cparams, cstate, x, anchor, P, T, A, c, R, xs, hs,
             if not math.isfinite(v):
                 return STOP_BAD_TORQUE, x, k, n_rec, u, F, 0, 0.0, 0
         x_new, elapsed, code, F, flags, q_next, dq_next = design_period(
-            x, u, P, T, A, c, R, anchor, h, n_sub, xs, hs, limits, True)
+            x, u, P, T, A, c, R, anchor, h, n_sub, xs, hs, takeoff, limits, True)
         if record:
             rec_t[n_rec] = t
             rec_q[n_rec] = q_hat

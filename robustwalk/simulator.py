@@ -39,7 +39,10 @@ swing toe on the ground (the robot may lift it again, stall, or fall); so legs r
 and forth while both toes are down (a "relabel storm") can never count as steps. The rigid
 design model cannot go on with a toe on the ground: a touchdown behind the stance toe ends the
 run as a ``scuff``, one that fails the rule as a ``premature_touchdown`` (Fig. 6.4b), both
-trips. ``docs/model.md`` gives the measurements behind the limits.
+trips. After an impact onto a higher or lower tread the new swing toe still stands on the
+other level; the design model assumes it left the ground at the impact (3.11), so that tread
+is not its switching surface until the toe has cleared it (``models.design.advance_from``).
+``docs/model.md`` gives the measurements behind the limits.
 
 **Every run ends.** With ``steps`` requested a run ends ``stalled`` when one step lasts longer
 than ``stall_periods`` gait periods (``SimOptions.step_period``), so a run of N steps lasts at
@@ -388,6 +391,8 @@ class _DesignAdapter:
         self.n_sub = opts.design_substeps
         self.limits = limits
         self.swing_x0 = 0.0
+        #: the tread the swing toe took off from (``models.design.takeoff_tread``)
+        self.takeoff = D.level_takeoff()
 
     def stance_code(self) -> int:
         return 0 if self.stance == "left" else 1
@@ -406,7 +411,10 @@ class _DesignAdapter:
         return float(D.swing_toe(self.x, c.P, c.A, c.c, self.anchor)[0][0])
 
     def begin_step(self, t) -> None:
+        """A step begins: where its swing toe starts, and the tread it takes off from (set
+        aside until the toe clears it if the step began at a height change)."""
         self.swing_x0 = self.swing_toe_x()
+        self.takeoff = D.takeoff_tread(self.xs, self.hs, self.swing_x0, self.anchor[0])
 
     def _detection(self, flags, code, Fst, u, period_start, t_start, elapsed, k_next):
         whole = code == D.EVENT_NONE and not flags & F.HAND_NUMERICAL
@@ -418,7 +426,7 @@ class _DesignAdapter:
         c = self.chart
         self.x, elapsed, code, Fst, flags, _, _ = F.design_period(
             self.x, u, c.P, c.T, c.A, c.c, c.R, self.anchor, self.T / self.n_sub, self.n_sub,
-            self.xs, self.hs, self.limits, True)
+            self.xs, self.hs, self.takeoff, self.limits, True)
         if record:
             rec.add(sensors.t, sensors.q, sensors.dq, u, self.stance_code(),
                     (Fst[0], Fst[1], 0.0, 0.0), (True, False, False, False), step)
@@ -431,8 +439,8 @@ class _DesignAdapter:
             rec.reserve(min(k_stop - k, 200_000))
         reason, self.x, k, n_rec, u, Fst, code, elapsed, flags = F.design_samples(
             type(controller).kernel, controller.params, controller.state, self.x, self.anchor,
-            c.P, c.T, c.A, c.c, c.R, self.xs, self.hs, k, k_stop, step_start, self.T,
-            self.n_sub, self.limits, rec.t, rec.q, rec.dq, rec.u, rec.grf, rec.n)
+            c.P, c.T, c.A, c.c, c.R, self.xs, self.hs, self.takeoff, k, k_stop, step_start,
+            self.T, self.n_sub, self.limits, rec.t, rec.q, rec.dq, rec.u, rec.grf, rec.n)
         if record:
             rec.fill_design_range(n_rec, self.stance, step)
         if reason != F.STOP_DETECT:
@@ -451,7 +459,7 @@ class _DesignAdapter:
         c = self.chart
         self.x, dt, code, Fst, flags, _, _ = F.design_period(
             self.x, u, c.P, c.T, c.A, c.c, c.R, self.anchor, remaining / m, m, self.xs,
-            self.hs, self.limits, False)
+            self.hs, self.takeoff, self.limits, False)
         k_next = int(round((det.period_start + self.T) / self.T))
         return self._detection(flags, code, Fst, u, det.period_start, det.t_end,
                                det.elapsed + dt, k_next)

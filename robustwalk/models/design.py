@@ -32,7 +32,7 @@ from robustwalk.models.forces import (add_motor_and_friction, spring_torque_soft
 from robustwalk.models._generated import (extended_mass_matrix_and_bias, extended_stance_toe,
                                           extended_swing_toe, stance_reduced_mass_matrix)
 from robustwalk.models.rigid_body import DETAILED_ROTORS
-from robustwalk.terrain import height_at, penetration
+from robustwalk.terrain import height_at, penetration, segment_index
 
 N_EXT = 8  # extended coordinates: q_s plus the hip
 E_HIP_X, E_HIP_Y = 6, 7
@@ -315,11 +315,62 @@ def _swing_guard(x, P, A, c, anchor, xs, hs, kind, riser_x, riser_nx):
     return p[1] - height_at(xs, hs, p[0])
 
 
+# --- the tread the swing toe took off from (the design model at a height change) ---------------
+# The impact (3.11) assumes the old stance toe leaves the ground (no double support, Sec. 3.1.2),
+# and the switching surface S^H of (3.12) is the ground the swing toe lands on. After a step
+# onto a lower or higher tread the new swing toe still stands on the other level, a few mm
+# inside it by the straightening of its spring (set to rest at the impact); the stance motion
+# may keep it there or carry it deeper before the swing lifts it (after a 1 cm drop it stays
+# 2 mm in for 58 ms), and the model cannot lift it off, it can only assume it left. So on such
+# a step the swing toe is not judged against its takeoff tread until it has cleared it (risen
+# above its top or moved off it); from then on the real ground, that tread included, is the
+# switching surface. On level ground the takeoff tread is the step's own S^H, and the rule of
+# :func:`advance_from` for a toe the impact left below it stands unchanged.
+TAKEOFF_X_LO, TAKEOFF_X_HI, TAKEOFF_TOP, TAKEOFF_ACTIVE = 0, 1, 2, 3
+N_TAKEOFF = 4
+
+
+def takeoff_tread(xs: np.ndarray, hs: np.ndarray, swing_x: float, stance_x: float) -> np.ndarray:
+    """The takeoff tread of a step whose swing toe is at ``swing_x`` and stance toe at
+    ``stance_x`` when it begins: [x_lo, x_hi, top, active], the run of segments of the swing
+    toe's height around it; active (1) only if that height differs from the stance toe's
+    ground, i.e. the step began at a height change."""
+    n = len(xs)
+    j = int(segment_index(xs, float(swing_x)))
+    top = float(hs[j])
+    lo, hi = j, j
+    while lo > 0 and hs[lo - 1] == top:
+        lo -= 1
+    while hi + 1 < n and hs[hi + 1] == top:
+        hi += 1
+    x_lo = -math.inf if lo == 0 else float(xs[lo])
+    x_hi = math.inf if hi + 1 == n else float(xs[hi + 1])
+    active = 1.0 if top != float(height_at(xs, hs, float(stance_x))) else 0.0
+    return np.array([x_lo, x_hi, top, active])
+
+
+@nb.njit(cache=True)
+def level_takeoff():
+    """The takeoff tread of a step that began on level ground: inactive, the swing toe is
+    judged against the real ground throughout."""
+    return np.array([-np.inf, np.inf, 0.0, 0.0])
+
+
 @nb.njit(cache=True)
 def advance(x, u, P, T, A, c, R, anchor, h, n_sub, xs, hs):
-    """Integrate up to n_sub steps of h (:func:`stance_step`) with u held, stopping at the first crossing of
-    the switching surface (3.12) by the swing toe, located to 1e-12 s by bisection on the
-    step length. Returns (x, elapsed time, event code, stance-toe force at the start)."""
+    """:func:`advance_from` on a step that began on level ground (no takeoff tread set aside)."""
+    return advance_from(x, u, P, T, A, c, R, anchor, h, n_sub, xs, hs, level_takeoff())
+
+
+@nb.njit(cache=True)
+def advance_from(x, u, P, T, A, c, R, anchor, h, n_sub, xs, hs, takeoff):
+    """Integrate up to n_sub steps of h (:func:`stance_step`) with u held, stopping at the first
+    crossing of the switching surface (3.12) by the swing toe, located to 1e-12 s by bisection
+    on the step length. Returns (x, elapsed time, event code, stance-toe force at the start).
+
+    ``takeoff`` (:func:`takeoff_tread`, updated in place): while it is active the swing toe is
+    not judged against that tread, and it becomes inactive for the rest of the step as soon as
+    the toe is above its top or off it (see the comment above :data:`TAKEOFF_X_LO`)."""
     elapsed = 0.0
     F0 = np.zeros(2)
     for i_sub in range(n_sub):
@@ -330,17 +381,29 @@ def advance(x, u, P, T, A, c, R, anchor, h, n_sub, xs, hs):
             if not math.isfinite(v) or abs(v) > 1e6:
                 return x, elapsed, EVENT_NUMERICAL, F0
         p, v_sw = swing_toe(x_new, P, A, c, anchor)
+        cleared_now = False
+        if takeoff[TAKEOFF_ACTIVE] != 0.0:
+            if (takeoff[TAKEOFF_X_LO] <= p[0] < takeoff[TAKEOFF_X_HI]
+                    and p[1] < takeoff[TAKEOFF_TOP]):
+                x = x_new
+                elapsed += h
+                continue
+            takeoff[TAKEOFF_ACTIVE] = 0.0
+            cleared_now = True
         depth, nx, ny = penetration(xs, hs, p[0], p[1])
         if depth > 0.0:
             # The impact map leaves the new swing toe below the surface by the straightening of
             # its spring (set to rest, Sec. 3.1.2): a toe that started the step below and is
-            # rising out is not crossing the surface; one that goes deeper is.
-            p0, _ = swing_toe(x, P, A, c, anchor)
-            depth0, _, _ = penetration(xs, hs, p0[0], p0[1])
-            if depth0 > 0.0 and depth <= depth0:
-                x = x_new
-                elapsed += h
-                continue
+            # rising out is not crossing the surface; one that goes deeper is. (A toe that has
+            # just left its takeoff tread sideways started this step inside that tread, not
+            # inside what it is entering now.)
+            if not cleared_now:
+                p0, _ = swing_toe(x, P, A, c, anchor)
+                depth0, _, _ = penetration(xs, hs, p0[0], p0[1])
+                if depth0 > 0.0 and depth <= depth0:
+                    x = x_new
+                    elapsed += h
+                    continue
             kind = 2 if abs(nx) > abs(ny) else 1
             riser_x = p[0] + nx * depth
             lo, hi = 0.0, h
