@@ -10,6 +10,8 @@
 * :mod:`~robustwalk.gait.constraints`: the design limits of the optimisation, written once;
 * :mod:`~robustwalk.gait.start`: where walks start, on either model;
 * :mod:`~robustwalk.gait.optimize`: the parameter optimisation;
+* :mod:`~robustwalk.gait.robustness`: a step onto higher or lower ground walked from a
+  post-impact state, with the figures of the Ch. V-VI design-model optimisations;
 * ``python -m robustwalk.gait --check | --optimize`` (:mod:`robustwalk.gait.__main__`).
 
 Only the record is imported here, so that the rollouts can use the section and the map
