@@ -316,18 +316,18 @@ def _swing_guard(x, P, A, c, anchor, xs, hs, kind, riser_x, riser_nx):
 
 
 # --- the tread the swing toe took off from (the design model at a height change) ---------------
-# The impact (3.11) assumes the old stance toe leaves the ground (no double support, Sec. 3.1.2),
-# and the switching surface S^H of (3.12) is the ground the swing toe lands on. After a step
-# onto a lower or higher tread the new swing toe still stands on the other level, a few mm
-# inside it by the straightening of its spring (set to rest at the impact); the stance motion
-# may keep it there or carry it deeper before the swing lifts it (after a 1 cm drop it stays
-# 2 mm in for 58 ms), and the model cannot lift it off, it can only assume it left. So on such
-# a step the swing toe is not judged against its takeoff tread until it has cleared it (risen
-# above its top or moved off it); from then on the real ground, that tread included, is the
-# switching surface. On level ground the takeoff tread is the step's own S^H, and the rule of
+# The impact (3.11) assumes the old stance toe leaves the ground (the double support is
+# instantaneous, Sec. 3.1.2), and the switching surface S^H of (3.12) is the ground the swing
+# toe lands on. After a step onto a lower or higher tread the new swing toe still stands on the
+# other level, a few mm inside it by the straightening of its spring (set to rest at the
+# impact); the stance motion may keep it there or carry it deeper before the swing lifts it
+# (after a 1 cm drop it stays 2 mm in for 58 ms; after 5 cm, friction limit aside, it goes 3 cm
+# in), and the model cannot lift it off, it can only assume it left. So on such a step the
+# swing toe is not judged against its takeoff tread until it has cleared it (risen above its
+# top or moved off it); from then on the real ground, that tread included, is the switching
+# surface. On level ground the takeoff tread is the step's own S^H, and the rule of
 # :func:`advance_from` for a toe the impact left below it stands unchanged.
 TAKEOFF_X_LO, TAKEOFF_X_HI, TAKEOFF_TOP, TAKEOFF_ACTIVE = 0, 1, 2, 3
-N_TAKEOFF = 4
 
 
 def takeoff_tread(xs: np.ndarray, hs: np.ndarray, swing_x: float, stance_x: float) -> np.ndarray:
