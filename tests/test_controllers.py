@@ -63,6 +63,52 @@ def test_output_rates_are_time_derivatives(gait, model):
         assert np.allclose(col, H[:, k], atol=1e-6)
 
 
+def _state_at_phase(gait, s):
+    """The fixed point with the stance leg turned so that theta (5.5) is at phase s (5.4)."""
+    x = np.array(gait.fixed_point, float)
+    span = gait.theta_minus - gait.theta_plus
+    x[L.S_LA_ST] -= (gait.theta_plus + s * span) - (math.pi - x[L.S_LA_ST] - x[L.S_T])
+    return x
+
+
+@pytest.mark.parametrize("s_past", [1.05, 1.15])
+def test_outputs_continue_along_their_tangent_past_the_end_of_the_step(gait, s_past):
+    """Past s = 1 the desired outputs of rw continue as h(1) + h'(1)(s - 1) up to s_extend,
+    with the rate h'(1) ds/dt, and hold beyond; before s = 1 nothing changes; the thesis's
+    clamp is s_extend = 1."""
+    from robustwalk.bezier import bezier, bezier_d
+
+    ext = RegularWalking(gait)
+    clamp = RegularWalking(gait, s_extend=1.0)
+    assert ext.params[O.K_S_EXTEND] == pytest.approx(1.2)
+    x = _state_at_phase(gait, s_past)
+    y, dy, s, sdot, dsdth, H, curv = O.outputs(x, ext.params)
+    yc, dyc, *_ = O.outputs(x, clamp.params)
+    assert s == 1.0
+    dtheta = -x[6 + L.S_LA_ST] - x[6 + L.S_T]
+    span = gait.theta_minus - gait.theta_plus
+    for i, j in enumerate(O.OUTPUT_COORD):
+        a = gait.alpha[i]
+        want = bezier(a, 1.0) + bezier_d(a, 1.0) * (s_past - 1.0)
+        assert y[i] == pytest.approx(x[j] - want, abs=1e-12)
+        assert dy[i] == pytest.approx(x[6 + j] - bezier_d(a, 1.0) * dtheta / span, abs=1e-10)
+        assert yc[i] == pytest.approx(x[j] - bezier(a, 1.0), abs=1e-12)
+        assert dyc[i] == pytest.approx(x[6 + j], abs=1e-12)
+    assert np.all(curv == 0.0)
+    # beyond s_extend the outputs hold at the tangent's end, at rest
+    x_far = _state_at_phase(gait, 1.3)
+    y_far, dy_far, *_ = O.outputs(x_far, ext.params)
+    for i, j in enumerate(O.OUTPUT_COORD):
+        a = gait.alpha[i]
+        assert y_far[i] == pytest.approx(x_far[j] - bezier(a, 1.0) - 0.2 * bezier_d(a, 1.0),
+                                         abs=1e-12)
+        assert dy_far[i] == pytest.approx(x_far[6 + j], abs=1e-12)
+    # inside the step the two controllers agree exactly
+    x_in = _state_at_phase(gait, 0.9)
+    for u, v in zip(O.outputs(x_in, ext.params), O.outputs(x_in, clamp.params)):
+        np.testing.assert_array_equal(u, v)
+
+
 def test_impact_compatible_outputs_vanish_at_the_fixed_point(gait, model):
     ctrl = RegularWalking(gait)
     q, dq = _reading(model, np.array(gait.fixed_point, float))

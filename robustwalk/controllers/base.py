@@ -66,7 +66,8 @@ class VirtualConstraintController(CompiledController):
 
     def __init__(self, gait, *, law: str | None = None, sensing: str = "exact",
                  gamma_vc: float = 1.0, u_max: float = U_MAX, ct_omega: float = CT_OMEGA,
-                 pd_gains=None, s_early: float = S_EARLY, params: MabelParams | None = None):
+                 pd_gains=None, s_early: float = S_EARLY, s_extend: float = 1.0,
+                 params: MabelParams | None = None):
         law = law if law is not None else getattr(gait, "law", "ct")
         if law not in ("ct", "pd"):
             raise ValueError(f"law must be 'ct' or 'pd', not {law!r}")
@@ -82,6 +83,7 @@ class VirtualConstraintController(CompiledController):
         p[O.K_SENSING] = 0.0 if sensing == "exact" else 1.0
         p[O.K_THP] = gait.theta_plus
         p[O.K_THM] = gait.theta_minus
+        p[O.K_S_EXTEND] = s_extend
         self.alpha_nominal = np.array(gait.alpha, float).reshape(O.N_OUT, N_COEFF)
         p[O.K_ALPHA:O.K_ALPHA + O.N_OUT * N_COEFF] = self.alpha_nominal.ravel()
         if law == "ct":

@@ -73,7 +73,8 @@ K_FF_N = K_RES + L.N_DETAILED
 K_FF = K_FF_N + 1
 FF_MAX = 101
 K_MODEL = K_FF + N_OUT * FF_MAX
-PARAMS_SIZE = K_MODEL + MODEL_SIZE
+K_S_EXTEND = K_MODEL + MODEL_SIZE  # s up to which the outputs continue past s = 1 (1: none)
+PARAMS_SIZE = K_S_EXTEND + 1
 
 # --- the state vector --------------------------------------------------------------------------
 S_QPREV = 0
@@ -104,6 +105,18 @@ def outputs(x, params):
     theta = theta_of(x[L.S_LA_ST], x[L.S_T])
     dtheta = theta_rate_of(x[6 + L.S_LA_ST], x[6 + L.S_T])
     s, dsdth = phase(theta, params[K_THP], params[K_THM])
+    # past s = 1 (the swing toe has not found the ground where the gait expects it) the
+    # outputs may continue along their tangent at s = 1 up to s = params[K_S_EXTEND], so that
+    # the swing leg keeps the motion it had instead of stopping dead (see outputs_past_end)
+    span = params[K_THM] - params[K_THP]
+    s_past = (theta - params[K_THP]) / span
+    extend = params[K_S_EXTEND] > 1.0 and s_past > 1.0
+    s_ext = 1.0
+    if extend:
+        if s_past < params[K_S_EXTEND]:
+            s_ext, dsdth = s_past, 1.0 / span
+        else:
+            s_ext, dsdth = params[K_S_EXTEND], 0.0
     sdot = dsdth * dtheta
     y = np.zeros(N_OUT)
     dy = np.zeros(N_OUT)
@@ -112,6 +125,9 @@ def outputs(x, params):
     for i in range(N_OUT):
         a = params[K_ALPHA + N_COEFF * i:K_ALPHA + N_COEFF * (i + 1)]
         b, db, ddb = bezier_all(a, s)
+        if extend:
+            b = b + db * (s_ext - 1.0)
+            ddb = 0.0
         j = OUTPUT_COORD[i]
         y[i] = x[j] - b
         dy[i] = x[6 + j] - db * sdot

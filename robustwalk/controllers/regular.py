@@ -29,6 +29,10 @@ from robustwalk.controllers.base import VirtualConstraintController
 ALPHA_VC_RW = (1.8, 0.1297, 2.7)
 #: App. E (E.1)
 GAMMA_VC_DETAILED = 2.5
+#: how far past s = 1 the outputs continue along their tangent (``outputs.outputs``): to
+#: s = 1.2, theta 0.08 rad past theta^- on the stored gait, the swing toe reaches about 7 cm
+#: below the ground it expected (H.4's deepest drop is 5 cm), see docs/controllers.md
+S_EXTEND_RW = 1.2
 
 
 class RegularWalking(VirtualConstraintController):
@@ -40,6 +44,7 @@ class RegularWalking(VirtualConstraintController):
     def __init__(self, gait, *, detailed_mods: bool = False, scuff_threshold: float = math.radians(10.0),
                  scuff_gain: float = 31.42, knee_nominal: float = math.radians(60.0),
                  soften_gain: float = 2.0, **kw):
+        kw.setdefault("s_extend", S_EXTEND_RW)
         super().__init__(gait, **kw)
         self.detailed_mods = detailed_mods
         self.scuff_threshold = scuff_threshold
