@@ -29,9 +29,9 @@ from robustwalk.controllers.base import VirtualConstraintController
 ALPHA_VC_RW = (1.8, 0.1297, 2.7)
 #: App. E (E.1)
 GAMMA_VC_DETAILED = 2.5
-#: how far past s = 1 the outputs continue along their tangent (``outputs.outputs``): to
-#: s = 1.2, theta 0.08 rad past theta^- on the stored gait, the swing toe reaches about 7 cm
-#: below the ground it expected (H.4's deepest drop is 5 cm), see docs/controllers.md
+#: how far past s = 1 the outputs continue along their tangent (``outputs.outputs``); on the
+#: detailed model the toe meets a 3 cm lower tread at s = 1.19, a 5 cm one (H.4's deepest) at
+#: 1.34 with the outputs held; the value was chosen on training terrains, docs/controllers.md
 S_EXTEND_RW = 1.2
 
 
