@@ -91,3 +91,30 @@ def test_check_cli(capsys):
         assert k in r
     assert r["stable"] and r["constraints_satisfied"]
     assert gait_main(["--check", "--gait", "/nonexistent.json"]) == 2
+
+
+def test_robustness_figures_walk_the_height_changes_and_count_a_fall(gait, monkeypatch):
+    """The optimiser's robustness figure is the worst stance-toe |F_t/F_n| over the +/-2 cm
+    walks from the orbit; a walk that falls (a 5 cm drop slips on the rigid design model)
+    counts as FELL_FRICTION, above any limit."""
+    from robustwalk.gait import robustness as Rb
+
+    f = Rb.robustness_figures(gait, gait.fixed_point)
+    walks = f["height_change_walks"]
+    assert [w["height"] for w in walks] == list(Rb.ROBUSTNESS_HEIGHTS)
+    assert all(w["outcome"] == "completed" for w in walks)
+    assert f["height_change_friction"] == max(w["max_friction_ratio"] for w in walks)
+    assert 0.0 < f["height_change_friction"] < C.HEIGHT_CHANGE_FRICTION
+    monkeypatch.setattr(Rb, "ROBUSTNESS_HEIGHTS", (-0.05,))
+    f = Rb.robustness_figures(gait, gait.fixed_point)
+    assert f["height_change_walks"][0]["outcome"] == "fell"
+    assert f["height_change_friction"] == Rb.FELL_FRICTION
+
+
+def test_optimiser_constrains_the_spectral_radius_and_the_height_changes():
+    names = [name for name, *_ in C.CONSTRAINTS]
+    assert "spectral_radius" in names and "height_change_friction" in names
+    figures = {"spectral_radius": 0.95, "height_change_friction": 0.5}
+    m = {name: margin for name, margin, _ in C.CONSTRAINTS}
+    assert m["spectral_radius"](figures) == pytest.approx(C.SPECTRAL_RADIUS_MAX - 0.95)
+    assert m["height_change_friction"](figures) == pytest.approx(C.HEIGHT_CHANGE_FRICTION - 0.5)

@@ -89,13 +89,22 @@ def test_the_step_after_a_height_change_is_walked(gait, height):
     assert after.section_distance is not None and after.min_normal_force > 0.0
 
 
-@pytest.mark.parametrize("height", [-0.05, -0.02])
-def test_a_drop_rw_cannot_take_slips_on_the_new_level(gait, height):
-    walk = height_change_walk(gait, gait.fixed_point, height, 2)
+@pytest.mark.parametrize("height, s_extend", [(-0.05, 1.2), (-0.05, 1.0), (-0.02, 1.0)])
+def test_a_drop_rw_cannot_take_slips_on_the_new_level(gait, height, s_extend):
+    """A 5 cm drop slips at the first sample on the new level (the rigid impact leaves the
+    stance toe with |F_t/F_n| > 1); a 2 cm one too when rw clamps its outputs at s = 1."""
+    ctrl = RegularWalking(gait, s_extend=s_extend)
+    walk = height_change_walk(gait, gait.fixed_point, height, 2, controller=ctrl)
     assert (walk.outcome, walk.failure, walk.failure_kind) == ("fell", "slipping",
                                                                "friction_exceeded")
     assert walk.failure_step == 1 and walk.failure_step_time < 1e-3
     assert walk.steps[1].max_friction_ratio > 1.0
+
+
+def test_rw_walks_a_2cm_drop_with_its_outputs_continued_past_the_end_of_the_step(gait):
+    walk = height_change_walk(gait, gait.fixed_point, -0.02, 6)
+    assert walk.outcome == "completed"
+    assert max(s.max_friction_ratio for s in walk.steps) < 1.0
 
 
 def test_the_compiled_and_python_paths_agree_at_a_height_change(gait):

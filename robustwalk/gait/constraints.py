@@ -9,6 +9,13 @@ controller saturates at 10); the swing toe at least 2 cm above the ground for s 
 gentle touchdown, the swing toe's velocity just before impact at most 0.3 m/s horizontally and
 0.5 m/s downwards (a rigid impact does not care, the detailed model's compliant ground with
 friction does: a toe landing at 2 m/s forward slides).
+
+Robustness (for rough ground, App. H.4): the spectral radius of the Poincare map's Jacobian at
+the fixed point (coefficients frozen) at most 0.9, and the design model walking a 2 cm drop and
+a 2 cm rise from the orbit, 6 steps on the new level (``gait.robustness``), with the stance
+toe's |F_t/F_n| at most 1 at every sample (the design model slips at 1; the largest ratio is
+at the post-impact instant on the new level, and it grows with speed: about 0.83 at 0.84 m/s,
+0.93 at 0.96 m/s on trial gaits, so a bound of 0.8 excludes the 0.95-1.05 m/s range).
 """
 
 from __future__ import annotations
@@ -16,6 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from robustwalk.controllers.base import U_MAX
+from robustwalk.gait.robustness import ROBUSTNESS_HEIGHTS
 
 SPEED_RANGE = (0.95, 1.05)  # m/s
 FRICTION_LIMIT = 0.5  # |F_t / F_n| at the stance toe
@@ -25,6 +33,11 @@ CLEARANCE = 0.02  # m, swing-toe height for s in CLEARANCE_S
 CLEARANCE_S = (0.35, 0.65)
 TOUCHDOWN_VX = 0.3  # m/s, |horizontal swing-toe velocity| just before impact
 TOUCHDOWN_VY = 0.5  # m/s, downward swing-toe velocity just before impact
+#: robustness (issue of the rough-ground baseline): the Poincare map's spectral radius at the
+#: fixed point, and the stance-toe friction ratio over +/-2 cm height changes walked from the
+#: orbit (``gait.robustness.robustness_figures``), below the design model's slip at 1
+SPECTRAL_RADIUS_MAX = 0.9
+HEIGHT_CHANGE_FRICTION = 1.0
 
 #: (name, margin of the orbit figures, unit the optimiser measures it in). A margin is in SI
 #: units and >= 0 when the limit is met; COBYLA sees margin / unit, so that every constraint
@@ -39,6 +52,9 @@ CONSTRAINTS = (
     ("impulse", lambda f: f["impulse"][1], 10.0),
     ("touchdown_vx", lambda f: TOUCHDOWN_VX - abs(f["touchdown_velocity"][0]), 1.0),
     ("touchdown_vy", lambda f: TOUCHDOWN_VY + f["touchdown_velocity"][1], 1.0),
+    ("spectral_radius", lambda f: SPECTRAL_RADIUS_MAX - f["spectral_radius"], 0.1),
+    ("height_change_friction",
+     lambda f: HEIGHT_CHANGE_FRICTION - f["height_change_friction"], 1.0),
 )
 #: how far outside a limit a stored gait may be (rounding of the stored numbers)
 TOLERANCE = 1e-6
@@ -66,4 +82,6 @@ def limits() -> dict:
             "min_normal_force": MIN_NORMAL_FORCE, "torque_design": TORQUE_LIMIT,
             "torque_saturation": U_MAX, "clearance": CLEARANCE,
             "clearance_s": list(CLEARANCE_S), "touchdown_vx": TOUCHDOWN_VX,
-            "touchdown_vy": TOUCHDOWN_VY}
+            "touchdown_vy": TOUCHDOWN_VY, "spectral_radius": SPECTRAL_RADIUS_MAX,
+            "height_change_friction": HEIGHT_CHANGE_FRICTION,
+            "height_changes": list(ROBUSTNESS_HEIGHTS)}

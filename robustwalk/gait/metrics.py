@@ -16,6 +16,7 @@ from robustwalk import layout as L
 from robustwalk.bezier import phase, theta_of
 from robustwalk.gait import constraints as C
 from robustwalk.gait.record import Gait
+from robustwalk.gait.robustness import robustness_figures
 from robustwalk.gait.section import JACOBIAN_STEP, design_model, map_jacobian, poincare, section_of
 from robustwalk.models import design as D
 
@@ -97,6 +98,7 @@ def analyse(gait: Gait, h_jac: float = JACOBIAN_STEP) -> dict:
     out.update({"fixed_point_residual": resid, "spectral_radius": float(np.abs(eig).max()),
                 "eigenvalues": [[float(e.real), float(e.imag)] for e in eig],
                 "eigenvalue_moduli": np.abs(eig).tolist(), "jacobian_step": h_jac})
+    out.update(robustness_figures(gait, gait.fixed_point))
     return out
 
 

@@ -22,8 +22,10 @@ from robustwalk.controllers.regular import RegularWalking
 from robustwalk.gait import constraints as C
 from robustwalk.gait.metrics import analyse, orbit_figures, tabulate_feedforward
 from robustwalk.gait.record import Gait
+from robustwalk.gait.robustness import robustness_figures
 from robustwalk.gait.section import (OUTPUT_ROWS, StepFailed, compatible, design_model,
-                                     fixed_point, poincare, section_of, state_from_section)
+                                     fixed_point, map_jacobian, poincare, section_of,
+                                     state_from_section)
 from robustwalk.simulator import DesignState, SimOptions, simulate
 
 #: the free coefficients (row, k) of alpha
@@ -86,6 +88,11 @@ def finalize(gait: Gait, z: np.ndarray, resid_newton: float) -> Gait:
     return g
 
 
+def spectral_radius(gait: Gait, z: np.ndarray) -> float:
+    """Spectral radius of the Poincare map's Jacobian at z (coefficients frozen)."""
+    return float(np.abs(np.linalg.eigvals(map_jacobian(gait, z))).max())
+
+
 def _with_free(gait: Gait, phi: np.ndarray) -> Gait:
     g = gait.copy()
     for v, (r, k) in zip(phi, FREE):
@@ -129,6 +136,8 @@ def optimize(gait: Gait | None = None, z0: np.ndarray | None = None, maxiter: in
             gc = compatible(g, state_from_section(z))
             _, tr = poincare(gc, z, record=True)
             fig = orbit_figures(gc, tr)
+            fig["spectral_radius"] = spectral_radius(gc, z)
+            fig.update(robustness_figures(gc, state_from_section(z)))
             cache["z"], cache["J"] = z, Jn
             cons = C.optimiser_margins(fig)
             out = (fig["energy_per_length"], cons)
@@ -155,6 +164,18 @@ def optimize(gait: Gait | None = None, z0: np.ndarray | None = None, maxiter: in
     # hand-designed start violates the constraints); a restart from there with a fresh,
     # smaller trust region recovers feasibility. At most three rounds.
     xi_start, rhobeg, nfev = np.zeros(len(phi0)), 0.5, 0
+    if evaluate(xi_start)[1].min() < 0.0:
+        # an infeasible start: first find a feasible design, minimising the squared constraint
+        # violation alone (COBYLA's merit function otherwise trades violation against energy
+        # and, from far outside, can stall there)
+        res = minimize(lambda xi: float(np.sum(np.minimum(evaluate(xi)[1], 0.0) ** 2)),
+                       xi_start, method="COBYLA", bounds=[(-5.0, 5.0)] * len(phi0),
+                       options={"maxiter": maxiter, "rhobeg": rhobeg, "tol": 1e-6})
+        nfev += int(res.nfev)
+        if best["xi"] is not None:
+            xi_start = best["xi"].copy()
+        elif evaluate(res.x)[0] < 1e3:
+            xi_start = np.array(res.x, float)
     for _round in range(3):
         res = minimize(lambda xi: evaluate(xi)[0] / 10.0, xi_start, method="COBYLA",
                        constraints=[{"type": "ineq", "fun": lambda xi: evaluate(xi)[1]}],

@@ -165,3 +165,36 @@ def _takeoff_figures(model, tr: Trajectory, k: int, sel, xs, hs):
             return float(deepest), float(tr.t[i] - tr.step_start_times[k])
         deepest = max(deepest, top - float(p[1]))
     return float(deepest), None
+
+
+#: the height changes the gait optimisation makes the design model walk (App. H.2.1's
+#: step-to-step variation; the rigid design model with its friction limit takes about +/-2 cm
+#: from the orbit, the detailed model the +/-5 cm of H.4, see docs/controllers.md)
+ROBUSTNESS_HEIGHTS = (-0.02, 0.02)
+#: steps walked on the new level
+ROBUSTNESS_STEPS = 6
+#: what a walk that fell counts as, in the friction figure (above any ratio a walk survives)
+FELL_FRICTION = 10.0
+
+
+def robustness_figures(gait: Gait, x_plus: np.ndarray) -> dict:
+    """The gait's height-change figures from the post-impact state ``x_plus``: each of
+    :data:`ROBUSTNESS_HEIGHTS` walked :data:`ROBUSTNESS_STEPS` steps (:func:`height_change_walk`,
+    the riser midway between the toes), and ``height_change_friction``, the largest stance-toe
+    |F_t/F_n| of any step of them, the post-impact instants included (the friction constraint
+    (5.11) of the thesis's step-down optimisation), :data:`FELL_FRICTION` if any walk fell.
+    (The return to the orbit is the spectral radius's business: 6 steps at 0.87 a step leave
+    half of a deviation.)"""
+    walks = [height_change_walk(gait, x_plus, h, ROBUSTNESS_STEPS) for h in ROBUSTNESS_HEIGHTS]
+    worst = 0.0
+    for w in walks:
+        if w.outcome != "completed":
+            worst = FELL_FRICTION
+        else:
+            worst = max(worst, max(s.max_friction_ratio for s in w.steps))
+    return {"height_change_friction": float(worst),
+            "height_change_walks": [{"height": w.height, "outcome": w.outcome,
+                                     "failure": w.failure, "recovered": w.recovered,
+                                     "max_friction_ratio": max(
+                                         (s.max_friction_ratio for s in w.steps), default=None)}
+                                    for w in walks]}
