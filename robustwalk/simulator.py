@@ -108,7 +108,7 @@ class SimOptions:
     #                                quarter of the gait's 0.39 m step length)
     max_stance_flight: float = 0.04  # s the stance toe may have been off the ground at the
     #                                   touchdown that ends its step (see the module docstring)
-    step_period: float = 0.41  # s, the stored gait's period (0.408 s): the time limits' unit
+    step_period: float = 0.41  # s, the stored gait's period (0.409 s): the time limits' unit
     stall_periods: float = 4.0  # a step longer than this many gait periods ends the run stalled
     trip_impulse: float = 1.0  # N s of riser corners on the shins in a step that block a leg
     #                            (a fifth of a swinging leg's ~5 kg m/s; trips measured 76-80 N s,
