@@ -429,8 +429,12 @@ def falls_figure(rows: list[dict], analysis: dict, title: str = ""):
         ax_a.set_xlabel("ground-height change of the fall step (cm; < 0 drop, > 0 rise)")
         ax_a.set_ylabel("failures")
         ax_a.yaxis.get_major_locator().set_params(integer=True)
-        ax_a.legend(loc="upper right", frameon=False, title=f"{analysis['failures']} of "
-                    f"{analysis['runs']} runs failed", title_fontsize=6.5)
+        summary = f"{analysis['failures']} of {analysis['runs']} runs failed"
+        if causes:
+            ax_a.legend(loc="upper right", frameon=False, title=summary, title_fontsize=6.5)
+        else:  # nothing failed: no bars to label
+            ax_a.text(0.98, 0.95, summary, transform=ax_a.transAxes, ha="right", va="top",
+                      fontsize=6.5)
         ax_a.set_title("(a) where the runs fail", loc="left")
         # (b) speed against the height accumulated by the streak of same-sign terrain steps
         x = [100.0 * r["streak_change_m"] for r in survived]

@@ -9,16 +9,17 @@ from studies import convergence
 
 @pytest.mark.slow
 def test_reduced_convergence_study_agrees(capsys):
-    """A step-down that falls and a step-up that completes: the same verdict, distance within
+    """A step-up that trips and a step-down that completes: the same verdict, distance within
     1 cm and post-impact states within the study's tolerances at the default step and half of it."""
-    code = convergence.main(["--terrains", "step:-0.10,step:0.06", "--factors", "1,2", "--steps", "6",
+    code = convergence.main(["--terrains", "step:0.10,step:-0.10", "--factors", "1,2", "--steps", "6",
                              "--json"])
     assert code == 0
     out = json.loads(capsys.readouterr().out)
     assert out["all_agree"] and out["all_states_agree"]
     rows = {r["terrain"]: r for r in out["terrains"]}
-    assert rows["step:-0.10"]["outcome"]["1"] == "fell"
-    assert rows["step:0.06"]["outcome"]["1"] == "completed"
+    assert rows["step:0.10"]["outcome"]["1"] == "fell"
+    assert rows["step:0.10"]["failure"]["1"] == "tripping"
+    assert rows["step:-0.10"]["outcome"]["1"] == "completed"
     for r in rows.values():
         assert abs(r["distance"]["1"] - r["distance"]["2"]) < 0.01
 
