@@ -24,6 +24,7 @@ from robustwalk import layout as L
 from robustwalk.controller import Sensors
 from robustwalk.controllers import outputs as O
 from robustwalk.controllers.base import VirtualConstraintController
+from robustwalk.controllers.update_law import ROWS, control_coefficients
 
 #: alpha_vc^RW of (7.1): N m/rad, N m s/rad at the motor, rad at the motor
 ALPHA_VC_RW = (1.8, 0.1297, 2.7)
@@ -53,7 +54,20 @@ class RegularWalking(VirtualConstraintController):
         self.soften_gain = soften_gain
         self.k_vc_nominal = float(self.params[O.K_KVC])
 
+    # -- the step-to-step update (App. H.2.2) --------------------------------------------------
+    update = None  # u(k) for the current step (rad, (H.7)), None: none
+    update_policy = None  # callable(sensors) -> u(k) at each step's start (the outer loop)
+
+    def set_update(self, u) -> None:
+        """Add the control polynomials (H.4)-(H.6) of u = [alpha^1, alpha^2] (rad) to the
+        outputs of the current step (``update_law``); held until the next step's start."""
+        self.alpha[list(ROWS)] = self.alpha_nominal[list(ROWS)] + control_coefficients(u)
+        self.update = np.array(u, float)
+
     def start_of_step(self, sensors: Sensors) -> None:
+        self.update = None
+        if self.update_policy is not None:
+            self.set_update(self.update_policy(sensors))
         self.params[O.K_KVC] = self.k_vc_nominal
         if not self.detailed_mods:
             return
