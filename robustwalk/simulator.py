@@ -596,15 +596,20 @@ def _limits(model, opts: SimOptions) -> np.ndarray:
 
 def simulate(model, controller: Controller, state, *, terrain: Terrain | None = None,
              steps: int | None = None, duration: float | None = None,
-             options: SimOptions = SimOptions(), progress=None) -> Trajectory:
+             options: SimOptions = SimOptions(), progress=None,
+             after_last_step: float = 0.0) -> Trajectory:
     """Run ``controller`` on ``model`` (a :class:`DesignModel` or :class:`DetailedModel`) from
     ``state`` until ``steps`` steps are completed, ``duration`` seconds have passed, or the
     robot fails (see the module docstring for steps, events and failure causes). At least one
     of ``steps`` and ``duration`` must be given; with ``steps``, a step longer than
-    ``options.stall_time`` ends the run ``stalled``. ``progress``, if given, is called with the
-    number of completed steps each time a step begins (for progress bars)."""
+    ``options.stall_time`` ends the run ``stalled``. ``after_last_step`` (s) walks on that long
+    after the last requested step begins, so that a reading some time into it is recorded (the
+    run's last record is the first sample at or after it). ``progress``, if given, is called
+    with the number of completed steps each time a step begins (for progress bars)."""
     if steps is None and duration is None:
         raise ValueError("give steps, duration or both")
+    if not (math.isfinite(after_last_step) and after_last_step >= 0.0):
+        raise ValueError(f"after_last_step must be a finite number >= 0, not {after_last_step!r}")
     terrain = terrain if terrain is not None else flat()
     if isinstance(model, DesignModel):
         adapter_type = _DesignAdapter
@@ -614,7 +619,7 @@ def simulate(model, controller: Controller, state, *, terrain: Terrain | None = 
         raise TypeError(f"unknown model {model!r}")
     adapter = adapter_type(model, state, terrain, options, _limits(model, options))
     return _Run(model.name, adapter, controller, terrain, steps, duration, options,
-                progress).run()
+                progress, after_last_step).run()
 
 
 class _End(Exception):
@@ -624,8 +629,10 @@ class _End(Exception):
 class _Run:
     """One run of the driver loop; the decisions on what the adapters detect."""
 
-    def __init__(self, name, adapter, controller, terrain, steps, duration, opts, progress):
+    def __init__(self, name, adapter, controller, terrain, steps, duration, opts, progress,
+                 after_last_step=0.0):
         self.name = name
+        self.after_last_step = after_last_step
         self.ad = adapter
         self.ctrl = controller
         self.terrain = terrain
@@ -685,7 +692,11 @@ class _Run:
         if self.progress is not None:
             self.progress(self.step)
         if self.max_steps is not None and self.step >= self.max_steps:
-            raise _End
+            if self.after_last_step == 0.0 or self.step > self.max_steps:
+                raise _End
+            # walk on into the last step: the loop stops at this sample, recorded last
+            self.k_end = min(self.k_end,
+                             _first_sample_at_or_after(t + self.after_last_step, self.T))
 
     # -- the loop ----------------------------------------------------------------------------
     def run(self) -> Trajectory:
