@@ -1,0 +1,291 @@
+"""Two-step rollouts for the regression of the Poincare map (App. H.2.3, (H.8)-(H.11)).
+
+**The state** (H.11): xi(k) = (x+(k) - x+*, v(k), d(k)) with v(k) = u(k-1), the update of the
+step before, and d(k) = w(k-1), that step's ground-height change. x+(k) is built from what the
+robot's encoders see (:data:`SECTION_INDICES`): the relabelled link angles q_LA_st, q_LA_sw,
+the leg-shape motors q_mLS_st, q_mLS_sw, the stance leg shape q_LS_st (the knee encoder), the
+torso q_T (the boom), and their rates: the design model's six coordinates (3.1) with its
+spring pulley q_Bsp_st, which no encoder reads, replaced by q_LS_st, from which the robot
+infers it. Cable stretch (q_mLA against q_LA) and the ground's deflection (the hip height
+under a sunk toe) are seen by no sensor and are left out, so the same state can be read on
+the robot. The hip's horizontal rate (the boom encoder) is not added: with the toe on the
+ground it is a function of the link angles and rates above.
+
+**The section instant.** x+(k) is the controller's reading ``delay`` s after step k begins
+(the first 1 ms sample at or after it; ``delay = 0``: the reading at the relabelling (3.17),
+or the design model's post-impact state (3.11)). At the relabelling the detailed model's rates
+still ring with the touchdown; a reading later in the step is a smoother function of the step
+before (docs/outer_loop.md).
+
+**The output** (H.10): eta(k) = dtheta + dq_T / 2 of the same reading, theta = pi - q_LA_st -
+q_T (5.5), so eta = -dq_LA_st - dq_T / 2.
+
+**x+*** is the section reading of the nominal rollout's first step (from the gait's start, u
+= 0, flat): the same instant, the same model. It is not the model's exact fixed point (the
+detailed model's orbit is not the design model's, and the measured robot is asymmetric); the
+offset that remains is small (the u = w = 0 test) and is left to the regression.
+
+**A rollout** (H.8)-(H.9): step 0 from the gait's start (``gait.start``) with the update v and
+onto a tread d higher (d in W = [-lambda, lambda]) puts the robot in a physically consistent
+xi(k); step 1 with the update u(k) and onto a tread w(k) higher gives x+(k+1) and y(k) =
+eta(k+1). u and v are uniform in the box |alpha_i| <= ``u_box`` (rad), d and w uniform in W.
+Risers stand half a nominal step length ahead of each step's nominal stance toe (as
+``gait.robustness.height_change_walk``), so every landing is on the tread meant for it; d and
+w are recorded as walked, from the touchdown's toe positions. u is applied through
+``RegularWalking.update_policy``, indexed by the step.
+
+``model="design"`` is the fast alternative: rigid impacts (3.11), no cable stretch, no ground
+compliance and no friction dynamics, so it cannot represent touchdown bounce, stance-toe slip
+or the transmission's ringing; its falls are the design model's (unloading, friction limit,
+scuff), and its xi differs from the detailed model's by the orbit offset.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import json
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from robustwalk import layout as L
+from robustwalk.controllers import make_controller
+from robustwalk.gait import GAIT_PATH, load_gait
+from robustwalk.gait.start import design_start, detailed_start
+from robustwalk.simulator import FAILURES, DesignModel, DetailedModel, simulate
+from robustwalk.terrain import from_profile
+
+#: change when anything that changes a rollout's numbers changes (part of the cache key)
+CODE_VERSION = 1
+#: the coordinates of x+ in a relabelled reading (3.27): positions; the rates are the same
+#: indices of dq
+SECTION_INDICES = np.array([L.LA, L.MLS, L.LS, L.LEG_BLOCK + L.LA, L.LEG_BLOCK + L.MLS, L.TORSO])
+SECTION_NAMES = ("q_LA_st", "q_mLS_st", "q_LS_st", "q_LA_sw", "q_mLS_sw", "q_T")
+#: size of x+ (positions and rates)
+N_SECTION = 2 * len(SECTION_INDICES)
+#: size of xi(k) (H.11): x+, v (2), d (1)
+N_STATE = N_SECTION + 3
+#: where the rollouts are cached unless told otherwise (environment variable, then this)
+CACHE_ENV = "ROBUSTWALK_ROLLOUT_CACHE"
+DEFAULT_CACHE = Path("~/.cache/robustwalk/rollouts")
+#: the default section delay (s); 0.1 s is the reading the issue's fit found smoother
+DEFAULT_DELAY = 0.1
+#: the default u box (rad): |alpha_i| <= this
+DEFAULT_U_BOX = 0.05
+#: the default W = [-lambda, lambda] (m)
+DEFAULT_LAMBDA = 0.05
+MODELS = ("detailed", "design")
+
+
+def section_state(q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+    """x+ of a relabelled reading (q, dq): the encoder-visible coordinates and rates."""
+    return np.concatenate([np.asarray(q)[SECTION_INDICES], np.asarray(dq)[SECTION_INDICES]])
+
+
+def eta_of(q: np.ndarray, dq: np.ndarray) -> float:
+    """(H.10): dtheta + dq_T / 2 with theta = pi - q_LA_st - q_T (5.5)."""
+    return float(-dq[L.LA] - 0.5 * dq[L.TORSO])
+
+
+@dataclass
+class Rollout:
+    """One two-step rollout: the draws, and what it gave (x+ None if it fell)."""
+
+    v: np.ndarray  # (2,) u(k-1), rad
+    d: float  # m, w(k-1) as walked
+    u: np.ndarray  # (2,) u(k), rad
+    w: float  # m, w(k) as walked
+    x_plus: np.ndarray | None  # (12,) section reading at step k
+    x_next: np.ndarray | None  # (12,) at step k+1
+    eta_next: float | None  # y(k) = eta(k+1)
+    failure: str | None = None  # the simulator's cause, None if it walked both steps
+
+
+@dataclass
+class Dataset:
+    """Rollouts that walked, as arrays (H.12), and the count of those that fell by cause."""
+
+    xi_k: np.ndarray  # (n, N_STATE)
+    u_k: np.ndarray  # (n, 2)
+    w_k: np.ndarray  # (n,)
+    xi_next: np.ndarray  # (n, N_STATE)
+    eta_next: np.ndarray  # (n,)
+    x_star: np.ndarray  # (N_SECTION,)
+    fell: dict = field(default_factory=dict)  # cause -> count
+    key: str = ""
+
+    @property
+    def n_fell(self) -> int:
+        return int(sum(self.fell.values()))
+
+
+@functools.lru_cache(maxsize=None)
+def _gait():
+    return load_gait()
+
+
+@functools.lru_cache(maxsize=None)
+def _detailed_start():
+    # the rollout terrain is level at 0 under the start's stance toe: one start serves all
+    return detailed_start(_gait())[0]
+
+
+def rollout_terrain(d: float, w: float):
+    """Flat treads at 0, d and d + w, risers half a nominal step length ahead of the nominal
+    stance toes of steps 0 and 1 (stance toe at x = 0 at the start)."""
+    half = 0.5 * float(_gait().figures["step_length"])
+    return from_profile([{"x": -10.0, "h": 0.0}, {"x": half, "h": float(d)},
+                         {"x": 3.0 * half, "h": float(d) + float(w)}])
+
+
+def _section(tr, k: int, delay: float):
+    """(q, dq) of step k's section reading, or None if the run ended before it."""
+    if k >= len(tr.step_start_times):
+        return None
+    if delay == 0.0:
+        s = tr.step_start_readings[k]
+        return s.q, s.dq
+    i = int(np.searchsorted(tr.t, tr.step_start_times[k] + delay - 1e-9))
+    if i >= len(tr.t) or tr.step[i] != k:
+        return None
+    return tr.q[i], tr.dq[i]
+
+
+def _walked_height_changes(tr, terrain) -> list[float]:
+    """The height change of each completed step, landing tread minus stance tread: from the
+    last touchdown before each relabelling (detailed model) or from the impacts' new stance
+    toes (design model, whose first stance toe is at x = 0)."""
+    out = []
+    if tr.model == "design":
+        toes = [0.0] + [e["anchor"][0] for e in tr.events_of("impact")]
+        return [float(terrain.height(b) - terrain.height(a)) for a, b in zip(toes, toes[1:])]
+    landings = tr.events_of("touchdown")
+    for t_start in tr.step_start_times[1:]:
+        e = [e for e in landings if e["t"] <= t_start + 1e-12][-1]
+        out.append(float(terrain.height(e["swing_toe_x"]) - terrain.height(e["stance_toe_x"])))
+    return out
+
+
+def simulate_rollout(v, d, u, w, *, model: str = "detailed", delay: float = DEFAULT_DELAY):
+    """Walk one rollout with the given draws; returns (trajectory, terrain)."""
+    gait = _gait()
+    if model == "detailed":
+        sim_model, state = DetailedModel(), _detailed_start()
+    elif model == "design":
+        sim_model, state = DesignModel(), design_start(gait)
+    else:
+        raise ValueError(f"model must be one of {', '.join(MODELS)}, not {model!r}")
+    terrain = rollout_terrain(d, w)
+    ctrl = make_controller("rw", gait, model=model)
+    updates = (np.asarray(v, float), np.asarray(u, float))
+    # step-indexed: v for the first step, u for the second (App. H.2.2: set at the step's start)
+    ctrl.update_policy = lambda sensors: updates[min(sensors.step, 1)]
+    tr = simulate(sim_model, ctrl, state, terrain=terrain, steps=2, after_last_step=delay)
+    return tr, terrain
+
+
+def rollout(seed, *, model: str = "detailed", lam: float = DEFAULT_LAMBDA,
+            u_box: float = DEFAULT_U_BOX, delay: float = DEFAULT_DELAY) -> Rollout:
+    """One rollout from ``seed`` (a ``SeedSequence`` or an int): v, u uniform in the u box,
+    d, w uniform in [-lam, lam]."""
+    ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+    rng = np.random.default_rng(ss)
+    v = rng.uniform(-u_box, u_box, 2)
+    d = float(rng.uniform(-lam, lam))
+    u = rng.uniform(-u_box, u_box, 2)
+    w = float(rng.uniform(-lam, lam))
+    tr, terrain = simulate_rollout(v, d, u, w, model=model, delay=delay)
+    first, second = _section(tr, 1, delay), _section(tr, 2, delay)
+    if tr.outcome != "completed" or first is None or second is None:
+        return Rollout(v, d, u, w, None, None, None, tr.failure or "other")
+    walked = _walked_height_changes(tr, terrain)
+    return Rollout(v, walked[0], u, walked[1], section_state(*first), section_state(*second),
+                   eta_of(*second))
+
+
+@functools.lru_cache(maxsize=None)
+def nominal_section(model: str, delay: float) -> tuple:
+    """x+*: the section reading after the nominal rollout's first step (u = 0, flat)."""
+    tr, _ = simulate_rollout(np.zeros(2), 0.0, np.zeros(2), 0.0, model=model, delay=delay)
+    first = _section(tr, 1, delay)
+    if first is None:
+        raise RuntimeError(f"the nominal rollout fell ({tr.failure})")
+    return tuple(section_state(*first))
+
+
+def cache_key(n: int, seed: int, *, model: str, lam: float, u_box: float, delay: float) -> str:
+    """sha256 of everything that changes the data: the model, the gait file, the controller's
+    parameters, lambda, the u box, the section delay, the count, the seed, CODE_VERSION."""
+    ctrl = make_controller("rw", _gait(), model=model)
+    controller = {k: (np.asarray(v).tolist() if isinstance(v, np.ndarray) else v)
+                  for k, v in vars(ctrl).items()
+                  if isinstance(v, (int, float, str, bool, np.ndarray)) and not k.startswith("_")}
+    blob = json.dumps({"model": model, "gait": hashlib.sha256(GAIT_PATH.read_bytes()).hexdigest(),
+                       "controller": controller, "lambda": float(lam), "u_box": float(u_box),
+                       "delay": float(delay), "n": int(n), "seed": int(seed),
+                       "code": CODE_VERSION}, sort_keys=True, default=str)
+    return hashlib.sha256(blob.encode()).hexdigest()
+
+
+def _cache_dir(cache_dir) -> Path:
+    if cache_dir is None:
+        cache_dir = os.environ.get(CACHE_ENV) or DEFAULT_CACHE
+    return Path(cache_dir).expanduser()
+
+
+def _assemble(rollouts: list[Rollout], x_star: np.ndarray, key: str) -> Dataset:
+    ok = [r for r in rollouts if r.failure is None]
+    fell = {c: 0 for c in FAILURES}
+    for r in rollouts:
+        if r.failure is not None:
+            fell[r.failure] = fell.get(r.failure, 0) + 1
+    xi_k = np.array([np.concatenate([r.x_plus - x_star, r.v, [r.d]]) for r in ok]).reshape(
+        -1, N_STATE)
+    xi_next = np.array([np.concatenate([r.x_next - x_star, r.u, [r.w]]) for r in ok]).reshape(
+        -1, N_STATE)
+    return Dataset(xi_k, np.array([r.u for r in ok]).reshape(-1, 2),
+                   np.array([r.w for r in ok], float), xi_next,
+                   np.array([r.eta_next for r in ok], float), x_star, fell, key)
+
+
+def collect(n: int, seed: int, *, model: str = "detailed", lam: float = DEFAULT_LAMBDA,
+            u_box: float = DEFAULT_U_BOX, delay: float = DEFAULT_DELAY, n_jobs: int = -1,
+            cache_dir=None, progress: bool = True) -> Dataset:
+    """n rollouts (H.8)-(H.9), rollout i seeded by ``SeedSequence(seed).spawn(n)[i]`` (so the
+    data do not depend on ``n_jobs``), run through joblib; those that fell are counted in
+    ``fell`` and left out. Cached on disk under :func:`cache_key` (``cache_dir``, else
+    $ROBUSTWALK_ROLLOUT_CACHE, else ~/.cache/robustwalk/rollouts): a second call with the same
+    arguments simulates nothing."""
+    if model not in MODELS:
+        raise ValueError(f"model must be one of {', '.join(MODELS)}, not {model!r}")
+    if not (isinstance(n, int) and n > 0):
+        raise ValueError(f"n must be a positive integer, not {n!r}")
+    if not (lam >= 0.0 and u_box >= 0.0 and delay >= 0.0):
+        raise ValueError("lam, u_box and delay must be >= 0")
+    key = cache_key(n, seed, model=model, lam=lam, u_box=u_box, delay=delay)
+    path = _cache_dir(cache_dir) / f"{key}.npz"
+    if path.exists():
+        with np.load(path) as z:
+            fell = json.loads(str(z["fell"]))
+            return Dataset(z["xi_k"], z["u_k"], z["w_k"], z["xi_next"], z["eta_next"],
+                           z["x_star"], fell, key)
+    from joblib import Parallel, delayed
+    from tqdm import tqdm
+
+    x_star = np.array(nominal_section(model, float(delay)))
+    seeds = np.random.SeedSequence(seed).spawn(n)
+    # ordered results: rollout i is row i whatever finished first
+    results = Parallel(n_jobs=n_jobs, return_as="generator")(
+        delayed(rollout)(s, model=model, lam=lam, u_box=u_box, delay=delay) for s in seeds)
+    rollouts = list(tqdm(results, total=n, desc=f"rollouts ({model})", disable=not progress))
+    data = _assemble(rollouts, x_star, key)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{key}.{os.getpid()}.tmp.npz")
+    np.savez(tmp, xi_k=data.xi_k, u_k=data.u_k, w_k=data.w_k, xi_next=data.xi_next,
+             eta_next=data.eta_next, x_star=data.x_star, fell=json.dumps(data.fell))
+    os.replace(tmp, path)
+    return data

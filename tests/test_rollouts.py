@@ -1,0 +1,146 @@
+"""Two-step rollouts of the outer loop (poincare.rollouts, App. H.2.3): determinism, joblib
+independence, the cache, the nominal rollout, falls, and the output eta (H.10)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from poincare import rollouts as R
+from robustwalk import layout as L
+from robustwalk.params import SAMPLE_PERIOD
+
+
+def _collect(n, seed, tmp_path, **kw):
+    kw.setdefault("model", "design")
+    kw.setdefault("n_jobs", 1)
+    return R.collect(n, seed, cache_dir=tmp_path, progress=False, **kw)
+
+
+def _arrays(data):
+    return (data.xi_k, data.u_k, data.w_k, data.xi_next, data.eta_next, data.x_star)
+
+
+def _assert_same(a, b):
+    for x, y in zip(_arrays(a), _arrays(b)):
+        np.testing.assert_array_equal(x, y)
+    assert a.fell == b.fell
+
+
+def test_same_seed_same_data(tmp_path):
+    one = _collect(6, 11, tmp_path / "a")
+    again = _collect(6, 11, tmp_path / "b")
+    _assert_same(one, again)
+    assert len(one.xi_k) + one.n_fell == 6
+    assert one.xi_k.shape[1] == R.N_STATE == one.xi_next.shape[1]
+    # xi(k+1) carries u(k) and w(k) as its v and d (H.11)
+    np.testing.assert_array_equal(one.xi_next[:, R.N_SECTION:R.N_SECTION + 2], one.u_k)
+    np.testing.assert_array_equal(one.xi_next[:, -1], one.w_k)
+
+
+@pytest.mark.slow
+def test_n_jobs_does_not_change_the_data(tmp_path):
+    # (slow: two loky workers start and load the compiled dynamics)
+    _assert_same(_collect(6, 11, tmp_path / "a"), _collect(6, 11, tmp_path / "b", n_jobs=2))
+
+
+def test_cache_returns_the_data_without_simulating(tmp_path, monkeypatch):
+    first = _collect(4, 5, tmp_path)
+    assert len(list(tmp_path.glob("*.npz"))) == 1
+
+    def refuse(*args, **kw):
+        raise AssertionError("simulated on a cache hit")
+
+    monkeypatch.setattr(R, "rollout", refuse)
+    monkeypatch.setattr(R, "simulate_rollout", refuse)
+    second = _collect(4, 5, tmp_path)
+    _assert_same(first, second)
+    assert second.key == first.key
+    # anything that changes the data changes the key
+    assert R.cache_key(4, 5, model="design", lam=0.05, u_box=0.05, delay=0.1) != R.cache_key(
+        4, 5, model="design", lam=0.04, u_box=0.05, delay=0.1)
+    assert R.cache_key(4, 5, model="design", lam=0.05, u_box=0.05, delay=0.1) != R.cache_key(
+        4, 5, model="detailed", lam=0.05, u_box=0.05, delay=0.1)
+
+
+def test_fallen_rollouts_are_counted_not_returned(tmp_path):
+    # 15 cm rises and drops: beyond what rw walks on the design model
+    data = _collect(6, 2, tmp_path, lam=0.15)
+    assert data.n_fell > 0
+    assert len(data.xi_k) + data.n_fell == 6
+    assert set(data.fell) >= set(R.FAILURES)
+    assert np.all(np.isfinite(data.xi_next)) and np.all(np.isfinite(data.eta_next))
+
+
+def test_eta_is_dtheta_plus_half_dq_T_of_the_section_reading():
+    tr, _ = R.simulate_rollout(np.zeros(2), 0.0, np.zeros(2), 0.0, model="design", delay=0.0)
+    s = tr.step_start_readings[2]
+    # theta = pi - q_LA_st - q_T (5.5): dtheta = -dq_LA_st - dq_T
+    dtheta = -s.dq[0] - s.dq[10]
+    assert R.eta_of(s.q, s.dq) == pytest.approx(dtheta + 0.5 * s.dq[10], abs=1e-12)
+    r = R.rollout(0, model="design", lam=0.0, u_box=0.0, delay=0.0)
+    assert r.eta_next == pytest.approx(dtheta + 0.5 * s.dq[10], abs=1e-12)
+
+
+def test_section_reading_is_the_first_sample_at_or_after_the_delay():
+    tr, _ = R.simulate_rollout(np.zeros(2), 0.0, np.zeros(2), 0.0, model="design", delay=0.1)
+    assert tr.outcome == "completed" and tr.steps == 2
+    # the run walks on into its last step to the section sample and ends there
+    assert 0.1 <= tr.t[-1] - tr.step_start_times[2] < 0.1 + SAMPLE_PERIOD
+    q, dq = R._section(tr, 1, 0.1)
+    i = int(np.flatnonzero(tr.t >= tr.step_start_times[1] + 0.1 - 1e-9)[0])
+    np.testing.assert_array_equal(q, tr.q[i])
+    np.testing.assert_array_equal(R.section_state(q, dq)[:6], tr.q[i, R.SECTION_INDICES])
+
+
+def test_design_model_nominal_rollout_maps_near_itself():
+    """u = v = 0 and d = w = 0 on the design model: the gait's fixed point, walked by the 1 ms
+    controller (not the exact impact-sampled map), stays within a few mrad of itself."""
+    for delay in (0.0, 0.1):
+        r = R.rollout(0, model="design", lam=0.0, u_box=0.0, delay=delay)
+        x_star = np.array(R.nominal_section("design", delay))
+        np.testing.assert_array_equal(r.x_plus, x_star)  # xi(k) = 0 by the definition of x+*
+        dx = r.x_next - x_star
+        link = [0, 2, 3, 5]  # q_LA_st, q_LS_st, q_LA_sw, q_T (rad)
+        assert np.abs(dx[link]).max() < 2e-3
+        assert np.abs(dx[[1, 4]]).max() < 0.02  # motor rad (31.42 per rad of leg shape)
+        assert np.abs(dx[6:]).max() < 0.02  # rad/s
+        assert abs(r.eta_next - R.eta_of(np.zeros(13), _rates(x_star))) < 1e-3
+
+
+def _rates(x_plus):
+    dq = np.zeros(13)
+    dq[R.SECTION_INDICES] = x_plus[6:]
+    return dq
+
+
+def test_detailed_model_nominal_rollout_maps_near_itself():
+    """On the detailed model the second step (the right leg, of the measured asymmetric robot,
+    from a start that is the design model's orbit mapped by (3.28)) is not the first: its
+    section reading differs by up to about 0.01 rad in the links and 1.7 rad/s in the
+    leg-shape motor's rate (motor units), and eta by about 0.03 rad/s."""
+    for delay in (0.0, 0.1):
+        r = R.rollout(0, model="detailed", lam=0.0, u_box=0.0, delay=delay)
+        assert r.failure is None
+        dx = r.x_next - np.array(R.nominal_section("detailed", delay))
+        assert np.abs(dx[[0, 2, 3, 5]]).max() < 0.02
+        assert np.abs(dx[[1, 4]]).max() < 0.3
+        assert np.abs(dx[6:]).max() < 2.5
+        eta_star = R.eta_of(np.zeros(13), _rates(np.array(R.nominal_section("detailed", delay))))
+        assert abs(r.eta_next - eta_star) < 0.05
+        assert math.isclose(r.d, 0.0) and math.isclose(r.w, 0.0)
+
+
+def test_walked_height_changes_are_the_drawn_ones():
+    r = R.rollout(3, model="design", lam=0.02, u_box=0.02)
+    assert r.failure is None
+    rng = np.random.default_rng(np.random.SeedSequence(3))
+    v = rng.uniform(-0.02, 0.02, 2)
+    d = rng.uniform(-0.02, 0.02)
+    u = rng.uniform(-0.02, 0.02, 2)
+    w = rng.uniform(-0.02, 0.02)
+    np.testing.assert_array_equal(r.v, v)
+    np.testing.assert_array_equal(r.u, u)
+    assert r.d == pytest.approx(d, abs=1e-12) and r.w == pytest.approx(w, abs=1e-12)
