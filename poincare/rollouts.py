@@ -79,6 +79,8 @@ DEFAULT_U_BOX = 0.05
 #: the default W = [-lambda, lambda] (m)
 DEFAULT_LAMBDA = 0.05
 MODELS = ("detailed", "design")
+#: the cause recorded for a rollout that walked but has no section reading of its second step
+SECTION_MISSED = "section_missed"
 
 
 def section_state(q: np.ndarray, dq: np.ndarray) -> np.ndarray:
@@ -201,7 +203,8 @@ def rollout(seed, *, model: str = "detailed", lam: float = DEFAULT_LAMBDA,
     tr, terrain = simulate_rollout(v, d, u, w, model=model, delay=delay)
     first, second = _section(tr, 1, delay), _section(tr, 2, delay)
     if tr.outcome != "completed" or first is None or second is None:
-        return Rollout(v, d, u, w, None, None, None, tr.failure or "other")
+        # (completed without a section reading: a third step began within the delay)
+        return Rollout(v, d, u, w, None, None, None, tr.failure or SECTION_MISSED)
     walked = _walked_height_changes(tr, terrain)
     return Rollout(v, walked[0], u, walked[1], section_state(*first), section_state(*second),
                    eta_of(*second))
@@ -239,7 +242,7 @@ def _cache_dir(cache_dir) -> Path:
 
 def _assemble(rollouts: list[Rollout], x_star: np.ndarray, key: str) -> Dataset:
     ok = [r for r in rollouts if r.failure is None]
-    fell = {c: 0 for c in FAILURES}
+    fell = {c: 0 for c in (*FAILURES, SECTION_MISSED)}
     for r in rollouts:
         if r.failure is not None:
             fell[r.failure] = fell.get(r.failure, 0) + 1

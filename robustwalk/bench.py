@@ -21,10 +21,9 @@ from robustwalk.models import design as D
 from robustwalk.simulator import (DesignModel, DesignState, DetailedModel, DetailedState,
                                   SimOptions, simulate)
 
-
-#: why rollout_ms is null ("n/a" in the table)
-ROLLOUT_NOTE = ("not measured yet: the two-step rollouts of the outer loop (poincare/) are not "
-                "written yet")
+#: what rollout_ms times
+ROLLOUT_NOTE = ("median wall time of one two-step rollout (poincare.rollouts.rollout: random "
+                "u, v, d, w at the defaults, section 0.1 s into the second step)")
 
 # layout of PosturePD.params after the 13 targets
 PD_GAMMA_LA, PD_KP_T, PD_KD_T, PD_KP_LA, PD_KD_LA, PD_KP_LS, PD_KD_LS = range(13, 20)
@@ -160,6 +159,22 @@ def realtime_factor(model, state, controller, duration, options=SimOptions(), re
     return traj.duration / wall, traj
 
 
+def rollout_ms(model: str, repeats: int = 5) -> dict:
+    """Median wall time (ms) of one two-step rollout of the outer loop (App. H.2.3) on
+    ``model``, in this process (one core), after one untimed rollout that compiles and builds
+    the gait's start."""
+    from poincare.rollouts import rollout
+
+    rollout(0, model=model)
+    walls, fell = [], 0
+    for i in range(1, repeats + 1):
+        t0 = time.perf_counter()
+        r = rollout(i, model=model)
+        walls.append(time.perf_counter() - t0)
+        fell += r.failure is not None
+    return {"ms": 1e3 * float(np.median(walls)), "repeats": repeats, "fell": fell}
+
+
 def run_bench(quick: bool = False) -> dict:
     repeats = 1 if quick else 3
     dm, ds, dc = design_walking()
@@ -176,6 +191,8 @@ def run_bench(quick: bool = False) -> dict:
                            repeats=2 if quick else 5)
     lmi_info["system"] = "lmi/data/example_system.json (24 states)"
     lmi_ms = lmi_info["ms"]
+    rollout_detailed = rollout_ms("detailed", repeats=3 if quick else 7)
+    rollout_design = rollout_ms("design", repeats=3 if quick else 7)
     result = {
         "design_model": {"realtime_factor": rt_design,
                          "motion": "walking on flat ground, rw controller, stored gait",
@@ -185,19 +202,21 @@ def run_bench(quick: bool = False) -> dict:
                            "motion": "walking on flat ground, rw controller, stored gait",
                            "simulated_s": tr_detailed.duration, "outcome": tr_detailed.outcome,
                            "failure": tr_detailed.failure},
-        "rollout_ms": None,
+        "rollout_ms": rollout_detailed["ms"],
         "rollout_ms_note": ROLLOUT_NOTE,
+        "rollout": {"detailed": rollout_detailed, "design": rollout_design},
         "lmi_solve_ms": lmi_ms,
         "lmi": lmi_info,
         "targets": {"design_model.realtime_factor": {"must": 50, "goal": 200},
-                    "detailed_model.realtime_factor": {"must": 8, "goal": 20}},
+                    "detailed_model.realtime_factor": {"must": 8, "goal": 20},
+                    "rollout_ms": {"must": 200, "goal": 40}},
     }
     return result
 
 
 def main(argv=None) -> int:
     parser = make_parser("python -m robustwalk.bench", "Simulator and solver speed on one core.",
-                         epilog=f"rollout_ms is n/a (null in the JSON): {ROLLOUT_NOTE}.")
+                         epilog=f"rollout_ms: {ROLLOUT_NOTE}, detailed model.")
     add_json_argument(parser)
     parser.add_argument("--quick", action="store_true", help="one repeat, shorter runs")
 
@@ -214,9 +233,11 @@ def main(argv=None) -> int:
                 t = result["targets"][f"{key}.realtime_factor"]
                 print(f"{key:15s} {r['realtime_factor']:8.1f}x real time "
                       f"(must {t['must']}x, goal {t['goal']}x)  [{r['motion']}: {r['outcome']}]")
-            for key in ("rollout_ms", "lmi_solve_ms"):
-                v = result[key]
-                print(f"{key:15s} {f'     n/a ({ROLLOUT_NOTE})' if v is None else f'{v:8.1f} ms'}")
+            t = result["targets"]["rollout_ms"]
+            print(f"{'rollout_ms':15s} {result['rollout_ms']:8.1f} ms "
+                  f"(must <= {t['must']} ms, goal <= {t['goal']} ms)  [detailed model; design "
+                  f"model {result['rollout']['design']['ms']:.1f} ms]")
+            print(f"{'lmi_solve_ms':15s} {result['lmi_solve_ms']:8.1f} ms")
         return 0
 
     return run_cli(parser, body, argv)

@@ -335,7 +335,7 @@ def _check_walk(report, _tmp):
 
 def _check_bench(report, _tmp):
     assert report["design_model"]["realtime_factor"] > 0 and report["lmi_solve_ms"] > 0
-    assert report["rollout_ms"] is None and "rollout_ms_note" in report
+    assert report["rollout_ms"] > 0 and "rollout_ms_note" in report
 
 
 def _check_random_terrain(report, tmp_path):
