@@ -59,8 +59,9 @@ from robustwalk.gait.start import design_start, detailed_start
 from robustwalk.simulator import FAILURES, DesignModel, DetailedModel, simulate
 from robustwalk.terrain import from_profile
 
-#: change when anything that changes a rollout's numbers changes (part of the cache key)
-CODE_VERSION = 1
+#: change when anything that changes a rollout's numbers or the cache file changes (part of the
+#: cache key; 2: the file keeps which rollouts fell)
+CODE_VERSION = 2
 #: the coordinates of x+ in a relabelled reading (3.27): positions; the rates are the same
 #: indices of dq
 SECTION_INDICES = np.array([L.LA, L.MLS, L.LS, L.LEG_BLOCK + L.LA, L.LEG_BLOCK + L.MLS, L.TORSO])
@@ -109,7 +110,7 @@ class Rollout:
 
 @dataclass
 class Dataset:
-    """Rollouts that walked, as arrays (H.12), and the count of those that fell by cause."""
+    """Rollouts that walked, as arrays (H.12); those that fell, by index and cause."""
 
     xi_k: np.ndarray  # (n, N_STATE)
     u_k: np.ndarray  # (n, 2)
@@ -117,8 +118,13 @@ class Dataset:
     xi_next: np.ndarray  # (n, N_STATE)
     eta_next: np.ndarray  # (n,)
     x_star: np.ndarray  # (N_SECTION,)
+    index: np.ndarray  # (n,) each row's rollout index (its seed is spawn(count)[index])
     fell: dict = field(default_factory=dict)  # cause -> count
+    fallen: list = field(default_factory=list)  # [rollout index, cause] of each that fell
     key: str = ""
+
+    #: the fields stored as arrays in the cache file
+    ARRAYS = ("xi_k", "u_k", "w_k", "xi_next", "eta_next", "x_star", "index")
 
     @property
     def n_fell(self) -> int:
@@ -243,16 +249,20 @@ def _cache_dir(cache_dir) -> Path:
 def _assemble(rollouts: list[Rollout], x_star: np.ndarray, key: str) -> Dataset:
     ok = [r for r in rollouts if r.failure is None]
     fell = {c: 0 for c in (*FAILURES, SECTION_MISSED)}
-    for r in rollouts:
+    fallen = []
+    for i, r in enumerate(rollouts):
         if r.failure is not None:
             fell[r.failure] = fell.get(r.failure, 0) + 1
+            fallen.append([i, r.failure])
     xi_k = np.array([np.concatenate([r.x_plus - x_star, r.v, [r.d]]) for r in ok]).reshape(
         -1, N_STATE)
     xi_next = np.array([np.concatenate([r.x_next - x_star, r.u, [r.w]]) for r in ok]).reshape(
         -1, N_STATE)
     return Dataset(xi_k, np.array([r.u for r in ok]).reshape(-1, 2),
                    np.array([r.w for r in ok], float), xi_next,
-                   np.array([r.eta_next for r in ok], float), x_star, fell, key)
+                   np.array([r.eta_next for r in ok], float), x_star,
+                   np.array([i for i, r in enumerate(rollouts) if r.failure is None], int),
+                   fell, fallen, key)
 
 
 def collect(n: int, seed: int, *, model: str = "detailed", lam: float = DEFAULT_LAMBDA,
@@ -273,9 +283,9 @@ def collect(n: int, seed: int, *, model: str = "detailed", lam: float = DEFAULT_
     path = _cache_dir(cache_dir) / f"{key}.npz"
     if path.exists():
         with np.load(path) as z:
-            fell = json.loads(str(z["fell"]))
-            return Dataset(z["xi_k"], z["u_k"], z["w_k"], z["xi_next"], z["eta_next"],
-                           z["x_star"], fell, key)
+            falls = json.loads(str(z["falls"]))
+            return Dataset(**{name: z[name] for name in Dataset.ARRAYS}, fell=falls["fell"],
+                           fallen=falls["fallen"], key=key)
     from joblib import Parallel, delayed
     from tqdm import tqdm
 
@@ -288,7 +298,7 @@ def collect(n: int, seed: int, *, model: str = "detailed", lam: float = DEFAULT_
     data = _assemble(rollouts, x_star, key)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{key}.{os.getpid()}.tmp.npz")
-    np.savez(tmp, xi_k=data.xi_k, u_k=data.u_k, w_k=data.w_k, xi_next=data.xi_next,
-             eta_next=data.eta_next, x_star=data.x_star, fell=json.dumps(data.fell))
+    np.savez(tmp, **{name: getattr(data, name) for name in Dataset.ARRAYS},
+             falls=json.dumps({"fell": data.fell, "fallen": data.fallen}))
     os.replace(tmp, path)
     return data

@@ -19,14 +19,10 @@ def _collect(n, seed, tmp_path, **kw):
     return R.collect(n, seed, cache_dir=tmp_path, progress=False, **kw)
 
 
-def _arrays(data):
-    return (data.xi_k, data.u_k, data.w_k, data.xi_next, data.eta_next, data.x_star)
-
-
 def _assert_same(a, b):
-    for x, y in zip(_arrays(a), _arrays(b)):
-        np.testing.assert_array_equal(x, y)
-    assert a.fell == b.fell
+    for name in R.Dataset.ARRAYS:
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+    assert a.fell == b.fell and a.fallen == b.fallen
 
 
 def test_same_seed_same_data(tmp_path):
@@ -70,6 +66,12 @@ def test_fallen_rollouts_are_counted_not_returned(tmp_path):
     data = _collect(6, 2, tmp_path, lam=0.15)
     assert data.n_fell > 0
     assert len(data.xi_k) + data.n_fell == 6
+    fallen = [i for i, _ in data.fallen]
+    assert sorted(fallen + data.index.tolist()) == list(range(6))
+    for i, cause in data.fallen:
+        assert cause in R.FAILURES
+        assert R.rollout(np.random.SeedSequence(2).spawn(6)[i], model="design",
+                         lam=0.15).failure == cause
     assert set(data.fell) >= set(R.FAILURES)
     assert np.all(np.isfinite(data.xi_next)) and np.all(np.isfinite(data.eta_next))
 
