@@ -25,14 +25,23 @@ q_T (5.5), so eta = -dq_LA_st - dq_T / 2.
 detailed model's orbit is not the design model's, and the measured robot is asymmetric); the
 offset that remains is small (the u = w = 0 test) and is left to the regression.
 
-**A rollout** (H.8)-(H.9): step 0 from the gait's start (``gait.start``) with the update v and
-onto a tread d higher (d in W = [-lambda, lambda]) puts the robot in a physically consistent
-xi(k); step 1 with the update u(k) and onto a tread w(k) higher gives x+(k+1) and y(k) =
-eta(k+1). u and v are uniform in the box |alpha_i| <= ``u_box`` (rad), d and w uniform in W.
-Risers stand half a nominal step length ahead of each step's nominal stance toe (as
-``gait.robustness.height_change_walk``), so every landing is on the tread meant for it; d and
-w are recorded as walked, from the touchdown's toe positions. u is applied through
-``RegularWalking.update_policy``, indexed by the step.
+**Causality at a delayed section.** With ``delay`` > 0 the outer loop reads x+(k) inside step
+k, after that step's update was set (the update law sets u at a step's start and holds it,
+App. H.2.2): u(k), computed from xi(k), first acts in step k + 1, and v(k) = u(k-1) is the
+update in force between sections k and k+1 (:func:`step_updates`). So xi(k+1) is a function
+of xi(k), u(k) and w(k) alone, the form (H.8) needs; applying u(k) at step k's start, before
+x+(k) is read, would not be (tested). With delay 0 it is the thesis's: u(k) acts in step k.
+
+**A rollout** (H.8)-(H.9): from the gait's start (``gait.start``) a first step (delay 0: with
+the update v; delay > 0: with a random earlier update u(k-2)) onto a tread d higher (d in W =
+[-lambda, lambda]) puts the robot in a physically consistent xi(k); the next step (delay 0:
+update u(k); delay > 0: v, and u(k) from the third step's start to its section) onto a tread
+w(k) higher gives x+(k+1) and y(k) = eta(k+1). u, v (and u(k-2)) are uniform in the box
+|alpha_i| <= ``u_box`` (rad), d and w uniform in W. Risers stand half a nominal step length
+ahead of each step's nominal stance toe (as ``gait.robustness.height_change_walk``), so every
+landing is on the tread meant for it; d and w are recorded as walked, from the touchdown's toe
+positions. The updates are applied through ``RegularWalking.update_policy``, indexed by the
+step.
 
 ``model="design"`` is the fast alternative: rigid impacts (3.11), no cable stretch, no ground
 compliance and no friction dynamics, so it cannot represent touchdown bounce, stance-toe slip
@@ -60,8 +69,8 @@ from robustwalk.simulator import FAILURES, DesignModel, DetailedModel, simulate
 from robustwalk.terrain import from_profile
 
 #: change when anything that changes a rollout's numbers or the cache file changes (part of the
-#: cache key; 2: the file keeps which rollouts fell)
-CODE_VERSION = 2
+#: cache key; 2: the file keeps which rollouts fell; 3: causal updates at a delayed section)
+CODE_VERSION = 3
 #: the coordinates of x+ in a relabelled reading (3.27): positions; the rates are the same
 #: indices of dq
 SECTION_INDICES = np.array([L.LA, L.MLS, L.LS, L.LEG_BLOCK + L.LA, L.LEG_BLOCK + L.MLS, L.TORSO])
@@ -178,8 +187,21 @@ def _walked_height_changes(tr, terrain) -> list[float]:
     return out
 
 
-def simulate_rollout(v, d, u, w, *, model: str = "detailed", delay: float = DEFAULT_DELAY):
-    """Walk one rollout with the given draws; returns (trajectory, terrain)."""
+def step_updates(v, u, earlier, delay: float) -> tuple:
+    """The update in force in each of a rollout's steps (0, 1, 2), causal for the section
+    ``delay``: with delay 0 u(k) is decided at step k's start, so step 0 (ending at section k)
+    has v and steps 1 (and 2) u; with delay > 0 u(k) is decided at the section, inside step k,
+    and first acts in step k + 1, so step 0 has ``earlier`` (u(k-2)), step 1 v, step 2 u."""
+    v, u = np.asarray(v, float), np.asarray(u, float)
+    if delay == 0.0:
+        return (v, u, u)
+    return (np.zeros(2) if earlier is None else np.asarray(earlier, float), v, u)
+
+
+def simulate_rollout(v, d, u, w, *, model: str = "detailed", delay: float = DEFAULT_DELAY,
+                     earlier=None):
+    """Walk one rollout with the given draws (``earlier``: u(k-2), used when delay > 0,
+    default 0); returns (trajectory, terrain)."""
     gait = _gait()
     if model == "detailed":
         sim_model, state = DetailedModel(), _detailed_start()
@@ -189,24 +211,26 @@ def simulate_rollout(v, d, u, w, *, model: str = "detailed", delay: float = DEFA
         raise ValueError(f"model must be one of {', '.join(MODELS)}, not {model!r}")
     terrain = rollout_terrain(d, w)
     ctrl = make_controller("rw", gait, model=model)
-    updates = (np.asarray(v, float), np.asarray(u, float))
-    # step-indexed: v for the first step, u for the second (App. H.2.2: set at the step's start)
-    ctrl.update_policy = lambda sensors: updates[min(sensors.step, 1)]
+    updates = step_updates(v, u, earlier, delay)
+    # step-indexed, set at each step's start and held (App. H.2.2)
+    ctrl.update_policy = lambda sensors: updates[min(sensors.step, 2)]
     tr = simulate(sim_model, ctrl, state, terrain=terrain, steps=2, after_last_step=delay)
     return tr, terrain
 
 
 def rollout(seed, *, model: str = "detailed", lam: float = DEFAULT_LAMBDA,
             u_box: float = DEFAULT_U_BOX, delay: float = DEFAULT_DELAY) -> Rollout:
-    """One rollout from ``seed`` (a ``SeedSequence`` or an int): v, u uniform in the u box,
-    d, w uniform in [-lam, lam]."""
+    """One rollout from ``seed`` (a ``SeedSequence`` or an int): v, u (and, with delay > 0,
+    u(k-2), see :func:`step_updates`) uniform in the u box, d, w uniform in [-lam, lam]."""
     ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
     rng = np.random.default_rng(ss)
     v = rng.uniform(-u_box, u_box, 2)
     d = float(rng.uniform(-lam, lam))
     u = rng.uniform(-u_box, u_box, 2)
     w = float(rng.uniform(-lam, lam))
-    tr, terrain = simulate_rollout(v, d, u, w, model=model, delay=delay)
+    # drawn last, so that the other draws do not depend on the delay
+    earlier = rng.uniform(-u_box, u_box, 2)
+    tr, terrain = simulate_rollout(v, d, u, w, model=model, delay=delay, earlier=earlier)
     first, second = _section(tr, 1, delay), _section(tr, 2, delay)
     if tr.outcome != "completed" or first is None or second is None:
         # (completed without a section reading: a third step began within the delay)

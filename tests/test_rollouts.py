@@ -146,3 +146,21 @@ def test_walked_height_changes_are_the_drawn_ones():
     np.testing.assert_array_equal(r.v, v)
     np.testing.assert_array_equal(r.u, u)
     assert r.d == pytest.approx(d, abs=1e-12) and r.w == pytest.approx(w, abs=1e-12)
+
+
+def test_updates_are_causal_for_the_section():
+    """With a delayed section, u(k) first acts after x+(k) is read; v acts before it. With the
+    section at the relabelling, v acts in the step before it and u in the step after."""
+    zero = np.zeros(2)
+    push = np.array([0.03, -0.03])
+    for delay in (0.0, 0.1):
+        def sections(v, u):
+            tr, _ = R.simulate_rollout(v, 0.0, u, 0.0, model="design", delay=delay)
+            return [R.section_state(*R._section(tr, k, delay)) for k in (1, 2)]
+
+        nominal = sections(zero, zero)
+        with_v = sections(push, zero)
+        with_u = sections(zero, push)
+        assert np.abs(with_v[0] - nominal[0]).max() > 1e-3
+        np.testing.assert_array_equal(with_u[0], nominal[0])
+        assert np.abs(with_u[1] - nominal[1]).max() > 1e-3
