@@ -164,3 +164,14 @@ def test_updates_are_causal_for_the_section():
         assert np.abs(with_v[0] - nominal[0]).max() > 1e-3
         np.testing.assert_array_equal(with_u[0], nominal[0])
         assert np.abs(with_u[1] - nominal[1]).max() > 1e-3
+
+
+def test_after_last_step_must_be_a_finite_time():
+    from robustwalk.gait.start import design_start
+    from robustwalk.simulator import DesignModel, simulate
+
+    gait = R._gait()
+    for bad in (-0.1, math.inf, math.nan):
+        with pytest.raises(ValueError):
+            simulate(DesignModel(), R.make_controller("rw", gait), design_start(gait), steps=1,
+                     after_last_step=bad)
