@@ -8,8 +8,8 @@ torso q_T (the boom), and their rates: the design model's six coordinates (3.1) 
 spring pulley q_Bsp_st, which no encoder reads, replaced by q_LS_st, from which the robot
 infers it. Cable stretch (q_mLA against q_LA) and the ground's deflection (the hip height
 under a sunk toe) are seen by no sensor and are left out, so the same state can be read on
-the robot. The hip's horizontal rate (the boom encoder) is not added: with the toe on the
-ground it is a function of the link angles and rates above.
+the robot. The hip's horizontal rate (the boom encoder) is not added: with the stance toe on
+the ground it follows from the link angles and rates above (to the ground's small give).
 
 **The section instant.** x+(k) is the controller's reading ``delay`` s after step k begins
 (the first 1 ms sample at or after it; ``delay = 0``: the reading at the relabelling (3.17),
