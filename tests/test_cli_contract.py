@@ -311,7 +311,7 @@ def test_every_help_lists_the_exit_codes_and_the_defaults(capsys):
                     "(default: results/linear_verification)"):
         assert default in helps["linear_verification"], default
     assert "stepdown20" in helps["walk"] and "platform10_5" in helps["walk"]  # course names
-    assert "n/a" in helps["bench"]
+    assert "rollout_ms: median wall time of one two-step rollout" in helps["bench"]
 
 
 # --------------------------------------------------------------------------------------------
