@@ -1,0 +1,202 @@
+"""The linearised Poincare map by least squares (App. H.2.3.2, (H.12)-(H.14)).
+
+From the rollouts' (xi(k), u(k), w(k), xi(k+1), eta(k+1)) (:mod:`poincare.rollouts`):
+
+* (H.13)-(H.14): [A B Bw c] = X_{k+1} [X_k; U_k; W_k; 1]^+ on the training rows. The constant
+  column c is there because x+* is the nominal rollout's reading, not the exact fixed point; it
+  is reported (:attr:`FittedMap.offset`) and left out of the written map: (H.12) has no offset,
+  and a constant input shifts the equilibrium, not the gain from w to y.
+* The pseudoinverse is taken of the column-scaled regressor (each column divided by its RMS):
+  xi mixes rad, motor rad/s in the tens and m in the hundredths, and a relative ``rcond``
+  on the raw matrix would cut the columns with small units, not the directions the data do not
+  excite. The scaling is undone in the reported matrices.
+* (H.10)-(H.12): y(k) = eta(k) - eta* = C xi(k) + D u(k) + E w(k). eta is a linear function of
+  the same reading (eta = -dq_LA_st - dq_T / 2), so C is fitted by least squares of eta(k+1) on
+  xi(k+1) (exact up to rounding on the rollouts; compare :func:`eta_row`) and D = E = 0: u(k)
+  and w(k) act after the reading.
+* The rows are split into training and held-out sets by a seeded permutation; R^2 and the
+  one-step error are measured on the held-out rows, which the fit never saw.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from poincare.rollouts import N_STATE, SECTION_NAMES, Dataset
+
+#: relative cut of the scaled regressor's singular values in the pseudoinverse (numpy's
+#: ``rcond`` of ``pinv``): below it a direction counts as not excited
+RCOND = 1e-8
+#: a singular value below this fraction of the largest marks a direction the data barely
+#: excite (the default of the projection, :func:`excited_subspace`)
+EXCITED_TOL = 1e-3
+#: the names of xi's coordinates (H.11)
+STATE_LABELS = ([f"{n} - *" for n in SECTION_NAMES] + [f"d{n} - *" for n in SECTION_NAMES]
+                + ["v_alpha1", "v_alpha2", "d"])
+
+
+def eta_row() -> np.ndarray:
+    """(H.10) as a row on xi: eta = -dq_LA_st - dq_T / 2 (theta = pi - q_LA_st - q_T, (5.5))."""
+    row = np.zeros(N_STATE)
+    rates = len(SECTION_NAMES)
+    row[rates + SECTION_NAMES.index("q_LA_st")] = -1.0
+    row[rates + SECTION_NAMES.index("q_T")] = -0.5
+    return row
+
+
+def r_squared(true: np.ndarray, pred: np.ndarray) -> np.ndarray:
+    """1 - sum (true - pred)^2 / sum (true - mean true)^2, per column (nan for a column that
+    does not vary)."""
+    true, pred = np.asarray(true, float), np.asarray(pred, float)
+    if true.ndim == 1:
+        true, pred = true[:, None], pred.reshape(-1, 1)
+    ss_res = np.sum((true - pred) ** 2, axis=0)
+    ss_tot = np.sum((true - true.mean(axis=0)) ** 2, axis=0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(ss_tot > 0, 1.0 - ss_res / ss_tot, np.nan)
+
+
+def relative_error(true: np.ndarray, pred: np.ndarray) -> float:
+    """||pred - true|| / ||true - mean true|| (Frobenius, over all rows and columns)."""
+    true, pred = np.asarray(true, float), np.asarray(pred, float)
+    return float(np.linalg.norm(pred - true) / np.linalg.norm(true - true.mean(axis=0)))
+
+
+def split(n: int, holdout: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """(training rows, held-out rows): a permutation seeded by ``seed``, the last
+    round(holdout n) rows held out."""
+    if not 0.0 < holdout < 1.0:
+        raise ValueError(f"holdout must be in (0, 1), not {holdout!r}")
+    order = np.random.default_rng(seed).permutation(n)
+    n_out = int(round(holdout * n))
+    if n_out < 1 or n - n_out < 1:
+        raise ValueError(f"{n} rows cannot be split with holdout {holdout}")
+    return np.sort(order[: n - n_out]), np.sort(order[n - n_out:])
+
+
+def scaled_lstsq(regressor: np.ndarray, target: np.ndarray, rcond: float = RCOND):
+    """Theta with target ~ regressor @ Theta, by the pseudoinverse of the regressor with each
+    column divided by its RMS (1 for a zero column); returns (Theta in the original units,
+    singular values of the scaled regressor)."""
+    scale = np.sqrt(np.mean(regressor ** 2, axis=0))
+    scale = np.where(scale > 0, scale, 1.0)
+    scaled = regressor / scale
+    theta = np.linalg.pinv(scaled, rcond=rcond) @ target
+    # undo the scaling: Theta_scaled multiplies x / s, so Theta = Theta_scaled / s per row
+    theta = theta / (scale[:, None] if theta.ndim == 2 else scale)
+    return theta, np.linalg.svd(scaled, compute_uv=False)
+
+
+@dataclass
+class FittedMap:
+    """(H.12) from (H.14), with what the held-out rows say of it."""
+
+    A: np.ndarray  # (n, n)
+    B: np.ndarray  # (n, 2)
+    Bw: np.ndarray  # (n, 1)
+    C: np.ndarray  # (1, n)
+    D: np.ndarray  # (1, 2)
+    E: np.ndarray  # (1, 1)
+    offset: np.ndarray  # (n,) the constant column c, not part of (H.12)
+    singular_values: np.ndarray  # of the scaled [X_k; U_k; W_k; 1]^T, descending
+    r2_state: np.ndarray  # (n,) held-out R^2 of each coordinate of xi(k+1)
+    r2_eta: float  # held-out R^2 of eta(k+1) predicted as C (A xi + B u + Bw w + c)
+    relative_error: float  # held-out ||pred - true|| / ||true - mean|| of xi(k+1)
+    c_residual: float  # max |eta - C xi| over all rows: how exactly C reproduces (H.10)
+    n_train: int
+    n_holdout: int
+    state_labels: list = field(default_factory=lambda: list(STATE_LABELS))
+    #: (r, 15) rows T with z = T xi the reduced state, None when the full state is kept
+    projection: np.ndarray | None = None
+
+    @property
+    def eigenvalues(self) -> np.ndarray:
+        """Eigenvalues of A, largest modulus first."""
+        ev = np.linalg.eigvals(self.A)
+        return ev[np.argsort(-np.abs(ev))]
+
+    def predict(self, xi: np.ndarray, u: np.ndarray, w: np.ndarray) -> np.ndarray:
+        """A xi + B u + Bw w + c, one row per sample."""
+        return (np.asarray(xi) @ self.A.T + np.asarray(u) @ self.B.T
+                + np.asarray(w).reshape(-1, 1) @ self.Bw.T + self.offset)
+
+    def summary(self) -> dict:
+        """The report as plain numbers."""
+        ev = self.eigenvalues
+        return {"n_train": self.n_train, "n_holdout": self.n_holdout,
+                "r2_eta": self.r2_eta, "r2_state": dict(zip(self.state_labels,
+                                                            self.r2_state.tolist())),
+                "relative_error": self.relative_error, "c_residual": self.c_residual,
+                "singular_values": self.singular_values.tolist(),
+                "eigenvalues": [[float(z.real), float(z.imag)] for z in ev],
+                "spectral_radius": float(np.abs(ev).max()),
+                "offset": self.offset.tolist(),
+                "reduced": None if self.projection is None else int(self.projection.shape[0])}
+
+
+def _regressor(xi, u, w) -> np.ndarray:
+    return np.column_stack([xi, u, np.asarray(w).reshape(-1, 1), np.ones(len(xi))])
+
+
+def fit(dataset: Dataset, holdout: float = 0.3, seed: int = 0, *,
+        rcond: float = RCOND, projection: np.ndarray | None = None) -> FittedMap:
+    """(H.13)-(H.14) on a seeded training split of ``dataset``, C from (H.10) (see the module
+    docstring); R^2 and the one-step error on the held-out rows. With ``projection`` T (r, n)
+    the map is fitted on the reduced state z = T xi (both sides; :func:`excited_subspace`),
+    and C on z(k+1), so ``c_residual`` says whether z still carries eta."""
+    xi, u, w = dataset.xi_k, dataset.u_k, np.asarray(dataset.w_k).reshape(-1)
+    xi_next, eta_next = dataset.xi_next, np.asarray(dataset.eta_next).reshape(-1)
+    if projection is not None:
+        xi, xi_next = xi @ projection.T, xi_next @ projection.T
+    n_state = xi.shape[1]
+    train, held = split(len(xi), holdout, seed)
+    regressor = _regressor(xi, u, w)
+    theta, singular_values = scaled_lstsq(regressor[train], xi_next[train], rcond)
+    A, B = theta[:n_state].T, theta[n_state:n_state + 2].T
+    Bw, offset = theta[n_state + 2:n_state + 3].T, theta[-1]
+    # y(k) of the same reading: eta(k+1) on xi(k+1) with a constant for eta*; D = E = 0
+    c_theta, _ = scaled_lstsq(np.column_stack([xi_next[train], np.ones(len(train))]),
+                              eta_next[train], rcond)
+    C = c_theta[:n_state].reshape(1, -1)
+    eta_star = float(c_theta[-1])
+    c_residual = float(np.max(np.abs(xi_next @ C[0] + eta_star - eta_next)))
+    pred = regressor[held] @ theta
+    fitted = FittedMap(A, B, Bw, C, np.zeros((1, u.shape[1])), np.zeros((1, 1)), offset,
+                       singular_values, r_squared(xi_next[held], pred),
+                       float(r_squared(eta_next[held], pred @ C[0] + eta_star)[0]),
+                       relative_error(xi_next[held], pred), c_residual, len(train), len(held))
+    if projection is not None:
+        fitted.state_labels, fitted.projection = [f"z{i}" for i in range(n_state)], projection
+    elif n_state != len(STATE_LABELS):
+        fitted.state_labels = [f"xi{i}" for i in range(n_state)]
+    return fitted
+
+
+def excited_subspace(xi: np.ndarray, tol: float = EXCITED_TOL) -> tuple[np.ndarray, np.ndarray]:
+    """(T, L): z = T xi keeps the directions of xi that the rows ``xi`` excite, those whose
+    singular value of the RMS-scaled rows is at least ``tol`` times the largest, and xi = L z
+    gives them back. With S the column scales and V_r the kept right singular vectors,
+    T = V_r^T S^-1 and L = S V_r, so T L = I and L T xi = xi for xi in the excited span."""
+    scale = np.sqrt(np.mean(xi ** 2, axis=0))
+    scale = np.where(scale > 0, scale, 1.0)
+    _, s, vt = np.linalg.svd(xi / scale, full_matrices=False)
+    keep = s >= tol * s[0]
+    return vt[keep] / scale, (vt[keep] * scale).T
+
+
+def write_system_json(fitted: FittedMap, path, *, lam: float = 0.05) -> dict:
+    """The map (H.12) in the file ``python -m lmi --system`` reads: A, B, Bw, C, D, E, lambda
+    (W = [-lam, lam], m), the state labels, and the fit's report under ``fit`` (not read by
+    lmi). Returns the written object."""
+    obj = {"A": fitted.A.tolist(), "B": fitted.B.tolist(), "Bw": fitted.Bw.tolist(),
+           "C": fitted.C.tolist(), "D": fitted.D.tolist(), "E": fitted.E.tolist(),
+           "lambda": float(lam), "state_labels": list(fitted.state_labels),
+           "fit": fitted.summary()}
+    if fitted.projection is not None:
+        obj["projection"] = fitted.projection.tolist()
+    Path(path).write_text(json.dumps(obj, indent=1))
+    return obj

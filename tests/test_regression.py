@@ -1,0 +1,133 @@
+"""The regression (H.12)-(H.14) on synthetic data from a known linear map."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from lmi import system as lmi_system
+from poincare import regression as R
+from poincare.rollouts import N_STATE, Dataset
+
+
+def _stable_map(rng, n=N_STATE):
+    A = rng.normal(size=(n, n))
+    A *= 0.8 / np.abs(np.linalg.eigvals(A)).max()
+    return A, rng.normal(size=(n, 2)), rng.normal(size=(n, 1)), rng.normal(size=(1, n))
+
+
+def _dataset(A, B, Bw, C, *, rows=400, noise=0.0, offset=None, seed=1, xi=None):
+    """Rows of xi(k+1) = A xi + B u + Bw w + offset (+ noise), eta(k+1) = C xi(k+1) + 0.3."""
+    rng = np.random.default_rng(seed)
+    n = A.shape[0]
+    xi = rng.normal(size=(rows, n)) if xi is None else xi
+    u, w = rng.uniform(-0.05, 0.05, (rows, 2)), rng.uniform(-0.05, 0.05, rows)
+    offset = np.zeros(n) if offset is None else offset
+    nxt = xi @ A.T + u @ B.T + np.outer(w, Bw[:, 0]) + offset + noise * rng.normal(size=(rows, n))
+    eta = nxt @ C[0] + 0.3
+    return Dataset(xi, u, w, nxt, eta, np.zeros(12), np.arange(rows))
+
+
+def test_fit_recovers_the_map_and_offset():
+    rng = np.random.default_rng(0)
+    A, B, Bw, C = _stable_map(rng)
+    offset = rng.normal(size=N_STATE) * 0.01
+    f = R.fit(_dataset(A, B, Bw, C, noise=1e-6, offset=offset), holdout=0.3, seed=3)
+    assert np.allclose(f.A, A, atol=1e-4)
+    assert np.allclose(f.B, B, atol=1e-2)  # u is small (0.05): its columns are less certain
+    assert np.allclose(f.Bw, Bw, atol=1e-2)
+    assert np.allclose(f.offset, offset, atol=1e-4)
+    assert np.allclose(f.C, C, atol=1e-8)
+    assert np.all(f.D == 0) and np.all(f.E == 0)
+    assert f.n_train == 280 and f.n_holdout == 120
+
+
+def test_noiseless_held_out_r2_is_one():
+    rng = np.random.default_rng(1)
+    f = R.fit(_dataset(*_stable_map(rng)), seed=0)
+    assert np.all(f.r2_state > 1 - 1e-10) and f.r2_eta > 1 - 1e-10
+    assert f.relative_error < 1e-8 and f.c_residual < 1e-8
+
+
+def test_r2_and_relative_error_by_hand():
+    true, pred = np.array([1.0, 2.0, 3.0]), np.array([1.0, 2.5, 2.5])
+    # mean 2, ss_tot = 2, ss_res = 0.5
+    assert R.r_squared(true, pred)[0] == pytest.approx(1 - 0.5 / 2)
+    assert R.relative_error(true[:, None], pred[:, None]) == pytest.approx(np.sqrt(0.5 / 2))
+    assert np.isnan(R.r_squared(np.ones(3), np.ones(3))[0])
+
+
+def test_split_is_seeded_and_disjoint():
+    a, b = R.split(10, 0.3, 5)
+    assert len(b) == 3 and not set(a) & set(b) and sorted([*a, *b]) == list(range(10))
+    assert all(np.array_equal(x, y) for x, y in zip(R.split(10, 0.3, 5), (a, b)))
+    with pytest.raises(ValueError):
+        R.split(10, 1.0, 0)
+
+
+def test_scaling_is_undone():
+    """Rescaling a column of the regressor by 1e4 rescales its coefficient by 1e-4, nothing
+    else (a fit in other units is the same fit)."""
+    rng = np.random.default_rng(2)
+    X, theta = rng.normal(size=(50, 4)), rng.normal(size=(4, 3))
+    Y = X @ theta
+    t1, s1 = R.scaled_lstsq(X, Y)
+    X2 = X * np.array([1.0, 1e4, 1e-3, 1.0])
+    t2, s2 = R.scaled_lstsq(X2, Y)
+    assert np.allclose(t1, theta) and np.allclose(t2 * np.array([1, 1e4, 1e-3, 1])[:, None], theta)
+    assert np.allclose(s1, s2)  # the scaled regressor, so the singular values, are unit-free
+
+
+def test_unexcited_direction_is_found_and_the_projection_keeps_the_rest():
+    rng = np.random.default_rng(3)
+    A, B, Bw, C = _stable_map(rng)
+    xi = rng.normal(size=(300, N_STATE))
+    xi[:, 4] = 0.0  # a coordinate never excited
+    xi[:, 7] = 2.0 * xi[:, 2]  # and a direction tied to another
+    data = _dataset(A, B, Bw, C, xi=xi, rows=300)
+    f = R.fit(data, seed=0)
+    sv = f.singular_values
+    assert (sv < R.EXCITED_TOL * sv[0]).sum() == 2
+    T, lift = R.excited_subspace(xi)
+    assert T.shape == (N_STATE - 2, N_STATE) and lift.shape == (N_STATE, N_STATE - 2)
+    assert np.allclose(T @ lift, np.eye(N_STATE - 2))
+    # xi in the data's span is kept exactly (z = T xi loses nothing of it) ...
+    assert np.allclose(xi @ T.T @ lift.T, xi)
+    # ... and the unexcited coordinate is not in it
+    assert np.allclose(lift[4], 0.0)
+    # the reduced fit predicts z(k+1) as T times the full fit's xi(k+1): both are the least
+    # squares projection on the same column space
+    g = R.fit(data, seed=0, projection=T)
+    assert g.A.shape == (N_STATE - 2, N_STATE - 2) and g.state_labels[0] == "z0"
+    assert np.allclose(g.predict(xi @ T.T, data.u_k, data.w_k),
+                       f.predict(xi, data.u_k, data.w_k) @ T.T, atol=1e-8)
+    # xi(k+1) leaves that span here (A mixes the coordinates): c_residual says z(k+1) no
+    # longer carries eta exactly, where the full state does
+    assert g.c_residual > 1e-3 > 1e-8 > f.c_residual
+
+
+def test_written_json_loads_with_lmi(tmp_path):
+    rng = np.random.default_rng(4)
+    f = R.fit(_dataset(*_stable_map(rng)), seed=0)
+    path = tmp_path / "map.json"
+    R.write_system_json(f, path, lam=0.05)
+    m = lmi_system.load_system(path)
+    assert m.A.shape == (N_STATE, N_STATE) and m.B.shape == (N_STATE, 2)
+    assert m.Bw.shape == (N_STATE, 1) and m.C.shape == (1, N_STATE)
+    assert m.D.shape == (1, 2) and m.E.shape == (1, 1)
+    assert m.disturbance_level() == pytest.approx((0.05, 0.05 / np.sqrt(3)))
+    assert np.allclose(m.A, f.A) and m.state_labels == R.STATE_LABELS
+    assert json.loads(path.read_text())["fit"]["r2_eta"] == pytest.approx(f.r2_eta)
+    data = _dataset(*_stable_map(rng))
+    T, _ = R.excited_subspace(data.xi_k @ np.diag([1.0] * 14 + [0.0]))
+    R.write_system_json(R.fit(data, seed=0, projection=T), path)
+    m = lmi_system.load_system(path)
+    assert m.A.shape == (N_STATE - 1, N_STATE - 1) and m.C.shape == (1, N_STATE - 1)
+    assert np.allclose(json.loads(path.read_text())["projection"], T)
+
+
+def test_eta_row_is_h10():
+    row = R.eta_row()
+    assert row.sum() == pytest.approx(-1.5) and np.count_nonzero(row) == 2
