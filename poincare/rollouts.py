@@ -82,8 +82,10 @@ N_STATE = N_SECTION + 3
 #: where the rollouts are cached unless told otherwise (environment variable, then this)
 CACHE_ENV = "ROBUSTWALK_ROLLOUT_CACHE"
 DEFAULT_CACHE = Path("~/.cache/robustwalk/rollouts")
-#: the default section delay (s); 0.1 s is the reading the issue's fit found smoother
-DEFAULT_DELAY = 0.1
+#: the default section delay (s): held-out R^2 of eta(k+1) rises with the delay (0.43, 0.76,
+#: 0.87, 0.92 at 0, 0.1, 0.15, 0.2 s, docs/outer_loop.md); 0.2 s lost 3 of 400 sections to a
+#: step that ended first, 0.15 s none
+DEFAULT_DELAY = 0.15
 #: the default u box (rad): |alpha_i| <= this
 DEFAULT_U_BOX = 0.05
 #: the default W = [-lambda, lambda] (m)
