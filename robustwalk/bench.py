@@ -23,7 +23,7 @@ from robustwalk.simulator import (DesignModel, DesignState, DetailedModel, Detai
 
 #: what rollout_ms times
 ROLLOUT_NOTE = ("median wall time of one two-step rollout (poincare.rollouts.rollout: random "
-                "u, v, d, w at the defaults, section 0.1 s into the second step)")
+                "u, v, d, w at the defaults, section 0.15 s into the second step)")
 
 # layout of PosturePD.params after the 13 targets
 PD_GAMMA_LA, PD_KP_T, PD_KD_T, PD_KP_LA, PD_KD_LA, PD_KP_LS, PD_KD_LS = range(13, 20)
