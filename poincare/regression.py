@@ -106,7 +106,7 @@ class FittedMap:
     r2_state: np.ndarray  # (n,) held-out R^2 of each coordinate of xi(k+1)
     r2_eta: float  # held-out R^2 of eta(k+1) predicted as C (A xi + B u + Bw w + c)
     relative_error: float  # held-out ||pred - true|| / ||true - mean|| of xi(k+1)
-    c_residual: float  # max |eta - C xi| over all rows: how exactly C reproduces (H.10)
+    c_residual: float  # max |eta - C xi - eta*| over all rows: how exactly C gives (H.10)
     n_train: int
     n_holdout: int
     state_labels: list = field(default_factory=lambda: list(STATE_LABELS))
@@ -152,12 +152,12 @@ def fit(dataset: Dataset, holdout: float = 0.3, seed: int = 0, *,
     xi_next, eta_next = dataset.xi_next, np.asarray(dataset.eta_next).reshape(-1)
     if projection is not None:
         xi, xi_next = xi @ projection.T, xi_next @ projection.T
-    n_state = xi.shape[1]
+    n_state, m = xi.shape[1], u.shape[1]
     train, held = split(len(xi), holdout, seed)
     regressor = _regressor(xi, u, w)
     theta, singular_values = scaled_lstsq(regressor[train], xi_next[train], rcond)
-    A, B = theta[:n_state].T, theta[n_state:n_state + 2].T
-    Bw, offset = theta[n_state + 2:n_state + 3].T, theta[-1]
+    A, B = theta[:n_state].T, theta[n_state:n_state + m].T
+    Bw, offset = theta[n_state + m:n_state + m + 1].T, theta[-1]
     # y(k) of the same reading: eta(k+1) on xi(k+1) with a constant for eta*; D = E = 0
     c_theta, _ = scaled_lstsq(np.column_stack([xi_next[train], np.ones(len(train))]),
                               eta_next[train], rcond)
@@ -165,7 +165,7 @@ def fit(dataset: Dataset, holdout: float = 0.3, seed: int = 0, *,
     eta_star = float(c_theta[-1])
     c_residual = float(np.max(np.abs(xi_next @ C[0] + eta_star - eta_next)))
     pred = regressor[held] @ theta
-    fitted = FittedMap(A, B, Bw, C, np.zeros((1, u.shape[1])), np.zeros((1, 1)), offset,
+    fitted = FittedMap(A, B, Bw, C, np.zeros((1, m)), np.zeros((1, 1)), offset,
                        singular_values, r_squared(xi_next[held], pred),
                        float(r_squared(eta_next[held], pred @ C[0] + eta_star)[0]),
                        relative_error(xi_next[held], pred), c_residual, len(train), len(held))
@@ -186,6 +186,20 @@ def excited_subspace(xi: np.ndarray, tol: float = EXCITED_TOL) -> tuple[np.ndarr
     _, s, vt = np.linalg.svd(xi / scale, full_matrices=False)
     keep = s >= tol * s[0]
     return vt[keep] / scale, (vt[keep] * scale).T
+
+
+def compare_dominant(eigenvalues, reference, count: int = 3) -> dict:
+    """The ``count`` largest moduli of ``eigenvalues`` (complex numbers, or [re, im] pairs as
+    ``gait --check --json`` writes them) beside those of ``reference``, and the relative
+    difference of the largest: a report of how closely two maps' dominant modes agree."""
+    def moduli(ev):
+        ev = np.asarray(ev)
+        ev = ev[:, 0] + 1j * ev[:, 1] if ev.ndim == 2 else ev.astype(complex)
+        return np.sort(np.abs(ev))[::-1][:count]
+
+    ours, theirs = moduli(eigenvalues), moduli(reference)
+    return {"moduli": ours.tolist(), "reference_moduli": theirs.tolist(),
+            "dominant_relative_difference": float(abs(ours[0] - theirs[0]) / theirs[0])}
 
 
 def write_system_json(fitted: FittedMap, path, *, lam: float = 0.05) -> dict:

@@ -131,3 +131,11 @@ def test_written_json_loads_with_lmi(tmp_path):
 def test_eta_row_is_h10():
     row = R.eta_row()
     assert row.sum() == pytest.approx(-1.5) and np.count_nonzero(row) == 2
+
+
+def test_compare_dominant_reads_gait_json_pairs():
+    gait = [[0.87, 0.0], [-0.004, 0.0], [0.0, 0.001]]
+    c = R.compare_dominant(np.array([0.6 + 0.6j, 0.6 - 0.6j, 0.1]), gait, count=2)
+    assert c["reference_moduli"] == pytest.approx([0.87, 0.004])
+    assert c["moduli"] == pytest.approx([0.6 * np.sqrt(2)] * 2)
+    assert c["dominant_relative_difference"] == pytest.approx(abs(0.6 * np.sqrt(2) - 0.87) / 0.87)
