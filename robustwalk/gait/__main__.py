@@ -31,7 +31,7 @@ def main(argv=None) -> int:
     grp.add_argument("--check", action="store_true", help="re-verify a gait (the stored one "
                                                           "unless --gait)")
     grp.add_argument("--optimize", action="store_true",
-                     help="regenerate the gait (about 5 min); needs --out or --overwrite-packaged")
+                     help="regenerate the gait (2-5 min); needs --out or --overwrite-packaged")
     parser.add_argument("--gait", metavar="FILE", default=None,
                         help="--check: the gait file to check (default: the stored gait)")
     parser.add_argument("--out", metavar="FILE", default=None, type=output_file,

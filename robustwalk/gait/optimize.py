@@ -4,10 +4,10 @@ Decision variables: alpha_i,2..alpha_i,5 of the three outputs (q_LA_sw, q_mLS_sw
 numbers (alpha_i,0..1 and theta+/- follow the post-impact state, ``gait.section``). Cost:
 actuator energy per step length, ``J = (1/L_step) int sum_j u_j^2 dt`` (N^2 m^2 s / m).
 Constraints: ``gait.constraints``, the robustness ones (spectral radius, +/-2 cm height
-changes walked, ``gait.robustness``) included. COBYLA (derivative-free, trust region: the map's kinks at
-sample instants and the failures of far-off trial gaits upset gradient methods), the fixed
-point re-solved inside every evaluation. It starts from a hand-designed gait walked to its
-orbit (:func:`hand_gait`, :func:`settle`).
+changes walked, ``gait.robustness``) included. COBYLA (derivative-free, trust region: the
+map's kinks at sample instants and the failures of far-off trial gaits upset gradient
+methods), the fixed point re-solved inside every evaluation. It starts from a
+hand-designed gait walked to its orbit (:func:`hand_gait`, :func:`settle`).
 """
 
 from __future__ import annotations
@@ -164,13 +164,17 @@ def optimize(gait: Gait | None = None, z0: np.ndarray | None = None, maxiter: in
     # COBYLA's trust region can shrink to its tolerance just outside the feasible set (the
     # hand-designed start violates the constraints); a restart from there with a fresh,
     # smaller trust region recovers feasibility. At most three rounds.
+    bounds = [(-5.0, 5.0)] * len(phi0)
+
+    def energy_round(xi0, rhobeg):
+        return minimize(lambda xi: evaluate(xi)[0] / 10.0, xi0, method="COBYLA",
+                        constraints=[{"type": "ineq", "fun": lambda xi: evaluate(xi)[1]}],
+                        bounds=bounds, options={"maxiter": maxiter, "rhobeg": rhobeg, "tol": 1e-4},
+                        callback=callback)
+
     xi_start, rhobeg, nfev = np.zeros(len(phi0)), 0.5, 0
     for _round in range(3):
-        res = minimize(lambda xi: evaluate(xi)[0] / 10.0, xi_start, method="COBYLA",
-                       constraints=[{"type": "ineq", "fun": lambda xi: evaluate(xi)[1]}],
-                       bounds=[(-5.0, 5.0)] * len(phi0),
-                       options={"maxiter": maxiter, "rhobeg": rhobeg, "tol": 1e-4},
-                       callback=callback)
+        res = energy_round(xi_start, rhobeg)
         nfev += int(res.nfev)
         if evaluate(res.x)[1].min() >= 0.0:
             break
@@ -180,15 +184,11 @@ def optimize(gait: Gait | None = None, z0: np.ndarray | None = None, maxiter: in
         # alone (COBYLA's merit function trades violation against energy and, from far
         # outside, can stall there), then optimise the energy from it
         res = minimize(lambda xi: float(np.sum(np.minimum(evaluate(xi)[1], 0.0) ** 2)),
-                       xi_start, method="COBYLA", bounds=[(-5.0, 5.0)] * len(phi0),
+                       xi_start, method="COBYLA", bounds=bounds,
                        options={"maxiter": maxiter, "rhobeg": 0.5, "tol": 1e-6})
         nfev += int(res.nfev)
         if best["xi"] is not None:
-            res = minimize(lambda xi: evaluate(xi)[0] / 10.0, best["xi"], method="COBYLA",
-                           constraints=[{"type": "ineq", "fun": lambda xi: evaluate(xi)[1]}],
-                           bounds=[(-5.0, 5.0)] * len(phi0),
-                           options={"maxiter": maxiter, "rhobeg": 0.1, "tol": 1e-4},
-                           callback=callback)
+            res = energy_round(best["xi"], 0.1)
             nfev += int(res.nfev)
     res.nfev = nfev
     # COBYLA may stop slightly outside the feasible set; the answer is then the best feasible
