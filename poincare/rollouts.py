@@ -61,8 +61,9 @@ from pathlib import Path
 
 import numpy as np
 
-from robustwalk import layout as L
 from robustwalk.controllers import make_controller
+from robustwalk.controllers.section import (N_SECTION, N_STATE, SECTION_INDICES,  # noqa: F401
+                                             SECTION_NAMES, eta_of, section_state)
 from robustwalk.gait import GAIT_PATH, load_gait
 from robustwalk.gait.start import design_start, detailed_start
 from robustwalk.simulator import FAILURES, DesignModel, DetailedModel, simulate
@@ -71,14 +72,6 @@ from robustwalk.terrain import from_profile
 #: change when anything that changes a rollout's numbers or the cache file changes (part of the
 #: cache key; 2: the file keeps which rollouts fell; 3: causal updates at a delayed section)
 CODE_VERSION = 3
-#: the coordinates of x+ in a relabelled reading (3.27): positions; the rates are the same
-#: indices of dq
-SECTION_INDICES = np.array([L.LA, L.MLS, L.LS, L.LEG_BLOCK + L.LA, L.LEG_BLOCK + L.MLS, L.TORSO])
-SECTION_NAMES = ("q_LA_st", "q_mLS_st", "q_LS_st", "q_LA_sw", "q_mLS_sw", "q_T")
-#: size of x+ (positions and rates)
-N_SECTION = 2 * len(SECTION_INDICES)
-#: size of xi(k) (H.11): x+, v (2), d (1)
-N_STATE = N_SECTION + 3
 #: where the rollouts are cached unless told otherwise (environment variable, then this)
 CACHE_ENV = "ROBUSTWALK_ROLLOUT_CACHE"
 DEFAULT_CACHE = Path("~/.cache/robustwalk/rollouts")
@@ -93,16 +86,6 @@ DEFAULT_LAMBDA = 0.05
 MODELS = ("detailed", "design")
 #: the cause recorded for a rollout that walked but has no section reading of its second step
 SECTION_MISSED = "section_missed"
-
-
-def section_state(q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-    """x+ of a relabelled reading (q, dq): the encoder-visible coordinates and rates."""
-    return np.concatenate([np.asarray(q)[SECTION_INDICES], np.asarray(dq)[SECTION_INDICES]])
-
-
-def eta_of(q: np.ndarray, dq: np.ndarray) -> float:
-    """(H.10): dtheta + dq_T / 2 with theta = pi - q_LA_st - q_T (5.5)."""
-    return float(-dq[L.LA] - 0.5 * dq[L.TORSO])
 
 
 @dataclass
