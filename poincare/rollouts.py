@@ -51,6 +51,7 @@ scuff), and its xi differs from the detailed model's by the orbit offset.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import hashlib
 import json
@@ -65,13 +66,15 @@ from robustwalk.controllers import make_controller
 from robustwalk.controllers.section import (N_SECTION, N_STATE, SECTION_INDICES,  # noqa: F401
                                              SECTION_NAMES, eta_of, section_state)
 from robustwalk.gait import GAIT_PATH, load_gait
+from robustwalk.gait.section import StepFailed
 from robustwalk.gait.start import design_start, detailed_start
 from robustwalk.simulator import FAILURES, DesignModel, DetailedModel, simulate
 from robustwalk.terrain import from_profile
 
 #: change when anything that changes a rollout's numbers or the cache file changes (part of the
-#: cache key; 2: the file keeps which rollouts fell; 3: causal updates at a delayed section)
-CODE_VERSION = 3
+#: cache key; 2: the file keeps which rollouts fell; 3: causal updates at a delayed section;
+#: 4: perturbed starts, the rollouts' own height range)
+CODE_VERSION = 4
 #: where the rollouts are cached unless told otherwise (environment variable, then this)
 CACHE_ENV = "ROBUSTWALK_ROLLOUT_CACHE"
 DEFAULT_CACHE = Path("~/.cache/robustwalk/rollouts")
@@ -81,11 +84,28 @@ DEFAULT_CACHE = Path("~/.cache/robustwalk/rollouts")
 DEFAULT_DELAY = 0.15
 #: the default u box (rad): |alpha_i| <= this
 DEFAULT_U_BOX = 0.05
-#: the default W = [-lambda, lambda] (m)
-DEFAULT_LAMBDA = 0.05
+#: the rollouts' height range (m): d, w uniform in [-this, this]. Not the design's W (0.05 m):
+#: eta(k+1) is a smooth but curved function of w, and a straight line through it over
+#: +/-5 cm explains at most 0.89-0.90 of its variance at any section (design model too),
+#: over +/-2 cm 0.97-0.99 (docs/outer_loop.md); the map is a linearisation, so it is fitted
+#: where it is linear, and its error over W is reported beside it
+DEFAULT_LAMBDA = 0.02
+#: the half-widths of the start's perturbation, in the design coordinates (3.1) of the
+#: gait's fixed point (q_LA_st, q_mLS_st, q_Bsp_st, q_LA_sw, q_mLS_sw, q_T, then rates):
+#: 0.01 rad on links, 0.3 motor rad (0.0095 rad of leg shape) on the leg-shape motors, 0.1
+#: rad/s and 3 motor rad/s on the rates. q_Bsp_st sits on its hard stop on the orbit, and is
+#: not moved. Without it every x+(k) is a function of the first step's few draws, the data
+#: excite x+ in a handful of directions, and the fitted A is unstable in the others
+START_SCALES = np.array([0.01, 0.3, 0.0, 0.01, 0.3, 0.01, 0.1, 3.0, 0.0, 0.1, 3.0, 0.1])
+#: the default multiplier of START_SCALES: the start is the fixed point plus a uniform draw
+#: in +/- perturbation * START_SCALES
+DEFAULT_PERTURBATION = 1.0
 MODELS = ("detailed", "design")
 #: the cause recorded for a rollout that walked but has no section reading of its second step
 SECTION_MISSED = "section_missed"
+#: the cause recorded for a perturbed start the detailed model could not be put in (its
+#: swing toe would not lift off the ground, ``gait.start.detailed_start``)
+START_FAILED = "start_failed"
 
 
 @dataclass
@@ -100,6 +120,7 @@ class Rollout:
     x_next: np.ndarray | None  # (12,) at step k+1
     eta_next: float | None  # y(k) = eta(k+1)
     failure: str | None = None  # the simulator's cause, None if it walked both steps
+    stances: tuple = (1, 0)  # the stance leg (0 left, 1 right) at sections k and k+1
 
 
 @dataclass
@@ -111,14 +132,16 @@ class Dataset:
     w_k: np.ndarray  # (n,)
     xi_next: np.ndarray  # (n, N_STATE)
     eta_next: np.ndarray  # (n,)
-    x_star: np.ndarray  # (N_SECTION,)
+    x_star: np.ndarray  # (2, N_SECTION): x+* with the left leg in stance, then the right
     index: np.ndarray  # (n,) each row's rollout index (its seed is spawn(count)[index])
+    #: (n, 2) the stance leg (0 left, 1 right) at sections k and k+1 (None: not recorded)
+    stances: np.ndarray | None = None
     fell: dict = field(default_factory=dict)  # cause -> count
     fallen: list = field(default_factory=list)  # [rollout index, cause] of each that fell
     key: str = ""
 
     #: the fields stored as arrays in the cache file
-    ARRAYS = ("xi_k", "u_k", "w_k", "xi_next", "eta_next", "x_star", "index")
+    ARRAYS = ("xi_k", "u_k", "w_k", "xi_next", "eta_next", "x_star", "index", "stances")
 
     @property
     def n_fell(self) -> int:
@@ -134,6 +157,19 @@ def _gait():
 def _detailed_start():
     # the rollout terrain is level at 0 under the start's stance toe: one start serves all
     return detailed_start(_gait())[0]
+
+
+def start_state(model: str, offset=None):
+    """The rollout's start: the gait's fixed point plus ``offset`` (12 design coordinates,
+    None: none) on the design model, or the detailed state (3.28) made from it
+    (``gait.start.detailed_start``, which raises ``StepFailed`` if the swing toe cannot lift)."""
+    gait = _gait()
+    if offset is not None and np.any(offset):
+        gait = dataclasses.replace(
+            gait, fixed_point=(np.asarray(gait.fixed_point, float) + offset).tolist())
+    elif model == "detailed":
+        return _detailed_start()
+    return design_start(gait) if model == "design" else detailed_start(gait)[0]
 
 
 def rollout_terrain(d: float, w: float):
@@ -184,16 +220,15 @@ def step_updates(v, u, earlier, delay: float) -> tuple:
 
 
 def simulate_rollout(v, d, u, w, *, model: str = "detailed", delay: float = DEFAULT_DELAY,
-                     earlier=None):
+                     earlier=None, offset=None):
     """Walk one rollout with the given draws (``earlier``: u(k-2), used when delay > 0,
-    default 0); returns (trajectory, terrain)."""
+    default 0; ``offset``: the start's perturbation, :func:`start_state`); returns
+    (trajectory, terrain)."""
     gait = _gait()
-    if model == "detailed":
-        sim_model, state = DetailedModel(), _detailed_start()
-    elif model == "design":
-        sim_model, state = DesignModel(), design_start(gait)
-    else:
+    if model not in MODELS:
         raise ValueError(f"model must be one of {', '.join(MODELS)}, not {model!r}")
+    sim_model = DetailedModel() if model == "detailed" else DesignModel()
+    state = start_state(model, offset)
     terrain = rollout_terrain(d, w)
     ctrl = make_controller("rw", gait, model=model)
     updates = step_updates(v, u, earlier, delay)
@@ -204,9 +239,11 @@ def simulate_rollout(v, d, u, w, *, model: str = "detailed", delay: float = DEFA
 
 
 def rollout(seed, *, model: str = "detailed", lam: float = DEFAULT_LAMBDA,
-            u_box: float = DEFAULT_U_BOX, delay: float = DEFAULT_DELAY) -> Rollout:
+            u_box: float = DEFAULT_U_BOX, delay: float = DEFAULT_DELAY,
+            perturbation: float = DEFAULT_PERTURBATION) -> Rollout:
     """One rollout from ``seed`` (a ``SeedSequence`` or an int): v, u (and, with delay > 0,
-    u(k-2), see :func:`step_updates`) uniform in the u box, d, w uniform in [-lam, lam]."""
+    u(k-2), see :func:`step_updates`) uniform in the u box, d, w uniform in [-lam, lam], the
+    start perturbed uniformly in +/- perturbation * START_SCALES."""
     ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
     rng = np.random.default_rng(ss)
     v = rng.uniform(-u_box, u_box, 2)
@@ -215,36 +252,67 @@ def rollout(seed, *, model: str = "detailed", lam: float = DEFAULT_LAMBDA,
     w = float(rng.uniform(-lam, lam))
     # drawn last, so that the other draws do not depend on the delay
     earlier = rng.uniform(-u_box, u_box, 2)
-    tr, terrain = simulate_rollout(v, d, u, w, model=model, delay=delay, earlier=earlier)
+    offset = perturbation * START_SCALES * rng.uniform(-1.0, 1.0, N_SECTION)
+    try:
+        tr, terrain = simulate_rollout(v, d, u, w, model=model, delay=delay, earlier=earlier,
+                                       offset=offset)
+    except StepFailed:
+        return Rollout(v, d, u, w, None, None, None, START_FAILED)
     first, second = _section(tr, 1, delay), _section(tr, 2, delay)
     if tr.outcome != "completed" or first is None or second is None:
         # (completed without a section reading: a third step began within the delay)
         return Rollout(v, d, u, w, None, None, None, tr.failure or SECTION_MISSED)
     walked = _walked_height_changes(tr, terrain)
     return Rollout(v, walked[0], u, walked[1], section_state(*first), section_state(*second),
-                   eta_of(*second))
+                   eta_of(*second), stances=(_stance_at(tr, 1, delay), _stance_at(tr, 2, delay)))
+
+
+def _stance_at(tr, k: int, delay: float) -> int:
+    """The stance leg (0 left, 1 right) of step k's section sample."""
+    i = int(np.searchsorted(tr.t, tr.step_start_times[k] + delay - 1e-9))
+    return int(tr.stance[min(i, len(tr.t) - 1)])
+
+
+#: the flat steps walked from the gait's start before x+* is read: the detailed model's
+#: orbit differs from the design model's, and a perturbation decays by about 0.76 a step
+#: (``poincare.decay``), so after 20 steps it is below 1e-2 of its size
+NOMINAL_STEPS = 20
 
 
 @functools.lru_cache(maxsize=None)
-def nominal_section(model: str, delay: float) -> tuple:
-    """x+*: the section reading after the nominal rollout's first step (u = 0, flat)."""
-    tr, _ = simulate_rollout(np.zeros(2), 0.0, np.zeros(2), 0.0, model=model, delay=delay)
-    first = _section(tr, 1, delay)
-    if first is None:
-        raise RuntimeError(f"the nominal rollout fell ({tr.failure})")
-    return tuple(section_state(*first))
+def nominal_sections(model: str, delay: float) -> tuple:
+    """x+* by stance leg: ((left), (right)), the section readings of the last two of
+    NOMINAL_STEPS steps of rw on flat ground from the unperturbed start. The measured robot is
+    asymmetric (Table 4.2's legs differ), so on the detailed model its orbit is period two and
+    each leg has its own x+*; on the design model the two agree."""
+    if model not in MODELS:
+        raise ValueError(f"model must be one of {', '.join(MODELS)}, not {model!r}")
+    sim = DetailedModel() if model == "detailed" else DesignModel()
+    ctrl = make_controller("rw", _gait(), model=model)
+    tr = simulate(sim, ctrl, start_state(model, None), terrain=from_profile([{"x": -10.0, "h": 0.0}]),
+                  steps=NOMINAL_STEPS, after_last_step=delay)
+    out = [None, None]
+    for k in (NOMINAL_STEPS - 1, NOMINAL_STEPS):
+        reading = _section(tr, k, delay)
+        if tr.outcome != "completed" or reading is None:
+            raise RuntimeError(f"the nominal flat walk fell ({tr.failure})")
+        out[_stance_at(tr, k, delay)] = tuple(section_state(*reading))
+    return tuple(out)
 
 
-def cache_key(n: int, seed: int, *, model: str, lam: float, u_box: float, delay: float) -> str:
+def cache_key(n: int, seed: int, *, model: str, lam: float, u_box: float, delay: float,
+              perturbation: float = DEFAULT_PERTURBATION) -> str:
     """sha256 of everything that changes the data: the model, the gait file, the controller's
-    parameters, lambda, the u box, the section delay, the count, the seed, CODE_VERSION."""
+    parameters, lambda, the u box, the section delay, the start's perturbation (multiplier and
+    scales), the count, the seed, CODE_VERSION."""
     ctrl = make_controller("rw", _gait(), model=model)
     controller = {k: (np.asarray(v).tolist() if isinstance(v, np.ndarray) else v)
                   for k, v in vars(ctrl).items()
                   if isinstance(v, (int, float, str, bool, np.ndarray)) and not k.startswith("_")}
     blob = json.dumps({"model": model, "gait": hashlib.sha256(GAIT_PATH.read_bytes()).hexdigest(),
                        "controller": controller, "lambda": float(lam), "u_box": float(u_box),
-                       "delay": float(delay), "n": int(n), "seed": int(seed),
+                       "delay": float(delay), "perturbation": float(perturbation),
+                       "start_scales": START_SCALES.tolist(), "n": int(n), "seed": int(seed),
                        "code": CODE_VERSION}, sort_keys=True, default=str)
     return hashlib.sha256(blob.encode()).hexdigest()
 
@@ -256,27 +324,30 @@ def _cache_dir(cache_dir) -> Path:
 
 
 def _assemble(rollouts: list[Rollout], x_star: np.ndarray, key: str) -> Dataset:
+    x_star = np.asarray(x_star, float).reshape(2, N_SECTION)
     ok = [r for r in rollouts if r.failure is None]
-    fell = {c: 0 for c in (*FAILURES, SECTION_MISSED)}
+    fell = {c: 0 for c in (*FAILURES, SECTION_MISSED, START_FAILED)}
     fallen = []
     for i, r in enumerate(rollouts):
         if r.failure is not None:
             fell[r.failure] = fell.get(r.failure, 0) + 1
             fallen.append([i, r.failure])
-    xi_k = np.array([np.concatenate([r.x_plus - x_star, r.v, [r.d]]) for r in ok]).reshape(
-        -1, N_STATE)
-    xi_next = np.array([np.concatenate([r.x_next - x_star, r.u, [r.w]]) for r in ok]).reshape(
-        -1, N_STATE)
+    xi_k = np.array([np.concatenate([r.x_plus - x_star[r.stances[0]], r.v, [r.d]])
+                     for r in ok]).reshape(-1, N_STATE)
+    xi_next = np.array([np.concatenate([r.x_next - x_star[r.stances[1]], r.u, [r.w]])
+                        for r in ok]).reshape(-1, N_STATE)
     return Dataset(xi_k, np.array([r.u for r in ok]).reshape(-1, 2),
                    np.array([r.w for r in ok], float), xi_next,
                    np.array([r.eta_next for r in ok], float), x_star,
                    np.array([i for i, r in enumerate(rollouts) if r.failure is None], int),
-                   fell, fallen, key)
+                   np.array([r.stances for r in ok], int).reshape(-1, 2), fell=fell,
+                   fallen=fallen, key=key)
 
 
 def collect(n: int, seed: int, *, model: str = "detailed", lam: float = DEFAULT_LAMBDA,
-            u_box: float = DEFAULT_U_BOX, delay: float = DEFAULT_DELAY, n_jobs: int = -1,
-            cache_dir=None, progress: bool = True) -> Dataset:
+            u_box: float = DEFAULT_U_BOX, delay: float = DEFAULT_DELAY,
+            perturbation: float = DEFAULT_PERTURBATION, n_jobs: int = -1, cache_dir=None,
+            progress: bool = True) -> Dataset:
     """n rollouts (H.8)-(H.9), rollout i seeded by ``SeedSequence(seed).spawn(n)[i]`` (so the
     data do not depend on ``n_jobs``), run through joblib; those that fell are counted in
     ``fell`` and left out. Cached on disk under :func:`cache_key` (``cache_dir``, else
@@ -286,9 +357,10 @@ def collect(n: int, seed: int, *, model: str = "detailed", lam: float = DEFAULT_
         raise ValueError(f"model must be one of {', '.join(MODELS)}, not {model!r}")
     if not (isinstance(n, int) and n > 0):
         raise ValueError(f"n must be a positive integer, not {n!r}")
-    if not (lam >= 0.0 and u_box >= 0.0 and delay >= 0.0):
-        raise ValueError("lam, u_box and delay must be >= 0")
-    key = cache_key(n, seed, model=model, lam=lam, u_box=u_box, delay=delay)
+    if not (lam >= 0.0 and u_box >= 0.0 and delay >= 0.0 and perturbation >= 0.0):
+        raise ValueError("lam, u_box, delay and perturbation must be >= 0")
+    key = cache_key(n, seed, model=model, lam=lam, u_box=u_box, delay=delay,
+                    perturbation=perturbation)
     path = _cache_dir(cache_dir) / f"{key}.npz"
     if path.exists():
         with np.load(path) as z:
@@ -298,11 +370,12 @@ def collect(n: int, seed: int, *, model: str = "detailed", lam: float = DEFAULT_
     from joblib import Parallel, delayed
     from tqdm import tqdm
 
-    x_star = np.array(nominal_section(model, float(delay)))
+    x_star = np.array(nominal_sections(model, float(delay)))
     seeds = np.random.SeedSequence(seed).spawn(n)
     # ordered results: rollout i is row i whatever finished first
     results = Parallel(n_jobs=n_jobs, return_as="generator")(
-        delayed(rollout)(s, model=model, lam=lam, u_box=u_box, delay=delay) for s in seeds)
+        delayed(rollout)(s, model=model, lam=lam, u_box=u_box, delay=delay,
+                         perturbation=perturbation) for s in seeds)
     rollouts = list(tqdm(results, total=n, desc=f"rollouts ({model})", disable=not progress))
     data = _assemble(rollouts, x_star, key)
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -82,7 +82,7 @@ def test_eta_is_dtheta_plus_half_dq_T_of_the_section_reading():
     # theta = pi - q_LA_st - q_T (5.5): dtheta = -dq_LA_st - dq_T
     dtheta = -s.dq[0] - s.dq[10]
     assert R.eta_of(s.q, s.dq) == pytest.approx(dtheta + 0.5 * s.dq[10], abs=1e-12)
-    r = R.rollout(0, model="design", lam=0.0, u_box=0.0, delay=0.0)
+    r = R.rollout(0, model="design", lam=0.0, u_box=0.0, delay=0.0, perturbation=0.0)
     assert r.eta_next == pytest.approx(dtheta + 0.5 * s.dq[10], abs=1e-12)
 
 
@@ -98,18 +98,22 @@ def test_section_reading_is_the_first_sample_at_or_after_the_delay():
 
 
 def test_design_model_nominal_rollout_maps_near_itself():
-    """u = v = 0 and d = w = 0 on the design model: the gait's fixed point, walked by the 1 ms
-    controller (not the exact impact-sampled map), stays within a few mrad of itself."""
+    """u = v = 0, d = w = 0 and no start perturbation on the design model: the gait's fixed
+    point, walked by the 1 ms controller (not the exact impact-sampled map), stays within a
+    few mrad of x+*, the orbit's reading after 20 flat steps, and both legs' x+* agree (the
+    design model is symmetric)."""
     for delay in (0.0, 0.1):
-        r = R.rollout(0, model="design", lam=0.0, u_box=0.0, delay=delay)
-        x_star = np.array(R.nominal_section("design", delay))
-        np.testing.assert_array_equal(r.x_plus, x_star)  # xi(k) = 0 by the definition of x+*
-        dx = r.x_next - x_star
-        link = [0, 2, 3, 5]  # q_LA_st, q_LS_st, q_LA_sw, q_T (rad)
-        assert np.abs(dx[link]).max() < 2e-3
-        assert np.abs(dx[[1, 4]]).max() < 0.02  # motor rad (31.42 per rad of leg shape)
-        assert np.abs(dx[6:]).max() < 0.02  # rad/s
-        assert abs(r.eta_next - R.eta_of(np.zeros(13), _rates(x_star))) < 1e-3
+        r = R.rollout(0, model="design", lam=0.0, u_box=0.0, delay=delay, perturbation=0.0)
+        x_star = np.array(R.nominal_sections("design", delay))
+        assert r.stances == (1, 0)
+        np.testing.assert_allclose(x_star[0], x_star[1], atol=0.01)
+        for x, ref in ((r.x_plus, x_star[1]), (r.x_next, x_star[0])):
+            dx = x - ref
+            assert np.abs(dx[[0, 2, 3, 5]]).max() < 2e-3  # q_LA_st, q_LS_st, q_LA_sw, q_T (rad)
+            assert np.abs(dx[[1, 4]]).max() < 0.05  # motor rad (31.42 per rad of leg shape)
+            assert np.abs(dx[[6, 8, 9, 11]]).max() < 0.02  # link rates, rad/s
+            assert np.abs(dx[[7, 10]]).max() < 0.2  # motor rad/s
+        assert abs(r.eta_next - R.eta_of(np.zeros(13), _rates(x_star[0]))) < 1e-3
 
 
 def _rates(x_plus):
@@ -118,21 +122,22 @@ def _rates(x_plus):
     return dq
 
 
-def test_detailed_model_nominal_rollout_maps_near_itself():
-    """On the detailed model the second step (the right leg, of the measured asymmetric robot,
-    from a start that is the design model's orbit mapped by (3.28)) is not the first: its
-    section reading differs by up to about 0.01 rad in the links and 1.7 rad/s in the
-    leg-shape motor's rate (motor units), and eta by about 0.03 rad/s."""
-    for delay in (0.0, 0.1):
-        r = R.rollout(0, model="detailed", lam=0.0, u_box=0.0, delay=delay)
-        assert r.failure is None
-        dx = r.x_next - np.array(R.nominal_section("detailed", delay))
+def test_detailed_model_orbit_is_period_two_and_each_leg_has_its_x_star():
+    """On the detailed model the measured robot's legs differ (Table 4.2), so the orbit
+    alternates: the two legs' x+* differ by about 0.18 motor rad in the swing leg-shape motor
+    and 2.6 motor rad/s in its rate. The first two steps from the gait's start (the design
+    orbit mapped by (3.28)) are within the transient of their leg's x+*."""
+    x_star = np.array(R.nominal_sections("detailed", 0.15))
+    assert abs(x_star[0, 4] - x_star[1, 4]) > 0.1 and abs(x_star[0, 10] - x_star[1, 10]) > 1.0
+    r = R.rollout(0, model="detailed", lam=0.0, u_box=0.0, delay=0.15, perturbation=0.0)
+    assert r.failure is None and r.stances == (1, 0)
+    for x, ref in ((r.x_plus, x_star[1]), (r.x_next, x_star[0])):
+        dx = x - ref
         assert np.abs(dx[[0, 2, 3, 5]]).max() < 0.02
         assert np.abs(dx[[1, 4]]).max() < 0.3
         assert np.abs(dx[6:]).max() < 2.5
-        eta_star = R.eta_of(np.zeros(13), _rates(np.array(R.nominal_section("detailed", delay))))
-        assert abs(r.eta_next - eta_star) < 0.05
-        assert math.isclose(r.d, 0.0) and math.isclose(r.w, 0.0)
+    assert abs(r.eta_next - R.eta_of(np.zeros(13), _rates(x_star[0]))) < 0.05
+    assert math.isclose(r.d, 0.0) and math.isclose(r.w, 0.0)
 
 
 def test_walked_height_changes_are_the_drawn_ones():
@@ -175,3 +180,33 @@ def test_after_last_step_must_be_a_finite_time():
         with pytest.raises(ValueError):
             simulate(DesignModel(), R.make_controller("rw", gait), design_start(gait), steps=1,
                      after_last_step=bad)
+
+
+def test_the_start_is_the_fixed_point_plus_the_drawn_perturbation():
+    """The start's perturbation is drawn after every other draw, uniform in
+    +/- perturbation * START_SCALES, and added to the gait's fixed point (design coordinates);
+    the spring pulley, on its hard stop on the orbit, is never moved."""
+    gait = R._gait()
+    offset = 0.5 * R.START_SCALES
+    state = R.start_state("design", offset)
+    np.testing.assert_allclose(state.x, np.asarray(gait.fixed_point) + offset, rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(R.start_state("design", None).x, gait.fixed_point)
+    assert R.START_SCALES[2] == 0.0 and R.START_SCALES[8] == 0.0
+    rng = np.random.default_rng(np.random.SeedSequence(5))
+    rng.uniform(-1, 1, 2), rng.uniform(-1, 1), rng.uniform(-1, 1, 2), rng.uniform(-1, 1)
+    rng.uniform(-1, 1, 2)
+    drawn = 2.0 * R.START_SCALES * rng.uniform(-1.0, 1.0, R.N_SECTION)
+    assert np.all(np.abs(drawn) <= 2.0 * R.START_SCALES)
+    seen = {}
+    real = R.simulate_rollout
+
+    def spy(*args, offset=None, **kw):
+        seen["offset"] = offset
+        return real(*args, offset=offset, **kw)
+
+    R.simulate_rollout = spy
+    try:
+        R.rollout(np.random.SeedSequence(5), model="design", perturbation=2.0)
+    finally:
+        R.simulate_rollout = real
+    np.testing.assert_array_equal(seen["offset"], drawn)
