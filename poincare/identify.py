@@ -1,19 +1,42 @@
 """Rollouts -> regression -> the map the LMIs are solved on: the one entry point of
 ``python -m robustwalk.design`` (App. H.2.3). What the protocol is, and why, is in
-:mod:`poincare.rollouts` and :mod:`poincare.regression`; this module only strings them
-together and reports."""
+:mod:`poincare.rollouts` and :mod:`poincare.regression`; this module strings them together
+and reports what the design JSON says about the fit:
+
+* held-out R^2 of eta(k+1) and of every state on the training set's held-out rows
+  (the rollouts' own range, d, w in +/- ``rollouts.DEFAULT_LAMBDA``);
+* the same on a second, independent set of rollouts over the design's W = [-lambda, lambda]
+  (``validation``): the map is a linearisation, and this says how far from linear the robot
+  is over the disturbances the LMIs are told about;
+* the map's eigenvalues beside the gait's (``gait --check``, the design model's Poincare map)
+  and beside the dominant eigenvalue measured on the same model by the decay of a
+  perturbation along flat walks (:mod:`poincare.decay`), which needs no fit.
+"""
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 
 import numpy as np
 
-from poincare.regression import FittedMap, excited_subspace, fit
-from poincare.rollouts import Dataset, collect
+from poincare.decay import dominant_eigenvalue
+from poincare.regression import FittedMap, compare_dominant, evaluate, excited_subspace, fit
+from poincare.rollouts import (DEFAULT_DELAY, DEFAULT_LAMBDA, DEFAULT_PERTURBATION,
+                               DEFAULT_U_BOX, START_SCALES, Dataset, collect)
+from robustwalk.gait import GAIT_PATH
 
-#: the rollout count ``design`` uses by default
+#: the rollout count ``design`` uses by default: 400 detailed rollouts gave held-out R^2(eta)
+#: 0.960-0.967 over five splits, 300 gave 0.958-0.969, 800 0.966-0.972 (docs/outer_loop.md)
 DEFAULT_ROLLOUTS = 400
+#: the projection's cut (``regression.excited_subspace``): the 15-state fit has one direction
+#: the data barely excite, the stance leg-shape motor against the knee (the transmission's
+#: stretch, singular value 0.008 of 49), and its eigenvalue there comes out anywhere from
+#: -1.3 to 2 from one data set to the next; 0.01 drops that direction alone (14 states),
+#: leaves R^2(eta) unchanged and C exact to 1e-3 rad/s
+DESIGN_EXCITED_TOL = 0.01
+#: the validation set over W: this fraction of the training count, seed + 1
+VALIDATION_FRACTION = 0.25
 
 
 @dataclass
@@ -25,19 +48,46 @@ class Identified:
     report: dict
 
 
+def _gait_eigenvalues() -> list:
+    return json.loads(GAIT_PATH.read_text())["eigenvalues"]
+
+
 def identify(n: int = DEFAULT_ROLLOUTS, seed: int = 0, *, model: str = "detailed",
-             n_jobs: int = -1, cache_dir=None, progress: bool = True,
-             excited_tol: float | None = None) -> Identified:
-    """Collect ``n`` rollouts (cached) and fit (H.12) to them; with ``excited_tol`` the map is
-    fitted on the excited subspace (:func:`poincare.regression.excited_subspace`)."""
+             lam_design: float = 0.05, n_jobs: int = -1, cache_dir=None, progress: bool = True,
+             excited_tol: float | None = DESIGN_EXCITED_TOL, validate: bool = True,
+             decay_check: bool = True) -> Identified:
+    """Collect ``n`` rollouts (cached) and fit (H.12) to them on the excited subspace
+    (``excited_tol``; None: the full 15 states); with ``validate``, a second set over
+    W = [-lam_design, lam_design] measures the map's error there; with ``decay_check``, the
+    flat-walk decay gives the dominant eigenvalue without a fit."""
     data = collect(n, seed, model=model, n_jobs=n_jobs, cache_dir=cache_dir, progress=progress)
     projection = None
     if excited_tol is not None:
         projection, _ = excited_subspace(np.vstack([data.xi_k, data.xi_next]), excited_tol)
     fitted = fit(data, projection=projection)
+    summary = fitted.summary()
     report = {"rollouts": {"count": n, "seed": seed, "model": model, "walked": len(data.xi_k),
-                           "fell": data.n_fell, "fell_by_cause": dict(data.fell),
-                           "cache_key": data.key},
-              "x_star": data.x_star.tolist(),
-              **fitted.summary()}
+                           "fell": data.n_fell,
+                           "fell_by_cause": {k: v for k, v in data.fell.items() if v},
+                           "cache_key": data.key, "lambda": DEFAULT_LAMBDA,
+                           "u_box": DEFAULT_U_BOX, "perturbation": DEFAULT_PERTURBATION,
+                           "start_scales": START_SCALES.tolist()},
+              "section": {"delay": DEFAULT_DELAY,
+                          "x_star": {"left": data.x_star[0].tolist(),
+                                     "right": data.x_star[1].tolist()}},
+              "r2_holdout": fitted.r2_eta, **summary,
+              "excited_tol": excited_tol,
+              "gait_comparison": compare_dominant(summary["eigenvalues"], _gait_eigenvalues())}
+    if validate:
+        n_val = max(8, int(round(VALIDATION_FRACTION * n)))
+        val = collect(n_val, seed + 1, model=model, lam=lam_design, n_jobs=n_jobs,
+                      cache_dir=cache_dir, progress=progress)
+        report["validation_over_W"] = {"lambda": lam_design, "seed": seed + 1,
+                                       "fell": val.n_fell, **evaluate(fitted, val)}
+    if decay_check:
+        decay = dominant_eigenvalue(model)
+        ours = float(np.abs(fitted.eigenvalues[0]))
+        report["decay_check"] = {**decay, "map_dominant_modulus": ours,
+                                 "relative_difference": abs(ours - decay["eigenvalue"])
+                                 / decay["eigenvalue"]}
     return Identified(data, fitted, report)

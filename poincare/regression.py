@@ -214,3 +214,20 @@ def write_system_json(fitted: FittedMap, path, *, lam: float = 0.05) -> dict:
         obj["projection"] = fitted.projection.tolist()
     Path(path).write_text(json.dumps(obj, indent=1))
     return obj
+
+
+def evaluate(fitted: FittedMap, dataset: Dataset) -> dict:
+    """How well ``fitted`` predicts rollouts it never saw (all rows of ``dataset``): R^2 of
+    eta(k+1) and of each coordinate, and the relative one-step error, in the fitted map's own
+    coordinates (its projection applied). eta* is re-estimated as the mean residual, since
+    the fit's constant is not part of (H.12)."""
+    xi, xi_next = dataset.xi_k, dataset.xi_next
+    if fitted.projection is not None:
+        xi, xi_next = xi @ fitted.projection.T, xi_next @ fitted.projection.T
+    pred = fitted.predict(xi, dataset.u_k, dataset.w_k)
+    eta = np.asarray(dataset.eta_next, float).reshape(-1)
+    eta_pred = pred @ fitted.C[0]
+    eta_pred = eta_pred + np.mean(eta - xi_next @ fitted.C[0])
+    return {"rows": int(len(xi)), "r2_eta": float(r_squared(eta, eta_pred)[0]),
+            "r2_state": r_squared(xi_next, pred).tolist(),
+            "relative_error": relative_error(xi_next, pred)}

@@ -20,10 +20,9 @@ before (docs/outer_loop.md).
 **The output** (H.10): eta(k) = dtheta + dq_T / 2 of the same reading, theta = pi - q_LA_st -
 q_T (5.5), so eta = -dq_LA_st - dq_T / 2.
 
-**x+*** is the section reading of the nominal rollout's first step (from the gait's start, u
-= 0, flat): the same instant, the same model. It is not the model's exact fixed point (the
-detailed model's orbit is not the design model's, and the measured robot is asymmetric); the
-offset that remains is small (the u = w = 0 test) and is left to the regression.
+**x+*** is the orbit's section reading for each stance leg (:func:`nominal_sections`): the
+measured robot is asymmetric, so the detailed model's orbit is period two; xi subtracts the
+x+* of the leg in stance at that section.
 
 **Causality at a delayed section.** With ``delay`` > 0 the outer loop reads x+(k) inside step
 k, after that step's update was set (the update law sets u at a step's start and holds it,
@@ -37,7 +36,9 @@ the update v; delay > 0: with a random earlier update u(k-2)) onto a tread d hig
 [-lambda, lambda]) puts the robot in a physically consistent xi(k); the next step (delay 0:
 update u(k); delay > 0: v, and u(k) from the third step's start to its section) onto a tread
 w(k) higher gives x+(k+1) and y(k) = eta(k+1). u, v (and u(k-2)) are uniform in the box
-|alpha_i| <= ``u_box`` (rad), d and w uniform in W. Risers stand half a nominal step length
+|alpha_i| <= ``u_box`` (rad), d and w uniform in [-lambda, lambda] with the rollouts' own lambda
+(:data:`DEFAULT_LAMBDA`), and the start is the gait's fixed point perturbed in
++/- ``perturbation`` * :data:`START_SCALES` (design coordinates, mapped by (3.28)). Risers stand half a nominal step length
 ahead of each step's nominal stance toe (as ``gait.robustness.height_change_walk``), so every
 landing is on the tread meant for it; d and w are recorded as walked, from the touchdown's toe
 positions. The updates are applied through ``RegularWalking.update_policy``, indexed by the

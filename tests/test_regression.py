@@ -139,3 +139,20 @@ def test_compare_dominant_reads_gait_json_pairs():
     assert c["reference_moduli"] == pytest.approx([0.87, 0.004])
     assert c["moduli"] == pytest.approx([0.6 * np.sqrt(2)] * 2)
     assert c["dominant_relative_difference"] == pytest.approx(abs(0.6 * np.sqrt(2) - 0.87) / 0.87)
+
+
+def test_evaluate_on_fresh_rows_of_the_same_map_is_exact_and_degrades_with_curvature():
+    """A map fitted on one data set predicts a second, independent one of the same linear map
+    exactly; add a curvature in w the map cannot have and R^2(eta) drops below 1."""
+    rng = np.random.default_rng(4)
+    A, B, Bw, C = _stable_map(rng)
+    f = R.fit(_dataset(A, B, Bw, C, seed=1))
+    fresh = _dataset(A, B, Bw, C, seed=2)
+    report = R.evaluate(f, fresh)
+    assert report["rows"] == 400 and report["r2_eta"] == pytest.approx(1.0, abs=1e-9)
+    assert report["relative_error"] < 1e-9
+    curved = _dataset(A, B, Bw, C, seed=2)
+    bend = 400.0 * curved.w_k ** 2
+    curved.xi_next = curved.xi_next + np.outer(bend, Bw[:, 0])
+    curved.eta_next = curved.eta_next + bend * float(C[0] @ Bw[:, 0])
+    assert R.evaluate(f, curved)["r2_eta"] < 0.999
