@@ -84,6 +84,7 @@ class VirtualConstraintController(CompiledController):
         p[O.K_THP] = gait.theta_plus
         p[O.K_THM] = gait.theta_minus
         p[O.K_S_EXTEND] = s_extend
+        p[O.K_SNAP_DELAY] = O.SNAP_OFF  # the outer loop's section snapshot: off
         self.alpha_nominal = np.array(gait.alpha, float).reshape(O.N_OUT, N_COEFF)
         p[O.K_ALPHA:O.K_ALPHA + O.N_OUT * N_COEFF] = self.alpha_nominal.ravel()
         if law == "ct":

@@ -38,6 +38,16 @@ quantises each angle to its encoder's resolution (Sec. 2.3) and differentiates n
 constant ``dq_tau``), as the robot must.
 
 Every torque is clipped to +/- ``u_max``.
+
+Section snapshot (the outer loop, App. H.2.3, ``controllers.outer``). With
+``params[K_SNAP_DELAY] = delay >= 0`` the first sample of a step with ``step_time >= delay -
+1e-9`` copies its reading into ``state[S_SNAP_Q:]``, ``state[S_SNAP_DQ:]`` and sets
+``state[S_SNAP_TAKEN]``; the Python hook ``on_step`` reads it at the next step's start and
+clears the flag. The reading copied is the one the law itself uses, (qm, dqm) of
+:func:`sense`: with exact sensing that is the very (q, dq) the simulator handed over (and
+records, so the snapshot equals ``poincare.rollouts._section`` of the recorded trajectory);
+with realistic sensing it is the quantised angles and filtered numerical rates, the estimate
+the robot would have. Off (``SNAP_OFF``, the default) nothing is written.
 """
 
 from __future__ import annotations
@@ -74,7 +84,11 @@ K_FF = K_FF_N + 1
 FF_MAX = 101
 K_MODEL = K_FF + N_OUT * FF_MAX
 K_S_EXTEND = K_MODEL + MODEL_SIZE  # s up to which the outputs continue past s = 1 (1: none)
-PARAMS_SIZE = K_S_EXTEND + 1
+#: the outer loop's section snapshot: its delay into the step (s); < 0 (the default): off
+K_SNAP_DELAY = K_S_EXTEND + 1
+PARAMS_SIZE = K_SNAP_DELAY + 1
+#: the value of params[K_SNAP_DELAY] that switches the snapshot off
+SNAP_OFF = -1.0
 
 # --- the state vector --------------------------------------------------------------------------
 S_QPREV = 0
@@ -82,7 +96,12 @@ S_DQF = L.N_DETAILED
 S_INIT = 2 * L.N_DETAILED
 S_TPREV = S_INIT + 1
 S_IY = S_TPREV + 1
-STATE_SIZE = S_IY + N_OUT
+#: the section snapshot (see vc_kernel): taken flag (1: taken this step), then the 13 q and
+#: the 13 dq of the reading, in the step's own (relabelled) labels
+S_SNAP_TAKEN = S_IY + N_OUT
+S_SNAP_Q = S_SNAP_TAKEN + 1
+S_SNAP_DQ = S_SNAP_Q + L.N_DETAILED
+STATE_SIZE = S_SNAP_DQ + L.N_DETAILED
 
 #: design coordinate (3.1) of each output row
 OUTPUT_COORD = np.array([L.S_MLS_ST, L.S_LA_SW, L.S_MLS_SW, L.S_T])
@@ -196,6 +215,14 @@ def vc_kernel(t, step_time, q, dq, switches, params, state):
     """The per-sample law of :class:`~robustwalk.controllers.baseline.Baseline` and
     :class:`~robustwalk.controllers.regular.RegularWalking` (see the module docstring)."""
     qm, dqm = sense(t, q, dq, params, state)
+    snap_delay = params[K_SNAP_DELAY]
+    if snap_delay >= 0.0 and state[S_SNAP_TAKEN] == 0.0 and step_time >= snap_delay - 1e-9:
+        # the outer loop's section (App. H.2.3): the first sample at or after the delay; the
+        # Python hook that reads it clears the flag at the next step's start
+        state[S_SNAP_TAKEN] = 1.0
+        for i in range(L.N_DETAILED):
+            state[S_SNAP_Q + i] = qm[i]
+            state[S_SNAP_DQ + i] = dqm[i]
     x = design_state(qm, dqm)
     y, dy, s, sdot, dsdth, H, curv = outputs(x, params)
     rw = params[K_KIND] == 1.0
