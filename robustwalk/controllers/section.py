@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from robustwalk import layout as L
+from robustwalk.params import MabelParams
 
 #: the coordinates of x+ in a relabelled reading (3.27): positions; the rates are the same
 #: indices of dq
@@ -35,3 +36,31 @@ def section_state(q: np.ndarray, dq: np.ndarray) -> np.ndarray:
 def eta_of(q: np.ndarray, dq: np.ndarray) -> float:
     """(H.10): dtheta + dq_T / 2 with theta = pi - q_LA_st - q_T (5.5)."""
     return float(-dq[L.LA] - 0.5 * dq[L.TORSO])
+
+
+def height_change_estimate(q: np.ndarray, params=None, stance: str = "left") -> float:
+    """The ground-height change of the landing that began a step, estimated from the encoders
+    alone (Sec. 5.2.1 / 7.2: the height change at impact from the leg lengths and joint
+    angles): at the first reading of the new step, relabelled (3.27), the new stance toe's
+    height minus the new swing toe's, by forward kinematics (``kinematics.toe``; the hip
+    cancels): the tread just landed on relative to the one left (m, > 0 a step up).
+
+    ``q`` is the relabelled reading (13); ``params`` a :class:`~robustwalk.params.MabelParams`
+    (default the measured robot's) and ``stance`` the physical stance leg ("left"/"right"),
+    for the thigh and shin lengths. On the design model, whose impact leaves both toes on
+    their treads, it is the terrain's height change to rounding; on the detailed model the
+    landing toe has sunk into the compliant ground and the old stance toe may have begun to
+    lift (docs/controllers.md gives the measured error).
+    """
+    p = params if params is not None else MabelParams()
+    other = "right" if stance == "left" else "left"
+    q = np.asarray(q, float)
+    ys = []
+    for leg, side in ((0, stance), (1, other)):
+        lg = p.leg(side)
+        b = L.LEG_BLOCK * leg
+        a_th = q[L.TORSO] + q[b + L.LA] + q[b + L.LS]
+        a_sh = q[L.TORSO] + q[b + L.LA] - q[b + L.LS]
+        # toe height relative to the hip (kinematics.toe): l_th cos(phi_th) + l_sh cos(phi_sh)
+        ys.append(lg.thigh.length * np.cos(a_th) + lg.shin.length * np.cos(a_sh))
+    return float(ys[0] - ys[1])
