@@ -4,15 +4,23 @@ regular-walking controller (7.1). :func:`make_controller` builds one by name."""
 from __future__ import annotations
 
 from robustwalk.controllers.baseline import Baseline
+from robustwalk.controllers.outer import OuterLoopWalking, load_design
 from robustwalk.controllers.regular import GAMMA_VC_DETAILED, RegularWalking
 
+#: the controllers that need nothing but the gait (the studies walk these)
 CONTROLLERS = ("baseline", "rw")
+#: the controllers with an outer loop (App. H): they take a design (``gain``)
+OUTER_LOOP_CONTROLLERS = ("rw+outer",)
+#: every name :func:`make_controller` knows
+ALL_CONTROLLERS = CONTROLLERS + OUTER_LOOP_CONTROLLERS
 
 
 def make_controller(name: str, gait, *, model: str = "design", sensing: str = "exact",
-                    law: str | None = None, **kw):
-    """A controller by its command-line name (``baseline`` or ``rw``) walking ``gait`` (a
-    ``robustwalk.gait.Gait``) on the design or the detailed model. On the detailed model the
+                    law: str | None = None, gain=None, **kw):
+    """A controller by its command-line name (``baseline``, ``rw`` or ``rw+outer``) walking
+    ``gait`` (a ``robustwalk.gait.Gait``) on the design or the detailed model. ``rw+outer``
+    takes ``gain``: the design (a dict, or the path of the design JSON; default the package's
+    ``robustwalk/data/outer_design.json``, see ``controllers.outer``); the others refuse one. On the detailed model the
     App. E / 7.3 modifications are switched on and the default law is the feedforward + PD law
     (5.6); on the design model it is the gait's (computed torque)."""
     if model not in ("design", "detailed"):
@@ -22,13 +30,20 @@ def make_controller(name: str, gait, *, model: str = "design", sensing: str = "e
         # the feedforward + PD law (5.6), as on the robot: computed torque on the design model
         # fights the detailed model's cable stretch and compliant ground at touchdown
         law = "pd"
+    if gain is not None and name not in OUTER_LOOP_CONTROLLERS:
+        raise ValueError(f"controller {name!r} takes no gain")
     if name == "baseline":
         return Baseline(gait, sensing=sensing, law=law, **kw)
     if name == "rw":
         kw.setdefault("gamma_vc", GAMMA_VC_DETAILED if detailed else 1.0)
         kw.setdefault("detailed_mods", detailed)
         return RegularWalking(gait, sensing=sensing, law=law, **kw)
-    raise ValueError(f"unknown controller {name!r}: expected one of {', '.join(CONTROLLERS)}")
+    if name == "rw+outer":
+        kw.setdefault("gamma_vc", GAMMA_VC_DETAILED if detailed else 1.0)
+        kw.setdefault("detailed_mods", detailed)
+        return OuterLoopWalking(gait, load_design(gain), sensing=sensing, law=law, **kw)
+    raise ValueError(f"unknown controller {name!r}: expected one of {', '.join(ALL_CONTROLLERS)}")
 
 
-__all__ = ["Baseline", "RegularWalking", "CONTROLLERS", "make_controller"]
+__all__ = ["Baseline", "RegularWalking", "OuterLoopWalking", "CONTROLLERS",
+           "OUTER_LOOP_CONTROLLERS", "ALL_CONTROLLERS", "make_controller"]
