@@ -1,6 +1,6 @@
 """``python -m robustwalk.walk``: one walk of a controller on a model and a terrain.
 
-    python -m robustwalk.walk --model design|detailed --controller baseline|rw --terrain T
+    python -m robustwalk.walk --model design|detailed --controller baseline|rw|rw+outer --terrain T
         --steps N [--gain FILE] [--sensing exact|realistic] [--law ct|pd] [--gait FILE]
         [--json [FILE]] [--plot FILE ...]
 
@@ -15,6 +15,12 @@ change, in the design coordinates (3.1) and rates, of the state at the start of 
 one step to the next over the last 10 steps; on the design model these are exact post-impact
 states, on the detailed model the reading at relabelling). The detailed model is integrated
 at the simulator's default step (0.125 ms, see ``robustwalk.simulator``).
+
+``rw+outer`` (App. H) reads its design from ``--gain FILE`` (default
+``robustwalk/data/outer_design.json``; fields in ``robustwalk.controllers.outer``) and the JSON
+adds ``outer_updates`` (the update u = [alpha^1, alpha^2], rad, in force in each step walked:
+u(k) from the section of step k, applied in step k+1), ``outer_sections`` ([{k, xi, u}] of
+each section used) and ``outer_delay`` (s).
 """
 
 from __future__ import annotations
@@ -27,12 +33,10 @@ from pathlib import Path
 import numpy as np
 
 from lmi.cli import UsageError, emit_json, make_parser, positive_float, run_cli, save_figure
-from robustwalk.controllers import CONTROLLERS, make_controller
+from robustwalk.controllers import ALL_CONTROLLERS, OUTER_LOOP_CONTROLLERS, make_controller
 from robustwalk.controllers.outputs import design_state
 from robustwalk.layout import DESIGN_NAMES as _DESIGN_NAMES
 
-#: controllers with an outer loop (App. H) accept --gain; none of this issue's do
-OUTER_LOOP_CONTROLLERS: tuple[str, ...] = ()
 #: the longest walk (steps): every 1 ms sample is recorded (about 150 kB a step)
 MAX_STEPS = 1000
 
@@ -52,6 +56,24 @@ def load_gain(path: str) -> dict:
     K = np.asarray(data["K"], dtype=float) if _numeric(data["K"]) else None
     if K is None or K.ndim not in (1, 2) or not np.all(np.isfinite(K)):
         raise UsageError(f"gain file {path}: K must be a finite numeric matrix")
+    return data
+
+
+def load_outer_gain(path: str | None) -> dict:
+    """An outer-loop design file (``path``; None: the package's default), checked field by
+    field (``controllers.outer.parse_design``); UsageError with one line if it is not usable."""
+    from robustwalk.controllers.outer import DEFAULT_DESIGN, MAKE_DESIGN, parse_design
+
+    if path is None:
+        if not DEFAULT_DESIGN.is_file():
+            raise UsageError(f"rw+outer needs a design: none at {DEFAULT_DESIGN}; make it with "
+                             f"`{MAKE_DESIGN}` or give --gain FILE")
+        path = str(DEFAULT_DESIGN)
+    data = load_gain(path)
+    try:
+        parse_design(data)
+    except ValueError as exc:
+        raise UsageError(f"gain file {path}: {exc}") from None
     return data
 
 
@@ -83,10 +105,12 @@ def sim_options(model: str, dt: float | None):
 
 def run_walk(model: str = "design", controller: str = "rw", terrain: str = "flat",
              steps: int = 10, sensing: str = "exact", law: str | None = None,
-             gait_path: str | None = None, progress: bool = False, dt: float | None = None):
+             gait_path: str | None = None, progress: bool = False, dt: float | None = None,
+             gain=None):
     """Run one walk; returns (result dict, trajectory, controller, terrain object). ``dt``
     (s) is the integration step (a whole fraction of the 1 ms sample period); default, the
-    simulator's."""
+    simulator's. ``gain``: an outer-loop controller's design (dict or path; default the
+    package's)."""
     from robustwalk.gait import load_gait
     from robustwalk.gait.start import design_start, detailed_start
     from robustwalk.simulator import DesignModel, DetailedModel, simulate
@@ -94,7 +118,8 @@ def run_walk(model: str = "design", controller: str = "rw", terrain: str = "flat
 
     ter = parse_terrain(terrain)
     gait = load_gait(gait_path)
-    ctrl = make_controller(controller, gait, model=model, sensing=sensing, law=law)
+    extra = {"gain": gain} if gain is not None else {}
+    ctrl = make_controller(controller, gait, model=model, sensing=sensing, law=law, **extra)
     bar = None
     if progress:
         from tqdm import tqdm
@@ -149,6 +174,11 @@ def run_walk(model: str = "design", controller: str = "rw", terrain: str = "flat
         "post_impact_change_last10_by_coordinate": change_by,
         "events": [e for e in traj.events if e["kind"] not in ("impact", "relabel", "touchdown")],
     }
+    if controller in OUTER_LOOP_CONTROLLERS:
+        result["outer_delay"] = ctrl.delay
+        result["outer_updates"] = [np.asarray(u).tolist() for u in ctrl.applied[:walked]]
+        result["outer_sections"] = [{"k": e["k"], "xi": e["xi"].tolist(), "u": e["u"].tolist()}
+                                    for e in ctrl.log]
     return result, traj, ctrl, ter
 
 
@@ -169,14 +199,16 @@ def main(argv=None) -> int:
     parser = make_parser("python -m robustwalk.walk",
                          "Walk a controller on a model and a terrain.")
     parser.add_argument("--model", default="design", help="design or detailed")
-    parser.add_argument("--controller", default="rw", help=f"one of {', '.join(CONTROLLERS)}")
+    parser.add_argument("--controller", default="rw", help=f"one of {', '.join(ALL_CONTROLLERS)}")
     parser.add_argument("--terrain", default="flat", help=_terrain_help())
     parser.add_argument("--steps", default=10,
                         type=number(int, 1, MAX_STEPS,
                                     why="every 1 ms sample is recorded, about 150 kB a step"),
                         help=f"number of steps, 1 to {MAX_STEPS}")
     parser.add_argument("--gain", metavar="FILE", default=None,
-                        help="outer-loop gain (JSON with K), for controllers with an outer loop")
+                        help="outer-loop design JSON (K, projection, nu_rad or nu_deg, section."
+                             "delay, section.x_star), for rw+outer; default "
+                             "robustwalk/data/outer_design.json")
     parser.add_argument("--sensing", default="exact",
                         help="exact or realistic (quantised encoders, numerical rates)")
     parser.add_argument("--law", default=None,
@@ -200,9 +232,9 @@ def main(argv=None) -> int:
 
         if args.model not in ("design", "detailed"):
             raise UsageError(f"unknown model {args.model!r}: expected design or detailed")
-        if args.controller not in CONTROLLERS:
+        if args.controller not in ALL_CONTROLLERS:
             raise UsageError(f"unknown controller {args.controller!r}: expected one of "
-                             f"{', '.join(CONTROLLERS)}")
+                             f"{', '.join(ALL_CONTROLLERS)}")
         if args.sensing not in ("exact", "realistic"):
             raise UsageError(f"unknown sensing {args.sensing!r}: expected exact or realistic")
         if args.law not in (None, "ct", "pd"):
@@ -219,15 +251,18 @@ def main(argv=None) -> int:
             parse_terrain(args.terrain)
         except ValueError as exc:
             raise UsageError(str(exc)) from None
+        gain = None
         if args.gain is not None:
             load_gain(args.gain)
             if args.controller not in OUTER_LOOP_CONTROLLERS:
                 raise UsageError(f"gain not supported by controller {args.controller}")
+        if args.controller in OUTER_LOOP_CONTROLLERS:
+            gain = load_outer_gain(args.gain)
         sim_options(args.model, args.dt)
         announce_compilation()
         result, traj, ctrl, ter = run_walk(args.model, args.controller, args.terrain, args.steps,
                                            args.sensing, args.law, args.gait,
-                                           progress=not args.no_progress, dt=args.dt)
+                                           progress=not args.no_progress, dt=args.dt, gain=gain)
         if plots:
             import matplotlib.pyplot as plt
 
