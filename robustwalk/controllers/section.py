@@ -47,10 +47,11 @@ def height_change_estimate(q: np.ndarray, params=None, stance: str = "left") -> 
 
     ``q`` is the relabelled reading (13); ``params`` a :class:`~robustwalk.params.MabelParams`
     (default the measured robot's) and ``stance`` the physical stance leg ("left"/"right"),
-    for the thigh and shin lengths. On the design model, whose impact leaves both toes on
-    their treads, it is the terrain's height change to rounding; on the detailed model the
-    landing toe has sunk into the compliant ground and the old stance toe may have begun to
-    lift (docs/controllers.md gives the measured error).
+    for the thigh and shin lengths. Measured against the terrain (flat, +/-5 cm steps): on the
+    detailed model within 0.5 mm (the toes' penetration of the compliant ground); on the
+    design model 3.4-4.1 mm too high on every step, its impact setting the old stance leg's
+    spring at rest, which draws that toe about 4 mm into its tread (docs/outer_loop.md,
+    "Walking with it").
     """
     p = params if params is not None else MabelParams()
     other = "right" if stance == "left" else "left"
