@@ -285,3 +285,27 @@ def test_walk_json_reports_the_updates(capsys, tmp_path, x_star):
         assert r["outer_updates"][s["k"] + 1] == s["u"]
         assert s["u"] == pytest.approx(np.clip(K @ np.array(s["xi"]), -NU, NU).tolist(), abs=1e-15)
     assert any(abs(x) > 0 for s in r["outer_sections"] for x in s["u"])
+
+
+def test_delay_zero_reads_the_step_start_and_acts_in_the_same_step(gait):
+    """section.delay = 0: the thesis's timing (the rollouts' delay-0 protocol): xi(k) from the
+    reading at step k's start, u(k) in force in step k itself; no kernel snapshot."""
+    tr0 = _walk(gait, "design", make_controller("rw", gait, model="design"), 2)
+    r1 = tr0.step_start_readings[1]
+    xs = section_state(r1.q, r1.dq)
+    K = np.zeros((2, 15))
+    K[0, 6], K[1, 9] = 0.05, -0.05
+    c = make_controller("rw+outer", gait, model="design", gain=_design(K, xs, delay=0.0))
+    assert c.params[O.K_SNAP_DELAY] == O.SNAP_OFF
+    tr = _walk(gait, "design", c, 3)
+    assert tr.steps == 3 and [e["k"] for e in c.log] == [1, 2, 3]
+    v = np.zeros(2)
+    for e in c.log:
+        r = tr.step_start_readings[e["k"]]
+        xi = np.concatenate([section_state(r.q, r.dq) - xs, v,
+                             [height_change_estimate(r.q, stance=r.stance)]])
+        np.testing.assert_array_equal(e["xi"], xi)
+        assert e["applied_in_step"] == e["k"]
+        np.testing.assert_array_equal(c.applied[e["k"]], e["u"])
+        v = e["u"]
+    np.testing.assert_array_equal(c.applied[0], np.zeros(2))
