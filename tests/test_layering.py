@@ -28,8 +28,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 OURS = ("robustwalk", "poincare", "lmi", "studies")
-ROBUSTWALK_COMMANDS = {"robustwalk.bench", "robustwalk.walk", "robustwalk.gait.__main__",
-                       "robustwalk.params.__main__"}
+ROBUSTWALK_COMMANDS = {"robustwalk.bench", "robustwalk.design", "robustwalk.walk",
+                       "robustwalk.gait.__main__", "robustwalk.params.__main__"}
 
 
 def _module_files() -> dict[str, Path]:
