@@ -28,6 +28,8 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
 from lmi.cli import (CommandFailed, UsageError, add_json_argument, check_output_file,
                      emit_json, make_parser, number, output_dir, output_file, positive_float,
                      run_cli, write_json)
@@ -199,7 +201,9 @@ def body(args) -> int:
     before = _snapshot(cache_dir)
     t0 = time.perf_counter()
     try:
-        with backend(args.backend, args.scheduler, args.jobs) as n_jobs:
+        # a degenerate fit's R^2 or error is reported as null, not warned about on stderr
+        with backend(args.backend, args.scheduler, args.jobs) as n_jobs, \
+                np.errstate(divide="ignore", invalid="ignore"):
             ident = identify(args.rollouts, args.seed, model=args.model, n_jobs=n_jobs,
                              cache_dir=cache_dir, progress=not args.no_progress,
                              excited_tol=tol)
@@ -208,6 +212,12 @@ def body(args) -> int:
     except ValueError as exc:  # the fit: too few rollouts walked to split or fit
         raise CommandFailed(f"the regression failed on {args.rollouts} rollouts: {exc}") from None
     wall = time.perf_counter() - t0
+    f = ident.fitted
+    unknowns = f.A.shape[0] + f.B.shape[1] + f.Bw.shape[1] + 1  # per row of (H.14), with c
+    if f.n_train < unknowns:
+        raise CommandFailed(f"too few rollouts walked to fit the map: {f.n_train} training rows "
+                            f"for {unknowns} unknowns per row ({ident.report['rollouts']['walked']}"
+                            f" of {args.rollouts} walked); raise --rollouts")
     # a miss writes the dataset into the cache; a hit writes nothing
     cache_hit = _snapshot(cache_dir) == before
 
