@@ -1,8 +1,9 @@
 """Figs. H.6-H.7: the saturated linear loop (H.18) of a design under random w(k) in W.
 
-``python -m studies.linear_verification --gain FILE [--runs 500] [--steps 100]
+``python -m studies.linear_verification [--gain FILE] [--runs 500] [--steps 100]
 [--seed 0] [--json [FILE]] [--out DIR]``. FILE is a design JSON (``python -m lmi``
-or ``robustwalk.design``). Each run draws w(k) uniform in [-lambda, lambda] from a
+or ``robustwalk.design``); without --gain, the robot's shipped design
+``robustwalk/data/outer_design.json`` (exit 2 until it is generated). Each run draws w(k) uniform in [-lambda, lambda] from a
 SeedSequence child of --seed, starts at xi = 0, and compares ||y||_2/||w||_2 (H.16)
 of the saturated closed loop and of the open loop (u = 0) with gamma_min. Figures:
 fig_h6 (one run: running ratio against gamma; u(k) in deg against +/- nu) and
@@ -20,6 +21,7 @@ from lmi.cli import (UsageError, add_json_argument, emit_json, make_output_dir, 
                      number, output_dir, positive_float, run_cli, save_figure)
 from lmi.simulate import l2_ratios, running_l2_ratio, simulate_saturated, uniform_disturbances
 from lmi.system import SystemError_, from_dict
+from robustwalk.design import SHIPPED_COMMAND, shipped_design
 
 import json
 
@@ -138,7 +140,8 @@ def build_parser():
                      epilog=f"Every sequence is kept for the figures: runs x steps x (q + 2 p + "
                             f"2 m) x 8 bytes (56 bytes a run-step on the example map) must stay "
                             f"below {MAX_BYTES // 2**20} MiB.")
-    ap.add_argument("--gain", required=True, metavar="FILE", help="design JSON")
+    ap.add_argument("--gain", default=None, metavar="FILE",
+                    help="design JSON (default: the robot's robustwalk/data/outer_design.json)")
     ap.add_argument("--runs", type=number(int, 1, MAX_RUNS, why="memory"), default=500,
                     help=f"random disturbance sequences, 1 to {MAX_RUNS:,}")
     ap.add_argument("--steps", type=number(int, 1, MAX_STEPS, why="memory"), default=100,
@@ -156,6 +159,12 @@ def build_parser():
 
 
 def body(args) -> int:
+    if args.gain is None:
+        shipped = shipped_design()
+        if shipped is None:
+            raise UsageError(f"no --gain given and no robot design shipped yet ({SHIPPED_COMMAND}"
+                             " writes it)")
+        args.gain = str(shipped)
     try:
         g = load_gain(args.gain)
     except SystemError_ as exc:

@@ -6,7 +6,9 @@
 (scaling) used by every point, so each point's answer depends on nothing but its nu:
 the sweep is the same serial or in parallel (joblib). Each point is one structured-IPM
 solve (Clarabel only as its fallback). Every point is verified independently (lmi.verify).
-Default system: the shipped example map (until the robot's regressed map exists).
+Default system: the robot's map, ``robustwalk/data/outer_design.map.json`` (written by
+``python -m robustwalk.design --nu 5.14 --out robustwalk/data/outer_design.json``); until it
+exists, the shipped example map of ``lmi``, with a one-line notice.
 """
 from __future__ import annotations
 
@@ -28,6 +30,7 @@ from lmi.record import design_record
 from lmi.synthesis import Basis, SynthesisError, design
 from lmi.system import LinearMap, SystemError_, example_system_path, load_system_and_disturbance
 from lmi.verify import verify_design
+from robustwalk.design import SHIPPED_COMMAND, shipped_map
 
 NU_RANGE_DEG = (0.114, 11.43)
 #: the most points a sweep takes: each is one Theorem H.1 solve and its verification
@@ -110,12 +113,22 @@ def write_outputs(result: dict, out: Path) -> list[str]:
     return files
 
 
+def default_system() -> tuple[str, str | None]:
+    """(path, notice): the robot's shipped map, else lmi's example and a one-line notice."""
+    robot = shipped_map()
+    if robot is not None:
+        return str(robot), None
+    return (str(example_system_path()),
+            f"no robot map yet ({SHIPPED_COMMAND} writes it): the sweep is of lmi's example map")
+
+
 def build_parser():
     ap = make_parser("python -m studies.tradeoff", __doc__.split("\n\n")[0],
                      exit_codes={3: "the pilot design or a point of the sweep failed (infeasible "
                                     "or numerical trouble)"})
     ap.add_argument("--system", default=None, metavar="FILE",
-                    help="linear-map JSON (default: the shipped example)")
+                    help="linear-map JSON (default: the robot's map "
+                         "robustwalk/data/outer_design.map.json, else lmi's example)")
     ap.add_argument("--points", type=number(int, 1, MAX_POINTS,
                                             why="each point is one Theorem H.1 solve"),
                     default=30, help=f"log-spaced values of nu, 1 to {MAX_POINTS} (each is one "
@@ -130,7 +143,7 @@ def build_parser():
 
 
 def body(args) -> int:
-    path = args.system or str(example_system_path())
+    path, notice = (args.system, None) if args.system else default_system()
     try:
         sys_, lam, sigma_w = load_system_and_disturbance(path, args.lam)
     except SystemError_ as exc:
@@ -140,6 +153,7 @@ def body(args) -> int:
     except SynthesisError as exc:
         raise CommandFailed(f"pilot design failed: {exc}") from None
     result["system_file"] = path
+    result["system_notice"] = notice
     result["files"] = write_outputs(result, Path(args.out))
     emit_json(result, args.json)
     if args.json != "-":
@@ -148,6 +162,8 @@ def body(args) -> int:
                   + (f"{p['gamma_min']:.5f}" if p["gamma_min"] is not None else p["status"]))
         print(f"sweep {result['sweep_time_s']:.1f} s; non-increasing: {result['non_increasing']}; "
               f"all verified: {result['all_verified']}")
+        if notice:
+            print(f"note: {notice}")
     if not result["all_optimal"]:
         bad = [p for p in result["points"] if p["gamma_min"] is None]
         raise CommandFailed(f"{len(bad)} point(s) failed, first: {bad[0]['error']}")

@@ -239,3 +239,33 @@ def test_collect_gives_the_same_data_on_any_backend_and_any_jobs(tmp_path):
         assert n_jobs == -1
         dask_data = collect(8, 3, n_jobs=n_jobs, cache_dir=tmp_path / "dask", **kw)
     _same(serial, dask_data)
+
+
+def test_the_studies_default_to_the_shipped_design(first, tmp_path, monkeypatch, capsys):
+    """tradeoff without --system sweeps the robot's map, linear_verification without --gain
+    checks the robot's design, once ``robustwalk/data/outer_design{,.map}.json`` exist (here
+    the fixture's files stand in for them); until then tradeoff says it uses lmi's example and
+    linear_verification exits 2."""
+    import studies.linear_verification as lv
+    import studies.tradeoff as tradeoff
+
+    map_file, design_file = first["dir"] / "d.map.json", first["out"]
+    monkeypatch.setattr(tradeoff, "shipped_map", lambda: map_file)
+    monkeypatch.setattr(lv, "shipped_design", lambda: design_file)
+    assert tradeoff.main(["--points", "1", "--out", str(tmp_path / "to"), "--json"]) == 0
+    to = json.loads(capsys.readouterr().out)
+    assert to["system_file"] == str(map_file) and to["system_notice"] is None
+    assert to["all_verified"]
+    assert lv.main(["--runs", "20", "--out", str(tmp_path / "lv"), "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert res["gain_file"] == str(design_file)
+    assert res["gamma"] == first["record"]["gamma_min"] and res["max_ratio_closed_loop"] > 0
+
+    monkeypatch.setattr(tradeoff, "shipped_map", lambda: None)
+    monkeypatch.setattr(lv, "shipped_design", lambda: None)
+    path, notice = tradeoff.default_system()
+    assert path.endswith("example_system.json") and "no robot map yet" in notice
+    code = lv.main(["--runs", "20", "--out", str(tmp_path / "lv2")])
+    cap = capsys.readouterr()
+    _one_line_error(code, cap.out, cap.err)
+    assert "no --gain given" in cap.err and not (tmp_path / "lv2").exists()
