@@ -23,6 +23,7 @@ import pytest
 import lmi.__main__ as lmi_command
 import lmi.example as lmi_example
 import robustwalk.bench as bench_command
+import robustwalk.design as design_command
 import robustwalk.gait.__main__ as gait_command
 import robustwalk.params.__main__ as params_command
 import robustwalk.walk as walk_command
@@ -46,6 +47,8 @@ COMMANDS = {
     "walk": (walk_command.main, ["--steps", "2", "--no-progress"]),
     "lmi": (lmi_command.main, ["--nu", "5.14"]),
     "lmi.example": (lmi_example.main, []),
+    "design": (design_command.main, ["--nu", "5.14", "--model", "design", "--rollouts", "40",
+                                     "--jobs", "1", "--no-progress"]),  # and --out, --cache
     "tradeoff": (tradeoff_command.main, ["--points", "2"]),
     "linear_verification": (lv_command.main, ["--runs", "20"]),
     "figures": (figures_command.main, ["--quick"]),
@@ -76,9 +79,11 @@ def study_dir(tmp_path_factory) -> Path:
 
 
 @pytest.fixture(scope="module")
-def inputs(gain_file, study_dir):
-    """The input files the commands need: a design file, a study's directory."""
-    return SimpleNamespace(gain=gain_file, study=study_dir)
+def inputs(gain_file, study_dir, tmp_path_factory):
+    """The input files the commands need: a design file, a study's directory; and where
+    the design command writes (its --out, its rollout cache)."""
+    return SimpleNamespace(gain=gain_file, study=study_dir,
+                           design=tmp_path_factory.mktemp("design"))
 
 
 def _argv(name: str, inputs, extra: list[str]) -> tuple:
@@ -87,6 +92,9 @@ def _argv(name: str, inputs, extra: list[str]) -> tuple:
         base = base + ["--gain", str(inputs.gain)]
     if name == "falls":
         base = [str(inputs.study)] + base
+    if name == "design":
+        base = base + ["--out", str(inputs.design / "d.json"), "--cache",
+                       str(inputs.design / "cache")]
     return main, base + extra
 
 
@@ -246,6 +254,8 @@ BOUNDS = [
     ("linear_verification", ["--seed", "-1"], ">= 0"),
     ("lmi", ["--nu", "1e9"], "<= 180"),
     ("lmi", ["--nu", "-1"], "> 0"),
+    ("design", ["--rollouts", "1000000"], "<= 100000"),
+    ("design", ["--nu", "-1"], "> 0"),
     ("walk", ["--terrain", "step:1e9"], "at most 0.5 m"),
     ("walk", ["--steps", "100000"], "<= 1000"),
     ("random_terrain", ["--runs", "100000"], "<= 10000"),
