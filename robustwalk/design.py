@@ -158,6 +158,10 @@ def _write_map(fitted, path: Path, lam: float) -> dict:
     return obj
 
 
+def _finite(x) -> bool:
+    return isinstance(x, (int, float)) and math.isfinite(x)
+
+
 def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
@@ -282,7 +286,7 @@ def body(args) -> int:
         print(f"nu = {args.nu:g} deg: gamma_min = {rec['gamma_min']:.6g}, N = "
               f"{[round(x, 6) for x in rec['qlc']['N']]}, K {len(rec['K'])}x{len(rec['K'][0])}"
               f" ({sys_.n} states{', reduced' if rec['projection'] else ''})\n"
-              f"fit: R^2 eta (held out) = {'n/a' if r2 is None else f'{r2:.3f}'}, "
+              f"fit: R^2 eta (held out) = {f'{r2:.3f}' if _finite(r2) else 'n/a'}, "
               f"spectral radius of A {rec['fit']['spectral_radius']:.3g}\n"
               f"rollouts ({ro['model']}): {ro['walked']} of {ro['count']} walked, fell: {fell}; "
               f"{'cached' if cache_hit else 'simulated'}, {wall:.1f} s\n"
