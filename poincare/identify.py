@@ -15,16 +15,14 @@ and reports what the design JSON says about the fit:
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 
 import numpy as np
 
 from poincare.decay import dominant_eigenvalue
-from poincare.regression import FittedMap, compare_dominant, evaluate, excited_subspace, fit
+from poincare.regression import FittedMap, evaluate, excited_subspace, fit
 from poincare.rollouts import (DEFAULT_DELAY, DEFAULT_LAMBDA, DEFAULT_PERTURBATION,
                                DEFAULT_U_BOX, START_SCALES, Dataset, collect)
-from robustwalk.gait import GAIT_PATH
 
 #: the rollout count ``design`` uses by default: 400 detailed rollouts gave held-out R^2(eta)
 #: 0.960-0.967 over five splits, 300 gave 0.958-0.969, 800 0.966-0.972 (docs/outer_loop.md)
@@ -46,10 +44,6 @@ class Identified:
     dataset: Dataset
     fitted: FittedMap
     report: dict
-
-
-def _gait_eigenvalues() -> list:
-    return json.loads(GAIT_PATH.read_text())["eigenvalues"]
 
 
 def identify(n: int = DEFAULT_ROLLOUTS, seed: int = 0, *, model: str = "detailed",
@@ -76,8 +70,7 @@ def identify(n: int = DEFAULT_ROLLOUTS, seed: int = 0, *, model: str = "detailed
                           "x_star": {"left": data.x_star[0].tolist(),
                                      "right": data.x_star[1].tolist()}},
               "r2_holdout": fitted.r2_eta, **summary,
-              "excited_tol": excited_tol,
-              "gait_comparison": compare_dominant(summary["eigenvalues"], _gait_eigenvalues())}
+              "excited_tol": excited_tol}
     if validate:
         n_val = max(8, int(round(VALIDATION_FRACTION * n)))
         val = collect(n_val, seed + 1, model=model, lam=lam_design, n_jobs=n_jobs,
