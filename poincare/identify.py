@@ -15,12 +15,15 @@ and reports what the design JSON says about the fit:
 
 from __future__ import annotations
 
+import json
+import os
 from dataclasses import dataclass
 
 import numpy as np
 
 from poincare.decay import dominant_eigenvalue
 from poincare.regression import FittedMap, evaluate, excited_subspace, fit
+from poincare.rollouts import _cache_dir
 from poincare.rollouts import (DEFAULT_DELAY, DEFAULT_LAMBDA, DEFAULT_PERTURBATION,
                                DEFAULT_U_BOX, START_SCALES, Dataset, collect)
 
@@ -35,6 +38,20 @@ DEFAULT_ROLLOUTS = 400
 DESIGN_EXCITED_TOL = 0.01
 #: the validation set over W: this fraction of the training count, seed + 1
 VALIDATION_FRACTION = 0.25
+
+
+def _cached_decay(model: str, key: str, cache_dir) -> dict:
+    """:func:`poincare.decay.dominant_eigenvalue` on ``model``, kept beside the rollouts it
+    checks (``<rollout key>.decay.json``): it depends on the same model, gait and controller,
+    and a warm design should simulate nothing."""
+    path = _cache_dir(cache_dir) / f"{key}.decay.json"
+    if path.exists():
+        return json.loads(path.read_text())
+    decay = dominant_eigenvalue(model)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(json.dumps(decay))
+    os.replace(tmp, path)
+    return decay
 
 
 @dataclass
@@ -78,7 +95,7 @@ def identify(n: int = DEFAULT_ROLLOUTS, seed: int = 0, *, model: str = "detailed
         report["validation_over_W"] = {"lambda": lam_design, "seed": seed + 1,
                                        "fell": val.n_fell, **evaluate(fitted, val)}
     if decay_check:
-        decay = dominant_eigenvalue(model)
+        decay = _cached_decay(model, data.key, cache_dir)
         ours = float(np.abs(fitted.eigenvalues[0]))
         report["decay_check"] = {**decay, "map_dominant_modulus": ours,
                                  "relative_difference": abs(ours - decay["eigenvalue"])

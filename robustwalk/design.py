@@ -259,7 +259,9 @@ def body(args) -> int:
     rec = design_record(sys_, result, lam, str(map_path))
     report = ident.report
     rec["fit"] = fit_record(report)
-    rec["rollouts"] = {**report["rollouts"], "cache_hit": cache_hit, "cache_dir": cache_dir,
+    # the home directory as ~: the shipped design should not carry one machine's paths
+    rec["rollouts"] = {**report["rollouts"], "cache_hit": cache_hit,
+                       "cache_dir": str(cache_dir).replace(str(Path.home()), "~", 1),
                        "wall_s": wall, "backend": args.backend, "jobs": args.jobs,
                        "scheduler": args.scheduler}
     rec["section"] = section_record(report)

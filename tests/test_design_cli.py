@@ -291,3 +291,23 @@ def test_the_studies_default_to_the_shipped_design(first, tmp_path, monkeypatch,
     cap = capsys.readouterr()
     _one_line_error(code, cap.out, cap.err)
     assert "no --gain given" in cap.err and not (tmp_path / "lv2").exists()
+
+
+def test_the_shipped_design_is_theorem_h1_on_the_shipped_map_and_verified():
+    """robustwalk/data/outer_design.json is `design --nu 5.14`'s output: its gain is Theorem
+    H.1's on the map beside it (re-solved here), it passes the package's own verification,
+    the fit meets the issue's bar, and rw+outer reads it."""
+    from lmi.synthesis import design
+    from lmi.system import load_system_and_disturbance
+    from lmi.verify import verify_design
+    from robustwalk.controllers.outer import parse_design
+
+    rec = json.loads(design_command.SHIPPED_DESIGN.read_text())
+    sys_, lam, sigma_w = load_system_and_disturbance(design_command.SHIPPED_MAP, None)
+    assert lam == 0.05 and rec["nu_deg"] == pytest.approx(5.14)
+    again = design(sys_, rec["nu_rad"], sigma_w)
+    assert again["gamma_min"] == pytest.approx(rec["gamma_min"], rel=1e-5)
+    np.testing.assert_allclose(again["K"], rec["K"], rtol=1e-3, atol=1e-6)
+    assert verify_design(rec)["passed"]
+    assert rec["fit"]["r2_holdout"] >= 0.95 and rec["rollouts"]["model"] == "detailed"
+    assert parse_design(rec)["K"].shape == (2, len(rec["A"]))
