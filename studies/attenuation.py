@@ -1,0 +1,511 @@
+"""Does the outer loop attenuate on the robot? The H.2.1 disturbance on the nonlinear model.
+
+``python -m studies.attenuation [--sequences 50] [--steps 20] [--lambda 0.05] [--seed S]
+[--controllers rw[,rw+outer]] [--gain FILE] [--model detailed|design] [--jobs J] [--out DIR]
+[--json [FILE]]``.
+
+The thesis checks the attenuation level gamma only on the linear map (Figs. H.6-H.7,
+``studies.linear_verification``); this walks the robot model itself through the disturbance
+the map was regressed for (App. H.2.1) and measures the same ratio ||y||_2 / ||w||_2 (H.16).
+
+Protocol. Sequence i (0 <= i < n) is drawn from ``SeedSequence(seed).spawn(n)[i]``: a
+ground-height change w(k) uniform in [-lambda, lambda] for each step k = 0..steps-1. The ground
+is flat treads joined by risers (:func:`height_sequence_terrain`): the robot starts (the
+stored gait's start, stance toe at x = 0, as ``robustwalk.walk``) on a tread at 0, and step k
+lands on a tread w(0) + ... + w(k) high. Each riser stands half a nominal step length (the
+gait's ``figures["step_length"]``) ahead of the stance toe of the step that crosses it, as in
+``poincare.rollouts.rollout_terrain``, so each landing is on the tread meant for it, far from
+a riser.
+
+*Risers follow the actual landings.* Placed at the *nominal* toes ((k + 1/2) L), the risers
+do not stay between the toes: on the detailed model the toes drift from the nominal ones by
+2 mm a step on flat ground and by up to 35 cm over 20 disturbed steps (the robot lengthens
+its steps going down), and the nominal placement had landings within 0.5 mm of a riser. Riser
+k is therefore placed half a nominal step length ahead of the stance toe at which step k
+actually began, to within ``RISER_TOLERANCE`` (1 cm), by a fixed-point iteration
+(:func:`walk_sequence`): simulate with the risers planned from the nominal toes, re-plan them
+from the toes as walked, simulate again, until every stance toe is within the tolerance of
+its plan (three or four simulations a run). While each landing is on its own tread, away from
+a riser, the walk does not depend on where exactly the risers stand (measured: the ratios
+came out the same to the last digit with a 2 cm and a 1 cm tolerance), so the final walk is
+the walk of the sequence w. Every controller walks the same sequences w, with the risers at
+the same place *relative to its own landings*. The closest any landing toe came to any riser
+is reported (``clearance_min_m``), with the same figure for the nominal placement (the first
+simulation, ``clearance_nominal_placement_m``).
+
+Per run: outcome and the simulator's failure cause, steps walked, the sequence w(k) as walked
+(from the touchdown's toes), eta at each step's section reading (``delay`` s after the step
+starts, the reading of ``robustwalk.controllers.section`` and ``poincare.rollouts``) and
+y(k) = eta(k+1) - eta*(k+1): the reading of the step that *begins* with the landing of w(k),
+as the map's y(k) = eta(k+1) (H.10). eta*(j) is the same reading of step j of a flat walk of
+the same controller from the same start (so the start's transient and the detailed robot's
+left/right alternation of eta, about +/-0.012 rad/s, are not counted as response to w). The
+ratio is ||y||_2 / ||w||_2 over the steps walked that have both (all ``steps`` for a
+completed run). Per controller: falls by cause, and the ratios' median, max and quantiles over
+the completed runs; with ``--gain``, gamma_min of the design for comparison.
+
+Files in ``--out DIR``: ``attenuation.json`` (everything, per run with w, eta, y, toes and
+risers), ``runs.csv`` (one row per run), ``attenuation.png``/``.pdf`` (ratio per run with
+gamma, and the y(k) traces). Results do not depend on ``--jobs``.
+"""
+from __future__ import annotations
+
+import csv
+import hashlib
+import io
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from lmi.cli import (UsageError, add_json_argument, emit_json, make_output_dir, make_parser,
+                     number, output_dir, positive_float, run_cli, save_figure, write_json,
+                     write_text)
+
+MODELS = ("detailed", "design")
+#: most sequences and steps: every 1 ms sample of a walk is held in memory while it is judged
+MAX_SEQUENCES = 100_000
+MAX_STEPS = 200
+#: (m) how far a stance toe may be from where its riser was planned before the riser and those
+#: after it are moved (see the module docstring): each riser stands L/2 +/- this ahead of the
+#: stance toe that crosses it
+RISER_TOLERANCE = 0.01
+#: the cause recorded for a run that completed its steps without the last section reading
+SECTION_MISSED = "section_missed"
+#: quantiles of the ratio reported per controller
+QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
+CSV_FIELDS = ("sequence", "controller", "model", "outcome", "cause", "steps", "pairs",
+              "ratio", "y_l2", "w_l2", "simulations", "clearance_min_m")
+
+
+# --------------------------------------------------------------------------------------------
+# Disturbances and terrain
+# --------------------------------------------------------------------------------------------
+
+def draw_sequences(seed: int, n: int, steps: int, lam: float) -> list[np.ndarray]:
+    """w of sequence i: ``steps`` draws uniform in [-lam, lam] from
+    ``SeedSequence(seed).spawn(n)[i]`` (so sequence i does not depend on n or on --jobs)."""
+    return [np.random.default_rng(ss).uniform(-lam, lam, steps)
+            for ss in np.random.SeedSequence(seed).spawn(n)]
+
+
+def height_sequence_terrain(heights, step_length: float, toes=None):
+    """Flat treads for the height changes ``heights`` = w(0), w(1), ...: the start's tread at 0
+    (extending to -inf), then tread k+1 at w(0) + ... + w(k), its riser (riser k) at
+    ``toes[k] + step_length / 2``: half a step ahead of step k's stance toe ``toes[k]``
+    (default the nominal toes ``k * step_length``, the start's stance toe at x = 0)."""
+    from robustwalk.terrain import from_profile
+
+    w = np.asarray(heights, float)
+    half = 0.5 * float(step_length)
+    toes = np.arange(len(w)) * float(step_length) if toes is None else np.asarray(toes, float)
+    if toes.shape != w.shape:
+        raise ValueError(f"one stance toe per height change: {toes.size} toes, {w.size} heights")
+    levels = np.cumsum(w)
+    return from_profile([{"x": min(-10.0, float(toes[0]) - 10.0), "h": 0.0}]
+                        + [{"x": float(t + half), "h": float(h)} for t, h in zip(toes, levels)])
+
+
+def stance_toes(tr) -> np.ndarray:
+    """x of the stance toe at the start of each step begun (index 0: the start, x = 0): the
+    design model's impact anchors; the detailed model's landing toe of the last touchdown
+    before each relabelling."""
+    if tr.model == "design":
+        return np.array([0.0] + [float(e["anchor"][0]) for e in tr.events_of("impact")])
+    landings = tr.events_of("touchdown")
+    toes = [0.0]
+    for t_start in tr.step_start_times[1:]:
+        toes.append(float([e for e in landings if e["t"] <= t_start + 1e-12][-1]["swing_toe_x"]))
+    return np.array(toes)
+
+
+def clearance(toes, terrain) -> float | None:
+    """The closest any landing toe (``toes[1:]``) came to any riser of ``terrain`` (m)."""
+    x, _, _ = terrain.risers()
+    if len(toes) < 2 or x.size == 0:
+        return None
+    return float(np.min(np.abs(np.asarray(toes[1:])[:, None] - x[None, :])))
+
+
+# --------------------------------------------------------------------------------------------
+# One walk
+# --------------------------------------------------------------------------------------------
+
+def _controller(name: str, gait, model: str, gain):
+    from robustwalk.controllers import make_controller
+
+    kw = {"gain": gain} if gain is not None and "outer" in name else {}
+    return make_controller(name, gait, model=model, **kw)
+
+
+def _simulate(controller: str, model: str, terrain, steps: int, delay: float, gain):
+    from robustwalk.gait import load_gait
+    from robustwalk.gait.start import design_start, detailed_start
+    from robustwalk.simulator import DesignModel, DetailedModel, simulate
+
+    gait = load_gait()
+    if model == "design":
+        sim_model, start = DesignModel(), design_start(gait, terrain)
+    else:
+        sim_model, start = DetailedModel(), detailed_start(gait, terrain)[0]
+    ctrl = _controller(controller, gait, model, gain)
+    return simulate(sim_model, ctrl, start, terrain=terrain, steps=steps, after_last_step=delay)
+
+
+def section_etas(tr, delay: float) -> list[float]:
+    """eta (H.10) at the section reading of each step 1, 2, ... begun, until one is missing."""
+    from poincare.rollouts import _section
+    from robustwalk.controllers.section import eta_of
+
+    out = []
+    for k in range(1, len(tr.step_start_times)):
+        reading = _section(tr, k, delay)
+        if reading is None:
+            break
+        out.append(eta_of(*reading))
+    return out
+
+
+def walked_changes(toes, terrain) -> list[float]:
+    """The ground-height change of each landing: the tread under the new stance toe minus the
+    one under the previous."""
+    h = terrain.height(np.asarray(toes, float))
+    return [float(v) for v in np.diff(h)]
+
+
+def walk_sequence(w, controller: str, model: str, step_length: float, delay: float,
+                  gain=None, tolerance: float = RISER_TOLERANCE) -> dict:
+    """Walk the sequence ``w`` with each riser half a nominal step length ahead of the stance
+    toe that actually crosses it, to within ``tolerance`` (module docstring); returns the final
+    walk's record (without y, see :func:`run_record`).
+
+    A fixed-point iteration on the planned stance toes (riser k at planned[k] + L/2): plan the
+    nominal toes; simulate; if some stance toe is more than ``tolerance`` from its plan,
+    re-plan every toe of the landings made on their intended treads as it was walked, the
+    rest from the last of them at the recent step length, and simulate again. As long as each
+    landing is on its own tread, far from a riser, the walk does not depend on where exactly
+    the risers stand, so this settles in a few simulations (at most ``3 * len(w) + 1``; the
+    record says whether it settled and the largest riser offset)."""
+    w = np.asarray(w, float)
+    n = len(w)
+    levels = np.cumsum(w)
+    planned = np.arange(n) * float(step_length)
+    first_clearance = None
+    settled = False
+    for simulations in range(1, 3 * n + 2):
+        terrain = height_sequence_terrain(w, step_length, planned)
+        tr = _simulate(controller, model, terrain, n, delay, gain)
+        toes = stance_toes(tr)
+        if simulations == 1:
+            first_clearance = clearance(toes, terrain)
+        checked = range(1, min(len(toes), n))
+        if all(abs(toes[k] - planned[k]) <= tolerance for k in checked):
+            settled = True
+            break
+        # landings 1..m on the tread meant for them (tread j at levels[j-1])
+        m = 0
+        while m + 1 < len(toes) and terrain.height(toes[m + 1]) == levels[m]:
+            m += 1
+        top = min(m, n - 1)
+        planned[1:top + 1] = toes[1:top + 1]
+        back = max(0, m - 4)
+        recent = (toes[m] - toes[back]) / (m - back) if m > back else float(step_length)
+        planned[top + 1:] = toes[m] + (np.arange(top + 1, n) - m) * recent
+    etas = section_etas(tr, delay)
+    outcome, cause = tr.outcome, tr.failure
+    if outcome == "completed" and len(etas) < n:
+        outcome, cause = "fell", SECTION_MISSED
+    x, _, _ = terrain.risers()
+    k = min(len(toes), len(x))
+    return {"outcome": outcome, "cause": cause, "steps": tr.steps, "w_drawn": w.tolist(),
+            "w_walked": walked_changes(toes, terrain), "eta": etas, "toes_m": toes.tolist(),
+            "risers_m": x.tolist(), "simulations": simulations, "placement_settled": settled,
+            "riser_offset_max_m": float(np.max(np.abs(x[:k] - 0.5 * step_length - toes[:k]))),
+            "clearance_min_m": clearance(toes, terrain),
+            "clearance_nominal_placement_m": first_clearance}
+
+
+def flat_reference(controller: str, model: str, steps: int, delay: float, gain=None) -> dict:
+    """eta*(j): the section reading's eta at each step j = 1..steps of a flat walk of the
+    controller from the same start."""
+    from robustwalk.terrain import flat
+
+    tr = _simulate(controller, model, flat(), steps, delay, gain)
+    etas = section_etas(tr, delay)
+    if tr.outcome != "completed" or len(etas) < steps:
+        raise RuntimeError(f"{controller} does not walk {steps} steps on flat ground "
+                           f"({tr.failure or SECTION_MISSED})")
+    return {"controller": controller, "eta": etas}
+
+
+def l2_ratio(y, w) -> tuple[float | None, float, float, int]:
+    """(||y||_2 / ||w||_2, ||y||_2, ||w||_2, pairs) over the first min(len(y), len(w)) steps
+    (None for no disturbance)."""
+    n = min(len(y), len(w))
+    y_l2 = float(np.sqrt(np.sum(np.square(np.asarray(y[:n], float)))))
+    w_l2 = float(np.sqrt(np.sum(np.square(np.asarray(w[:n], float)))))
+    return (y_l2 / w_l2 if w_l2 > 0.0 else None), y_l2, w_l2, n
+
+
+def run_record(sequence: int, controller: str, model: str, walk: dict, eta_star) -> dict:
+    """The run's record: the walk, y(k) = eta(k+1) - eta*(k+1) and the ratio."""
+    y = [float(e - s) for e, s in zip(walk["eta"], eta_star)]
+    ratio, y_l2, w_l2, pairs = l2_ratio(y, walk["w_walked"])
+    return {"sequence": sequence, "controller": controller, "model": model, **walk, "y": y,
+            "ratio": ratio, "y_l2": y_l2, "w_l2": w_l2, "pairs": pairs}
+
+
+def _walk_task(sequence, w, controller, model, step_length, delay, gain):
+    t0 = time.perf_counter()
+    walk = walk_sequence(w, controller, model, step_length, delay, gain)
+    walk["wall_s"] = time.perf_counter() - t0
+    return sequence, controller, walk
+
+
+# --------------------------------------------------------------------------------------------
+# The study
+# --------------------------------------------------------------------------------------------
+
+def summarise(records: list[dict], controllers: list[str], gamma: float | None) -> dict:
+    from robustwalk.simulator import FAILURES
+
+    out = {}
+    for name in controllers:
+        mine = [r for r in records if r["controller"] == name]
+        done = [r for r in mine if r["outcome"] == "completed"]
+        ratios = np.array([r["ratio"] for r in done if r["ratio"] is not None], float)
+        causes = {}
+        for r in mine:
+            if r["outcome"] != "completed":
+                causes[r["cause"]] = causes.get(r["cause"], 0) + 1
+        entry = {"runs": len(mine), "completed": len(done), "falls": len(mine) - len(done),
+                 "falls_by_cause": {c: causes.get(c, 0) for c in (*FAILURES, SECTION_MISSED)
+                                    if causes.get(c, 0)},
+                 "ratio_median": float(np.median(ratios)) if ratios.size else None,
+                 "ratio_max": float(ratios.max()) if ratios.size else None,
+                 "ratio_min": float(ratios.min()) if ratios.size else None,
+                 "ratio_quantiles": ({str(q): float(np.quantile(ratios, q)) for q in QUANTILES}
+                                     if ratios.size else None),
+                 "clearance_min_m": min((r["clearance_min_m"] for r in mine
+                                         if r["clearance_min_m"] is not None), default=None),
+                 "clearance_nominal_placement_min_m": min(
+                     (r["clearance_nominal_placement_m"] for r in mine
+                      if r["clearance_nominal_placement_m"] is not None), default=None),
+                 "simulations_per_run_mean": float(np.mean([r["simulations"] for r in mine]))
+                 if mine else None}
+        if gamma is not None:
+            entry["fraction_below_gamma"] = float(np.mean(ratios < gamma)) if ratios.size else None
+        out[name] = entry
+    return out
+
+
+def run_study(sequences: int, steps: int, lam: float, seed: int, controllers: list[str],
+              model: str, delay: float, gain: dict | None = None, jobs: int = 1,
+              progress: bool = True) -> dict:
+    from joblib import Parallel, delayed
+    from tqdm import tqdm
+
+    from robustwalk.gait import GAIT_PATH, load_gait
+
+    t0 = time.perf_counter()
+    step_length = float(load_gait().figures["step_length"])
+    ws = draw_sequences(seed, sequences, steps, lam)
+    flats = Parallel(n_jobs=jobs)(delayed(flat_reference)(c, model, steps, delay, gain)
+                                  for c in controllers)
+    eta_star = {f["controller"]: f["eta"] for f in flats}
+    tasks = [(i, c) for i in range(sequences) for c in controllers]
+    results = Parallel(n_jobs=jobs, return_as="generator")(
+        delayed(_walk_task)(i, ws[i], c, model, step_length, delay, gain) for i, c in tasks)
+    records = []
+    for i, c, walk in tqdm(results, total=len(tasks), desc="attenuation", unit="walk",
+                           file=sys.stderr, disable=not progress):
+        records.append(run_record(i, c, model, walk, eta_star[c]))
+    gamma = None if gain is None else gain.get("gamma_min")
+    return {
+        "model": model, "sequences": sequences, "steps": steps, "lambda": lam, "seed": seed,
+        "delay": delay, "controllers": summarise(records, controllers, gamma),
+        "gamma_min": gamma, "gain_nu_deg": None if gain is None else gain.get("nu_deg"),
+        "step_length_m": step_length, "riser_tolerance_m": RISER_TOLERANCE,
+        "eta_star": eta_star,
+        "gait_sha256": hashlib.sha256(Path(GAIT_PATH).read_bytes()).hexdigest()[:16],
+        "runs": records,
+        "timing": {"wall_s": time.perf_counter() - t0, "jobs": jobs,
+                   "walks_wall_s_total": float(sum(r["wall_s"] for r in records))},
+    }
+
+
+def runs_csv(records: list[dict]) -> str:
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(CSV_FIELDS)
+    for r in records:
+        writer.writerow(["" if r[f] is None else (repr(r[f]) if isinstance(r[f], float) else r[f])
+                         for f in CSV_FIELDS])
+    return buf.getvalue()
+
+
+def attenuation_figure(result: dict):
+    """Left: ||y||_2/||w||_2 of each run per controller (falls marked at the axis), gamma
+    dashed; right: y(k) of every completed run."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = list(result["controllers"])
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 3.8))
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for j, name in enumerate(names):
+        mine = [r for r in result["runs"] if r["controller"] == name]
+        c = colours[j % len(colours)]
+        ok = [(r["sequence"] + 1, r["ratio"]) for r in mine
+              if r["outcome"] == "completed" and r["ratio"] is not None]
+        if ok:
+            ax1.plot(*zip(*ok), ".", ms=5, color=c, label=f"{name}")
+        fell = [r["sequence"] + 1 for r in mine if r["outcome"] != "completed"]
+        if fell:
+            ax1.plot(fell, [0.0] * len(fell), "x", color=c, label=f"{name}: fell")
+        first = True
+        for r in mine:
+            if r["outcome"] == "completed":
+                ax2.plot(np.arange(len(r["y"])), r["y"], color=c, lw=0.6, alpha=0.5,
+                         label=name if first else None)
+                first = False
+    if result.get("gamma_min") is not None:
+        ax1.axhline(result["gamma_min"], color="k", ls="--", label=r"$\gamma_{min}$")
+    ax1.set_xlabel("sequence")
+    ax1.set_ylabel(r"$\|y\|_2 / \|w\|_2$ (rad/s per m)")
+    ax1.set_title(f"{result['model']} model, {result['steps']} steps, "
+                  fr"$\lambda$ = {100 * result['lambda']:g} cm", fontsize=9)
+    ax1.legend(fontsize=7)
+    ax2.axhline(0.0, color="k", lw=0.5)
+    ax2.set_xlabel("step k")
+    ax2.set_ylabel(r"$y(k) = \eta(k+1) - \eta^*$ (rad/s)")
+    ax2.set_title("y(k) of the completed runs", fontsize=9)
+    ax2.legend(fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
+def write_outputs(result: dict, out: Path) -> list[str]:
+    import matplotlib.pyplot as plt
+
+    make_output_dir(out)
+    write_json(out / "attenuation.json", result)
+    write_text(out / "runs.csv", runs_csv(result["runs"]))
+    fig = attenuation_figure(result)
+    files = []
+    for ext in ("png", "pdf"):
+        save_figure(fig, out / f"attenuation.{ext}", dpi=150, bbox_inches="tight")
+        files.append(str(out / f"attenuation.{ext}"))
+    plt.close(fig)
+    return files
+
+
+def format_table(result: dict) -> str:
+    gamma = result["gamma_min"]
+    lines = [f"{'controller':<14}{'runs':>6}{'falls':>7}  {'by cause':<28}{'median':>9}"
+             f"{'max':>9}{'q95':>9}" + (f"{'< gamma':>9}" if gamma is not None else "")]
+    for name, e in result["controllers"].items():
+        causes = ", ".join(f"{c} {k}" for c, k in e["falls_by_cause"].items()) or "-"
+        fmt = (lambda v: f"{v:>9.3f}" if v is not None else f"{'n/a':>9}")
+        q95 = e["ratio_quantiles"]["0.95"] if e["ratio_quantiles"] else None
+        lines.append(f"{name:<14}{e['runs']:>6}{e['falls']:>7}  {causes:<28}"
+                     f"{fmt(e['ratio_median'])}{fmt(e['ratio_max'])}{fmt(q95)}"
+                     + (fmt(e.get("fraction_below_gamma")) if gamma is not None else ""))
+    t = result["timing"]
+    clear = [e["clearance_min_m"] for e in result["controllers"].values()
+             if e["clearance_min_m"] is not None]
+    lines.append(f"ratio ||y||_2/||w||_2 over completed runs (rad/s per m); "
+                 + (f"gamma_min {gamma:.4g}; " if gamma is not None else "")
+                 + (f"closest landing to a riser {100 * min(clear):.1f} cm; " if clear else "")
+                 + f"{result['model']} model; wall {t['wall_s']:.0f} s")
+    return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------------------------
+# Command line
+# --------------------------------------------------------------------------------------------
+
+def _controllers(text: str) -> list[str]:
+    from robustwalk.controllers import CONTROLLERS
+
+    names = [c.strip() for c in text.split(",")]
+    if not names or any(not c for c in names):
+        raise UsageError(f"--controllers: a comma-separated list of names, got {text!r}")
+    for c in names:
+        if c not in CONTROLLERS:
+            raise UsageError(f"--controllers: unknown controller {c!r}: expected one of "
+                             f"{', '.join(CONTROLLERS)}")
+    if len(set(names)) != len(names):
+        raise UsageError(f"--controllers: each controller once, got {text!r}")
+    return names
+
+
+def build_parser():
+    from poincare.rollouts import DEFAULT_DELAY, DEFAULT_LAMBDA
+    from robustwalk.controllers import CONTROLLERS
+
+    ap = make_parser("python -m studies.attenuation", __doc__.split("\n\n")[0],
+                     epilog="\n\n".join(__doc__.split("\n\n")[3:]))
+    ap.add_argument("--sequences", type=number(int, 1, MAX_SEQUENCES), default=50,
+                    help="disturbance sequences (one walk each per controller)")
+    ap.add_argument("--steps", type=number(int, 1, MAX_STEPS,
+                                           why="every 1 ms sample of a walk is kept while it "
+                                               "is judged"),
+                    default=20, help=f"steps of each sequence, 1 to {MAX_STEPS}")
+    ap.add_argument("--lambda", dest="lam", type=number(float, 0.0, 0.2, low_open=True,
+                                                        why="W = [-lambda, lambda], metres"),
+                    default=DEFAULT_LAMBDA, metavar="M", help="w uniform in [-M, M] (m)")
+    ap.add_argument("--seed", type=number(int, 0, why="a SeedSequence takes seeds >= 0"),
+                    default=0, help="seed of the SeedSequence the sequences are spawned from")
+    ap.add_argument("--controllers", default="rw",
+                    help=f"comma-separated, each one of {', '.join(CONTROLLERS)}")
+    ap.add_argument("--gain", metavar="FILE", default=None,
+                    help="outer-loop design (JSON with K, gamma_min): passed to the outer-loop "
+                         "controllers; its gamma_min is drawn and compared")
+    ap.add_argument("--model", choices=MODELS, default="detailed", help="the robot model")
+    ap.add_argument("--delay", type=number(float, 0.0, 0.3, why="seconds into the step"),
+                    default=DEFAULT_DELAY, metavar="S",
+                    help="section reading this long after each step starts (s)")
+    ap.add_argument("--jobs", type=number(int, 1, 256, why="joblib worker processes"),
+                    default=1, help="parallel walks (joblib)")
+    ap.add_argument("--out", default="results/attenuation", metavar="DIR", type=output_dir,
+                    help="directory for attenuation.json, runs.csv and the figure")
+    ap.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    add_json_argument(ap)
+    return ap
+
+
+def body(args) -> int:
+    from robustwalk import announce_compilation
+    from robustwalk.walk import load_gain
+
+    controllers = _controllers(args.controllers)
+    gain = load_gain(args.gain) if args.gain is not None else None
+    if gain is not None and "gamma_min" in gain:
+        g = gain["gamma_min"]
+        if not (isinstance(g, (int, float)) and math.isfinite(g) and g > 0):
+            raise UsageError(f"gain file {args.gain}: gamma_min must be a positive number")
+    announce_compilation()
+    result = run_study(args.sequences, args.steps, args.lam, args.seed, controllers,
+                       args.model, args.delay, gain, jobs=args.jobs,
+                       progress=not args.no_progress)
+    result["gain_file"] = args.gain
+    result["files"] = write_outputs(result, Path(args.out))
+    report = {k: v for k, v in result.items() if k != "runs"}
+    report["out"] = args.out
+    emit_json(report, args.json)
+    if args.json != "-":
+        print(format_table(result))
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_cli(build_parser(), body, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
