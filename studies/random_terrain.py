@@ -20,6 +20,14 @@ gait, is walked again; a change of the simulator's or a controller's code is not
 such a study a new DIR). ``DIR/runs.csv`` and ``DIR/summary.json`` are rebuilt
 from the stored runs in run order after every invocation, so they do not depend on ``--jobs``,
 on the order in which walks finished, or on interruptions.
+
+Paired comparison. Every controller walks the same terrains, so with two or more controllers
+``summary.json`` has a ``paired`` section: for each pair (a, b), in the order of
+``--controllers``, the terrains on which a fails and b survives and those on which b fails and
+a survives (the discordant pairs), and the exact McNemar test's two-sided p-value, the binomial
+test of one discordant count out of their sum at 1/2 (:func:`mcnemar_exact`). It uses what
+the paired design knows and two independent failure rates do not: a terrain both survive, or
+both fail on, says nothing about which controller is better.
 """
 from __future__ import annotations
 
@@ -400,6 +408,41 @@ def summarise(records: list[dict], controllers: list[str]) -> dict:
     return out
 
 
+def mcnemar_exact(b: int, c: int) -> float:
+    """Two-sided p-value of the exact McNemar test on the discordant pairs of a paired
+    comparison: ``b`` terrains on which the first controller fails and the second survives,
+    ``c`` the other way round. Under the null hypothesis (same failure probability) each
+    discordant pair goes either way with probability 1/2, so the p-value is that of the
+    two-sided binomial test of b successes in b + c trials at 1/2 (``scipy.stats.binomtest``);
+    1 with no discordant pair. Example: b = 7, c = 1 gives 2 (1 + 8) / 2^8 = 0.0703125."""
+    if b < 0 or c < 0:
+        raise ValueError(f"discordant counts must be >= 0, got {b}, {c}")
+    if b + c == 0:
+        return 1.0
+    from scipy.stats import binomtest
+
+    return float(min(1.0, binomtest(int(b), int(b + c), 0.5).pvalue))
+
+
+def paired(records: list[dict], controllers: list[str]) -> list[dict]:
+    """For each pair (a, b) of ``controllers`` (in the order given), over the terrains both
+    walked: the discordant counts (``a_fails_b_survives``, ``b_fails_a_survives``), the
+    concordant ones, and the exact McNemar p-value (:func:`mcnemar_exact`)."""
+    fell = {(r["controller"], r["terrain_seed"]): r["outcome"] != "completed" for r in records}
+    out = []
+    for i, a in enumerate(controllers):
+        for b in controllers[i + 1:]:
+            seeds = sorted({s for (c, s) in fell if c == a} & {s for (c, s) in fell if c == b})
+            ab = sum(fell[(a, s)] and not fell[(b, s)] for s in seeds)
+            ba = sum(fell[(b, s)] and not fell[(a, s)] for s in seeds)
+            both = sum(fell[(a, s)] and fell[(b, s)] for s in seeds)
+            out.append({"a": a, "b": b, "terrains": len(seeds), "a_fails_b_survives": ab,
+                        "b_fails_a_survives": ba, "both_fail": both,
+                        "both_survive": len(seeds) - ab - ba - both,
+                        "mcnemar_exact_p": mcnemar_exact(ab, ba)})
+    return out
+
+
 # --------------------------------------------------------------------------------------------
 # The study
 # --------------------------------------------------------------------------------------------
@@ -449,6 +492,8 @@ def run_study(runs: int, seed: int, controllers: list[str], model: str, out: Pat
                    "stored_before": len(tasks) - len(todo),
                    "walks_wall_s_total": float(sum(r["wall_s"] for r in records)), "jobs": jobs},
     }
+    if len(controllers) >= 2:
+        summary["paired"] = paired(records, controllers)
     write_json(out / "summary.json", summary)
     return summary
 
@@ -463,6 +508,10 @@ def format_table(summary: dict) -> str:
         causes = "".join(f"{100 * e[c]:>12.1f} %" if e[c] is not None else f"{'n/a':>14}"
                          for c in SUMMARY_CAUSES)
         lines.append(f"{name:<12}{e['counts']['runs']:>6}{rate:>30}{causes}")
+    for p in summary.get("paired", []):
+        lines.append(f"paired {p['a']} vs {p['b']} on {p['terrains']} terrains: {p['a']} fails "
+                     f"and {p['b']} survives {p['a_fails_b_survives']}, the reverse "
+                     f"{p['b_fails_a_survives']}; exact McNemar p = {p['mcnemar_exact_p']:.4g}")
     t = summary["timing"]
     lines.append(f"{summary['model']} model; terrains random:{summary['seed']}.."
                  f"random:{summary['seed'] + summary['runs'] - 1}; walked {t['walked_now']} now, "

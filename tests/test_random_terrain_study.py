@@ -8,6 +8,8 @@ generator's own ranges for seeds 0-19 are in ``test_terrain.py``.
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 import math
 from pathlib import Path
@@ -355,3 +357,55 @@ def test_every_stored_run_keeps_its_per_step_record(tmp_path, capsys):
         assert steps["hip_speed_mps"][-1] == pytest.approx(record["step_speed_mps"], abs=1e-5)
         assert steps["td_liftoffs"] == [None] * (last + 1)
         assert steps["start_s"] == sorted(steps["start_s"]) and steps["start_s"][0] == 0.0
+
+
+# --------------------------------------------------------------------------------------------
+# the paired comparison (exact McNemar)
+# --------------------------------------------------------------------------------------------
+
+def test_exact_mcnemar_by_hand():
+    """b = 7, c = 1: the two-sided binomial p of 7 in 8 at 1/2 is 2 (C(8,0) + C(8,1)) / 2^8
+    = 2 * 9 / 256 = 0.0703125; symmetric in b, c; b = c gives 1; no discordant pair gives 1;
+    b = 5, c = 0: 2 / 2^5 = 0.0625."""
+    assert study.mcnemar_exact(7, 1) == pytest.approx(0.0703125, abs=1e-12)
+    assert study.mcnemar_exact(1, 7) == pytest.approx(0.0703125, abs=1e-12)
+    assert study.mcnemar_exact(3, 3) == 1.0
+    assert study.mcnemar_exact(0, 0) == 1.0
+    assert study.mcnemar_exact(5, 0) == pytest.approx(0.0625, abs=1e-12)
+
+
+def test_paired_counts_discordant_terrains_and_the_table_shows_them():
+    """Ten terrains: a fails alone on 7, b alone on 1, both on 1, neither on 1."""
+    outcomes = ([("fell", "completed")] * 7 + [("completed", "fell")] + [("fell", "fell")]
+                + [("completed", "completed")])
+    records = []
+    for seed, (oa, ob) in enumerate(outcomes):
+        for name, outcome in (("a", oa), ("b", ob)):
+            records.append({"controller": name, "terrain_seed": seed, "outcome": outcome})
+    (p,) = study.paired(records, ["a", "b"])
+    assert p == {"a": "a", "b": "b", "terrains": 10, "a_fails_b_survives": 7,
+                 "b_fails_a_survives": 1, "both_fail": 1, "both_survive": 1,
+                 "mcnemar_exact_p": pytest.approx(0.0703125, abs=1e-12)}
+    assert study.paired(records, ["a"]) == []
+    summary = {"controllers": {}, "paired": [p], "model": "design", "seed": 0, "runs": 10,
+               "timing": {"walked_now": 0, "stored_before": 20, "wall_s": 0.0}}
+    table = study.format_table(summary)
+    assert "paired a vs b on 10 terrains" in table and "p = 0.07031" in table
+
+
+def test_a_two_controller_study_has_the_paired_section(tmp_path, capsys):
+    """Two controllers on the same two design-model terrains: the paired counts agree with
+    the runs' outcomes; a one-controller study has no paired section."""
+    summary = _study(tmp_path / "two", 2, capsys, "--controllers", "rw,baseline")
+    (p,) = summary["paired"]
+    rows = list(csv.DictReader(io.StringIO((tmp_path / "two" / "runs.csv").read_text())))
+    fell = {(r["controller"], r["terrain_seed"]): r["outcome"] != "completed" for r in rows}
+    seeds = sorted({s for _, s in fell})
+    assert p["a"] == "rw" and p["b"] == "baseline" and p["terrains"] == 2
+    assert p["a_fails_b_survives"] == sum(fell[("rw", s)] and not fell[("baseline", s)]
+                                          for s in seeds)
+    assert p["b_fails_a_survives"] == sum(fell[("baseline", s)] and not fell[("rw", s)]
+                                          for s in seeds)
+    assert p["mcnemar_exact_p"] == study.mcnemar_exact(p["a_fails_b_survives"],
+                                                       p["b_fails_a_survives"])
+    assert "paired" not in _study(tmp_path / "one", 1, capsys)
