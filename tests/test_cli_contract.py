@@ -26,6 +26,7 @@ import robustwalk.bench as bench_command
 import robustwalk.gait.__main__ as gait_command
 import robustwalk.params.__main__ as params_command
 import robustwalk.walk as walk_command
+import studies.attenuation as attenuation_command
 import studies.convergence as convergence_command
 import studies.falls as falls_command
 import studies.figures as figures_command
@@ -53,6 +54,8 @@ COMMANDS = {
     "random_terrain": (random_terrain_command.main, ["--runs", "1", "--model", "design",
                                                      "--no-progress"]),
     "falls": (falls_command.main, ["--model", "design"]),  # and a study's directory
+    "attenuation": (attenuation_command.main, ["--sequences", "1", "--steps", "1", "--model",
+                                               "design", "--no-progress"]),
 }
 
 
@@ -122,7 +125,8 @@ def test_json_onto_a_directory_or_into_a_missing_one_exits_2(name, tmp_path, inp
 
 @pytest.mark.parametrize("name, option", [("tradeoff", "--out"), ("linear_verification", "--out"),
                                           ("figures", "--out"), ("walk", "--plot"),
-                                          ("random_terrain", "--out"), ("falls", "--out")])
+                                          ("random_terrain", "--out"), ("falls", "--out"),
+                                          ("attenuation", "--out")])
 def test_other_outputs_are_checked_too(name, option, tmp_path, inputs, capsys):
     a_file = tmp_path / "a_file.png"
     a_file.write_text("")
@@ -251,6 +255,11 @@ BOUNDS = [
     ("random_terrain", ["--runs", "100000"], "<= 10000"),
     ("random_terrain", ["--controllers", "rw+outer"], "unknown controller 'rw+outer'"),
     ("falls", ["--controller", "rw+outer"], "invalid choice: 'rw+outer'"),
+    ("attenuation", ["--sequences", "1000000"], "<= 100000"),
+    ("attenuation", ["--steps", "0"], ">= 1"),
+    ("attenuation", ["--lambda", "-0.01"], "> 0"),
+    ("attenuation", ["--controllers", "rw+outer"], "unknown controller 'rw+outer'"),
+    ("attenuation", ["--gain", "/nonexistent/gain.json"], "gain file not found"),
 ]
 
 
@@ -353,7 +362,15 @@ def _check_falls(report, tmp_path):
         "falls.pdf", "falls.png", "falls_steps.csv"]
 
 
-CHECKS = {"figures": _check_figures, "walk": _check_walk, "bench": _check_bench,
+def _check_attenuation(report, tmp_path):
+    rw = report["controllers"]["rw"]
+    assert report["sequences"] == 1 and report["steps"] == 1 and "runs" not in report
+    assert rw["runs"] == 1 and rw["completed"] + rw["falls"] == 1
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == [
+        "attenuation.json", "attenuation.pdf", "attenuation.png", "runs.csv"]
+
+
+CHECKS = {"attenuation": _check_attenuation, "figures": _check_figures, "walk": _check_walk, "bench": _check_bench,
           "random_terrain": _check_random_terrain, "falls": _check_falls}
 
 
@@ -361,7 +378,8 @@ CHECKS = {"figures": _check_figures, "walk": _check_walk, "bench": _check_bench,
                                   if n in ("bench", "figures") else n for n in COMMANDS])
 def test_json_on_stdout_parses(name, tmp_path, inputs, capsys):
     extra = ["--json"]
-    if name in ("tradeoff", "linear_verification", "figures", "random_terrain", "falls"):
+    if name in ("tradeoff", "linear_verification", "figures", "random_terrain", "falls",
+                "attenuation"):
         extra += ["--out", str(tmp_path / "out")]
     main, argv = _argv(name, inputs, extra)
     code, out, err = _run(main, argv, capsys)
