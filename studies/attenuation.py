@@ -61,7 +61,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lmi.cli import (UsageError, add_json_argument, emit_json, make_output_dir, make_parser,
+from lmi.cli import (CommandFailed, UsageError, add_json_argument, emit_json, make_output_dir, make_parser,
                      number, output_dir, positive_float, run_cli, save_figure, write_json,
                      write_text)
 
@@ -78,7 +78,7 @@ SECTION_MISSED = "section_missed"
 #: quantiles of the ratio reported per controller
 QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
 CSV_FIELDS = ("sequence", "controller", "model", "outcome", "cause", "steps", "pairs",
-              "ratio", "y_l2", "w_l2", "simulations", "clearance_min_m")
+              "ratio", "y_l2", "w_l2", "y_mean", "simulations", "clearance_min_m")
 
 
 # --------------------------------------------------------------------------------------------
@@ -183,19 +183,21 @@ def walk_sequence(w, controller: str, model: str, step_length: float, delay: flo
     walk's record (without y, see :func:`run_record`).
 
     A fixed-point iteration on the planned stance toes (riser k at planned[k] + L/2): plan the
-    nominal toes; simulate; if some stance toe is more than ``tolerance`` from its plan,
-    re-plan every toe of the landings made on their intended treads as it was walked, the
-    rest from the last of them at the recent step length, and simulate again. As long as each
+    nominal toes; simulate; at the first stance toe k more than ``tolerance`` from its plan,
+    re-plan toe k and the toes of the landings after it made on their intended treads as they
+    were walked, the rest from the last of them at the recent step length, and simulate
+    again. The walk up to toe k does not depend on the risers from k on, so toe k stays put and
+    the first toe off its plan moves on: at most ``len(w)`` simulations, and as long as each
     landing is on its own tread, far from a riser, the walk does not depend on where exactly
-    the risers stand, so this settles in a few simulations (at most ``3 * len(w) + 1``; the
-    record says whether it settled and the largest riser offset)."""
+    the risers stand, so a few suffice. A step shorter than L/2 (a robot about to fall back)
+    lands before its riser, on the tread it left; that is the walk, recorded as walked."""
     w = np.asarray(w, float)
     n = len(w)
     levels = np.cumsum(w)
     planned = np.arange(n) * float(step_length)
     first_clearance = None
     settled = False
-    for simulations in range(1, 3 * n + 2):
+    for simulations in range(1, n + 2):
         terrain = height_sequence_terrain(w, step_length, planned)
         tr = _simulate(controller, model, terrain, n, delay, gain)
         toes = stance_toes(tr)
@@ -205,15 +207,18 @@ def walk_sequence(w, controller: str, model: str, step_length: float, delay: flo
         if all(abs(toes[k] - planned[k]) <= tolerance for k in checked):
             settled = True
             break
-        # landings 1..m on the tread meant for them (tread j at levels[j-1])
-        m = 0
-        while m + 1 < len(toes) and terrain.height(toes[m + 1]) == levels[m]:
+        # the first stance toe off its plan, k, is what the risers before it made it: plan
+        # riser k on it, then on each later toe that landed on the tread meant for it (tread j
+        # at levels[j-1]), and the rest from the last of them at the recent step length
+        k = next(k for k in checked if abs(toes[k] - planned[k]) > tolerance)
+        planned[k] = toes[k]
+        m = k
+        while m + 1 < min(len(toes), n) and terrain.height(toes[m + 1]) == levels[m]:
             m += 1
-        top = min(m, n - 1)
-        planned[1:top + 1] = toes[1:top + 1]
+            planned[m] = toes[m]
         back = max(0, m - 4)
         recent = (toes[m] - toes[back]) / (m - back) if m > back else float(step_length)
-        planned[top + 1:] = toes[m] + (np.arange(top + 1, n) - m) * recent
+        planned[m + 1:] = toes[m] + (np.arange(m + 1, n) - m) * recent
     etas = section_etas(tr, delay)
     outcome, cause = tr.outcome, tr.failure
     if outcome == "completed" and len(etas) < n:
@@ -228,6 +233,10 @@ def walk_sequence(w, controller: str, model: str, step_length: float, delay: flo
             "clearance_nominal_placement_m": first_clearance}
 
 
+class FlatWalkFailed(RuntimeError):
+    """A controller's flat reference walk fell: the study has no eta* for it."""
+
+
 def flat_reference(controller: str, model: str, steps: int, delay: float, gain=None) -> dict:
     """eta*(j): the section reading's eta at each step j = 1..steps of a flat walk of the
     controller from the same start."""
@@ -236,7 +245,7 @@ def flat_reference(controller: str, model: str, steps: int, delay: float, gain=N
     tr = _simulate(controller, model, flat(), steps, delay, gain)
     etas = section_etas(tr, delay)
     if tr.outcome != "completed" or len(etas) < steps:
-        raise RuntimeError(f"{controller} does not walk {steps} steps on flat ground "
+        raise FlatWalkFailed(f"{controller} does not walk {steps} steps on flat ground "
                            f"({tr.failure or SECTION_MISSED})")
     return {"controller": controller, "eta": etas}
 
@@ -255,7 +264,8 @@ def run_record(sequence: int, controller: str, model: str, walk: dict, eta_star)
     y = [float(e - s) for e, s in zip(walk["eta"], eta_star)]
     ratio, y_l2, w_l2, pairs = l2_ratio(y, walk["w_walked"])
     return {"sequence": sequence, "controller": controller, "model": model, **walk, "y": y,
-            "ratio": ratio, "y_l2": y_l2, "w_l2": w_l2, "pairs": pairs}
+            "ratio": ratio, "y_l2": y_l2, "w_l2": w_l2, "pairs": pairs,
+            "y_mean": float(np.mean(y[:pairs])) if pairs else None}
 
 
 def _walk_task(sequence, w, controller, model, step_length, delay, gain):
@@ -289,8 +299,15 @@ def summarise(records: list[dict], controllers: list[str], gamma: float | None) 
                  "ratio_min": float(ratios.min()) if ratios.size else None,
                  "ratio_quantiles": ({str(q): float(np.quantile(ratios, q)) for q in QUANTILES}
                                      if ratios.size else None),
-                 "clearance_min_m": min((r["clearance_min_m"] for r in mine
+                 # a linear map's y has zero mean under zero-mean w; the robot's need not
+                 "y_mean_median": (float(np.median([r["y_mean"] for r in done]))
+                                   if done else None),
+                 "clearance_min_m": min((r["clearance_min_m"] for r in done
                                          if r["clearance_min_m"] is not None), default=None),
+                 "clearance_min_all_runs_m": min((r["clearance_min_m"] for r in mine
+                                                  if r["clearance_min_m"] is not None),
+                                                 default=None),
+                 "placement_unsettled": sum(not r["placement_settled"] for r in mine),
                  "clearance_nominal_placement_min_m": min(
                      (r["clearance_nominal_placement_m"] for r in mine
                       if r["clearance_nominal_placement_m"] is not None), default=None),
@@ -313,8 +330,11 @@ def run_study(sequences: int, steps: int, lam: float, seed: int, controllers: li
     t0 = time.perf_counter()
     step_length = float(load_gait().figures["step_length"])
     ws = draw_sequences(seed, sequences, steps, lam)
-    flats = Parallel(n_jobs=jobs)(delayed(flat_reference)(c, model, steps, delay, gain)
-                                  for c in controllers)
+    try:
+        flats = Parallel(n_jobs=jobs)(delayed(flat_reference)(c, model, steps, delay, gain)
+                                      for c in controllers)
+    except FlatWalkFailed as exc:  # no eta*: nothing to measure y against
+        raise CommandFailed(str(exc)) from None
     eta_star = {f["controller"]: f["eta"] for f in flats}
     tasks = [(i, c) for i in range(sequences) for c in controllers]
     results = Parallel(n_jobs=jobs, return_as="generator")(
@@ -375,6 +395,7 @@ def attenuation_figure(result: dict):
                 first = False
     if result.get("gamma_min") is not None:
         ax1.axhline(result["gamma_min"], color="k", ls="--", label=r"$\gamma_{min}$")
+    ax1.set_ylim(bottom=0.0)
     ax1.set_xlabel("sequence")
     ax1.set_ylabel(r"$\|y\|_2 / \|w\|_2$ (rad/s per m)")
     ax1.set_title(f"{result['model']} model, {result['steps']} steps, "
@@ -407,18 +428,20 @@ def write_outputs(result: dict, out: Path) -> list[str]:
 def format_table(result: dict) -> str:
     gamma = result["gamma_min"]
     lines = [f"{'controller':<14}{'runs':>6}{'falls':>7}  {'by cause':<28}{'median':>9}"
-             f"{'max':>9}{'q95':>9}" + (f"{'< gamma':>9}" if gamma is not None else "")]
+             f"{'max':>9}{'q95':>9}{'mean y':>9}" + (f"{'< gamma':>9}" if gamma is not None else "")]
     for name, e in result["controllers"].items():
         causes = ", ".join(f"{c} {k}" for c, k in e["falls_by_cause"].items()) or "-"
         fmt = (lambda v: f"{v:>9.3f}" if v is not None else f"{'n/a':>9}")
         q95 = e["ratio_quantiles"]["0.95"] if e["ratio_quantiles"] else None
         lines.append(f"{name:<14}{e['runs']:>6}{e['falls']:>7}  {causes:<28}"
                      f"{fmt(e['ratio_median'])}{fmt(e['ratio_max'])}{fmt(q95)}"
+                     f"{fmt(e['y_mean_median'])}"
                      + (fmt(e.get("fraction_below_gamma")) if gamma is not None else ""))
     t = result["timing"]
     clear = [e["clearance_min_m"] for e in result["controllers"].values()
              if e["clearance_min_m"] is not None]
-    lines.append(f"ratio ||y||_2/||w||_2 over completed runs (rad/s per m); "
+    lines.append(f"ratio ||y||_2/||w||_2 over completed runs (rad/s per m), mean y their "
+                 f"median of each run's mean (rad/s); "
                  + (f"gamma_min {gamma:.4g}; " if gamma is not None else "")
                  + (f"closest landing to a riser {100 * min(clear):.1f} cm; " if clear else "")
                  + f"{result['model']} model; wall {t['wall_s']:.0f} s")
@@ -449,6 +472,7 @@ def build_parser():
     from robustwalk.controllers import CONTROLLERS
 
     ap = make_parser("python -m studies.attenuation", __doc__.split("\n\n")[0],
+                     exit_codes={3: "a controller does not walk on flat ground (no eta*)"},
                      epilog="\n\n".join(__doc__.split("\n\n")[3:]))
     ap.add_argument("--sequences", type=number(int, 1, MAX_SEQUENCES), default=50,
                     help="disturbance sequences (one walk each per controller)")

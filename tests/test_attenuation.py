@@ -124,6 +124,7 @@ def test_the_ratio_is_the_l2_norms_of_the_recorded_y_and_w(runs):
         by_hand = (math.sqrt(sum(v * v for v in r["y"][:n]))
                    / math.sqrt(sum(v * v for v in r["w_walked"][:n])))
         assert r["ratio"] == pytest.approx(by_hand, rel=1e-12)
+        assert r["y_mean"] == pytest.approx(sum(r["y"][:n]) / n, rel=1e-12)
 
 
 def test_l2_ratio_by_hand():
