@@ -41,8 +41,10 @@ as the map's y(k) = eta(k+1) (H.10). eta*(j) is the same reading of step j of a 
 the same controller from the same start (so the start's transient and the detailed robot's
 left/right alternation of eta, about +/-0.012 rad/s, are not counted as response to w). The
 ratio is ||y||_2 / ||w||_2 over the steps walked that have both (all ``steps`` for a
-completed run). Per controller: falls by cause, and the ratios' median, max and quantiles over
-the completed runs; with ``--gain``, gamma_min of the design for comparison.
+completed run). Per controller: falls by cause; completed runs with a step shorter than the
+delay (a stumble: no section reading there, ``section_missed``), counted and left out of the
+ratio statistics; and the ratios' median, max and quantiles over the other completed runs;
+with ``--gain``, gamma_min of the design for comparison.
 
 Files in ``--out DIR``: ``attenuation.json`` (everything, per run with w, eta, y, toes and
 risers), ``runs.csv`` (one row per run), ``attenuation.png``/``.pdf`` (ratio per run with
@@ -73,11 +75,10 @@ MAX_STEPS = 200
 #: after it are moved (see the module docstring): each riser stands L/2 +/- this ahead of the
 #: stance toe that crosses it
 RISER_TOLERANCE = 0.01
-#: the cause recorded for a run that completed its steps without the last section reading
-SECTION_MISSED = "section_missed"
 #: quantiles of the ratio reported per controller
 QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
-CSV_FIELDS = ("sequence", "controller", "model", "outcome", "cause", "steps", "pairs",
+CSV_FIELDS = ("sequence", "controller", "model", "outcome", "cause", "steps",
+              "section_missed", "pairs",
               "ratio", "y_l2", "w_l2", "y_mean", "simulations", "clearance_min_m")
 
 
@@ -221,11 +222,12 @@ def walk_sequence(w, controller: str, model: str, step_length: float, delay: flo
         planned[m + 1:] = toes[m] + (np.arange(m + 1, n) - m) * recent
     etas = section_etas(tr, delay)
     outcome, cause = tr.outcome, tr.failure
-    if outcome == "completed" and len(etas) < n:
-        outcome, cause = "fell", SECTION_MISSED
+    # a completed walk with a step shorter than the delay (a stumble) has no reading there
+    missed = outcome == "completed" and len(etas) < n
     x, _, _ = terrain.risers()
     k = min(len(toes), len(x))
-    return {"outcome": outcome, "cause": cause, "steps": tr.steps, "w_drawn": w.tolist(),
+    return {"outcome": outcome, "cause": cause, "steps": tr.steps, "section_missed": missed,
+            "w_drawn": w.tolist(),
             "w_walked": walked_changes(toes, terrain), "eta": etas, "toes_m": toes.tolist(),
             "risers_m": x.tolist(), "simulations": simulations, "placement_settled": settled,
             "riser_offset_max_m": float(np.max(np.abs(x[:k] - 0.5 * step_length - toes[:k]))),
@@ -246,7 +248,7 @@ def flat_reference(controller: str, model: str, steps: int, delay: float, gain=N
     etas = section_etas(tr, delay)
     if tr.outcome != "completed" or len(etas) < steps:
         raise FlatWalkFailed(f"{controller} does not walk {steps} steps on flat ground "
-                           f"({tr.failure or SECTION_MISSED})")
+                             f"({tr.failure or 'a step shorter than the section delay'})")
     return {"controller": controller, "eta": etas}
 
 
@@ -285,15 +287,19 @@ def summarise(records: list[dict], controllers: list[str], gamma: float | None) 
     out = {}
     for name in controllers:
         mine = [r for r in records if r["controller"] == name]
-        done = [r for r in mine if r["outcome"] == "completed"]
+        completed = [r for r in mine if r["outcome"] == "completed"]
+        # the ratio's runs: completed, with a section reading at every step
+        done = [r for r in completed if not r["section_missed"]]
         ratios = np.array([r["ratio"] for r in done if r["ratio"] is not None], float)
         causes = {}
         for r in mine:
             if r["outcome"] != "completed":
                 causes[r["cause"]] = causes.get(r["cause"], 0) + 1
-        entry = {"runs": len(mine), "completed": len(done), "falls": len(mine) - len(done),
-                 "falls_by_cause": {c: causes.get(c, 0) for c in (*FAILURES, SECTION_MISSED)
-                                    if causes.get(c, 0)},
+        entry = {"runs": len(mine), "completed": len(completed),
+                 "falls": len(mine) - len(completed),
+                 "falls_by_cause": {c: causes.get(c, 0) for c in FAILURES if causes.get(c, 0)},
+                 "section_missed": len(completed) - len(done),
+                 "ratio_runs": int(ratios.size),
                  "ratio_median": float(np.median(ratios)) if ratios.size else None,
                  "ratio_max": float(ratios.max()) if ratios.size else None,
                  "ratio_min": float(ratios.min()) if ratios.size else None,
@@ -380,16 +386,17 @@ def attenuation_figure(result: dict):
     for j, name in enumerate(names):
         mine = [r for r in result["runs"] if r["controller"] == name]
         c = colours[j % len(colours)]
-        ok = [(r["sequence"] + 1, r["ratio"]) for r in mine
-              if r["outcome"] == "completed" and r["ratio"] is not None]
+        ok = [(r["sequence"], r["ratio"]) for r in mine
+              if r["outcome"] == "completed" and not r["section_missed"]
+              and r["ratio"] is not None]
         if ok:
             ax1.plot(*zip(*ok), ".", ms=5, color=c, label=f"{name}")
-        fell = [r["sequence"] + 1 for r in mine if r["outcome"] != "completed"]
+        fell = [r["sequence"] for r in mine if r["outcome"] != "completed"]
         if fell:
             ax1.plot(fell, [0.0] * len(fell), "x", color=c, label=f"{name}: fell")
         first = True
         for r in mine:
-            if r["outcome"] == "completed":
+            if r["outcome"] == "completed" and not r["section_missed"]:
                 ax2.plot(np.arange(len(r["y"])), r["y"], color=c, lw=0.6, alpha=0.5,
                          label=name if first else None)
                 first = False
@@ -427,21 +434,22 @@ def write_outputs(result: dict, out: Path) -> list[str]:
 
 def format_table(result: dict) -> str:
     gamma = result["gamma_min"]
-    lines = [f"{'controller':<14}{'runs':>6}{'falls':>7}  {'by cause':<28}{'median':>9}"
+    lines = [f"{'controller':<14}{'runs':>6}{'falls':>7}  {'by cause':<28}{'ratio runs':>11}"
+             f"{'median':>9}"
              f"{'max':>9}{'q95':>9}{'mean y':>9}" + (f"{'< gamma':>9}" if gamma is not None else "")]
     for name, e in result["controllers"].items():
         causes = ", ".join(f"{c} {k}" for c, k in e["falls_by_cause"].items()) or "-"
         fmt = (lambda v: f"{v:>9.3f}" if v is not None else f"{'n/a':>9}")
         q95 = e["ratio_quantiles"]["0.95"] if e["ratio_quantiles"] else None
         lines.append(f"{name:<14}{e['runs']:>6}{e['falls']:>7}  {causes:<28}"
-                     f"{fmt(e['ratio_median'])}{fmt(e['ratio_max'])}{fmt(q95)}"
+                     f"{e['ratio_runs']:>11}{fmt(e['ratio_median'])}{fmt(e['ratio_max'])}{fmt(q95)}"
                      f"{fmt(e['y_mean_median'])}"
                      + (fmt(e.get("fraction_below_gamma")) if gamma is not None else ""))
     t = result["timing"]
     clear = [e["clearance_min_m"] for e in result["controllers"].values()
              if e["clearance_min_m"] is not None]
-    lines.append(f"ratio ||y||_2/||w||_2 over completed runs (rad/s per m), mean y their "
-                 f"median of each run's mean (rad/s); "
+    lines.append(f"ratio ||y||_2/||w||_2 (rad/s per m) over the completed runs with a section "
+                 f"reading at every step (ratio runs), mean y the median of their means (rad/s); "
                  + (f"gamma_min {gamma:.4g}; " if gamma is not None else "")
                  + (f"closest landing to a riser {100 * min(clear):.1f} cm; " if clear else "")
                  + f"{result['model']} model; wall {t['wall_s']:.0f} s")

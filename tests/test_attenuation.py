@@ -137,9 +137,11 @@ def test_the_summary_counts_falls_by_cause_and_ratios_of_completed_runs(runs):
     report, result, _ = runs[1]
     for name, e in report["controllers"].items():
         mine = [r for r in result["runs"] if r["controller"] == name]
-        done = [r["ratio"] for r in mine if r["outcome"] == "completed"]
-        assert e["runs"] == 3 and e["completed"] == len(done)
-        assert e["falls"] == 3 - len(done) == sum(e["falls_by_cause"].values())
+        completed = [r for r in mine if r["outcome"] == "completed"]
+        done = [r["ratio"] for r in completed if not r["section_missed"]]
+        assert e["runs"] == 3 and e["completed"] == len(completed)
+        assert e["falls"] == 3 - len(completed) == sum(e["falls_by_cause"].values())
+        assert e["ratio_runs"] == len(done) and e["section_missed"] == len(completed) - len(done)
         if done:
             assert e["ratio_median"] == pytest.approx(float(np.median(done)))
             assert e["ratio_max"] == pytest.approx(max(done))
