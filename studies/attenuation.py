@@ -19,16 +19,17 @@ a riser.
 
 *Risers follow the actual landings.* Placed at the *nominal* toes ((k + 1/2) L), the risers
 do not stay between the toes: on the detailed model the toes drift from the nominal ones by
-2 mm a step on flat ground and by up to 35 cm over 20 disturbed steps (the robot lengthens
-its steps going down), and the nominal placement had landings within 0.5 mm of a riser. Riser
+2 mm a step on flat ground and by -65 to +77 cm over 20 disturbed steps (50 sequences, the
+robot lengthens its steps going down), and the nominal placement had landings within 0.5 mm of a riser. Riser
 k is therefore placed half a nominal step length ahead of the stance toe at which step k
 actually began, to within ``RISER_TOLERANCE`` (1 cm), by a fixed-point iteration
 (:func:`walk_sequence`): simulate with the risers planned from the nominal toes, re-plan them
 from the toes as walked, simulate again, until every stance toe is within the tolerance of
-its plan (three or four simulations a run). While each landing is on its own tread, away from
-a riser, the walk does not depend on where exactly the risers stand (measured: the ratios
-came out the same to the last digit with a 2 cm and a 1 cm tolerance), so the final walk is
-the walk of the sequence w. Every controller walks the same sequences w, with the risers at
+its plan (3.6 simulations a run on average, at most 9, on the detailed model). While each
+landing is on its own tread, away from a riser, the walk hardly depends on where exactly the
+risers stand (measured: two versions of the iteration, which left the risers at different
+places within the tolerance, gave the same ratio to the last digit on 31 of 50 detailed-model
+walks and within 0.7 % on the others), so the final walk is the walk of the sequence w. Every controller walks the same sequences w, with the risers at
 the same place *relative to its own landings*. The closest any landing toe came to any riser
 is reported (``clearance_min_m``), with the same figure for the nominal placement (the first
 simulation, ``clearance_nominal_placement_m``).
