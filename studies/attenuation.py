@@ -462,7 +462,7 @@ def format_table(result: dict) -> str:
 # --------------------------------------------------------------------------------------------
 
 def _controllers(text: str) -> list[str]:
-    from robustwalk.controllers import CONTROLLERS
+    from robustwalk.controllers import ALL_CONTROLLERS as CONTROLLERS
 
     names = [c.strip() for c in text.split(",")]
     if not names or any(not c for c in names):
@@ -478,7 +478,7 @@ def _controllers(text: str) -> list[str]:
 
 def build_parser():
     from poincare.rollouts import DEFAULT_DELAY, DEFAULT_LAMBDA
-    from robustwalk.controllers import CONTROLLERS
+    from robustwalk.controllers import ALL_CONTROLLERS as CONTROLLERS
 
     ap = make_parser("python -m studies.attenuation", __doc__.split("\n\n")[0],
                      exit_codes={3: "a controller does not walk on flat ground (no eta*)"},
@@ -516,7 +516,13 @@ def body(args) -> int:
     from robustwalk import announce_compilation
     from robustwalk.walk import load_gain
 
+    from robustwalk.controllers import OUTER_LOOP_CONTROLLERS
+    from robustwalk.controllers.outer import DEFAULT_DESIGN
+
     controllers = _controllers(args.controllers)
+    if args.gain is None and any(c in OUTER_LOOP_CONTROLLERS for c in controllers):
+        # the outer loop walks the shipped design: compare against its gamma_min
+        args.gain = str(DEFAULT_DESIGN)
     gain = load_gain(args.gain) if args.gain is not None else None
     if gain is not None and "gamma_min" in gain:
         g = gain["gamma_min"]

@@ -513,7 +513,7 @@ def study_dir(text: str) -> str:
 
 
 def build_parser():
-    from robustwalk.controllers import CONTROLLERS
+    from robustwalk.controllers import ALL_CONTROLLERS as CONTROLLERS
 
     ap = make_parser("python -m studies.falls", __doc__.split("\n\n")[0],
                      epilog="\n\n".join(__doc__.split("\n\n")[2:]))

@@ -115,10 +115,22 @@ def _gait_digest() -> str:
     return hashlib.sha256(Path(GAIT_PATH).read_bytes()).hexdigest()[:16]
 
 
+def _design_digest() -> str:
+    from robustwalk.controllers.outer import DEFAULT_DESIGN
+
+    return hashlib.sha256(Path(DEFAULT_DESIGN).read_bytes()).hexdigest()[:16]
+
+
 def protocol(model: str, controller: str) -> dict:
-    """What a stored run was made under; a run stored under another protocol is redone."""
-    return {"version": PROTOCOL_VERSION, "model": model, "controller": controller,
-            "gait_sha256": _gait_digest(), "flat_steps": FLAT_STEPS}
+    """What a stored run was made under; a run stored under another protocol is redone. An
+    outer-loop controller walks the shipped design, so its file is part of the protocol."""
+    from robustwalk.controllers import OUTER_LOOP_CONTROLLERS
+
+    out = {"version": PROTOCOL_VERSION, "model": model, "controller": controller,
+           "gait_sha256": _gait_digest(), "flat_steps": FLAT_STEPS}
+    if controller in OUTER_LOOP_CONTROLLERS:
+        out["design_sha256"] = _design_digest()
+    return out
 
 
 # --------------------------------------------------------------------------------------------
@@ -520,7 +532,7 @@ def format_table(summary: dict) -> str:
 
 
 def _controllers(text: str) -> list[str]:
-    from robustwalk.controllers import CONTROLLERS
+    from robustwalk.controllers import ALL_CONTROLLERS as CONTROLLERS
 
     names = [c.strip() for c in text.split(",")]
     if not names or any(not c for c in names):
@@ -535,7 +547,7 @@ def _controllers(text: str) -> list[str]:
 
 
 def build_parser():
-    from robustwalk.controllers import CONTROLLERS
+    from robustwalk.controllers import ALL_CONTROLLERS as CONTROLLERS
 
     ap = make_parser("python -m studies.random_terrain", __doc__.split("\n\n")[0],
                      epilog="\n\n".join(__doc__.split("\n\n")[2:]))

@@ -263,12 +263,12 @@ BOUNDS = [
     ("walk", ["--terrain", "step:1e9"], "at most 0.5 m"),
     ("walk", ["--steps", "100000"], "<= 1000"),
     ("random_terrain", ["--runs", "100000"], "<= 10000"),
-    ("random_terrain", ["--controllers", "rw+outer"], "unknown controller 'rw+outer'"),
-    ("falls", ["--controller", "rw+outer"], "invalid choice: 'rw+outer'"),
+    ("random_terrain", ["--controllers", "rw+outer+re"], "unknown controller 'rw+outer+re'"),
+    ("falls", ["--controller", "rw+outer+re"], "invalid choice: 'rw+outer+re'"),
     ("attenuation", ["--sequences", "1000000"], "<= 100000"),
     ("attenuation", ["--steps", "0"], ">= 1"),
     ("attenuation", ["--lambda", "-0.01"], "> 0"),
-    ("attenuation", ["--controllers", "rw+outer"], "unknown controller 'rw+outer'"),
+    ("attenuation", ["--controllers", "rw+outer+re"], "unknown controller 'rw+outer+re'"),
     ("attenuation", ["--gain", "/nonexistent/gain.json"], "gain file not found"),
 ]
 

@@ -308,7 +308,7 @@ def test_detailed_model_study_is_the_same_with_two_jobs(tmp_path, capsys):
 # --------------------------------------------------------------------------------------------
 
 BAD = [
-    (["--controllers", "rw+outer"], "unknown controller 'rw+outer'"),
+    (["--controllers", "rw+outer+re"], "unknown controller 'rw+outer+re'"),
     (["--controllers", "rw,,baseline"], "comma-separated"),
     (["--controllers", "rw,rw"], "each controller once"),
     (["--runs", "0"], ">= 1"),
