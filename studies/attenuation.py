@@ -69,6 +69,9 @@ from lmi.cli import (CommandFailed, UsageError, add_json_argument, emit_json, ma
                      write_text)
 
 MODELS = ("detailed", "design")
+#: the disturbance of App. H.2.1, the W the design is told about (m): not the rollouts' own
+#: fitting range (poincare.rollouts.DEFAULT_LAMBDA, 2 cm), over which the map is linear
+DESIGN_LAMBDA = 0.05
 #: most sequences and steps: every 1 ms sample of a walk is held in memory while it is judged
 MAX_SEQUENCES = 100_000
 MAX_STEPS = 200
@@ -477,7 +480,7 @@ def _controllers(text: str) -> list[str]:
 
 
 def build_parser():
-    from poincare.rollouts import DEFAULT_DELAY, DEFAULT_LAMBDA
+    from poincare.rollouts import DEFAULT_DELAY
     from robustwalk.controllers import ALL_CONTROLLERS as CONTROLLERS
 
     ap = make_parser("python -m studies.attenuation", __doc__.split("\n\n")[0],
@@ -491,7 +494,8 @@ def build_parser():
                     default=20, help=f"steps of each sequence, 1 to {MAX_STEPS}")
     ap.add_argument("--lambda", dest="lam", type=number(float, 0.0, 0.2, low_open=True,
                                                         why="W = [-lambda, lambda], metres"),
-                    default=DEFAULT_LAMBDA, metavar="M", help="w uniform in [-M, M] (m)")
+                    default=DESIGN_LAMBDA, metavar="M",
+                    help="w uniform in [-M, M] (m); default the design's W")
     ap.add_argument("--seed", type=number(int, 0, why="a SeedSequence takes seeds >= 0"),
                     default=0, help="seed of the SeedSequence the sequences are spawned from")
     ap.add_argument("--controllers", default="rw",
