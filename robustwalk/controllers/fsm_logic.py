@@ -1,0 +1,355 @@
+"""The finite-state machine of Figs. 6.7 and 7.2 as pure transition logic (no controllers).
+
+What it decides, and when
+-------------------------
+The machine picks the controller of each step and switches inside a step when the swing leg
+trips. Its modes are the six controllers the simulator records:
+
+* ``RW``, ``SD``, ``SU``: the phases of (7.2) (regular walking, step-down, step-up);
+* ``RE``, ``RL``, ``RC``: the tripping phase ``TR`` of (7.2), refined by Fig. 6.7 into rapid
+  elevation, rapid lowering and the recovery step (:data:`PHASE_OF_MODE` maps them back).
+
+``RW``, ``SD``, ``SU`` and ``RC`` (:data:`STEP_MODES`) begin at an impact and last one step;
+``RE`` and ``RL`` (:data:`REFLEX_MODES`) begin inside a step, at a trip, and end at its impact.
+Two kinds of event drive it:
+
+* :class:`Contact`: a swing-leg switch closed inside a step (the simulator's ``"touchdown"``
+  (toe switch, Fig. 2.8b) and ``"shin_contact"`` (shin switch, Fig. 2.8a) events), with the
+  phase ``s`` (5.4), the absolute swing-leg angle ``q_abs = q_LA_sw + q_T`` (6.5) and the swing
+  toe's horizontal position relative to the stance toe, ``toe_x``, all from the encoders;
+* :class:`Impact`: a step ended (the first reading of the new step, ``on_step``), with the
+  estimated height change ``h`` (``section.height_change_estimate``: the tread landed on minus
+  the tread left, > 0 a step up; it is the thesis's "height of the swing toe at the moment of
+  the impact", p^v_toesw, measured from the tread left), and ``s``, ``q_abs``, ``toe_x`` of the
+  step that ended (its last reading, before the legs were relabelled).
+
+The switching surfaces, transcribed
+-----------------------------------
+With ``G := s >= s_early and q_abs >= q_early`` (the landing gate, see "Choices" (a)):
+
+* (7.3) ``S_RW := {x in S^H | |p^v_toesw| <= Delta H, s >= s_early}``: impact with |h| <= dH -> RW;
+* (7.4) ``S_SD := {x in S^H | p^v_toesw < -Delta H, s >= s_early}``: impact with h < -dH -> SD;
+* (7.5) ``S_SU := {x in S^H | p^v_toesw > Delta H, s >= s_early}``: impact with h > dH -> SU;
+  Delta H = 5 cm (Sec. 7.2). The boundaries are the thesis's: |h| = dH exactly is RW.
+* (6.5) ``S_RL := {x | s >= s_early, q_abs >= q_early, sw_sh = 1}``: a shin contact with G
+  -> RL (late trip: the gait is already lowering the foot; "the controller is not changed
+  until the swing foot touches the ground", then "at the ensuing step, a recovery controller"
+  -> RC at the impact, whatever the height);
+* (6.15) ``S_RE := {x | s < s_early or q_abs < q_early} n {sw_sh = 1 or sw_toe = 1}``: a shin
+  or toe contact without G -> RE (early trip, or premature contact with the ground, Fig. 6.4b);
+* (7.2) text: ``S_TR := S_RL u S_RE``, reachable from every step mode (Sec. 7.4.3 walks an RE
+  inside a step-down phase; Sec. 7.4.4 one at the end of a step-down step, which failed and
+  was followed by RC);
+* (6.16) ``S_(RE,RC) := {x in S^H | s >= s_early, q_abs >= q_early, |p^v_toesw| <= Delta H,
+  |delta p^h_toesw| < c_fail}``: the impact that ends an RE step on the tread it left, the
+  swing toe having advanced less than c_fail since the trip (it was stuck at the riser) -> RC.
+  Otherwise RE's impact goes by (7.3)-(7.5): onto the obstacle's top (h > dH) -> SU (Fig. 7.5,
+  "RE -> SU"), over a thin obstacle (|h| <= dH, advanced) -> RW (the 7 cm bump of Sec. 7.4.1),
+  down (h < -dH) -> SD (Sec. 7.4.3, an RE in the step-down of the 18.5 cm platform).
+* RC lasts one step (Fig. 6.5); its impact goes by (7.3)-(7.5) like any step mode's
+  (Fig. 7.5's "RE -> RC -> SU").
+
+The whole arc set is :data:`ARCS` (42 arcs; docs/controllers.md tabulates them): for each of
+the four step modes (32), the four impact arcs (7.3), (7.4), (7.5) and early impact, the shin
+trips (6.5) and (6.15), the toe's early trip (6.15) and its landing (3.18), which keeps the
+mode; RE's five impact arcs and RL's one; the two contact arcs of each reflex mode, which keep
+it.
+
+Choices where the thesis is silent or ambiguous (Ch. VIII (b): hand-tuned thresholds)
+-------------------------------------------------------------------------------------
+(a) The landing gate. (7.3)-(7.5) test ``s >= s_early`` alone, (6.15) calls a toe contact with
+    ``q_abs < q_early`` an early trip even when ``s >= s_early``, and (6.16) tests both: the
+    sets overlap. We take (6.15) at its word: a touchdown is a landing (the legs may swap,
+    :func:`accepts_touchdown`, the (3.18) test of ``Controller.allow_relabel``) only with G,
+    so the impact surfaces all read G. In RL every touchdown is the landing (RL was entered
+    with G; the thesis lowers the foot until it touches down).
+(b) An impact without G ("early impact", ours). The detailed model and the robot refuse such a
+    touchdown (a) and never report it; the design model's rigid impact cannot be refused. The
+    legs have swapped, so RE is moot; the new step is RC, the controller "rejecting the
+    tripping disturbance of the previous step" -- an early contact is a trip by (6.15).
+(c) Contacts while RE or RL runs are absorbed: Fig. 6.7 has no arc between RE and RL, and the
+    reflex already running ends at the impact. The trip's toe position (t_0 of (6.16)) is the
+    first trip's.
+(d) ``s_early = 0.66`` (:data:`S_EARLY`, also the controllers' (3.18) gate, one value for the
+    one symbol). On the stored gait the swing toe peaks at s = 0.556 (7.4 cm) and is 6.6 cm up
+    and descending at s = 0.66; it is 5 cm (Delta H) up at s = 0.757. So every contact with
+    s >= s_early happens on the descending branch, where lowering (RL) continues what the gait
+    does anyway; and a plain landing on a rise between Delta H and 6.6 cm passes the gate and
+    reaches SU by (7.5) (with s_early past 0.757 no landing above Delta H would, and (7.5)
+    would be reachable only through RE). 0.66 lies between the two bounds; it also closes the
+    gait's clearance window s in [0.35, 0.65] (``gait.constraints``).
+(e) ``q_early`` (:data:`Q_EARLY` = 3.2468 rad = 186.0 deg): (6.5) asks the swing leg to be
+    "advanced sufficiently to yield the next step starting with a value of s close to 0". The
+    next step's theta is pi - q_abs (the swing leg becomes the stance leg, (5.5)), so its first
+    s is ``(pi - q_abs - theta+) / (theta- - theta+)``; we ask it to be at most
+    :data:`S_NEXT_MAX` = 0.25: ``q_early = pi - theta+ - 0.25 (theta- - theta+)``
+    (:func:`q_early_for`). Why 0.25 and not smaller: rw continues its outputs along their
+    tangent past s = 1 to s_extend = 1.2 (``controllers.regular.S_EXTEND_RW``) so as to land
+    on drops, and that retracts the swing leg to q_abs = 3.2847 rad (a next s of 0.155): any
+    S_NEXT_MAX below about 0.17 would call rw's own landings on drops early trips. With 0.25
+    the margin there is 0.038 rad (2.2 deg); along the stored orbit q_abs passes q_early at
+    s = 0.56 (the toe's apex), so on the undisturbed gait s >= s_early is the binding test and
+    q_early bites only when the swing leg lags its schedule by more than 0.060 rad (3.5 deg)
+    at s_early -- a leg held back by an obstacle.
+(f) ``c_fail = 2 cm`` (:data:`C_FAIL`, "c_fail ~ 0"): more than the few millimetres a toe
+    pressed against a riser moves (toe compliance, the ground's 0.6 mm penetration, the
+    estimate's error), less than the swing toe's travel over the last 10 % of a step on the
+    stored gait (1.7 cm from s = 0.915, 18 cm from s_early). A successful elevation onto the
+    obstacle lands with h > Delta H and never reaches this test.
+
+Why a frozen state and a pure function: the controller keeps one :class:`FsmState` and
+replaces it at each event; the logic has no hidden memory, so a walk's event log replays to
+the same modes (:func:`replay`), the state pickles to joblib workers, and the tests drive it
+with synthetic events alone. The controller's hooks map onto it: ``on_event(sensors,
+"touchdown" | "shin_contact")`` -> :class:`Contact`; ``allow_relabel`` ->
+:func:`accepts_touchdown`; ``on_step`` -> :class:`Impact` with
+``section.height_change_estimate`` of the new step's first reading.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Iterable, NamedTuple
+
+#: every mode the machine can be in (what the simulator records per step)
+MODES = ("RW", "SD", "SU", "RE", "RL", "RC")
+#: modes that begin at an impact and last the step
+STEP_MODES = ("RW", "SD", "SU", "RC")
+#: modes that begin at a trip inside a step and end at its impact (Fig. 6.7)
+REFLEX_MODES = ("RE", "RL")
+#: the phase of (7.2), W = {RW, SD, SU, TR}, of each mode (TR is refined by Fig. 6.7)
+PHASE_OF_MODE = {"RW": "RW", "SD": "SD", "SU": "SU", "RE": "TR", "RL": "TR", "RC": "TR"}
+#: the event kinds
+EVENTS = ("impact", "toe", "shin")
+
+#: Delta H of (6.16), (7.3)-(7.5): 0.05 m (Sec. 7.2)
+DELTA_H = 0.05
+#: s_early of (3.18), (6.5), (6.15), (6.16), (7.3)-(7.5); choice (d) of the module docstring
+S_EARLY = 0.66
+#: theta+ and theta- (rad, (5.4)) of the stored gait, ``robustwalk/data/gait.json`` (a test
+#: keeps them in step with the file)
+GAIT_THETA_PLUS = -0.20429691750669762
+GAIT_THETA_MINUS = 0.19190695628710844
+#: the largest first phase of the next step that (6.5)'s "close to 0" admits; choice (e)
+S_NEXT_MAX = 0.25
+#: c_fail of (6.16) (m); choice (f)
+C_FAIL = 0.02
+
+
+def q_early_for(theta_plus: float, theta_minus: float, s_next_max: float = S_NEXT_MAX) -> float:
+    """q_early (rad) of a gait: the absolute swing-leg angle q_LA_sw + q_T from which the next
+    step starts at s <= ``s_next_max`` (its theta is pi - q_abs, (5.5)); choice (e)."""
+    return math.pi - theta_plus - s_next_max * (theta_minus - theta_plus)
+
+
+#: q_early of (6.5), (6.15), (6.16) for the stored gait: 3.2468 rad (186.0 deg)
+Q_EARLY = q_early_for(GAIT_THETA_PLUS, GAIT_THETA_MINUS)
+
+
+def _finite(name: str, value) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number, not {value!r}") from None
+    if not math.isfinite(v):
+        raise ValueError(f"{name} must be finite, not {v}")
+    return v
+
+
+@dataclass(frozen=True)
+class Thresholds:
+    """The thresholds of the switching surfaces (defaults: the module's constants)."""
+
+    delta_h: float = DELTA_H
+    s_early: float = S_EARLY
+    q_early: float = Q_EARLY
+    c_fail: float = C_FAIL
+
+    def __post_init__(self):
+        for name in ("delta_h", "s_early", "q_early", "c_fail"):
+            object.__setattr__(self, name, _finite(name, getattr(self, name)))
+        if self.delta_h <= 0.0 or self.c_fail < 0.0:
+            raise ValueError("delta_h must be positive and c_fail non-negative")
+
+
+DEFAULT_THRESHOLDS = Thresholds()
+
+
+@dataclass(frozen=True)
+class Contact:
+    """A swing-leg switch closed inside a step: ``switch`` "toe" (Fig. 2.8b) or "shin"
+    (Fig. 2.8a); ``s`` the phase (5.4); ``q_abs`` = q_LA_sw + q_T (rad, (6.5)); ``toe_x`` the
+    swing toe's horizontal position relative to the stance toe (m, forward kinematics of the
+    encoders; kept as t_0's position for (6.16))."""
+
+    switch: str
+    s: float
+    q_abs: float
+    toe_x: float = 0.0
+
+    def __post_init__(self):
+        if self.switch not in ("toe", "shin"):
+            raise ValueError(f"switch must be 'toe' or 'shin', not {self.switch!r}")
+        for name in ("s", "q_abs", "toe_x"):
+            object.__setattr__(self, name, _finite(name, getattr(self, name)))
+
+    @property
+    def kind(self) -> str:
+        return self.switch
+
+
+@dataclass(frozen=True)
+class Impact:
+    """A step ended: ``height_change`` (m, > 0 up; ``section.height_change_estimate`` of the
+    new step's first reading); ``s``, ``q_abs`` and ``toe_x`` of the step that ended, read
+    just before the legs were relabelled (``toe_x`` as in :class:`Contact`: for (6.16)'s
+    advance since the trip)."""
+
+    height_change: float
+    s: float
+    q_abs: float
+    toe_x: float = 0.0
+
+    def __post_init__(self):
+        for name in ("height_change", "s", "q_abs", "toe_x"):
+            object.__setattr__(self, name, _finite(name, getattr(self, name)))
+
+    kind = "impact"
+
+
+@dataclass(frozen=True)
+class FsmState:
+    """The machine's state: the ``mode`` and, in a reflex mode, the swing toe's horizontal
+    position at the trip, ``trip_toe_x`` (t_0 of (6.16)); None otherwise."""
+
+    mode: str = "RW"
+    trip_toe_x: float | None = None
+
+    def __post_init__(self):
+        if self.mode not in MODES:
+            raise ValueError(f"unknown mode {self.mode!r}: expected one of {', '.join(MODES)}")
+        if self.mode in REFLEX_MODES:
+            object.__setattr__(self, "trip_toe_x", _finite("trip_toe_x", self.trip_toe_x))
+        elif self.trip_toe_x is not None:
+            raise ValueError(f"mode {self.mode} keeps no trip position")
+
+    @property
+    def phase(self) -> str:
+        """The phase of (7.2): RW, SD, SU or TR."""
+        return PHASE_OF_MODE[self.mode]
+
+
+class Arc(NamedTuple):
+    """One arc of the machine: from ``source`` on an event of ``kind`` ("impact", "toe",
+    "shin") whose ``guard`` holds, to ``target``."""
+
+    source: str
+    kind: str
+    guard: str
+    target: str
+
+
+# the guards, each with its equation
+RW_73 = "(7.3) |h| <= dH"
+SD_74 = "(7.4) h < -dH"
+SU_75 = "(7.5) h > dH"
+EARLY_IMPACT = "early impact (ours): not (s >= s_early and q_abs >= q_early)"
+RE_RC_616 = "(6.16) |h| <= dH and |advance| < c_fail"
+RW_73_NOT_616 = "(7.3) and not (6.16): |h| <= dH and |advance| >= c_fail"
+RL_IMPACT = "Fig. 6.7: RL ends at the touchdown, RC follows"
+LATE_TRIP_65 = "(6.5) s >= s_early and q_abs >= q_early"
+EARLY_TRIP_615 = "(6.15) s < s_early or q_abs < q_early"
+LANDING_318 = "(3.18) s >= s_early and q_abs >= q_early: the impact follows"
+ABSORBED = "reflex running: contact absorbed"
+
+
+def _arcs() -> frozenset[Arc]:
+    arcs = set()
+    for m in STEP_MODES:
+        arcs |= {Arc(m, "impact", RW_73, "RW"), Arc(m, "impact", SD_74, "SD"),
+                 Arc(m, "impact", SU_75, "SU"), Arc(m, "impact", EARLY_IMPACT, "RC"),
+                 Arc(m, "shin", LATE_TRIP_65, "RL"), Arc(m, "shin", EARLY_TRIP_615, "RE"),
+                 Arc(m, "toe", EARLY_TRIP_615, "RE"), Arc(m, "toe", LANDING_318, m)}
+    arcs |= {Arc("RE", "impact", RE_RC_616, "RC"), Arc("RE", "impact", RW_73_NOT_616, "RW"),
+             Arc("RE", "impact", SD_74, "SD"), Arc("RE", "impact", SU_75, "SU"),
+             Arc("RE", "impact", EARLY_IMPACT, "RC"), Arc("RL", "impact", RL_IMPACT, "RC")}
+    for m in REFLEX_MODES:
+        arcs |= {Arc(m, "toe", ABSORBED, m), Arc(m, "shin", ABSORBED, m)}
+    return frozenset(arcs)
+
+
+#: every arc of Figs. 6.7 and 7.2 as this machine has them (docs/controllers.md tabulates them)
+ARCS = _arcs()
+
+
+def landing_gate(s: float, q_abs: float, th: Thresholds = DEFAULT_THRESHOLDS) -> bool:
+    """G = s >= s_early and q_abs >= q_early: the conjunct that (6.5), (6.16) and (7.3)-(7.5)
+    share (choice (a)); its negation is (6.15)'s state condition."""
+    return s >= th.s_early and q_abs >= th.q_early
+
+
+def accepts_touchdown(state: FsmState, s: float, q_abs: float,
+                      th: Thresholds = DEFAULT_THRESHOLDS) -> bool:
+    """(3.18), for ``Controller.allow_relabel``: does a swing-toe touchdown at (s, q_abs) end
+    the step? In RL always (the lowered foot's touchdown is the landing); otherwise only with
+    the landing gate G (a touchdown without it is an early trip, (6.15))."""
+    return state.mode == "RL" or landing_gate(s, q_abs, th)
+
+
+def _impact_arc(mode: str, ev: Impact, trip_toe_x, th: Thresholds) -> Arc:
+    if mode == "RL":
+        return Arc("RL", "impact", RL_IMPACT, "RC")
+    if not landing_gate(ev.s, ev.q_abs, th):
+        return Arc(mode, "impact", EARLY_IMPACT, "RC")
+    h = ev.height_change
+    if h > th.delta_h:
+        return Arc(mode, "impact", SU_75, "SU")
+    if h < -th.delta_h:
+        return Arc(mode, "impact", SD_74, "SD")
+    if mode == "RE":  # |h| <= dH: stuck at the riser, or over a thin obstacle?
+        if abs(ev.toe_x - trip_toe_x) < th.c_fail:
+            return Arc("RE", "impact", RE_RC_616, "RC")
+        return Arc("RE", "impact", RW_73_NOT_616, "RW")
+    return Arc(mode, "impact", RW_73, "RW")
+
+
+def _contact_arc(mode: str, ev: Contact, th: Thresholds) -> Arc:
+    if mode in REFLEX_MODES:
+        return Arc(mode, ev.switch, ABSORBED, mode)
+    if landing_gate(ev.s, ev.q_abs, th):
+        if ev.switch == "shin":
+            return Arc(mode, "shin", LATE_TRIP_65, "RL")
+        return Arc(mode, "toe", LANDING_318, mode)
+    return Arc(mode, ev.switch, EARLY_TRIP_615, "RE")
+
+
+def step(state: FsmState, event: Contact | Impact,
+         th: Thresholds = DEFAULT_THRESHOLDS) -> tuple[FsmState, Arc]:
+    """The new state after ``event``, and the arc taken (a member of :data:`ARCS`)."""
+    if isinstance(event, Impact):
+        arc = _impact_arc(state.mode, event, state.trip_toe_x, th)
+        return FsmState(arc.target), arc
+    if isinstance(event, Contact):
+        arc = _contact_arc(state.mode, event, th)
+        if arc.target == state.mode:
+            return state, arc
+        return FsmState(arc.target, trip_toe_x=event.toe_x), arc  # a trip: t_0 of (6.16)
+    raise TypeError(f"event must be a Contact or an Impact, not {type(event).__name__}")
+
+
+def transition(state: FsmState, event: Contact | Impact,
+               th: Thresholds = DEFAULT_THRESHOLDS) -> FsmState:
+    """The new state after ``event`` (pure: ``state`` is not changed)."""
+    return step(state, event, th)[0]
+
+
+def replay(events: Iterable[Contact | Impact], state: FsmState | None = None,
+           th: Thresholds = DEFAULT_THRESHOLDS) -> list[tuple[FsmState, Arc]]:
+    """Run ``events`` from ``state`` (default RW): the state and arc after each."""
+    state = state if state is not None else FsmState()
+    out = []
+    for ev in events:
+        state, arc = step(state, ev, th)
+        out.append((state, arc))
+    return out
