@@ -9,6 +9,7 @@ from robustwalk import layout as L
 from robustwalk.bezier import N_COEFF, phase, theta_of
 from robustwalk.controller import CompiledController, Sensors
 from robustwalk.controllers import outputs as O
+from robustwalk.controllers.fsm_logic import S_EARLY  # (3.18)'s s_early: its one home
 from robustwalk.controllers.model import model_block
 from robustwalk.params import MabelParams
 
@@ -24,8 +25,6 @@ PD_KP = (3.0, 900.0, 3.0, 1500.0)
 PD_KD = (0.06, 25.0, 0.06, 70.0)
 #: Realistic sensing: low-pass time constant of the numerical derivative (s).
 DQ_TAU = 3.0e-3
-#: (3.18)/(7.3): the swing toe's touchdown counts as the end of the step once s >= s_early.
-S_EARLY = 0.66
 
 
 def encoder_resolutions(params: MabelParams | None = None, boom_radius: float | None = None):
