@@ -72,10 +72,10 @@ Choices where the thesis is silent or ambiguous (Ch. VIII (b): hand-tuned thresh
     first trip's.
 (d) ``s_early = 0.66`` (:data:`S_EARLY`, also the controllers' (3.18) gate, one value for the
     one symbol). On the stored gait the swing toe peaks at s = 0.556 (7.4 cm) and is 6.6 cm up
-    and descending at s = 0.66; it is 5 cm (Delta H) up at s = 0.757. So every contact with
+    and descending at s = 0.66; it is 5 cm (Delta H) up at s = 0.75. So every contact with
     s >= s_early happens on the descending branch, where lowering (RL) continues what the gait
     does anyway; and a plain landing on a rise between Delta H and 6.6 cm passes the gate and
-    reaches SU by (7.5) (with s_early past 0.757 no landing above Delta H would, and (7.5)
+    reaches SU by (7.5) (with s_early past 0.75 no landing above Delta H would, and (7.5)
     would be reachable only through RE). 0.66 lies between the two bounds; it also closes the
     gait's clearance window s in [0.35, 0.65] (``gait.constraints``).
 (e) ``q_early`` (:data:`Q_EARLY` = 3.2468 rad = 186.0 deg): (6.5) asks the swing leg to be
