@@ -216,8 +216,10 @@ def test_replay_is_deterministic_and_pure():
 
 def test_bad_states_and_events_are_refused():
     for bad in (lambda: FsmState("TR"), lambda: FsmState("RE"),
-                lambda: FsmState("RW", trip_toe_x=0.1), lambda: Contact("knee", 0.5, 3.3),
-                lambda: Contact("toe", float("nan"), 3.3), lambda: Impact(float("inf"), 0.9, 3.3),
+                lambda: FsmState("RW", trip_toe_x=0.1),
+                lambda: Contact("knee", 0.5, 3.3, 0.0),
+                lambda: Contact("toe", float("nan"), 3.3, 0.0),
+                lambda: Impact(float("inf"), 0.9, 3.3, 0.0),
                 lambda: F.Thresholds(delta_h=0.0), lambda: F.Thresholds(s_early=float("nan"))):
         with pytest.raises(ValueError):
             bad()

@@ -186,7 +186,7 @@ class Contact:
     switch: str
     s: float
     q_abs: float
-    toe_x: float = 0.0
+    toe_x: float
 
     def __post_init__(self):
         if self.switch not in ("toe", "shin"):
@@ -209,7 +209,7 @@ class Impact:
     height_change: float
     s: float
     q_abs: float
-    toe_x: float = 0.0
+    toe_x: float
 
     def __post_init__(self):
         for name in ("height_change", "s", "q_abs", "toe_x"):
