@@ -226,3 +226,71 @@ def test_evaluator_matches_the_kernel_basis(row):
     assert np.allclose(d, [e.alpha_tilde @ dbern(x) for x in s], atol=1e-10)
     v, d = E.elevated_output(e.alpha_tilde, [-0.2])
     assert v[0] == pytest.approx(row[0]) and d[0] == 0.0
+
+
+# --- geometry: does the modified constraint clear the 10 cm obstacle? ------------------------
+
+GEOMETRY_S0 = (0.1, 0.2, 0.3, 0.5, 0.66)
+
+
+@pytest.fixture(scope="module")
+def orbit():
+    """The stored gait's periodic step on the design model (samples every 1 ms)."""
+    from robustwalk.gait import load_gait, section
+
+    gait = load_gait()
+    _, tr = section.poincare(gait, section.section_of(gait.fixed_point), record=True)
+    return gait, tr
+
+
+def elevated_toe_heights(gait, tr, s0):
+    """Kinematic check (``kinematics``): along the orbit from s0 on, the swing leg shape
+    follows the modified constraint exactly (q_mLS_sw and q_LS_sw moved by h(s, alpha~) -
+    h(s, alpha), swing spring at rest) while every other coordinate keeps its orbit value.
+    Returns s0 as sampled, the nominal toe height at s0, the modified toe heights from s0 to
+    the impact, the nominal ones, and the modified height where the toe passes the corner of
+    a 10 cm riser met by the shin's front face at s0 (the shin point 0.10 m high)."""
+    from robustwalk import kinematics as kin
+    from robustwalk import layout as L
+    from robustwalk.bezier import phase, theta_of
+    from robustwalk.params import MabelParams
+
+    P = L.pack(MabelParams(), "left")  # the recorded step is walked with leg 0 = left on stance
+    sw = L.LEG_BLOCK
+    s = np.array([phase(theta_of(q[L.LA], q[L.TORSO]), gait.theta_plus, gait.theta_minus)[0]
+                  for q in tr.q])
+    k0 = int(np.searchsorted(s, s0))
+    e = E.elevation(gait.alpha[E.ROW_MLS_SW], s[k0])
+    knee, toe0 = kin.knee(tr.q[k0], P, 1), kin.toe_position(tr.q[k0], P, 1)
+    w = (0.10 - toe0[1]) / (knee[1] - toe0[1])
+    x_corner = toe0[0] + w * (knee[0] - toe0[0])
+    mod, nom, xs = [], [], []
+    for k in range(k0, len(tr.q)):
+        q = np.array(tr.q[k], float)
+        nom.append(kin.toe_position(q, P, 1)[1])
+        d = float((e.alpha_tilde - e.alpha) @ bern(s[k]))
+        q[sw + L.MLS] += d
+        q[sw + L.LS] += d / G
+        p = kin.toe_position(q, P, 1)
+        mod.append(p[1])
+        xs.append(p[0])
+    mod, xs = np.array(mod), np.array(xs)
+    at_corner = mod[np.nonzero(xs >= x_corner)[0][0]]
+    return s[k0], toe0[1], mod, np.array(nom), at_corner
+
+
+@pytest.mark.slow
+def test_elevated_swing_toe_clears_a_10_cm_obstacle(orbit):
+    """The stored gait's swing toe peaks at 7.4 cm, below the 10 cm obstacle App. F designs
+    for; with the modified constraint from an early trip at s0 (0.1 to 0.66) it peaks at 19 to
+    26 cm and passes over the corner the shin met at 12 to 22 cm, then lands where the
+    original does (a6 kept). Measured numbers: docs/controllers.md."""
+    gait, tr = orbit
+    for s0 in GEOMETRY_S0:
+        s0k, toe0, mod, nom, at_corner = elevated_toe_heights(gait, tr, s0)
+        assert toe0 < 0.10 and nom.max() < 0.08
+        assert mod.max() > 0.18, (s0, mod.max())
+        assert at_corner > 0.11, (s0, at_corner)
+        assert mod[-1] == pytest.approx(nom[-1], abs=1e-9)
+        if s0k >= 0.15:  # (F.3): at s0 the toe rises with the 15 cm shorter leg
+            assert mod[0] - toe0 > 0.14
