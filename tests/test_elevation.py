@@ -120,7 +120,7 @@ def test_the_reference_jumps_at_s0_by_the_repositioning(row, s0):
     chi = float(row @ bern(s0)) / G
     jump = G * (math.acos(math.cos(chi) - 0.15) - chi)
     assert v[1] - v[0] == pytest.approx(jump, abs=1e-6)
-    assert jump > 5.0  # motor rad: about 9 to 16 deg of leg shape on this gait
+    assert jump > 8.0  # motor rad: 16 to 22 deg of leg shape on this gait
     assert v[2] == pytest.approx(float(row @ bern(0.5 * s0)), abs=1e-12)
     assert d[1] == pytest.approx(float(e.alpha_tilde @ dbern(s0)), abs=1e-10)
 
