@@ -15,6 +15,13 @@ change, in the design coordinates (3.1) and rates, of the state at the start of 
 one step to the next over the last 10 steps; on the design model these are exact post-impact
 states, on the detailed model the reading at relabelling). The detailed model is integrated
 at the simulator's default step (0.125 ms, see ``robustwalk.simulator``).
+``impact_intensity_Ns`` and ``impact_peak_force_N``: one entry per landing that began a step
+(steps 1..``steps``), the landing's impact intensity I_F (N s, on the detailed model the vertical
+impulse of the landing toe beyond the weight the other toe leaves uncarried, over
+``impact_window_s`` = 0.1 s after the touchdown; the rigid impact's vertical impulse on the design model, whose peak force is
+null) and the peak vertical force (N); null where the run ended inside the window (the last
+landing of a completed detailed walk); ``impact_intensity_rigid_Ns``, the thesis's estimator of
+it (the rigid impact map (3.11) at the reading before the touchdown). See ``robustwalk.impact``.
 
 ``rw+outer`` (App. H) reads its design from ``--gain FILE`` (default
 ``robustwalk/data/outer_design.json``; fields in ``robustwalk.controllers.outer``) and the JSON
@@ -35,6 +42,7 @@ import numpy as np
 from lmi.cli import UsageError, emit_json, make_parser, positive_float, run_cli, save_figure
 from robustwalk.controllers import ALL_CONTROLLERS, OUTER_LOOP_CONTROLLERS, make_controller
 from robustwalk.controllers.outputs import design_state
+from robustwalk.impact import IMPACT_WINDOW, landing_intensities
 from robustwalk.layout import DESIGN_NAMES as _DESIGN_NAMES
 
 #: the longest walk (steps): every 1 ms sample is recorded (about 150 kB a step)
@@ -174,6 +182,12 @@ def run_walk(model: str = "design", controller: str = "rw", terrain: str = "flat
         "post_impact_change_last10_by_coordinate": change_by,
         "events": [e for e in traj.events if e["kind"] not in ("impact", "relabel", "touchdown")],
     }
+    # one entry per landing that began a step (steps 1..steps), robustwalk.impact
+    landings = landing_intensities(traj)
+    result["impact_intensity_Ns"] = [r["intensity_Ns"] for r in landings]
+    result["impact_peak_force_N"] = [r["peak_N"] for r in landings]
+    result["impact_intensity_rigid_Ns"] = [r["rigid_Ns"] for r in landings]
+    result["impact_window_s"] = IMPACT_WINDOW if model == "detailed" else None
     if controller in OUTER_LOOP_CONTROLLERS:
         result["outer_delay"] = ctrl.delay
         result["outer_updates"] = [np.asarray(u).tolist() for u in ctrl.applied[:walked]]
