@@ -42,7 +42,8 @@ import numpy as np
 
 from lmi.cli import (UsageError, add_json_argument, emit_json, make_output_dir, make_parser,
                      output_dir, run_cli, save_figure, write_text)
-from studies.random_terrain import MODELS, PER_STEP_DECIMALS, PROTOCOL_VERSION, run_path
+from studies.random_terrain import (ADDED_PER_STEP, MODELS, PER_STEP_DECIMALS, PROTOCOL_VERSION,
+                                    run_path)
 
 #: the signs of a ground-height change, as the tables name them
 SIGNS = ("drop", "flat", "rise")
@@ -123,8 +124,8 @@ def _check_record(record: dict, path: Path) -> None:
         if field not in record:
             raise UsageError(f"stored run {path} has no {field!r}")
     steps = record["per_step"]
-    lengths = ({len(steps.get(c) or []) for c in PER_STEP_DECIMALS} if isinstance(steps, dict)
-               else {0})
+    lengths = ({len(steps.get(c) or []) for c in PER_STEP_DECIMALS
+                if c not in ADDED_PER_STEP or c in steps} if isinstance(steps, dict) else {0})
     if len(lengths) != 1 or 0 in lengths:
         raise UsageError(f"stored run {path}: its per-step record is not one value per step "
                          f"in each of {', '.join(PER_STEP_DECIMALS)}")
@@ -148,7 +149,8 @@ def step_rows(runs: list[dict]) -> list[dict]:
         riser_x, _, _ = ground.risers()
         streak_sign, streak_length, streak_change = "none", 0, 0.0
         for i in range(n):
-            row = {c: steps[c][i] for c in PER_STEP_DECIMALS}
+            # (a column added since the run was stored reads None)
+            row = {c: steps[c][i] if c in steps else None for c in PER_STEP_DECIMALS}
             row["terrain_seed"] = run["terrain_seed"]
             row["cause"] = run["cause"]
             fell = run["outcome"] != "completed" and i == n - 1
