@@ -14,7 +14,7 @@ simulator's ``impact`` event records. Its peak force is unbounded (reported as N
 
 **Detailed model** (compliant ground (3.22)-(3.26)): the landing toe strikes, bounces and
 rings. Measured on flat ground with rw (docs/model.md, "Impact intensity"): a first pulse of
-about 4.3 kN for 11-12 ms (the old stance toe unloads in its first 6 ms), 20 ms with both toes
+about 4.3 kN for 11-12 ms (the old stance toe unloads in its first 6-7 ms), 20 ms with both toes
 in the air, a second pulse (2.9 kN, 12 ms), a third (2 kN, 14 ms), and from about 65 ms on the
 toe stays down, its force ringing about the weight at the leg spring's ~60 Hz. I_F is
 
@@ -33,9 +33,10 @@ weight that the other toe does not carry. Why:
   window in which ``studies.random_terrain`` counts the bounces;
 * the weight: the gross integral over 100 ms (about 80 N s on flat ground) is mostly weight
   support, which a rigid impact, an instantaneous event, has none of. Taking all of W_g W off
-  the landing toe would charge it for weight the trailing toe still carries (the baseline
-  controller keeps it loaded for tens of ms: its landings would come out near 0 N s, one of
-  them negative); taking off only what the other toe leaves uncarried does not. While the
+  the landing toe would charge it for weight the trailing toe still carries (with the baseline
+  controller it unloads in 7 ms, then comes down again for about 25 ms: its landings would come
+  out near 4 N s, one of them negative); taking off only what the other toe leaves uncarried
+  does not. While the
   other toe carries less than the weight (every landing measured) the definition is the
   robot's vertical momentum change over the window: by the hip-y row of (3.15) (translating
   the hip translates every body, so only external forces enter),
@@ -58,7 +59,7 @@ run did not reach the end of (the run's last landing of a completed walk) has no
 ``rigid_Ns``, the vertical impulse of the design model's impact map (3.11) evaluated at the
 detailed model's reading at the last sample before the touchdown (through (3.28): cable stretch
 dropped, the stance toe taken as pinned where it is). It needs only the pre-impact state, as
-the experimental estimate did, and it is what the robot's 13 N s were computed with; the
+the experimental estimate did: the kind of estimate the robot's 13 N s came from; the
 compliant leg and ground of the detailed model deliver less or more than it (I_F).
 """
 
