@@ -129,3 +129,15 @@ def test_walk_json_has_one_intensity_per_landing_design_model():
     assert out["impact_intensity_Ns"] == [e["impulse"][1] for e in traj.events_of("impact")]
     assert all(10.0 < v < 30.0 for v in out["impact_intensity_Ns"])
     assert out["impact_peak_force_N"] == [None] * 4 and out["impact_window_s"] is None
+
+
+def test_random_terrain_per_step_record_carries_it(flat_walk):
+    from robustwalk.params import MabelParams
+    from robustwalk.terrain import flat
+    from studies import random_terrain as study
+
+    result, traj = flat_walk
+    rec = study.step_records(traj, flat(), MabelParams(), traj.steps, len(traj.t) - 1)
+    assert rec["td_impact_ns"][0] is None  # step 0 is the stored start, not a landing
+    assert rec["td_impact_ns"][1:] == [None if v is None else round(v, 2)
+                                       for v in result["impact_intensity_Ns"]]
