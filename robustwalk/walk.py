@@ -16,12 +16,13 @@ one step to the next over the last 10 steps; on the design model these are exact
 states, on the detailed model the reading at relabelling). The detailed model is integrated
 at the simulator's default step (0.125 ms, see ``robustwalk.simulator``).
 ``impact_intensity_Ns`` and ``impact_peak_force_N``: one entry per landing that began a step
-(steps 1..``steps``), the landing's impact intensity I_F (N s, on the detailed model the vertical
-impulse of the landing toe beyond the weight the other toe leaves uncarried, over
-``impact_window_s`` = 0.1 s after the touchdown; the rigid impact's vertical impulse on the design model, whose peak force is
-null) and the peak vertical force (N); null where the run ended inside the window (the last
-landing of a completed detailed walk); ``impact_intensity_rigid_Ns``, the thesis's estimator of
-it (the rigid impact map (3.11) at the reading before the touchdown). See ``robustwalk.impact``.
+(steps 1..``steps``), the landing's impact intensity I_F (N s; on the detailed model the
+vertical impulse of the landing toe beyond the weight the other toe leaves uncarried, over
+``impact_window_s`` = 0.1 s after the touchdown; on the design model the rigid impact's
+vertical impulse, whose peak force is null) and the peak vertical force (N); null where the
+run ended inside the window (the last landing of a completed detailed walk);
+``impact_intensity_rigid_Ns``, the thesis's estimator of it (the rigid impact map (3.11) at
+the reading before the touchdown). See ``robustwalk.impact``.
 
 ``rw+outer`` (App. H) reads its design from ``--gain FILE`` (default
 ``robustwalk/data/outer_design.json``; fields in ``robustwalk.controllers.outer``) and the JSON
