@@ -156,3 +156,65 @@ def test_evaluate_on_fresh_rows_of_the_same_map_is_exact_and_degrades_with_curva
     curved.xi_next = curved.xi_next + np.outer(bend, Bw[:, 0])
     curved.eta_next = curved.eta_next + bend * float(C[0] @ Bw[:, 0])
     assert R.evaluate(f, curved)["r2_eta"] < 0.999
+
+
+def _synthetic_rollouts(rng, A1, B1, Bw1, x_star, rows=300, frozen=None):
+    """Rollout records made by a known linear step on x+ (12), as ``rollouts.rollout`` makes
+    them from the simulator: section k with the right leg in stance, k+1 with the left, each
+    leg's own x+*. ``frozen``: a coordinate of x+ that never moves (rank-deficient data)."""
+    from poincare.rollouts import N_SECTION, Rollout
+
+    out = []
+    for _ in range(rows):
+        z = rng.normal(size=N_SECTION) * 0.1
+        if frozen is not None:
+            z[frozen] = 0.0
+        v, u = rng.uniform(-0.05, 0.05, 2), rng.uniform(-0.05, 0.05, 2)
+        d, w = rng.uniform(-0.02, 0.02), rng.uniform(-0.02, 0.02)
+        xi = np.concatenate([z, v, [d]])
+        nxt = A1 @ xi + B1 @ u + Bw1 * w
+        out.append(Rollout(v, d, u, w, x_star[1] + z, x_star[0] + nxt,
+                           float(-nxt[6] - 0.5 * nxt[11] + 1.0), stances=(1, 0)))
+    return out
+
+
+def test_rollouts_of_a_known_linear_step_are_regressed_back_exactly():
+    """The whole path from rollout records (per-leg x+* subtracted, v = u(k-1) and d = w(k-1)
+    carried into the state) to (H.14): a linear step on x+ gives back A, B, Bw exactly, the
+    copy rows of v and d included, and held-out R^2 = 1; C is (H.10)'s row."""
+    from poincare.rollouts import N_SECTION, _assemble
+
+    rng = np.random.default_rng(11)
+    A1 = rng.normal(size=(N_SECTION, N_STATE)) * 0.2
+    B1, Bw1 = rng.normal(size=(N_SECTION, 2)), rng.normal(size=N_SECTION)
+    x_star = rng.normal(size=(2, N_SECTION))
+    data = _assemble(_synthetic_rollouts(rng, A1, B1, Bw1, x_star), x_star, "synthetic")
+    f = R.fit(data)
+    A = np.vstack([A1, np.zeros((3, N_STATE))])
+    B = np.vstack([B1, np.eye(2), np.zeros((1, 2))])
+    Bw = np.concatenate([Bw1, [0.0, 0.0, 1.0]]).reshape(-1, 1)
+    np.testing.assert_allclose(f.A, A, atol=1e-9)
+    np.testing.assert_allclose(f.B, B, atol=1e-9)
+    np.testing.assert_allclose(f.Bw, Bw, atol=1e-9)
+    np.testing.assert_allclose(f.offset, 0.0, atol=1e-10)
+    np.testing.assert_allclose(f.C[0], R.eta_row(), atol=1e-9)
+    assert f.r2_eta == pytest.approx(1.0, abs=1e-12)
+
+
+def test_rank_deficient_rollouts_are_reported_and_projected_not_inverted_blindly():
+    """A coordinate of x+ the data never move: the scaled regressor has a zero singular value
+    (reported), the pseudoinverse leaves that column of A at zero instead of inventing it, and
+    the excited subspace drops exactly that direction."""
+    from poincare.rollouts import N_SECTION, _assemble
+
+    rng = np.random.default_rng(12)
+    A1 = rng.normal(size=(N_SECTION, N_STATE)) * 0.2
+    B1, Bw1 = rng.normal(size=(N_SECTION, 2)), rng.normal(size=N_SECTION)
+    x_star = np.zeros((2, N_SECTION))
+    data = _assemble(_synthetic_rollouts(rng, A1, B1, Bw1, x_star, frozen=4), x_star, "s")
+    f = R.fit(data)
+    assert f.singular_values[-1] < 1e-12 * f.singular_values[0]
+    np.testing.assert_allclose(f.A[:, 4], 0.0, atol=1e-12)
+    T, _ = R.excited_subspace(data.xi_k)
+    assert T.shape == (N_STATE - 1, N_STATE)
+    np.testing.assert_allclose(T[:, 4], 0.0, atol=1e-12)
