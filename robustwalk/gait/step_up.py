@@ -149,6 +149,7 @@ def optimize(gait: Gait, start: ThetaSU = THETA_SU_THESIS, maxfev: int = MAXFEV,
              rhobeg: float = RHOBEG) -> dict:
     """COBYLA on Theta^SU / SCALE from ``start``; returns the record stored in step_up.json."""
     cache: dict[tuple, dict] = {}
+    evaluate(gait, start)  # compile / load the kernels outside the timing
     t0 = time.perf_counter()
 
     def ev(z):
@@ -195,7 +196,8 @@ def optimize(gait: Gait, start: ThetaSU = THETA_SU_THESIS, maxfev: int = MAXFEV,
         "cobyla_nfev": int(res.nfev),
         "cobyla_message": str(res.message),
         "feasible_evaluations": len(feasible),
-        "wall_time_s": wall,
+        "wall_time_s": wall,  # the COBYLA run, kernels already compiled
+        "ms_per_evaluation": 1e3 * wall / max(1, len(evals)),
         "start_evaluation": {k: v for k, v in start_ev.items() if k != "theta"},
         "rw_without_modifications": {k: v for k, v in rw.items() if k != "theta"},
     }

@@ -1,0 +1,146 @@
+"""The step-up controller SU (Sec. 6.1) and its stored design-model optimum
+(``robustwalk/data/step_up.json``, ``python -m robustwalk.gait --step-up --overwrite-packaged``)."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from robustwalk.controllers import outputs as O
+from robustwalk.controllers.outputs import design_state
+from robustwalk.controllers.regular import RegularWalking
+from robustwalk.controllers.step_up import (ALPHA_MLS_SW_THESIS, STEP_UP_PATH, THETA_RW,
+                                            StepUp, ThetaSU, approach_swing_row, load_theta,
+                                            su_swing_rows)
+from robustwalk.controller import Sensors
+from robustwalk.gait import load_gait
+from robustwalk.gait import step_up as G
+from robustwalk.gait.robustness import height_change_walk
+from robustwalk.gait.section import design_model
+from robustwalk.models import design as D
+
+
+@pytest.fixture(scope="module")
+def gait():
+    return load_gait()
+
+
+@pytest.fixture(scope="module")
+def stored():
+    return json.loads(STEP_UP_PATH.read_text())
+
+
+def _reading(x, step=0):
+    q = np.zeros(13)
+    dq = np.zeros(13)
+    from robustwalk import layout as L
+    for i in range(6):
+        q[L.DESIGN_FROM_DETAILED[i]] = x[i]
+        dq[L.DESIGN_FROM_DETAILED[i]] = x[6 + i]
+    return Sensors(t=0.0, q=q, dq=dq, toe_switch=(True, False), shin_switch=(False, False), stance="left",
+                   step=step, step_time=0.0)
+
+
+def test_with_rw_values_and_no_swing_modification_su_is_rw(gait):
+    """The contract: SU with Theta^SU = alpha_vc^RW (7.1) and rw's swing rows is rw."""
+    su = StepUp(gait, THETA_RW, swing_modification=False)
+    rw = RegularWalking(gait)
+    assert su.mode == "SU" and rw.mode == "RW"
+    np.testing.assert_array_equal(su.params, rw.params)
+    rng = np.random.default_rng(11)
+    x0 = np.array(gait.fixed_point, float)
+    for _ in range(5):
+        x = x0 + 0.02 * rng.standard_normal(12)
+        for c in (su, rw):
+            c.reset(_reading(x))
+        y1, dy1, s1 = su.output_values(_reading(x).q, _reading(x).dq)
+        y2, dy2, s2 = rw.output_values(_reading(x).q, _reading(x).dq)
+        np.testing.assert_array_equal(y1, y2)
+        np.testing.assert_array_equal(dy1, dy2)
+        assert s1 == s2
+        np.testing.assert_array_equal(su.torques(_reading(x)), rw.torques(_reading(x)))
+
+
+def test_su_sets_theta_and_the_swing_rows_by_the_rule(gait):
+    th = ThetaSU(1.2, 0.14, 2.6)
+    su = StepUp(gait, th)
+    assert (su.params[O.K_KVC], su.params[O.K_KVD], su.params[O.K_QVR]) == th.as_tuple()
+    la, mls = su_swing_rows(gait.alpha)
+    np.testing.assert_array_equal(su.alpha[1], la)
+    np.testing.assert_array_equal(su.alpha[2], mls)
+    rw = np.asarray(gait.alpha, float)
+    assert la[0] == rw[1, 0] and mls[0] == rw[2, 0] and mls[5] == rw[2, 5]  # the ends are ours
+    assert la[1] < rw[1, 0]  # the leg moved backward at the start
+    assert tuple(mls[2:5]) == ALPHA_MLS_SW_THESIS[2:5]  # the thesis's knee bend
+    np.testing.assert_array_equal(su.alpha[[0, 3]], rw[[0, 3]])  # torso (and row 0) rw's
+    # the approach row is App. F's elevation from s0 = 0
+    np.testing.assert_array_equal(approach_swing_row(gait.alpha)[[0, 4, 5]], rw[2, [0, 4, 5]])
+    assert tuple(approach_swing_row(gait.alpha)[1:4]) == (30.0, 30.0, 18.0)
+
+
+def test_the_stored_theta_walks_up_the_10cm_step_as_recorded(gait, stored):
+    """Re-evaluated from the stored Theta^SU: the design model lands on the tread and walks
+    the SU step to its impact; every constraint's margin is the one stored, and the stored
+    feasibility says which are met (the optimum violates (5.11), (5.12) and (6.2): stored
+    as infeasible, no limit loosened)."""
+    theta = load_theta()
+    ev = G.evaluate(gait, theta)
+    assert ev["outcome"] == "completed" and ev["landed_on_tread"] and ev["reached_t2"]
+    for c in stored["constraints"]:
+        assert ev["margins"][c["name"]] == pytest.approx(c["margin"], rel=1e-9, abs=1e-9)
+        assert (ev["margins"][c["name"]] > 0.0) == c["met"]
+    assert ev["J_deg"] == pytest.approx(stored["J_deg"], rel=1e-9)
+    assert ev["feasible"] == stored["feasible"]
+    met = {c["name"] for c in stored["constraints"] if c["met"]}
+    assert {"swing_toe_ahead", "phase_end", "torso_rate", "reached_t2"} <= met
+    assert stored["settings"]["C_N"] == 200.0 and stored["settings"]["mu_s"] == 0.5
+    assert stored["settings"]["delta"] == 0.07 and stored["settings"]["gamma_qT_deg_s"] == 180.0
+
+
+def _toe_heights_at_riser(gait, controller, height):
+    """Per step: the swing toe's lowest height while it is within 1 cm of the riser's x
+    (behind or above the corner), from the recorded samples."""
+    walk = height_change_walk(gait, gait.fixed_point, height, 1, controller=controller)
+    tr = walk.trajectory
+    model = design_model()
+    out = {}
+    for k in range(tr.steps + 1):
+        start = tr.step_start_states[k]
+        chart = model.chart(start.stance)
+        lo = math.inf
+        for i in np.flatnonzero(tr.step[:len(tr.t) - 1] == k):
+            p, _ = D.swing_toe(design_state(tr.q[i], tr.dq[i]), chart.P, chart.A, chart.c,
+                               start.anchor)
+            if abs(p[0] - walk.riser_x) <= 0.01:
+                lo = min(lo, float(p[1]))
+        out[k] = lo
+    return walk, out
+
+
+def test_the_swing_modification_keeps_the_toe_above_the_risers_corner(gait):
+    """Kinematics of the recorded swing toe: with the approach row over [t0, t1] and SU's rows
+    over [t1, t2] the toe passes the riser's x above its top (10 cm) in both steps; with rw's
+    rows in the SU step the toe from the lower tread strikes the riser."""
+    walk, low = _toe_heights_at_riser(gait, G.step_up_controller(gait, load_theta()), 0.10)
+    assert walk.outcome == "completed" and walk.trajectory.step_modes[:2] == ["RW", "SU"]
+    assert low[0] > 0.10 and low[1] > 0.10
+    theta = load_theta()
+    plain = G.step_up_controller(gait, theta, swing_modification=False)
+    walk2 = height_change_walk(gait, gait.fixed_point, 0.10, 1, controller=plain)
+    assert walk2.failure_kind == "riser_contact" and walk2.failure_step == 1
+
+
+def test_rw_trips_on_the_riser_before_t1(gait):
+    ev = G.evaluate(gait, None, controller=G.step_up_controller(gait, None, approach=False))
+    assert ev["failure_kind"] == "riser_contact" and ev["failure_step"] == 0
+
+
+@pytest.mark.slow
+def test_the_stored_optimum_is_regenerated_exactly(gait, stored):
+    rec = G.optimize(gait, maxfev=stored["settings"]["maxfev"])
+    assert rec["theta"] == stored["theta"]
+    assert rec["evaluations"] == stored["evaluations"]
+    assert rec["J_deg"] == stored["J_deg"]
+    assert [c["margin"] for c in rec["constraints"]] == [c["margin"]
+                                                          for c in stored["constraints"]]
