@@ -1,0 +1,136 @@
+"""Measurements of the step-up controller SU (Sec. 6.1): rw against SU on the design model's
+10 cm step (the optimisation's protocol, ``robustwalk.gait.step_up``), and the detailed model
+walking up 10 and 12.5 cm with SU switched in by a small test harness (not an FSM):
+:class:`SwitchOnRise` walks rw and, at the start of a step whose new stance toe landed more than
+Delta H = 5 cm above the swing toe (the impact that reveals the rise, (7.5)), SU for that one
+step, then rw again. Every detailed-model verdict is re-walked with the integration step
+divided by 16 (``SimOptions(detailed_substeps=... * 16)``, as ``studies.convergence``).
+
+``python -m studies.step_up [--json [FILE]]`` prints them (a few minutes on one core).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+
+import numpy as np
+
+from robustwalk import layout as L
+from robustwalk.controllers import GAMMA_VC_DETAILED
+from robustwalk.controllers.regular import RegularWalking
+from robustwalk.controllers.step_up import (DELTA_H, StepUp, StepUpApproach, SwitchAtStep,
+                                            load_theta)
+from robustwalk.gait import load_gait
+from robustwalk.gait import step_up as G
+from robustwalk.gait.start import detailed_start
+from robustwalk.kinematics import toe_position
+from robustwalk.params import MabelParams
+from robustwalk.simulator import DetailedModel, SimOptions, simulate
+from robustwalk.terrain import step
+
+P_SYM = L.pack(MabelParams().symmetric())
+HEIGHTS = (0.10, 0.125)
+#: where the riser stands (m; the stance toe starts at 0): the toe's landing relative to the
+#: corner decides much, so several
+RISER_XS = (0.9, 1.0, 1.1, 1.2)
+STEPS = 8
+FACTORS = (1, 16)
+
+
+class SwitchOnRise(SwitchAtStep):
+    """rw, and SU for the one step after an impact that landed more than ``rise`` above the
+    (new) swing toe. ``approach``: the step before (the stance toe within ``approach_reach`` m
+    behind ``riser_x``) walks :class:`StepUpApproach`'s swing row (the design protocol's
+    [t0, t1]; needs the riser's place, so it is not blind)."""
+
+    def __init__(self, rw, su, approach=None, riser_x=None, approach_reach=0.55,
+                 rise=DELTA_H):
+        super().__init__(rw, su, at=10 ** 9)
+        self._approach, self._riser_x, self._reach, self._rise = (approach, riser_x,
+                                                                  approach_reach, rise)
+        self.switches = []
+
+    def _pick(self, sensors):
+        q = np.asarray(sensors.q, float)
+        st, sw = toe_position(q, P_SYM, 0), toe_position(q, P_SYM, 1)
+        if sensors.step >= 1 and st[1] - sw[1] > self._rise:
+            self.switches.append((sensors.step, float(st[1] - sw[1])))
+            return self._then
+        if (self._approach is not None and 0.0 < self._riser_x - st[0] < self._reach):
+            return self._approach
+        return self._first
+
+
+def detailed_walk(height: float, factor: int = 1, *, su: bool = True, approach: bool = False,
+                  steps: int = STEPS, at: float | None = None) -> dict:
+    gait = load_gait()
+    ground = step(height) if at is None else step(height, at=at)
+    kw = dict(law="pd", gamma_vc=GAMMA_VC_DETAILED, detailed_mods=True)
+    rw = RegularWalking(gait, **kw)
+    then = StepUp(gait, load_theta(), **kw) if su else RegularWalking(gait, **kw)
+    appr = StepUpApproach(gait, **kw) if approach else None
+    x_r = float(ground.risers()[0][0])
+    ctrl = SwitchOnRise(rw, then, appr, x_r)
+    start, _ = detailed_start(gait, ground)
+    base = SimOptions()
+    opts = SimOptions(detailed_substeps=base.detailed_substeps * factor)
+    t0 = time.perf_counter()
+    tr = simulate(DetailedModel(), ctrl, start, terrain=ground, steps=steps, options=opts)
+    terminal = next((e for e in tr.events if e.get("terminal")), None)
+    starts = [(float(toe_position(np.asarray(r.q, float), P_SYM, 0)[0]),
+               float(toe_position(np.asarray(r.q, float), P_SYM, 0)[1]))
+              for r in tr.step_start_readings]
+    return {"height": height, "riser_x": x_r, "factor": factor, "su": su, "approach": approach,
+            "stance_toes": [(round(a, 3), round(b, 3)) for a, b in starts],
+            "outcome": tr.outcome, "failure": tr.failure,
+            "end": terminal["kind"] if terminal else None, "steps": tr.steps,
+            "modes": list(tr.step_modes), "su_switches": ctrl.switches,
+            "torso_p2p_deg": [round(v, 2) for v in tr.torso_p2p_deg()],
+            "wall_s": time.perf_counter() - t0}
+
+
+def design_comparison() -> dict:
+    gait = load_gait()
+    theta = load_theta()
+    runs = {
+        "rw": G.evaluate(gait, None, controller=G.step_up_controller(gait, None, approach=False)),
+        "rw_with_approach_row": G.evaluate(gait, None),
+        "su": G.evaluate(gait, theta),
+        "su_theta_only_rw_swing": G.evaluate(
+            gait, theta, controller=G.step_up_controller(gait, theta, swing_modification=False)),
+    }
+    keys = ("outcome", "failure_kind", "failure_step", "torso_p2p_deg", "min_normal_force",
+            "max_friction_ratio", "stance_leg_shape_end_deg", "phase_end", "feasible")
+    return {k: {f: v.get(f) for f in keys} for k, v in runs.items()}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m studies.step_up", description=__doc__.split("\n")[0])
+    ap.add_argument("--json", nargs="?", const="-", default=None, metavar="FILE")
+    args = ap.parse_args(argv)
+    out = {"design": design_comparison(), "detailed": []}
+    for h in HEIGHTS:
+        for at in RISER_XS:
+            for su, approach in ((False, False), (True, False), (False, True), (True, True)):
+                for f in FACTORS:
+                    r = detailed_walk(h, f, su=su, approach=approach, at=at)
+                    out["detailed"].append(r)
+                    print(json.dumps(r), file=sys.stderr)
+    text = json.dumps(out, indent=1, default=float)
+    if args.json in (None, "-"):
+        print(text)
+    else:
+        import os
+        tmp = f"{args.json}.tmp{os.getpid()}"
+        with open(tmp, "w") as f:  # never a half-written output: a temporary name, renamed
+            f.write(text)
+        os.replace(tmp, args.json)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
