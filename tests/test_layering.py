@@ -29,7 +29,8 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 OURS = ("robustwalk", "poincare", "lmi", "studies")
 ROBUSTWALK_COMMANDS = {"robustwalk.bench", "robustwalk.design", "robustwalk.walk",
-                       "robustwalk.gait.__main__", "robustwalk.params.__main__"}
+                       "robustwalk.gait.__main__", "robustwalk.params.__main__",
+                       "robustwalk.gait.step_down"}
 
 
 def _module_files() -> dict[str, Path]:

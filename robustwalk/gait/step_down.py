@@ -1,0 +1,310 @@
+"""The step-down controller's optimisation on the design model, Sec. 5.2.3, (5.9)-(5.14).
+
+``python -m robustwalk.gait.step_down --write`` regenerates package data
+``robustwalk/data/step_down.json``; ``--check`` re-evaluates the stored Theta^SD.
+
+Protocol (Fig. 5.5). The robot is at the rw gait's fixed point (post-impact, t0) on the
+platform; the riser stands midway between the toes (``gait.robustness``), H = -0.20 m below.
+rw walks the step [t0, t1): its swing toe lands on the lower tread (the switching surface S^H
+of (3.12)) at t1, the impact that reveals the drop. x_s(t1) does not depend on Theta^SD, so it is
+computed once. The step-down controller (``controllers.step_down``) walks [t1, t2], t2 the
+impact that ends the next step; rw takes over after it (the measured walks).
+
+Objective (5.9): J = max q_T - min q_T over the samples of [t1, t2] (rad; reported in deg).
+Constraints, each a margin >= 0 when met (SI units; COBYLA sees margin / unit):
+
+* (5.10) p_2^h(t2) > 0: the swing toe ahead of the stance toe at t2 (m);
+* (5.11) max |F_1^T / F_1^N| < mu_s = 0.5 over [t1, t2] (stance toe; the post-impact sample
+  included; a sample with F_N <= 0 counts as ratio :data:`RATIO_CAP`);
+* (5.12) min F_1^N > C = 200 N over [t1, t2];
+* (5.13) s(t2) > 1 - delta, delta = 0.05 (s unclipped, (5.4), at the last sample before the
+  impact);
+* (5.14) max |dq_T| < gamma = 250 deg/s over [t1, t2];
+* ours: the step ends in an impact (``completed``, margin 0 or -1): a walk that falls
+  measures the rest on its samples until the fall.
+
+Strict inequalities are met as >= 0 margins (the rounding is far below any figure's scale).
+The walk is simulated with the design model's friction limit off (the slip is (5.11)'s
+business) and its unloading test on: a stance toe with F_N < 0 ends the walk.
+
+Optimiser: COBYLA (derivative-free, as the gait's; the thesis used fmincon), from a start
+(``--start rw``: rw's values; ``thesis``: (5.15) as printed), with a bounded evaluation
+budget; the best feasible point evaluated is kept, else the least infeasible one (and the
+file says ``feasible: false``). No constraint is loosened.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from robustwalk import layout as L
+from robustwalk.bezier import theta_of
+from robustwalk.controllers.outputs import design_state
+from robustwalk.controllers.regular import RegularWalking
+from robustwalk.controllers.step_down import (STEP_DOWN_PATH, THETA_THESIS, StepDown, ThetaSD,
+                                              load_theta)
+from robustwalk.gait.record import Gait, load_gait
+from robustwalk.gait.section import design_model
+from robustwalk.models import design as D
+from robustwalk.simulator import DesignState, SimOptions, simulate
+from robustwalk.terrain import step
+
+# --- the settings of Sec. 5.2.3 -----------------------------------------------------------------
+H = -0.20  # m, the step-down
+GAMMA_QT = math.radians(250.0)  # rad/s (250 deg/s), (5.14)
+C_MIN = 200.0  # N, (5.12)
+DELTA = 0.05  # (5.13)
+MU_S = 0.5  # (5.11)
+#: the friction figure of a sample whose stance toe is not pressed on the ground (F_N <= 0)
+RATIO_CAP = 10.0
+#: the simulation of [t1, t2]: friction limit off, (5.11) is a constraint
+OPTIONS = SimOptions(friction_limit=math.inf)
+
+#: (name, equation, margin of the figures, unit COBYLA sees)
+CONSTRAINTS = (
+    ("swing_toe_ahead", "(5.10)", lambda f: f["p2h_t2"], 0.1),
+    ("friction", "(5.11)", lambda f: MU_S - f["max_friction_ratio"], 0.1),
+    ("normal_force", "(5.12)", lambda f: f["min_normal_force"] - C_MIN, 100.0),
+    ("no_premature_impact", "(5.13)", lambda f: f["s_t2"] - (1.0 - DELTA), 0.05),
+    ("torso_rate", "(5.14)", lambda f: GAMMA_QT - f["max_torso_rate"], 1.0),
+    ("completed", "ours", lambda f: 0.0 if f["completed"] else -1.0, 1.0),
+)
+
+
+def settings() -> dict:
+    return {"H": H, "gamma_qT_deg_s": 250.0, "C": C_MIN, "delta": DELTA, "mu_s": MU_S,
+            "riser": "midway between the toes at the fixed point (gait.robustness)",
+            "model": "design", "law": "the gait's (computed torque)",
+            "friction_limit": "off ((5.11) is a constraint)"}
+
+
+@dataclass
+class Drop:
+    """The walk [t0, t1] under rw, and what it leaves at t1."""
+
+    terrain: object
+    riser_x: float
+    t1_state: DesignState  # post-impact state at t1 (on the lower tread)
+    t1: float
+    trajectory: object
+
+
+def drop(gait: Gait, height: float = H) -> Drop:
+    """rw from the fixed point to the impact on the tread ``height`` lower (t1)."""
+    x_plus = np.array(gait.fixed_point, float)
+    model = design_model()
+    chart = model.chart("left")
+    swing, _ = D.swing_toe(x_plus, chart.P, chart.A, chart.c, np.zeros(2))
+    riser = -0.5 * float(swing[0])
+    ground = step(height, at=riser)
+    tr = simulate(model, RegularWalking(gait), DesignState(x_plus, np.zeros(2)), terrain=ground,
+                  steps=1, options=OPTIONS)
+    if tr.outcome != "completed" or float(tr.final_state.anchor[1]) != height:
+        raise RuntimeError(f"rw did not reach the lower tread: {tr.outcome} {tr.failure}")
+    return Drop(ground, riser, tr.final_state, float(tr.t[-1]), tr)
+
+
+def step_figures(gait: Gait, tr, k: int = 0) -> dict:
+    """The figures of (5.9)-(5.14) on step ``k`` of a design-model trajectory."""
+    n = len(tr.t) - 1  # the run's final record carries no force
+    sel = np.flatnonzero(tr.step[:n] == k)
+    fx, fn = tr.grf[sel, 0], tr.grf[sel, 1]
+    ratio = np.where(fn > 0.0, np.abs(fx) / np.where(fn > 0.0, fn, 1.0), RATIO_CAP)
+    qt, dqt = tr.q[sel, L.TORSO], tr.dq[sel, L.TORSO]
+    completed = tr.steps > k
+    last = sel[-1]
+    th = theta_of(tr.q[last, L.LA], tr.q[last, L.TORSO])
+    s_t2 = (th - gait.theta_plus) / (gait.theta_minus - gait.theta_plus)
+    start = tr.step_start_states[k]
+    if completed:
+        p2h = float(tr.step_start_states[k + 1].anchor[0] - start.anchor[0])
+    else:
+        chart = design_model().chart(start.stance)
+        p, _ = D.swing_toe(design_state(tr.q[last], tr.dq[last]), chart.P, chart.A, chart.c,
+                           start.anchor)
+        p2h = float(p[0] - start.anchor[0])
+    return {"J_rad": float(qt.max() - qt.min()), "torso_p2p_deg": math.degrees(qt.max() - qt.min()),
+            "max_friction_ratio": float(min(ratio.max(), RATIO_CAP)),
+            "min_normal_force": float(fn.min()), "max_torso_rate": float(np.abs(dqt).max()),
+            "max_torso_rate_deg_s": math.degrees(float(np.abs(dqt).max())),
+            "s_t2": float(s_t2), "p2h_t2": p2h, "completed": bool(completed),
+            "duration": float(tr.t[last] - tr.step_start_times[k]),
+            "failure": None if completed else tr.failure}
+
+
+def margins(fig: dict) -> dict:
+    return {name: float(m(fig)) for name, _eq, m, _u in CONSTRAINTS}
+
+
+def feasible(fig: dict) -> bool:
+    return all(v >= 0.0 for v in margins(fig).values())
+
+
+def evaluate(gait: Gait, theta: ThetaSD, d: Drop, record: bool = True) -> tuple[dict, object]:
+    """Walk [t1, t2] with Theta^SD from x_s(t1); the figures and the trajectory."""
+    tr = simulate(design_model(), StepDown(gait, theta), d.t1_state, terrain=d.terrain, steps=1,
+                  options=OPTIONS)
+    return step_figures(gait, tr), tr
+
+
+def scaled_margins(fig: dict) -> np.ndarray:
+    return np.array([m(fig) / unit for _n, _eq, m, unit in CONSTRAINTS])
+
+
+#: the starts COBYLA is run from
+STARTS = ("rw", "thesis")
+#: default evaluation budget per start (an evaluation is about 1 ms; see the module docstring)
+MAXFEV = 300
+#: COBYLA's initial trust region, per component of Theta^SD: 0.1 rad on the torso
+#: coefficients, 0.5 N m/rad, 0.05 N m s/rad, 0.5 rad
+RHOBEG_SCALE = np.array([0.1, 0.1, 0.1, 0.1, 0.5, 0.05, 0.5])
+
+
+def start_theta(gait: Gait, name: str) -> ThetaSD:
+    if name == "rw":
+        return ThetaSD.of_gait(gait)
+    if name == "thesis":
+        return THETA_THESIS
+    raise ValueError(f"unknown start {name!r}: expected one of {', '.join(STARTS)}")
+
+
+def optimize(gait: Gait, start: ThetaSD, maxfev: int = MAXFEV, d: Drop | None = None) -> dict:
+    """COBYLA on (5.9)-(5.14) from ``start`` (variables scaled by :data:`RHOBEG_SCALE`, so
+    rhobeg = 1). The best feasible point evaluated, else the least infeasible (largest smallest
+    scaled margin; ties keep the earliest, the start)."""
+    from scipy.optimize import minimize
+
+    d = d if d is not None else drop(gait)
+    v0 = start.vector()
+    memo, order = {}, []
+
+    def ev(xi):
+        key = tuple(np.round(xi, 12))
+        if key not in memo:
+            th = ThetaSD.from_vector(v0 + RHOBEG_SCALE * np.asarray(xi))
+            fig, _ = evaluate(gait, th, d)
+            memo[key] = (th, fig, scaled_margins(fig))
+            order.append(key)
+        return memo[key]
+
+    t = time.perf_counter()
+    minimize(lambda xi: ev(xi)[1]["J_rad"], np.zeros(7), method="COBYLA",
+             constraints=[{"type": "ineq", "fun": lambda xi: ev(xi)[2]}],
+             options={"maxiter": maxfev, "rhobeg": 1.0, "tol": 1e-4})
+    elapsed = time.perf_counter() - t
+    feas = [k for k in order if memo[k][2].min() >= 0.0]
+    if feas:
+        key = min(feas, key=lambda k: memo[k][1]["J_rad"])
+    else:
+        key = max(order, key=lambda k: memo[k][2].min())  # max keeps the first of equals
+    th, fig, _ = memo[key]
+    return {"theta": th, "figures": fig, "feasible": bool(feas), "evaluations": len(order),
+            "n_feasible": len(feas), "distinct_outcomes": len({json.dumps(memo[k][1], sort_keys=True)
+                                                             for k in order}),
+            "seconds": elapsed}
+
+
+def report(gait: Gait, theta: ThetaSD, d: Drop | None = None) -> dict:
+    """Theta^SD's objective and every constraint's value and margin."""
+    d = d if d is not None else drop(gait)
+    fig, _ = evaluate(gait, theta, d)
+    m = margins(fig)
+    return {"J_deg": fig["torso_p2p_deg"], "J_rad": fig["J_rad"], "figures": fig,
+            "constraints": [{"name": n, "equation": eq, "margin": m[n], "met": m[n] >= 0.0}
+                            for n, eq, _f, _u in CONSTRAINTS],
+            "feasible": all(v >= 0.0 for v in m.values())}
+
+
+def design(gait: Gait | None = None, maxfev: int = MAXFEV, starts=STARTS) -> dict:
+    """Every start optimised; the best result, with each start's, as stored."""
+    gait = gait if gait is not None else load_gait()
+    d = drop(gait)
+    runs = []
+    for name in starts:
+        th0 = start_theta(gait, name)
+        r = optimize(gait, th0, maxfev, d)
+        runs.append({"start": name, "start_theta": th0.to_dict(),
+                     "start_report": report(gait, th0, d), "theta": r["theta"].to_dict(),
+                     "J_deg": r["figures"]["torso_p2p_deg"], "feasible": r["feasible"],
+                     "evaluations": r["evaluations"], "n_feasible": r["n_feasible"],
+                     "distinct_outcomes": r["distinct_outcomes"], "seconds": r["seconds"]})
+
+    def rank(run):
+        th = ThetaSD.from_dict(run["theta"])
+        f, _ = evaluate(gait, th, d)
+        return (run["feasible"], -f["J_rad"] if run["feasible"] else scaled_margins(f).min())
+
+    best = max(runs, key=rank)  # max keeps the first of equals: the rw start
+    th = ThetaSD.from_dict(best["theta"])
+    rep = report(gait, th, d)
+    return {"description": "Theta^SD (5.8) of the step-down controller, optimised on the design "
+                           "model, Sec. 5.2.3 (robustwalk.gait.step_down)",
+            "command": "python -m robustwalk.gait.step_down --write",
+            "settings": settings(), "theta": th.to_dict(), "theta_vector": th.vector().tolist(),
+            "theta_names": list(ThetaSD.NAMES), "theta_units": list(ThetaSD.UNITS),
+            "start": best["start"], "feasible": rep["feasible"],
+            "objective": {"J_deg": rep["J_deg"], "J_rad": rep["J_rad"]},
+            "constraints": rep["constraints"], "figures": rep["figures"],
+            "evaluations": sum(r["evaluations"] for r in runs), "maxfev_per_start": maxfev,
+            "runs": runs, "t1": {"time": d.t1, "state": d.t1_state.x.tolist(),
+                                 "anchor": d.t1_state.anchor.tolist(), "riser_x": d.riser_x},
+            "thesis_theta": THETA_THESIS.to_dict()}
+
+
+def _write_atomic(obj: dict, path) -> None:
+    path = os.fspath(path)
+    fd, tmp = tempfile.mkstemp(dir=os.path.dirname(path) or ".", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as fh:
+            json.dump(obj, fh, indent=1)
+            fh.write("\n")
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m robustwalk.gait.step_down",
+                                description="Optimise (--write) or re-evaluate (--check) the "
+                                            "step-down controller's Theta^SD (Sec. 5.2.3).")
+    g = p.add_mutually_exclusive_group(required=True)
+    g.add_argument("--write", action="store_true", help="optimise and replace the package data")
+    g.add_argument("--check", action="store_true", help="re-evaluate the stored Theta^SD")
+    p.add_argument("--maxfev", type=int, default=MAXFEV, help="evaluations per start")
+    p.add_argument("--json", nargs="?", const="-", default=None, metavar="FILE")
+    a = p.parse_args(argv)
+    if a.maxfev < 9:
+        p.exit(2, "error: --maxfev must be at least 9 (COBYLA's start needs 8)\n")
+    gait = load_gait()
+    if a.write:
+        out = design(gait, a.maxfev)
+        _write_atomic(out, STEP_DOWN_PATH)
+    else:
+        try:
+            out = report(gait, load_theta())
+        except FileNotFoundError as exc:
+            p.exit(2, f"error: {exc}\n")
+    summary = {"feasible": out["feasible"], "J_deg": out.get("objective", {}).get("J_deg", out.get("J_deg")),
+               "constraints": {c["name"]: c["margin"] for c in out["constraints"]}}
+    if a.json == "-":
+        print(json.dumps(out))
+    elif a.json:
+        _write_atomic(out, a.json)
+    else:
+        print(json.dumps(summary, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,164 @@
+"""The step-down controller Theta^SD (Sec. 5.2, (5.8)-(5.15)) and its design-model
+optimisation (``robustwalk.gait.step_down``, package data ``robustwalk/data/step_down.json``)."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from robustwalk.controllers import outputs as O
+from robustwalk.controllers.regular import RegularWalking
+from robustwalk.controllers.step_down import (ALPHA_T_INDEX, STEP_DOWN_PATH, THETA_THESIS,
+                                              BlindStepDown, StepDown, ThetaSD, load_theta)
+from robustwalk.gait import load_gait
+from robustwalk.gait import step_down as S
+from robustwalk.gait.section import design_model
+from robustwalk.simulator import DesignState, SimOptions, simulate
+from robustwalk.terrain import flat
+
+
+@pytest.fixture(scope="module")
+def gait():
+    return load_gait()
+
+
+@pytest.fixture(scope="module")
+def drop(gait):
+    return S.drop(gait)
+
+
+@pytest.fixture(scope="module")
+def stored():
+    with open(STEP_DOWN_PATH) as fh:
+        return json.load(fh)
+
+
+# --- Theta^SD ----------------------------------------------------------------------------------
+
+def test_theta_has_the_seven_numbers_of_5_15():
+    """(5.8): 4 torso coefficients (the 6 of a degree-5 row less its first and last) and the
+    3 numbers of the virtual compliance (5.7); (5.15) as printed."""
+    assert ALPHA_T_INDEX == (1, 2, 3, 4)
+    assert THETA_THESIS.vector().tolist() == [0.1417, -0.2338, -0.7765, -0.0529, 2.1088,
+                                              0.1297, 2.7028]
+    th = ThetaSD.from_vector(THETA_THESIS.vector())
+    assert th == THETA_THESIS and ThetaSD.from_dict(th.to_dict()) == th
+    with pytest.raises(ValueError):
+        ThetaSD((0.1, 0.2, 0.3), 1.0, 0.1, 2.7)
+    with pytest.raises(AttributeError):
+        th.k_vc = 3.0  # frozen
+
+
+def test_with_rws_values_the_sd_controller_is_rw(gait):
+    """The contract: Theta^SD = rw's values gives rw's params and, walked, rw's torques."""
+    rw = RegularWalking(gait)
+    sd = StepDown(gait, ThetaSD.of_gait(gait))
+    assert sd.mode == "SD" and rw.mode == "RW"
+    np.testing.assert_array_equal(sd.params, rw.params)
+    runs = [simulate(design_model(), c, DesignState(np.array(gait.fixed_point)), terrain=flat(),
+                     steps=2) for c in (rw, sd)]
+    np.testing.assert_array_equal(runs[0].u, runs[1].u)
+    np.testing.assert_array_equal(runs[0].q, runs[1].q)
+
+
+def test_sd_changes_only_the_torso_middle_coefficients_and_the_compliance(gait):
+    rw, sd = RegularWalking(gait), StepDown(gait, THETA_THESIS)
+    diff = np.flatnonzero(sd.params != rw.params)
+    torso = [O.K_ALPHA + 6 * 3 + k for k in ALPHA_T_INDEX]
+    assert set(diff) <= set(torso) | {O.K_KVC, O.K_KVD, O.K_QVR}
+    assert sd.alpha[3, 0] == rw.alpha[3, 0] and sd.alpha[3, 5] == rw.alpha[3, 5]
+
+
+def test_the_blind_switch_walks_sd_only_after_a_drop(gait, drop):
+    """On flat ground BlindStepDown is rw; after the 20 cm drop its step t1 is SD and is the
+    step the optimisation evaluates (same torques)."""
+    fixed = DesignState(np.array(gait.fixed_point))
+    a = simulate(design_model(), BlindStepDown(gait, THETA_THESIS), fixed, terrain=flat(), steps=3)
+    b = simulate(design_model(), RegularWalking(gait), fixed, terrain=flat(), steps=3)
+    np.testing.assert_array_equal(a.u, b.u)
+    assert set(a.step_modes) == {"RW"}
+    c = BlindStepDown(gait, THETA_THESIS)
+    tr = simulate(design_model(), c, fixed, terrain=drop.terrain, steps=2, options=S.OPTIONS)
+    assert tr.step_modes[:2] == ["RW", "SD"]
+    assert c.estimates[1][1] == pytest.approx(S.H, abs=0.01)
+    _, alone = S.evaluate(gait, THETA_THESIS, drop)
+    # the last samples of the walk's step 1 are the SD walk from x_s(t1) alone
+    got = tr.u[:-1][tr.step[:-1] == 1]
+    np.testing.assert_allclose(got[len(got) - (len(alone.u) - 1):], alone.u[:-1], atol=1e-12)
+    assert tr.events[-1]["kind"] == alone.events[-1]["kind"]
+
+
+# --- the stored optimum -------------------------------------------------------------------------
+
+def test_the_stored_file_has_the_settings_and_the_figures(stored):
+    assert stored["settings"]["H"] == -0.20 and stored["settings"]["mu_s"] == 0.5
+    assert stored["settings"]["C"] == 200.0 and stored["settings"]["delta"] == 0.05
+    assert stored["settings"]["gamma_qT_deg_s"] == 250.0
+    assert [c["equation"] for c in stored["constraints"]] == ["(5.10)", "(5.11)", "(5.12)",
+                                                              "(5.13)", "(5.14)", "ours"]
+    assert stored["evaluations"] == sum(r["evaluations"] for r in stored["runs"])
+    assert {r["start"] for r in stored["runs"]} == {"rw", "thesis"}
+
+
+def test_the_stored_theta_re_evaluates_to_the_stored_figures(gait, drop, stored):
+    """Re-walked from the stored Theta^SD: the objective and every constraint as stored; the
+    verdict (feasible or not) as stored."""
+    rep = S.report(gait, load_theta(), drop)
+    assert rep["feasible"] == stored["feasible"]
+    assert rep["J_deg"] == pytest.approx(stored["objective"]["J_deg"], abs=1e-9)
+    for got, want in zip(rep["constraints"], stored["constraints"]):
+        assert got["name"] == want["name"]
+        assert got["margin"] == pytest.approx(want["margin"], rel=1e-9, abs=1e-9)
+
+
+def test_on_our_design_model_the_20cm_drop_unloads_the_stance_toe_at_t1_whatever_theta(gait,
+                                                                                       drop):
+    """Why no Theta^SD is feasible (docs/controllers.md): at the first sample after t1 the
+    swing-leg torques saturate the same way, (+10, -10) N m, for rw's values, (5.15) and a
+    spread of others (they track the swing-leg rows Sec. 5.2.2 keeps from rw), and with them
+    no stance-motor torques inside the +/-10 N m limits give the stance toe a positive normal
+    force: (5.12) fails at t1, whatever Theta^SD."""
+    from robustwalk.models import design as D
+
+    rng = np.random.default_rng(0)
+    base = ThetaSD.of_gait(gait).vector()
+    thetas = [ThetaSD.of_gait(gait), THETA_THESIS]
+    for _ in range(20):
+        v = base + np.r_[rng.uniform(-1, 1, 4), rng.uniform(0, 8), rng.uniform(-0.12, 0.4),
+                         rng.uniform(-2, 3)]
+        thetas.append(ThetaSD.from_vector(v))
+    stance_torques = set()
+    for th in thetas:
+        fig, tr = S.evaluate(gait, th, drop)
+        assert not fig["completed"] and fig["min_normal_force"] < 0.0
+        assert [e["kind"] for e in tr.events if e.get("terminal")] == ["stance_toe_unloaded"]
+        assert tr.t[-1] - tr.step_start_times[0] < 2e-3
+        np.testing.assert_array_equal(tr.u[0, 2:], [10.0, -10.0])
+        stance_torques.add(tuple(tr.u[0, :2]))
+    assert len(stance_torques) > 1  # Theta^SD does move the stance motors' torques
+    st = drop.t1_state
+    c = design_model().chart(st.stance)
+    grid = np.linspace(-10.0, 10.0, 9)
+    fn = [D.stance_step_with_force(st.x, np.array([a, b, 10.0, -10.0]), c.P, c.T, c.A, c.c, c.R,
+                                   st.anchor, 1e-3)[1][1] for a in grid for b in grid]
+    assert max(fn) < 0.0
+
+
+@pytest.mark.slow
+def test_re_running_the_optimisation_from_the_stored_start_reproduces_the_stored_result(gait,
+                                                                                        drop,
+                                                                                        stored):
+    run = next(r for r in stored["runs"] if r["start"] == stored["start"])
+    r = S.optimize(gait, ThetaSD.from_dict(run["start_theta"]), maxfev=30, d=drop)
+    assert r["feasible"] == stored["feasible"]
+    rep = S.report(gait, r["theta"], drop)
+    assert rep["J_deg"] == pytest.approx(stored["objective"]["J_deg"], abs=1e-6)
+    for got, want in zip(rep["constraints"], stored["constraints"]):
+        assert got["margin"] == pytest.approx(want["margin"], rel=1e-6, abs=1e-6)
+
+
+def test_the_command_refuses_a_bad_budget():
+    with pytest.raises(SystemExit) as exc:
+        S.main(["--check", "--maxfev", "1"])
+    assert exc.value.code == 2
