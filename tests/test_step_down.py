@@ -158,7 +158,12 @@ def test_re_running_the_optimisation_from_the_stored_start_reproduces_the_stored
         assert got["margin"] == pytest.approx(want["margin"], rel=1e-6, abs=1e-6)
 
 
-def test_the_command_refuses_a_bad_budget():
-    with pytest.raises(SystemExit) as exc:
-        S.main(["--check", "--maxfev", "1"])
-    assert exc.value.code == 2
+def test_the_command_checks_the_stored_theta_and_refuses_a_bad_budget(capsys, stored):
+    from robustwalk.gait.step_down_design import main
+
+    assert main(["--check", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["feasible"] == stored["feasible"]
+    assert main(["--write", "--maxfev", "1"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "maxfev" in err

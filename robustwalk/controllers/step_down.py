@@ -20,7 +20,7 @@ controller is rw (a test holds this). SD lasts one step (Sec. 5.2.1; t1 to t2 of
 which step is the business of whoever switches it in (the FSM, or a test harness).
 
 The optimised Theta^SD lives in package data ``robustwalk/data/step_down.json``, made by
-``python -m robustwalk.gait.step_down --write`` (the optimisation (5.9)-(5.14) on the design
+``python -m robustwalk.gait.step_down_design --write`` (the optimisation (5.9)-(5.14) on the design
 model, ``robustwalk.gait.step_down``); :func:`load_theta` reads it.
 """
 
@@ -44,7 +44,7 @@ TORSO_ROW = 3
 ALPHA_T_INDEX = (1, 2, 3, 4)
 #: package data: the optimised Theta^SD and its figures (``robustwalk.gait.step_down``)
 STEP_DOWN_PATH = Path(__file__).resolve().parents[1] / "data" / "step_down.json"
-MAKE_STEP_DOWN = "python -m robustwalk.gait.step_down --write"
+MAKE_STEP_DOWN = "python -m robustwalk.gait.step_down_design --write"
 
 
 @dataclass(frozen=True)

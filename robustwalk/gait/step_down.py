@@ -1,7 +1,8 @@
 """The step-down controller's optimisation on the design model, Sec. 5.2.3, (5.9)-(5.14).
 
-``python -m robustwalk.gait.step_down --write`` regenerates package data
-``robustwalk/data/step_down.json``; ``--check`` re-evaluates the stored Theta^SD.
+``python -m robustwalk.gait.step_down_design --write`` (the command,
+``gait.step_down_design``) regenerates package data ``robustwalk/data/step_down.json``;
+``--check`` re-evaluates the stored Theta^SD.
 
 Protocol (Fig. 5.5). The robot is at the rw gait's fixed point (post-impact, t0) on the
 platform; the riser stands midway between the toes (``gait.robustness``), H = -0.20 m below.
@@ -35,12 +36,8 @@ file says ``feasible: false``). No constraint is loosened.
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
-import os
-import sys
-import tempfile
 import time
 from dataclasses import dataclass
 
@@ -50,8 +47,7 @@ from robustwalk import layout as L
 from robustwalk.bezier import theta_of
 from robustwalk.controllers.outputs import design_state
 from robustwalk.controllers.regular import RegularWalking
-from robustwalk.controllers.step_down import (STEP_DOWN_PATH, THETA_THESIS, StepDown, ThetaSD,
-                                              load_theta)
+from robustwalk.controllers.step_down import THETA_THESIS, StepDown, ThetaSD
 from robustwalk.gait.record import Gait, load_gait
 from robustwalk.gait.section import design_model
 from robustwalk.models import design as D
@@ -248,7 +244,7 @@ def design(gait: Gait | None = None, maxfev: int = MAXFEV, starts=STARTS) -> dic
     rep = report(gait, th, d)
     return {"description": "Theta^SD (5.8) of the step-down controller, optimised on the design "
                            "model, Sec. 5.2.3 (robustwalk.gait.step_down)",
-            "command": "python -m robustwalk.gait.step_down --write",
+            "command": "python -m robustwalk.gait.step_down_design --write",
             "settings": settings(), "theta": th.to_dict(), "theta_vector": th.vector().tolist(),
             "theta_names": list(ThetaSD.NAMES), "theta_units": list(ThetaSD.UNITS),
             "start": best["start"], "feasible": rep["feasible"],
@@ -258,53 +254,3 @@ def design(gait: Gait | None = None, maxfev: int = MAXFEV, starts=STARTS) -> dic
             "runs": runs, "t1": {"time": d.t1, "state": d.t1_state.x.tolist(),
                                  "anchor": d.t1_state.anchor.tolist(), "riser_x": d.riser_x},
             "thesis_theta": THETA_THESIS.to_dict()}
-
-
-def _write_atomic(obj: dict, path) -> None:
-    path = os.fspath(path)
-    fd, tmp = tempfile.mkstemp(dir=os.path.dirname(path) or ".", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            json.dump(obj, fh, indent=1)
-            fh.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
-def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m robustwalk.gait.step_down",
-                                description="Optimise (--write) or re-evaluate (--check) the "
-                                            "step-down controller's Theta^SD (Sec. 5.2.3).")
-    g = p.add_mutually_exclusive_group(required=True)
-    g.add_argument("--write", action="store_true", help="optimise and replace the package data")
-    g.add_argument("--check", action="store_true", help="re-evaluate the stored Theta^SD")
-    p.add_argument("--maxfev", type=int, default=MAXFEV, help="evaluations per start")
-    p.add_argument("--json", nargs="?", const="-", default=None, metavar="FILE")
-    a = p.parse_args(argv)
-    if a.maxfev < 9:
-        p.exit(2, "error: --maxfev must be at least 9 (COBYLA's start needs 8)\n")
-    gait = load_gait()
-    if a.write:
-        out = design(gait, a.maxfev)
-        _write_atomic(out, STEP_DOWN_PATH)
-    else:
-        try:
-            out = report(gait, load_theta())
-        except FileNotFoundError as exc:
-            p.exit(2, f"error: {exc}\n")
-    summary = {"feasible": out["feasible"], "J_deg": out.get("objective", {}).get("J_deg", out.get("J_deg")),
-               "constraints": {c["name"]: c["margin"] for c in out["constraints"]}}
-    if a.json == "-":
-        print(json.dumps(out))
-    elif a.json:
-        _write_atomic(out, a.json)
-    else:
-        print(json.dumps(summary, indent=1))
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
