@@ -175,7 +175,7 @@ def start_theta(gait: Gait, name: str) -> ThetaSD:
 
 def optimize(gait: Gait, start: ThetaSD, maxfev: int = MAXFEV, d: Drop | None = None) -> dict:
     """COBYLA on (5.9)-(5.14) from ``start`` (variables scaled by :data:`RHOBEG_SCALE`, so
-    rhobeg = 1). The best feasible point evaluated, else the least infeasible (largest smallest
+    rhobeg = 1; k_vc, k_vd >= 0, a shock absorber). The best feasible point evaluated, else the least infeasible (largest smallest
     scaled margin; ties keep the earliest, the start)."""
     from scipy.optimize import minimize
 
@@ -188,7 +188,10 @@ def optimize(gait: Gait, start: ThetaSD, maxfev: int = MAXFEV, d: Drop | None = 
         if key not in memo:
             th = ThetaSD.from_vector(v0 + RHOBEG_SCALE * np.asarray(xi))
             fig, _ = evaluate(gait, th, d)
-            memo[key] = (th, fig, scaled_margins(fig))
+            # (5.7) is a shock absorber: k_vc >= 0, k_vd >= 0, held as constraints (COBYLA
+            # may step outside its bounds; a point outside them is never kept)
+            memo[key] = (th, fig, np.r_[scaled_margins(fig), th.k_vc / RHOBEG_SCALE[4],
+                                         th.k_vd / RHOBEG_SCALE[5]])
             order.append(key)
         return memo[key]
 
@@ -200,8 +203,9 @@ def optimize(gait: Gait, start: ThetaSD, maxfev: int = MAXFEV, d: Drop | None = 
     feas = [k for k in order if memo[k][2].min() >= 0.0]
     if feas:
         key = min(feas, key=lambda k: memo[k][1]["J_rad"])
-    else:
-        key = max(order, key=lambda k: memo[k][2].min())  # max keeps the first of equals
+    else:  # the least infeasible with k_vc, k_vd >= 0 (max keeps the first of equals)
+        physical = [k for k in order if memo[k][2][-2:].min() >= 0.0]
+        key = max(physical, key=lambda k: memo[k][2].min())
     th, fig, _ = memo[key]
     return {"theta": th, "figures": fig, "feasible": bool(feas), "evaluations": len(order),
             "n_feasible": len(feas), "distinct_outcomes": len({json.dumps(memo[k][1], sort_keys=True)
