@@ -99,6 +99,8 @@ def test_the_stored_file_has_the_settings_and_the_figures(stored):
                                                               "(5.13)", "(5.14)", "ours"]
     assert stored["evaluations"] == sum(r["evaluations"] for r in stored["runs"])
     assert {r["start"] for r in stored["runs"]} == {"rw", "thesis"}
+    for r in stored["runs"]:  # (5.7) a shock absorber
+        assert r["theta"]["k_vc"] >= 0.0 and r["theta"]["k_vd"] >= 0.0
 
 
 def test_the_stored_theta_re_evaluates_to_the_stored_figures(gait, drop, stored):
