@@ -296,7 +296,7 @@ def test_the_studies_default_to_the_shipped_design(first, tmp_path, monkeypatch,
 def test_the_shipped_design_is_theorem_h1_on_the_shipped_map_and_verified():
     """robustwalk/data/outer_design.json is `design --nu 5.14`'s output: its gain is Theorem
     H.1's on the map beside it (re-solved here), it passes the package's own verification,
-    the fit meets the issue's bar, and rw+outer reads it."""
+    the fit meets held-out R^2(eta) >= 0.95, and rw+outer reads it."""
     from lmi.synthesis import design
     from lmi.system import load_system_and_disturbance
     from lmi.verify import verify_design
