@@ -384,11 +384,12 @@ _C_CALLBACKS = ("numba.core.serialize", "llvmlite.")
 
 def _unsafe_to_interrupt(frame) -> bool:
     """Would a KeyboardInterrupt raised in ``frame`` be lost or do harm (see above)?"""
-    if frame is None:
-        return False
-    if frame.f_globals.get("__name__", "").startswith(_C_CALLBACKS):
-        return True
+    # any frame on the stack counts: a callback's own calls (llvmlite's object-cache callback
+    # calls ctypes.string_at) are inside the C callback too, and an exception raised there is
+    # printed as "Exception ignored" and lost
     while frame is not None:
+        if frame.f_globals.get("__name__", "").startswith(_C_CALLBACKS):
+            return True
         if frame.f_code.co_filename.startswith("<frozen importlib"):
             return True
         frame = frame.f_back

@@ -111,3 +111,25 @@ def test_design_then_studies_end_to_end(tmp_path):
     for name in ("fig_h6", "fig_h7"):
         for ext in ("png", "pdf"):
             assert (tmp_path / "lv" / f"{name}.{ext}").stat().st_size > 0
+
+
+def test_ctrl_c_waits_while_any_frame_on_the_stack_is_a_c_callback():
+    """llvmlite's object-cache callback calls ctypes.string_at: a KeyboardInterrupt raised in
+    that call is inside the C callback too, and would be printed as "Exception ignored" and
+    lost. So a frame counts as unsafe when any frame under it belongs to a C callback, not only
+    when it does itself; an ordinary frame is safe."""
+    import sys
+
+    from lmi import cli
+
+    seen = {}
+
+    def inner():
+        seen["frame"] = sys._getframe()
+
+    callback_module = {"__name__": "llvmlite.binding.executionengine", "inner": inner}
+    exec("def notify():\n    inner()\n", callback_module)
+    callback_module["notify"]()
+    assert cli._unsafe_to_interrupt(seen["frame"])
+    inner()
+    assert not cli._unsafe_to_interrupt(seen["frame"])
