@@ -39,7 +39,7 @@ def build_parser():
 
 
 def body(args) -> int:
-    from .record import design_record
+    from .record import design_record, require_verified
     from .synthesis import SynthesisError, design
     from .verify import verify_design
 
@@ -61,10 +61,7 @@ def body(args) -> int:
         print(f"nu = {args.nu:g} deg: gamma_min = {rec['gamma_min']:.6g}, N = "
               f"{[round(x, 6) for x in rec['qlc']['N']]}, status {rec['solver']['status']}, "
               f"{rec['solver']['time_s']:.2f} s, verification {'passed' if v['passed'] else 'FAILED'}")
-    if not rec["verification"]["passed"]:
-        failed = [c for c in rec["verification"]["checks"] if not rec["verification"][c]]
-        raise CommandFailed(f"design at nu = {args.nu:g} deg failed verification: "
-                            f"{', '.join(failed)}")
+    require_verified(rec, args.nu)
     return 0
 
 

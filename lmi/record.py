@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import math
 
-from .cli import to_jsonable
+from .cli import CommandFailed, to_jsonable
 from .system import LinearMap
 
 
@@ -41,3 +41,13 @@ def design_record(sys: LinearMap, result: dict, lam: float, system_file: str | N
         "units": {"nu": "deg (nu_rad: rad, units of u)", "K": "u units per state unit",
                   "lambda": "units of w", "gamma_min": "units of y per unit of w"},
     }
+
+
+def require_verified(rec: dict, nu_deg: float) -> None:
+    """Raise CommandFailed (exit 3) naming the failed checks unless ``rec["verification"]``
+    passed."""
+    v = rec["verification"]
+    if not v["passed"]:
+        failed = [c for c in v["checks"] if not v[c]]
+        raise CommandFailed(f"design at nu = {nu_deg:g} deg failed verification: "
+                            f"{', '.join(failed)}")

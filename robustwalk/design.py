@@ -241,7 +241,7 @@ def body(args) -> int:
     # a miss writes the dataset into the cache; a hit writes nothing
     cache_hit = _snapshot(cache_dir) == before
 
-    from lmi.record import design_record
+    from lmi.record import design_record, require_verified
     from lmi.synthesis import SynthesisError, design
     from lmi.system import SystemError_, load_system_and_disturbance
     from lmi.verify import verify_design
@@ -293,10 +293,7 @@ def body(args) -> int:
               f"rollouts ({ro['model']}): {ro['walked']} of {ro['count']} walked, fell: {fell}; "
               f"{'cached' if cache_hit else 'simulated'}, {wall:.1f} s\n"
               f"verification {'passed' if v['passed'] else 'FAILED'}; wrote {out} and {map_path}")
-    if not v["passed"]:
-        failed = [c for c in v["checks"] if not v[c]]
-        raise CommandFailed(f"design at nu = {args.nu:g} deg failed verification: "
-                            f"{', '.join(failed)}")
+    require_verified(rec, args.nu)
     return 0
 
 

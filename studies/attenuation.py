@@ -464,21 +464,6 @@ def format_table(result: dict) -> str:
 # Command line
 # --------------------------------------------------------------------------------------------
 
-def _controllers(text: str) -> list[str]:
-    from robustwalk.controllers import ALL_CONTROLLERS as CONTROLLERS
-
-    names = [c.strip() for c in text.split(",")]
-    if not names or any(not c for c in names):
-        raise UsageError(f"--controllers: a comma-separated list of names, got {text!r}")
-    for c in names:
-        if c not in CONTROLLERS:
-            raise UsageError(f"--controllers: unknown controller {c!r}: expected one of "
-                             f"{', '.join(CONTROLLERS)}")
-    if len(set(names)) != len(names):
-        raise UsageError(f"--controllers: each controller once, got {text!r}")
-    return names
-
-
 def build_parser():
     from poincare.rollouts import DEFAULT_DELAY
     from robustwalk.controllers import ALL_CONTROLLERS as CONTROLLERS
@@ -517,13 +502,14 @@ def build_parser():
 
 
 def body(args) -> int:
+    from studies.random_terrain import parse_controllers
     from robustwalk import announce_compilation
     from robustwalk.walk import load_gain
 
     from robustwalk.controllers import OUTER_LOOP_CONTROLLERS
     from robustwalk.controllers.outer import DEFAULT_DESIGN
 
-    controllers = _controllers(args.controllers)
+    controllers = parse_controllers(args.controllers)
     if args.gain is None and any(c in OUTER_LOOP_CONTROLLERS for c in controllers):
         # the outer loop walks the shipped design: compare against its gamma_min
         args.gain = str(DEFAULT_DESIGN)

@@ -544,7 +544,8 @@ def format_table(summary: dict) -> str:
     return "\n".join(lines)
 
 
-def _controllers(text: str) -> list[str]:
+def parse_controllers(text: str) -> list[str]:
+    """``--controllers``: distinct known names, comma-separated (UsageError otherwise)."""
     from robustwalk.controllers import ALL_CONTROLLERS as CONTROLLERS
 
     names = [c.strip() for c in text.split(",")]
@@ -587,7 +588,7 @@ def build_parser():
 def body(args) -> int:
     from robustwalk import announce_compilation
 
-    controllers = _controllers(args.controllers)
+    controllers = parse_controllers(args.controllers)
     announce_compilation()
     summary = run_study(args.runs, args.seed, controllers, args.model, Path(args.out),
                         jobs=args.jobs, progress=not args.no_progress)
