@@ -1,6 +1,6 @@
 """``python -m robustwalk.walk``: one walk of a controller on a model and a terrain.
 
-    python -m robustwalk.walk --model design|detailed --controller baseline|rw|rw+outer --terrain T
+    python -m robustwalk.walk --model design|detailed --controller baseline|rw|fsm|rw+outer --terrain T
         --steps N [--gain FILE] [--sensing exact|realistic] [--law ct|pd] [--gait FILE]
         [--json [FILE]] [--plot FILE ...]
 
@@ -29,6 +29,11 @@ the reading before the touchdown). See ``robustwalk.impact``.
 adds ``outer_updates`` (the update u = [alpha^1, alpha^2], rad, in force in each step walked:
 u(k) from the section of step k, applied in step k+1), ``outer_sections`` ([{k, xi, u}] of
 each section used) and ``outer_delay`` (s).
+
+``fsm`` (Ch. VII, ``robustwalk.controllers.fsm``) adds ``fsm_transitions``: every switch event
+the machine saw, ``{t, step, event ("toe", "shin", "impact"), source, target, guard, s, q_abs,
+toe_x[, height_change]}`` (the guard's equation and the encoder-derived numbers it read), and
+``mode_sequence``, the modes in the order they were entered (e.g. RW, RE, SU, RW).
 """
 
 from __future__ import annotations
@@ -189,6 +194,13 @@ def run_walk(model: str = "design", controller: str = "rw", terrain: str = "flat
     result["impact_peak_force_N"] = [r["peak_N"] for r in landings]
     result["impact_intensity_rigid_Ns"] = [r["rigid_Ns"] for r in landings]
     result["impact_window_s"] = IMPACT_WINDOW if model == "detailed" else None
+    if hasattr(ctrl, "transitions"):
+        result["fsm_transitions"] = list(ctrl.transitions)
+        seq = [traj.step_modes[0]] if traj.step_modes else []
+        for e in traj.mode_changes:
+            if e["mode"] != seq[-1]:
+                seq.append(e["mode"])
+        result["mode_sequence"] = seq
     if controller in OUTER_LOOP_CONTROLLERS:
         result["outer_delay"] = ctrl.delay
         result["outer_updates"] = [np.asarray(u).tolist() for u in ctrl.applied[:walked]]

@@ -280,3 +280,16 @@ def test_imports_nothing_but_numpy_and_the_allowed():
     allowed = {"__future__", "math", "dataclasses", "typing", "numpy",
                "robustwalk.controllers.section", "robustwalk.params"}
     assert mods <= allowed, mods - allowed
+
+
+def test_a_toe_closure_counts_only_off_its_footprint():
+    """Choice (g): the swing toe's re-touch of the place it left is the end of the double
+    support; a closure counts once the toe has moved more than lift_travel forward."""
+    assert not F.toe_contact_counts(F.LIFT_TRAVEL)
+    assert not F.toe_contact_counts(-0.3)
+    assert F.toe_contact_counts(F.LIFT_TRAVEL + 1e-6)
+    assert F.toe_contact_counts(0.02, F.Thresholds(lift_travel=0.01))
+    with pytest.raises(ValueError):
+        F.Thresholds(lift_travel=-0.01)
+    with pytest.raises(ValueError):
+        F.toe_contact_counts(float("nan"))

@@ -4,11 +4,12 @@ regular-walking controller (7.1). :func:`make_controller` builds one by name."""
 from __future__ import annotations
 
 from robustwalk.controllers.baseline import Baseline
+from robustwalk.controllers.fsm import FsmWalking
 from robustwalk.controllers.outer import OuterLoopWalking, load_design
 from robustwalk.controllers.regular import GAMMA_VC_DETAILED, RegularWalking
 
-#: the controllers that need nothing but the gait (the studies walk these)
-CONTROLLERS = ("baseline", "rw")
+#: the controllers that need nothing but the gait and the package's stored designs
+CONTROLLERS = ("baseline", "rw", "fsm")
 #: the controllers with an outer loop (App. H): they take a design (``gain``)
 OUTER_LOOP_CONTROLLERS = ("rw+outer",)
 #: every name :func:`make_controller` knows
@@ -17,7 +18,7 @@ ALL_CONTROLLERS = CONTROLLERS + OUTER_LOOP_CONTROLLERS
 
 def make_controller(name: str, gait, *, model: str = "design", sensing: str = "exact",
                     law: str | None = None, gain=None, **kw):
-    """A controller by its command-line name (``baseline``, ``rw`` or ``rw+outer``) walking
+    """A controller by its command-line name (``baseline``, ``rw``, ``fsm`` or ``rw+outer``) walking
     ``gait`` (a ``robustwalk.gait.Gait``) on the design or the detailed model. ``rw+outer``
     takes ``gain``: the design (a dict, or the path of the design JSON; default the package's
     ``robustwalk/data/outer_design.json``, see ``controllers.outer``); the others refuse one. On the detailed model the
@@ -38,6 +39,10 @@ def make_controller(name: str, gait, *, model: str = "design", sensing: str = "e
         kw.setdefault("gamma_vc", GAMMA_VC_DETAILED if detailed else 1.0)
         kw.setdefault("detailed_mods", detailed)
         return RegularWalking(gait, sensing=sensing, law=law, **kw)
+    if name == "fsm":
+        kw.setdefault("gamma_vc", GAMMA_VC_DETAILED if detailed else 1.0)
+        kw.setdefault("detailed_mods", detailed)
+        return FsmWalking(gait, sensing=sensing, law=law, **kw)
     if name == "rw+outer":
         kw.setdefault("gamma_vc", GAMMA_VC_DETAILED if detailed else 1.0)
         kw.setdefault("detailed_mods", detailed)
@@ -45,5 +50,5 @@ def make_controller(name: str, gait, *, model: str = "design", sensing: str = "e
     raise ValueError(f"unknown controller {name!r}: expected one of {', '.join(ALL_CONTROLLERS)}")
 
 
-__all__ = ["Baseline", "RegularWalking", "OuterLoopWalking", "CONTROLLERS",
+__all__ = ["Baseline", "RegularWalking", "FsmWalking", "OuterLoopWalking", "CONTROLLERS",
            "OUTER_LOOP_CONTROLLERS", "ALL_CONTROLLERS", "make_controller"]

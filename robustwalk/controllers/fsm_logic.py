@@ -91,6 +91,17 @@ Choices where the thesis is silent or ambiguous (Ch. VIII (b): hand-tuned thresh
     s = 0.56 (the toe's apex), so on the undisturbed gait s >= s_early is the binding test and
     q_early bites only when the swing leg lags its schedule by more than 0.060 rad (3.5 deg)
     at s_early -- a leg held back by an obstacle.
+(g) A swing-toe closure is an event only once the swing toe has left its footprint: it must
+    have moved forward more than :data:`LIFT_TRAVEL` = 5 cm since the step began
+    (:func:`toe_contact_counts`). At the start of every step the swing toe stands where the
+    double support left it (about 20 ms on the robot, Sec. 5.3), and on the detailed model's
+    compliant ground it lifts and touches down again there, 25-35 ms into the step and 1.2-2.2
+    cm forward (measured on flat ground, every other step). Read by (6.15) such a closure is an
+    "early trip" at s < 0.1 on every flat step; it is the end of the double support, not a
+    contact with anything new. 5 cm is more than twice the measured re-touch and far less
+    than the travel at which a swing toe can meet a rise ahead of the stance toe (its step
+    length is 39 cm). Shin closures are not filtered: the shin switch faces forward and is
+    open in double support.
 (f) ``c_fail = 2 cm`` (:data:`C_FAIL`, "c_fail ~ 0"): more than the few millimetres a toe
     pressed against a riser moves (toe compliance, the ground's 0.6 mm penetration, the
     estimate's error), less than the swing toe's travel over the last 10 % of a step on the
@@ -135,6 +146,9 @@ GAIT_THETA_MINUS = 0.19190695628710844
 S_NEXT_MAX = 0.25
 #: c_fail of (6.16) (m); choice (f)
 C_FAIL = 0.02
+#: how far the swing toe must have moved forward in a step before its closure is an event (m);
+#: choice (g)
+LIFT_TRAVEL = 0.05
 
 
 def q_early_for(theta_plus: float, theta_minus: float, s_next_max: float = S_NEXT_MAX) -> float:
@@ -165,12 +179,13 @@ class Thresholds:
     s_early: float = S_EARLY
     q_early: float = Q_EARLY
     c_fail: float = C_FAIL
+    lift_travel: float = LIFT_TRAVEL
 
     def __post_init__(self):
-        for name in ("delta_h", "s_early", "q_early", "c_fail"):
+        for name in ("delta_h", "s_early", "q_early", "c_fail", "lift_travel"):
             object.__setattr__(self, name, _finite(name, getattr(self, name)))
-        if self.delta_h <= 0.0 or self.c_fail < 0.0:
-            raise ValueError("delta_h must be positive and c_fail non-negative")
+        if self.delta_h <= 0.0 or self.c_fail < 0.0 or self.lift_travel < 0.0:
+            raise ValueError("delta_h must be positive, c_fail and lift_travel non-negative")
 
 
 DEFAULT_THRESHOLDS = Thresholds()
@@ -287,6 +302,13 @@ def landing_gate(s: float, q_abs: float, th: Thresholds = DEFAULT_THRESHOLDS) ->
     """G = s >= s_early and q_abs >= q_early: the conjunct that (6.5), (6.16) and (7.3)-(7.5)
     share (choice (a)); its negation is (6.15)'s state condition."""
     return s >= th.s_early and q_abs >= th.q_early
+
+
+def toe_contact_counts(travel: float, th: Thresholds = DEFAULT_THRESHOLDS) -> bool:
+    """Is a swing-toe closure an event of the machine? Only once the swing toe has moved
+    ``travel`` > ``lift_travel`` forward since the step began (choice (g)); before that it is
+    the end of the double support."""
+    return _finite("travel", travel) > th.lift_travel
 
 
 def accepts_touchdown(state: FsmState, s: float, q_abs: float,

@@ -1,0 +1,233 @@
+"""The finite-state machine of Figs. 6.7 and 7.2 as a controller: ``fsm`` in ``walk``.
+
+It is regular walking (7.1) whose parameters are replaced at each impact by those of the step
+mode the machine enters, and changed inside a step when the swing leg trips. The decisions are
+``controllers.fsm_logic`` (pure; its module docstring gives the surfaces (6.5), (6.15), (6.16),
+(7.3)-(7.5) and the thresholds' choices); this module maps the simulator's hooks onto its events
+and each mode onto the numbers the compiled law reads:
+
+* ``RW`` (7.1): rw's gait coefficients and alpha_vc^RW.
+* ``SD`` (Sec. 5.2): :class:`~robustwalk.controllers.step_down.StepDown`'s (Theta^SD (5.8)).
+* ``SU`` (Sec. 6.1): :class:`~robustwalk.controllers.step_up.StepUp`'s (Theta^SU (6.1) and our
+  (6.4) swing rows).
+* ``RC`` (Sec. 6.2.1): :class:`~robustwalk.controllers.recovery.Recovery`'s (Theta^RC (6.6)).
+* ``RE`` (Sec. 6.2.2, App. F): from the trip on, the swing leg-shape row is App. F's
+  (``controllers.elevation.elevation``: (F.1)-(F.4) at the trip's phase s0 and the measured
+  swing leg shape chi), the rest of the step mode's numbers kept.
+* ``RL`` (Sec. 6.2.1): "the controller is not changed until the swing foot touches the ground";
+  only the mode (and so the next impact's arc, -> RC) changes.
+
+Every step mode's numbers come from building that controller with the same options (law,
+sensing, gamma_vc, the 7.3 modifications), so a mode here is exactly the controller the tests of
+its own module hold; the 7.3 modifications (``RegularWalking.start_of_step``: the scuff raise and
+the softened k_vc) apply at the start of every step, whatever its mode.
+
+Hooks (``robustwalk.controller.Controller``):
+
+* ``on_event(sensors, "touchdown")`` -> ``fsm_logic.Contact("toe", ...)``;
+  ``on_event(sensors, "shin_contact")`` with the swing shin's switch closed -> ``Contact("shin")``
+  (a stance-shin closure is not a trip of the swing leg);
+* ``allow_relabel`` -> ``fsm_logic.accepts_touchdown``: the legs swap only at a landing;
+* ``on_step`` (first reading of the new step) -> ``fsm_logic.Impact`` with the encoders'
+  height-change estimate of that reading (``section.height_change_estimate``) and s, q_abs and
+  the swing toe's advance of the last touchdown reading of the step that ended.
+
+What the machine reads is what the robot reads: the phase s (5.4), q_abs = q_LA_sw + q_T, the
+swing toe's position relative to the stance toe and the height change are computed from the
+encoder angles (quantised to their resolutions with ``sensing="realistic"``, as the compiled law
+does) and the two swing-leg switches. It is told nothing about the terrain.
+
+``transitions`` logs every event that the machine saw (time, step, event, arc, the numbers the
+guard read); ``walk --json`` prints it as ``fsm_transitions``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from robustwalk import layout as L
+from robustwalk.bezier import N_COEFF, phase, theta_of
+from robustwalk.controller import Sensors
+from robustwalk.controllers import fsm_logic as FL
+from robustwalk.controllers import outputs as O
+from robustwalk.controllers.elevation import ROW_MLS_SW, elevation
+from robustwalk.controllers.regular import RegularWalking
+from robustwalk.controllers.section import height_change_estimate, toe_offsets
+
+#: the modes whose numbers are loaded at an impact (``fsm_logic.STEP_MODES``)
+STEP_MODES = FL.STEP_MODES
+
+
+@dataclass(frozen=True)
+class StepNumbers:
+    """What a step mode loads into the compiled law at its impact: the 4 x 6 Bezier
+    coefficients (rows mLS_st, LA_sw, mLS_sw, T; rad and motor rad) and the virtual
+    compliance (5.7) (k_vc before gamma_vc and the 7.3.2 softening, N m/rad at the motor;
+    k_vd, N m s/rad; q_mLS_vr, motor rad)."""
+
+    alpha: np.ndarray = field(repr=False)
+    k_vc: float
+    k_vd: float
+    q_mls_vr: float
+
+    @classmethod
+    def of(cls, controller: RegularWalking) -> "StepNumbers":
+        """The numbers a freshly built controller walks its steps with."""
+        a = np.array(controller.alpha_nominal, float).reshape(O.N_OUT, N_COEFF)
+        a.setflags(write=False)
+        return cls(a, float(controller.k_vc_nominal), float(controller.params[O.K_KVD]),
+                   float(controller.params[O.K_QVR]))
+
+
+def default_step_controllers(gait, **kw) -> dict[str, RegularWalking]:
+    """The four step modes' controllers on ``gait`` with the options ``kw`` (law, sensing,
+    gamma_vc, detailed_mods, ...): rw, SD, SU and RC with their stored designs
+    (``robustwalk/data/step_down.json``, ``step_up.json``, ``recovery.json``)."""
+    from robustwalk.controllers.recovery import Recovery
+    from robustwalk.controllers.step_down import StepDown
+    from robustwalk.controllers.step_up import StepUp
+
+    return {"RW": RegularWalking(gait, **kw), "SD": StepDown(gait, **kw),
+            "SU": StepUp(gait, **kw), "RC": Recovery(gait, **kw)}
+
+
+class FsmWalking(RegularWalking):
+    """The controller of Ch. VII: RW, SD, SU and the trip reflexes RE, RL, RC of Fig. 6.7,
+    switched by the surfaces of Fig. 7.2 (``controllers.fsm_logic``).
+
+    ``thresholds``: a ``fsm_logic.Thresholds`` (default: the module's, with q_early computed
+    for this gait's theta+/- by ``fsm_logic.q_early_for``). ``step_controllers``: a dict mode ->
+    controller for "RW", "SD", "SU", "RC" (default :func:`default_step_controllers` with this
+    controller's options); only their numbers (:class:`StepNumbers`) are used.
+    ``robot_params``: the ``MabelParams`` of the thigh and shin lengths the kinematic
+    estimates use (default the measured robot's). Other options are rw's."""
+
+    def __init__(self, gait, *, thresholds: FL.Thresholds | None = None,
+                 step_controllers: dict | None = None, robot_params=None, **kw):
+        super().__init__(gait, **kw)
+        if thresholds is None:
+            thresholds = FL.Thresholds(q_early=FL.q_early_for(gait.theta_plus, gait.theta_minus))
+        self.thresholds = thresholds
+        self.robot_params = robot_params
+        ctrls = step_controllers if step_controllers is not None else \
+            default_step_controllers(gait, **kw)
+        missing = set(STEP_MODES) - set(ctrls)
+        if missing:
+            raise ValueError(f"step_controllers lacks {', '.join(sorted(missing))}")
+        self.numbers = {m: StepNumbers.of(ctrls[m]) for m in STEP_MODES}
+        self.fsm = FL.FsmState()
+        self.mode = self.fsm.mode
+        self.transitions: list[dict] = []
+        self.elevations: list = []  # the App. F row of each RE (controllers.elevation.Elevation)
+        self._landing = None  # (s, q_abs, toe_x) of the last touchdown reading
+        self._toe_x0 = 0.0  # toe_x at the step's first reading (fsm_logic, choice (g))
+
+    # -- what the encoders say ---------------------------------------------------------------
+    def measured_q(self, sensors: Sensors) -> np.ndarray:
+        """The angles the machine reads: exact, or quantised to the encoders' resolutions
+        (``sensing="realistic"``, the same rounding as ``outputs.sense``)."""
+        q = np.asarray(sensors.q, float)
+        if self.sensing == "exact":
+            return q
+        res = self.params[O.K_RES:O.K_RES + L.N_DETAILED]
+        out = q.copy()
+        pos = res > 0.0
+        out[pos] = res[pos] * np.floor(q[pos] / res[pos] + 0.5)
+        return out
+
+    def guard_values(self, sensors: Sensors) -> tuple[float, float, float]:
+        """(s, q_abs, toe_x) of a reading: the phase (5.4) unclipped, q_LA_sw + q_T (6.5)
+        and the swing toe's horizontal position relative to the stance toe (m)."""
+        q = self.measured_q(sensors)
+        s = float(phase(theta_of(q[L.LA], q[L.TORSO]), self.params[O.K_THP],
+                        self.params[O.K_THM])[0])
+        q_abs = float(q[L.LEG_BLOCK + L.LA] + q[L.TORSO])
+        toe_x = toe_offsets(q, self.robot_params, sensors.stance)[0]
+        return s, q_abs, toe_x
+
+    # -- applying a mode ---------------------------------------------------------------------
+    def _load(self, mode: str) -> None:
+        """The step mode's numbers, for the step that begins (before ``start_of_step``)."""
+        n = self.numbers[mode]
+        self.alpha_nominal = np.array(n.alpha)
+        self.k_vc_nominal = n.k_vc
+        self.params[O.K_KVD] = n.k_vd
+        self.params[O.K_QVR] = n.q_mls_vr
+
+    def _log(self, sensors: Sensors, event: str, arc: FL.Arc, **values) -> None:
+        self.transitions.append({"t": float(sensors.t), "step": int(sensors.step),
+                                 "event": event, "source": arc.source, "target": arc.target,
+                                 "guard": arc.guard,
+                                 **{k: float(v) for k, v in values.items()}})
+
+    def _enter(self, state: FL.FsmState) -> None:
+        self.fsm = state
+        self.mode = state.mode
+
+    def _rapid_elevation(self, sensors: Sensors, s0: float) -> None:
+        """RE (App. F): the swing leg-shape row from s0 on. A trip at s0 >= 1 (past the
+        nominal end, while the outputs continue along their tangent) leaves no step to
+        modify: (F.4) is undefined there (``elevation``), and the row is kept."""
+        s0 = max(s0, 0.0)  # a contact at theta < theta+ (s < 0) is at the step's start
+        if s0 >= 1.0:
+            self.elevations.append(None)
+            return
+        chi = float(self.measured_q(sensors)[L.LEG_BLOCK + L.LS])
+        e = elevation(self.alpha[ROW_MLS_SW], s0, chi)
+        self.alpha[ROW_MLS_SW] = e.alpha_tilde
+        self.elevations.append(e)
+
+    # -- hooks -------------------------------------------------------------------------------
+    def reset(self, sensors: Sensors) -> None:
+        self._enter(FL.FsmState())
+        self.transitions = []
+        self.elevations = []
+        self._landing = None
+        self._toe_x0 = self.guard_values(sensors)[2]
+        self._load("RW")
+        super().reset(sensors)
+
+    def on_event(self, sensors: Sensors, kind: str) -> None:
+        if kind == "touchdown":
+            switch = "toe"
+        elif kind == "shin_contact" and sensors.shin_switch[1]:
+            switch = "shin"
+        else:
+            return
+        s, q_abs, toe_x = self.guard_values(sensors)
+        if switch == "toe":
+            if not FL.toe_contact_counts(toe_x - self._toe_x0, self.thresholds):
+                return  # the end of the double support (fsm_logic, choice (g))
+            self._landing = (s, q_abs, toe_x)
+        state, arc = FL.step(self.fsm, FL.Contact(switch, s, q_abs, toe_x), self.thresholds)
+        self._log(sensors, switch, arc, s=s, q_abs=q_abs, toe_x=toe_x)
+        entering = state.mode != self.fsm.mode
+        self._enter(state)
+        if entering and state.mode == "RE":
+            self._rapid_elevation(sensors, s)
+
+    def allow_relabel(self, sensors: Sensors) -> bool:
+        s, q_abs, toe_x = self.guard_values(sensors)
+        ok = FL.accepts_touchdown(self.fsm, s, q_abs, self.thresholds)
+        if ok:
+            self._landing = (s, q_abs, toe_x)
+        return ok
+
+    def on_step(self, sensors: Sensors) -> None:
+        q = self.measured_q(sensors)
+        h = height_change_estimate(q, self.robot_params, sensors.stance)
+        if self._landing is None:
+            # every step ends at a touchdown the hooks saw; a missing one would be a
+            # simulator that changed its contract
+            raise RuntimeError("a step ended without a touchdown reading")
+        s, q_abs, toe_x = self._landing
+        self._landing = None
+        state, arc = FL.step(self.fsm, FL.Impact(h, s, q_abs, toe_x), self.thresholds)
+        self._log(sensors, "impact", arc, height_change=h, s=s, q_abs=q_abs, toe_x=toe_x)
+        self._enter(state)
+        self._load(state.mode)
+        self._toe_x0 = self.guard_values(sensors)[2]
+        super().on_step(sensors)

@@ -1,0 +1,216 @@
+"""The ``fsm`` controller (``robustwalk.controllers.fsm``): the machine of ``fsm_logic`` mapped
+onto the simulator's hooks and the step modes' numbers."""
+
+import copy
+import json
+import math
+
+import numpy as np
+import pytest
+
+from robustwalk import layout as L
+from robustwalk.controllers import fsm_logic as FL
+from robustwalk.controllers import make_controller
+from robustwalk.controllers import outputs as O
+from robustwalk.controllers.elevation import ROW_MLS_SW, elevation
+from robustwalk.controllers.fsm import FsmWalking, StepNumbers
+from robustwalk.controllers.regular import GAMMA_VC_DETAILED, RegularWalking
+from robustwalk.controllers.step_down import THETA_THESIS, StepDown
+from robustwalk.controllers.step_up import THETA_SU_THESIS, StepUp
+from robustwalk.gait import load_gait
+from robustwalk.gait.start import design_start, detailed_start
+from robustwalk.simulator import DesignModel, DetailedModel, simulate
+from robustwalk.terrain import flat
+
+
+@pytest.fixture(scope="module")
+def gait():
+    return load_gait()
+
+
+def tagged_controllers(gait, **kw):
+    """Step modes with numbers that differ from each other, so a test can tell which one the
+    machine loaded: the thesis's (5.15) and (6.3), and for RC (6.3) without the swing rows
+    (any controller with numbers of its own would do)."""
+    return {"RW": RegularWalking(gait, **kw), "SD": StepDown(gait, THETA_THESIS, **kw),
+            "SU": StepUp(gait, THETA_SU_THESIS, **kw),
+            "RC": StepUp(gait, THETA_SU_THESIS, swing_modification=False, **kw)}
+
+
+def loaded(ctrl) -> tuple:
+    return (ctrl.alpha_nominal.copy(), ctrl.k_vc_nominal, float(ctrl.params[O.K_KVD]),
+            float(ctrl.params[O.K_QVR]))
+
+
+def assert_numbers(ctrl, numbers: StepNumbers):
+    a, kvc, kvd, qvr = loaded(ctrl)
+    np.testing.assert_array_equal(a, numbers.alpha)
+    assert (kvc, kvd, qvr) == (numbers.k_vc, numbers.k_vd, numbers.q_mls_vr)
+
+
+# --- on flat ground the machine is rw ------------------------------------------------------------
+
+@pytest.mark.parametrize("sensing", ["exact", "realistic"])
+def test_on_flat_ground_the_design_model_fsm_is_rw_bit_for_bit(gait, sensing):
+    runs = []
+    for c in (RegularWalking(gait, sensing=sensing),
+              FsmWalking(gait, sensing=sensing, step_controllers=tagged_controllers(gait))):
+        runs.append((simulate(DesignModel(), c, design_start(gait), terrain=flat(), steps=4), c))
+    (a, _), (b, fsm) = runs
+    assert a.outcome == b.outcome == "completed"
+    np.testing.assert_array_equal(a.q, b.q)
+    np.testing.assert_array_equal(a.u, b.u)
+    assert b.step_modes == ["RW"] * 5
+    impacts = [e for e in fsm.transitions if e["event"] == "impact"]
+    assert len(impacts) == 4 and all(e["guard"] == FL.RW_73 for e in impacts)
+    assert all(abs(e["height_change"]) < 0.005 for e in impacts)
+
+
+def test_on_flat_ground_the_detailed_model_fsm_is_rw_bit_for_bit(gait):
+    """Including the swing toe's re-touch of its footprint early in each step, which is not an
+    event of the machine (fsm_logic, choice (g))."""
+    kw = dict(law="pd", gamma_vc=GAMMA_VC_DETAILED, detailed_mods=True)
+    det, _ = detailed_start(gait)
+    runs = [simulate(DetailedModel(), c, copy.deepcopy(det), terrain=flat(), steps=3)
+            for c in (RegularWalking(gait, **kw),
+                      FsmWalking(gait, step_controllers=tagged_controllers(gait, **kw), **kw))]
+    a, b = runs
+    assert a.outcome == b.outcome == "completed"
+    np.testing.assert_array_equal(a.q, b.q)
+    assert b.step_modes == ["RW"] * 4 and not b.mode_changes[1:]
+
+
+# --- the hooks, driven by hand -----------------------------------------------------------------
+
+def reading_at(gait, s: float, *, shin=False, stance_reading=None, swing_knee=None, q_abs=None):
+    """A first-step reading with the phase moved to ``s`` (through q_LA_st), the swing leg
+    to the absolute angle ``q_abs`` (through q_LA_sw) and the swing shin's switch as given."""
+    base = stance_reading
+    q = np.array(base.q, float)
+    theta = gait.theta_plus + s * (gait.theta_minus - gait.theta_plus)
+    q[L.LA] = math.pi - q[L.TORSO] - theta
+    if q_abs is not None:
+        q[L.LEG_BLOCK + L.LA] = q_abs - q[L.TORSO]
+    if swing_knee is not None:
+        q[L.LEG_BLOCK + L.LS] = swing_knee
+    r = copy.copy(base)
+    r.q = q
+    r.shin_switch = (False, bool(shin))
+    r.toe_switch = (True, False)
+    r.t = base.t + 0.2
+    r.step_time = 0.2
+    return r
+
+
+@pytest.fixture(scope="module")
+def start_reading(gait):
+    tr = simulate(DesignModel(), RegularWalking(gait), design_start(gait), terrain=flat(), steps=1)
+    return tr.step_start_readings[0]
+
+
+def test_an_early_shin_trip_elevates_the_swing_leg_by_app_f(gait, start_reading):
+    fsm = FsmWalking(gait, step_controllers=tagged_controllers(gait))
+    fsm.reset(start_reading)
+    before = fsm.alpha.copy()
+    trip = reading_at(gait, 0.3, shin=True, stance_reading=start_reading, swing_knee=0.35)
+    fsm.on_event(trip, "shin_contact")
+    assert fsm.mode == "RE" and fsm.fsm.trip_toe_x == pytest.approx(fsm.guard_values(trip)[2])
+    expected = elevation(before[ROW_MLS_SW], fsm.guard_values(trip)[0], 0.35).alpha_tilde
+    np.testing.assert_allclose(fsm.alpha[ROW_MLS_SW], expected)
+    for row in (0, 1, 3):
+        np.testing.assert_array_equal(fsm.alpha[row], before[row])
+    # a second contact is absorbed: the row is not modified twice
+    fsm.on_event(trip, "shin_contact")
+    np.testing.assert_allclose(fsm.alpha[ROW_MLS_SW], expected)
+    assert len(fsm.elevations) == 1
+    # a touchdown without the landing gate does not end the step
+    advanced = FL.Q_EARLY + 0.05
+    assert not fsm.allow_relabel(reading_at(gait, 0.5, stance_reading=start_reading,
+                                            q_abs=advanced))
+    assert not fsm.allow_relabel(reading_at(gait, 0.9, stance_reading=start_reading,
+                                            q_abs=FL.Q_EARLY - 0.01))
+    assert fsm.allow_relabel(reading_at(gait, 0.9, stance_reading=start_reading, q_abs=advanced))
+
+
+def test_a_stance_shin_closure_is_not_a_trip(gait, start_reading):
+    fsm = FsmWalking(gait, step_controllers=tagged_controllers(gait))
+    fsm.reset(start_reading)
+    r = reading_at(gait, 0.3, stance_reading=start_reading)
+    r.shin_switch = (True, False)
+    fsm.on_event(r, "shin_contact")
+    assert fsm.mode == "RW" and fsm.transitions == []
+
+
+def test_a_late_trip_keeps_the_controller_and_the_impact_loads_rc(gait, start_reading):
+    ctrls = tagged_controllers(gait)
+    fsm = FsmWalking(gait, step_controllers=ctrls)
+    fsm.reset(start_reading)
+    params = fsm.params.copy()
+    late = reading_at(gait, 0.9, shin=True, stance_reading=start_reading, q_abs=FL.Q_EARLY + 0.05)
+    fsm.on_event(late, "shin_contact")
+    assert fsm.mode == "RL"
+    np.testing.assert_array_equal(fsm.params, params)  # "the controller is not changed"
+    assert fsm.allow_relabel(reading_at(gait, 0.5, stance_reading=start_reading))  # RL: any
+    first = copy.copy(start_reading)
+    first.step = 1
+    fsm.on_step(first)
+    assert fsm.mode == "RC"
+    assert_numbers(fsm, fsm.numbers["RC"])
+    assert fsm.transitions[-1]["guard"] == FL.RL_IMPACT
+
+
+def test_each_step_mode_loads_its_own_numbers(gait, start_reading):
+    ctrls = tagged_controllers(gait)
+    fsm = FsmWalking(gait, step_controllers=ctrls)
+    for mode in FL.STEP_MODES:
+        np.testing.assert_array_equal(fsm.numbers[mode].alpha, ctrls[mode].alpha_nominal)
+        assert fsm.numbers[mode].k_vc == ctrls[mode].k_vc_nominal
+    # the four sets differ, so the test above can tell them apart
+    sets = {(fsm.numbers[m].alpha.tobytes(), fsm.numbers[m].k_vc) for m in FL.STEP_MODES}
+    assert len(sets) == 4
+    with pytest.raises(ValueError, match="lacks"):
+        FsmWalking(gait, step_controllers={"RW": ctrls["RW"]})
+
+
+def test_realistic_sensing_reads_quantised_angles(gait, start_reading):
+    fsm = FsmWalking(gait, sensing="realistic", step_controllers=tagged_controllers(gait))
+    q = fsm.measured_q(start_reading)
+    res = fsm.params[O.K_RES:O.K_RES + L.N_DETAILED]
+    pos = res > 0
+    np.testing.assert_allclose(q[pos] / res[pos], np.round(q[pos] / res[pos]), atol=1e-9)
+    assert np.max(np.abs(q - start_reading.q)) <= 0.5 * res.max() + 1e-12
+    exact = FsmWalking(gait, step_controllers=tagged_controllers(gait))
+    np.testing.assert_array_equal(exact.measured_q(start_reading), start_reading.q)
+
+
+def test_q_early_follows_the_gait(gait):
+    fsm = FsmWalking(gait, step_controllers=tagged_controllers(gait))
+    assert fsm.thresholds.q_early == FL.q_early_for(gait.theta_plus, gait.theta_minus)
+
+
+# --- on the robot ------------------------------------------------------------------------------
+
+def test_the_7cm_bump_is_met_by_su_then_sd_on_the_detailed_model(gait):
+    """Sec. 7.4.1's bump (``course:bump7``): the machine, told nothing, walks SU on the bump
+    (the landing 7 cm up, (7.5)) and SD off it ((7.4)), then RW; the walk completes."""
+    from robustwalk.walk import run_walk
+
+    r, traj, ctrl, _ = run_walk("detailed", "fsm", "course:bump7", 10)
+    assert r["outcome"] == "completed"
+    impacts = [e for e in r["fsm_transitions"] if e["event"] == "impact"]
+    su = [e for e in impacts if e["target"] == "SU"]
+    sd = [e for e in impacts if e["target"] == "SD"]
+    assert len(su) == 1 and len(sd) == 1
+    assert su[0]["height_change"] == pytest.approx(0.07, abs=0.002)
+    assert sd[0]["height_change"] == pytest.approx(-0.07, abs=0.002)
+    assert r["modes"][-3:] == ["RW"] * 3
+    assert r["mode_sequence"][0] == "RW" and "SU" in r["mode_sequence"]
+    json.dumps(r["fsm_transitions"])  # plain numbers
+
+
+def test_make_controller_knows_fsm(gait):
+    c = make_controller("fsm", gait, model="detailed")
+    assert isinstance(c, FsmWalking) and c.law == "pd" and c.detailed_mods
+    assert c.params[O.K_GVC] == GAMMA_VC_DETAILED
+    d = make_controller("fsm", gait, model="design")
+    assert not d.detailed_mods and d.params[O.K_GVC] == 1.0
