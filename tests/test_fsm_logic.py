@@ -53,7 +53,8 @@ ARC_TABLE += [
     ("RE", impact(0.0), Arc("RE", "impact", F.RW_73_NOT_616, "RW")),  # over a thin obstacle
     ("RE", impact(+0.10), Arc("RE", "impact", F.SU_75, "SU")),  # on top of the obstacle
     ("RE", impact(-0.10), Arc("RE", "impact", F.SD_74, "SD")),
-    ("RE", impact(0.0, s=S_MID), Arc("RE", "impact", F.EARLY_IMPACT, "RC")),
+    ("RE", impact(0.0, q=Q_BACK), Arc("RE", "impact", F.RE_SHORT, "RC")),  # held back
+    ("RE", impact(0.0, s=S_MID), Arc("RE", "impact", F.RE_EARLY_IMPACT, "RC")),
     ("RE", contact("toe", s=S_MID), Arc("RE", "toe", F.ABSORBED, "RE")),
     ("RE", contact("shin"), Arc("RE", "shin", F.ABSORBED, "RE")),
     # rapid lowering: RC follows whatever the landing
@@ -132,11 +133,12 @@ def test_accepts_touchdown_is_the_toe_contact_landing():
     for _ in range(500):
         s = float(rng.choice([SE, math.nextafter(SE, 0.0), rng.uniform(0.0, 1.3)]))
         q = float(rng.choice([QE, math.nextafter(QE, 0.0), rng.uniform(QE - 0.2, QE + 0.2)]))
-        for m in F.STEP_MODES + ("RE",):
+        for m in F.STEP_MODES:
             landing = F.step(start(m), contact("toe", s=s, q=q))[1].guard != F.EARLY_TRIP_615
-            if m != "RE":
-                assert F.accepts_touchdown(start(m), s, q) == landing
+            assert F.accepts_touchdown(start(m), s, q) == landing
             assert F.accepts_touchdown(start(m), s, q) == F.landing_gate(s, q)
+        # choice (h): RE lands on (3.18) as printed, the leg held back or not
+        assert F.accepts_touchdown(start("RE"), s, q) == (s >= SE)
         assert F.accepts_touchdown(start("RL"), s, q)  # RL lowers the foot to its landing
 
 

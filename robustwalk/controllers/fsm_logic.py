@@ -45,14 +45,15 @@ With ``G := s >= s_early and q_abs >= q_early`` (the landing gate, see "Choices"
   swing toe having advanced less than c_fail since the trip (it was stuck at the riser) -> RC.
   Otherwise RE's impact goes by (7.3)-(7.5): onto the obstacle's top (h > dH) -> SU (Fig. 7.5,
   "RE -> SU"), over a thin obstacle (|h| <= dH, advanced) -> RW (the 7 cm bump of Sec. 7.4.1),
-  down (h < -dH) -> SD (Sec. 7.4.3, an RE in the step-down of the 18.5 cm platform).
+  down (h < -dH) -> SD (Sec. 7.4.3, an RE in the step-down of the 18.5 cm platform). RE's
+  landing test and its q_abs reading are choice (h) below.
 * RC lasts one step (Fig. 6.5); its impact goes by (7.3)-(7.5) like any step mode's
   (Fig. 7.5's "RE -> RC -> SU").
 
-The whole arc set is :data:`ARCS` (42 arcs; docs/controllers.md tabulates them): for each of
+The whole arc set is :data:`ARCS` (43 arcs; docs/controllers.md tabulates them): for each of
 the four step modes (32), the four impact arcs (7.3), (7.4), (7.5) and early impact, the shin
 trips (6.5) and (6.15), the toe's early trip (6.15) and its landing (3.18), which keeps the
-mode; RE's five impact arcs and RL's one; the two contact arcs of each reflex mode, which keep
+mode; RE's six impact arcs and RL's one; the two contact arcs of each reflex mode, which keep
 it.
 
 Choices where the thesis is silent or ambiguous (Ch. VIII (b): hand-tuned thresholds)
@@ -102,6 +103,15 @@ Choices where the thesis is silent or ambiguous (Ch. VIII (b): hand-tuned thresh
     than the travel at which a swing toe can meet a rise ahead of the stance toe (its step
     length is 39 cm). Shin closures are not filtered: the shin switch faces forward and is
     open in double support.
+(h) RE's landing. A touchdown ends an RE step once ``s >= s_early`` ((3.18) as printed),
+    whatever q_abs, and RE's impact reads the height first ((7.5) -> SU, (7.4) -> SD); on the
+    tread it left, a stuck toe ((6.16)) *or* a leg still held back (q_abs < q_early, ours) ->
+    RC, an advanced leg that moved on -> RW. Why not G, as (6.16) prints it: measured on the
+    detailed model (12.5 cm riser at x = 0.98 m), a failed elevation leaves the toe at the
+    riser's foot with the leg held back, q_abs = 3.14 rad at s = 0.97, below q_early = 3.25;
+    read with G, (6.16) can never hold there, the machine refuses the landing, and the robot
+    stands on the foot it calls the swing foot while the stance leg, unloaded, swings back:
+    it fell. Contacts during RE are still absorbed (c): only the landing test changes.
 (f) ``c_fail = 2 cm`` (:data:`C_FAIL`, "c_fail ~ 0"): more than the few millimetres a toe
     pressed against a riser moves (toe compliance, the ground's 0.6 mm penetration, the
     estimate's error), less than the swing toe's travel over the last 10 % of a step on the
@@ -271,7 +281,9 @@ SD_74 = "(7.4) h < -dH"
 SU_75 = "(7.5) h > dH"
 EARLY_IMPACT = "early impact (ours): not (s >= s_early and q_abs >= q_early)"
 RE_RC_616 = "(6.16) |h| <= dH and |advance| < c_fail"
-RW_73_NOT_616 = "(7.3) and not (6.16): |h| <= dH and |advance| >= c_fail"
+RE_SHORT = "(6.16) with the leg held back (ours): |h| <= dH, advanced, q_abs < q_early"
+RW_73_NOT_616 = "(7.3) and not (6.16): |h| <= dH, |advance| >= c_fail, q_abs >= q_early"
+RE_EARLY_IMPACT = "early impact (ours): s < s_early"
 RL_IMPACT = "Fig. 6.7: RL ends at the touchdown, RC follows"
 LATE_TRIP_65 = "(6.5) s >= s_early and q_abs >= q_early"
 EARLY_TRIP_615 = "(6.15) s < s_early or q_abs < q_early"
@@ -286,9 +298,10 @@ def _arcs() -> frozenset[Arc]:
                  Arc(m, "impact", SU_75, "SU"), Arc(m, "impact", EARLY_IMPACT, "RC"),
                  Arc(m, "shin", LATE_TRIP_65, "RL"), Arc(m, "shin", EARLY_TRIP_615, "RE"),
                  Arc(m, "toe", EARLY_TRIP_615, "RE"), Arc(m, "toe", LANDING_318, m)}
-    arcs |= {Arc("RE", "impact", RE_RC_616, "RC"), Arc("RE", "impact", RW_73_NOT_616, "RW"),
+    arcs |= {Arc("RE", "impact", RE_RC_616, "RC"), Arc("RE", "impact", RE_SHORT, "RC"),
+             Arc("RE", "impact", RW_73_NOT_616, "RW"),
              Arc("RE", "impact", SD_74, "SD"), Arc("RE", "impact", SU_75, "SU"),
-             Arc("RE", "impact", EARLY_IMPACT, "RC"), Arc("RL", "impact", RL_IMPACT, "RC")}
+             Arc("RE", "impact", RE_EARLY_IMPACT, "RC"), Arc("RL", "impact", RL_IMPACT, "RC")}
     for m in REFLEX_MODES:
         arcs |= {Arc(m, "toe", ABSORBED, m), Arc(m, "shin", ABSORBED, m)}
     return frozenset(arcs)
@@ -314,24 +327,34 @@ def toe_contact_counts(travel: float, th: Thresholds = DEFAULT_THRESHOLDS) -> bo
 def accepts_touchdown(state: FsmState, s: float, q_abs: float,
                       th: Thresholds = DEFAULT_THRESHOLDS) -> bool:
     """(3.18), for ``Controller.allow_relabel``: does a swing-toe touchdown at (s, q_abs) end
-    the step? In RL always (the lowered foot's touchdown is the landing); otherwise only with
-    the landing gate G (a touchdown without it is an early trip, (6.15))."""
-    return state.mode == "RL" or landing_gate(s, q_abs, th)
+    the step? In RL always (the lowered foot's touchdown is the landing); in RE with
+    s >= s_early, (3.18) as printed (choice (h)); otherwise only with the landing gate G (a
+    touchdown without it is an early trip, (6.15))."""
+    if state.mode == "RL":
+        return True
+    if state.mode == "RE":
+        return s >= th.s_early
+    return landing_gate(s, q_abs, th)
 
 
 def _impact_arc(mode: str, ev: Impact, trip_toe_x, th: Thresholds) -> Arc:
     if mode == "RL":
         return Arc("RL", "impact", RL_IMPACT, "RC")
-    if not landing_gate(ev.s, ev.q_abs, th):
+    if mode == "RE":
+        if ev.s < th.s_early:
+            return Arc("RE", "impact", RE_EARLY_IMPACT, "RC")
+    elif not landing_gate(ev.s, ev.q_abs, th):
         return Arc(mode, "impact", EARLY_IMPACT, "RC")
     h = ev.height_change
     if h > th.delta_h:
         return Arc(mode, "impact", SU_75, "SU")
     if h < -th.delta_h:
         return Arc(mode, "impact", SD_74, "SD")
-    if mode == "RE":  # |h| <= dH: stuck at the riser, or over a thin obstacle?
+    if mode == "RE":  # |h| <= dH: stuck at the riser, held back, or over a thin obstacle?
         if abs(ev.toe_x - trip_toe_x) < th.c_fail:
             return Arc("RE", "impact", RE_RC_616, "RC")
+        if ev.q_abs < th.q_early:
+            return Arc("RE", "impact", RE_SHORT, "RC")
         return Arc("RE", "impact", RW_73_NOT_616, "RW")
     return Arc(mode, "impact", RW_73, "RW")
 
