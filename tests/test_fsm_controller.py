@@ -123,13 +123,25 @@ def test_an_early_shin_trip_elevates_the_swing_leg_by_app_f(gait, start_reading)
     fsm.on_event(trip, "shin_contact")
     np.testing.assert_allclose(fsm.alpha[ROW_MLS_SW], expected)
     assert len(fsm.elevations) == 1
-    # a touchdown without the landing gate does not end the step
+    # RE lands on (3.18) as printed, s >= s_early, the leg held back or not (choice (h))
+    advanced = FL.Q_EARLY + 0.05
+    assert not fsm.allow_relabel(reading_at(gait, 0.5, stance_reading=start_reading,
+                                            q_abs=advanced))
+    assert fsm.allow_relabel(reading_at(gait, 0.9, stance_reading=start_reading,
+                                        q_abs=FL.Q_EARLY - 0.01))
+    assert fsm.allow_relabel(reading_at(gait, 0.9, stance_reading=start_reading, q_abs=advanced))
+
+
+def test_a_step_mode_lands_only_through_the_gate(gait, start_reading):
+    fsm = FsmWalking(gait, step_controllers=tagged_controllers(gait))
+    fsm.reset(start_reading)
     advanced = FL.Q_EARLY + 0.05
     assert not fsm.allow_relabel(reading_at(gait, 0.5, stance_reading=start_reading,
                                             q_abs=advanced))
     assert not fsm.allow_relabel(reading_at(gait, 0.9, stance_reading=start_reading,
                                             q_abs=FL.Q_EARLY - 0.01))
     assert fsm.allow_relabel(reading_at(gait, 0.9, stance_reading=start_reading, q_abs=advanced))
+    assert fsm.mode == "RW"
 
 
 def test_a_stance_shin_closure_is_not_a_trip(gait, start_reading):
