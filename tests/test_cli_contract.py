@@ -25,6 +25,7 @@ import lmi.example as lmi_example
 import robustwalk.bench as bench_command
 import robustwalk.design as design_command
 import robustwalk.gait.__main__ as gait_command
+import robustwalk.gait.recovery_design as recovery_command
 import robustwalk.gait.step_down_design as step_down_command
 import robustwalk.params.__main__ as params_command
 import robustwalk.walk as walk_command
@@ -47,6 +48,7 @@ COMMANDS = {
     "bench": (bench_command.main, ["--quick"]),
     "gait": (gait_command.main, ["--check"]),
     "step_down_design": (step_down_command.main, ["--check"]),
+    "recovery_design": (recovery_command.main, ["--check"]),
     "walk": (walk_command.main, ["--steps", "2", "--no-progress"]),
     "lmi": (lmi_command.main, ["--nu", "5.14"]),
     "lmi.example": (lmi_example.main, []),

@@ -30,7 +30,7 @@ ROOT = Path(__file__).resolve().parents[1]
 OURS = ("robustwalk", "poincare", "lmi", "studies")
 ROBUSTWALK_COMMANDS = {"robustwalk.bench", "robustwalk.design", "robustwalk.walk",
                        "robustwalk.gait.__main__", "robustwalk.params.__main__",
-                       "robustwalk.gait.step_down_design"}
+                       "robustwalk.gait.step_down_design", "robustwalk.gait.recovery_design"}
 
 
 def _module_files() -> dict[str, Path]:
