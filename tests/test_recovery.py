@@ -247,3 +247,17 @@ def test_the_command_checks_the_stored_theta_and_refuses_a_bad_budget(capsys, st
     assert main(["--write", "--maxfev", "1"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "maxfev" in err
+
+
+@pytest.mark.slow
+def test_re_running_the_scan_reproduces_the_stored_band_and_riser(gait, stored):
+    """The protocol's scan (26 detailed-model rw walks) gives the stored late/tread flags, trip
+    phases and riser position."""
+    rows = R.scan(gait)
+    want = stored["trip"]["scan"]
+    assert [r["riser_x"] for r in rows] == [r["riser_x"] for r in want]
+    for got, w in zip(rows, want):
+        assert (got["late"], got["on_lower_tread"]) == (w["late"], w["on_lower_tread"])
+        if w["contact"] is not None:
+            assert got["contact"]["s"] == pytest.approx(w["contact"]["s"], abs=1e-9)
+    assert R.protocol_riser_x(rows) == stored["trip"]["riser_x"]
