@@ -1,13 +1,19 @@
-"""The 20 cm step-down walks of docs/controllers.md ("Step-down controller (Sec. 5.2)"):
-rw, and rw with SD switched in blind (``controllers.step_down.BlindStepDown``) with (5.15)
-and with the stored Theta^SD, on the detailed model, terrain ``step:-0.20``; per step after
-the drop its mode, duration, torso peak-to-peak, min/max F_n, max |F_t/F_n| over the samples
-with F_n > 1 N, the fraction with F_n <= 1 N, and peak |dq_T|; the verdict.
+"""The blind step-down walks of docs/controllers.md ("Step-down controller (Sec. 5.2)") on the
+detailed model: rw, and rw with SD switched in blind (``controllers.step_down.BlindStepDown``)
+with (5.15) or the stored Theta^SD, with and without Sec. 5.3's (B) swing raise and (C)
+transition step. Per walk: the verdict, the mode sequence, the steps walked after the drop,
+and of the step after the drop (the SD step) its torso peak-to-peak and the impact intensity
+(``robustwalk.impact``, Fig. 5.4) of the landing that began it (on the lower tread, t1) and of
+the one that ended it (t2); per step after the drop its mode, duration, torso peak-to-peak,
+min F_n, max |F_t/F_n| over the samples with F_n > 1 N, the fraction with F_n <= 1 N, peak
+|dq_T|, and how far the swing toe slid along the platform (behind the riser, its toe switch
+closed: the scuff of (B)) with its largest normal force there. Each walk is walked at every ``--factor`` (integration step
+divided by it).
 
-    PYTHONPATH=. python scripts/step_down_walks.py [--factor 16]
+    PYTHONPATH=. python scripts/step_down_walks.py [--factor 1 16] [--terrain course:stepdown20]
+        [--controllers rw sd_thesis sd_thesis_B sd_thesis_BC sd_stored_BC] [--steps 10]
 
-``--factor`` divides the integration step (8 RK4 substeps per 1 ms sample by default), as
-``studies.convergence`` does. Prints one JSON object.
+Prints one JSON object.
 """
 
 from __future__ import annotations
@@ -24,26 +30,53 @@ from robustwalk.controllers.section import height_change_estimate
 from robustwalk.controllers.step_down import THETA_THESIS, BlindStepDown, load_theta
 from robustwalk.gait import load_gait
 from robustwalk.gait.start import detailed_start
+from robustwalk.impact import landing_intensities
+from robustwalk.kinematics import toe_position
+from robustwalk.params import MabelParams
 from robustwalk.simulator import DetailedModel, SimOptions, simulate
 from robustwalk.terrain import parse_terrain
 
+#: name -> (Theta^SD, (B), (C)); "rw" is rw alone
+CONTROLLERS = {
+    "sd_thesis": ("thesis", False, False),
+    "sd_thesis_B": ("thesis", True, False),
+    "sd_thesis_C": ("thesis", False, True),
+    "sd_thesis_BC": ("thesis", True, True),
+    "sd_stored": ("stored", False, False),
+    "sd_stored_B": ("stored", True, False),
+    "sd_stored_BC": ("stored", True, True),
+}
+P_SYM = L.pack(MabelParams().symmetric())
+DEFAULT = ("rw", "sd_thesis", "sd_thesis_B", "sd_thesis_BC", "sd_stored_BC")
 
-def walk(name: str, factor: int, steps: int = 8) -> dict:
-    gait = load_gait()
-    ter = parse_terrain("step:-0.20")
+
+def controller(name: str, gait):
     if name == "rw":
-        ctrl = make_controller("rw", gait, model="detailed")
-    else:
-        theta = THETA_THESIS if name == "sd_thesis" else load_theta()
-        ctrl = BlindStepDown(gait, theta, law="pd", gamma_vc=GAMMA_VC_DETAILED,
-                             detailed_mods=True)
+        return make_controller("rw", gait, model="detailed")
+    which, b, c = CONTROLLERS[name]
+    theta = THETA_THESIS if which == "thesis" else load_theta()
+    return BlindStepDown(gait, theta, law="pd", gamma_vc=GAMMA_VC_DETAILED, detailed_mods=True,
+                         raise_swing=b, transition=c)
+
+
+def walk(name: str, terrain: str, factor: int, steps: int = 10) -> dict:
+    gait = load_gait()
+    ter = parse_terrain(terrain)
+    riser_x = float(ter.risers()[0][0])
+    ctrl = controller(name, gait)
     det, _ = detailed_start(gait, ter)
     opts = SimOptions(detailed_substeps=SimOptions().detailed_substeps * factor)
     tr = simulate(DetailedModel(), ctrl, det, terrain=ter, steps=steps, options=opts)
     n = len(tr.t) - 1
     # the step the landing on the lower tread began (the blind estimate, as BlindStepDown's)
-    drop_step = next(k for k, r in enumerate(tr.step_start_readings)
-                     if k > 0 and height_change_estimate(r.q, None, r.stance) < -0.05)
+    drop_step = next((k for k, r in enumerate(tr.step_start_readings)
+                      if k > 0 and height_change_estimate(r.q, None, r.stance) < -0.05), None)
+    out = {"controller": name, "terrain": terrain, "factor": factor, "outcome": tr.outcome,
+           "failure": tr.failure, "steps": tr.steps, "modes": list(tr.step_modes),
+           "drop_step": drop_step}
+    if drop_step is None:
+        return out
+    landings = {r["step"]: r for r in landing_intensities(tr)}
     rows = []
     for k in range(drop_step, tr.steps + (1 if tr.outcome == "fell" else 0)):
         sel = np.flatnonzero(tr.step[:n] == k)
@@ -52,26 +85,39 @@ def walk(name: str, factor: int, steps: int = 8) -> dict:
         fx, fn = tr.grf[sel, 0], tr.grf[sel, 1]
         ok = fn > 1.0
         qt = tr.q[sel, L.TORSO]
+        sw_x = np.array([toe_position(np.ascontiguousarray(tr.q[i]), P_SYM, 1)[0] for i in sel])
+        drag = (tr.switches[sel, 1] > 0) & (sw_x < riser_x)
         rows.append({"step": k, "mode": tr.step_modes[k],
                      "duration": float(tr.t[sel[-1]] - tr.step_start_times[k]),
                      "torso_p2p_deg": float(np.degrees(qt.max() - qt.min())),
-                     "min_Fn": float(fn.min()), "max_Fn": float(fn.max()),
+                     "min_Fn": float(fn.min()),
                      "max_friction_ratio_loaded": (float((np.abs(fx[ok]) / fn[ok]).max())
                                                    if ok.any() else None),
                      "unloaded_fraction": float((~ok).mean()),
-                     "max_torso_rate_deg_s": float(np.degrees(np.abs(tr.dq[sel, L.TORSO]).max()))})
-    return {"controller": name, "outcome": tr.outcome, "failure": tr.failure, "steps": tr.steps,
-            "modes": list(tr.step_modes), "torso_p2p_deg": tr.torso_p2p_deg(),
-            "after_drop": rows}
+                     "max_torso_rate_deg_s": float(np.degrees(np.abs(tr.dq[sel, L.TORSO]).max())),
+                     "swing_drag_m": float(np.ptp(sw_x[drag])) if drag.any() else 0.0,
+                     "swing_drag_max_Fn": float(tr.grf[sel, 3][drag].max()) if drag.any() else 0.0,
+                     "impact_intensity_Ns": landings.get(k, {}).get("intensity_Ns")})
+    sd = rows[0] if rows else {}
+    out.update({"steps_after_drop": tr.steps - drop_step,
+                "sd_step_torso_p2p_deg": sd.get("torso_p2p_deg"),
+                "impact_intensity_t1_Ns": landings.get(drop_step, {}).get("intensity_Ns"),
+                "impact_intensity_t2_Ns": landings.get(drop_step + 1, {}).get("intensity_Ns"),
+                "riser_x": riser_x, "after_drop": rows})
+    return out
 
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--factor", type=int, default=1, help="divide the integration step by this")
+    p.add_argument("--factor", type=int, nargs="+", default=[1],
+                   help="divide the integration step by each of these")
+    p.add_argument("--terrain", nargs="+", default=["course:stepdown20"])
+    p.add_argument("--controllers", nargs="+", default=list(DEFAULT),
+                   choices=["rw", *CONTROLLERS])
+    p.add_argument("--steps", type=int, default=10)
     a = p.parse_args()
-    print(json.dumps({"factor": a.factor,
-                      "walks": [walk(n, a.factor) for n in ("rw", "sd_thesis", "sd_stored")]},
-                     indent=1))
+    walks = [walk(c, t, f, a.steps) for t in a.terrain for c in a.controllers for f in a.factor]
+    print(json.dumps({"walks": walks}, indent=1))
 
 
 if __name__ == "__main__":

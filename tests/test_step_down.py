@@ -9,8 +9,12 @@ import pytest
 
 from robustwalk.controllers import outputs as O
 from robustwalk.controllers.regular import RegularWalking
-from robustwalk.controllers.step_down import (ALPHA_T_INDEX, STEP_DOWN_PATH, THETA_THESIS,
-                                              BlindStepDown, StepDown, ThetaSD, load_theta)
+from robustwalk.controllers.elevation import GAMMA_LS_MLS, ROW_MLS_SW
+from robustwalk.controllers.step_down import (ALPHA_T_INDEX, RAISE_INDEX, STEP_DOWN_PATH,
+                                              THETA_THESIS, BlindStepDown, StepDown,
+                                              StepDownTransition, ThetaSD, load_theta,
+                                              raised_swing_row, step_down_params,
+                                              transition_params, transition_theta)
 from robustwalk.gait import load_gait
 from robustwalk.gait import step_down as S
 from robustwalk.gait.section import design_model
@@ -87,6 +91,86 @@ def test_the_blind_switch_walks_sd_only_after_a_drop(gait, drop):
     got = tr.u[:-1][tr.step[:-1] == 1]
     np.testing.assert_allclose(got[len(got) - (len(alone.u) - 1):], alone.u[:-1], atol=1e-12)
     assert tr.events[-1]["kind"] == alone.events[-1]["kind"]
+
+
+# --- Sec. 5.3 (B) and (C) --------------------------------------------------------------------
+
+def test_the_raised_swing_row_shortens_the_leg_by_the_drop(gait):
+    """(B): at the raised coefficients the leg (2 l cos q_LS, 2 l = 1 m) is exactly the drop
+    shorter; the first coefficient (the post-impact leg shape) and the last two (the landing)
+    are rw's; no drop, no change."""
+    row = np.array(gait.alpha, float).reshape(4, 6)[ROW_MLS_SW]
+    for drop in (0.1, 0.2032):
+        up = raised_swing_row(row, drop)
+        k = list(RAISE_INDEX)
+        np.testing.assert_allclose(np.cos(row[k] / GAMMA_LS_MLS) - np.cos(up[k] / GAMMA_LS_MLS),
+                                   drop, atol=1e-12)
+        assert np.all(up[k] > row[k])
+        np.testing.assert_array_equal(np.delete(up, k), np.delete(row, k))
+    np.testing.assert_array_equal(raised_swing_row(row, 0.0), row)
+    np.testing.assert_array_equal(raised_swing_row(row, -0.1), row)
+    assert step_down_params(THETA_THESIS, -0.2032).drop == pytest.approx(0.2032)
+    assert step_down_params(THETA_THESIS, -0.04).drop == 0.0  # above -Delta H: no raise
+
+
+def test_the_transition_leaves_like_sd_and_arrives_like_rw(gait):
+    """(C): alpha_T,k weighs rw's value by k/5, so the first coefficients lean to SD's and the
+    last to rw's; the compliance is halfway; with rw's values it is rw."""
+    rw = ThetaSD.of_gait(gait)
+    tr = transition_theta(gait, THETA_THESIS)
+    w = np.array(ALPHA_T_INDEX) / 5.0
+    np.testing.assert_allclose(tr.alpha_T, (1 - w) * np.array(THETA_THESIS.alpha_T)
+                               + w * np.array(rw.alpha_T), atol=1e-14)
+    np.testing.assert_allclose(tr.vector()[4:], 0.5 * (THETA_THESIS.vector()[4:]
+                                                       + rw.vector()[4:]), atol=1e-14)
+    assert transition_theta(gait, rw) == rw
+    p = transition_params(gait, THETA_THESIS, -0.001)
+    assert p.mode == "SD->RW" and p.drop == 0.0 and p.theta == tr
+    c = StepDownTransition(gait, THETA_THESIS, height=-0.001)
+    assert c.mode == "SD->RW"
+    np.testing.assert_array_equal(c.alpha[3, list(ALPHA_T_INDEX)], tr.alpha_T)
+    np.testing.assert_array_equal(c.alpha[:3], RegularWalking(gait).alpha[:3])
+
+
+def test_step_down_with_a_drop_raises_only_the_swing_leg_shape_row(gait):
+    sd, up = StepDown(gait, THETA_THESIS), StepDown(gait, THETA_THESIS, drop=0.2)
+    diff = np.flatnonzero(up.params != sd.params)
+    assert set(diff) == {O.K_ALPHA + 6 * ROW_MLS_SW + k for k in RAISE_INDEX}
+    np.testing.assert_array_equal(up.alpha[ROW_MLS_SW],
+                                  raised_swing_row(sd.alpha[ROW_MLS_SW], 0.2))
+    sd.on_step(_reading(gait))  # the step's start restores the nominal (raised) rows
+    up.on_step(_reading(gait))
+    np.testing.assert_array_equal(up.alpha[ROW_MLS_SW],
+                                  raised_swing_row(sd.alpha[ROW_MLS_SW], 0.2))
+
+
+def _reading(gait):
+    """A step's first reading with the legs straight (no 7.3 modification applies)."""
+    from robustwalk.controller import Sensors
+
+    return Sensors(t=0.0, q=np.zeros(13), dq=np.zeros(13), toe_switch=(True, False),
+                   shin_switch=(False, False), stance="left", step=1, step_time=0.0)
+
+
+def test_on_the_detailed_model_on_flat_ground_the_blind_switch_is_rw_bit_for_bit(gait):
+    """No drop below -Delta H is seen on flat ground: BlindStepDown (with (B) and (C)) walks
+    rw's torques and states exactly, step by step."""
+    from robustwalk.controllers import make_controller
+    from robustwalk.controllers.regular import GAMMA_VC_DETAILED
+    from robustwalk.gait.start import detailed_start
+    from robustwalk.simulator import DetailedModel
+
+    ground = flat()
+    runs = []
+    for c in (make_controller("rw", gait, model="detailed"),
+              BlindStepDown(gait, THETA_THESIS, law="pd", gamma_vc=GAMMA_VC_DETAILED,
+                            detailed_mods=True)):
+        start, _ = detailed_start(gait, ground)
+        runs.append(simulate(DetailedModel(), c, start, terrain=ground, steps=3))
+    assert runs[0].outcome == runs[1].outcome == "completed"
+    assert set(runs[1].step_modes) == {"RW"}
+    np.testing.assert_array_equal(runs[0].u, runs[1].u)
+    np.testing.assert_array_equal(runs[0].q, runs[1].q)
 
 
 # --- the stored optimum -------------------------------------------------------------------------
@@ -169,3 +253,29 @@ def test_the_command_checks_the_stored_theta_and_refuses_a_bad_budget(capsys, st
     assert main(["--write", "--maxfev", "1"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "maxfev" in err
+
+
+def test_on_the_detailed_model_the_blind_20cm_step_down_needs_the_swing_raise(gait):
+    """Sec. 5.3 on `course:stepdown20` (20.32 cm), walked blind with (5.15): without (B) the
+    swing toe slides along the platform and the robot falls in the step after the drop; with
+    (B) and (C) it walks SD, the transition and 5 rw steps more (the verdicts are the same at
+    h/16, ``scripts/step_down_walks.py --factor 1 16``)."""
+    from robustwalk.controllers.regular import GAMMA_VC_DETAILED
+    from robustwalk.gait.start import detailed_start
+    from robustwalk.simulator import DetailedModel
+    from robustwalk.terrain import parse_terrain
+
+    ground = parse_terrain("course:stepdown20")
+    runs = {}
+    for raise_swing in (False, True):
+        c = BlindStepDown(gait, THETA_THESIS, law="pd", gamma_vc=GAMMA_VC_DETAILED,
+                          detailed_mods=True, raise_swing=raise_swing)
+        start, _ = detailed_start(gait, ground)
+        runs[raise_swing] = (simulate(DetailedModel(), c, start, terrain=ground, steps=9), c)
+    tr, c = runs[False]
+    assert tr.outcome == "fell" and tr.step_modes[-1] == "SD"
+    tr, c = runs[True]
+    assert tr.outcome == "completed"
+    k = tr.step_modes.index("SD")
+    assert tr.step_modes[k:k + 3] == ["SD", "SD->RW", "RW"] and tr.steps - k >= 5
+    assert c.estimates[k][1] == pytest.approx(-0.2032, abs=0.002)

@@ -32,8 +32,10 @@ from pathlib import Path
 
 import numpy as np
 
+from robustwalk.bezier import N_COEFF
 from robustwalk.controller import Sensors
 from robustwalk.controllers import outputs as O
+from robustwalk.controllers.elevation import GAMMA_LS_MLS, ROW_MLS_SW, shortened_leg_shape
 from robustwalk.controllers.fsm_logic import DELTA_H
 from robustwalk.controllers.regular import RegularWalking
 from robustwalk.controllers.section import height_change_estimate
@@ -101,52 +103,164 @@ class ThetaSD:
 THETA_THESIS = ThetaSD((0.1417, -0.2338, -0.7765, -0.0529), 2.1088, 0.1297, 2.7028)
 
 
+#: (B) of Sec. 5.3: the swing leg-shape coefficients shortened after a drop. Not the first
+#: (the leg shape the impact left, where the row starts) and not the last two (they shape the
+#: landing on the lower tread, where the nominal leg length is right).
+RAISE_INDEX = (1, 2, 3)
+
+
+def raised_swing_row(row, drop: float, gamma: float = GAMMA_LS_MLS) -> np.ndarray:
+    """(B) of Sec. 5.3, "the swing leg height is increased according to the platform height
+    calculated at impact": the swing leg-shape row ``row`` (6, motor rad) with coefficients
+    :data:`RAISE_INDEX` moved to the leg shape of a leg ``drop`` metres shorter, by (F.1)-(F.2)
+    (``elevation.shortened_leg_shape``: leg length 2 l cos q_LS, 2 l = 1 m), coefficient by
+    coefficient. Why: the swing toe starts on the platform, ``drop`` above the stance toe, so
+    relative to the hip the nominal swing path runs ``drop`` below the platform until the toe
+    passes its edge (measured: the toe drags 0.21 m along it, docs/controllers.md). ``drop``
+    <= 0 returns the row unchanged."""
+    out = np.array(row, float)
+    if drop <= 0.0:
+        return out
+    for k in RAISE_INDEX:
+        out[k] = gamma * shortened_leg_shape(out[k] / gamma, drop)
+    return out
+
+
+def transition_theta(gait, theta_sd: ThetaSD) -> ThetaSD:
+    """(C) of Sec. 5.3, the one-step transition "to connect the two phases smoothly": the torso
+    coefficient alpha_T,k (k = 1..4) weighs rw's value by k/5 and Theta^SD's by 1 - k/5, so the
+    row leaves along SD's (alpha_T,0 and alpha_T,1 set b(0), b'(0)) and arrives along rw's
+    (alpha_T,4, alpha_T,5 set b(1), b'(1)); the first and last are rw's in both. The virtual
+    compliance (5.7) is constant within a step in the law, so it is halfway between the two:
+    the mean of Theta^SD's and rw's k_vc, k_vd, q_mLS_vr. Our reading; the thesis gives no
+    formula."""
+    rw = ThetaSD.of_gait(gait)
+    w = np.array(ALPHA_T_INDEX, float) / (N_COEFF - 1)
+    sd_v, rw_v = theta_sd.vector(), rw.vector()
+    # written as SD's value plus a share of the difference, so rw's values give rw's exactly
+    alpha_t = sd_v[:4] + w * (rw_v[:4] - sd_v[:4])
+    return ThetaSD.from_vector(np.r_[alpha_t, sd_v[4:] + 0.5 * (rw_v[4:] - sd_v[4:])])
+
+
+@dataclass(frozen=True)
+class StepParams:
+    """What one step of the step-down sequence loads into rw's params: its mode, the torso
+    coefficients and virtual compliance (a Theta^SD, rw's values in RW) and the drop (m, >= 0)
+    the swing leg-shape row is raised for ((B), :func:`raised_swing_row`; 0: rw's row)."""
+
+    mode: str  # "RW", "SD" or "SD->RW"
+    theta: ThetaSD
+    drop: float  # m, >= 0
+
+
+def drop_of(height: float, delta_h: float = DELTA_H) -> float:
+    """The drop (m, >= 0) the swing row is raised for after a landing of estimated height
+    change ``height`` (m, ``section.height_change_estimate``): -height below -``delta_h``
+    (the drop that switches SD in), else 0."""
+    return -float(height) if height < -delta_h else 0.0
+
+
+def step_down_params(theta_sd: ThetaSD, height: float, delta_h: float = DELTA_H) -> StepParams:
+    """The SD step (t1 to t2) after a landing estimated ``height`` (m) below: Theta^SD (5.8) and
+    (B)'s raise for that drop."""
+    return StepParams("SD", theta_sd, drop_of(height, delta_h))
+
+
+def transition_params(gait, theta_sd: ThetaSD, height: float,
+                      delta_h: float = DELTA_H) -> StepParams:
+    """The transition step after SD ((C)): :func:`transition_theta`; ``height`` is the estimate
+    at the impact that ended the SD step, so (B) raises the swing row only if that landing
+    dropped again (on a flat lower tread it is rw's row)."""
+    return StepParams("SD->RW", transition_theta(gait, theta_sd), drop_of(height, delta_h))
+
+
+def load_step(ctrl: RegularWalking, p: StepParams) -> None:
+    """Write ``p`` into a rw controller's coefficients in use (``ctrl.alpha``, a view into its
+    params) and its virtual compliance, at a step's start before rw's own start-of-step
+    modifications (7.3) are added."""
+    ctrl.alpha[TORSO_ROW, list(ALPHA_T_INDEX)] = p.theta.alpha_T
+    if p.drop > 0.0:
+        ctrl.alpha[ROW_MLS_SW] = raised_swing_row(ctrl.alpha[ROW_MLS_SW], p.drop)
+    ctrl.params[O.K_KVD] = p.theta.k_vd
+    ctrl.params[O.K_QVR] = p.theta.q_mLS_vr
+    ctrl.k_vc_nominal = p.theta.k_vc
+    ctrl.mode = p.mode
+
+
 class StepDown(RegularWalking):
     """rw with Theta^SD (5.8): the torso's middle coefficients and the virtual compliance.
     ``theta`` defaults to the stored optimum (:func:`load_theta`). On the detailed model pass
-    ``gamma_vc`` (App. E (E.1), modification (A) of Sec. 5.3) as for rw."""
+    ``gamma_vc`` (App. E (E.1), modification (A) of Sec. 5.3) as for rw; ``drop`` (m, >= 0)
+    raises the swing leg-shape row by (B) (:func:`raised_swing_row`; default 0, Sec. 5.2.2's
+    rw row)."""
 
     mode = "SD"
 
-    def __init__(self, gait, theta: ThetaSD | None = None, **kw):
+    def __init__(self, gait, theta: ThetaSD | None = None, *, drop: float = 0.0, **kw):
         super().__init__(gait, **kw)
         self.theta = theta if theta is not None else load_theta()
-        self.alpha_nominal[TORSO_ROW, list(ALPHA_T_INDEX)] = self.theta.alpha_T
+        self._load_nominal(StepParams("SD", self.theta, float(drop)))
+
+    def _load_nominal(self, p: StepParams) -> None:
         self.params[O.K_ALPHA:O.K_ALPHA + self.alpha_nominal.size] = self.alpha_nominal.ravel()
-        self.params[O.K_KVC] = self.theta.k_vc
-        self.params[O.K_KVD] = self.theta.k_vd
-        self.params[O.K_QVR] = self.theta.q_mLS_vr
-        self.k_vc_nominal = self.theta.k_vc
+        load_step(self, p)
+        self.alpha_nominal = self.alpha.copy()
+        self.params[O.K_KVC] = p.theta.k_vc
+
+
+class StepDownTransition(StepDown):
+    """The transition step SD -> RW ((C) of Sec. 5.3, :func:`transition_params`), mode
+    "SD->RW"; ``height`` (m) is the estimate at the impact that began it."""
+
+    mode = "SD->RW"
+
+    def __init__(self, gait, theta_sd: ThetaSD | None = None, *, height: float = 0.0,
+                 delta_h: float = DELTA_H, **kw):
+        super(StepDown, self).__init__(gait, **kw)
+        self.theta = theta_sd if theta_sd is not None else load_theta()
+        self._load_nominal(transition_params(gait, self.theta, height, delta_h))
 
 
 class BlindStepDown(RegularWalking):
-    """rw with SD switched in for one step, blind (Sec. 5.2.1's switching policy, not the FSM):
-    at the start of each step the height change of the landing that began it is estimated
-    from the encoders (``controllers.section.height_change_estimate``); below ``-delta_h``
-    (default the FSM's Delta H = 5 cm; the thesis's Ch. V uses 3 cm) the step is walked with
-    Theta^SD, any other with rw's values. ``mode`` is "SD" or "RW" accordingly;
-    ``estimates`` logs (step, estimate, mode)."""
+    """rw with SD switched in blind (Sec. 5.2.1's switching policy, not the FSM): at the start
+    of each step the height change of the landing that began it is estimated from the encoders
+    (``controllers.section.height_change_estimate``). Below ``-delta_h`` (default the FSM's
+    Delta H = 5 cm; the thesis's Ch. V uses 3 cm) the step is walked with Theta^SD
+    (:func:`step_down_params`), the step after an SD step with the transition
+    (:func:`transition_params`, when ``transition``), any other with rw's values, untouched.
+    ``raise_swing`` applies (B) to the SD (and transition) steps. ``mode`` is "SD", "SD->RW"
+    or "RW"; ``estimates`` logs (step, estimate, mode)."""
 
     def __init__(self, gait, theta: ThetaSD | None = None, *, delta_h: float = DELTA_H,
-                 robot_params=None, **kw):
+                 raise_swing: bool = True, transition: bool = True, robot_params=None, **kw):
         self.mode = "RW"
         self.estimates = []
         self.delta_h = delta_h
+        self.raise_swing = raise_swing
+        self.transition = transition
         self.robot_params = robot_params
         super().__init__(gait, **kw)
         self.theta_sd = theta if theta is not None else load_theta()
         self.theta_rw = ThetaSD.of_gait(gait)
 
+    def _plan(self, step: int, h: float) -> StepParams | None:
+        """This step's params, None for rw's own (nothing is written: rw bit for bit)."""
+        if step > 0 and h < -self.delta_h:
+            p = step_down_params(self.theta_sd, h, self.delta_h)
+        elif self.transition and self.mode == "SD":
+            p = transition_params(self.gait, self.theta_sd, h, self.delta_h)
+        else:
+            return None
+        return p if self.raise_swing else StepParams(p.mode, p.theta, 0.0)
+
     def start_of_step(self, sensors: Sensors) -> None:
         h = height_change_estimate(sensors.q, self.robot_params, sensors.stance)
-        sd = sensors.step > 0 and h < -self.delta_h
-        self.mode = "SD" if sd else "RW"
+        p = self._plan(int(sensors.step), h)
+        if p is None:
+            load_step(self, StepParams("RW", self.theta_rw, 0.0))
+        else:
+            load_step(self, p)
         self.estimates.append((int(sensors.step), float(h), self.mode))
-        th = self.theta_sd if sd else self.theta_rw
-        self.alpha[TORSO_ROW, list(ALPHA_T_INDEX)] = th.alpha_T
-        self.params[O.K_KVD] = th.k_vd
-        self.params[O.K_QVR] = th.q_mLS_vr
-        self.k_vc_nominal = th.k_vc
         super().start_of_step(sensors)
 
 
