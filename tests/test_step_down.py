@@ -38,6 +38,12 @@ def stored():
         return json.load(fh)
 
 
+@pytest.fixture(scope="module")
+def stored_drop(gait, stored):
+    """x_s(t1) by the protocol the stored Theta^SD was optimised with."""
+    return S.make_drop(gait, stored["settings"]["protocol"])
+
+
 # --- Theta^SD ----------------------------------------------------------------------------------
 
 def test_theta_has_the_seven_numbers_of_5_15():
@@ -173,6 +179,20 @@ def test_on_the_detailed_model_on_flat_ground_the_blind_switch_is_rw_bit_for_bit
     np.testing.assert_array_equal(runs[0].q, runs[1].q)
 
 
+def test_from_the_detailed_models_landing_the_design_model_still_unloads_at_t1(gait,
+                                                                              stored_drop):
+    """The protocol with x_s(t1) from the detailed model ((3.28) and (3.11), as Sec. 6.2.1) and
+    the SD step walked with (B): the same verdict as from the design model's own landing, the
+    stance toe pulled at the first sample, the swing torques at (+10, -10) N m."""
+    d = stored_drop if stored_drop.protocol == "detailed" else S.make_drop(gait, "detailed")
+    assert d.t1_state.anchor[1] == -0.20 and d.swing_raise == pytest.approx(0.20)
+    for th in (ThetaSD.of_gait(gait), THETA_THESIS):
+        fig, tr = S.evaluate(gait, th, d)
+        assert not fig["completed"] and fig["min_normal_force"] < 0.0
+        assert [e["kind"] for e in tr.events if e.get("terminal")] == ["stance_toe_unloaded"]
+        np.testing.assert_array_equal(tr.u[0, 2:], [10.0, -10.0])
+
+
 # --- the stored optimum -------------------------------------------------------------------------
 
 def test_the_stored_file_has_the_settings_and_the_figures(stored):
@@ -187,10 +207,13 @@ def test_the_stored_file_has_the_settings_and_the_figures(stored):
         assert r["theta"]["k_vc"] >= 0.0 and r["theta"]["k_vd"] >= 0.0
 
 
-def test_the_stored_theta_re_evaluates_to_the_stored_figures(gait, drop, stored):
+def test_the_stored_theta_re_evaluates_to_the_stored_figures(gait, stored_drop, stored):
     """Re-walked from the stored Theta^SD: the objective and every constraint as stored; the
     verdict (feasible or not) as stored."""
-    rep = S.report(gait, load_theta(), drop)
+    assert stored["settings"]["protocol"] in S.PROTOCOLS
+    assert stored["settings"]["swing_raise_m"] == stored_drop.swing_raise
+    np.testing.assert_allclose(stored["t1"]["state"], stored_drop.t1_state.x, rtol=0, atol=1e-9)
+    rep = S.report(gait, load_theta(), stored_drop)
     assert rep["feasible"] == stored["feasible"]
     assert rep["J_deg"] == pytest.approx(stored["objective"]["J_deg"], abs=1e-9)
     for got, want in zip(rep["constraints"], stored["constraints"]):
@@ -232,13 +255,12 @@ def test_on_our_design_model_the_20cm_drop_unloads_the_stance_toe_at_t1_whatever
 
 
 @pytest.mark.slow
-def test_re_running_the_optimisation_from_the_stored_start_reproduces_the_stored_result(gait,
-                                                                                        drop,
-                                                                                        stored):
+def test_re_running_the_optimisation_from_the_stored_start_reproduces_the_stored_result(
+        gait, stored_drop, stored):
     run = next(r for r in stored["runs"] if r["start"] == stored["start"])
-    r = S.optimize(gait, ThetaSD.from_dict(run["start_theta"]), maxfev=30, d=drop)
+    r = S.optimize(gait, ThetaSD.from_dict(run["start_theta"]), maxfev=30, d=stored_drop)
     assert r["feasible"] == stored["feasible"]
-    rep = S.report(gait, r["theta"], drop)
+    rep = S.report(gait, r["theta"], stored_drop)
     assert rep["J_deg"] == pytest.approx(stored["objective"]["J_deg"], abs=1e-6)
     for got, want in zip(rep["constraints"], stored["constraints"]):
         assert got["margin"] == pytest.approx(want["margin"], rel=1e-6, abs=1e-6)
@@ -249,10 +271,12 @@ def test_the_command_checks_the_stored_theta_and_refuses_a_bad_budget(capsys, st
 
     assert main(["--check", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert out["feasible"] == stored["feasible"]
+    assert out["feasible"] == stored["feasible"] and out["protocol"] == stored["settings"]["protocol"]
     assert main(["--write", "--maxfev", "1"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "maxfev" in err
+    assert main(["--check", "--protocol", "design"]) == 2  # --check uses the stored one
+    assert capsys.readouterr().err.count("\n") == 1
 
 
 def test_on_the_detailed_model_the_blind_20cm_step_down_needs_the_swing_raise(gait):

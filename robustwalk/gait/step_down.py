@@ -83,6 +83,11 @@ def settings() -> dict:
             "friction_limit": "off ((5.11) is a constraint)"}
 
 
+#: where x_s(t1) comes from: "design" (rw on the design model from the fixed point, Fig. 5.5)
+#: or "detailed" (:func:`detailed_drop`)
+PROTOCOLS = ("design", "detailed")
+
+
 @dataclass
 class Drop:
     """The walk [t0, t1] under rw, and what it leaves at t1."""
@@ -92,6 +97,10 @@ class Drop:
     t1_state: DesignState  # post-impact state at t1 (on the lower tread)
     t1: float
     trajectory: object
+    protocol: str = "design"
+    #: m, >= 0: the drop the SD step's swing leg-shape row is raised for ((B) of Sec. 5.3,
+    #: ``controllers.step_down.raised_swing_row``); 0: rw's row (Sec. 5.2.2)
+    swing_raise: float = 0.0
 
 
 def drop(gait: Gait, height: float = H) -> Drop:
@@ -107,6 +116,61 @@ def drop(gait: Gait, height: float = H) -> Drop:
     if tr.outcome != "completed" or float(tr.final_state.anchor[1]) != height:
         raise RuntimeError(f"rw did not reach the lower tread: {tr.outcome} {tr.failure}")
     return Drop(ground, riser, tr.final_state, float(tr.t[-1]), tr)
+
+
+def detailed_drop(gait: Gait, height: float = H, steps_before: int = 3) -> Drop:
+    """x_s(t1) from the detailed model, as Sec. 6.2.1 takes x_s(t1^RC) "from the detailed model
+    simulation data": rw (the detailed model's: law (5.6), (A), the 7.3 modifications) walks
+    from the gait onto ``step(height)`` (riser at ``terrain.FIRST_RISER_X``, the measured
+    walks' terrain) until its toe lands on the lower tread. The last 1 ms reading before that
+    touchdown, relabelled (3.27), is read as a design state by (3.28) (``models.detailed
+    .to_design``: cable stretch, the spring pulley's rate and the ground's deflection dropped,
+    the stance toe pinned where it is), and the design model's impact (3.11) maps it to the
+    post-impact state on the lower tread. Why the impact map and not a later reading: the
+    compliant landing has no instant at which it is over (the toe bounces for about 65 ms,
+    ``robustwalk.impact``), while the design model's SD step must start from a post-impact
+    state with the new stance toe pinned. The SD step is walked with (B), the swing row raised
+    for ``-height``, as on the detailed model."""
+    from robustwalk.controllers import make_controller
+    from robustwalk.controllers.section import height_change_estimate
+    from robustwalk.gait.start import detailed_start
+    from robustwalk.kinematics import toe_position
+    from robustwalk.models import detailed as Dm
+    from robustwalk.simulator import DetailedModel
+    from robustwalk.terrain import FIRST_RISER_X
+
+    ground = step(height, at=FIRST_RISER_X)
+    start, _ = detailed_start(gait, ground)
+    tr = simulate(DetailedModel(), make_controller("rw", gait, model="detailed"), start,
+                  terrain=ground, steps=steps_before)
+    k = next((k for k, r in enumerate(tr.step_start_readings)
+              if k > 0 and height_change_estimate(r.q, None, r.stance) < -0.05), None)
+    if k is None:
+        raise RuntimeError(f"rw on the detailed model did not land on the lower tread in "
+                           f"{steps_before} steps ({tr.outcome} {tr.failure})")
+    t_td = max(e["t"] for e in tr.events
+               if e["kind"] == "touchdown" and e["t"] <= tr.step_start_times[k])
+    i = int(np.searchsorted(tr.t, t_td)) - 1  # the last reading before the touchdown
+    stance = "left" if tr.stance[i] == 0 else "right"
+    model = design_model()
+    chart = model.chart(stance)
+    q, dq = np.ascontiguousarray(tr.q[i]), np.ascontiguousarray(tr.dq[i])
+    anchor = np.asarray(toe_position(q, chart.P, 0), float)
+    x_plus, new_anchor, _, info = D.impact_map(Dm.to_design(q, dq), chart, anchor)
+    new_anchor = np.array(new_anchor, float)
+    new_anchor[1] = ground.height(new_anchor[0])  # on the tread, as the simulator's impact
+    st = DesignState(x_plus, new_anchor, "right" if stance == "left" else "left")
+    return Drop(ground, FIRST_RISER_X, st, float(tr.t[i]), tr, protocol="detailed",
+                swing_raise=-height)
+
+
+def make_drop(gait: Gait, protocol: str = "design", height: float = H) -> Drop:
+    """x_s(t1) by ``protocol`` (:data:`PROTOCOLS`)."""
+    if protocol == "design":
+        return drop(gait, height)
+    if protocol == "detailed":
+        return detailed_drop(gait, height)
+    raise ValueError(f"unknown protocol {protocol!r}: expected one of {', '.join(PROTOCOLS)}")
 
 
 def step_figures(gait: Gait, tr, k: int = 0) -> dict:
@@ -147,8 +211,8 @@ def feasible(fig: dict) -> bool:
 
 def evaluate(gait: Gait, theta: ThetaSD, d: Drop, record: bool = True) -> tuple[dict, object]:
     """Walk [t1, t2] with Theta^SD from x_s(t1); the figures and the trajectory."""
-    tr = simulate(design_model(), StepDown(gait, theta), d.t1_state, terrain=d.terrain, steps=1,
-                  options=OPTIONS)
+    tr = simulate(design_model(), StepDown(gait, theta, drop=d.swing_raise), d.t1_state,
+                  terrain=d.terrain, steps=1, options=OPTIONS)
     return step_figures(gait, tr), tr
 
 
@@ -224,10 +288,12 @@ def report(gait: Gait, theta: ThetaSD, d: Drop | None = None) -> dict:
             "feasible": all(v >= 0.0 for v in m.values())}
 
 
-def design(gait: Gait | None = None, maxfev: int = MAXFEV, starts=STARTS) -> dict:
-    """Every start optimised; the best result, with each start's, as stored."""
+def design(gait: Gait | None = None, maxfev: int = MAXFEV, starts=STARTS,
+           protocol: str = "design") -> dict:
+    """Every start optimised from x_s(t1) by ``protocol``; the best result, with each start's,
+    as stored."""
     gait = gait if gait is not None else load_gait()
-    d = drop(gait)
+    d = make_drop(gait, protocol)
     runs = []
     for name in starts:
         th0 = start_theta(gait, name)
@@ -249,7 +315,8 @@ def design(gait: Gait | None = None, maxfev: int = MAXFEV, starts=STARTS) -> dic
     return {"description": "Theta^SD (5.8) of the step-down controller, optimised on the design "
                            "model, Sec. 5.2.3 (robustwalk.gait.step_down)",
             "command": "python -m robustwalk.gait.step_down_design --write",
-            "settings": settings(), "theta": th.to_dict(), "theta_vector": th.vector().tolist(),
+            "settings": {**settings(), "protocol": protocol, "swing_raise_m": d.swing_raise},
+            "theta": th.to_dict(), "theta_vector": th.vector().tolist(),
             "theta_names": list(ThetaSD.NAMES), "theta_units": list(ThetaSD.UNITS),
             "start": best["start"], "feasible": rep["feasible"],
             "objective": {"J_deg": rep["J_deg"], "J_rad": rep["J_rad"]},

@@ -16,6 +16,14 @@ MIN_MAXFEV = 9
 MAX_MAXFEV = 100_000
 
 
+def stored_protocol() -> str:
+    """The protocol the stored Theta^SD was optimised with (files before the option: design)."""
+    import json
+
+    with open(STEP_DOWN_PATH) as fh:
+        return json.load(fh)["settings"].get("protocol", "design")
+
+
 def main(argv=None) -> int:
     parser = make_parser("python -m robustwalk.gait.step_down_design",
                          "Re-optimise (--write) or re-evaluate (--check) the step-down "
@@ -29,13 +37,18 @@ def main(argv=None) -> int:
                                     why="COBYLA needs 8 evaluations to start"),
                         help=f"--write: COBYLA evaluations per start, {MIN_MAXFEV} to "
                              f"{MAX_MAXFEV:,} (about 1 ms each)")
+    parser.add_argument("--protocol", choices=S.PROTOCOLS, default=None,
+                        help="--write: where x_s(t1) comes from: rw on the design model "
+                             "(design, Fig. 5.5; default) or the detailed model's landing "
+                             "mapped by (3.28) and (3.11) (detailed, as Sec. 6.2.1); --check "
+                             "uses the stored file's")
     add_json_argument(parser)
 
     def body(args) -> int:
         announce_compilation()
         gait = load_gait()
         if args.write:
-            result = S.design(gait, args.maxfev)
+            result = S.design(gait, args.maxfev, protocol=args.protocol or "design")
             write_json(STEP_DOWN_PATH, result)
             result["written"] = str(STEP_DOWN_PATH)
         else:
@@ -43,8 +56,12 @@ def main(argv=None) -> int:
                 theta = load_theta()
             except FileNotFoundError as exc:
                 raise UsageError(str(exc)) from None
-            result = S.report(gait, theta)
+            if args.protocol is not None:
+                raise UsageError("--protocol is for --write; --check uses the stored file's")
+            protocol = stored_protocol()
+            result = S.report(gait, theta, S.make_drop(gait, protocol))
             result["theta"] = theta.to_dict()
+            result["protocol"] = protocol
         if args.json is not None:
             emit_json(result, args.json)
         else:
