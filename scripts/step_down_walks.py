@@ -7,7 +7,13 @@ and of the step after the drop (the SD step) its torso peak-to-peak and the impa
 the one that ended it (t2); per step after the drop its mode, duration, torso peak-to-peak,
 min F_n, max |F_t/F_n| over the samples with F_n > 1 N, the fraction with F_n <= 1 N, peak
 |dq_T|, and how far the swing toe slid along the platform (behind the riser, its toe switch
-closed: the scuff of (B)) with its largest normal force there. Each walk is walked at every ``--factor`` (integration step
+closed: the scuff of (B)) and its normal-force impulse there from 10 ms into the step on (the
+old stance toe's own unloading excluded).
+
+``--h4 SEED COUNT`` instead walks the App. H.4 terrains ``random:SEED`` .. ``random:SEED+COUNT-1``
+with rw and with BlindStepDown (stored Theta^SD, (B), (C)) and reports, per terrain, whether SD
+was switched in, whether the two walks are equal bit for bit (torques and states) and both
+verdicts. Each walk is walked at every ``--factor`` (integration step
 divided by it).
 
     PYTHONPATH=. python scripts/step_down_walks.py [--factor 1 16] [--terrain course:stepdown20]
@@ -32,7 +38,7 @@ from robustwalk.gait import load_gait
 from robustwalk.gait.start import detailed_start
 from robustwalk.impact import landing_intensities
 from robustwalk.kinematics import toe_position
-from robustwalk.params import MabelParams
+from robustwalk.params import SAMPLE_PERIOD, MabelParams
 from robustwalk.simulator import DetailedModel, SimOptions, simulate
 from robustwalk.terrain import parse_terrain
 
@@ -87,6 +93,7 @@ def walk(name: str, terrain: str, factor: int, steps: int = 10) -> dict:
         qt = tr.q[sel, L.TORSO]
         sw_x = np.array([toe_position(np.ascontiguousarray(tr.q[i]), P_SYM, 1)[0] for i in sel])
         drag = (tr.switches[sel, 1] > 0) & (sw_x < riser_x)
+        late = drag & (tr.t[sel] >= tr.step_start_times[k] + 0.01)
         rows.append({"step": k, "mode": tr.step_modes[k],
                      "duration": float(tr.t[sel[-1]] - tr.step_start_times[k]),
                      "torso_p2p_deg": float(np.degrees(qt.max() - qt.min())),
@@ -96,7 +103,7 @@ def walk(name: str, terrain: str, factor: int, steps: int = 10) -> dict:
                      "unloaded_fraction": float((~ok).mean()),
                      "max_torso_rate_deg_s": float(np.degrees(np.abs(tr.dq[sel, L.TORSO]).max())),
                      "swing_drag_m": float(np.ptp(sw_x[drag])) if drag.any() else 0.0,
-                     "swing_drag_max_Fn": float(tr.grf[sel, 3][drag].max()) if drag.any() else 0.0,
+                     "swing_drag_impulse_Ns": float(tr.grf[sel, 3][late].sum() * SAMPLE_PERIOD),
                      "impact_intensity_Ns": landings.get(k, {}).get("intensity_Ns")})
     sd = rows[0] if rows else {}
     out.update({"steps_after_drop": tr.steps - drop_step,
@@ -107,6 +114,24 @@ def walk(name: str, terrain: str, factor: int, steps: int = 10) -> dict:
     return out
 
 
+def h4_pair(terrain: str, factor: int, steps: int) -> dict:
+    """rw and BlindStepDown (stored Theta^SD, (B), (C)) on one terrain: equal bit for bit?"""
+    gait = load_gait()
+    ter = parse_terrain(terrain)
+    opts = SimOptions(detailed_substeps=SimOptions().detailed_substeps * factor)
+    runs = []
+    for name in ("rw", "sd_stored_BC"):
+        det, _ = detailed_start(gait, ter)
+        runs.append(simulate(DetailedModel(), controller(name, gait), det, terrain=ter,
+                             steps=steps, options=opts))
+    a, b = runs
+    same = a.u.shape == b.u.shape and bool(np.array_equal(a.u, b.u) and np.array_equal(a.q, b.q))
+    return {"terrain": terrain, "factor": factor, "sd_steps": [k for k, m in
+                                                              enumerate(b.step_modes) if m == "SD"],
+            "bit_for_bit": same, "rw": [a.outcome, a.failure, a.steps],
+            "blind_step_down": [b.outcome, b.failure, b.steps]}
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--factor", type=int, nargs="+", default=[1],
@@ -115,7 +140,13 @@ def main() -> None:
     p.add_argument("--controllers", nargs="+", default=list(DEFAULT),
                    choices=["rw", *CONTROLLERS])
     p.add_argument("--steps", type=int, default=10)
+    p.add_argument("--h4", type=int, nargs=2, metavar=("SEED", "COUNT"))
     a = p.parse_args()
+    if a.h4 is not None:
+        seed, count = a.h4
+        print(json.dumps({"h4": [h4_pair(f"random:{seed + i}", f, a.steps)
+                                 for i in range(count) for f in a.factor]}, indent=1))
+        return
     walks = [walk(c, t, f, a.steps) for t in a.terrain for c in a.controllers for f in a.factor]
     print(json.dumps({"walks": walks}, indent=1))
 

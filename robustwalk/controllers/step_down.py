@@ -19,6 +19,13 @@ s = 1 (``S_EXTEND_RW``). With Theta^SD equal to rw's values (:meth:`ThetaSD.of_g
 controller is rw (a test holds this). SD lasts one step (Sec. 5.2.1; t1 to t2 of Fig. 5.5);
 which step is the business of whoever switches it in (the FSM, or a test harness).
 
+On the detailed model Sec. 5.3 adds (A) gamma_vc on k_vc (rw's, App. E), (B) "the swing leg
+height is increased according to the platform height calculated at impact" (here
+:func:`raised_swing_row`) and (C) "a one-step transition phase ... between the step-down and
+baseline controller" (here :func:`transition_theta`, :class:`StepDownTransition`, mode
+"SD->RW"). :func:`step_down_params` and :func:`transition_params` give what a switch loads
+for each step (:func:`load_step`); :class:`BlindStepDown` is the blind harness that uses them.
+
 The optimised Theta^SD lives in package data ``robustwalk/data/step_down.json``, made by
 ``python -m robustwalk.gait.step_down_design --write`` (the optimisation (5.9)-(5.14) on the design
 model, ``robustwalk.gait.step_down``); :func:`load_theta` reads it.

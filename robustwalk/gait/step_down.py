@@ -11,6 +11,9 @@ of (3.12)) at t1, the impact that reveals the drop. x_s(t1) does not depend on T
 computed once. The step-down controller (``controllers.step_down``) walks [t1, t2], t2 the
 impact that ends the next step; rw takes over after it (the measured walks).
 
+``--protocol detailed`` (:func:`detailed_drop`) takes x_s(t1) from the detailed model's rw
+landing instead, as Sec. 6.2.1 does for RC, and walks SD with Sec. 5.3's (B).
+
 Objective (5.9): J = max q_T - min q_T over the samples of [t1, t2] (rad; reported in deg).
 Constraints, each a margin >= 0 when met (SI units; COBYLA sees margin / unit):
 
