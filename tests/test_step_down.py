@@ -303,3 +303,26 @@ def test_on_the_detailed_model_the_blind_20cm_step_down_needs_the_swing_raise(ga
     k = tr.step_modes.index("SD")
     assert tr.step_modes[k:k + 3] == ["SD", "SD->RW", "RW"] and tr.steps - k >= 5
     assert c.estimates[k][1] == pytest.approx(-0.2032, abs=0.002)
+
+
+@pytest.mark.slow
+def test_the_blind_20cm_verdict_is_the_same_at_a_sixteenth_of_the_integration_step(gait):
+    """The 20.32 cm walk with (5.15), (B) and (C) re-walked at h/16 (128 RK4 substeps per
+    sample): the same verdict, modes and torso peak-to-peak of the SD step (within 0.1 deg)."""
+    from robustwalk.controllers.regular import GAMMA_VC_DETAILED
+    from robustwalk.gait.start import detailed_start
+    from robustwalk.simulator import DetailedModel
+    from robustwalk.terrain import parse_terrain
+
+    ground = parse_terrain("course:stepdown20")
+    runs = []
+    for factor in (1, 16):
+        c = BlindStepDown(gait, THETA_THESIS, law="pd", gamma_vc=GAMMA_VC_DETAILED,
+                          detailed_mods=True)
+        start, _ = detailed_start(gait, ground)
+        opts = SimOptions(detailed_substeps=SimOptions().detailed_substeps * factor)
+        runs.append(simulate(DetailedModel(), c, start, terrain=ground, steps=9, options=opts))
+    a, b = runs
+    assert a.outcome == b.outcome == "completed" and a.step_modes == b.step_modes
+    k = a.step_modes.index("SD")
+    assert a.torso_p2p_deg()[k] == pytest.approx(b.torso_p2p_deg()[k], abs=0.1)
