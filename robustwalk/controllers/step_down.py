@@ -123,7 +123,7 @@ def raised_swing_row(row, drop: float, gamma: float = GAMMA_LS_MLS) -> np.ndarra
     (``elevation.shortened_leg_shape``: leg length 2 l cos q_LS, 2 l = 1 m), coefficient by
     coefficient. Why: the swing toe starts on the platform, ``drop`` above the stance toe, so
     relative to the hip the nominal swing path runs ``drop`` below the platform until the toe
-    passes its edge (measured: the toe drags 0.21 m along it, docs/controllers.md). ``drop``
+    passes its edge (measured: the toe drags 0.22 m along it, docs/controllers.md). ``drop``
     <= 0 returns the row unchanged."""
     out = np.array(row, float)
     if drop <= 0.0:
@@ -194,6 +194,15 @@ def load_step(ctrl: RegularWalking, p: StepParams) -> None:
     ctrl.mode = p.mode
 
 
+def load_nominal(ctrl: RegularWalking, p: StepParams) -> None:
+    """:func:`load_step` into a controller's nominal coefficients and compliance (what every
+    step of a one-mode controller starts from: ``on_step`` restores ``alpha_nominal``)."""
+    ctrl.params[O.K_ALPHA:O.K_ALPHA + ctrl.alpha_nominal.size] = ctrl.alpha_nominal.ravel()
+    load_step(ctrl, p)
+    ctrl.alpha_nominal = ctrl.alpha.copy()
+    ctrl.params[O.K_KVC] = p.theta.k_vc
+
+
 class StepDown(RegularWalking):
     """rw with Theta^SD (5.8): the torso's middle coefficients and the virtual compliance.
     ``theta`` defaults to the stored optimum (:func:`load_theta`). On the detailed model pass
@@ -206,16 +215,10 @@ class StepDown(RegularWalking):
     def __init__(self, gait, theta: ThetaSD | None = None, *, drop: float = 0.0, **kw):
         super().__init__(gait, **kw)
         self.theta = theta if theta is not None else load_theta()
-        self._load_nominal(StepParams("SD", self.theta, float(drop)))
-
-    def _load_nominal(self, p: StepParams) -> None:
-        self.params[O.K_ALPHA:O.K_ALPHA + self.alpha_nominal.size] = self.alpha_nominal.ravel()
-        load_step(self, p)
-        self.alpha_nominal = self.alpha.copy()
-        self.params[O.K_KVC] = p.theta.k_vc
+        load_nominal(self, StepParams("SD", self.theta, float(drop)))
 
 
-class StepDownTransition(StepDown):
+class StepDownTransition(RegularWalking):
     """The transition step SD -> RW ((C) of Sec. 5.3, :func:`transition_params`), mode
     "SD->RW"; ``height`` (m) is the estimate at the impact that began it."""
 
@@ -223,9 +226,9 @@ class StepDownTransition(StepDown):
 
     def __init__(self, gait, theta_sd: ThetaSD | None = None, *, height: float = 0.0,
                  delta_h: float = DELTA_H, **kw):
-        super(StepDown, self).__init__(gait, **kw)
-        self.theta = theta_sd if theta_sd is not None else load_theta()
-        self._load_nominal(transition_params(gait, self.theta, height, delta_h))
+        super().__init__(gait, **kw)
+        self.theta_sd = theta_sd if theta_sd is not None else load_theta()
+        load_nominal(self, transition_params(gait, self.theta_sd, height, delta_h))
 
 
 class BlindStepDown(RegularWalking):
@@ -250,23 +253,20 @@ class BlindStepDown(RegularWalking):
         self.theta_sd = theta if theta is not None else load_theta()
         self.theta_rw = ThetaSD.of_gait(gait)
 
-    def _plan(self, step: int, h: float) -> StepParams | None:
-        """This step's params, None for rw's own (nothing is written: rw bit for bit)."""
+    def plan(self, step: int, h: float) -> StepParams:
+        """The params of step ``step``, whose landing was estimated ``h`` (m); in RW, rw's own
+        values (written as they are, so the walk is rw's bit for bit)."""
         if step > 0 and h < -self.delta_h:
             p = step_down_params(self.theta_sd, h, self.delta_h)
         elif self.transition and self.mode == "SD":
             p = transition_params(self.gait, self.theta_sd, h, self.delta_h)
         else:
-            return None
+            return StepParams("RW", self.theta_rw, 0.0)
         return p if self.raise_swing else StepParams(p.mode, p.theta, 0.0)
 
     def start_of_step(self, sensors: Sensors) -> None:
         h = height_change_estimate(sensors.q, self.robot_params, sensors.stance)
-        p = self._plan(int(sensors.step), h)
-        if p is None:
-            load_step(self, StepParams("RW", self.theta_rw, 0.0))
-        else:
-            load_step(self, p)
+        load_step(self, self.plan(int(sensors.step), h))
         self.estimates.append((int(sensors.step), float(h), self.mode))
         super().start_of_step(sensors)
 
