@@ -18,6 +18,7 @@ divided by it).
 
     PYTHONPATH=. python scripts/step_down_walks.py [--factor 1 16] [--terrain course:stepdown20]
         [--controllers rw sd_thesis sd_thesis_B sd_thesis_BC sd_stored_BC] [--steps 10]
+        [--sensing exact|realistic]
 
 Prints one JSON object.
 """
@@ -56,20 +57,20 @@ P_SYM = L.pack(MabelParams().symmetric())
 DEFAULT = ("rw", "sd_thesis", "sd_thesis_B", "sd_thesis_BC", "sd_stored_BC")
 
 
-def controller(name: str, gait):
+def controller(name: str, gait, sensing: str = "exact"):
     if name == "rw":
-        return make_controller("rw", gait, model="detailed")
+        return make_controller("rw", gait, model="detailed", sensing=sensing)
     which, b, c = CONTROLLERS[name]
     theta = THETA_THESIS if which == "thesis" else load_theta()
     return BlindStepDown(gait, theta, law="pd", gamma_vc=GAMMA_VC_DETAILED, detailed_mods=True,
-                         raise_swing=b, transition=c)
+                         raise_swing=b, transition=c, sensing=sensing)
 
 
-def walk(name: str, terrain: str, factor: int, steps: int = 10) -> dict:
+def walk(name: str, terrain: str, factor: int, steps: int = 10, sensing: str = "exact") -> dict:
     gait = load_gait()
     ter = parse_terrain(terrain)
     riser_x = float(ter.risers()[0][0])
-    ctrl = controller(name, gait)
+    ctrl = controller(name, gait, sensing)
     det, _ = detailed_start(gait, ter)
     opts = SimOptions(detailed_substeps=SimOptions().detailed_substeps * factor)
     tr = simulate(DetailedModel(), ctrl, det, terrain=ter, steps=steps, options=opts)
@@ -77,7 +78,8 @@ def walk(name: str, terrain: str, factor: int, steps: int = 10) -> dict:
     # the step the landing on the lower tread began (the blind estimate, as BlindStepDown's)
     drop_step = next((k for k, r in enumerate(tr.step_start_readings)
                       if k > 0 and height_change_estimate(r.q, None, r.stance) < -0.05), None)
-    out = {"controller": name, "terrain": terrain, "factor": factor, "outcome": tr.outcome,
+    out = {"controller": name, "terrain": terrain, "factor": factor, "sensing": sensing,
+           "outcome": tr.outcome,
            "failure": tr.failure, "steps": tr.steps, "modes": list(tr.step_modes),
            "drop_step": drop_step}
     if drop_step is None:
@@ -140,6 +142,7 @@ def main() -> None:
     p.add_argument("--controllers", nargs="+", default=list(DEFAULT),
                    choices=["rw", *CONTROLLERS])
     p.add_argument("--steps", type=int, default=10)
+    p.add_argument("--sensing", choices=("exact", "realistic"), default="exact")
     p.add_argument("--h4", type=int, nargs=2, metavar=("SEED", "COUNT"))
     a = p.parse_args()
     if a.h4 is not None:
@@ -147,7 +150,7 @@ def main() -> None:
         print(json.dumps({"h4": [h4_pair(f"random:{seed + i}", f, a.steps)
                                  for i in range(count) for f in a.factor]}, indent=1))
         return
-    walks = [walk(c, t, f, a.steps) for t in a.terrain for c in a.controllers for f in a.factor]
+    walks = [walk(c, t, f, a.steps, a.sensing) for t in a.terrain for c in a.controllers for f in a.factor]
     print(json.dumps({"walks": walks}, indent=1))
 
 
