@@ -9,8 +9,12 @@ import pytest
 
 from robustwalk.controllers import outputs as O
 from robustwalk.controllers.regular import RegularWalking
-from robustwalk.controllers.step_down import (ALPHA_T_INDEX, STEP_DOWN_PATH, THETA_THESIS,
-                                              BlindStepDown, StepDown, ThetaSD, load_theta)
+from robustwalk.controllers.elevation import GAMMA_LS_MLS, ROW_MLS_SW
+from robustwalk.controllers.step_down import (ALPHA_T_INDEX, RAISE_INDEX, STEP_DOWN_PATH,
+                                              THETA_THESIS, BlindStepDown, StepDown,
+                                              StepDownTransition, ThetaSD, load_theta,
+                                              raised_swing_row, step_down_params,
+                                              transition_params, transition_theta)
 from robustwalk.gait import load_gait
 from robustwalk.gait import step_down as S
 from robustwalk.gait.section import design_model
@@ -32,6 +36,12 @@ def drop(gait):
 def stored():
     with open(STEP_DOWN_PATH) as fh:
         return json.load(fh)
+
+
+@pytest.fixture(scope="module")
+def stored_drop(gait, stored):
+    """x_s(t1) by the protocol the stored Theta^SD was optimised with."""
+    return S.make_drop(gait, stored["settings"]["protocol"])
 
 
 # --- Theta^SD ----------------------------------------------------------------------------------
@@ -89,6 +99,100 @@ def test_the_blind_switch_walks_sd_only_after_a_drop(gait, drop):
     assert tr.events[-1]["kind"] == alone.events[-1]["kind"]
 
 
+# --- Sec. 5.3 (B) and (C) --------------------------------------------------------------------
+
+def test_the_raised_swing_row_shortens_the_leg_by_the_drop(gait):
+    """(B): at the raised coefficients the leg (2 l cos q_LS, 2 l = 1 m) is exactly the drop
+    shorter; the first coefficient (the post-impact leg shape) and the last two (the landing)
+    are rw's; no drop, no change."""
+    row = np.array(gait.alpha, float).reshape(4, 6)[ROW_MLS_SW]
+    for drop in (0.1, 0.2032):
+        up = raised_swing_row(row, drop)
+        k = list(RAISE_INDEX)
+        np.testing.assert_allclose(np.cos(row[k] / GAMMA_LS_MLS) - np.cos(up[k] / GAMMA_LS_MLS),
+                                   drop, atol=1e-12)
+        assert np.all(up[k] > row[k])
+        np.testing.assert_array_equal(np.delete(up, k), np.delete(row, k))
+    np.testing.assert_array_equal(raised_swing_row(row, 0.0), row)
+    np.testing.assert_array_equal(raised_swing_row(row, -0.1), row)
+    assert step_down_params(THETA_THESIS, -0.2032).drop == pytest.approx(0.2032)
+    assert step_down_params(THETA_THESIS, -0.04).drop == 0.0  # above -Delta H: no raise
+
+
+def test_the_transition_leaves_like_sd_and_arrives_like_rw(gait):
+    """(C): alpha_T,k weighs rw's value by k/5, so the first coefficients lean to SD's and the
+    last to rw's; the compliance is halfway; with rw's values it is rw."""
+    rw = ThetaSD.of_gait(gait)
+    tr = transition_theta(gait, THETA_THESIS)
+    w = np.array(ALPHA_T_INDEX) / 5.0
+    np.testing.assert_allclose(tr.alpha_T, (1 - w) * np.array(THETA_THESIS.alpha_T)
+                               + w * np.array(rw.alpha_T), atol=1e-14)
+    np.testing.assert_allclose(tr.vector()[4:], 0.5 * (THETA_THESIS.vector()[4:]
+                                                       + rw.vector()[4:]), atol=1e-14)
+    assert transition_theta(gait, rw) == rw
+    p = transition_params(gait, THETA_THESIS, -0.001)
+    assert p.mode == "SD->RW" and p.drop == 0.0 and p.theta == tr
+    c = StepDownTransition(gait, THETA_THESIS, height=-0.001)
+    assert c.mode == "SD->RW"
+    np.testing.assert_array_equal(c.alpha[3, list(ALPHA_T_INDEX)], tr.alpha_T)
+    np.testing.assert_array_equal(c.alpha[:3], RegularWalking(gait).alpha[:3])
+
+
+def test_step_down_with_a_drop_raises_only_the_swing_leg_shape_row(gait):
+    sd, up = StepDown(gait, THETA_THESIS), StepDown(gait, THETA_THESIS, drop=0.2)
+    diff = np.flatnonzero(up.params != sd.params)
+    assert set(diff) == {O.K_ALPHA + 6 * ROW_MLS_SW + k for k in RAISE_INDEX}
+    np.testing.assert_array_equal(up.alpha[ROW_MLS_SW],
+                                  raised_swing_row(sd.alpha[ROW_MLS_SW], 0.2))
+    sd.on_step(_reading(gait))  # the step's start restores the nominal (raised) rows
+    up.on_step(_reading(gait))
+    np.testing.assert_array_equal(up.alpha[ROW_MLS_SW],
+                                  raised_swing_row(sd.alpha[ROW_MLS_SW], 0.2))
+
+
+def _reading(gait):
+    """A step's first reading with the legs straight (no 7.3 modification applies)."""
+    from robustwalk.controller import Sensors
+
+    return Sensors(t=0.0, q=np.zeros(13), dq=np.zeros(13), toe_switch=(True, False),
+                   shin_switch=(False, False), stance="left", step=1, step_time=0.0)
+
+
+def test_on_the_detailed_model_on_flat_ground_the_blind_switch_is_rw_bit_for_bit(gait):
+    """No drop below -Delta H is seen on flat ground: BlindStepDown (with (B) and (C)) walks
+    rw's torques and states exactly, step by step."""
+    from robustwalk.controllers import make_controller
+    from robustwalk.controllers.regular import GAMMA_VC_DETAILED
+    from robustwalk.gait.start import detailed_start
+    from robustwalk.simulator import DetailedModel
+
+    ground = flat()
+    runs = []
+    for c in (make_controller("rw", gait, model="detailed"),
+              BlindStepDown(gait, THETA_THESIS, law="pd", gamma_vc=GAMMA_VC_DETAILED,
+                            detailed_mods=True)):
+        start, _ = detailed_start(gait, ground)
+        runs.append(simulate(DetailedModel(), c, start, terrain=ground, steps=3))
+    assert runs[0].outcome == runs[1].outcome == "completed"
+    assert set(runs[1].step_modes) == {"RW"}
+    np.testing.assert_array_equal(runs[0].u, runs[1].u)
+    np.testing.assert_array_equal(runs[0].q, runs[1].q)
+
+
+def test_from_the_detailed_models_landing_the_design_model_still_unloads_at_t1(gait,
+                                                                              stored_drop):
+    """The protocol with x_s(t1) from the detailed model ((3.28) and (3.11), as Sec. 6.2.1) and
+    the SD step walked with (B): the same verdict as from the design model's own landing, the
+    stance toe pulled at the first sample, the swing torques at (+10, -10) N m."""
+    d = stored_drop if stored_drop.protocol == "detailed" else S.make_drop(gait, "detailed")
+    assert d.t1_state.anchor[1] == -0.20 and d.swing_raise == pytest.approx(0.20)
+    for th in (ThetaSD.of_gait(gait), THETA_THESIS):
+        fig, tr = S.evaluate(gait, th, d)
+        assert not fig["completed"] and fig["min_normal_force"] < 0.0
+        assert [e["kind"] for e in tr.events if e.get("terminal")] == ["stance_toe_unloaded"]
+        np.testing.assert_array_equal(tr.u[0, 2:], [10.0, -10.0])
+
+
 # --- the stored optimum -------------------------------------------------------------------------
 
 def test_the_stored_file_has_the_settings_and_the_figures(stored):
@@ -103,10 +207,13 @@ def test_the_stored_file_has_the_settings_and_the_figures(stored):
         assert r["theta"]["k_vc"] >= 0.0 and r["theta"]["k_vd"] >= 0.0
 
 
-def test_the_stored_theta_re_evaluates_to_the_stored_figures(gait, drop, stored):
+def test_the_stored_theta_re_evaluates_to_the_stored_figures(gait, stored_drop, stored):
     """Re-walked from the stored Theta^SD: the objective and every constraint as stored; the
     verdict (feasible or not) as stored."""
-    rep = S.report(gait, load_theta(), drop)
+    assert stored["settings"]["protocol"] in S.PROTOCOLS
+    assert stored["settings"]["swing_raise_m"] == stored_drop.swing_raise
+    np.testing.assert_allclose(stored["t1"]["state"], stored_drop.t1_state.x, rtol=0, atol=1e-9)
+    rep = S.report(gait, load_theta(), stored_drop)
     assert rep["feasible"] == stored["feasible"]
     assert rep["J_deg"] == pytest.approx(stored["objective"]["J_deg"], abs=1e-9)
     for got, want in zip(rep["constraints"], stored["constraints"]):
@@ -148,13 +255,12 @@ def test_on_our_design_model_the_20cm_drop_unloads_the_stance_toe_at_t1_whatever
 
 
 @pytest.mark.slow
-def test_re_running_the_optimisation_from_the_stored_start_reproduces_the_stored_result(gait,
-                                                                                        drop,
-                                                                                        stored):
+def test_re_running_the_optimisation_from_the_stored_start_reproduces_the_stored_result(
+        gait, stored_drop, stored):
     run = next(r for r in stored["runs"] if r["start"] == stored["start"])
-    r = S.optimize(gait, ThetaSD.from_dict(run["start_theta"]), maxfev=30, d=drop)
+    r = S.optimize(gait, ThetaSD.from_dict(run["start_theta"]), maxfev=30, d=stored_drop)
     assert r["feasible"] == stored["feasible"]
-    rep = S.report(gait, r["theta"], drop)
+    rep = S.report(gait, r["theta"], stored_drop)
     assert rep["J_deg"] == pytest.approx(stored["objective"]["J_deg"], abs=1e-6)
     for got, want in zip(rep["constraints"], stored["constraints"]):
         assert got["margin"] == pytest.approx(want["margin"], rel=1e-6, abs=1e-6)
@@ -165,7 +271,58 @@ def test_the_command_checks_the_stored_theta_and_refuses_a_bad_budget(capsys, st
 
     assert main(["--check", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert out["feasible"] == stored["feasible"]
+    assert out["feasible"] == stored["feasible"] and out["protocol"] == stored["settings"]["protocol"]
     assert main(["--write", "--maxfev", "1"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "maxfev" in err
+    assert main(["--check", "--protocol", "design"]) == 2  # --check uses the stored one
+    assert capsys.readouterr().err.count("\n") == 1
+
+
+def test_on_the_detailed_model_the_blind_20cm_step_down_needs_the_swing_raise(gait):
+    """Sec. 5.3 on `course:stepdown20` (20.32 cm), walked blind with (5.15): without (B) the
+    swing toe slides along the platform and the robot falls in the step after the drop; with
+    (B) and (C) it walks SD, the transition and 5 rw steps more (the verdicts are the same at
+    h/16, ``scripts/step_down_walks.py --factor 1 16``)."""
+    from robustwalk.controllers.regular import GAMMA_VC_DETAILED
+    from robustwalk.gait.start import detailed_start
+    from robustwalk.simulator import DetailedModel
+    from robustwalk.terrain import parse_terrain
+
+    ground = parse_terrain("course:stepdown20")
+    runs = {}
+    for raise_swing in (False, True):
+        c = BlindStepDown(gait, THETA_THESIS, law="pd", gamma_vc=GAMMA_VC_DETAILED,
+                          detailed_mods=True, raise_swing=raise_swing)
+        start, _ = detailed_start(gait, ground)
+        runs[raise_swing] = (simulate(DetailedModel(), c, start, terrain=ground, steps=9), c)
+    tr, c = runs[False]
+    assert tr.outcome == "fell" and tr.step_modes[-1] == "SD"
+    tr, c = runs[True]
+    assert tr.outcome == "completed"
+    k = tr.step_modes.index("SD")
+    assert tr.step_modes[k:k + 3] == ["SD", "SD->RW", "RW"] and tr.steps - k >= 5
+    assert c.estimates[k][1] == pytest.approx(-0.2032, abs=0.002)
+
+
+@pytest.mark.slow
+def test_the_blind_20cm_verdict_is_the_same_at_a_sixteenth_of_the_integration_step(gait):
+    """The 20.32 cm walk with (5.15), (B) and (C) re-walked at h/16 (128 RK4 substeps per
+    sample): the same verdict, modes and torso peak-to-peak of the SD step (within 0.1 deg)."""
+    from robustwalk.controllers.regular import GAMMA_VC_DETAILED
+    from robustwalk.gait.start import detailed_start
+    from robustwalk.simulator import DetailedModel
+    from robustwalk.terrain import parse_terrain
+
+    ground = parse_terrain("course:stepdown20")
+    runs = []
+    for factor in (1, 16):
+        c = BlindStepDown(gait, THETA_THESIS, law="pd", gamma_vc=GAMMA_VC_DETAILED,
+                          detailed_mods=True)
+        start, _ = detailed_start(gait, ground)
+        opts = SimOptions(detailed_substeps=SimOptions().detailed_substeps * factor)
+        runs.append(simulate(DetailedModel(), c, start, terrain=ground, steps=9, options=opts))
+    a, b = runs
+    assert a.outcome == b.outcome == "completed" and a.step_modes == b.step_modes
+    k = a.step_modes.index("SD")
+    assert a.torso_p2p_deg()[k] == pytest.approx(b.torso_p2p_deg()[k], abs=0.1)
