@@ -286,12 +286,20 @@ def test_imports_nothing_but_numpy_and_the_allowed():
 
 def test_a_toe_closure_counts_only_off_its_footprint():
     """Choice (g): the swing toe's re-touch of the place it left is the end of the double
-    support; a closure counts once the toe has moved more than lift_travel forward."""
-    assert not F.toe_contact_counts(F.LIFT_TRAVEL)
-    assert not F.toe_contact_counts(-0.3)
-    assert F.toe_contact_counts(F.LIFT_TRAVEL + 1e-6)
-    assert F.toe_contact_counts(0.02, F.Thresholds(lift_travel=0.01))
+    support; a closure counts once the step is older than double_support_time and the toe has
+    moved more than lift_travel forward: both."""
+    late = F.DOUBLE_SUPPORT_TIME + 1e-6
+    far = F.LIFT_TRAVEL + 1e-6
+    assert F.toe_contact_counts(far, late)
+    assert not F.toe_contact_counts(F.LIFT_TRAVEL, late)
+    assert not F.toe_contact_counts(far, F.DOUBLE_SUPPORT_TIME)
+    assert not F.toe_contact_counts(0.15, 0.035)  # a long step's re-touch, 35 ms in
+    assert not F.toe_contact_counts(0.02, 0.3)
+    assert F.toe_contact_counts(0.02, 0.02, F.Thresholds(lift_travel=0.01,
+                                                         double_support_time=0.01))
     with pytest.raises(ValueError):
         F.Thresholds(lift_travel=-0.01)
     with pytest.raises(ValueError):
-        F.toe_contact_counts(float("nan"))
+        F.Thresholds(double_support_time=-0.01)
+    with pytest.raises(ValueError):
+        F.toe_contact_counts(float("nan"), 0.1)

@@ -7,7 +7,11 @@ mode the machine enters, and changed inside a step when the swing leg trips. The
 and each mode onto the numbers the compiled law reads:
 
 * ``RW`` (7.1): rw's gait coefficients and alpha_vc^RW.
-* ``SD`` (Sec. 5.2): :class:`~robustwalk.controllers.step_down.StepDown`'s (Theta^SD (5.8)).
+* ``SD`` (Sec. 5.2): :class:`~robustwalk.controllers.step_down.StepDown`'s (Theta^SD (5.8))
+  with Sec. 5.3 (B), the swing leg-shape row raised for the estimated drop
+  (``step_down.raised_swing_row``); the step after it, when the machine goes back to RW, is
+  Sec. 5.3 (C)'s transition (``step_down.transition_theta``, recorded as mode "SD->RW"; the
+  machine's state is RW). Theta^SD is the thesis's (5.15) (:data:`THETA_SD`, why there).
 * ``SU`` (Sec. 6.1): :class:`~robustwalk.controllers.step_up.StepUp`'s (Theta^SU (6.1) and our
   (6.4) swing rows).
 * ``RC`` (Sec. 6.2.1): :class:`~robustwalk.controllers.recovery.Recovery`'s (Theta^RC (6.6)).
@@ -56,9 +60,21 @@ from robustwalk.controllers import outputs as O
 from robustwalk.controllers.elevation import ROW_MLS_SW, elevation
 from robustwalk.controllers.regular import RegularWalking
 from robustwalk.controllers.section import height_change_estimate, toe_offsets
+from robustwalk.controllers.step_down import (THETA_THESIS, StepDown, StepDownTransition,
+                                              drop_of, raised_swing_row)
 
 #: the modes whose numbers are loaded at an impact (``fsm_logic.STEP_MODES``)
 STEP_MODES = FL.STEP_MODES
+#: the recorded mode of Sec. 5.3 (C)'s transition step (the machine's state is RW)
+TRANSITION_MODE = "SD->RW"
+#: Theta^SD of the SD mode: the thesis's (5.15). Our own optimisation of (5.9)-(5.14) has no
+#: feasible point at 20 cm on our gait (``data/step_down.json``: every Theta tried unloads the
+#: stance toe at the first sample after t1, by both protocols), so the design model cannot
+#: rank candidates there; the stored file keeps rw's values as the first of equals. Verified
+#: on the detailed model (Sec. 5.3's procedure; docs/controllers.md, "Step-down controller")
+#: with (B) and (C), blind drops of 10-40 cm: (5.15) walks 10-30 cm, rw's values only 10, 14,
+#: 25 and 30 cm. The choice is between those two candidates, made on that verification.
+THETA_SD = THETA_THESIS
 
 
 @dataclass(frozen=True)
@@ -87,10 +103,9 @@ def default_step_controllers(gait, **kw) -> dict[str, RegularWalking]:
     gamma_vc, detailed_mods, ...): rw, SD, SU and RC with their stored designs
     (``robustwalk/data/step_down.json``, ``step_up.json``, ``recovery.json``)."""
     from robustwalk.controllers.recovery import Recovery
-    from robustwalk.controllers.step_down import StepDown
     from robustwalk.controllers.step_up import StepUp
 
-    return {"RW": RegularWalking(gait, **kw), "SD": StepDown(gait, **kw),
+    return {"RW": RegularWalking(gait, **kw), "SD": StepDown(gait, THETA_SD, **kw),
             "SU": StepUp(gait, **kw), "RC": Recovery(gait, **kw)}
 
 
@@ -101,12 +116,15 @@ class FsmWalking(RegularWalking):
     ``thresholds``: a ``fsm_logic.Thresholds`` (default: the module's, with q_early computed
     for this gait's theta+/- by ``fsm_logic.q_early_for``). ``step_controllers``: a dict mode ->
     controller for "RW", "SD", "SU", "RC" (default :func:`default_step_controllers` with this
-    controller's options); only their numbers (:class:`StepNumbers`) are used.
+    controller's options); only their numbers (:class:`StepNumbers`) are used. With a
+    ``StepDown`` as "SD" the SD step is raised for its drop ((B)) and, with ``transition``,
+    followed by the transition step ((C)) built on its Theta^SD.
     ``robot_params``: the ``MabelParams`` of the thigh and shin lengths the kinematic
     estimates use (default the measured robot's). Other options are rw's."""
 
     def __init__(self, gait, *, thresholds: FL.Thresholds | None = None,
-                 step_controllers: dict | None = None, robot_params=None, **kw):
+                 step_controllers: dict | None = None, robot_params=None,
+                 transition: bool = True, **kw):
         super().__init__(gait, **kw)
         if thresholds is None:
             thresholds = FL.Thresholds(q_early=FL.q_early_for(gait.theta_plus, gait.theta_minus))
@@ -118,12 +136,18 @@ class FsmWalking(RegularWalking):
         if missing:
             raise ValueError(f"step_controllers lacks {', '.join(sorted(missing))}")
         self.numbers = {m: StepNumbers.of(ctrls[m]) for m in STEP_MODES}
+        sd = ctrls["SD"]
+        self.raise_after_drop = isinstance(sd, StepDown)
+        if transition and isinstance(sd, StepDown):
+            self.numbers[TRANSITION_MODE] = StepNumbers.of(
+                StepDownTransition(gait, sd.theta, **kw))
         self.fsm = FL.FsmState()
         self.mode = self.fsm.mode
         self.transitions: list[dict] = []
         self.elevations: list = []  # the App. F row of each RE (controllers.elevation.Elevation)
         self._landing = None  # (s, q_abs, toe_x) of the last touchdown reading
         self._toe_x0 = 0.0  # toe_x at the step's first reading (fsm_logic, choice (g))
+        self._step_mode = "RW"  # the mode the current step began in
 
     # -- what the encoders say ---------------------------------------------------------------
     def measured_q(self, sensors: Sensors) -> np.ndarray:
@@ -149,13 +173,19 @@ class FsmWalking(RegularWalking):
         return s, q_abs, toe_x
 
     # -- applying a mode ---------------------------------------------------------------------
-    def _load(self, mode: str) -> None:
-        """The step mode's numbers, for the step that begins (before ``start_of_step``)."""
+    def _load(self, mode: str, height_change: float = 0.0) -> None:
+        """The numbers of the step that begins (before ``start_of_step``): the step mode's, or
+        the transition's; after a landing more than Delta H below the tread left, an SD or
+        transition step's swing row is raised for that drop (Sec. 5.3 (B))."""
         n = self.numbers[mode]
         self.alpha_nominal = np.array(n.alpha)
         self.k_vc_nominal = n.k_vc
         self.params[O.K_KVD] = n.k_vd
         self.params[O.K_QVR] = n.q_mls_vr
+        drop = drop_of(height_change, self.thresholds.delta_h)
+        if self.raise_after_drop and mode in ("SD", TRANSITION_MODE) and drop > 0.0:
+            self.alpha_nominal[ROW_MLS_SW] = raised_swing_row(self.alpha_nominal[ROW_MLS_SW],
+                                                              drop)
 
     def _log(self, sensors: Sensors, event: str, arc: FL.Arc, **values) -> None:
         self.transitions.append({"t": float(sensors.t), "step": int(sensors.step),
@@ -187,6 +217,7 @@ class FsmWalking(RegularWalking):
         self.elevations = []
         self._landing = None
         self._toe_x0 = self.guard_values(sensors)[2]
+        self._step_mode = "RW"
         self._load("RW")
         super().reset(sensors)
 
@@ -199,7 +230,8 @@ class FsmWalking(RegularWalking):
             return
         s, q_abs, toe_x = self.guard_values(sensors)
         if switch == "toe":
-            if not FL.toe_contact_counts(toe_x - self._toe_x0, self.thresholds):
+            if not FL.toe_contact_counts(toe_x - self._toe_x0, sensors.step_time,
+                                         self.thresholds):
                 return  # the end of the double support (fsm_logic, choice (g))
             self._landing = (s, q_abs, toe_x)
         state, arc = FL.step(self.fsm, FL.Contact(switch, s, q_abs, toe_x), self.thresholds)
@@ -228,6 +260,12 @@ class FsmWalking(RegularWalking):
         state, arc = FL.step(self.fsm, FL.Impact(h, s, q_abs, toe_x), self.thresholds)
         self._log(sensors, "impact", arc, height_change=h, s=s, q_abs=q_abs, toe_x=toe_x)
         self._enter(state)
-        self._load(state.mode)
+        began_in_sd = self._step_mode == "SD"  # an SD step, a trip in it or not
+        if began_in_sd and state.mode == "RW" and TRANSITION_MODE in self.numbers:
+            self.mode = TRANSITION_MODE  # Sec. 5.3 (C): the machine is in RW
+            self._load(TRANSITION_MODE, h)
+        else:
+            self._load(state.mode, h)
         self._toe_x0 = self.guard_values(sensors)[2]
+        self._step_mode = self.mode
         super().on_step(sensors)

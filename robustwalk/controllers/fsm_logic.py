@@ -92,17 +92,19 @@ Choices where the thesis is silent or ambiguous (Ch. VIII (b): hand-tuned thresh
     s = 0.56 (the toe's apex), so on the undisturbed gait s >= s_early is the binding test and
     q_early bites only when the swing leg lags its schedule by more than 0.060 rad (3.5 deg)
     at s_early -- a leg held back by an obstacle.
-(g) A swing-toe closure is an event only once the swing toe has left its footprint: it must
-    have moved forward more than :data:`LIFT_TRAVEL` = 5 cm since the step began
-    (:func:`toe_contact_counts`). At the start of every step the swing toe stands where the
-    double support left it (about 20 ms on the robot, Sec. 5.3), and on the detailed model's
-    compliant ground it lifts and touches down again there, 25-35 ms into the step and 1.2-2.2
-    cm forward (measured on flat ground, every other step). Read by (6.15) such a closure is an
-    "early trip" at s < 0.1 on every flat step; it is the end of the double support, not a
-    contact with anything new. 5 cm is more than twice the measured re-touch and far less
-    than the travel at which a swing toe can meet a rise ahead of the stance toe (its step
-    length is 39 cm). Shin closures are not filtered: the shin switch faces forward and is
-    open in double support.
+(g) A swing-toe closure is an event only once the swing toe has left its footprint: the step
+    must be older than :data:`DOUBLE_SUPPORT_TIME` = 50 ms and the toe must have moved forward
+    more than :data:`LIFT_TRAVEL` = 5 cm since the step began (:func:`toe_contact_counts`).
+    At the start of every step the swing toe stands where the double support left it (about
+    20 ms on the robot, Sec. 5.3), and on the detailed model's compliant ground it lifts and
+    touches down again there: on flat ground 25-35 ms into the step and 1.2-2.2 cm forward
+    (every other step); after the longer steps that follow a drop 32-38 ms in and 7-15 cm
+    forward (the toe drags as it lifts). Read by (6.15) such a closure is an "early trip" at
+    s < 0.1; it is the end of the double support, not a contact with anything new. Each bound
+    alone lets one kind of re-touch through. The real toe contacts measured early in a step
+    are a trailing toe scuffing a platform's top after a 20-25 cm drop, 50-72 ms in and
+    12-36 cm forward: they count (RE). Shin closures are
+    not filtered: the shin switch faces forward and is open in double support.
 (h) RE's landing. A touchdown ends an RE step once ``s >= s_early`` ((3.18) as printed),
     whatever q_abs, and RE's impact reads the height first ((7.5) -> SU, (7.4) -> SD); on the
     tread it left, a stuck toe ((6.16)) *or* a leg still held back (q_abs < q_early, ours) ->
@@ -159,6 +161,8 @@ C_FAIL = 0.02
 #: how far the swing toe must have moved forward in a step before its closure is an event (m);
 #: choice (g)
 LIFT_TRAVEL = 0.05
+#: how old a step must be before a swing-toe closure is an event (s); choice (g)
+DOUBLE_SUPPORT_TIME = 0.05
 
 
 def q_early_for(theta_plus: float, theta_minus: float, s_next_max: float = S_NEXT_MAX) -> float:
@@ -190,12 +194,16 @@ class Thresholds:
     q_early: float = Q_EARLY
     c_fail: float = C_FAIL
     lift_travel: float = LIFT_TRAVEL
+    double_support_time: float = DOUBLE_SUPPORT_TIME
 
     def __post_init__(self):
-        for name in ("delta_h", "s_early", "q_early", "c_fail", "lift_travel"):
+        for name in ("delta_h", "s_early", "q_early", "c_fail", "lift_travel",
+                     "double_support_time"):
             object.__setattr__(self, name, _finite(name, getattr(self, name)))
-        if self.delta_h <= 0.0 or self.c_fail < 0.0 or self.lift_travel < 0.0:
-            raise ValueError("delta_h must be positive, c_fail and lift_travel non-negative")
+        if (self.delta_h <= 0.0 or self.c_fail < 0.0 or self.lift_travel < 0.0
+                or self.double_support_time < 0.0):
+            raise ValueError("delta_h must be positive; c_fail, lift_travel and "
+                             "double_support_time non-negative")
 
 
 DEFAULT_THRESHOLDS = Thresholds()
@@ -317,11 +325,13 @@ def landing_gate(s: float, q_abs: float, th: Thresholds = DEFAULT_THRESHOLDS) ->
     return s >= th.s_early and q_abs >= th.q_early
 
 
-def toe_contact_counts(travel: float, th: Thresholds = DEFAULT_THRESHOLDS) -> bool:
-    """Is a swing-toe closure an event of the machine? Only once the swing toe has moved
-    ``travel`` > ``lift_travel`` forward since the step began (choice (g)); before that it is
-    the end of the double support."""
-    return _finite("travel", travel) > th.lift_travel
+def toe_contact_counts(travel: float, step_time: float,
+                       th: Thresholds = DEFAULT_THRESHOLDS) -> bool:
+    """Is a swing-toe closure an event of the machine? Only ``step_time`` >
+    ``double_support_time`` s into the step with the swing toe ``travel`` > ``lift_travel`` m
+    forward of where it began (choice (g)); otherwise it is the end of the double support."""
+    return (_finite("step_time", step_time) > th.double_support_time
+            and _finite("travel", travel) > th.lift_travel)
 
 
 def accepts_touchdown(state: FsmState, s: float, q_abs: float,
