@@ -226,3 +226,53 @@ def test_make_controller_knows_fsm(gait):
     assert c.params[O.K_GVC] == GAMMA_VC_DETAILED
     d = make_controller("fsm", gait, model="design")
     assert not d.detailed_mods and d.params[O.K_GVC] == 1.0
+
+
+def test_sd_is_scheduled_and_raised_for_its_drop_then_the_transition(gait, start_reading):
+    """Sec. 5.3 (B) and (C) in the machine, and our schedule of Theta^SD on the drop: rw's
+    values at Delta H, the stored Theta^SD from the design drop (20 cm) on, linear between;
+    the swing leg-shape row raised for the drop; the transition built on the Theta walked."""
+    from robustwalk.controllers.fsm import SD_DESIGN_DROP, TRANSITION_MODE
+    from robustwalk.controllers.step_down import (ThetaSD, raised_swing_row,
+                                                  transition_theta)
+
+    fsm = FsmWalking(gait, step_controllers=tagged_controllers(gait))
+    fsm.reset(start_reading)
+    sd, rw = fsm.numbers["SD"], fsm.numbers["RW"]
+    rw_theta = ThetaSD.of_gait(gait)
+    assert fsm.scheduled_theta_sd(FL.DELTA_H) == rw_theta
+    assert fsm.scheduled_theta_sd(SD_DESIGN_DROP) == THETA_THESIS
+    assert fsm.scheduled_theta_sd(0.40) == THETA_THESIS
+    mid = fsm.scheduled_theta_sd(0.5 * (FL.DELTA_H + SD_DESIGN_DROP))
+    np.testing.assert_allclose(mid.vector(), 0.5 * (rw_theta.vector() + THETA_THESIS.vector()))
+    fsm._load("SD", -0.25)  # beyond the design drop: the stored Theta, raised for 25 cm
+    np.testing.assert_array_equal(fsm.alpha_nominal[[0, 1, 3]], sd.alpha[[0, 1, 3]])
+    np.testing.assert_array_equal(fsm.alpha_nominal[ROW_MLS_SW],
+                                  raised_swing_row(sd.alpha[ROW_MLS_SW], 0.25))
+    assert fsm.alpha_nominal[ROW_MLS_SW, 2] > sd.alpha[ROW_MLS_SW, 2]  # shorter leg: more bend
+    assert (fsm.k_vc_nominal, fsm.params[O.K_KVD]) == (sd.k_vc, sd.k_vd)
+    fsm._load(TRANSITION_MODE, 0.0)
+    th = transition_theta(gait, THETA_THESIS)
+    np.testing.assert_allclose(fsm.alpha_nominal[3, 1:5], th.alpha_T)
+    assert fsm.k_vc_nominal == th.k_vc
+    np.testing.assert_array_equal(fsm.alpha_nominal[ROW_MLS_SW], rw.alpha[ROW_MLS_SW])
+    fsm._load("SD", -0.04)  # within Delta H (only the design model's rigid impact gets here)
+    np.testing.assert_array_equal(fsm.alpha_nominal, rw.alpha)
+    fixed = FsmWalking(gait, step_controllers=tagged_controllers(gait), sd_schedule=False)
+    assert fixed.scheduled_theta_sd(0.06) == THETA_THESIS
+    with pytest.raises(ValueError, match="sd_design_drop"):
+        FsmWalking(gait, step_controllers=tagged_controllers(gait), sd_design_drop=0.05)
+
+
+def test_the_blind_20cm_step_down_walks_sd_then_the_transition(gait):
+    """``course:stepdown20`` on the detailed model: the landing 20.32 cm down switches SD in
+    ((7.4), the estimate within 5 mm), the next step is the transition, then RW."""
+    from robustwalk.walk import run_walk
+
+    r, traj, ctrl, _ = run_walk("detailed", "fsm", "course:stepdown20", 9)
+    sd = [e for e in r["fsm_transitions"] if e["event"] == "impact" and e["target"] == "SD"]
+    assert len(sd) == 1 and sd[0]["height_change"] == pytest.approx(-0.2032, abs=0.005)
+    k = sd[0]["step"]
+    assert r["modes"][k] == "SD" and r["modes"][k + 1] == "SD->RW"
+    assert set(r["modes"][k + 2:]) == {"RW"}
+    assert r["outcome"] == "completed"

@@ -60,8 +60,9 @@ from robustwalk.controllers import outputs as O
 from robustwalk.controllers.elevation import ROW_MLS_SW, elevation
 from robustwalk.controllers.regular import RegularWalking
 from robustwalk.controllers.section import height_change_estimate, toe_offsets
-from robustwalk.controllers.step_down import (THETA_THESIS, StepDown, StepDownTransition,
-                                              drop_of, raised_swing_row)
+from robustwalk.controllers.step_down import (ALPHA_T_INDEX, THETA_THESIS, TORSO_ROW, StepDown,
+                                              ThetaSD, drop_of, raised_swing_row,
+                                              transition_theta)
 
 #: the modes whose numbers are loaded at an impact (``fsm_logic.STEP_MODES``)
 STEP_MODES = FL.STEP_MODES
@@ -75,6 +76,8 @@ TRANSITION_MODE = "SD->RW"
 #: with (B) and (C), blind drops of 10-40 cm: (5.15) walks 10-30 cm, rw's values only 10, 14,
 #: 25 and 30 cm. The choice is between those two candidates, made on that verification.
 THETA_SD = THETA_THESIS
+#: the drop (m) Theta^SD was designed for: (5.15) is the optimum for H = -0.20 m (Sec. 5.2.3)
+SD_DESIGN_DROP = 0.20
 
 
 @dataclass(frozen=True)
@@ -118,13 +121,15 @@ class FsmWalking(RegularWalking):
     controller for "RW", "SD", "SU", "RC" (default :func:`default_step_controllers` with this
     controller's options); only their numbers (:class:`StepNumbers`) are used. With a
     ``StepDown`` as "SD" the SD step is raised for its drop ((B)) and, with ``transition``,
-    followed by the transition step ((C)) built on its Theta^SD.
+    followed by the transition step ((C)) built on the Theta^SD walked. With ``sd_schedule``
+    that Theta^SD is scheduled on the estimated drop (:meth:`scheduled_theta_sd`).
     ``robot_params``: the ``MabelParams`` of the thigh and shin lengths the kinematic
     estimates use (default the measured robot's). Other options are rw's."""
 
     def __init__(self, gait, *, thresholds: FL.Thresholds | None = None,
                  step_controllers: dict | None = None, robot_params=None,
-                 transition: bool = True, **kw):
+                 transition: bool = True, sd_schedule: bool = True,
+                 sd_design_drop: float = SD_DESIGN_DROP, **kw):
         super().__init__(gait, **kw)
         if thresholds is None:
             thresholds = FL.Thresholds(q_early=FL.q_early_for(gait.theta_plus, gait.theta_minus))
@@ -137,10 +142,15 @@ class FsmWalking(RegularWalking):
             raise ValueError(f"step_controllers lacks {', '.join(sorted(missing))}")
         self.numbers = {m: StepNumbers.of(ctrls[m]) for m in STEP_MODES}
         sd = ctrls["SD"]
-        self.raise_after_drop = isinstance(sd, StepDown)
-        if transition and isinstance(sd, StepDown):
-            self.numbers[TRANSITION_MODE] = StepNumbers.of(
-                StepDownTransition(gait, sd.theta, **kw))
+        # with a StepDown as SD the machine knows its Theta^SD: (B), (C) and the schedule
+        self.theta_sd = sd.theta if isinstance(sd, StepDown) else None
+        self.theta_rw = ThetaSD.of_gait(gait)
+        self.transition = bool(transition) and self.theta_sd is not None
+        self.sd_schedule = bool(sd_schedule)
+        self.sd_design_drop = float(sd_design_drop)
+        if self.sd_design_drop <= self.thresholds.delta_h:
+            raise ValueError("sd_design_drop must exceed Delta H")
+        self._theta_walked = self.theta_sd  # the Theta^SD of the last SD step
         self.fsm = FL.FsmState()
         self.mode = self.fsm.mode
         self.transitions: list[dict] = []
@@ -173,17 +183,49 @@ class FsmWalking(RegularWalking):
         return s, q_abs, toe_x
 
     # -- applying a mode ---------------------------------------------------------------------
+    def scheduled_theta_sd(self, drop: float) -> ThetaSD:
+        """Theta^SD for an estimated drop (m, > Delta H): rw's values plus the share
+        w = (drop - Delta H) / (sd_design_drop - Delta H), clipped to [0, 1], of the way to
+        the stored Theta^SD. Ours, not the thesis's: (5.15) is the optimum for one drop, 20 cm;
+        measured on the detailed model it loses 6-7 cm drops that rw's values walk (its
+        landings come short, q_abs below q_early), and rw's values lose 18-22 cm drops that it
+        walks (docs/controllers.md, "The fsm controller")."""
+        if not self.sd_schedule:
+            return self.theta_sd
+        dh = self.thresholds.delta_h
+        w = (drop - dh) / (self.sd_design_drop - dh)
+        if w >= 1.0:
+            return self.theta_sd
+        if w <= 0.0:
+            return self.theta_rw
+        rw, sd = self.theta_rw.vector(), self.theta_sd.vector()
+        return ThetaSD.from_vector(rw + w * (sd - rw))
+
+    def _numbers_of(self, theta: ThetaSD) -> StepNumbers:
+        """The numbers of rw with a Theta^SD (5.8): ``StepDown``'s for that Theta."""
+        a = np.array(self.numbers["RW"].alpha)
+        a[TORSO_ROW, list(ALPHA_T_INDEX)] = theta.alpha_T
+        a.setflags(write=False)
+        return StepNumbers(a, theta.k_vc, theta.k_vd, theta.q_mLS_vr)
+
     def _load(self, mode: str, height_change: float = 0.0) -> None:
         """The numbers of the step that begins (before ``start_of_step``): the step mode's, or
-        the transition's; after a landing more than Delta H below the tread left, an SD or
-        transition step's swing row is raised for that drop (Sec. 5.3 (B))."""
-        n = self.numbers[mode]
+        for SD and the transition those of their Theta^SD; after a landing more than Delta H
+        below the tread left, an SD or transition step's swing row is raised for that drop
+        (Sec. 5.3 (B))."""
+        drop = drop_of(height_change, self.thresholds.delta_h)
+        if mode == "SD" and self.theta_sd is not None:
+            self._theta_walked = self.scheduled_theta_sd(drop)
+            n = self._numbers_of(self._theta_walked)
+        elif mode == TRANSITION_MODE:
+            n = self._numbers_of(transition_theta(self.gait, self._theta_walked))
+        else:
+            n = self.numbers[mode]
         self.alpha_nominal = np.array(n.alpha)
         self.k_vc_nominal = n.k_vc
         self.params[O.K_KVD] = n.k_vd
         self.params[O.K_QVR] = n.q_mls_vr
-        drop = drop_of(height_change, self.thresholds.delta_h)
-        if self.raise_after_drop and mode in ("SD", TRANSITION_MODE) and drop > 0.0:
+        if self.theta_sd is not None and mode in ("SD", TRANSITION_MODE) and drop > 0.0:
             self.alpha_nominal[ROW_MLS_SW] = raised_swing_row(self.alpha_nominal[ROW_MLS_SW],
                                                               drop)
 
@@ -261,7 +303,7 @@ class FsmWalking(RegularWalking):
         self._log(sensors, "impact", arc, height_change=h, s=s, q_abs=q_abs, toe_x=toe_x)
         self._enter(state)
         began_in_sd = self._step_mode == "SD"  # an SD step, a trip in it or not
-        if began_in_sd and state.mode == "RW" and TRANSITION_MODE in self.numbers:
+        if began_in_sd and state.mode == "RW" and self.transition:
             self.mode = TRANSITION_MODE  # Sec. 5.3 (C): the machine is in RW
             self._load(TRANSITION_MODE, h)
         else:
