@@ -53,7 +53,6 @@ ARC_TABLE += [
     ("RE", impact(0.0), Arc("RE", "impact", F.RW_73_NOT_616, "RW")),  # over a thin obstacle
     ("RE", impact(+0.10), Arc("RE", "impact", F.SU_75, "SU")),  # on top of the obstacle
     ("RE", impact(-0.10), Arc("RE", "impact", F.SD_74, "SD")),
-    ("RE", impact(0.0, q=Q_BACK), Arc("RE", "impact", F.RE_SHORT, "RC")),  # held back
     ("RE", impact(0.0, s=S_MID), Arc("RE", "impact", F.RE_EARLY_IMPACT, "RC")),
     ("RE", contact("toe", s=S_MID), Arc("RE", "toe", F.ABSORBED, "RE")),
     ("RE", contact("shin"), Arc("RE", "shin", F.ABSORBED, "RE")),
@@ -118,6 +117,15 @@ def test_phase_and_leg_angle_boundaries():
     assert F.transition(rw, impact(0.0, s=SE, q=QE)).mode == "RW"
     assert F.transition(rw, impact(0.0, s=below_s)).mode == "RC"
     assert F.transition(rw, impact(0.0, q=below_q)).mode == "RC"
+
+
+def test_re_lands_on_the_phase_alone_and_a_held_back_leg_that_moved_on_is_rw():
+    """Choice (h): RE's impact does not read q_abs; the stuck test and the heights do."""
+    re = FsmState("RE", trip_toe_x=0.0)
+    assert F.transition(re, impact(0.0, q=Q_BACK, x=0.3)).mode == "RW"
+    assert F.transition(re, impact(0.0, q=Q_BACK, x=0.005)).mode == "RC"  # stuck
+    assert F.transition(re, impact(0.08, q=Q_BACK)).mode == "SU"
+    assert F.transition(re, impact(0.0, s=math.nextafter(SE, 0.0))).mode == "RC"
 
 
 def test_advance_boundary_of_616():
@@ -242,7 +250,7 @@ def test_gait_numbers_and_q_early():
     # (6.5): from q_early the next step starts at s <= S_NEXT_MAX (its theta is pi - q_abs)
     thp, thm = gait["theta_plus"], gait["theta_minus"]
     assert (math.pi - QE - thp) / (thm - thp) == pytest.approx(F.S_NEXT_MAX)
-    assert math.degrees(QE) == pytest.approx(186.03, abs=0.01)
+    assert math.degrees(QE) == pytest.approx(184.67, abs=0.01)
     # rw's desired q_abs = q_LA_sw + q_T from s_early to its tangent's end s_extend stays
     # above q_early (a landing on a drop is no early trip), by 2 deg at least
     from robustwalk.controllers.regular import S_EXTEND_RW

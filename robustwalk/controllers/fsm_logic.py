@@ -25,7 +25,8 @@ Two kinds of event drive it:
 
 The switching surfaces, transcribed
 -----------------------------------
-With ``G := s >= s_early and q_abs >= q_early`` (the landing gate, see "Choices" (a)):
+With ``G := s >= s_early and q_abs >= q_early`` (:func:`landing_gate`; "Choices" (a) says where
+it is read):
 
 * (7.3) ``S_RW := {x in S^H | |p^v_toesw| <= Delta H, s >= s_early}``: impact with |h| <= dH -> RW;
 * (7.4) ``S_SD := {x in S^H | p^v_toesw < -Delta H, s >= s_early}``: impact with h < -dH -> SD;
@@ -36,7 +37,8 @@ With ``G := s >= s_early and q_abs >= q_early`` (the landing gate, see "Choices"
   until the swing foot touches the ground", then "at the ensuing step, a recovery controller"
   -> RC at the impact, whatever the height);
 * (6.15) ``S_RE := {x | s < s_early or q_abs < q_early} n {sw_sh = 1 or sw_toe = 1}``: a shin
-  or toe contact without G -> RE (early trip, or premature contact with the ground, Fig. 6.4b);
+  contact without G -> RE (early trip), a toe contact with s < s_early -> RE (premature contact
+  with the ground, Fig. 6.4b; the q_abs term is not read for the toe, choice (a));
 * (7.2) text: ``S_TR := S_RL u S_RE``, reachable from every step mode (Sec. 7.4.3 walks an RE
   inside a step-down phase; Sec. 7.4.4 one at the end of a step-down step, which failed and
   was followed by RC);
@@ -50,22 +52,31 @@ With ``G := s >= s_early and q_abs >= q_early`` (the landing gate, see "Choices"
 * RC lasts one step (Fig. 6.5); its impact goes by (7.3)-(7.5) like any step mode's
   (Fig. 7.5's "RE -> RC -> SU").
 
-The whole arc set is :data:`ARCS` (43 arcs; docs/controllers.md tabulates them): for each of
+The whole arc set is :data:`ARCS` (42 arcs; docs/controllers.md tabulates them): for each of
 the four step modes (32), the four impact arcs (7.3), (7.4), (7.5) and early impact, the shin
 trips (6.5) and (6.15), the toe's early trip (6.15) and its landing (3.18), which keeps the
-mode; RE's six impact arcs and RL's one; the two contact arcs of each reflex mode, which keep
+mode; RE's five impact arcs and RL's one; the two contact arcs of each reflex mode, which keep
 it.
 
 Choices where the thesis is silent or ambiguous (Ch. VIII (b): hand-tuned thresholds)
 -------------------------------------------------------------------------------------
-(a) The landing gate. (7.3)-(7.5) test ``s >= s_early`` alone, (6.15) calls a toe contact with
-    ``q_abs < q_early`` an early trip even when ``s >= s_early``, and (6.16) tests both: the
-    sets overlap. We take (6.15) at its word: a touchdown is a landing (the legs may swap,
-    :func:`accepts_touchdown`, the (3.18) test of ``Controller.allow_relabel``) only with G,
-    so the impact surfaces all read G. In RL every touchdown is the landing (RL was entered
-    with G; the thesis lowers the foot until it touches down).
-(b) An impact without G ("early impact", ours). The detailed model and the robot refuse such a
-    touchdown (a) and never report it; the design model's rigid impact cannot be refused. The
+(a) The landing. (3.18) and (7.3)-(7.5) test ``s >= s_early`` alone, (6.15) calls a toe
+    contact with ``q_abs < q_early`` an early trip even when ``s >= s_early``, and (6.16) tests
+    both: the sets overlap. We read (3.18): a swing-toe touchdown with s >= s_early is a
+    landing whatever q_abs (:func:`accepts_touchdown`, the test of
+    ``Controller.allow_relabel``); the impact surfaces read s >= s_early; q_abs separates late
+    (6.5) from early (6.15) *shin* trips, its purpose in (6.5) ("advanced sufficiently to yield
+    the next step starting with a value of s close to 0"). In RL every touchdown is the landing
+    (the thesis lowers the foot until it touches down). Measured on the detailed model, the
+    other reading (a landing needs G, as we first had it) fails twice: (1) a failed elevation
+    leaves the toe at a riser's foot with the leg held back (12.5 cm riser at x = 0.98 m:
+    q_abs = 3.14 rad at s = 0.97, q_early 3.25); the landing is refused and the robot stands
+    on the foot it calls the swing foot while the unloaded stance leg swings back: it fell.
+    (2) On H.4 terrain landings 0.002-0.017 rad short of q_early late in a step (random:9120,
+    a 4.9 cm drop; random:9048) became "early trips", then RE, RC and a fall where rw walks.
+(b) An impact with s < s_early ("early impact", ours). The detailed model and the robot refuse
+    such a touchdown (a) and never report it; the design model's rigid impact cannot be
+    refused. The
     legs have swapped, so RE is moot; the new step is RC, the controller "rejecting the
     tripping disturbance of the previous step" -- an early contact is a trip by (6.15).
 (c) Contacts while RE or RL runs are absorbed: Fig. 6.7 has no arc between RE and RL, and the
@@ -79,19 +90,22 @@ Choices where the thesis is silent or ambiguous (Ch. VIII (b): hand-tuned thresh
     reaches SU by (7.5) (with s_early past 0.75 no landing above Delta H would, and (7.5)
     would be reachable only through RE). 0.66 lies between the two bounds; it also closes the
     gait's clearance window s in [0.35, 0.65] (``gait.constraints``).
-(e) ``q_early`` (:data:`Q_EARLY` = 3.2468 rad = 186.0 deg): (6.5) asks the swing leg to be
+(e) ``q_early`` (:data:`Q_EARLY` = 3.2231 rad = 184.7 deg): (6.5) asks the swing leg to be
     "advanced sufficiently to yield the next step starting with a value of s close to 0". The
     next step's theta is pi - q_abs (the swing leg becomes the stance leg, (5.5)), so its first
     s is ``(pi - q_abs - theta+) / (theta- - theta+)``; we ask it to be at most
-    :data:`S_NEXT_MAX` = 0.25: ``q_early = pi - theta+ - 0.25 (theta- - theta+)``
-    (:func:`q_early_for`). Why 0.25 and not smaller: rw continues its outputs along their
-    tangent past s = 1 to s_extend = 1.2 (``controllers.regular.S_EXTEND_RW``) so as to land
-    on drops, and that retracts the swing leg to q_abs = 3.2847 rad (a next s of 0.155): any
-    S_NEXT_MAX below about 0.17 would call rw's own landings on drops early trips. With 0.25
-    the margin there is 0.038 rad (2.2 deg); along the stored orbit q_abs passes q_early at
-    s = 0.56 (the toe's apex), so on the undisturbed gait s >= s_early is the binding test and
-    q_early bites only when the swing leg lags its schedule by more than 0.060 rad (3.5 deg)
-    at s_early -- a leg held back by an obstacle.
+    :data:`S_NEXT_MAX` = 0.31: ``q_early = pi - theta+ - 0.31 (theta- - theta+)``
+    (:func:`q_early_for`). The value is read off rw's own landings on rough ground, the
+    "iterative simulation study" Ch. VIII (b) proposes for the thresholds: on the H.4
+    training terrains ``random:100``-``199`` (detailed model, 25 steps each, 2487 landings,
+    ``scripts/fsm_thresholds.py``) rw's landings have q_abs >= 3.2409 rad; 0.31 puts q_early
+    1.0 deg below the lowest, so no landing rw makes there is an early trip. The first
+    choice, 0.25 (q_early = 3.2468, from the gait's own retraction to 3.2847 rad past s = 1
+    with a 2.2 deg margin), called 4 of those landings early trips, and on ``random:9120``
+    such a landing (0.002 rad short, after a 4.9 cm drop) led to RE, RC and a fall where rw
+    walks. Along the stored orbit q_abs passes q_early before s = 0.56 (the toe's apex), so on
+    the undisturbed gait s >= s_early is the binding test and q_early bites when the swing leg
+    lags its schedule at s_early -- a leg held back by an obstacle.
 (g) A swing-toe closure is an event only once the swing toe has left its footprint: the step
     must be older than :data:`DOUBLE_SUPPORT_TIME` = 50 ms and the toe must have moved forward
     more than :data:`LIFT_TRAVEL` = 5 cm since the step began (:func:`toe_contact_counts`).
@@ -105,15 +119,12 @@ Choices where the thesis is silent or ambiguous (Ch. VIII (b): hand-tuned thresh
     are a trailing toe scuffing a platform's top after a 20-25 cm drop, 50-72 ms in and
     12-36 cm forward: they count (RE). Shin closures are
     not filtered: the shin switch faces forward and is open in double support.
-(h) RE's landing. A touchdown ends an RE step once ``s >= s_early`` ((3.18) as printed),
-    whatever q_abs, and RE's impact reads the height first ((7.5) -> SU, (7.4) -> SD); on the
-    tread it left, a stuck toe ((6.16)) *or* a leg still held back (q_abs < q_early, ours) ->
-    RC, an advanced leg that moved on -> RW. Why not G, as (6.16) prints it: measured on the
-    detailed model (12.5 cm riser at x = 0.98 m), a failed elevation leaves the toe at the
-    riser's foot with the leg held back, q_abs = 3.14 rad at s = 0.97, below q_early = 3.25;
-    read with G, (6.16) can never hold there, the machine refuses the landing, and the robot
-    stands on the foot it calls the swing foot while the stance leg, unloaded, swings back:
-    it fell. Contacts during RE are still absorbed (c): only the landing test changes.
+(h) RE's impact reads (6.16) without its q_abs term: on the tread it left, a stuck toe
+    (|advance| < c_fail) -> RC, a toe that moved on -> RW, whatever q_abs; onto a higher or
+    lower tread (7.5)/(7.4). With the q_abs term the failed elevation of (a) (1), whose leg is
+    held back, could never reach RC. Sending held-back landings that moved on to RC as well
+    was measured worse on H.4 terrain: RC's swing leg is lifted for a 10 cm obstacle and its
+    knee lands bent ((6.14)), and it fell where RW walks.
 (f) ``c_fail = 2 cm`` (:data:`C_FAIL`, "c_fail ~ 0"): more than the few millimetres a toe
     pressed against a riser moves (toe compliance, the ground's 0.6 mm penetration, the
     estimate's error), less than the swing toe's travel over the last 10 % of a step on the
@@ -155,7 +166,7 @@ S_EARLY = 0.66
 GAIT_THETA_PLUS = -0.20429691750669762
 GAIT_THETA_MINUS = 0.19190695628710844
 #: the largest first phase of the next step that (6.5)'s "close to 0" admits; choice (e)
-S_NEXT_MAX = 0.25
+S_NEXT_MAX = 0.31
 #: c_fail of (6.16) (m); choice (f)
 C_FAIL = 0.02
 #: how far the swing toe must have moved forward in a step before its closure is an event (m);
@@ -171,7 +182,7 @@ def q_early_for(theta_plus: float, theta_minus: float, s_next_max: float = S_NEX
     return math.pi - theta_plus - s_next_max * (theta_minus - theta_plus)
 
 
-#: q_early of (6.5), (6.15), (6.16) for the stored gait: 3.2468 rad (186.0 deg)
+#: q_early of (6.5), (6.15), (6.16) for the stored gait: 3.2231 rad (184.7 deg)
 Q_EARLY = q_early_for(GAIT_THETA_PLUS, GAIT_THETA_MINUS)
 
 
@@ -288,10 +299,9 @@ RW_73 = "(7.3) |h| <= dH"
 SD_74 = "(7.4) h < -dH"
 SU_75 = "(7.5) h > dH"
 EARLY_IMPACT = "early impact (ours): not (s >= s_early and q_abs >= q_early)"
-RE_RC_616 = "(6.16) |h| <= dH and |advance| < c_fail"
-RE_SHORT = "(6.16) with the leg held back (ours): |h| <= dH, advanced, q_abs < q_early"
-RW_73_NOT_616 = "(7.3) and not (6.16): |h| <= dH, |advance| >= c_fail, q_abs >= q_early"
 RE_EARLY_IMPACT = "early impact (ours): s < s_early"
+RE_RC_616 = "(6.16) |h| <= dH and |advance| < c_fail"
+RW_73_NOT_616 = "(7.3) and not (6.16): |h| <= dH and |advance| >= c_fail"
 RL_IMPACT = "Fig. 6.7: RL ends at the touchdown, RC follows"
 LATE_TRIP_65 = "(6.5) s >= s_early and q_abs >= q_early"
 EARLY_TRIP_615 = "(6.15) s < s_early or q_abs < q_early"
@@ -306,8 +316,7 @@ def _arcs() -> frozenset[Arc]:
                  Arc(m, "impact", SU_75, "SU"), Arc(m, "impact", EARLY_IMPACT, "RC"),
                  Arc(m, "shin", LATE_TRIP_65, "RL"), Arc(m, "shin", EARLY_TRIP_615, "RE"),
                  Arc(m, "toe", EARLY_TRIP_615, "RE"), Arc(m, "toe", LANDING_318, m)}
-    arcs |= {Arc("RE", "impact", RE_RC_616, "RC"), Arc("RE", "impact", RE_SHORT, "RC"),
-             Arc("RE", "impact", RW_73_NOT_616, "RW"),
+    arcs |= {Arc("RE", "impact", RE_RC_616, "RC"), Arc("RE", "impact", RW_73_NOT_616, "RW"),
              Arc("RE", "impact", SD_74, "SD"), Arc("RE", "impact", SU_75, "SU"),
              Arc("RE", "impact", RE_EARLY_IMPACT, "RC"), Arc("RL", "impact", RL_IMPACT, "RC")}
     for m in REFLEX_MODES:
@@ -360,11 +369,9 @@ def _impact_arc(mode: str, ev: Impact, trip_toe_x, th: Thresholds) -> Arc:
         return Arc(mode, "impact", SU_75, "SU")
     if h < -th.delta_h:
         return Arc(mode, "impact", SD_74, "SD")
-    if mode == "RE":  # |h| <= dH: stuck at the riser, held back, or over a thin obstacle?
+    if mode == "RE":  # |h| <= dH: stuck at the riser, or over a thin obstacle?
         if abs(ev.toe_x - trip_toe_x) < th.c_fail:
             return Arc("RE", "impact", RE_RC_616, "RC")
-        if ev.q_abs < th.q_early:
-            return Arc("RE", "impact", RE_SHORT, "RC")
         return Arc("RE", "impact", RW_73_NOT_616, "RW")
     return Arc(mode, "impact", RW_73, "RW")
 
