@@ -127,3 +127,96 @@ def walk_figure(traj, theta_plus: float, theta_minus: float, terrain=None, title
         else:
             a.tick_params(labelbottom=False)
     return fig
+
+
+def swing_toe_paths(traj, P: np.ndarray) -> list[np.ndarray]:
+    """The swing toe's path (world frame, (n, 2)) in each step, from the relabelled record."""
+    from robustwalk.kinematics import toe_position
+
+    paths = []
+    for k in range(int(traj.step.max()) + 1 if len(traj.t) else 0):
+        sel = np.flatnonzero(traj.step == k)
+        if sel.size:
+            paths.append(np.array([toe_position(np.ascontiguousarray(traj.q[i], float), P, 1)
+                                   for i in sel]))
+    return paths
+
+
+def mode_series(traj) -> tuple[list[float], list[str]]:
+    """The controller's mode against time as (change times, modes): the mode at t = 0, then
+    every "mode" event (the simulator notes changes inside a step as well)."""
+    times = [0.0] + [float(e["t"]) for e in traj.mode_changes]
+    modes = [traj.step_modes[0] if traj.step_modes else "--"] + [str(e["mode"])
+                                                               for e in traj.mode_changes]
+    return times, modes
+
+
+def course_figure(traj, theta_plus: float, theta_minus: float, terrain, title: str = "",
+                  steps_walked: int | None = None):
+    """A blind course's figure, like Figs. 6.11 and 7.8 (a matplotlib Figure; the caller saves
+    and closes it): a stick figure at the start of each step with the stance toe circled and
+    every step's swing-toe path drawn over the ground, to scale; then, against time, the torso
+    angle q_T, the phase s (5.4) and the controller's mode, with each step's start marked."""
+    from robustwalk.controllers.fsm_logic import MODES
+    from robustwalk.params import MabelParams
+
+    plt = _agg()
+    P = L.pack(MabelParams().symmetric(), "left")
+    t, q = traj.t, traj.q
+    starts = list(traj.step_start_times)
+    n_steps = len(starts) if steps_walked is None else steps_walked
+    fig = plt.figure(figsize=(11, 8.5))
+    strip = fig.add_gridspec(1, 1, top=0.91, bottom=0.58, left=0.09, right=0.97)
+    panels = fig.add_gridspec(3, 1, hspace=0.12, top=0.50, bottom=0.07, left=0.09, right=0.97)
+    fig.suptitle(title or "course", fontsize=10)
+    ax = fig.add_subplot(strip[0])
+    xs_all, ys_all = [0.0], [0.0]
+    for path in swing_toe_paths(traj, P):
+        ax.plot(path[:, 0], path[:, 1], color="k", lw=0.8)
+        xs_all += [path[:, 0].min(), path[:, 0].max()]
+        ys_all.append(path[:, 1].max())
+    for k in range(min(n_steps, len(starts))):
+        i = min(int(np.searchsorted(traj.step, k)), len(t) - 1)
+        pts = stick_points(q[i], P)
+        ax.plot(*np.array([pts["hip"], pts["top"]]).T, color="tab:gray", lw=1.5)
+        for leg, col in ((0, "tab:blue"), (1, "tab:red")):
+            ax.plot(*np.array([pts["hip"], pts["knee"][leg], pts["toe"][leg]]).T, color=col,
+                    lw=1.0, alpha=0.7)
+        ax.plot(*pts["toe"][0], "o", mfc="k", mec="k", ms=4)
+        xs_all += [pts["top"][0], pts["hip"][0]]
+        ys_all.append(pts["top"][1])
+    x0, x1 = min(xs_all) - 0.15, max(xs_all) + 0.15
+    gx, gy = terrain_outline(terrain, x0, x1)
+    ax.plot(gx, gy, color="0.35", lw=1.5)
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(min(min(ys_all), gy.min()) - 0.05, max(ys_all) + 0.05)
+    ax.set_aspect("equal", adjustable="box")
+    ax.set_anchor("S")
+    ax.set_xlabel("x (m)", labelpad=1)
+    ax.set_ylabel("y (m)")
+    times, modes = mode_series(traj)
+    order = list(MODES) + sorted(set(modes) - set(MODES))
+    t_end = float(t[-1]) if len(t) else 0.0
+    mode_t = np.array(times + [t_end])
+    mode_y = [order.index(m) for m in modes]
+    first = None
+    for i, label in enumerate(("torso q_T (deg)", "s", "mode")):
+        a = fig.add_subplot(panels[i], sharex=first)
+        first = first or a
+        if i == 0:
+            a.plot(t, np.degrees(q[:, L.TORSO]), lw=1)
+        elif i == 1:
+            a.plot(t, phase_series(theta_of(q[:, L.LA], q[:, L.TORSO]), theta_plus,
+                                   theta_minus), lw=1)
+        else:
+            a.stairs(mode_y, mode_t, baseline=None, lw=1.5)
+            a.set_yticks(range(len(order)), order)
+            a.set_ylim(-0.5, len(order) - 0.5)
+        a.set_ylabel(label)
+        for ts in starts[:n_steps + 1]:
+            a.axvline(ts, color="0.7", lw=0.6, ls="--")
+        if i == 2:
+            a.set_xlabel("t (s)")
+        else:
+            a.tick_params(labelbottom=False)
+    return fig

@@ -8,8 +8,9 @@ Conventions (SI units; x forward, y up, as in the sagittal plane of the thesis, 
 * A riser is the vertical face at ``x_starts[i]`` (``i >= 1``) between two segments of
   different height.  At a riser ``x`` exactly, the height is that of the segment starting there.
 * The robot starts at x = 0 on the run-in, at whatever height the ground has there;
-  ``step:H`` and every course put their first riser about 1 m ahead (x = 1.0), as in the blind
-  tests of Chs. V-VII.
+  ``step:H`` and every course put their first riser about 1 m ahead (x = 1.0; the trip
+  courses between 0.85 and 1.11 m, where the swing leg meets it in a chosen phase), as in the
+  blind tests of Chs. V-VII.
 * A riser is at most :data:`MAX_RISER` (0.5 m) and a height at most :data:`MAX_HEIGHT`
   (100 m) either way; every constructor refuses more with a one-line ``ValueError``.
 
@@ -430,6 +431,25 @@ COURSES: dict[str, list[dict]] = {
     # Sec. 7.4.4: 10.5 cm step up, one regular step on top, step down; the platform length is
     # not given, 0.8 m (landing plus one step) is our choice.
     "up_walk_down": _course((0.0, 0.0), (1.0, 0.105), (1.8, 0.0)),
+    # Secs. 6.2-6.3, Figs. 6.8-6.10: step-ups met by a late trip (6.5), an early trip (6.15),
+    # and the latest early trip (Fig. 6.10's failed elevation is its scenario; whether the
+    # elevation fails is measured, not placed). The kind of trip is set by where the riser
+    # stands relative to the swing leg, so each riser is placed by ``studies.courses.
+    # place_riser``, which looks only at rw on flat ground (detailed model, stored start): the
+    # swing leg of step 2 (its toe crosses x = 1 m) first meets the riser's top corner, with
+    # the shin in every case, at s = 0.80 (late: s_early + 0.14, q_abs - q_early = 0.116 rad),
+    # s = 0.52 (early: s_early - 0.14) or s = 0.62 (latest early: s_early - 0.04), to 1 mm.
+    # A riser at x = 1.0 is met at s = 0.665 (10 cm) / 0.660 (12.5 cm): on the boundary
+    # s_early = 0.66, which is why these courses do not stand at 1.0. Platform tops endless.
+    "stepup10_late": _course((0.0, 0.0), (1.104, 0.10)),
+    "stepup10_early": _course((0.0, 0.0), (0.856, 0.10)),
+    "stepup12_5_late": _course((0.0, 0.0), (1.106, 0.125)),
+    "stepup12_5_early": _course((0.0, 0.0), (0.865, 0.125)),
+    "stepup10_failed_elevation": _course((0.0, 0.0), (0.957, 0.10)),
+    # Fig. 7.5: two unknown stair-steps; the thesis gives no sizes. Ours: two 10 cm rises, the
+    # first placed as stepup10_early (Fig. 7.5 meets it with an early trip, RE -> SU), a tread
+    # of 0.40 m (the gait's 0.389 m step, one footfall), the top endless.
+    "two_stairs": _course((0.0, 0.0), (0.856, 0.10), (1.256, 0.20)),
 }
 
 

@@ -284,7 +284,9 @@ def test_courses_have_the_thesis_heights():
     assert np.diff(platform.risers()[0]) == pytest.approx([1.9])  # 1.9 m long (Sec. 6.3)
     for profile in COURSES.values():
         course = from_profile(profile)
-        assert course.risers()[0][0] == pytest.approx(terrain.FIRST_RISER_X)
+        # about 1 m ahead: the trip courses' risers stand where the swing leg meets them in
+        # a chosen phase (studies.courses.place_riser), 0.86-1.11 m
+        assert abs(course.risers()[0][0] - terrain.FIRST_RISER_X) <= 0.15
         assert course.height(0.0) == 0.0
 
 

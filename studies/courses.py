@@ -1,0 +1,606 @@
+"""The blind courses of Chs. V-VII walked one by one (issue 11, item 6).
+
+``python -m studies.courses [--courses a,b,...] [--controller C] [--model detailed|design]
+[--sensing exact|realistic] [--dt SECONDS] [--steps-after N] [--jobs J] [--out DIR]
+[--json [FILE]] [--no-progress]``.
+
+Protocol. Each course (``robustwalk.terrain.COURSES``, ``--terrain course:NAME``) is walked
+blind by the controller from the stored gait's start (stance toe at x = 0 on the run-in, as
+``robustwalk.walk``). A course *completes* when the walk did not fall and at least N
+(``--steps-after``, default 5) steps were completed with the stance toe beyond the course's
+last riser: a step counts when it began with its stance toe past that riser and the next
+step began too. The walk is given ceil(x_last / 0.30 m) + N + 1 steps (0.30 m is shorter than
+any step the gait takes, ``studies.random_terrain.STEP_LENGTH_LOWER``) and twice as many, up
+to 200, while it completes them without reaching N steps past the last riser.
+
+Per course: ``outcome`` ("completed"/"fell"), ``failure`` (the simulator's cause), ``modes``
+(the controller's mode at the start of each step walked), ``mode_sequence`` (the compressed
+sequence of the "mode" events, e.g. RW RE SU RW), ``steps_after_last_obstacle``, and from the
+*event step* on (the first step whose swing toe comes within 5 cm of the first riser or passes
+it: the step whose swing leg meets or crosses it): ``torso_p2p_deg``, the largest per-step torso
+peak-to-peak; ``min_stance_force_N``, the smallest stance-toe normal force over each step's
+samples later than ``IMPACT_WINDOW`` (0.1 s) after the step began (the landing's bounces, which
+leave the new stance toe airborne for a few ms on flat ground too, are left out: they are the
+impact intensity's business); and per drop riser, the impact intensity I_F (N s, Fig. 5.4,
+``robustwalk.impact``) of the landing that first put the stance toe on the lower tread. The
+flat-ground walk of the same controller gives the reference values (``flat_reference``).
+
+Files in ``--out DIR``: ``summary.json`` (the JSON object), ``courses.csv`` (one row per course)
+and ``<course>.png``/``.pdf``: stick figures with the swing-toe paths over the ground, the torso
+angle, the phase s and the mode against time (like Figs. 6.11 and 7.8). Results do not depend
+on ``--jobs``.
+
+Trip courses. Where a riser is met decides the kind of trip (Sec. 6.2): the swing leg meeting
+it at s < s_early is an early trip (6.15), at s >= s_early with the leg past q_early a late
+one (6.5). The trip courses' risers are placed by :func:`place_riser`, which looks only at rw
+walking flat ground (see :data:`PLACEMENT`), never at a controller's outcome on the course.
+"""
+from __future__ import annotations
+
+import csv
+import io
+import math
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from lmi.cli import (UsageError, add_json_argument, emit_json, make_output_dir, make_parser,
+                     number, output_dir, positive_float, run_cli, save_figure, write_json,
+                     write_text)
+
+MODELS = ("detailed", "design")
+SENSING = ("exact", "realistic")
+#: steps after the last riser that complete a course (issue 11: "at least 5 steps")
+STEPS_AFTER = 5
+#: the longest walk a course is given (steps)
+MAX_COURSE_STEPS = 200
+#: (m) a swing toe this close to the first riser has met it: the shin meets a 10-12.5 cm
+#: corner with the toe 0.5-1.5 cm behind it (``placement_table``), a 7 cm one closer still
+EVENT_REACH = 0.05
+#: steps of the flat-ground reference walk (its first step is the start's, the rest settled)
+FLAT_REFERENCE_STEPS = 8
+CSV_FIELDS = ("course", "outcome", "failure", "steps", "steps_after_last_obstacle",
+              "mode_sequence", "event_step", "torso_p2p_deg", "min_stance_force_N",
+              "impact_after_step_down_Ns")
+
+
+# --------------------------------------------------------------------------------------------
+# Where a riser is met: the placement of the trip courses
+# --------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Placement:
+    """How the trip courses' risers are placed (:func:`place_riser`).
+
+    rw walks flat ground on the detailed model from the stored start; the swing leg of step
+    ``crossing_step`` (its swing toe goes from 0.39 m to 1.17 m, across x = 1 m) is recorded
+    and a riser of height h is put where that leg first meets it (:func:`first_meeting`) at
+    the target phase, to ``resolution``. Up to the meeting a blind walk on the course is this
+    flat walk, so the placement is what the robot meets. The targets keep 0.14 in s (5-6 cm
+    of riser position) from s_early = 0.66 either way; the latest early trip keeps 0.04
+    (1.6 cm), more than the 1 mm by which the crossing steps of the flat walk differ."""
+
+    crossing_step: int = 2  # the step whose swing toe crosses x = 1 m (stance toe at 0.78 m)
+    early_phase: float = 0.52  # s of an early trip: s_early - 0.14, inside App. F's s0 > 0.5
+    late_phase: float = 0.80  # s of a late trip: s_early + 0.14; q_abs - q_early = 0.115 rad
+    latest_early_phase: float = 0.62  # s of the latest early trip: s_early - 0.04
+    resolution: float = 0.001  # m, the riser positions of the table
+    model: str = "detailed"
+    controller: str = "rw"
+
+
+PLACEMENT = Placement()
+#: the trip courses of ``terrain.COURSES`` and how each is placed: (riser height m, phase name)
+TRIP_COURSES = {
+    "stepup10_late": (0.10, "late_phase"),
+    "stepup10_early": (0.10, "early_phase"),
+    "stepup12_5_late": (0.125, "late_phase"),
+    "stepup12_5_early": (0.125, "early_phase"),
+    "stepup10_failed_elevation": (0.10, "latest_early_phase"),
+    "two_stairs": (0.10, "early_phase"),
+}
+
+
+@dataclass(frozen=True)
+class SwingPath:
+    """The swing leg of one step at every 1 ms sample: phase s (5.4), q_abs = q_LA_sw + q_T
+    (rad, (6.5)), swing toe and knee (m, world frame): the shin's front is knee to toe."""
+
+    s: np.ndarray
+    q_abs: np.ndarray
+    toe: np.ndarray  # (n, 2)
+    knee: np.ndarray  # (n, 2)
+    stance_toe_x: float
+
+
+def swing_path(traj, step: int, theta_plus: float, theta_minus: float, params=None) -> SwingPath:
+    """The :class:`SwingPath` of step ``step`` of a trajectory (relabelled coordinates (3.27):
+    leg block 1 is the swing leg)."""
+    from robustwalk import layout as L
+    from robustwalk.bezier import phase_series, theta_of
+    from robustwalk.kinematics import knee, toe_position
+    from robustwalk.params import MabelParams
+
+    params = params if params is not None else MabelParams()
+    packs = (L.pack(params, first="left"), L.pack(params, first="right"))
+    sel = np.flatnonzero(traj.step == step)
+    if sel.size == 0:
+        raise ValueError(f"the trajectory has no samples of step {step}")
+    q = traj.q[sel]
+    s = phase_series(theta_of(q[:, L.LA], q[:, L.TORSO]), theta_plus, theta_minus)
+    toe = np.array([toe_position(np.ascontiguousarray(qi), packs[int(c)], 1)
+                    for qi, c in zip(q, traj.stance[sel])])
+    kn = np.array([knee(np.ascontiguousarray(qi), packs[int(c)], 1)
+                   for qi, c in zip(q, traj.stance[sel])])
+    st = toe_position(np.ascontiguousarray(q[0]), packs[int(traj.stance[sel[0]])], 0)
+    return SwingPath(np.asarray(s), q[:, L.LEG_BLOCK + L.LA] + q[:, L.TORSO], toe, kn,
+                     float(st[0]))
+
+
+def first_meeting(path: SwingPath, riser_x: float, height: float) -> tuple[int, str] | None:
+    """The first sample at which the swing leg meets a rise of ``height`` (m, above the
+    ground it walks on) at ``riser_x``, and with what: "toe" (the toe inside the step: it
+    presses on the riser's face and closes the toe switch, Fig. 2.8b) or "shin" (the corner
+    behind the shin's front, knee to toe, with the corner ahead of the toe: the shin switch,
+    Fig. 2.8a, as ``models.detailed.shin_contact``). None if the leg never meets it."""
+    for i, ((tx, ty), (kx, ky)) in enumerate(zip(path.toe, path.knee)):
+        if tx >= riser_x and ty < height:
+            return i, "toe"
+        if tx < riser_x < kx:
+            y_front = ty + (riser_x - tx) / (kx - tx) * (ky - ty)  # the shin at x = riser_x
+            if y_front < height:
+                return i, "shin"
+    return None
+
+
+def meeting_phase(path: SwingPath, riser_x: float, height: float) -> float | None:
+    hit = first_meeting(path, riser_x, height)
+    return None if hit is None else float(path.s[hit[0]])
+
+
+def place_riser(path: SwingPath, height: float, phase: float,
+                resolution: float = PLACEMENT.resolution) -> float:
+    """The riser position (m, on a ``resolution`` grid) at which the swing leg of ``path``
+    first meets a rise of ``height`` at the phase nearest to ``phase``. The meeting phase grows
+    with the riser's distance, so bisection between the stance toe and the landing toe."""
+    lo = math.ceil(path.stance_toe_x / resolution)
+    hi = math.floor(float(path.toe[-1, 0]) / resolution)
+
+    def phase_at(k):
+        got = meeting_phase(path, k * resolution, height)
+        return math.inf if got is None else got
+
+    if phase_at(lo) >= phase or phase_at(hi) < phase:
+        raise ValueError(f"no riser of {height:g} m is met at s = {phase:g} in this step")
+    while hi - lo > 1:  # phase_at(lo) < phase <= phase_at(hi)
+        mid = (lo + hi) // 2
+        if phase_at(mid) < phase:
+            lo = mid
+        else:
+            hi = mid
+    best = lo if abs(phase_at(lo) - phase) <= abs(phase_at(hi) - phase) else hi
+    return round(best * resolution, 6)
+
+
+def placement_walk(placement: Placement = PLACEMENT):
+    """rw on flat ground from the stored start, to the end of the crossing step: (trajectory,
+    gait)."""
+    from robustwalk.controllers import make_controller
+    from robustwalk.gait import load_gait
+    from robustwalk.gait.start import detailed_start
+    from robustwalk.simulator import DetailedModel, simulate
+    from robustwalk.terrain import flat
+
+    gait = load_gait()
+    ctrl = make_controller(placement.controller, gait, model=placement.model)
+    traj = simulate(DetailedModel(), ctrl, detailed_start(gait, flat())[0], terrain=flat(),
+                    steps=placement.crossing_step + 1)
+    return traj, gait
+
+
+def placement_table(placement: Placement = PLACEMENT) -> dict:
+    """For each trip course: its height, target phase and the riser position the procedure
+    gives, with the meeting's phase, q_abs - q_early, the part met and the clearance ahead of
+    the previous landing (m)."""
+    from robustwalk.controllers.fsm_logic import Q_EARLY
+
+    traj, gait = placement_walk(placement)
+    path = swing_path(traj, placement.crossing_step, gait.theta_plus, gait.theta_minus)
+    out = {}
+    for name, (height, which) in TRIP_COURSES.items():
+        target = getattr(placement, which)
+        x = place_riser(path, height, target, placement.resolution)
+        i, part = first_meeting(path, x, height)
+        out[name] = {"height_m": height, "target": which, "target_phase": target,
+                     "riser_x_m": x, "phase": float(path.s[i]),
+                     "q_abs_minus_q_early_rad": float(path.q_abs[i] - Q_EARLY), "part": part,
+                     "ahead_of_stance_toe_m": x - path.stance_toe_x}
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# One course
+# --------------------------------------------------------------------------------------------
+
+def compress(modes) -> list[str]:
+    """``modes`` with consecutive repeats dropped: RW RW RE SU SU RW -> RW RE SU RW."""
+    out = []
+    for m in modes:
+        if not out or out[-1] != m:
+            out.append(m)
+    return out
+
+
+def mode_sequence(traj) -> list[str]:
+    """The controller's modes in the order they ran: the mode at the start, then every "mode"
+    event's (the simulator notes a change after every controller hook, also inside a step)."""
+    return compress([traj.step_modes[0]] + [e["mode"] for e in traj.mode_changes])
+
+
+def walked_steps(traj) -> int:
+    """Steps with samples: the completed ones and the one a fall ended (``robustwalk.walk``)."""
+    return traj.steps + (1 if traj.outcome == "fell" else 0)
+
+
+def stance_toes(traj, params) -> list[float]:
+    """x (m) of the stance toe at the first sample of each step walked."""
+    from robustwalk import layout as L
+    from studies.random_terrain import _first_sample, _stance_toe_x
+
+    packs = {"left": L.pack(params, first="left"), "right": L.pack(params, first="right")}
+    return [_stance_toe_x(traj, _first_sample(traj, k), packs) for k in range(walked_steps(traj))]
+
+
+def steps_past(toes, riser_x: float, completed_steps: int) -> int:
+    """Completed steps (index < ``completed_steps``, step 0 excluded: the start) that began with
+    the stance toe beyond ``riser_x``."""
+    return sum(1 for k in range(1, min(len(toes), completed_steps)) if toes[k] > riser_x)
+
+
+def swing_toe_reach(traj, params) -> list[float]:
+    """The largest x (m) the swing toe reaches in each step walked."""
+    from robustwalk import layout as L
+    from robustwalk.kinematics import toe_position
+
+    packs = (L.pack(params, first="left"), L.pack(params, first="right"))
+    out = []
+    for k in range(walked_steps(traj)):
+        sel = np.flatnonzero(traj.step == k)
+        out.append(max(float(toe_position(np.ascontiguousarray(traj.q[i]),
+                                          packs[int(traj.stance[i])], 1)[0]) for i in sel)
+                   if sel.size else -math.inf)
+    return out
+
+
+def event_step(reach, first_riser_x: float, ahead: float = EVENT_REACH) -> int:
+    """The first step whose swing toe comes within ``ahead`` of the first riser or passes it:
+    the step whose swing leg meets or crosses it (the last step walked if none does)."""
+    return next((k for k, x in enumerate(reach) if x >= first_riser_x - ahead),
+                max(len(reach) - 1, 0))
+
+
+def settled_stance_force(traj, k: int, window: float) -> float | None:
+    """The smallest stance-toe normal force (N) over step k's samples later than ``window``
+    after the step began (None if it has none)."""
+    sel = np.flatnonzero((traj.step == k) & (traj.t >= traj.step_start_times[k] + window))
+    return float(traj.grf[sel, 1].min()) if sel.size else None
+
+
+def step_down_impacts(traj, ground, toes, params) -> list[dict]:
+    """For each drop riser: the landing that first put the stance toe beyond it (the step
+    after the step-down) and its impact intensity (``robustwalk.impact``)."""
+    from robustwalk.impact import landing_intensities
+
+    landings = {r["step"]: r for r in landing_intensities(traj, params)}
+    out = []
+    for i in range(1, len(ground)):
+        drop = float(ground.heights[i] - ground.heights[i - 1])
+        if drop >= 0.0:
+            continue
+        x = float(ground.x_starts[i])
+        k = next((k for k in range(1, len(toes)) if toes[k] > x), None)
+        rec = landings.get(k, {})
+        out.append({"riser_x_m": x, "drop_m": drop, "step": k,
+                    "intensity_Ns": rec.get("intensity_Ns"), "peak_N": rec.get("peak_N"),
+                    "rigid_Ns": rec.get("rigid_Ns")})
+    return out
+
+
+def _simulate(terrain_spec: str, controller: str, model: str, sensing: str, dt, steps: int):
+    from robustwalk.controllers import make_controller
+    from robustwalk.gait import load_gait
+    from robustwalk.gait.start import design_start, detailed_start
+    from robustwalk.simulator import DesignModel, DetailedModel, simulate
+    from robustwalk.terrain import parse_terrain
+    from robustwalk.walk import sim_options
+
+    ground = parse_terrain(terrain_spec)
+    gait = load_gait()
+    if model == "design":
+        sim_model, start = DesignModel(), design_start(gait, ground)
+    else:
+        sim_model, start = DetailedModel(), detailed_start(gait, ground)[0]
+    ctrl = make_controller(controller, gait, model=model, sensing=sensing)
+    traj = simulate(sim_model, ctrl, start, terrain=ground, steps=steps,
+                    options=sim_options(model, dt))
+    return traj, ground, gait, sim_model.params
+
+
+def walk_course(name: str, controller: str, model: str = "detailed", sensing: str = "exact",
+                dt: float | None = None, steps_after: int = STEPS_AFTER,
+                figure_dir: Path | None = None) -> dict:
+    """Walk course ``name`` and judge it (module docstring); with ``figure_dir``, its figure
+    is written there as ``<name>.png`` and ``.pdf``."""
+    from robustwalk.impact import IMPACT_WINDOW
+    from studies.random_terrain import STEP_LENGTH_LOWER
+
+    t0 = time.perf_counter()
+    from robustwalk.terrain import parse_terrain
+
+    riser_x = parse_terrain(f"course:{name}").risers()[0]
+    steps = math.ceil(float(riser_x[-1]) / STEP_LENGTH_LOWER) + steps_after + 1
+    while True:
+        traj, ground, gait, params = _simulate(f"course:{name}", controller, model, sensing, dt,
+                                               steps)
+        toes = stance_toes(traj, params)
+        after = steps_past(toes, float(riser_x[-1]), traj.steps)
+        if traj.outcome == "fell" or after >= steps_after or steps >= MAX_COURSE_STEPS:
+            break
+        steps = min(2 * steps, MAX_COURSE_STEPS)
+    if traj.outcome == "fell":
+        outcome, failure = "fell", traj.failure
+    elif after >= steps_after:
+        outcome, failure = "completed", None
+    else:
+        outcome, failure = "fell", "stalled"
+    walked = walked_steps(traj)
+    k_event = event_step(swing_toe_reach(traj, params), float(riser_x[0]))
+    p2p = traj.torso_p2p_deg()
+    forces = [(settled_stance_force(traj, k, IMPACT_WINDOW), k) for k in range(k_event, walked)]
+    forces = [f for f in forces if f[0] is not None]
+    impacts = step_down_impacts(traj, ground, toes, params)
+    record = {
+        "course": name, "outcome": outcome, "failure": failure, "steps": traj.steps,
+        "steps_requested": steps, "steps_after_last_obstacle": after,
+        "modes": list(traj.step_modes[:walked]), "mode_sequence": mode_sequence(traj),
+        "event_step": k_event,
+        "torso_p2p_deg": max(p2p[k_event:walked]) if p2p[k_event:walked] else None,
+        "torso_p2p_deg_per_step": p2p[:walked],
+        "min_stance_force_N": min(forces)[0] if forces else None,
+        "min_stance_force_step": min(forces)[1] if forces else None,
+        "step_down_impacts": impacts,
+        "impact_after_step_down_Ns": max((r["intensity_Ns"] for r in impacts
+                                          if r["intensity_Ns"] is not None), default=None),
+        "stance_toes_m": [round(x, 4) for x in toes],
+        "trips": [{"t": e["t"], "kind": e["kind"]} for e in traj.events
+                  if e["kind"] in ("shin_contact", "shin_blocked")],
+        "risers": ground.to_profile(),
+    }
+    if figure_dir is not None:
+        record["figures"] = course_figures(traj, gait, ground, record, controller, model,
+                                           Path(figure_dir))
+    record["wall_s"] = time.perf_counter() - t0
+    return record
+
+
+def flat_reference(controller: str, model: str, sensing: str, dt,
+                   steps: int = FLAT_REFERENCE_STEPS) -> dict:
+    """The same measurements on flat ground (steps 1..steps-1: the start's step left out)."""
+    from robustwalk.impact import IMPACT_WINDOW, landing_intensities, summary
+
+    traj, _, _, params = _simulate("flat", controller, model, sensing, dt, steps)
+    walked = walked_steps(traj)
+    p2p = traj.torso_p2p_deg()[1:walked]
+    forces = [f for f in (settled_stance_force(traj, k, IMPACT_WINDOW)
+                          for k in range(1, walked)) if f is not None]
+    impacts = [r["intensity_Ns"] for r in landing_intensities(traj, params, rigid=False)]
+    return {"outcome": traj.outcome, "failure": traj.failure, "steps": traj.steps,
+            "torso_p2p_deg": max(p2p) if p2p else None,
+            "min_stance_force_N": min(forces) if forces else None,
+            "impact_intensity_Ns": summary(impacts)}
+
+
+def course_figures(traj, gait, ground, record, controller, model, out: Path) -> list[str]:
+    import matplotlib.pyplot as plt
+
+    from robustwalk.plotting import course_figure
+
+    fig = course_figure(traj, gait.theta_plus, gait.theta_minus, ground,
+                        title=f"{record['course']}: {model} model, {controller}: "
+                              f"{record['outcome']}"
+                              f"{'' if record['failure'] is None else ' (' + record['failure'] + ')'}"
+                              f", {' '.join(record['mode_sequence'])}",
+                        steps_walked=len(record["modes"]))
+    paths = []
+    make_output_dir(out)
+    for ext in ("png", "pdf"):
+        path = out / f"{record['course']}.{ext}"
+        save_figure(fig, path, dpi=110)
+        paths.append(str(path))
+    plt.close(fig)
+    return paths
+
+
+# --------------------------------------------------------------------------------------------
+# The study
+# --------------------------------------------------------------------------------------------
+
+def protocol(controller: str, model: str, sensing: str, dt, steps_after: int) -> dict:
+    from dataclasses import asdict
+
+    from robustwalk.impact import IMPACT_WINDOW
+    from robustwalk.walk import sim_options
+    from studies.random_terrain import _gait_digest
+
+    opts = sim_options(model, dt)
+    substeps = opts.design_substeps if model == "design" else opts.detailed_substeps
+    return {"controller": controller, "model": model, "sensing": sensing,
+            "integration_step_s": opts.sample_period / substeps, "steps_after": steps_after,
+            "completion": f"not fallen and {steps_after} completed steps begun with the "
+                          "stance toe beyond the last riser",
+            "event_step": f"the first step whose swing toe comes within {EVENT_REACH:g} m of "
+                          "the first riser or passes it",
+            "torso_p2p_deg": "largest per-step torso peak-to-peak from the event step on",
+            "min_stance_force_N": f"smallest stance-toe F_n from the event step on, each "
+                                  f"step's samples {IMPACT_WINDOW:g} s after its start on",
+            "impact": "I_F (robustwalk.impact) of the landing that first put the stance toe "
+                      "beyond each drop riser",
+            "gait_sha256": _gait_digest(), "placement": asdict(PLACEMENT)}
+
+
+def run_study(courses: list[str], controller: str, model: str, sensing: str, dt,
+              steps_after: int, jobs: int = 1, out: Path | None = None,
+              progress: bool = True) -> dict:
+    from joblib import Parallel, delayed
+    from tqdm import tqdm
+
+    t0 = time.perf_counter()
+    figure_dir = None if out is None else Path(out)
+    tasks = [delayed(walk_course)(c, controller, model, sensing, dt, steps_after, figure_dir)
+             for c in courses]
+    tasks.append(delayed(flat_reference)(controller, model, sensing, dt))
+    records, flat = {}, None
+    results = Parallel(n_jobs=jobs, return_as="generator_unordered")(tasks)
+    with tqdm(total=len(tasks), desc="courses", unit="walk", file=sys.stderr,
+              disable=not progress) as bar:
+        for r in results:
+            if "course" in r:
+                records[r["course"]] = r
+            else:
+                flat = r
+            bar.update(1)
+    return {"courses": [records[c] for c in courses], "flat_reference": flat,
+            "protocol": protocol(controller, model, sensing, dt, steps_after),
+            "wall_s": time.perf_counter() - t0, "jobs": jobs}
+
+
+def courses_csv(result: dict) -> str:
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(CSV_FIELDS)
+    for r in result["courses"]:
+        row = dict(r, mode_sequence=" ".join(r["mode_sequence"]))
+        writer.writerow(["" if row[f] is None else row[f] for f in CSV_FIELDS])
+    return buf.getvalue()
+
+
+def _fmt(value, spec: str) -> str:
+    return "-" if value is None else format(value, spec)
+
+
+def format_table(result: dict) -> str:
+    lines = [f"{'course':<27}{'outcome':<22}{'steps':>6}{'after':>6}  {'modes':<18}"
+             f"{'torso p2p':>10}{'min F_n':>9}{'I_F down':>9}"]
+    for r in result["courses"]:
+        verdict = r["outcome"] + ("" if r["failure"] is None else f" ({r['failure']})")
+        lines.append(f"{r['course']:<27}{verdict:<22}{r['steps']:>6}"
+                     f"{r['steps_after_last_obstacle']:>6}  {' '.join(r['mode_sequence']):<18}"
+                     f"{_fmt(r['torso_p2p_deg'], '.1f'):>10}"
+                     f"{_fmt(r['min_stance_force_N'], '.0f'):>9}"
+                     f"{_fmt(r['impact_after_step_down_Ns'], '.1f'):>9}")
+    f = result["flat_reference"]
+    p = result["protocol"]
+    lines.append(f"{'flat (reference)':<27}{f['outcome']:<22}{f['steps']:>6}{'':>6}  {'':<18}"
+                 f"{_fmt(f['torso_p2p_deg'], '.1f'):>10}{_fmt(f['min_stance_force_N'], '.0f'):>9}"
+                 f"{_fmt(f['impact_intensity_Ns']['mean'], '.1f'):>9}")
+    lines.append(f"{p['model']} model, {p['controller']}, sensing {p['sensing']}, integration "
+                 f"step {p['integration_step_s']:.6g} s; torso p2p (deg) and min F_n (N) from "
+                 f"the event step on; I_F (N s) of the landing after a step-down; wall "
+                 f"{result['wall_s']:.0f} s")
+    return "\n".join(lines)
+
+
+def write_outputs(result: dict, out: Path) -> list[str]:
+    make_output_dir(out)
+    write_text(out / "courses.csv", courses_csv(result))
+    files = [str(out / "courses.csv")] + [p for r in result["courses"]
+                                          for p in r.get("figures", [])]
+    result["files"] = files + [str(out / "summary.json")]
+    write_json(out / "summary.json", result)
+    return result["files"]
+
+
+# --------------------------------------------------------------------------------------------
+# The command
+# --------------------------------------------------------------------------------------------
+
+def parse_courses(text: str | None) -> list[str]:
+    """``--courses``: distinct names of ``terrain.COURSES``, comma-separated (default all)."""
+    from robustwalk.terrain import COURSES
+
+    if text is None:
+        return list(COURSES)
+    names = [c.strip() for c in text.split(",")]
+    if any(not c for c in names):
+        raise UsageError(f"--courses: a comma-separated list of names, got {text!r}")
+    for c in names:
+        if c not in COURSES:
+            raise UsageError(f"--courses: unknown course {c!r}: expected one of "
+                             f"{', '.join(COURSES)}")
+    if len(set(names)) != len(names):
+        raise UsageError(f"--courses: each course once, got {text!r}")
+    return names
+
+
+def build_parser():
+    from robustwalk.controllers import ALL_CONTROLLERS
+
+    default_controller = "fsm" if "fsm" in ALL_CONTROLLERS else "rw"
+    ap = make_parser("python -m studies.courses", __doc__.split("\n\n")[0],
+                     epilog="\n\n".join(__doc__.split("\n\n")[2:]))
+    ap.add_argument("--courses", default=None, metavar="A,B,...",
+                    help="comma-separated course names (default: every course of "
+                         "robustwalk.terrain.COURSES)")
+    ap.add_argument("--controller", default=default_controller,
+                    help=f"one of {', '.join(ALL_CONTROLLERS)}")
+    ap.add_argument("--model", choices=MODELS, default="detailed", help="the robot model")
+    ap.add_argument("--sensing", choices=SENSING, default="exact",
+                    help="exact or realistic (quantised encoders, numerical rates)")
+    ap.add_argument("--dt", type=positive_float, default=None, metavar="SECONDS",
+                    help="integration step, a whole fraction of the 1 ms sample period "
+                         "(default 1e-3 design, 1.25e-4 detailed); divide it to check a verdict")
+    ap.add_argument("--steps-after", type=number(int, 1, 50, why="steps walked after the "
+                                                 "last riser"),
+                    default=STEPS_AFTER, metavar="N",
+                    help="completed steps beyond the last riser that complete a course")
+    ap.add_argument("--jobs", type=number(int, 1, 256, why="joblib worker processes"),
+                    default=1, help="parallel walks (joblib)")
+    ap.add_argument("--out", default=None, metavar="DIR", type=output_dir,
+                    help="directory for summary.json, courses.csv and one figure per course "
+                         "(PNG and PDF), created if missing")
+    ap.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    add_json_argument(ap)
+    return ap
+
+
+def body(args) -> int:
+    from robustwalk import announce_compilation
+    from robustwalk.controllers import ALL_CONTROLLERS
+    from robustwalk.walk import sim_options
+
+    courses = parse_courses(args.courses)
+    if args.controller not in ALL_CONTROLLERS:
+        raise UsageError(f"unknown controller {args.controller!r}: expected one of "
+                         f"{', '.join(ALL_CONTROLLERS)}")
+    sim_options(args.model, args.dt)  # a --dt that does not divide the sample period: exit 2
+    announce_compilation()
+    out = None if args.out is None else Path(args.out)
+    result = run_study(courses, args.controller, args.model, args.sensing, args.dt,
+                       args.steps_after, jobs=args.jobs, out=out, progress=not args.no_progress)
+    if out is not None:
+        write_outputs(result, out)
+    emit_json(result, args.json)
+    if args.json != "-":
+        print(format_table(result))
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_cli(build_parser(), body, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
