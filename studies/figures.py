@@ -8,13 +8,15 @@ own commands (so each figure is exactly what its command produces):
   on the design of ``python -m lmi --nu 5.14`` for the shipped example map;
 * ``walks/``: the stored gait walked on the design model on flat ground, and on the detailed
   model over a blind 7.5 cm step-down and a 7 cm step-up (the panels of Figs. 5.8-5.9);
+* ``courses/``: the blind courses of Chs. V-VII (``studies.courses`` with its default
+  controller on the detailed model), one figure per course like Figs. 6.11 and 7.8;
 * ``falls/``: why rw fails on the H.4 random terrain (``studies.falls``), from the 150-terrain
   study of ``studies.random_terrain --seed 9000`` stored in ``falls/study`` (resumable: a
   second run of this command walks only what is not stored there; ``--jobs`` walks in
   parallel).
 
-``--quick`` uses 5 trade-off points, 50 disturbance runs, short walks and 2 random terrains
-(for tests).
+``--quick`` uses 5 trade-off points, 50 disturbance runs, short walks, one course and 2
+random terrains (for tests).
 """
 
 from __future__ import annotations
@@ -32,6 +34,8 @@ WALKS = (
     ("detailed_stepdown_7_5cm", "detailed", "step:-0.075", 8, 3),
     ("detailed_stepup_7cm", "detailed", "step:0.07", 8, 3),
 )
+#: the course of ``--quick`` (one riser: a short walk)
+QUICK_COURSES = "stepup12_5"
 #: the fall analysis's study (App. H.4): terrains, quick terrains, seed of the first, controller
 FALLS_STUDY = (150, 2, 9000, "rw")
 
@@ -49,7 +53,7 @@ def _run(label: str, main, argv: list[str]) -> dict:
 def make_figures(out: Path, quick: bool = False, jobs: int = 1) -> list[dict]:
     import lmi.__main__ as lmi_cli
     from robustwalk import walk
-    from studies import falls, linear_verification, random_terrain, tradeoff
+    from studies import courses, falls, linear_verification, random_terrain, tradeoff
 
     out = Path(out)
     ol = make_output_dir(out / "outer_loop")
@@ -71,6 +75,11 @@ def make_figures(out: Path, quick: bool = False, jobs: int = 1) -> list[dict]:
                           "--plot", str(walks / f"{stem}.png"),
                           "--plot", str(walks / f"{stem}.pdf"),
                           "--json", str(walks / f"{stem}.json")]))
+    course_dir = make_output_dir(out / "courses")
+    done.append(_run("courses", courses.main,
+                     (["--courses", QUICK_COURSES] if quick else [])
+                     + ["--jobs", str(jobs), "--no-progress", "--out", str(course_dir),
+                        "--json", str(course_dir / "courses.json")]))
     fall_dir = make_output_dir(out / "falls")
     runs, quick_runs, seed, controller = FALLS_STUDY
     done.append(_run("random_terrain", random_terrain.main,
