@@ -21,7 +21,8 @@ it: the step whose swing leg meets or crosses it): ``torso_p2p_deg``, the larges
 peak-to-peak; ``min_stance_force_N``, the smallest stance-toe normal force over each step's
 samples later than ``IMPACT_WINDOW`` (0.1 s) after the step began (the landing's bounces, which
 leave the new stance toe airborne for a few ms on flat ground too, are left out: they are the
-impact intensity's business); and per drop riser, the impact intensity I_F (N s, Fig. 5.4,
+impact intensity's business), and ``stance_unloaded_s``, the time in those samples with the
+stance toe's F_n <= 1 N; and per drop riser, the impact intensity I_F (N s, Fig. 5.4,
 ``robustwalk.impact``) of the landing that first put the stance toe on the lower tread. The
 flat-ground walk of the same controller gives the reference values (``flat_reference``).
 
@@ -50,6 +51,7 @@ import numpy as np
 from lmi.cli import (UsageError, add_json_argument, emit_json, make_output_dir, make_parser,
                      number, output_dir, positive_float, run_cli, save_figure, write_json,
                      write_text)
+from robustwalk.params import SAMPLE_PERIOD
 
 MODELS = ("detailed", "design")
 SENSING = ("exact", "realistic")
@@ -60,11 +62,13 @@ MAX_COURSE_STEPS = 200
 #: (m) a swing toe this close to the first riser has met it: the shin meets a 10-12.5 cm
 #: corner with the toe 0.5-1.5 cm behind it (``placement_table``), a 7 cm one closer still
 EVENT_REACH = 0.05
+#: (N) a stance toe carrying no more than this is off the ground (the toe switch opens at 0)
+UNLOADED_N = 1.0
 #: steps of the flat-ground reference walk (its first step is the start's, the rest settled)
 FLAT_REFERENCE_STEPS = 8
 CSV_FIELDS = ("course", "outcome", "failure", "steps", "steps_after_last_obstacle",
               "mode_sequence", "event_step", "torso_p2p_deg", "min_stance_force_N",
-              "impact_after_step_down_Ns")
+              "stance_unloaded_s", "impact_after_step_down_Ns")
 
 
 # --------------------------------------------------------------------------------------------
@@ -282,11 +286,22 @@ def event_step(reach, first_riser_x: float, ahead: float = EVENT_REACH) -> int:
                 max(len(reach) - 1, 0))
 
 
+def _settled_samples(traj, k: int, window: float) -> np.ndarray:
+    return np.flatnonzero((traj.step == k) & (traj.t >= traj.step_start_times[k] + window))
+
+
 def settled_stance_force(traj, k: int, window: float) -> float | None:
     """The smallest stance-toe normal force (N) over step k's samples later than ``window``
     after the step began (None if it has none)."""
-    sel = np.flatnonzero((traj.step == k) & (traj.t >= traj.step_start_times[k] + window))
+    sel = _settled_samples(traj, k, window)
     return float(traj.grf[sel, 1].min()) if sel.size else None
+
+
+def unloaded_time(traj, k: int, window: float, threshold: float = UNLOADED_N) -> float:
+    """Time (s) of step k's samples later than ``window`` after its start with the stance
+    toe's normal force at most ``threshold`` (N): the stance toe off the ground."""
+    sel = _settled_samples(traj, k, window)
+    return float(np.sum(traj.grf[sel, 1] <= threshold)) * SAMPLE_PERIOD
 
 
 def step_down_impacts(traj, ground, toes, params) -> list[dict]:
@@ -335,11 +350,10 @@ def walk_course(name: str, controller: str, model: str = "detailed", sensing: st
     """Walk course ``name`` and judge it (module docstring); with ``figure_dir``, its figure
     is written there as ``<name>.png`` and ``.pdf``."""
     from robustwalk.impact import IMPACT_WINDOW
+    from robustwalk.terrain import parse_terrain
     from studies.random_terrain import STEP_LENGTH_LOWER
 
     t0 = time.perf_counter()
-    from robustwalk.terrain import parse_terrain
-
     riser_x = parse_terrain(f"course:{name}").risers()[0]
     steps = math.ceil(float(riser_x[-1]) / STEP_LENGTH_LOWER) + steps_after + 1
     while True:
@@ -371,6 +385,8 @@ def walk_course(name: str, controller: str, model: str = "detailed", sensing: st
         "torso_p2p_deg_per_step": p2p[:walked],
         "min_stance_force_N": min(forces)[0] if forces else None,
         "min_stance_force_step": min(forces)[1] if forces else None,
+        "stance_unloaded_s": sum(unloaded_time(traj, k, IMPACT_WINDOW)
+                                 for k in range(k_event, walked)),
         "step_down_impacts": impacts,
         "impact_after_step_down_Ns": max((r["intensity_Ns"] for r in impacts
                                           if r["intensity_Ns"] is not None), default=None),
@@ -400,6 +416,8 @@ def flat_reference(controller: str, model: str, sensing: str, dt,
     return {"outcome": traj.outcome, "failure": traj.failure, "steps": traj.steps,
             "torso_p2p_deg": max(p2p) if p2p else None,
             "min_stance_force_N": min(forces) if forces else None,
+            "stance_unloaded_s": sum(unloaded_time(traj, k, IMPACT_WINDOW)
+                                     for k in range(1, walked)),
             "impact_intensity_Ns": summary(impacts)}
 
 
@@ -408,11 +426,10 @@ def course_figures(traj, gait, ground, record, controller, model, out: Path) -> 
 
     from robustwalk.plotting import course_figure
 
+    cause = "" if record["failure"] is None else f" ({record['failure']})"
     fig = course_figure(traj, gait.theta_plus, gait.theta_minus, ground,
                         title=f"{record['course']}: {model} model, {controller}: "
-                              f"{record['outcome']}"
-                              f"{'' if record['failure'] is None else ' (' + record['failure'] + ')'}"
-                              f", {' '.join(record['mode_sequence'])}",
+                              f"{record['outcome']}{cause}, {' '.join(record['mode_sequence'])}",
                         steps_walked=len(record["modes"]))
     paths = []
     make_output_dir(out)

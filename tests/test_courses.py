@@ -184,7 +184,7 @@ def test_a_short_course_writes_json_csv_and_its_figure(tmp_path, capsys):
     (r,) = result["courses"]
     for field in ("course", "outcome", "failure", "modes", "mode_sequence",
                   "steps_after_last_obstacle", "torso_p2p_deg", "min_stance_force_N",
-                  "impact_after_step_down_Ns", "event_step"):
+                  "stance_unloaded_s", "impact_after_step_down_Ns", "event_step"):
         assert field in r
     assert (r["course"], r["outcome"], r["failure"]) == ("stepup12_5", "fell", "tripping")
     assert r["steps"] == 3 and r["steps_after_last_obstacle"] == 0
