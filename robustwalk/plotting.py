@@ -156,7 +156,9 @@ def course_figure(traj, theta_plus: float, theta_minus: float, terrain, title: s
     """A blind course's figure, like Figs. 6.11 and 7.8 (a matplotlib Figure; the caller saves
     and closes it): a stick figure at the start of each step with the stance toe circled and
     every step's swing-toe path drawn over the ground, to scale; then, against time, the torso
-    angle q_T, the phase s (5.4) and the controller's mode, with each step's start marked."""
+    angle q_T, the phase s (5.4) and the controller's mode, with each step's start marked.
+    The configuration at the last sample (the end of the walk, or where a fall ended) is
+    drawn dashed."""
     from robustwalk.controllers.fsm_logic import MODES
     from robustwalk.params import MabelParams
 
@@ -175,13 +177,16 @@ def course_figure(traj, theta_plus: float, theta_minus: float, terrain, title: s
         ax.plot(path[:, 0], path[:, 1], color="k", lw=0.8)
         xs_all += [path[:, 0].min(), path[:, 0].max()]
         ys_all.append(path[:, 1].max())
-    for k in range(min(n_steps, len(starts))):
-        i = min(int(np.searchsorted(traj.step, k)), len(t) - 1)
+    # each step's first sample, and the last one (where a fall ended), drawn dashed
+    shown = [min(int(np.searchsorted(traj.step, k)), len(t) - 1)
+             for k in range(min(n_steps, len(starts)))] + ([len(t) - 1] if len(t) else [])
+    for j, i in enumerate(shown):
         pts = stick_points(q[i], P)
-        ax.plot(*np.array([pts["hip"], pts["top"]]).T, color="tab:gray", lw=1.5)
+        style = dict(ls="--" if j == len(shown) - 1 else "-")
+        ax.plot(*np.array([pts["hip"], pts["top"]]).T, color="tab:gray", lw=1.5, **style)
         for leg, col in ((0, "tab:blue"), (1, "tab:red")):
             ax.plot(*np.array([pts["hip"], pts["knee"][leg], pts["toe"][leg]]).T, color=col,
-                    lw=1.0, alpha=0.7)
+                    lw=1.0, alpha=0.7, **style)
         ax.plot(*pts["toe"][0], "o", mfc="k", mec="k", ms=4)
         xs_all += [pts["top"][0], pts["hip"][0]]
         ys_all.append(pts["top"][1])
