@@ -391,7 +391,7 @@ def walk_course(name: str, controller: str, model: str = "detailed", sensing: st
         "impact_after_step_down_Ns": max((r["intensity_Ns"] for r in impacts
                                           if r["intensity_Ns"] is not None), default=None),
         "stance_toes_m": [round(x, 4) for x in toes],
-        "trips": [{"t": e["t"], "kind": e["kind"]} for e in traj.events
+        "shin_events": [{"t": e["t"], "kind": e["kind"]} for e in traj.events
                   if e["kind"] in ("shin_contact", "shin_blocked")],
         "risers": ground.to_profile(),
     }
