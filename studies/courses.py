@@ -51,6 +51,7 @@ import numpy as np
 from lmi.cli import (UsageError, add_json_argument, emit_json, make_output_dir, make_parser,
                      number, output_dir, positive_float, run_cli, save_figure, write_json,
                      write_text)
+from robustwalk.controllers.fsm_logic import S_EARLY
 from robustwalk.params import SAMPLE_PERIOD
 
 MODELS = ("detailed", "design")
@@ -88,12 +89,27 @@ class Placement:
     (1.6 cm), more than the 1 mm by which the crossing steps of the flat walk differ."""
 
     crossing_step: int = 2  # the step whose swing toe crosses x = 1 m (stance toe at 0.78 m)
-    early_phase: float = 0.52  # s of an early trip: s_early - 0.14, inside App. F's s0 > 0.5
-    late_phase: float = 0.80  # s of a late trip: s_early + 0.14; q_abs - q_early = 0.115 rad
-    latest_early_phase: float = 0.62  # s of the latest early trip: s_early - 0.04
+    s_early: float = S_EARLY  # the trips' boundary, fsm_logic's (3.18), (6.5), (6.15)
+    margin: float = 0.14  # in s, of the early and the late trip from s_early
+    latest_early_margin: float = 0.04  # in s, of the latest early trip below s_early
     resolution: float = 0.001  # m, the riser positions of the table
     model: str = "detailed"
     controller: str = "rw"
+
+    @property
+    def early_phase(self) -> float:
+        """s of an early trip, 0.52: inside App. F's s0 > 0.5 branch."""
+        return self.s_early - self.margin
+
+    @property
+    def late_phase(self) -> float:
+        """s of a late trip, 0.80 (where q_abs - q_early = 0.116 rad)."""
+        return self.s_early + self.margin
+
+    @property
+    def latest_early_phase(self) -> float:
+        """s of the latest early trip, 0.62."""
+        return self.s_early - self.latest_early_margin
 
 
 PLACEMENT = Placement()
@@ -465,7 +481,10 @@ def protocol(controller: str, model: str, sensing: str, dt, steps_after: int) ->
                                   f"step's samples {IMPACT_WINDOW:g} s after its start on",
             "impact": "I_F (robustwalk.impact) of the landing that first put the stance toe "
                       "beyond each drop riser",
-            "gait_sha256": _gait_digest(), "placement": asdict(PLACEMENT)}
+            "gait_sha256": _gait_digest(),
+            "placement": {**asdict(PLACEMENT),
+                          **{name: getattr(PLACEMENT, name) for name in
+                             ("early_phase", "late_phase", "latest_early_phase")}}}
 
 
 def run_study(courses: list[str], controller: str, model: str, sensing: str, dt,
