@@ -187,7 +187,8 @@ def course_figure(traj, theta_plus: float, theta_minus: float, terrain, title: s
         for leg, col in ((0, "tab:blue"), (1, "tab:red")):
             ax.plot(*np.array([pts["hip"], pts["knee"][leg], pts["toe"][leg]]).T, color=col,
                     lw=1.0, alpha=0.7, **style)
-        ax.plot(*pts["toe"][0], "o", mfc="k", mec="k", ms=4)
+        if j < len(shown) - 1:  # a step's stance toe
+            ax.plot(*pts["toe"][0], "o", mfc="k", mec="k", ms=4)
         xs_all += [pts["top"][0], pts["hip"][0]]
         ys_all.append(pts["top"][1])
     x0, x1 = min(xs_all) - 0.15, max(xs_all) + 0.15
