@@ -45,14 +45,15 @@ With ``G := s >= s_early and q_abs >= q_early`` (the landing gate, see "Choices"
   swing toe having advanced less than c_fail since the trip (it was stuck at the riser) -> RC.
   Otherwise RE's impact goes by (7.3)-(7.5): onto the obstacle's top (h > dH) -> SU (Fig. 7.5,
   "RE -> SU"), over a thin obstacle (|h| <= dH, advanced) -> RW (the 7 cm bump of Sec. 7.4.1),
-  down (h < -dH) -> SD (Sec. 7.4.3, an RE in the step-down of the 18.5 cm platform).
+  down (h < -dH) -> SD (Sec. 7.4.3, an RE in the step-down of the 18.5 cm platform). RE's
+  landing test and its q_abs reading are choice (h) below.
 * RC lasts one step (Fig. 6.5); its impact goes by (7.3)-(7.5) like any step mode's
   (Fig. 7.5's "RE -> RC -> SU").
 
-The whole arc set is :data:`ARCS` (42 arcs; docs/controllers.md tabulates them): for each of
+The whole arc set is :data:`ARCS` (43 arcs; docs/controllers.md tabulates them): for each of
 the four step modes (32), the four impact arcs (7.3), (7.4), (7.5) and early impact, the shin
 trips (6.5) and (6.15), the toe's early trip (6.15) and its landing (3.18), which keeps the
-mode; RE's five impact arcs and RL's one; the two contact arcs of each reflex mode, which keep
+mode; RE's six impact arcs and RL's one; the two contact arcs of each reflex mode, which keep
 it.
 
 Choices where the thesis is silent or ambiguous (Ch. VIII (b): hand-tuned thresholds)
@@ -91,6 +92,26 @@ Choices where the thesis is silent or ambiguous (Ch. VIII (b): hand-tuned thresh
     s = 0.56 (the toe's apex), so on the undisturbed gait s >= s_early is the binding test and
     q_early bites only when the swing leg lags its schedule by more than 0.060 rad (3.5 deg)
     at s_early -- a leg held back by an obstacle.
+(g) A swing-toe closure is an event only once the swing toe has left its footprint: it must
+    have moved forward more than :data:`LIFT_TRAVEL` = 5 cm since the step began
+    (:func:`toe_contact_counts`). At the start of every step the swing toe stands where the
+    double support left it (about 20 ms on the robot, Sec. 5.3), and on the detailed model's
+    compliant ground it lifts and touches down again there, 25-35 ms into the step and 1.2-2.2
+    cm forward (measured on flat ground, every other step). Read by (6.15) such a closure is an
+    "early trip" at s < 0.1 on every flat step; it is the end of the double support, not a
+    contact with anything new. 5 cm is more than twice the measured re-touch and far less
+    than the travel at which a swing toe can meet a rise ahead of the stance toe (its step
+    length is 39 cm). Shin closures are not filtered: the shin switch faces forward and is
+    open in double support.
+(h) RE's landing. A touchdown ends an RE step once ``s >= s_early`` ((3.18) as printed),
+    whatever q_abs, and RE's impact reads the height first ((7.5) -> SU, (7.4) -> SD); on the
+    tread it left, a stuck toe ((6.16)) *or* a leg still held back (q_abs < q_early, ours) ->
+    RC, an advanced leg that moved on -> RW. Why not G, as (6.16) prints it: measured on the
+    detailed model (12.5 cm riser at x = 0.98 m), a failed elevation leaves the toe at the
+    riser's foot with the leg held back, q_abs = 3.14 rad at s = 0.97, below q_early = 3.25;
+    read with G, (6.16) can never hold there, the machine refuses the landing, and the robot
+    stands on the foot it calls the swing foot while the stance leg, unloaded, swings back:
+    it fell. Contacts during RE are still absorbed (c): only the landing test changes.
 (f) ``c_fail = 2 cm`` (:data:`C_FAIL`, "c_fail ~ 0"): more than the few millimetres a toe
     pressed against a riser moves (toe compliance, the ground's 0.6 mm penetration, the
     estimate's error), less than the swing toe's travel over the last 10 % of a step on the
@@ -135,6 +156,9 @@ GAIT_THETA_MINUS = 0.19190695628710844
 S_NEXT_MAX = 0.25
 #: c_fail of (6.16) (m); choice (f)
 C_FAIL = 0.02
+#: how far the swing toe must have moved forward in a step before its closure is an event (m);
+#: choice (g)
+LIFT_TRAVEL = 0.05
 
 
 def q_early_for(theta_plus: float, theta_minus: float, s_next_max: float = S_NEXT_MAX) -> float:
@@ -165,12 +189,13 @@ class Thresholds:
     s_early: float = S_EARLY
     q_early: float = Q_EARLY
     c_fail: float = C_FAIL
+    lift_travel: float = LIFT_TRAVEL
 
     def __post_init__(self):
-        for name in ("delta_h", "s_early", "q_early", "c_fail"):
+        for name in ("delta_h", "s_early", "q_early", "c_fail", "lift_travel"):
             object.__setattr__(self, name, _finite(name, getattr(self, name)))
-        if self.delta_h <= 0.0 or self.c_fail < 0.0:
-            raise ValueError("delta_h must be positive and c_fail non-negative")
+        if self.delta_h <= 0.0 or self.c_fail < 0.0 or self.lift_travel < 0.0:
+            raise ValueError("delta_h must be positive, c_fail and lift_travel non-negative")
 
 
 DEFAULT_THRESHOLDS = Thresholds()
@@ -256,7 +281,9 @@ SD_74 = "(7.4) h < -dH"
 SU_75 = "(7.5) h > dH"
 EARLY_IMPACT = "early impact (ours): not (s >= s_early and q_abs >= q_early)"
 RE_RC_616 = "(6.16) |h| <= dH and |advance| < c_fail"
-RW_73_NOT_616 = "(7.3) and not (6.16): |h| <= dH and |advance| >= c_fail"
+RE_SHORT = "(6.16) with the leg held back (ours): |h| <= dH, advanced, q_abs < q_early"
+RW_73_NOT_616 = "(7.3) and not (6.16): |h| <= dH, |advance| >= c_fail, q_abs >= q_early"
+RE_EARLY_IMPACT = "early impact (ours): s < s_early"
 RL_IMPACT = "Fig. 6.7: RL ends at the touchdown, RC follows"
 LATE_TRIP_65 = "(6.5) s >= s_early and q_abs >= q_early"
 EARLY_TRIP_615 = "(6.15) s < s_early or q_abs < q_early"
@@ -271,9 +298,10 @@ def _arcs() -> frozenset[Arc]:
                  Arc(m, "impact", SU_75, "SU"), Arc(m, "impact", EARLY_IMPACT, "RC"),
                  Arc(m, "shin", LATE_TRIP_65, "RL"), Arc(m, "shin", EARLY_TRIP_615, "RE"),
                  Arc(m, "toe", EARLY_TRIP_615, "RE"), Arc(m, "toe", LANDING_318, m)}
-    arcs |= {Arc("RE", "impact", RE_RC_616, "RC"), Arc("RE", "impact", RW_73_NOT_616, "RW"),
+    arcs |= {Arc("RE", "impact", RE_RC_616, "RC"), Arc("RE", "impact", RE_SHORT, "RC"),
+             Arc("RE", "impact", RW_73_NOT_616, "RW"),
              Arc("RE", "impact", SD_74, "SD"), Arc("RE", "impact", SU_75, "SU"),
-             Arc("RE", "impact", EARLY_IMPACT, "RC"), Arc("RL", "impact", RL_IMPACT, "RC")}
+             Arc("RE", "impact", RE_EARLY_IMPACT, "RC"), Arc("RL", "impact", RL_IMPACT, "RC")}
     for m in REFLEX_MODES:
         arcs |= {Arc(m, "toe", ABSORBED, m), Arc(m, "shin", ABSORBED, m)}
     return frozenset(arcs)
@@ -289,27 +317,44 @@ def landing_gate(s: float, q_abs: float, th: Thresholds = DEFAULT_THRESHOLDS) ->
     return s >= th.s_early and q_abs >= th.q_early
 
 
+def toe_contact_counts(travel: float, th: Thresholds = DEFAULT_THRESHOLDS) -> bool:
+    """Is a swing-toe closure an event of the machine? Only once the swing toe has moved
+    ``travel`` > ``lift_travel`` forward since the step began (choice (g)); before that it is
+    the end of the double support."""
+    return _finite("travel", travel) > th.lift_travel
+
+
 def accepts_touchdown(state: FsmState, s: float, q_abs: float,
                       th: Thresholds = DEFAULT_THRESHOLDS) -> bool:
     """(3.18), for ``Controller.allow_relabel``: does a swing-toe touchdown at (s, q_abs) end
-    the step? In RL always (the lowered foot's touchdown is the landing); otherwise only with
-    the landing gate G (a touchdown without it is an early trip, (6.15))."""
-    return state.mode == "RL" or landing_gate(s, q_abs, th)
+    the step? In RL always (the lowered foot's touchdown is the landing); in RE with
+    s >= s_early, (3.18) as printed (choice (h)); otherwise only with the landing gate G (a
+    touchdown without it is an early trip, (6.15))."""
+    if state.mode == "RL":
+        return True
+    if state.mode == "RE":
+        return s >= th.s_early
+    return landing_gate(s, q_abs, th)
 
 
 def _impact_arc(mode: str, ev: Impact, trip_toe_x, th: Thresholds) -> Arc:
     if mode == "RL":
         return Arc("RL", "impact", RL_IMPACT, "RC")
-    if not landing_gate(ev.s, ev.q_abs, th):
+    if mode == "RE":
+        if ev.s < th.s_early:
+            return Arc("RE", "impact", RE_EARLY_IMPACT, "RC")
+    elif not landing_gate(ev.s, ev.q_abs, th):
         return Arc(mode, "impact", EARLY_IMPACT, "RC")
     h = ev.height_change
     if h > th.delta_h:
         return Arc(mode, "impact", SU_75, "SU")
     if h < -th.delta_h:
         return Arc(mode, "impact", SD_74, "SD")
-    if mode == "RE":  # |h| <= dH: stuck at the riser, or over a thin obstacle?
+    if mode == "RE":  # |h| <= dH: stuck at the riser, held back, or over a thin obstacle?
         if abs(ev.toe_x - trip_toe_x) < th.c_fail:
             return Arc("RE", "impact", RE_RC_616, "RC")
+        if ev.q_abs < th.q_early:
+            return Arc("RE", "impact", RE_SHORT, "RC")
         return Arc("RE", "impact", RW_73_NOT_616, "RW")
     return Arc(mode, "impact", RW_73, "RW")
 
