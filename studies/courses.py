@@ -528,18 +528,19 @@ def _fmt(value, spec: str) -> str:
 
 
 def format_table(result: dict) -> str:
-    lines = [f"{'course':<27}{'outcome':<22}{'steps':>6}{'after':>6}  {'modes':<18}"
+    width = max([5] + [len(" ".join(r["mode_sequence"])) for r in result["courses"]]) + 1
+    lines = [f"{'course':<27}{'outcome':<22}{'steps':>6}{'after':>6}  {'modes':<{width}}"
              f"{'torso p2p':>10}{'min F_n':>9}{'I_F down':>9}"]
     for r in result["courses"]:
         verdict = r["outcome"] + ("" if r["failure"] is None else f" ({r['failure']})")
         lines.append(f"{r['course']:<27}{verdict:<22}{r['steps']:>6}"
-                     f"{r['steps_after_last_obstacle']:>6}  {' '.join(r['mode_sequence']):<18}"
+                     f"{r['steps_after_last_obstacle']:>6}  {' '.join(r['mode_sequence']):<{width}}"
                      f"{_fmt(r['torso_p2p_deg'], '.1f'):>10}"
                      f"{_fmt(r['min_stance_force_N'], '.0f'):>9}"
                      f"{_fmt(r['impact_after_step_down_Ns'], '.1f'):>9}")
     f = result["flat_reference"]
     p = result["protocol"]
-    lines.append(f"{'flat (reference)':<27}{f['outcome']:<22}{f['steps']:>6}{'':>6}  {'':<18}"
+    lines.append(f"{'flat (reference)':<27}{f['outcome']:<22}{f['steps']:>6}{'':>6}  {'':<{width}}"
                  f"{_fmt(f['torso_p2p_deg'], '.1f'):>10}{_fmt(f['min_stance_force_N'], '.0f'):>9}"
                  f"{_fmt(f['impact_intensity_Ns']['mean'], '.1f'):>9}")
     lines.append(f"{p['model']} model, {p['controller']}, sensing {p['sensing']}, integration "
