@@ -585,13 +585,12 @@ def parse_courses(text: str | None) -> list[str]:
 def build_parser():
     from robustwalk.controllers import ALL_CONTROLLERS
 
-    default_controller = "fsm" if "fsm" in ALL_CONTROLLERS else "rw"
     ap = make_parser("python -m studies.courses", __doc__.split("\n\n")[0],
                      epilog="\n\n".join(__doc__.split("\n\n")[2:]))
     ap.add_argument("--courses", default=None, metavar="A,B,...",
                     help="comma-separated course names (default: every course of "
                          "robustwalk.terrain.COURSES)")
-    ap.add_argument("--controller", default=default_controller,
+    ap.add_argument("--controller", default="fsm",
                     help=f"one of {', '.join(ALL_CONTROLLERS)}")
     ap.add_argument("--model", choices=MODELS, default="detailed", help="the robot model")
     ap.add_argument("--sensing", choices=SENSING, default="exact",

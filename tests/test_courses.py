@@ -205,3 +205,13 @@ def test_bump7_with_rw_completes_five_steps_after_the_bump():
     assert r["outcome"] == "completed" and r["failure"] is None
     assert r["steps_after_last_obstacle"] >= study.STEPS_AFTER
     assert r["step_down_impacts"][0]["intensity_Ns"] is not None
+
+
+def test_fsm_meets_the_early_trip_course_with_rapid_elevation_then_step_up():
+    """The early-trip course is what its placement says to the FSM too: it trips early, RE
+    lifts the foot onto the 10 cm top and SU takes the next step (Fig. 6.9), and the course
+    completes (measured at h and h/16 alike, docs/studies.md)."""
+    r = study.walk_course("stepup10_early", "fsm")
+    assert r["mode_sequence"][:3] == ["RW", "RE", "SU"]
+    assert r["outcome"] == "completed"
+    assert r["steps_after_last_obstacle"] >= study.STEPS_AFTER
