@@ -31,6 +31,7 @@ import robustwalk.params.__main__ as params_command
 import robustwalk.walk as walk_command
 import studies.attenuation as attenuation_command
 import studies.convergence as convergence_command
+import studies.courses as courses_command
 import studies.falls as falls_command
 import studies.figures as figures_command
 import studies.linear_verification as lv_command
@@ -63,6 +64,8 @@ COMMANDS = {
     "falls": (falls_command.main, ["--model", "design"]),  # and a study's directory
     "attenuation": (attenuation_command.main, ["--sequences", "1", "--steps", "1", "--model",
                                                "design", "--no-progress"]),
+    "courses": (courses_command.main, ["--courses", "bump7", "--model", "design",
+                                       "--no-progress"]),
 }
 
 
@@ -138,7 +141,7 @@ def test_json_onto_a_directory_or_into_a_missing_one_exits_2(name, tmp_path, inp
 @pytest.mark.parametrize("name, option", [("tradeoff", "--out"), ("linear_verification", "--out"),
                                           ("figures", "--out"), ("walk", "--plot"),
                                           ("random_terrain", "--out"), ("falls", "--out"),
-                                          ("attenuation", "--out")])
+                                          ("attenuation", "--out"), ("courses", "--out")])
 def test_other_outputs_are_checked_too(name, option, tmp_path, inputs, capsys):
     a_file = tmp_path / "a_file.png"
     a_file.write_text("")
