@@ -221,8 +221,14 @@ def test_the_7cm_bump_is_met_by_su_then_sd_on_the_detailed_model(gait):
 
 
 def test_make_controller_knows_fsm(gait):
+    from robustwalk.controllers.fsm import THETA_SD, THETA_SU
+
     c = make_controller("fsm", gait, model="detailed")
     assert isinstance(c, FsmWalking) and c.law == "pd" and c.detailed_mods
+    # the step modes' defaults: (5.15) for SD, (6.3) for SU (fsm's docstrings say why)
+    assert c.theta_sd == THETA_SD == THETA_THESIS
+    assert (c.numbers["SU"].k_vc, c.numbers["SU"].k_vd, c.numbers["SU"].q_mls_vr) == \
+        THETA_SU.as_tuple() == THETA_SU_THESIS.as_tuple()
     assert c.params[O.K_GVC] == GAMMA_VC_DETAILED
     d = make_controller("fsm", gait, model="design")
     assert not d.detailed_mods and d.params[O.K_GVC] == 1.0

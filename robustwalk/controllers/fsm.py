@@ -12,8 +12,8 @@ and each mode onto the numbers the compiled law reads:
   (``step_down.raised_swing_row``); the step after it, when the machine goes back to RW, is
   Sec. 5.3 (C)'s transition (``step_down.transition_theta``, recorded as mode "SD->RW"; the
   machine's state is RW). Theta^SD is the thesis's (5.15) (:data:`THETA_SD`, why there).
-* ``SU`` (Sec. 6.1): :class:`~robustwalk.controllers.step_up.StepUp`'s (Theta^SU (6.1) and our
-  (6.4) swing rows).
+* ``SU`` (Sec. 6.1): :class:`~robustwalk.controllers.step_up.StepUp`'s (Theta^SU (6.1), the
+  thesis's (6.3) (:data:`THETA_SU`, why there), and our (6.4) swing rows).
 * ``RC`` (Sec. 6.2.1): :class:`~robustwalk.controllers.recovery.Recovery`'s (Theta^RC (6.6)).
 * ``RE`` (Sec. 6.2.2, App. F): from the trip on, the swing leg-shape row is App. F's
   (``controllers.elevation.elevation``: (F.1)-(F.4) at the trip's phase s0 and the measured
@@ -60,6 +60,7 @@ from robustwalk.controllers import outputs as O
 from robustwalk.controllers.elevation import ROW_MLS_SW, elevation
 from robustwalk.controllers.regular import RegularWalking
 from robustwalk.controllers.section import height_change_estimate, toe_offsets
+from robustwalk.controllers.step_up import THETA_SU_THESIS, StepUp
 from robustwalk.controllers.step_down import (ALPHA_T_INDEX, THETA_THESIS, TORSO_ROW, StepDown,
                                               ThetaSD, drop_of, raised_swing_row,
                                               transition_theta)
@@ -78,6 +79,14 @@ TRANSITION_MODE = "SD->RW"
 THETA_SD = THETA_THESIS
 #: the drop (m) Theta^SD was designed for: (5.15) is the optimum for H = -0.20 m (Sec. 5.2.3)
 SD_DESIGN_DROP = 0.20
+#: Theta^SU of the SU mode: the thesis's (6.3). Our optimisation of (6.1)-(6.2) has no feasible
+#: point on our design model (``data/step_up.json``: (5.11) and (5.12) out of Theta's reach).
+#: Verified on the detailed model over blind rises at 21 riser positions (0.79-1.19 m by 2 cm,
+#: none a course's), the machine with the stored point walks 15 of 21 at 10 cm and 8 of 21 at
+#: 12.5 cm, with (6.3) 17 and 12 (docs/controllers.md, "The fsm controller"): (6.3)'s softer
+#: k_vc (1.22 against 1.93 N m/rad) extends the stance leg on the tread less violently, the
+#: stored point vaults the body off it at the end of the SU step.
+THETA_SU = THETA_SU_THESIS
 
 
 @dataclass(frozen=True)
@@ -106,10 +115,9 @@ def default_step_controllers(gait, **kw) -> dict[str, RegularWalking]:
     gamma_vc, detailed_mods, ...): rw, SD, SU and RC with their stored designs
     (``robustwalk/data/step_down.json``, ``step_up.json``, ``recovery.json``)."""
     from robustwalk.controllers.recovery import Recovery
-    from robustwalk.controllers.step_up import StepUp
 
     return {"RW": RegularWalking(gait, **kw), "SD": StepDown(gait, THETA_SD, **kw),
-            "SU": StepUp(gait, **kw), "RC": Recovery(gait, **kw)}
+            "SU": StepUp(gait, THETA_SU, **kw), "RC": Recovery(gait, **kw)}
 
 
 class FsmWalking(RegularWalking):
