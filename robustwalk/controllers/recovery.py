@@ -38,7 +38,6 @@ The optimised Theta^RC lives in package data ``robustwalk/data/recovery.json``, 
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -48,8 +47,8 @@ import numpy as np
 from robustwalk.controllers import outputs as O
 from robustwalk.controllers.elevation import GAMMA_LS_MLS, ROW_MLS_SW, elevation
 from robustwalk.controllers.regular import RegularWalking
-from robustwalk.controllers.step_down import TORSO_ROW
 from robustwalk.controllers.step_up import ROW_LA_SW
+from robustwalk.controllers.torso_theta import TORSO_ROW, TorsoTheta
 
 #: the coefficients of the torso row that Theta^RC redesigns (6.6): all but the last
 ALPHA_T_INDEX = (0, 1, 2, 3, 4)
@@ -63,54 +62,9 @@ MAKE_RECOVERY = "python -m robustwalk.gait.recovery_design --write"
 
 
 @dataclass(frozen=True)
-class ThetaRC:
-    """Theta^RC of (6.6)."""
-
-    alpha_T: tuple  # rad: torso Bezier coefficients alpha_T,0..alpha_T,4 (5.3), (6.6)
-    k_vc: float  # N m/rad at the stance leg-shape motor (5.7)
-    k_vd: float  # N m s/rad at the motor (5.7)
-    q_mLS_vr: float  # rad at the motor, rest position (5.7)
-
-    NAMES = ("alpha_T0", "alpha_T1", "alpha_T2", "alpha_T3", "alpha_T4", "k_vc", "k_vd",
-             "q_mLS_vr")
-    UNITS = ("rad", "rad", "rad", "rad", "rad", "N m/rad", "N m s/rad", "rad")
-
-    def __post_init__(self):
-        object.__setattr__(self, "alpha_T", tuple(float(a) for a in self.alpha_T))
-        if len(self.alpha_T) != len(ALPHA_T_INDEX):
-            raise ValueError(f"alpha_T has {len(ALPHA_T_INDEX)} coefficients, not "
-                             f"{len(self.alpha_T)}")
-        for name in ("k_vc", "k_vd", "q_mLS_vr"):
-            object.__setattr__(self, name, float(getattr(self, name)))
-
-    def vector(self) -> np.ndarray:
-        """The 8 numbers in the order of (6.6)/(6.10)."""
-        return np.array([*self.alpha_T, self.k_vc, self.k_vd, self.q_mLS_vr])
-
-    @classmethod
-    def from_vector(cls, v) -> "ThetaRC":
-        v = [float(a) for a in v]
-        if len(v) != 8:
-            raise ValueError(f"Theta^RC has 8 numbers, not {len(v)}")
-        return cls(tuple(v[:5]), v[5], v[6], v[7])
-
-    @classmethod
-    def of_gait(cls, gait) -> "ThetaRC":
-        """rw's values: the gait's torso coefficients and alpha_vc^RW (7.1)."""
-        a = np.asarray(gait.alpha, float).reshape(O.N_OUT, -1)
-        k_vc, k_vd, q_vr = gait.vc
-        return cls(tuple(a[TORSO_ROW, list(ALPHA_T_INDEX)]), k_vc, k_vd, q_vr)
-
-    def to_dict(self) -> dict:
-        return {"alpha_T": list(self.alpha_T), "k_vc": self.k_vc, "k_vd": self.k_vd,
-                "q_mLS_vr": self.q_mLS_vr,
-                "units": dict(zip(("alpha_T", "k_vc", "k_vd", "q_mLS_vr"),
-                                  ("rad", "N m/rad (motor)", "N m s/rad (motor)",
-                                   "rad (motor)")))}
-
-    @classmethod
-    def from_dict(cls, d: dict) -> "ThetaRC":
-        return cls(tuple(d["alpha_T"]), d["k_vc"], d["k_vd"], d["q_mLS_vr"])
+class ThetaRC(TorsoTheta, index=ALPHA_T_INDEX, symbol="Theta^RC"):
+    """Theta^RC of (6.6): alpha_T,0..alpha_T,4 (rad), k_vc, k_vd, q_mLS_vr (5.7); the 8 numbers
+    of (6.10) (:class:`~robustwalk.controllers.torso_theta.TorsoTheta`)."""
 
 
 #: (6.10): the thesis's optimum on its own gait (another gait than ours: a starting point)
@@ -151,8 +105,5 @@ class Recovery(RegularWalking):
 
 def load_theta(path: str | Path | None = None) -> ThetaRC:
     """The optimised Theta^RC (package data, or ``path``)."""
-    p = Path(path) if path is not None else RECOVERY_PATH
-    if not p.is_file():
-        raise FileNotFoundError(f"no recovery design at {p}: make it with `{MAKE_RECOVERY}`")
-    with open(p) as fh:
-        return ThetaRC.from_dict(json.load(fh)["theta"])
+    return ThetaRC.load(Path(path) if path is not None else RECOVERY_PATH, "recovery",
+                        MAKE_RECOVERY)

@@ -33,7 +33,6 @@ model, ``robustwalk.gait.step_down``); :func:`load_theta` reads it.
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -46,9 +45,8 @@ from robustwalk.controllers.elevation import GAMMA_LS_MLS, ROW_MLS_SW, shortened
 from robustwalk.controllers.fsm_logic import DELTA_H
 from robustwalk.controllers.regular import RegularWalking
 from robustwalk.controllers.section import height_change_estimate
+from robustwalk.controllers.torso_theta import TORSO_ROW, TorsoTheta
 
-#: the torso row of alpha (rows mLS_st, LA_sw, mLS_sw, T)
-TORSO_ROW = 3
 #: the coefficients of the torso row that Theta^SD redesigns (5.8): all but the first and last
 ALPHA_T_INDEX = (1, 2, 3, 4)
 #: package data: the optimised Theta^SD and its figures (``robustwalk.gait.step_down``)
@@ -57,53 +55,9 @@ MAKE_STEP_DOWN = "python -m robustwalk.gait.step_down_design --write"
 
 
 @dataclass(frozen=True)
-class ThetaSD:
-    """Theta^SD of (5.8)."""
-
-    alpha_T: tuple  # rad: torso Bezier coefficients alpha_T,1..alpha_T,4 (5.3), (5.8)
-    k_vc: float  # N m/rad at the stance leg-shape motor (5.7)
-    k_vd: float  # N m s/rad at the motor (5.7)
-    q_mLS_vr: float  # rad at the motor, rest position (5.7)
-
-    NAMES = ("alpha_T1", "alpha_T2", "alpha_T3", "alpha_T4", "k_vc", "k_vd", "q_mLS_vr")
-    UNITS = ("rad", "rad", "rad", "rad", "N m/rad", "N m s/rad", "rad")
-
-    def __post_init__(self):
-        object.__setattr__(self, "alpha_T", tuple(float(a) for a in self.alpha_T))
-        if len(self.alpha_T) != len(ALPHA_T_INDEX):
-            raise ValueError(f"alpha_T has {len(ALPHA_T_INDEX)} coefficients, not "
-                             f"{len(self.alpha_T)}")
-        for name in ("k_vc", "k_vd", "q_mLS_vr"):
-            object.__setattr__(self, name, float(getattr(self, name)))
-
-    def vector(self) -> np.ndarray:
-        """The 7 numbers in the order of (5.8)/(5.15)."""
-        return np.array([*self.alpha_T, self.k_vc, self.k_vd, self.q_mLS_vr])
-
-    @classmethod
-    def from_vector(cls, v) -> "ThetaSD":
-        v = [float(a) for a in v]
-        if len(v) != 7:
-            raise ValueError(f"Theta^SD has 7 numbers, not {len(v)}")
-        return cls(tuple(v[:4]), v[4], v[5], v[6])
-
-    @classmethod
-    def of_gait(cls, gait) -> "ThetaSD":
-        """rw's values: the gait's torso coefficients and alpha_vc^RW (7.1)."""
-        a = np.asarray(gait.alpha, float).reshape(4, -1)
-        k_vc, k_vd, q_vr = gait.vc
-        return cls(tuple(a[TORSO_ROW, list(ALPHA_T_INDEX)]), k_vc, k_vd, q_vr)
-
-    def to_dict(self) -> dict:
-        return {"alpha_T": list(self.alpha_T), "k_vc": self.k_vc, "k_vd": self.k_vd,
-                "q_mLS_vr": self.q_mLS_vr,
-                "units": dict(zip(("alpha_T", "k_vc", "k_vd", "q_mLS_vr"),
-                                  ("rad", "N m/rad (motor)", "N m s/rad (motor)",
-                                   "rad (motor)")))}
-
-    @classmethod
-    def from_dict(cls, d: dict) -> "ThetaSD":
-        return cls(tuple(d["alpha_T"]), d["k_vc"], d["k_vd"], d["q_mLS_vr"])
+class ThetaSD(TorsoTheta, index=ALPHA_T_INDEX, symbol="Theta^SD"):
+    """Theta^SD of (5.8): alpha_T,1..alpha_T,4 (rad), k_vc, k_vd, q_mLS_vr (5.7); the 7 numbers
+    of (5.15) (:class:`~robustwalk.controllers.torso_theta.TorsoTheta`)."""
 
 
 #: (5.15): the thesis's optimum on its own gait (another gait than ours: a starting point)
@@ -273,8 +227,5 @@ class BlindStepDown(RegularWalking):
 
 def load_theta(path: str | Path | None = None) -> ThetaSD:
     """The optimised Theta^SD (package data, or ``path``)."""
-    p = Path(path) if path is not None else STEP_DOWN_PATH
-    if not p.is_file():
-        raise FileNotFoundError(f"no step-down design at {p}: make it with `{MAKE_STEP_DOWN}`")
-    with open(p) as fh:
-        return ThetaSD.from_dict(json.load(fh)["theta"])
+    return ThetaSD.load(Path(path) if path is not None else STEP_DOWN_PATH, "step-down",
+                        MAKE_STEP_DOWN)
