@@ -55,9 +55,7 @@ margin), and the file says ``feasible: false``. No constraint is loosened.
 
 from __future__ import annotations
 
-import json
 import math
-import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -72,7 +70,10 @@ from robustwalk.controllers.recovery import THETA_RC_THESIS, Recovery, ThetaRC
 from robustwalk.gait.record import Gait, load_gait
 from robustwalk.gait.section import design_model
 from robustwalk.gait.start import detailed_start
-from robustwalk.gait.step_down import step_figures
+from robustwalk.gait.step_down import step_constraints, step_figures
+from robustwalk.gait.theta_search import (STARTS, cobyla_search, constraint_report,
+                                          design_from_starts, margins_of, scaled_margins_of,
+                                          start_of)
 from robustwalk.kinematics import toe_position
 from robustwalk.models import design as D
 from robustwalk.models import detailed as Dm
@@ -242,12 +243,7 @@ def grounds(riser_x: float) -> dict:
 # --- figures and margins ----------------------------------------------------------------------
 
 #: (name, equation, margin of the figures, unit COBYLA sees)
-CONSTRAINTS = (
-    ("swing_toe_ahead", "(5.10)", lambda f: f["p2h_t2"], 0.1),
-    ("friction", "(5.11)", lambda f: MU_S - f["max_friction_ratio"], 0.1),
-    ("normal_force", "(5.12)", lambda f: f["min_normal_force"] - C_MIN, 100.0),
-    ("no_premature_impact", "(5.13)", lambda f: f["s_t2"] - (1.0 - DELTA), 0.05),
-    ("torso_rate", "(5.14)", lambda f: GAMMA_QT - f["max_torso_rate"], 1.0),
+CONSTRAINTS = step_constraints(MU_S, C_MIN, DELTA, GAMMA_QT) + (
     ("torso_rate_t2b", "(6.7)", lambda f: GAMMA_QT_RC - abs(f["dqT_t2b"]), 1.0),
     ("torso_angle_t2b", "(6.8)", lambda f: f["qT_t2b"] - GAMMA_QT_END, 0.1),
     ("torso_pitching_forward_t2a", "(6.9)", lambda f: -f["dqT_t2a"], 1.0),
@@ -306,11 +302,11 @@ def _design_packed(stance: str):
 
 
 def margins(fig: dict) -> dict:
-    return {name: float(m(fig)) for name, _eq, m, _u in CONSTRAINTS}
+    return margins_of(fig, CONSTRAINTS)
 
 
 def scaled_margins(fig: dict) -> np.ndarray:
-    return np.array([m(fig) / unit for _n, _eq, m, unit in CONSTRAINTS])
+    return scaled_margins_of(fig, CONSTRAINTS)
 
 
 def evaluate(gait: Gait, theta: ThetaRC, t1: T1, *, controller=None) -> tuple[dict, dict]:
@@ -327,8 +323,6 @@ def evaluate(gait: Gait, theta: ThetaRC, t1: T1, *, controller=None) -> tuple[di
 
 # --- the optimisation ---------------------------------------------------------------------------
 
-#: the starts COBYLA is run from
-STARTS = ("rw", "thesis")
 #: default evaluation budget per start (an evaluation is two design-model steps, a few ms)
 MAXFEV = 300
 #: COBYLA's initial trust region per component of Theta^RC: 0.1 rad on the torso coefficients,
@@ -337,56 +331,22 @@ RHOBEG_SCALE = np.array([0.1, 0.1, 0.1, 0.1, 0.1, 0.5, 0.05, 0.5])
 
 
 def start_theta(gait: Gait, name: str) -> ThetaRC:
-    if name == "rw":
-        return ThetaRC.of_gait(gait)
-    if name == "thesis":
-        return THETA_RC_THESIS
-    raise ValueError(f"unknown start {name!r}: expected one of {', '.join(STARTS)}")
+    """The start ``name`` of :data:`STARTS`: rw's values or (6.10)."""
+    return start_of(gait, name, THETA_RC_THESIS)
 
 
 def optimize(gait: Gait, start: ThetaRC, t1: T1, maxfev: int = MAXFEV) -> dict:
-    """COBYLA on (5.9)-(5.14), (6.7)-(6.14) from ``start`` (variables scaled by
-    :data:`RHOBEG_SCALE`, rhobeg = 1; k_vc, k_vd >= 0). The best feasible point evaluated,
-    else the least infeasible (largest smallest scaled margin; ties keep the earliest)."""
-    from scipy.optimize import minimize
-
-    v0 = start.vector()
-    memo, order = {}, []
-
-    def ev(xi):
-        key = tuple(np.round(xi, 12))
-        if key not in memo:
-            th = ThetaRC.from_vector(v0 + RHOBEG_SCALE * np.asarray(xi))
-            fig, _ = evaluate(gait, th, t1)
-            memo[key] = (th, fig, np.r_[scaled_margins(fig), th.k_vc / RHOBEG_SCALE[5],
-                                         th.k_vd / RHOBEG_SCALE[6]])
-            order.append(key)
-        return memo[key]
-
-    t = time.perf_counter()
-    minimize(lambda xi: ev(xi)[1]["J_rad"], np.zeros(8), method="COBYLA",
-             constraints=[{"type": "ineq", "fun": lambda xi: ev(xi)[2]}],
-             options={"maxiter": maxfev, "rhobeg": 1.0, "tol": 1e-4})
-    elapsed = time.perf_counter() - t
-    feas = [k for k in order if memo[k][2].min() >= 0.0]
-    if feas:
-        key = min(feas, key=lambda k: memo[k][1]["J_rad"])
-    else:
-        physical = [k for k in order if memo[k][2][-2:].min() >= 0.0]
-        key = max(physical, key=lambda k: memo[k][2].min())
-    th, fig, _ = memo[key]
-    return {"theta": th, "figures": fig, "feasible": bool(feas), "evaluations": len(order),
-            "n_feasible": len(feas), "seconds": elapsed}
+    """COBYLA on (5.9)-(5.14), (6.7)-(6.14) from ``start`` (``gait.theta_search``: variables
+    scaled by :data:`RHOBEG_SCALE`, rhobeg = 1; k_vc, k_vd >= 0). The best feasible point
+    evaluated, else the least infeasible (largest smallest scaled margin; ties keep the
+    earliest)."""
+    return cobyla_search(start, lambda th: evaluate(gait, th, t1)[0], scaled_margins,
+                         RHOBEG_SCALE, maxfev).result()
 
 
 def report(gait: Gait, theta: ThetaRC, t1: T1) -> dict:
     """Theta^RC's objective and every constraint's value and margin."""
-    fig, _ = evaluate(gait, theta, t1)
-    m = margins(fig)
-    return {"J_deg": fig["torso_p2p_deg"], "J_rad": fig["J_rad"], "figures": fig,
-            "constraints": [{"name": n, "equation": eq, "margin": m[n], "met": m[n] >= 0.0}
-                            for n, eq, _f, _u in CONSTRAINTS],
-            "feasible": all(v >= 0.0 for v in m.values())}
+    return constraint_report(evaluate(gait, theta, t1)[0], CONSTRAINTS)
 
 
 def settings() -> dict:
@@ -412,35 +372,15 @@ def design(gait: Gait | None = None, maxfev: int = MAXFEV, starts=STARTS) -> dic
     """The scan, every start optimised, and the best result, as stored."""
     gait = gait if gait is not None else load_gait()
     t1, rows = protocol(gait)
-    runs = []
-    for name in starts:
-        th0 = start_theta(gait, name)
-        r = optimize(gait, th0, t1, maxfev)
-        runs.append({"start": name, "start_theta": th0.to_dict(),
-                     "start_report": report(gait, th0, t1), "theta": r["theta"].to_dict(),
-                     "J_deg": r["figures"]["torso_p2p_deg"], "feasible": r["feasible"],
-                     "evaluations": r["evaluations"], "n_feasible": r["n_feasible"],
-                     "seconds": r["seconds"]})
-
-    def rank(run):
-        f, _ = evaluate(gait, ThetaRC.from_dict(run["theta"]), t1)
-        return (run["feasible"], -f["J_rad"] if run["feasible"] else scaled_margins(f).min())
-
-    best = max(runs, key=rank)  # max keeps the first of equals: the rw start
-    th = ThetaRC.from_dict(best["theta"])
-    rep = report(gait, th, t1)
+    kept, runs = design_from_starts(gait, starts, THETA_RC_THESIS,
+                                    lambda th0: optimize(gait, th0, t1, maxfev),
+                                    lambda th: evaluate(gait, th, t1)[0], CONSTRAINTS, maxfev)
     rw_fig, _ = evaluate(gait, None, t1, controller=RegularWalking)
     return {"description": "Theta^RC (6.6) of the recovery controller, optimised on the design "
                            "model, Sec. 6.2.1 (robustwalk.gait.recovery)",
             "command": "python -m robustwalk.gait.recovery_design --write",
-            "settings": settings(), "theta": th.to_dict(), "theta_vector": th.vector().tolist(),
-            "theta_names": list(ThetaRC.NAMES), "theta_units": list(ThetaRC.UNITS),
-            "start": best["start"], "feasible": rep["feasible"],
-            "objective": {"J_deg": rep["J_deg"], "J_rad": rep["J_rad"]},
-            "constraints": rep["constraints"], "figures": rep["figures"],
-            "rw_report": {"figures": rw_fig, "margins": margins(rw_fig)},
-            "evaluations": sum(r["evaluations"] for r in runs), "maxfev_per_start": maxfev,
-            "runs": runs,
+            "settings": settings(), **kept,
+            "rw_report": {"figures": rw_fig, "margins": margins(rw_fig)}, **runs,
             "trip": {"riser_x": t1.riser_x, "contact": t1.trip.contact,
                      "landing": t1.trip.landing(), "scan": rows},
             "t1": {"time": t1.t1, "state": t1.state.x.tolist(),

@@ -41,7 +41,6 @@ from __future__ import annotations
 
 import json
 import math
-import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -53,6 +52,9 @@ from robustwalk.controllers.regular import RegularWalking
 from robustwalk.controllers.step_down import THETA_THESIS, StepDown, ThetaSD
 from robustwalk.gait.record import Gait, load_gait
 from robustwalk.gait.section import design_model
+from robustwalk.gait.theta_search import (STARTS, cobyla_search, constraint_report,
+                                          design_from_starts, margins_of, scaled_margins_of,
+                                          start_of)
 from robustwalk.models import design as D
 from robustwalk.simulator import DesignState, SimOptions, simulate
 from robustwalk.terrain import step
@@ -68,13 +70,22 @@ RATIO_CAP = 10.0
 #: the simulation of [t1, t2]: friction limit off, (5.11) is a constraint
 OPTIONS = SimOptions(friction_limit=math.inf)
 
+
+def step_constraints(mu_s: float, c_min: float, delta: float, gamma_qt: float) -> tuple:
+    """(5.10)-(5.14) on the figures of :func:`step_figures`, with the settings ``mu_s``,
+    ``c_min`` (N), ``delta`` and ``gamma_qt`` (rad/s) (Sec. 5.2.3's here, Sec. 6.2.1's for
+    RC): rows (name, equation, margin of the figures, unit COBYLA sees)."""
+    return (
+        ("swing_toe_ahead", "(5.10)", lambda f: f["p2h_t2"], 0.1),
+        ("friction", "(5.11)", lambda f: mu_s - f["max_friction_ratio"], 0.1),
+        ("normal_force", "(5.12)", lambda f: f["min_normal_force"] - c_min, 100.0),
+        ("no_premature_impact", "(5.13)", lambda f: f["s_t2"] - (1.0 - delta), 0.05),
+        ("torso_rate", "(5.14)", lambda f: gamma_qt - f["max_torso_rate"], 1.0),
+    )
+
+
 #: (name, equation, margin of the figures, unit COBYLA sees)
-CONSTRAINTS = (
-    ("swing_toe_ahead", "(5.10)", lambda f: f["p2h_t2"], 0.1),
-    ("friction", "(5.11)", lambda f: MU_S - f["max_friction_ratio"], 0.1),
-    ("normal_force", "(5.12)", lambda f: f["min_normal_force"] - C_MIN, 100.0),
-    ("no_premature_impact", "(5.13)", lambda f: f["s_t2"] - (1.0 - DELTA), 0.05),
-    ("torso_rate", "(5.14)", lambda f: GAMMA_QT - f["max_torso_rate"], 1.0),
+CONSTRAINTS = step_constraints(MU_S, C_MIN, DELTA, GAMMA_QT) + (
     ("completed", "ours", lambda f: 0.0 if f["completed"] else -1.0, 1.0),
 )
 
@@ -205,7 +216,7 @@ def step_figures(gait: Gait, tr, k: int = 0) -> dict:
 
 
 def margins(fig: dict) -> dict:
-    return {name: float(m(fig)) for name, _eq, m, _u in CONSTRAINTS}
+    return margins_of(fig, CONSTRAINTS)
 
 
 def feasible(fig: dict) -> bool:
@@ -220,11 +231,9 @@ def evaluate(gait: Gait, theta: ThetaSD, d: Drop, record: bool = True) -> tuple[
 
 
 def scaled_margins(fig: dict) -> np.ndarray:
-    return np.array([m(fig) / unit for _n, _eq, m, unit in CONSTRAINTS])
+    return scaled_margins_of(fig, CONSTRAINTS)
 
 
-#: the starts COBYLA is run from
-STARTS = ("rw", "thesis")
 #: default evaluation budget per start (an evaluation is about 1 ms; see the module docstring)
 MAXFEV = 300
 #: COBYLA's initial trust region, per component of Theta^SD: 0.1 rad on the torso
@@ -233,62 +242,26 @@ RHOBEG_SCALE = np.array([0.1, 0.1, 0.1, 0.1, 0.5, 0.05, 0.5])
 
 
 def start_theta(gait: Gait, name: str) -> ThetaSD:
-    if name == "rw":
-        return ThetaSD.of_gait(gait)
-    if name == "thesis":
-        return THETA_THESIS
-    raise ValueError(f"unknown start {name!r}: expected one of {', '.join(STARTS)}")
+    """The start ``name`` of :data:`STARTS`: rw's values or (5.15)."""
+    return start_of(gait, name, THETA_THESIS)
 
 
 def optimize(gait: Gait, start: ThetaSD, maxfev: int = MAXFEV, d: Drop | None = None) -> dict:
-    """COBYLA on (5.9)-(5.14) from ``start`` (variables scaled by :data:`RHOBEG_SCALE`, so
-    rhobeg = 1; k_vc, k_vd >= 0, a shock absorber). The best feasible point evaluated, else the least infeasible (largest smallest
-    scaled margin; ties keep the earliest, the start)."""
-    from scipy.optimize import minimize
-
+    """COBYLA on (5.9)-(5.14) from ``start`` (``gait.theta_search``: variables scaled by
+    :data:`RHOBEG_SCALE`, so rhobeg = 1; k_vc, k_vd >= 0, a shock absorber). The best feasible
+    point evaluated, else the least infeasible (largest smallest scaled margin; ties keep the
+    earliest, the start)."""
     d = d if d is not None else drop(gait)
-    v0 = start.vector()
-    memo, order = {}, []
-
-    def ev(xi):
-        key = tuple(np.round(xi, 12))
-        if key not in memo:
-            th = ThetaSD.from_vector(v0 + RHOBEG_SCALE * np.asarray(xi))
-            fig, _ = evaluate(gait, th, d)
-            # (5.7) is a shock absorber: k_vc >= 0, k_vd >= 0, held as constraints (COBYLA
-            # may step outside its bounds; a point outside them is never kept)
-            memo[key] = (th, fig, np.r_[scaled_margins(fig), th.k_vc / RHOBEG_SCALE[4],
-                                         th.k_vd / RHOBEG_SCALE[5]])
-            order.append(key)
-        return memo[key]
-
-    t = time.perf_counter()
-    minimize(lambda xi: ev(xi)[1]["J_rad"], np.zeros(7), method="COBYLA",
-             constraints=[{"type": "ineq", "fun": lambda xi: ev(xi)[2]}],
-             options={"maxiter": maxfev, "rhobeg": 1.0, "tol": 1e-4})
-    elapsed = time.perf_counter() - t
-    feas = [k for k in order if memo[k][2].min() >= 0.0]
-    if feas:
-        key = min(feas, key=lambda k: memo[k][1]["J_rad"])
-    else:  # the least infeasible with k_vc, k_vd >= 0 (max keeps the first of equals)
-        physical = [k for k in order if memo[k][2][-2:].min() >= 0.0]
-        key = max(physical, key=lambda k: memo[k][2].min())
-    th, fig, _ = memo[key]
-    return {"theta": th, "figures": fig, "feasible": bool(feas), "evaluations": len(order),
-            "n_feasible": len(feas), "distinct_outcomes": len({json.dumps(memo[k][1], sort_keys=True)
-                                                             for k in order}),
-            "seconds": elapsed}
+    found = cobyla_search(start, lambda th: evaluate(gait, th, d)[0], scaled_margins,
+                          RHOBEG_SCALE, maxfev)
+    return found.result(distinct_outcomes=len({json.dumps(f, sort_keys=True)
+                                               for f in found.evaluated}))
 
 
 def report(gait: Gait, theta: ThetaSD, d: Drop | None = None) -> dict:
     """Theta^SD's objective and every constraint's value and margin."""
     d = d if d is not None else drop(gait)
-    fig, _ = evaluate(gait, theta, d)
-    m = margins(fig)
-    return {"J_deg": fig["torso_p2p_deg"], "J_rad": fig["J_rad"], "figures": fig,
-            "constraints": [{"name": n, "equation": eq, "margin": m[n], "met": m[n] >= 0.0}
-                            for n, eq, _f, _u in CONSTRAINTS],
-            "feasible": all(v >= 0.0 for v in m.values())}
+    return constraint_report(evaluate(gait, theta, d)[0], CONSTRAINTS)
 
 
 def design(gait: Gait | None = None, maxfev: int = MAXFEV, starts=STARTS,
@@ -297,34 +270,14 @@ def design(gait: Gait | None = None, maxfev: int = MAXFEV, starts=STARTS,
     as stored."""
     gait = gait if gait is not None else load_gait()
     d = make_drop(gait, protocol)
-    runs = []
-    for name in starts:
-        th0 = start_theta(gait, name)
-        r = optimize(gait, th0, maxfev, d)
-        runs.append({"start": name, "start_theta": th0.to_dict(),
-                     "start_report": report(gait, th0, d), "theta": r["theta"].to_dict(),
-                     "J_deg": r["figures"]["torso_p2p_deg"], "feasible": r["feasible"],
-                     "evaluations": r["evaluations"], "n_feasible": r["n_feasible"],
-                     "distinct_outcomes": r["distinct_outcomes"], "seconds": r["seconds"]})
-
-    def rank(run):
-        th = ThetaSD.from_dict(run["theta"])
-        f, _ = evaluate(gait, th, d)
-        return (run["feasible"], -f["J_rad"] if run["feasible"] else scaled_margins(f).min())
-
-    best = max(runs, key=rank)  # max keeps the first of equals: the rw start
-    th = ThetaSD.from_dict(best["theta"])
-    rep = report(gait, th, d)
+    kept, runs = design_from_starts(gait, starts, THETA_THESIS,
+                                    lambda th0: optimize(gait, th0, maxfev, d),
+                                    lambda th: evaluate(gait, th, d)[0], CONSTRAINTS, maxfev)
     return {"description": "Theta^SD (5.8) of the step-down controller, optimised on the design "
                            "model, Sec. 5.2.3 (robustwalk.gait.step_down)",
             "command": "python -m robustwalk.gait.step_down_design --write",
             "settings": {**settings(), "protocol": protocol, "swing_raise_m": d.swing_raise},
-            "theta": th.to_dict(), "theta_vector": th.vector().tolist(),
-            "theta_names": list(ThetaSD.NAMES), "theta_units": list(ThetaSD.UNITS),
-            "start": best["start"], "feasible": rep["feasible"],
-            "objective": {"J_deg": rep["J_deg"], "J_rad": rep["J_rad"]},
-            "constraints": rep["constraints"], "figures": rep["figures"],
-            "evaluations": sum(r["evaluations"] for r in runs), "maxfev_per_start": maxfev,
-            "runs": runs, "t1": {"time": d.t1, "state": d.t1_state.x.tolist(),
-                                 "anchor": d.t1_state.anchor.tolist(), "riser_x": d.riser_x},
+            **kept, **runs,
+            "t1": {"time": d.t1, "state": d.t1_state.x.tolist(),
+                   "anchor": d.t1_state.anchor.tolist(), "riser_x": d.riser_x},
             "thesis_theta": THETA_THESIS.to_dict()}
