@@ -567,19 +567,11 @@ def write_outputs(result: dict, out: Path) -> list[str]:
 def parse_courses(text: str | None) -> list[str]:
     """``--courses``: distinct names of ``terrain.COURSES``, comma-separated (default all)."""
     from robustwalk.terrain import COURSES
+    from studies.random_terrain import parse_names
 
     if text is None:
         return list(COURSES)
-    names = [c.strip() for c in text.split(",")]
-    if any(not c for c in names):
-        raise UsageError(f"--courses: a comma-separated list of names, got {text!r}")
-    for c in names:
-        if c not in COURSES:
-            raise UsageError(f"--courses: unknown course {c!r}: expected one of "
-                             f"{', '.join(COURSES)}")
-    if len(set(names)) != len(names):
-        raise UsageError(f"--courses: each course once, got {text!r}")
-    return names
+    return parse_names(text, "--courses", "course", COURSES)
 
 
 def build_parser():

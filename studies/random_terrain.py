@@ -544,20 +544,26 @@ def format_table(summary: dict) -> str:
     return "\n".join(lines)
 
 
+def parse_names(text: str, option: str, noun: str, known) -> list[str]:
+    """A command-line list ``option`` (e.g. ``--controllers``): distinct names of ``known``,
+    comma-separated (UsageError otherwise; ``noun`` names one in the message)."""
+    names = [c.strip() for c in text.split(",")]
+    if any(not c for c in names):
+        raise UsageError(f"{option}: a comma-separated list of names, got {text!r}")
+    for c in names:
+        if c not in known:
+            raise UsageError(f"{option}: unknown {noun} {c!r}: expected one of "
+                             f"{', '.join(known)}")
+    if len(set(names)) != len(names):
+        raise UsageError(f"{option}: each {noun} once, got {text!r}")
+    return names
+
+
 def parse_controllers(text: str) -> list[str]:
     """``--controllers``: distinct known names, comma-separated (UsageError otherwise)."""
     from robustwalk.controllers import ALL_CONTROLLERS as CONTROLLERS
 
-    names = [c.strip() for c in text.split(",")]
-    if not names or any(not c for c in names):
-        raise UsageError(f"--controllers: a comma-separated list of names, got {text!r}")
-    for c in names:
-        if c not in CONTROLLERS:
-            raise UsageError(f"--controllers: unknown controller {c!r}: expected one of "
-                             f"{', '.join(CONTROLLERS)}")
-    if len(set(names)) != len(names):
-        raise UsageError(f"--controllers: each controller once, got {text!r}")
-    return names
+    return parse_names(text, "--controllers", "controller", CONTROLLERS)
 
 
 def build_parser():
