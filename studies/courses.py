@@ -1,4 +1,4 @@
-"""The blind courses of Chs. V-VII walked one by one (issue 11, item 6).
+"""The blind courses of Chs. V-VII walked one by one.
 
 ``python -m studies.courses [--courses a,b,...] [--controller C] [--model detailed|design]
 [--sensing exact|realistic] [--dt SECONDS] [--steps-after N] [--jobs J] [--out DIR]
@@ -56,7 +56,7 @@ from robustwalk.params import SAMPLE_PERIOD
 
 MODELS = ("detailed", "design")
 SENSING = ("exact", "realistic")
-#: steps after the last riser that complete a course (issue 11: "at least 5 steps")
+#: steps after the last riser that complete a course (at least 5 walked past the last obstacle)
 STEPS_AFTER = 5
 #: the longest walk a course is given (steps)
 MAX_COURSE_STEPS = 200

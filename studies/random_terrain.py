@@ -176,7 +176,7 @@ def judge(traj, ground, params) -> dict:
 
 
 # --------------------------------------------------------------------------------------------
-# The per-step record: where and how each step of a run was taken (issue 8, "why it falls")
+# The per-step record: where and how each step of a run was taken
 # --------------------------------------------------------------------------------------------
 
 def _first_sample(traj, k: int) -> int:

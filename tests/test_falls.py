@@ -1,4 +1,4 @@
-"""The fall analysis (issue 8, "know why it falls"): the per-step record each stored run of
+"""The fall analysis: the per-step record each stored run of
 ``studies.random_terrain`` keeps, and ``studies.falls``, which reads a study's stored runs.
 
 The record is checked on a short detailed-model walk over a blind 3 cm step-down and on a

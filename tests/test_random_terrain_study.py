@@ -128,7 +128,7 @@ def test_a_run_completes_at_the_fifth_step_onto_the_flat():
 @pytest.fixture
 def one_millimetre_drop(monkeypatch):
     """Replace the H.4 terrain of every run by a 1 mm drop at x = 1 m, which the design model
-    walks (it cannot take H.4's 1.5-5 cm, issue 8): a run that completes."""
+    walks (it cannot take H.4's 1.5-5 cm): a run that completes."""
     import robustwalk.terrain as terrain_module
 
     ground = terrain_module.from_profile([{"x": 0.0, "h": 0.0}, {"x": 1.0, "h": -0.001}])
@@ -254,7 +254,7 @@ def test_jobs_1_and_jobs_2_agree(tmp_path, capsys):
 
 
 def test_rows_say_where_and_how_each_run_ended(tmp_path, capsys):
-    """Design-model walks of H.4 terrains end early (it cannot take a 1.5 cm change, issue 8):
+    """Design-model walks of H.4 terrains end early (it cannot take a 1.5 cm change):
     each row is a fall with a simulator cause, at a riser the hip passed and the tread under
     the stance toe, at a time within the walk."""
     summary = _study(tmp_path, 2, capsys, "--controllers", "rw,baseline")
