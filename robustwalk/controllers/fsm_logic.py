@@ -25,8 +25,8 @@ Two kinds of event drive it:
 
 The switching surfaces, transcribed
 -----------------------------------
-With ``G := s >= s_early and q_abs >= q_early`` (:func:`landing_gate`; "Choices" (a) says where
-it is read):
+With ``G := s >= s_early and q_abs >= q_early`` (the landing gate, :func:`landing_gate`; see
+"Choices" (a) and, for RE, (h)):
 
 * (7.3) ``S_RW := {x in S^H | |p^v_toesw| <= Delta H, s >= s_early}``: impact with |h| <= dH -> RW;
 * (7.4) ``S_SD := {x in S^H | p^v_toesw < -Delta H, s >= s_early}``: impact with h < -dH -> SD;
@@ -37,8 +37,7 @@ it is read):
   until the swing foot touches the ground", then "at the ensuing step, a recovery controller"
   -> RC at the impact, whatever the height);
 * (6.15) ``S_RE := {x | s < s_early or q_abs < q_early} n {sw_sh = 1 or sw_toe = 1}``: a shin
-  contact without G -> RE (early trip), a toe contact with s < s_early -> RE (premature contact
-  with the ground, Fig. 6.4b; the q_abs term is not read for the toe, choice (a));
+  or toe contact without G -> RE (early trip, or premature contact with the ground, Fig. 6.4b);
 * (7.2) text: ``S_TR := S_RL u S_RE``, reachable from every step mode (Sec. 7.4.3 walks an RE
   inside a step-down phase; Sec. 7.4.4 one at the end of a step-down step, which failed and
   was followed by RC);
@@ -60,25 +59,22 @@ it.
 
 Choices where the thesis is silent or ambiguous (Ch. VIII (b): hand-tuned thresholds)
 -------------------------------------------------------------------------------------
-(a) The landing. (3.18) and (7.3)-(7.5) test ``s >= s_early`` alone, (6.15) calls a toe
-    contact with ``q_abs < q_early`` an early trip even when ``s >= s_early``, and (6.16) tests
-    both: the sets overlap. We read (3.18): a swing-toe touchdown with s >= s_early is a
-    landing whatever q_abs (:func:`accepts_touchdown`, the test of
-    ``Controller.allow_relabel``); the impact surfaces read s >= s_early; q_abs separates late
-    (6.5) from early (6.15) *shin* trips, its purpose in (6.5) ("advanced sufficiently to yield
-    the next step starting with a value of s close to 0"). In RL every touchdown is the landing
-    (the thesis lowers the foot until it touches down). Measured on the detailed model, the
-    other reading (a landing needs G, as we first had it) fails twice: (1) a failed elevation
-    leaves the toe at a riser's foot with the leg held back (12.5 cm riser at x = 0.98 m:
-    q_abs = 3.14 rad at s = 0.97, q_early 3.25); the landing is refused and the robot stands
-    on the foot it calls the swing foot while the unloaded stance leg swings back: it fell.
-    (2) On H.4 terrain landings 0.002-0.017 rad short of q_early late in a step (random:9120,
-    a 4.9 cm drop; random:9048) became "early trips", then RE, RC and a fall where rw walks.
-(b) An impact with s < s_early ("early impact", ours). The detailed model and the robot refuse
-    such a touchdown (a) and never report it; the design model's rigid impact cannot be
-    refused. The
-    legs have swapped, so RE is moot; the new step is RC, the controller "rejecting the
-    tripping disturbance of the previous step" -- an early contact is a trip by (6.15).
+(a) The landing gate. (7.3)-(7.5) test ``s >= s_early`` alone, (6.15) calls a toe contact with
+    ``q_abs < q_early`` an early trip even when ``s >= s_early``, and (6.16) tests both: the
+    sets overlap. We take (6.15) at its word: in a step mode a touchdown is a landing (the legs
+    may swap, :func:`accepts_touchdown`, the (3.18) test of ``Controller.allow_relabel``) only
+    with G, so the step modes' impact surfaces read G; a late touchdown with the leg held back
+    is an early trip (as in Sec. 7.4.4's experiment: a trip at the end of a step, RE, then RC).
+    In RE a touchdown lands on s >= s_early alone (choice (h)); in RL every touchdown is the
+    landing (the thesis lowers the foot until it touches down). Reading the toe by s alone in
+    every mode was tried: it makes H.4's slightly short touchdowns landings, but it leaves
+    Sec. 7.4.4's sequence (RE at the end of a step, then RC) unreachable, which a test
+    replays; those touchdowns are kept out of RE by the choice of q_early instead ((e)).
+(b) An impact without G ("early impact", ours; in RE: s < s_early). The detailed model and
+    the robot refuse such a touchdown (a) and never report it; the design model's rigid impact
+    cannot be refused. The legs have swapped, so RE is moot; the new step is RC, the controller
+    "rejecting the tripping disturbance of the previous step" -- an early contact is a trip by
+    (6.15).
 (c) Contacts while RE or RL runs are absorbed: Fig. 6.7 has no arc between RE and RL, and the
     reflex already running ends at the impact. The trip's toe position (t_0 of (6.16)) is the
     first trip's.
@@ -119,12 +115,16 @@ Choices where the thesis is silent or ambiguous (Ch. VIII (b): hand-tuned thresh
     are a trailing toe scuffing a platform's top after a 20-25 cm drop, 50-72 ms in and
     12-36 cm forward: they count (RE). Shin closures are
     not filtered: the shin switch faces forward and is open in double support.
-(h) RE's impact reads (6.16) without its q_abs term: on the tread it left, a stuck toe
-    (|advance| < c_fail) -> RC, a toe that moved on -> RW, whatever q_abs; onto a higher or
-    lower tread (7.5)/(7.4). With the q_abs term the failed elevation of (a) (1), whose leg is
-    held back, could never reach RC. Sending held-back landings that moved on to RC as well
-    was measured worse on H.4 terrain: RC's swing leg is lifted for a 10 cm obstacle and its
-    knee lands bent ((6.14)), and it fell where RW walks.
+(h) RE's landing. An RE step lands on s >= s_early alone ((3.18) as printed), and its impact
+    reads (6.16) without its q_abs term: on the tread it left, a stuck toe (|advance| <
+    c_fail) -> RC, a toe that moved on -> RW, whatever q_abs; onto a higher or lower tread
+    (7.5)/(7.4). Why not G: measured on the detailed model (12.5 cm riser at x = 0.98 m), a
+    failed elevation leaves the toe at the riser's foot with the leg held back, q_abs = 3.14
+    rad at s = 0.97, below q_early; with G the machine refuses that landing, and the robot
+    stands on the foot it calls the swing foot while the unloaded stance leg swings back: it
+    fell. Sending held-back landings that moved on to RC as well was measured worse on H.4
+    terrain (random:9048, 9120): RC's swing leg is lifted for a 10 cm obstacle and its knee
+    lands bent ((6.14)), and it fell where RW walks.
 (f) ``c_fail = 2 cm`` (:data:`C_FAIL`, "c_fail ~ 0"): more than the few millimetres a toe
     pressed against a riser moves (toe compliance, the ground's 0.6 mm penetration, the
     estimate's error), less than the swing toe's travel over the last 10 % of a step on the
