@@ -221,9 +221,21 @@ class Trajectory:
         return self.distance / self.duration if self.duration > 0 else 0.0
 
     @property
+    def steps_walked(self) -> int:
+        """Steps with samples: the completed ones and the one a fall ended."""
+        return self.steps + (1 if self.outcome == "fell" else 0)
+
+    @property
     def mode_changes(self) -> list[dict]:
         """The ``mode`` events: when the controller's mode changed, from what to what."""
         return [e for e in self.events if e["kind"] == "mode"]
+
+    @property
+    def mode_sequence(self) -> list[str]:
+        """The controller's modes in the order they ran: the mode at the start, then every
+        "mode" event's (noted after every controller hook, also inside a step), repeats
+        dropped: e.g. RW RE SU RW."""
+        return mode_sequence_of(self.step_modes, self.mode_changes)
 
     def events_of(self, kind: str) -> list[dict]:
         return [e for e in self.events if e["kind"] == kind]
@@ -299,6 +311,20 @@ class _Recorder:
         return dict(t=self.t[:n].copy(), q=self.q[:n].copy(), dq=self.dq[:n].copy(),
                     u=self.u[:n].copy(), stance=self.stance[:n].copy(), grf=self.grf[:n].copy(),
                     switches=self.switches[:n].copy(), step=self.step[:n].copy())
+
+
+def compress_modes(modes) -> list[str]:
+    """``modes`` with consecutive repeats dropped: RW RW RE SU SU RW -> RW RE SU RW."""
+    out: list[str] = []
+    for m in modes:
+        if not out or out[-1] != m:
+            out.append(m)
+    return out
+
+
+def mode_sequence_of(step_modes, mode_changes) -> list[str]:
+    """:attr:`Trajectory.mode_sequence` from its two records."""
+    return compress_modes(list(step_modes[:1]) + [e["mode"] for e in mode_changes])
 
 
 def _sample_count(max_t: float, T: float) -> int:

@@ -117,14 +117,12 @@ def sim_options(model: str, dt: float | None):
     return dataclasses.replace(base, detailed_substeps=n)
 
 
-def run_walk(model: str = "design", controller: str = "rw", terrain: str = "flat",
-             steps: int = 10, sensing: str = "exact", law: str | None = None,
-             gait_path: str | None = None, progress: bool = False, dt: float | None = None,
-             gain=None):
-    """Run one walk; returns (result dict, trajectory, controller, terrain object). ``dt``
-    (s) is the integration step (a whole fraction of the 1 ms sample period); default, the
-    simulator's. ``gain``: an outer-loop controller's design (dict or path; default the
-    package's)."""
+def walk_trajectory(model: str = "design", controller: str = "rw", terrain: str = "flat",
+                    steps: int = 10, sensing: str = "exact", law: str | None = None,
+                    gait_path: str | None = None, progress: bool = False,
+                    dt: float | None = None, gain=None):
+    """Simulate one walk from the stored gait's start: (trajectory, controller, terrain, gait,
+    simulator model). Arguments as :func:`run_walk`'s."""
     from robustwalk.gait import load_gait
     from robustwalk.gait.start import design_start, detailed_start
     from robustwalk.simulator import DesignModel, DetailedModel, simulate
@@ -134,6 +132,10 @@ def run_walk(model: str = "design", controller: str = "rw", terrain: str = "flat
     gait = load_gait(gait_path)
     extra = {"gain": gain} if gain is not None else {}
     ctrl = make_controller(controller, gait, model=model, sensing=sensing, law=law, **extra)
+    if model == "design":
+        sim_model, start = DesignModel(), design_start(gait, ter)
+    else:
+        sim_model, start = DetailedModel(), detailed_start(gait, ter)[0]
     bar = None
     if progress:
         from tqdm import tqdm
@@ -142,23 +144,31 @@ def run_walk(model: str = "design", controller: str = "rw", terrain: str = "flat
                    leave=False)
     step_done = (lambda n: bar.update(1)) if bar is not None else None
     try:
-        if model == "design":
-            traj = simulate(DesignModel(), ctrl, design_start(gait, ter), terrain=ter,
-                            steps=steps, progress=step_done, options=sim_options(model, dt))
-        else:
-            det, _ = detailed_start(gait, ter)
-            traj = simulate(DetailedModel(), ctrl, det, terrain=ter, steps=steps,
-                            progress=step_done, options=sim_options(model, dt))
+        traj = simulate(sim_model, ctrl, start, terrain=ter, steps=steps, progress=step_done,
+                        options=sim_options(model, dt))
     finally:
         if bar is not None:
             bar.close()
+    return traj, ctrl, ter, gait, sim_model
+
+
+def run_walk(model: str = "design", controller: str = "rw", terrain: str = "flat",
+             steps: int = 10, sensing: str = "exact", law: str | None = None,
+             gait_path: str | None = None, progress: bool = False, dt: float | None = None,
+             gain=None):
+    """Run one walk; returns (result dict, trajectory, controller, terrain object). ``dt``
+    (s) is the integration step (a whole fraction of the 1 ms sample period); default, the
+    simulator's. ``gain``: an outer-loop controller's design (dict or path; default the
+    package's)."""
+    traj, ctrl, ter, _, _ = walk_trajectory(model, controller, terrain, steps, sensing, law,
+                                            gait_path, progress, dt, gain)
     # the reading at the start of each step after the first (post-impact / at relabelling)
     starts = np.array([design_state(np.asarray(r.q, float), np.asarray(r.dq, float))
                        for r in traj.step_start_readings[1:]])
     starts = starts if len(starts) else np.zeros((0, 12))
     # one entry per step walked: the completed ones, and the one a fall ended (a completed walk
     # stops at the impact that begins a step it does not walk)
-    walked = traj.steps + (1 if traj.outcome == "fell" else 0)
+    walked = traj.steps_walked
     times = list(traj.step_start_times)
     last = min(10, traj.steps)
     change = None
@@ -196,11 +206,7 @@ def run_walk(model: str = "design", controller: str = "rw", terrain: str = "flat
     result["impact_window_s"] = IMPACT_WINDOW if model == "detailed" else None
     if hasattr(ctrl, "transitions"):
         result["fsm_transitions"] = list(ctrl.transitions)
-        seq = [traj.step_modes[0]] if traj.step_modes else []
-        for e in traj.mode_changes:
-            if e["mode"] != seq[-1]:
-                seq.append(e["mode"])
-        result["mode_sequence"] = seq
+        result["mode_sequence"] = traj.mode_sequence
     if controller in OUTER_LOOP_CONTROLLERS:
         result["outer_delay"] = ctrl.delay
         result["outer_updates"] = [np.asarray(u).tolist() for u in ctrl.applied[:walked]]

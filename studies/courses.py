@@ -53,6 +53,7 @@ from lmi.cli import (UsageError, add_json_argument, emit_json, make_output_dir, 
                      write_text)
 from robustwalk.controllers.fsm_logic import S_EARLY
 from robustwalk.params import SAMPLE_PERIOD
+from robustwalk.simulator import compress_modes as compress, mode_sequence_of
 
 MODELS = ("detailed", "design")
 SENSING = ("exact", "realistic")
@@ -245,24 +246,14 @@ def placement_table(placement: Placement = PLACEMENT) -> dict:
 # One course
 # --------------------------------------------------------------------------------------------
 
-def compress(modes) -> list[str]:
-    """``modes`` with consecutive repeats dropped: RW RW RE SU SU RW -> RW RE SU RW."""
-    out = []
-    for m in modes:
-        if not out or out[-1] != m:
-            out.append(m)
-    return out
-
-
 def mode_sequence(traj) -> list[str]:
-    """The controller's modes in the order they ran: the mode at the start, then every "mode"
-    event's (the simulator notes a change after every controller hook, also inside a step)."""
-    return compress([traj.step_modes[0]] + [e["mode"] for e in traj.mode_changes])
+    """The controller's modes in the order they ran (``Trajectory.mode_sequence``)."""
+    return mode_sequence_of(traj.step_modes, traj.mode_changes)
 
 
 def walked_steps(traj) -> int:
-    """Steps with samples: the completed ones and the one a fall ended (``robustwalk.walk``)."""
-    return traj.steps + (1 if traj.outcome == "fell" else 0)
+    """Steps with samples (``Trajectory.steps_walked``)."""
+    return traj.steps_walked
 
 
 def stance_toes(traj, params) -> list[float]:
@@ -341,22 +332,10 @@ def step_down_impacts(traj, ground, toes, params) -> list[dict]:
 
 
 def _simulate(terrain_spec: str, controller: str, model: str, sensing: str, dt, steps: int):
-    from robustwalk.controllers import make_controller
-    from robustwalk.gait import load_gait
-    from robustwalk.gait.start import design_start, detailed_start
-    from robustwalk.simulator import DesignModel, DetailedModel, simulate
-    from robustwalk.terrain import parse_terrain
-    from robustwalk.walk import sim_options
+    from robustwalk.walk import walk_trajectory
 
-    ground = parse_terrain(terrain_spec)
-    gait = load_gait()
-    if model == "design":
-        sim_model, start = DesignModel(), design_start(gait, ground)
-    else:
-        sim_model, start = DetailedModel(), detailed_start(gait, ground)[0]
-    ctrl = make_controller(controller, gait, model=model, sensing=sensing)
-    traj = simulate(sim_model, ctrl, start, terrain=ground, steps=steps,
-                    options=sim_options(model, dt))
+    traj, _, ground, gait, sim_model = walk_trajectory(model, controller, terrain_spec, steps,
+                                                       sensing, dt=dt)
     return traj, ground, gait, sim_model.params
 
 

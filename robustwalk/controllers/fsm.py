@@ -47,7 +47,6 @@ guard read); ``walk --json`` prints it as ``fsm_transitions``.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
