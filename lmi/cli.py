@@ -182,6 +182,21 @@ def check_output_dir(path: str) -> Path:
     return p
 
 
+def check_cache_dir(path: str) -> Path:
+    """``path`` is a writable directory, or a new one whose parent is a writable directory: a
+    cache is kept where the user pointed, and a mistyped path several levels deep is an error,
+    not a tree of new directories. Raises :class:`UsageError`."""
+    p = Path(path).expanduser()
+    if not path:
+        raise UsageError("empty cache directory name")
+    if p.exists() and not p.is_dir():
+        raise UsageError(f"cannot cache in {path}: it is a file, not a directory")
+    problem = _writable_dir(p if p.exists() else p.parent)
+    if problem:
+        raise UsageError(f"cannot cache in {path}: {problem}")
+    return p
+
+
 def _as_type(check):
     def parse(text: str) -> str:
         try:
@@ -196,6 +211,8 @@ def _as_type(check):
 output_file = _as_type(check_output_file)
 #: argparse type of an output directory, created when the first file is written into it
 output_dir = _as_type(check_output_dir)
+#: argparse type of a cache directory (it or its parent exists)
+cache_dir = _as_type(check_cache_dir)
 #: argparse type of ``--json [FILE]``: '-' (stdout) or an output file
 json_target = _as_type(lambda text: None if text == "-" else check_output_file(text))
 

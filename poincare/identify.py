@@ -17,15 +17,16 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 from dataclasses import dataclass
 
 import numpy as np
 
 from poincare.decay import dominant_eigenvalue
 from poincare.regression import FittedMap, evaluate, excited_subspace, fit
-from poincare.rollouts import _cache_dir
+from poincare.rollouts import rollout_cache_dir
 from poincare.rollouts import (DEFAULT_DELAY, DEFAULT_LAMBDA, DEFAULT_PERTURBATION,
-                               DEFAULT_U_BOX, START_SCALES, Dataset, collect)
+                               DEFAULT_U_BOX, N_STATE, START_SCALES, Dataset, collect)
 
 #: the rollout count ``design`` uses by default: 400 detailed rollouts gave held-out R^2(eta)
 #: 0.960-0.967 over five splits, 300 gave 0.958-0.969, 800 0.966-0.972 (docs/outer_loop.md)
@@ -38,16 +39,38 @@ DEFAULT_ROLLOUTS = 400
 DESIGN_EXCITED_TOL = 0.01
 #: the validation set over W: this fraction of the training count, seed + 1
 VALIDATION_FRACTION = 0.25
+#: the decay check's flat walks and their steps (``poincare.decay.dominant_eigenvalue``)
+DECAY_WALKS, DECAY_STEPS = 4, 16
+#: the fraction of walked rollouts the fit holds out (``regression.fit``'s default)
+HOLDOUT = 0.3
 
 
-def _cached_decay(model: str, key: str, cache_dir) -> dict:
+def minimum_rollouts(holdout: float = HOLDOUT) -> int:
+    """The fewest rollouts whose training rows, if every one walks, can determine a row of
+    (H.14) on the full state: xi (15), u (2), w (1) and the constant. Known before any work, so
+    a command rejects a smaller count up front (rollouts that fall make the real count
+    smaller, which only the run can tell)."""
+    unknowns = N_STATE + 2 + 1 + 1
+    n = unknowns
+    while n - int(round(holdout * n)) < unknowns:
+        n += 1
+    return n
+
+
+MIN_ROLLOUTS = minimum_rollouts()
+
+
+def _cached_decay(model: str, key: str, cache_dir, progress: bool = False) -> dict:
     """:func:`poincare.decay.dominant_eigenvalue` on ``model``, kept beside the rollouts it
     checks (``<rollout key>.decay.json``): it depends on the same model, gait and controller,
     and a warm design should simulate nothing."""
-    path = _cache_dir(cache_dir) / f"{key}.decay.json"
+    path = rollout_cache_dir(cache_dir) / f"{key}.decay.json"
     if path.exists():
         return json.loads(path.read_text())
-    decay = dominant_eigenvalue(model)
+    if progress:
+        print(f"decay check: {DECAY_WALKS} flat walks of {DECAY_STEPS} steps on the {model} "
+              "model, a few seconds", file=sys.stderr)
+    decay = dominant_eigenvalue(model, walks=DECAY_WALKS, steps=DECAY_STEPS)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     tmp.write_text(json.dumps(decay))
     os.replace(tmp, path)
@@ -71,11 +94,12 @@ def identify(n: int = DEFAULT_ROLLOUTS, seed: int = 0, *, model: str = "detailed
     (``excited_tol``; None: the full 15 states); with ``validate``, a second set over
     W = [-lam_design, lam_design] measures the map's error there; with ``decay_check``, the
     flat-walk decay gives the dominant eigenvalue without a fit."""
-    data = collect(n, seed, model=model, n_jobs=n_jobs, cache_dir=cache_dir, progress=progress)
+    data = collect(n, seed, model=model, n_jobs=n_jobs, cache_dir=cache_dir, progress=progress,
+                   label="rollouts: fit")
     projection = None
     if excited_tol is not None:
         projection, _ = excited_subspace(np.vstack([data.xi_k, data.xi_next]), excited_tol)
-    fitted = fit(data, projection=projection)
+    fitted = fit(data, holdout=HOLDOUT, projection=projection)
     summary = fitted.summary()
     report = {"rollouts": {"count": n, "seed": seed, "model": model, "walked": len(data.xi_k),
                            "fell": data.n_fell,
@@ -91,11 +115,11 @@ def identify(n: int = DEFAULT_ROLLOUTS, seed: int = 0, *, model: str = "detailed
     if validate:
         n_val = max(8, int(round(VALIDATION_FRACTION * n)))
         val = collect(n_val, seed + 1, model=model, lam=lam_design, n_jobs=n_jobs,
-                      cache_dir=cache_dir, progress=progress)
+                      cache_dir=cache_dir, progress=progress, label="rollouts: validation")
         report["validation_over_W"] = {"lambda": lam_design, "seed": seed + 1,
                                        "fell": val.n_fell, **evaluate(fitted, val)}
     if decay_check:
-        decay = _cached_decay(model, data.key, cache_dir)
+        decay = _cached_decay(model, data.key, cache_dir, progress)
         ours = float(np.abs(fitted.eigenvalues[0]))
         report["decay_check"] = {**decay, "map_dominant_modulus": ours,
                                  "relative_difference": abs(ours - decay["eigenvalue"])

@@ -58,11 +58,13 @@ import hashlib
 import json
 import math
 import os
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from robustwalk.cache import cache_root, source_hash
 from robustwalk.controllers import make_controller
 from robustwalk.controllers.section import (N_SECTION, N_STATE, SECTION_INDICES,  # noqa: F401
                                              SECTION_NAMES, eta_of, section_state)
@@ -72,13 +74,9 @@ from robustwalk.gait.start import design_start, detailed_start
 from robustwalk.simulator import FAILURES, DesignModel, DetailedModel, simulate
 from robustwalk.terrain import from_profile
 
-#: change when anything that changes a rollout's numbers or the cache file changes (part of the
-#: cache key; 2: the file keeps which rollouts fell; 3: causal updates at a delayed section;
-#: 4: perturbed starts, the rollouts' own height range)
-CODE_VERSION = 4
-#: where the rollouts are cached unless told otherwise (environment variable, then this)
+#: where the rollouts are cached unless told otherwise (this environment variable, then the
+#: ``rollouts`` directory of ``robustwalk.cache.cache_root()``: ~/.cache/robustwalk/rollouts)
 CACHE_ENV = "ROBUSTWALK_ROLLOUT_CACHE"
-DEFAULT_CACHE = Path("~/.cache/robustwalk/rollouts")
 #: the default section delay (s): held-out R^2 of eta(k+1) rises with the delay (0.43, 0.76,
 #: 0.87, 0.92 at 0, 0.1, 0.15, 0.2 s, docs/outer_loop.md); 0.2 s lost 3 of 400 sections to a
 #: step that ended first, 0.15 s none
@@ -305,7 +303,10 @@ def cache_key(n: int, seed: int, *, model: str, lam: float, u_box: float, delay:
               perturbation: float = DEFAULT_PERTURBATION) -> str:
     """sha256 of everything that changes the data: the model, the gait file, the controller's
     parameters, lambda, the u box, the section delay, the start's perturbation (multiplier and
-    scales), the count, the seed, CODE_VERSION."""
+    scales), the count, the seed, and the code that simulates them: ``robustwalk.cache.source_hash``
+    of this module, i.e. its source and that of every module of ours it imports, transitively
+    (the simulator, the models, the controllers, the gait's start), so an edit to any of them
+    invalidates the cached rollouts and an edit elsewhere does not."""
     ctrl = make_controller("rw", _gait(), model=model)
     controller = {k: (np.asarray(v).tolist() if isinstance(v, np.ndarray) else v)
                   for k, v in vars(ctrl).items()
@@ -314,13 +315,26 @@ def cache_key(n: int, seed: int, *, model: str, lam: float, u_box: float, delay:
                        "controller": controller, "lambda": float(lam), "u_box": float(u_box),
                        "delay": float(delay), "perturbation": float(perturbation),
                        "start_scales": START_SCALES.tolist(), "n": int(n), "seed": int(seed),
-                       "code": CODE_VERSION}, sort_keys=True, default=str)
+                       "code": source_hash(__name__)}, sort_keys=True, default=str)
     return hashlib.sha256(blob.encode()).hexdigest()
 
 
-def _cache_dir(cache_dir) -> Path:
+#: wall seconds of one rollout on one core, per model (``python -m robustwalk.bench``'s
+#: ``rollout`` figures, rounded up), and of starting one worker process that loads the kernels
+ROLLOUT_SECONDS = {"detailed": 0.2, "design": 0.05}
+WORKER_START_SECONDS = 3.0
+
+
+def estimate_seconds(n: int, model: str, workers: int) -> float:
+    """About how long ``n`` rollouts of ``model`` take on ``workers`` processes."""
+    return WORKER_START_SECONDS + n * ROLLOUT_SECONDS[model] / max(1, workers)
+
+
+def rollout_cache_dir(cache_dir=None) -> Path:
+    """The rollout cache directory: ``cache_dir`` if given, else $ROBUSTWALK_ROLLOUT_CACHE,
+    else ``robustwalk.cache.cache_root()/rollouts``."""
     if cache_dir is None:
-        cache_dir = os.environ.get(CACHE_ENV) or DEFAULT_CACHE
+        cache_dir = os.environ.get(CACHE_ENV) or cache_root() / "rollouts"
     return Path(cache_dir).expanduser()
 
 
@@ -348,12 +362,13 @@ def _assemble(rollouts: list[Rollout], x_star: np.ndarray, key: str) -> Dataset:
 def collect(n: int, seed: int, *, model: str = "detailed", lam: float = DEFAULT_LAMBDA,
             u_box: float = DEFAULT_U_BOX, delay: float = DEFAULT_DELAY,
             perturbation: float = DEFAULT_PERTURBATION, n_jobs: int = -1, cache_dir=None,
-            progress: bool = True) -> Dataset:
+            progress: bool = True, label: str = "rollouts") -> Dataset:
     """n rollouts (H.8)-(H.9), rollout i seeded by ``SeedSequence(seed).spawn(n)[i]`` (so the
     data do not depend on ``n_jobs``), run through joblib; those that fell are counted in
     ``fell`` and left out. Cached on disk under :func:`cache_key` (``cache_dir``, else
-    $ROBUSTWALK_ROLLOUT_CACHE, else ~/.cache/robustwalk/rollouts): a second call with the same
-    arguments simulates nothing."""
+    $ROBUSTWALK_ROLLOUT_CACHE, else ~/.cache/robustwalk/rollouts, :func:`rollout_cache_dir`): a second call with the same
+    arguments simulates nothing. With ``progress``, a line on stderr says what is about to run
+    and about how long it takes (:func:`estimate_seconds`), then a bar labelled ``label``."""
     if model not in MODELS:
         raise ValueError(f"model must be one of {', '.join(MODELS)}, not {model!r}")
     if not (isinstance(n, int) and n > 0):
@@ -362,22 +377,29 @@ def collect(n: int, seed: int, *, model: str = "detailed", lam: float = DEFAULT_
         raise ValueError("lam, u_box, delay and perturbation must be >= 0")
     key = cache_key(n, seed, model=model, lam=lam, u_box=u_box, delay=delay,
                     perturbation=perturbation)
-    path = _cache_dir(cache_dir) / f"{key}.npz"
+    path = rollout_cache_dir(cache_dir) / f"{key}.npz"
     if path.exists():
         with np.load(path) as z:
             falls = json.loads(str(z["falls"]))
             return Dataset(**{name: z[name] for name in Dataset.ARRAYS}, fell=falls["fell"],
                            fallen=falls["fallen"], key=key)
-    from joblib import Parallel, delayed
+    from joblib import Parallel, delayed, effective_n_jobs
     from tqdm import tqdm
 
+    # the nominal walk runs here, first: a first run compiles the kernels in this process
+    # (its notice shows), and the workers then load them from the cache
     x_star = np.array(nominal_sections(model, float(delay)))
+    if progress:
+        workers = effective_n_jobs(n_jobs)
+        tqdm.write(f"{label}: {n} two-step rollouts of the {model} model on {workers} "
+                   f"worker{'s' if workers != 1 else ''}, about {estimate_seconds(n, model, workers):.0f} s "
+                   f"(cached in {path.parent} for the next run)", file=sys.stderr)
     seeds = np.random.SeedSequence(seed).spawn(n)
     # ordered results: rollout i is row i whatever finished first
     results = Parallel(n_jobs=n_jobs, return_as="generator")(
         delayed(rollout)(s, model=model, lam=lam, u_box=u_box, delay=delay,
                          perturbation=perturbation) for s in seeds)
-    rollouts = list(tqdm(results, total=n, desc=f"rollouts ({model})", disable=not progress))
+    rollouts = list(tqdm(results, total=n, desc=label, disable=not progress))
     data = _assemble(rollouts, x_star, key)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{key}.{os.getpid()}.tmp.npz")

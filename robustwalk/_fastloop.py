@@ -12,11 +12,20 @@ decided by the same Python code.
 
 The detections are conservative: a bit is set whenever the driver might act on it, never
 decided here (compiled code detects and hands back, Python decides).
+
+The stretches call a controller's kernel. Passed as an argument, a numba function makes its
+caller's type depend on that very function object, so numba compiles the caller again in every
+process (about 20 s) and cannot cache it. Instead :func:`stretches_for` binds the kernel as a
+global of a copy of :func:`design_samples` / :func:`detailed_samples`, named for the kernel,
+and compiles that copy with the cache on: once per installation and kernel
+(``robustwalk.jitcache`` keys it by the code of this module and of the kernel's module).
 """
 
 from __future__ import annotations
 
 import math
+import types
+from functools import lru_cache
 
 import numba as nb
 import numpy as np
@@ -24,6 +33,8 @@ import numpy as np
 from robustwalk import layout as L
 from robustwalk.models import design as D
 from robustwalk.models import detailed as Dm
+from robustwalk.cache import is_ours
+from robustwalk.jitcache import DEPENDS_ATTRIBUTE
 from robustwalk.terrain import height_at
 
 # why a compiled stretch stopped
@@ -99,23 +110,9 @@ def swap_torques(u_rel, stance_right):
     return u
 
 
-def _tolerant_cache_save(dispatcher):
-    """numba pickles the whole cache index when it adds an overload; keys of overloads loaded
-    from disk that take a first-class function (the controller kernel) hold dispatcher types
-    whose weak references died with the process that wrote them, and pickling them raises
-    ReferenceError. Such an overload is then simply not cached (compiled again next time)."""
-    cache = getattr(dispatcher, "_cache", None)
-    if cache is None or not hasattr(cache, "save_overload"):
-        return
-    save = cache.save_overload
-
-    def save_overload(sig, data):
-        try:
-            save(sig, data)
-        except ReferenceError:
-            pass
-
-    cache.save_overload = save_overload
+#: the controller kernel the stretch templates call; each compiled copy binds its own
+#: (:func:`stretches_for`)
+kernel = None
 
 
 # --------------------------------------------------------------------------------------------
@@ -147,11 +144,11 @@ def design_period(x, u, P, T, A, c, R, anchor, h, n_sub, xs, hs, takeoff, limits
     return x_new, elapsed, code, F, flags, q_hat, dq_hat
 
 
-@nb.njit(cache=True)
-def design_samples(kernel, cparams, cstate, x, anchor, P, T, A, c, R, xs, hs, takeoff,
+def design_samples(cparams, cstate, x, anchor, P, T, A, c, R, xs, hs, takeoff,
                    k, k_stop, step_start, Ts, n_sub, limits,
                    rec_t, rec_q, rec_dq, rec_u, rec_grf, n_rec):
-    """Run design-model samples k, k+1, ... below k_stop until a detection.
+    """Run design-model samples k, k+1, ... below k_stop until a detection, the torques from
+    ``kernel`` (bound by :func:`stretches_for`; this template is never compiled itself).
 
     Returns (reason, x, k, n_rec, u, F, event code, elapsed, detections). On STOP_DETECT the
     period that started at (k - 1) Ts has been integrated up to ``elapsed`` (its end unless an
@@ -190,8 +187,6 @@ def design_samples(kernel, cparams, cstate, x, anchor, P, T, A, c, R, xs, hs, ta
         q_hat, dq_hat = q_next, dq_next
     return STOP_LIMIT, x, k, n_rec, u, F, 0, 0.0, 0
 
-
-_tolerant_cache_save(design_samples)
 
 
 # --------------------------------------------------------------------------------------------
@@ -292,11 +287,11 @@ def detailed_period(x, out, u_rel, stance_right, P, xs, hs, ex, ey, h, n_sub, t_
     return x_new, out_new, touchdown, flags
 
 
-@nb.njit(cache=True)
-def detailed_samples(kernel, cparams, cstate, x, out, stance_right, P, xs, hs, ex, ey,
+def detailed_samples(cparams, cstate, x, out, stance_right, P, xs, hs, ex, ey,
                      k, k_stop, step_start, track, Ts, n_sub, limits,
                      rec_t, rec_q, rec_dq, rec_u, rec_grf, rec_sw, n_rec):
-    """Run detailed-model samples k, k+1, ... below k_stop until a detection.
+    """Run detailed-model samples k, k+1, ... below k_stop until a detection, the torques
+    from ``kernel`` (bound by :func:`stretches_for`; this template is never compiled itself).
 
     Returns (reason, x, out, k, n_rec, touchdown time in the last period or -1, detections);
     on STOP_BAD_TORQUE sample k gave torques that are not finite and nothing of it was
@@ -336,4 +331,33 @@ def detailed_samples(kernel, cparams, cstate, x, out, stance_right, P, xs, hs, e
     return STOP_LIMIT, x, out, k, n_rec, -1.0, 0
 
 
-_tolerant_cache_save(detailed_samples)
+
+# --------------------------------------------------------------------------------------------
+# The stretches of one controller kernel
+# --------------------------------------------------------------------------------------------
+
+def _bind_kernel(template, kernel):
+    """A copy of ``template`` whose global ``kernel`` is ``kernel``, named for it (numba's
+    cache files are named by the function's qualified name), compiled on first call; cached
+    on disk when the kernel is one of ours (a kernel from elsewhere, e.g. a notebook, has no
+    source stamp we can vouch for)."""
+    py_kernel = kernel.py_func
+    name = (f"{template.__name__}__{py_kernel.__module__.replace('.', '_')}_"
+            f"{py_kernel.__qualname__.replace('.', '_').replace('<', '').replace('>', '')}")
+    scope = dict(template.__globals__)
+    scope["kernel"] = kernel
+    code = template.__code__.replace(co_name=name, co_qualname=name)
+    fn = types.FunctionType(code, scope, name, template.__defaults__)
+    fn.__qualname__ = name
+    fn.__module__ = template.__module__
+    fn.__doc__ = template.__doc__
+    setattr(fn, DEPENDS_ATTRIBUTE, (py_kernel.__module__,))
+    return nb.njit(cache=is_ours(py_kernel.__module__))(fn)
+
+
+@lru_cache(maxsize=None)
+def stretches_for(kernel):
+    """The compiled (design, detailed) sample stretches for controller ``kernel`` (an
+    ``@numba.njit`` function ``kernel(t, step_time, q, dq, switches, params, state) -> u``):
+    :func:`design_samples` and :func:`detailed_samples` with it bound."""
+    return _bind_kernel(design_samples, kernel), _bind_kernel(detailed_samples, kernel)

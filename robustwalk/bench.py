@@ -18,12 +18,20 @@ from robustwalk import layout as L
 from lmi.cli import add_json_argument, emit_json, make_parser, run_cli
 from robustwalk.controller import CompiledController
 from robustwalk.models import design as D
+from robustwalk.models import detailed as Dm
 from robustwalk.simulator import (DesignModel, DesignState, DetailedModel, DetailedState,
                                   SimOptions, simulate)
 
 #: what rollout_ms times
 ROLLOUT_NOTE = ("median wall time of one two-step rollout (poincare.rollouts.rollout: random "
                 "u, v, d, w at the defaults, section 0.15 s into the second step)")
+
+#: SPEC's targets ("Targets"), printed beside each figure
+TARGETS = {"design_model.realtime_factor": {"must": 50, "goal": 200},
+           "detailed_model.realtime_factor": {"must": 12, "goal": 20},
+           "rollout_ms": {"must": 120, "goal": 40},
+           "lmi_solve_ms": {"must": 200, "goal": 50},
+           "warm_start_s": {"must": 3, "goal": 1}}
 
 # layout of PosturePD.params after the 13 targets
 PD_GAMMA_LA, PD_KP_T, PD_KD_T, PD_KP_LA, PD_KD_LA, PD_KP_LS, PD_KD_LS = range(13, 20)
@@ -175,6 +183,163 @@ def rollout_ms(model: str, repeats: int = 5) -> dict:
     return {"ms": 1e3 * float(np.median(walls)), "repeats": repeats, "fell": fell}
 
 
+#: the command whose fresh-interpreter wall time is ``warm_start_s``
+WARM_START_ARGS = ["--model", "detailed", "--controller", "rw", "--terrain", "flat", "--steps",
+                   "1", "--no-progress", "--json"]
+WARM_START_NOTE = ("wall time of a fresh interpreter running python -m robustwalk.walk "
+                   + " ".join(WARM_START_ARGS) + " with the compile cache warm (best of the runs "
+                   "after a first that fills the cache if it is cold)")
+
+
+def warm_start_probe_source(count_compilations: bool = False) -> str:
+    """The text of a Python program that runs ``python -m robustwalk.walk`` with
+    :data:`WARM_START_ARGS` and prints its JSON's outcome as one line; with
+    ``count_compilations``, also the names of our functions numba compiled instead of loading
+    them from its cache (numba's ``numba:compile`` event fires only for a compilation)."""
+    listener = ""
+    if count_compilations:
+        listener = (
+            "from numba.core import event\n"
+            "class Count(event.Listener):\n"
+            "    def on_start(self, ev):\n"
+            "        f = getattr((ev.data or {}).get('dispatcher'), 'py_func', None)\n"
+            "        if f is not None and f.__module__.startswith('robustwalk'):\n"
+            "            compiled.append(f.__qualname__)\n"
+            "    def on_end(self, ev):\n"
+            "        pass\n"
+            "event.register('numba:compile', Count())\n")
+    return ("import contextlib, io, json\n"
+            "compiled = []\n" + listener +
+            "from robustwalk.walk import main\n"
+            "out = io.StringIO()\n"
+            "with contextlib.redirect_stdout(out):\n"
+            f"    code = main({WARM_START_ARGS!r})\n"
+            "res = json.loads(out.getvalue())\n"
+            "print(json.dumps({'code': code, 'outcome': res['outcome'], 'compiled': compiled}))\n")
+
+
+def warm_start_seconds(repeats: int = 3) -> dict:
+    """``warm_start_s``: the best wall time of ``repeats`` fresh interpreters each running a
+    one-step detailed walk, after one that fills the compile cache if it is cold; and how many
+    of our functions the last of them compiled (0 when the cache works)."""
+    import json
+    import subprocess
+    import sys
+
+    script = warm_start_probe_source(count_compilations=True)
+
+    def run():
+        t0 = time.perf_counter()
+        done = subprocess.run([sys.executable, "-c", script], capture_output=True, check=True)
+        return time.perf_counter() - t0, json.loads(done.stdout.decode().strip().splitlines()[-1])
+
+    first, _ = run()
+    walls, last = [], None
+    for _ in range(repeats):
+        wall, last = run()
+        walls.append(wall)
+    return {"s": min(walls), "walls_s": walls, "first_s": first,
+            "compiled_in_last": len(last["compiled"]), "outcome": last["outcome"],
+            "note": WARM_START_NOTE}
+
+
+@nb.njit(cache=True)
+def _repeat_rhs(x, u, P, xs, hs, ex, ey, n):
+    """n evaluations of the detailed model's right-hand side (3.15)-(3.16) at x."""
+    acc = 0.0
+    for _ in range(n):
+        dx, _ = Dm.dynamics(x, u, P, xs, hs, ex, ey, True)
+        acc += dx[0]
+    return acc
+
+
+def detailed_profile(duration: float = 1.0, repeats: int = 3) -> dict:
+    """Where the detailed model's time goes, walking flat ground under rw from the stored
+    gait's start: microseconds per right-hand side (``models.detailed.dynamics``, timed in a
+    compiled loop at the start state), right-hand sides per simulated second (counted on the
+    same walk run through the models' Python sources with only the right-hand side compiled,
+    so every evaluation the integrator makes is seen: RK stages, analyses, touchdown
+    bisection, contact refinement), and the share of wall time outside the compiled sample
+    loop (the simulator's Python: events, relabelling, recording, controller hooks)."""
+    from numba.core.registry import CPUDispatcher
+
+    from robustwalk import _fastloop as F
+    from robustwalk.models import detailed as Dm_
+
+    model, state, ctrl = detailed_walking()
+    xs, hs = np.array([-1e9]), np.array([0.0])
+    ex = ey = np.zeros(0)
+    u = np.zeros(4)
+    n = 2000
+    _repeat_rhs(state.x, u, model.P, xs, hs, ex, ey, 1)
+    wall, _ = _best_of(lambda: _repeat_rhs(state.x, u, model.P, xs, hs, ex, ey, n), repeats)
+    us_per_rhs = 1e6 * wall / n
+
+    # count: the models' and the sample loop's period functions run as Python
+    count = [0]
+    compiled_eom = Dm_.equations_of_motion
+
+    def counting_eom(*args):
+        count[0] += 1
+        return compiled_eom(*args)
+
+    swapped = {}
+    for module in (Dm_, F):
+        for name, value in list(vars(module).items()):
+            if isinstance(value, CPUDispatcher) and name != "equations_of_motion":
+                swapped[(module, name)] = value
+    try:
+        for (module, name), value in swapped.items():
+            setattr(module, name, value.py_func)
+        Dm_.equations_of_motion = counting_eom
+        counted = simulate(model, make_fresh(ctrl), state, duration=duration,
+                           options=SimOptions(compiled=False))
+    finally:
+        for (module, name), value in swapped.items():
+            setattr(module, name, value)
+        Dm_.equations_of_motion = compiled_eom
+    rhs_per_s = count[0] / counted.duration
+
+    # share outside the compiled stretches, timed around each stretch call
+    inside = [0.0]
+    real = F.stretches_for
+
+    def timed(fn):
+        def call(*args):
+            t0 = time.perf_counter()
+            try:
+                return fn(*args)
+            finally:
+                inside[0] += time.perf_counter() - t0
+        return call
+
+    def timed_stretches(kernel):
+        return tuple(timed(fn) for fn in real(kernel))
+
+    simulate(model, make_fresh(ctrl), state, duration=duration)  # compiled / loaded
+    F.stretches_for = timed_stretches
+    try:
+        t0 = time.perf_counter()
+        walked = simulate(model, make_fresh(ctrl), state, duration=2 * duration)
+        total = time.perf_counter() - t0
+    finally:
+        F.stretches_for = real
+    return {"us_per_rhs": us_per_rhs, "rhs_per_simulated_s": rhs_per_s,
+            "rhs_share_of_wall": us_per_rhs * 1e-6 * rhs_per_s * walked.duration / total,
+            "outside_compiled_loop_share": 1.0 - inside[0] / total,
+            "realtime_factor": walked.duration / total,
+            "counted_on_s": counted.duration, "counted_outcome": counted.outcome,
+            "note": " ".join(detailed_profile.__doc__.split("\n\n")[0].split())}
+
+
+def make_fresh(controller):
+    """A copy of ``controller`` in its initial state (a controller keeps state between
+    samples; each timed walk starts from the same one)."""
+    import copy
+
+    return copy.deepcopy(controller)
+
+
 def run_bench(quick: bool = False) -> dict:
     repeats = 1 if quick else 3
     dm, ds, dc = design_walking()
@@ -193,6 +358,8 @@ def run_bench(quick: bool = False) -> dict:
     lmi_ms = lmi_info["ms"]
     rollout_detailed = rollout_ms("detailed", repeats=3 if quick else 7)
     rollout_design = rollout_ms("design", repeats=3 if quick else 7)
+    warm = warm_start_seconds(repeats=2 if quick else 3)
+    profile = detailed_profile(duration=0.5 if quick else 1.0)
     result = {
         "design_model": {"realtime_factor": rt_design,
                          "motion": "walking on flat ground, rw controller, stored gait",
@@ -201,15 +368,15 @@ def run_bench(quick: bool = False) -> dict:
         "detailed_model": {"realtime_factor": rt_detailed,
                            "motion": "walking on flat ground, rw controller, stored gait",
                            "simulated_s": tr_detailed.duration, "outcome": tr_detailed.outcome,
-                           "failure": tr_detailed.failure},
+                           "failure": tr_detailed.failure, "profile": profile},
         "rollout_ms": rollout_detailed["ms"],
         "rollout_ms_note": ROLLOUT_NOTE,
         "rollout": {"detailed": rollout_detailed, "design": rollout_design},
         "lmi_solve_ms": lmi_ms,
         "lmi": lmi_info,
-        "targets": {"design_model.realtime_factor": {"must": 50, "goal": 200},
-                    "detailed_model.realtime_factor": {"must": 8, "goal": 20},
-                    "rollout_ms": {"must": 200, "goal": 40}},
+        "warm_start_s": warm["s"],
+        "warm_start": warm,
+        "targets": TARGETS,
     }
     return result
 
@@ -221,7 +388,7 @@ def main(argv=None) -> int:
     parser.add_argument("--quick", action="store_true", help="one repeat, shorter runs")
 
     def body(args) -> int:
-        from robustwalk import announce_compilation
+        from robustwalk.jitcache import announce_compilation
 
         announce_compilation()
         result = run_bench(quick=args.quick)
@@ -237,7 +404,13 @@ def main(argv=None) -> int:
             print(f"{'rollout_ms':15s} {result['rollout_ms']:8.1f} ms "
                   f"(must <= {t['must']} ms, goal <= {t['goal']} ms)  [detailed model; design "
                   f"model {result['rollout']['design']['ms']:.1f} ms]")
-            print(f"{'lmi_solve_ms':15s} {result['lmi_solve_ms']:8.1f} ms")
+            t = result["targets"]["lmi_solve_ms"]
+            print(f"{'lmi_solve_ms':15s} {result['lmi_solve_ms']:8.1f} ms "
+                  f"(must <= {t['must']} ms, goal <= {t['goal']} ms)")
+            t = result["targets"]["warm_start_s"]
+            print(f"{'warm_start_s':15s} {result['warm_start_s']:8.2f} s  "
+                  f"(must <= {t['must']} s, goal <= {t['goal']} s)  "
+                  f"[{result['warm_start']['compiled_in_last']} kernels compiled]")
         return 0
 
     return run_cli(parser, body, argv)

@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from lmi.cli import (CommandFailed, UsageError, add_json_argument, check_output_file,
-                     emit_json, make_parser, number, output_dir, output_file, positive_float,
+                     cache_dir, emit_json, make_parser, number, output_file, positive_float,
                      run_cli, write_json)
 
 #: the largest --nu (deg), as python -m lmi: u are angles
@@ -65,13 +65,6 @@ def _jobs(text: str) -> int:
     return val
 
 
-def default_cache_dir() -> Path:
-    """The rollouts module's default: $ROBUSTWALK_ROLLOUT_CACHE, else its DEFAULT_CACHE."""
-    from poincare import rollouts
-
-    return Path(os.environ.get(rollouts.CACHE_ENV) or rollouts.DEFAULT_CACHE).expanduser()
-
-
 def shipped_map() -> Path | None:
     """The robot's shipped map (``robustwalk/data/outer_design.map.json``), None until it is
     generated."""
@@ -85,7 +78,7 @@ def shipped_design() -> Path | None:
 
 
 def build_parser():
-    from poincare.identify import DEFAULT_ROLLOUTS
+    from poincare.identify import DEFAULT_ROLLOUTS, MIN_ROLLOUTS
 
     ap = make_parser("python -m robustwalk.design",
                      "Rollouts -> regression -> Theorem H.1: the outer loop's saturated gain "
@@ -99,7 +92,9 @@ def build_parser():
                     help=f"saturation level of each input, in degrees, in (0, {NU_MAX_DEG:g}]")
     ap.add_argument("--model", choices=MODELS, default="detailed",
                     help="the robot model the rollouts walk")
-    ap.add_argument("--rollouts", type=number(int, 1, MAX_ROLLOUTS, why="each is a simulation"),
+    ap.add_argument("--rollouts", type=number(int, MIN_ROLLOUTS, MAX_ROLLOUTS,
+                                              why="the fewest whose training rows can fit the "
+                                                  "map; each is a simulation"),
                     default=DEFAULT_ROLLOUTS, metavar="N", help="two-step rollouts")
     ap.add_argument("--lambda", dest="lam", type=positive_float, default=DEFAULT_LAMBDA,
                     metavar="M", help="W = [-M, M] of the design (m); sigma_w = M/sqrt(3)")
@@ -113,7 +108,7 @@ def build_parser():
     ap.add_argument("--scheduler", default=None, metavar="ADDRESS",
                     help="dask only: the scheduler to connect to (default: a LocalCluster on "
                          "this machine)")
-    ap.add_argument("--cache", default=None, metavar="DIR", type=output_dir,
+    ap.add_argument("--cache", default=None, metavar="DIR", type=cache_dir,
                     help="rollout cache directory (default: $ROBUSTWALK_ROLLOUT_CACHE, else "
                          "~/.cache/robustwalk/rollouts)")
     ap.add_argument("--seed", type=number(int, 0, why="a numpy SeedSequence takes "
@@ -213,7 +208,9 @@ def body(args) -> int:
     out = Path(args.out)
     map_path = map_path_for(out)
     check_output_file(str(map_path))
-    cache_dir = Path(args.cache).expanduser() if args.cache else default_cache_dir()
+    from poincare.rollouts import rollout_cache_dir
+
+    cache_dir = rollout_cache_dir(args.cache)
     tol = args.excited_tol or None
 
     from poincare.identify import identify

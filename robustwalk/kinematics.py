@@ -205,8 +205,25 @@ def knee(q, P, leg):
 
 
 @nb.njit(cache=True)
+def toe_xy(q, P, leg):
+    """Toe position (x, y) of leg 0 or 1: :func:`toe`'s position, the same expressions, without
+    its Jacobian (the contact and clearance tests need only the point, many times a step)."""
+    off = L.GLOBAL_SIZE + L.LEG_SIZE * leg
+    base = L.LEG_BLOCK * leg
+    l1, l2 = P[off + L.L_LEN_TH], P[off + L.L_LEN_SH]
+    a_th = q[L.TORSO] + q[base + L.LA] + q[base + L.LS]
+    a_sh = q[L.TORSO] + q[base + L.LA] - q[base + L.LS]
+    return (q[L.HIP_X] - l1 * math.sin(a_th) - l2 * math.sin(a_sh),
+            q[L.HIP_Y] + l1 * math.cos(a_th) + l2 * math.cos(a_sh))
+
+
+@nb.njit(cache=True)
 def toe_position(q, P, leg):
-    p, _, _ = toe(q, np.zeros_like(q), P, leg)
+    """Toe position of leg 0 or 1 as an array (:func:`toe_xy`)."""
+    px, py = toe_xy(q, P, leg)
+    p = np.empty(2)
+    p[0] = px
+    p[1] = py
     return p
 
 

@@ -463,8 +463,9 @@ class _DesignAdapter:
         c = self.chart
         if record:
             rec.reserve(min(k_stop - k, 200_000))
-        reason, self.x, k, n_rec, u, Fst, code, elapsed, flags = F.design_samples(
-            type(controller).kernel, controller.params, controller.state, self.x, self.anchor,
+        design_samples, _ = F.stretches_for(type(controller).kernel)
+        reason, self.x, k, n_rec, u, Fst, code, elapsed, flags = design_samples(
+            controller.params, controller.state, self.x, self.anchor,
             c.P, c.T, c.A, c.c, c.R, self.xs, self.hs, self.takeoff, k, k_stop, step_start,
             self.T, self.n_sub, self.limits, rec.t, rec.q, rec.dq, rec.u, rec.grf, rec.n)
         if record:
@@ -583,8 +584,9 @@ class _DetailedAdapter:
     def compiled_stretch(self, controller, k, k_stop, step, step_start, rec, record):
         if record:
             rec.reserve(min(k_stop - k, 200_000))
-        reason, self.x, self.out, k, n_rec, touchdown, flags = F.detailed_samples(
-            type(controller).kernel, controller.params, controller.state, self.x, self.out,
+        _, detailed_samples = F.stretches_for(type(controller).kernel)
+        reason, self.x, self.out, k, n_rec, touchdown, flags = detailed_samples(
+            controller.params, controller.state, self.x, self.out,
             self.stance == "right", self.P, self.xs, self.hs, self.ex, self.ey, k, k_stop,
             step_start, self.track, self.T, self.n_sub, self.limits, rec.t, rec.q, rec.dq,
             rec.u, rec.grf, rec.switches, rec.n)

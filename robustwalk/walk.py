@@ -259,7 +259,7 @@ def main(argv=None) -> int:
     parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
 
     def body(args) -> int:
-        from robustwalk import announce_compilation
+        from robustwalk.jitcache import announce_compilation
         from robustwalk.gait import GaitFileError, load_gait
         from robustwalk.terrain import parse_terrain
 

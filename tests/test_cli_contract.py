@@ -490,7 +490,7 @@ def test_the_first_compilation_of_our_code_is_announced_once():
     import numba
     from numba.core import event
 
-    import robustwalk
+    from robustwalk import jitcache
     from robustwalk.bezier import bezier
 
     def probe(x):
@@ -498,15 +498,15 @@ def test_the_first_compilation_of_our_code_is_announced_once():
 
     probe.__module__ = "robustwalk.probe"  # ours, never cached (cache=False)
     stream = io.StringIO()
-    listener = robustwalk._notice_listener()(stream)
+    listener = jitcache._notice_listener()(stream)
     with event.install_listener("numba:compile", listener):
         compiled = numba.njit(probe)
         assert compiled(1) == 2 and compiled(1.5) == 2.5  # two compilations
     assert stream.getvalue().count("\n") == 1
-    assert stream.getvalue().startswith("compiling the numba kernels once, about 40 s")
+    assert stream.getvalue().startswith("compiling the numba kernels once for this installation")
     bezier(np.ones(6), 0.5)  # compiled or loaded, and so in the cache from now on
-    assert not robustwalk._first_compilation(bezier)
-    assert not robustwalk._first_compilation(numba.njit(lambda x: x))  # not ours
+    assert not jitcache._first_compilation(bezier)
+    assert not jitcache._first_compilation(numba.njit(lambda x: x))  # not ours
 
 
 @pytest.mark.parametrize("package", ["robustwalk", "lmi", "studies"])

@@ -184,7 +184,11 @@ def test_help_lists_options_and_exit_codes(capsys):
     (["--nu", "5", "--backend", "mpi"], "invalid choice: 'mpi'"),
     (["--nu", "5", "--scheduler", "tcp://127.0.0.1:1"], "dask backend only"),
     (["--nu", "5", "--jobs", "0"], "-1 (every core) or 1 to 256"),
-    (["--nu", "5", "--rollouts", "0"], ">= 1"),
+    (["--nu", "5", "--rollouts", "0"], ">= 27"),
+    # 10 rollouts give at most 7 training rows for (H.14)'s 19 unknowns per row: known before
+    # any work, so bad input (exit 2), not a failed run after minutes of rollouts
+    (["--nu", "5", "--rollouts", "10"], ">= 27"),
+    (["--nu", "5", "--cache", "/nonexistent-robustwalk/x/y"], "does not exist"),
     (["--nu", "5", "--lambda", "-0.05"], "> 0"),
     (["--nu", "5", "--bogus"], "unrecognized arguments: --bogus"),
 ])
@@ -211,7 +215,7 @@ def test_an_unreachable_scheduler_exits_2(tmp_path, monkeypatch, capsys):
     pytest.importorskip("distributed")
     monkeypatch.setattr(parallel, "CONNECT_TIMEOUT", 1.0)
     code = design_command.main(["--nu", "5", "--backend", "dask", "--scheduler",
-                                "tcp://127.0.0.1:1", "--model", "design", "--rollouts", "5",
+                                "tcp://127.0.0.1:1", "--model", "design", "--rollouts", "30",
                                 "--cache", str(tmp_path / "cache"),
                                 "--out", str(tmp_path / "d.json")])
     cap = capsys.readouterr()
@@ -311,3 +315,13 @@ def test_the_shipped_design_is_theorem_h1_on_the_shipped_map_and_verified():
     assert verify_design(rec)["passed"]
     assert rec["fit"]["r2_holdout"] >= 0.95 and rec["rollouts"]["model"] == "detailed"
     assert parse_design(rec)["K"].shape == (2, len(rec["A"]))
+
+
+def test_the_minimum_rollout_count_is_the_fewest_whose_training_rows_fit_a_row():
+    """(H.14) per row: xi (15), u (2), w (1) and a constant; the fit holds out 30 %."""
+    from poincare.identify import HOLDOUT, MIN_ROLLOUTS
+    from poincare.regression import split
+
+    unknowns = 15 + 2 + 1 + 1
+    assert len(split(MIN_ROLLOUTS, HOLDOUT, 0)[0]) >= unknowns
+    assert len(split(MIN_ROLLOUTS - 1, HOLDOUT, 0)[0]) < unknowns

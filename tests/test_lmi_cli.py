@@ -18,9 +18,27 @@ def run(*args, cwd=ROOT):
     return subprocess.run([sys.executable, "-m", *args], cwd=cwd, capture_output=True, text=True)
 
 
+#: The example is made with a QR factorisation and an inverse of a well-conditioned 21 x 21
+#: matrix (``lmi.example``); another BLAS changes their results in the last digits, by about
+#: 1e-15 times the condition number (~1e2) relative to the entries. 1e-10 allows that a
+#: thousandfold; any change to the generator (seed, block, scale) moves entries by 1e-3 or more.
+EXAMPLE_RTOL, EXAMPLE_ATOL = 1e-10, 1e-12
+
+
 def test_shipped_example_is_the_generated_one():
     shipped = json.loads(example_system_path().read_text())
-    assert shipped == json.loads(json.dumps(make_example_system()))
+    made = json.loads(json.dumps(make_example_system()))
+    assert shipped.keys() == made.keys()
+    for key, value in made.items():
+        if key in ("A", "B", "Bw", "C", "lambda"):
+            np.testing.assert_allclose(np.asarray(shipped[key], float), np.asarray(value, float),
+                                       rtol=EXAMPLE_RTOL, atol=EXAMPLE_ATOL, err_msg=key)
+        else:
+            assert shipped[key] == value, key
+    # the tolerance still sees a real change: another seed is far outside it
+    other = make_example_system(seed=1)
+    assert not np.allclose(np.asarray(shipped["A"]), np.asarray(other["A"]),
+                           rtol=EXAMPLE_RTOL, atol=EXAMPLE_ATOL)
     s = load_system(example_system_path())
     assert (s.n, s.m, s.q, s.p) == (24, 2, 1, 1)
     assert s.disturbance_level() == (0.05, pytest.approx(0.05 / math.sqrt(3)))

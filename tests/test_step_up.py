@@ -136,11 +136,24 @@ def test_rw_trips_on_the_riser_before_t1(gait):
     assert ev["failure_kind"] == "riser_contact" and ev["failure_step"] == 0
 
 
+#: Regenerated on another CPU (another BLAS, other last digits in every simulation), COBYLA
+#: takes the same path up to rounding and stops when its trust radius reaches ``tol`` = 1e-6
+#: in the scaled coordinates theta / SCALE: the two optima then agree to a few of those radii,
+#: which THETA_TOL_SCALED (10 radii) allows, and the figures evaluated there to RTOL. A real change
+#: (start, scale, a constraint, the gait, the model) moves the optimum by 1e-3 or more.
+THETA_TOL_SCALED = 1e-5
+RTOL = 1e-5
+
+
 @pytest.mark.slow
-def test_the_stored_optimum_is_regenerated_exactly(gait, stored):
+def test_the_stored_optimum_is_regenerated(gait, stored):
     rec = G.optimize(gait, maxfev=stored["settings"]["maxfev"])
-    assert rec["theta"] == stored["theta"]
-    assert rec["evaluations"] == stored["evaluations"]
-    assert rec["J_deg"] == stored["J_deg"]
-    assert [c["margin"] for c in rec["constraints"]] == [c["margin"]
-                                                          for c in stored["constraints"]]
+    scale = np.asarray(stored["settings"]["scale"])
+    np.testing.assert_allclose(np.asarray(rec["theta"]) / scale,
+                               np.asarray(stored["theta"]) / scale, rtol=0, atol=THETA_TOL_SCALED)
+    # the same path: as many evaluations, give or take the last few trust-region steps
+    assert abs(rec["evaluations"] - stored["evaluations"]) <= 0.05 * stored["evaluations"]
+    assert rec["J_deg"] == pytest.approx(stored["J_deg"], rel=RTOL)
+    for got, want in zip(rec["constraints"], stored["constraints"]):
+        assert got["name"] == want["name"]
+        assert got["margin"] == pytest.approx(want["margin"], rel=RTOL, abs=RTOL)

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from lmi.cli import (CommandFailed, UsageError, add_json_argument, emit_json, make_parser,
                      number, output_file, run_cli, write_json)
-from robustwalk import announce_compilation
+from robustwalk.jitcache import announce_compilation
 from robustwalk.gait.metrics import check
 from robustwalk.gait.optimize import FREE, MAXITER, OptimizationFailed, optimize
 from robustwalk.gait.record import GAIT_PATH, GaitFileError, load_gait

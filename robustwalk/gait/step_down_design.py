@@ -10,7 +10,7 @@ command (``gait.recovery_design``) uses too."""
 from __future__ import annotations
 
 from lmi.cli import UsageError, add_json_argument, emit_json, make_parser, number, run_cli, write_json
-from robustwalk import announce_compilation
+from robustwalk.jitcache import announce_compilation
 from robustwalk.controllers.step_down import STEP_DOWN_PATH, load_theta
 from robustwalk.gait import step_down as S
 from robustwalk.gait.record import load_gait

@@ -37,7 +37,7 @@ import numpy as np
 
 from robustwalk import layout as L
 from robustwalk._linalg import cholesky, cholesky_solve, matvec, spd_solve
-from robustwalk.kinematics import _point, toe
+from robustwalk.kinematics import _point, toe, toe_xy
 from robustwalk.models.forces import (add_cable_forces, add_motor_and_friction,
                                       spring_torque_soft, stop_engaged, stop_entry_time,
                                       stop_has_dampers, stop_relax, stop_torque)
@@ -228,11 +228,26 @@ def _rk4(x, u, P, xs, hs, ex, ey, h, held_rows, Lf0):
     their rates; also the stop's reaction at the last stage. ``Lf0``: M's Cholesky factor at
     x's positions if known (the stiff half-step before moves only velocities)."""
     none = np.zeros((0, 0))
+    half = 0.5 * h
+    n = x.shape[0]
+    stage = np.empty(n)
+    # the stages written as loops (one buffer, no temporaries), the same arithmetic as
+    # x + 0.5 h k1 ... elementwise
     k1, _, _ = _rates(x, u, P, xs, hs, ex, ey, True, held_rows, Lf0)
-    k2, _, _ = _rates(x + 0.5 * h * k1, u, P, xs, hs, ex, ey, True, held_rows, none)
-    k3, _, _ = _rates(x + 0.5 * h * k2, u, P, xs, hs, ex, ey, True, held_rows, none)
-    k4, _, lam = _rates(x + h * k3, u, P, xs, hs, ex, ey, True, held_rows, none)
-    return x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4), lam
+    for i in range(n):
+        stage[i] = x[i] + half * k1[i]
+    k2, _, _ = _rates(stage, u, P, xs, hs, ex, ey, True, held_rows, none)
+    for i in range(n):
+        stage[i] = x[i] + half * k2[i]
+    k3, _, _ = _rates(stage, u, P, xs, hs, ex, ey, True, held_rows, none)
+    for i in range(n):
+        stage[i] = x[i] + h * k3[i]
+    k4, _, lam = _rates(stage, u, P, xs, hs, ex, ey, True, held_rows, none)
+    sixth = h / 6.0
+    y = np.empty(n)
+    for i in range(n):
+        y[i] = x[i] + sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+    return y, lam
 
 
 @nb.njit(cache=True)
@@ -496,8 +511,8 @@ def _relax_bristles(x, P, xs, hs):
     """Out of contact the bristles rest (LuGre's state has no meaning off the ground)."""
     n = L.N_DETAILED
     for leg in range(2):
-        p, _, _ = toe(x[:n], x[n:2 * n], P, leg)
-        depth, _, _ = penetration(xs, hs, p[0], p[1])
+        px, py = toe_xy(x, P, leg)
+        depth, _, _ = penetration(xs, hs, px, py)
         if depth <= 0.0:
             x[2 * n + leg] = 0.0
 
@@ -505,9 +520,8 @@ def _relax_bristles(x, P, xs, hs):
 @nb.njit(cache=True)
 def _toe_clearance(x, P, xs, hs, leg):
     """Height of a toe above the top under it (negative inside the ground)."""
-    n = L.N_DETAILED
-    p, _, _ = toe(x[:n], x[n:2 * n], P, leg)
-    return p[1] - height_at(xs, hs, p[0])
+    px, py = toe_xy(x, P, leg)
+    return py - height_at(xs, hs, px)
 
 
 @nb.njit(cache=True)
@@ -551,8 +565,10 @@ def advance(x, u, P, xs, hs, ex, ey, h, n_sub, watch_leg):
 @nb.njit(cache=True)
 def toe_position_of(x, P, leg):
     """Toe position of leg 0 (left) or 1 (right) in a detailed state."""
-    n = L.N_DETAILED
-    p, _, _ = toe(x[:n], x[n:2 * n], P, leg)
+    px, py = toe_xy(x, P, leg)
+    p = np.empty(2)
+    p[0] = px
+    p[1] = py
     return p
 
 
