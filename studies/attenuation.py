@@ -503,7 +503,7 @@ def build_parser():
 
 def body(args) -> int:
     from studies.random_terrain import parse_controllers
-    from robustwalk import announce_compilation
+    from robustwalk.jitcache import announce_compilation
     from robustwalk.walk import load_gain
 
     from robustwalk.controllers import OUTER_LOOP_CONTROLLERS

@@ -584,7 +584,7 @@ def build_parser():
 
 
 def body(args) -> int:
-    from robustwalk import announce_compilation
+    from robustwalk.jitcache import announce_compilation
     from robustwalk.controllers import ALL_CONTROLLERS
     from robustwalk.walk import sim_options
 

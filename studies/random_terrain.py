@@ -592,7 +592,7 @@ def build_parser():
 
 
 def body(args) -> int:
-    from robustwalk import announce_compilation
+    from robustwalk.jitcache import announce_compilation
 
     controllers = parse_controllers(args.controllers)
     announce_compilation()
