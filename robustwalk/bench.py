@@ -359,7 +359,7 @@ def run_bench(quick: bool = False) -> dict:
     rollout_detailed = rollout_ms("detailed", repeats=3 if quick else 7)
     rollout_design = rollout_ms("design", repeats=3 if quick else 7)
     warm = warm_start_seconds(repeats=2 if quick else 3)
-    profile = detailed_profile(duration=0.5 if quick else 1.0)
+    profile = detailed_profile(duration=0.2 if quick else 1.0)
     result = {
         "design_model": {"realtime_factor": rt_design,
                          "motion": "walking on flat ground, rw controller, stored gait",

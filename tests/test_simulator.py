@@ -6,6 +6,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 from robustwalk import bench, layout as L, simulator as S
 from robustwalk.controller import Controller
@@ -88,6 +89,7 @@ def test_zero_order_hold_torques_are_constant_within_a_period():
         np.testing.assert_allclose(ctrl.torques(s), tr.u[i], rtol=1e-12)
 
 
+@pytest.mark.slow  # the whole bench, quick: fresh interpreters, a counted Python-path walk
 def test_bench_cli_json_fields(tmp_path):
     out = tmp_path / "bench.json"
     r = subprocess.run([sys.executable, "-m", "robustwalk.bench", "--quick", "--json", str(out)],
@@ -98,6 +100,11 @@ def test_bench_cli_json_fields(tmp_path):
     assert data["detailed_model"]["realtime_factor"] > 0
     assert data["lmi_solve_ms"] > 0
     assert "rollout_ms" in data
+    # a second interpreter finds every kernel in the cache the first run filled
+    assert data["warm_start_s"] > 0 and data["warm_start"]["compiled_in_last"] == 0
+    profile = data["detailed_model"]["profile"]
+    assert profile["us_per_rhs"] > 0 and profile["rhs_per_simulated_s"] >= 4 * 8 * 1000
+    assert 0.0 <= profile["outside_compiled_loop_share"] <= 1.0
     r = subprocess.run([sys.executable, "-m", "robustwalk.bench", "--nonsense"],
                        capture_output=True, text=True)
     assert r.returncode == 2 and r.stderr.count("\n") == 1
