@@ -214,7 +214,10 @@ def body(args) -> int:
     tol = args.excited_tol or None
 
     from poincare.identify import identify
+    from robustwalk.jitcache import announce_compilation
 
+    if not args.no_progress:
+        announce_compilation()  # the kernels compile here, once, before the workers start
     before = _snapshot(cache_dir)
     t0 = time.perf_counter()
     try:

@@ -325,3 +325,22 @@ def test_the_minimum_rollout_count_is_the_fewest_whose_training_rows_fit_a_row()
     unknowns = 15 + 2 + 1 + 1
     assert len(split(MIN_ROLLOUTS, HOLDOUT, 0)[0]) >= unknowns
     assert len(split(MIN_ROLLOUTS - 1, HOLDOUT, 0)[0]) < unknowns
+
+
+def test_the_compile_notice_is_armed_before_the_rollouts(tmp_path, monkeypatch, capsys):
+    """The kernels compile in this process, before the workers start (``collect`` walks the
+    nominal orbit first), so the notice must be armed here; with --no-progress it is not."""
+    import poincare.identify as identify_module
+    import robustwalk.jitcache as jitcache
+
+    armed = []
+    monkeypatch.setattr(jitcache, "announce_compilation", lambda: armed.append(True))
+
+    def no_rollouts(*args, **kwargs):
+        raise ValueError("stopped before any rollout")
+
+    monkeypatch.setattr(identify_module, "identify", no_rollouts)
+    args = ["--nu", "5", "--cache", str(tmp_path / "c"), "--out", str(tmp_path / "d.json")]
+    assert design_command.main(args) == 3 and armed == [True]
+    assert design_command.main(args + ["--no-progress"]) == 3 and armed == [True]
+    capsys.readouterr()
