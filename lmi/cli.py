@@ -212,7 +212,7 @@ output_file = _as_type(check_output_file)
 #: argparse type of an output directory, created when the first file is written into it
 output_dir = _as_type(check_output_dir)
 #: argparse type of a cache directory (it or its parent exists)
-cache_dir = _as_type(check_cache_dir)
+cache_directory = _as_type(check_cache_dir)
 #: argparse type of ``--json [FILE]``: '-' (stdout) or an output file
 json_target = _as_type(lambda text: None if text == "-" else check_output_file(text))
 

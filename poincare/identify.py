@@ -24,9 +24,9 @@ import numpy as np
 
 from poincare.decay import dominant_eigenvalue
 from poincare.regression import FittedMap, evaluate, excited_subspace, fit
-from poincare.rollouts import rollout_cache_dir
 from poincare.rollouts import (DEFAULT_DELAY, DEFAULT_LAMBDA, DEFAULT_PERTURBATION,
-                               DEFAULT_U_BOX, N_STATE, START_SCALES, Dataset, collect)
+                               DEFAULT_U_BOX, N_STATE, START_SCALES, Dataset, collect,
+                               rollout_cache_dir)
 
 #: the rollout count ``design`` uses by default: 400 detailed rollouts gave held-out R^2(eta)
 #: 0.960-0.967 over five splits, 300 gave 0.958-0.969, 800 0.966-0.972 (docs/outer_loop.md)

@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from lmi.cli import (CommandFailed, UsageError, add_json_argument, check_output_file,
-                     cache_dir, emit_json, make_parser, number, output_file, positive_float,
+                     cache_directory, emit_json, make_parser, number, output_file, positive_float,
                      run_cli, write_json)
 
 #: the largest --nu (deg), as python -m lmi: u are angles
@@ -108,7 +108,7 @@ def build_parser():
     ap.add_argument("--scheduler", default=None, metavar="ADDRESS",
                     help="dask only: the scheduler to connect to (default: a LocalCluster on "
                          "this machine)")
-    ap.add_argument("--cache", default=None, metavar="DIR", type=cache_dir,
+    ap.add_argument("--cache", default=None, metavar="DIR", type=cache_directory,
                     help="rollout cache directory (default: $ROBUSTWALK_ROLLOUT_CACHE, else "
                          "~/.cache/robustwalk/rollouts)")
     ap.add_argument("--seed", type=number(int, 0, why="a numpy SeedSequence takes "

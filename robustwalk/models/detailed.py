@@ -37,7 +37,7 @@ import numpy as np
 
 from robustwalk import layout as L
 from robustwalk._linalg import cholesky, cholesky_solve, matvec, spd_solve
-from robustwalk.kinematics import _point, toe, toe_xy
+from robustwalk.kinematics import _point, toe, toe_position, toe_xy
 from robustwalk.models.forces import (add_cable_forces, add_motor_and_friction,
                                       spring_torque_soft, stop_engaged, stop_entry_time,
                                       stop_has_dampers, stop_relax, stop_torque)
@@ -565,11 +565,7 @@ def advance(x, u, P, xs, hs, ex, ey, h, n_sub, watch_leg):
 @nb.njit(cache=True)
 def toe_position_of(x, P, leg):
     """Toe position of leg 0 (left) or 1 (right) in a detailed state."""
-    px, py = toe_xy(x, P, leg)
-    p = np.empty(2)
-    p[0] = px
-    p[1] = py
-    return p
+    return toe_position(x, P, leg)
 
 
 def from_design(q_hat: np.ndarray, dq_hat: np.ndarray, stance: str = "left") -> np.ndarray:
