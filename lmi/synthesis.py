@@ -48,7 +48,6 @@ from dataclasses import dataclass, field
 import cvxpy as cp
 import numpy as np
 import scipy.linalg as sla
-import scipy.sparse as sp
 
 from .qlc import quasilinear_gains_for_loop
 from .system import LinearMap
@@ -131,9 +130,17 @@ class _StructuredSDP:
         Q[iu + n * ju, np.arange(nP)] = 1.0
         Q[ju + n * iu, np.arange(nP)] = 1.0
         Q[np.arange(n * n, self.nvec), np.arange(nP, self.nx)] = 1.0
-        self.Q = sp.csc_matrix(Q)
-        self.QT = self.Q.T.tocsr()
+        # Q selects (each row one 1), so x -> Q x and v -> Q^T v are index operations:
+        # Q x = x[q_index]; Q^T v sums the two mirror entries of each triu(P) coordinate
+        self.q_index = Q.argmax(axis=1)
         self.iu, self.ju = iu, ju
+        # the P-P blocks of the Schur matrix are reduced straight to triu(P) coordinates:
+        # coordinate r is entry (iu, ju) of vec P and its mirror (ju, iu), the same entry
+        # on the diagonal, which the weight 1/2 then counts once
+        self.f1, self.f2 = iu + n * ju, ju + n * iu
+        w = np.where(iu == ju, 0.5, 1.0)
+        self.p_weight = w
+        self.pp_weight = 2.0 * np.outer(w, w)
         self.c = np.zeros(self.nx)
         self.c[-1] = 1.0
         self.perm = {}
@@ -177,10 +184,28 @@ class _StructuredSDP:
             for s_, (vs, _a, _b) in enumerate(terms):
                 for t_, (vt, _c, _d) in enumerate(terms):
                     pairs.setdefault((vs, vt), []).append((s_, t_))
-            self.groups.append((Ucat, Vcat, ro, co, pairs))
+            self.groups.append((Ucat, Vcat, {key: self._gram_indices(key, st, ro, co)
+                                              for key, st in pairs.items()}))
+
+    def _gram_indices(self, key, st, ro, co):
+        """Index arrays that gather, for the term pairs ``st`` of variables ``key``, the
+        stacks of Gram blocks the Schur matrix needs (see :meth:`schur`) in one step each:
+        U_s^T G U_t, V_s^T G V_t, U_s^T G V_t and (U_t^T G V_s)^T."""
+        (rs, cs), (rt, ct) = self.shapes[key[0]], self.shapes[key[1]]
+        a = np.array([s_ for s_, _t in st])[:, None, None]
+        b = np.array([t_ for _s, t_ in st])[:, None, None]
+
+        def rows(off, size):
+            return off + np.arange(size)[None, :, None]
+
+        def cols(off, size):
+            return off + np.arange(size)[None, None, :]
+
+        return ((rows(ro[a], rs), cols(ro[b], rt)), (rows(co[a], cs), cols(co[b], ct)),
+                (rows(ro[a], rs), cols(co[b], ct)), (cols(ro[b], rt), rows(co[a], cs)))
 
     def unpack(self, x):
-        v = self.Q @ x
+        v = x[self.q_index]
         return {k: v[self.offs[k]:self.offs[k] + r * c].reshape((r, c), order="F")
                 for k, (r, c) in self.shapes.items()}
 
@@ -203,28 +228,58 @@ class _StructuredSDP:
                 o = self.offs[var]
                 r, c = self.shapes[var]
                 v[o:o + r * c] += 2.0 * (U.T @ Z @ V).reshape(-1, order="F")
-        return self.QT @ v
+        return self.reduce(v)
+
+    def reduce(self, v):
+        """Q^T v along the first axis: vec P's two mirror entries summed per triu(P)
+        coordinate (the one diagonal entry counted once), vec L and g as they are."""
+        n2 = self.n * self.n
+        top = v[self.f1] + v[self.f2]
+        top *= self.p_weight.reshape((-1,) + (1,) * (v.ndim - 1))
+        return np.concatenate([top, v[n2:]])
 
     def schur(self, Gs):
-        """M = sum_k A_k^*(G_k A_k(.) G_k) in x coordinates."""
-        Mv = np.zeros((self.nvec, self.nvec))
-        for (Ucat, Vcat, ro, co, pairs), G in zip(self.groups, Gs):
+        """M = sum_k A_k^*(G_k A_k(.) G_k) in x coordinates.
+
+        Every block of M for a pair of variables is a sum of Kronecker products of small Gram
+        matrices (below) over the term pairs of every LMI: all of them are stacked and
+        contracted at once. The P-P block (n^2 x n^2 in vec P) dominates: its two products
+        are summed in one contraction and reduced to triu(P) straight away (rows and
+        columns f1, f2); as every column of the reduced block is a symmetric direction, the
+        transposition Perm of the second product leaves it unchanged and is not applied.
+        The other blocks are assembled in vec coordinates and reduced by Q."""
+        # the Gram blocks of every LMI block, stacked per pair of variables: the sum over
+        # blocks is a sum over more term pairs of the same Kronecker form
+        stacks: dict = {}
+        for (Ucat, Vcat, pairs), G in zip(self.groups, Gs):
             GU, GV = G @ Ucat, G @ Vcat
             UGU, VGV, UGV = Ucat.T @ GU, Vcat.T @ GV, Ucat.T @ GV
-            for (vs, vt), st in pairs.items():
-                rs, cs = self.shapes[vs]
-                rt, ct = self.shapes[vt]
-                # <sym(U_s X V_s^T), G sym(U_t Y V_t^T) G> = 2 vec(X)^T [(V_s^T G V_t) kron
-                # (U_s^T G U_t) + ((V_s^T G U_t) kron (U_s^T G V_t)) Perm] vec(Y)
-                A1 = np.stack([UGU[ro[a]:ro[a + 1], ro[b]:ro[b + 1]] for a, b in st])
-                B1 = np.stack([VGV[co[a]:co[a + 1], co[b]:co[b + 1]] for a, b in st])
-                A2 = np.stack([UGV[ro[a]:ro[a + 1], co[b]:co[b + 1]] for a, b in st])
-                B2 = np.stack([UGV[ro[b]:ro[b + 1], co[a]:co[a + 1]].T for a, b in st])
-                k1 = np.tensordot(B1, A1, axes=(0, 0)).transpose(0, 2, 1, 3).reshape(cs * rs, ct * rt)
-                k2 = np.tensordot(B2, A2, axes=(0, 0)).transpose(0, 2, 1, 3).reshape(cs * rs, rt * ct)
-                os_, ot = self.offs[vs], self.offs[vt]
-                Mv[os_:os_ + rs * cs, ot:ot + rt * ct] += 2.0 * (k1 + k2[:, self.perm[vt]])
-        return self.QT @ (self.QT @ Mv.T).T
+            for key, (iA1, iB1, iA2, iB2) in pairs.items():
+                stacks.setdefault(key, []).append((UGU[iA1], VGV[iB1], UGV[iA2], UGV[iB2]))
+        Mv = np.zeros((self.nvec, self.nvec))
+        n2 = self.n * self.n
+        Mpp = None
+        for (vs, vt), parts in stacks.items():
+            rs, cs = self.shapes[vs]
+            rt, ct = self.shapes[vt]
+            # <sym(U_s X V_s^T), G sym(U_t Y V_t^T) G> = 2 vec(X)^T [(V_s^T G V_t) kron
+            # (U_s^T G U_t) + ((V_s^T G U_t) kron (U_s^T G V_t)) Perm] vec(Y), summed over
+            # the term pairs (s, t) of these variables (stacked along the first axis)
+            A1, B1, A2, B2 = (np.concatenate(z) for z in zip(*parts))
+            if vs == vt == "P":
+                both = np.tensordot(np.concatenate([B1, B2]), np.concatenate([A1, A2]),
+                                    axes=(0, 0)).transpose(0, 2, 1, 3).reshape(n2, n2)
+                rows = both[self.f1] + both[self.f2]
+                Mpp = rows[:, self.f1] + rows[:, self.f2]
+                continue
+            k1 = np.tensordot(B1, A1, axes=(0, 0)).transpose(0, 2, 1, 3).reshape(cs * rs, ct * rt)
+            k2 = np.tensordot(B2, A2, axes=(0, 0)).transpose(0, 2, 1, 3).reshape(cs * rs, rt * ct)
+            os_, ot = self.offs[vs], self.offs[vt]
+            Mv[os_:os_ + rs * cs, ot:ot + rt * ct] += 2.0 * (k1 + k2[:, self.perm[vt]])
+        M = self.reduce(self.reduce(Mv).T).T
+        nP = len(self.f1)
+        M[:nP, :nP] += self.pp_weight * Mpp
+        return M
 
 
 class _OneBlasThread:
