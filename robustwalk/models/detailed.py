@@ -60,24 +60,65 @@ def ground_force(depth, rate, P):
 
 
 @nb.njit(cache=True)
-def toe_contact(q, dq, d, P, xs, hs, leg):
-    """Force on a toe (world frame), the bristle rate and the normal force (3.23)-(3.26)."""
-    p, J, _ = toe(q, dq, P, leg)
-    v = matvec(J, dq)
-    depth, nx, ny = penetration(xs, hs, p[0], p[1])
+def _contact_force(px, py, vx, vy, d, P, xs, hs):
+    """(3.23)-(3.26) at a toe at (px, py) moving at (vx, vy) with bristle deflection d: the
+    force on it (world frame), the bristle rate and the normal force; all zero out of
+    contact."""
+    depth, nx, ny = penetration(xs, hs, px, py)
     if depth <= 0.0:
-        return np.zeros(2), 0.0, 0.0, J
-    rate = -(v[0] * nx + v[1] * ny)
+        return 0.0, 0.0, 0.0, 0.0
+    rate = -(vx * nx + vy * ny)
     fn = ground_force(depth, rate, P)
     tx, ty = ny, -nx
-    vt = v[0] * tx + v[1] * ty
+    vt = vx * tx + vy * ty
     sigma0, sigma1, alpha0, alpha2 = P[L.G_SIGMA0], P[L.G_SIGMA1], P[L.G_ALPHA0], P[L.G_ALPHA2]
     dd = vt - abs(vt) * (sigma0 / alpha0) * d
     mu = sigma0 * d + sigma1 * dd + alpha2 * vt
+    return fn * nx - mu * fn * tx, fn * ny - mu * fn * ty, dd, fn
+
+
+@nb.njit(cache=True)
+def toe_contact(q, dq, d, P, xs, hs, leg):
+    """Force on a toe (world frame), the bristle rate and the normal force (3.23)-(3.26),
+    and the toe's Jacobian."""
+    p, J, _ = toe(q, dq, P, leg)
+    v = matvec(J, dq)
+    fx, fy, dd, fn = _contact_force(p[0], p[1], v[0], v[1], d, P, xs, hs)
     f = np.empty(2)
-    f[0] = fn * nx - mu * fn * tx
-    f[1] = fn * ny - mu * fn * ty
+    f[0] = fx
+    f[1] = fy
     return f, dd, fn, J
+
+
+@nb.njit(cache=True)
+def _add_toe_contact(q, dq, d, P, xs, hs, leg, gam):
+    """:func:`toe_contact` with its generalized force J' f added to ``gam`` in place, the
+    toe's Jacobian used through its five non-zero entries (``kinematics.toe``: the leg's
+    q_LA and q_LS, q_T, and the hip's x or y) in column order, so every sum is the one the
+    full product forms (the skipped terms are zeros). Returns (f_x, f_y, bristle rate)."""
+    off = L.GLOBAL_SIZE + L.LEG_SIZE * leg
+    b = L.LEG_BLOCK * leg
+    l1, l2 = P[off + L.L_LEN_TH], P[off + L.L_LEN_SH]
+    a_th = q[L.TORSO] + q[b + L.LA] + q[b + L.LS]
+    a_sh = q[L.TORSO] + q[b + L.LA] - q[b + L.LS]
+    s1, c1 = math.sin(a_th), math.cos(a_th)
+    s2, c2 = math.sin(a_sh), math.cos(a_sh)
+    px = q[L.HIP_X] - l1 * s1 - l2 * s2
+    py = q[L.HIP_Y] + l1 * c1 + l2 * c2
+    d1x, d1y = -l1 * c1, -l1 * s1
+    d2x, d2y = -l2 * c2, -l2 * s2
+    jxa, jya = d1x + d2x, d1y + d2y  # columns q_LA and q_T
+    jxs, jys = d1x - d2x, d1y - d2y  # column q_LS
+    vx = jxa * dq[b + L.LA] + jxs * dq[b + L.LS] + jxa * dq[L.TORSO] + dq[L.HIP_X]
+    vy = jya * dq[b + L.LA] + jys * dq[b + L.LS] + jya * dq[L.TORSO] + dq[L.HIP_Y]
+    fx, fy, dd, fn = _contact_force(px, py, vx, vy, d, P, xs, hs)
+    if fn != 0.0 or fx != 0.0 or fy != 0.0:
+        gam[b + L.LA] += jxa * fx + jya * fy
+        gam[b + L.LS] += jxs * fx + jys * fy
+        gam[L.TORSO] += jxa * fx + jya * fy
+        gam[L.HIP_X] += fx
+        gam[L.HIP_Y] += fy
+    return fx, fy, dd
 
 
 @nb.njit(cache=True)
@@ -141,12 +182,9 @@ def equations_of_motion(x, u, P, xs, hs, ex, ey, soft):
         if not soft:
             tau += stop_torque(qb, dqb, P)
         gam[base + L.BSP] += tau
-        f, dd_leg, fn, J = toe_contact(q, dq, x[2 * n + leg], P, xs, hs, leg)
-        for j in range(n):
-            gam[j] += J[0, j] * f[0] + J[1, j] * f[1]
-        dd[leg] = dd_leg
-        out[2 * leg] = f[0]
-        out[2 * leg + 1] = f[1]
+        fx, fy, dd[leg] = _add_toe_contact(q, dq, x[2 * n + leg], P, xs, hs, leg, gam)
+        out[2 * leg] = fx
+        out[2 * leg + 1] = fy
         if ex.shape[0] > 0:
             gs, fs = shin_contact(q, dq, P, ex, ey, leg)
             gam += gs
@@ -161,6 +199,8 @@ def _held_rates(acc, Lf, held_rows):
     holds them (Gauss's principle), returned in the slots' order."""
     n = acc.shape[0]
     lam = np.zeros(2)
+    if held_rows[0] < 0 and held_rows[1] < 0:
+        return acc, lam
     k = 0
     cols = np.zeros((2, n))
     rows = np.zeros(2, np.int64)
