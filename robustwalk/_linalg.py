@@ -83,15 +83,16 @@ def cholesky(M):
 def cholesky_solve(Lf, b):
     """Solve (L L') x = b with the factor from :func:`cholesky`."""
     n = b.shape[0]
-    y = np.zeros(n)
+    # forward, then back substitution in one array: the back pass reads y[i] before it
+    # writes x[i] there, and only x[k > i] after
+    x = np.empty(n)
     for i in range(n):
         t = b[i]
         for k in range(i):
-            t -= Lf[i, k] * y[k]
-        y[i] = t / Lf[i, i]
-    x = np.zeros(n)
+            t -= Lf[i, k] * x[k]
+        x[i] = t / Lf[i, i]
     for i in range(n - 1, -1, -1):
-        t = y[i]
+        t = x[i]
         for k in range(i + 1, n):
             t -= Lf[k, i] * x[k]
         x[i] = t / Lf[i, i]

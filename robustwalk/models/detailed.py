@@ -91,11 +91,12 @@ def toe_contact(q, dq, d, P, xs, hs, leg):
 
 
 @nb.njit(cache=True)
-def _add_toe_contact(q, dq, d, P, xs, hs, leg, gam):
-    """:func:`toe_contact` with its generalized force J' f added to ``gam`` in place, the
-    toe's Jacobian used through its five non-zero entries (``kinematics.toe``: the leg's
-    q_LA and q_LS, q_T, and the hip's x or y) in column order, so every sum is the one the
-    full product forms (the skipped terms are zeros). Returns (f_x, f_y, bristle rate)."""
+def _toe_motion(q, dq, P, leg):
+    """A toe's position and velocity, and its Jacobian's non-zero entries: ``kinematics.toe``
+    written with scalars. The Jacobian's row x has (jxa, jxs, jxa, 1) in the columns of the
+    leg's q_LA, q_LS, q_T and the hip's x, row y (jya, jys, jya, 1) with the hip's y; the
+    velocity is summed in column order, as the full product sums it (the skipped terms
+    are zeros). Returns (px, py, vx, vy, jxa, jya, jxs, jys)."""
     off = L.GLOBAL_SIZE + L.LEG_SIZE * leg
     b = L.LEG_BLOCK * leg
     l1, l2 = P[off + L.L_LEN_TH], P[off + L.L_LEN_SH]
@@ -107,10 +108,20 @@ def _add_toe_contact(q, dq, d, P, xs, hs, leg, gam):
     py = q[L.HIP_Y] + l1 * c1 + l2 * c2
     d1x, d1y = -l1 * c1, -l1 * s1
     d2x, d2y = -l2 * c2, -l2 * s2
-    jxa, jya = d1x + d2x, d1y + d2y  # columns q_LA and q_T
-    jxs, jys = d1x - d2x, d1y - d2y  # column q_LS
+    jxa, jya = d1x + d2x, d1y + d2y
+    jxs, jys = d1x - d2x, d1y - d2y
     vx = jxa * dq[b + L.LA] + jxs * dq[b + L.LS] + jxa * dq[L.TORSO] + dq[L.HIP_X]
     vy = jya * dq[b + L.LA] + jys * dq[b + L.LS] + jya * dq[L.TORSO] + dq[L.HIP_Y]
+    return px, py, vx, vy, jxa, jya, jxs, jys
+
+
+@nb.njit(cache=True)
+def _add_toe_contact(q, dq, d, P, xs, hs, leg, gam):
+    """:func:`toe_contact` with its generalized force J' f added to ``gam`` in place through
+    the Jacobian's non-zero entries (:func:`_toe_motion`), in column order: every sum is the
+    one the full product forms. Returns (f_x, f_y, bristle rate)."""
+    b = L.LEG_BLOCK * leg
+    px, py, vx, vy, jxa, jya, jxs, jys = _toe_motion(q, dq, P, leg)
     fx, fy, dd, fn = _contact_force(px, py, vx, vy, d, P, xs, hs)
     if fn != 0.0 or fx != 0.0 or fy != 0.0:
         gam[b + L.LA] += jxa * fx + jya * fy
@@ -387,18 +398,17 @@ def _contact_rate(x, P, xs, hs, G):
     damping = P[L.G_SIGMA1] + P[L.G_ALPHA2]
     expo = P[L.G_N]
     for leg in range(2):
-        p, J, _ = toe(q, dq, P, leg)
-        depth, nx, ny = penetration(xs, hs, p[0], p[1])
+        px, py, vx, vy, _, _, _, _ = _toe_motion(q, dq, P, leg)
+        depth, nx, ny = penetration(xs, hs, px, py)
         if depth <= 0.0:
             continue
-        v = matvec(J, dq)
-        dz = -(v[0] * nx + v[1] * ny)
+        dz = -(vx * nx + vy * ny)
         fn = ground_force(depth, dz, P)
         tx, ty = ny, -nx
         gxx, gxy, gyy = G[leg, 0], G[leg, 1], G[leg, 2]
         inv_t = tx * tx * gxx + 2.0 * tx * ty * gxy + ty * ty * gyy
         inv_n = nx * nx * gxx + 2.0 * nx * ny * gxy + ny * ny * gyy
-        vt = v[0] * tx + v[1] * ty
+        vt = vx * tx + vy * ty
         tangential = damping * fn * inv_t + abs(vt) * P[L.G_SIGMA0] / P[L.G_ALPHA0]
         zn = depth ** expo
         stiffness = expo * depth ** (expo - 1.0) * (P[L.G_K_GROUND] + P[L.G_LAMBDA_A] * dz)
