@@ -133,14 +133,32 @@ def _add_toe_contact(q, dq, d, P, xs, hs, leg, gam):
 
 
 @nb.njit(cache=True)
+def _knee_and_toe(q, P, leg):
+    """Knee and toe positions (kx, ky, tx, ty) of a leg, the points ``kinematics._point``
+    gives for the thigh's end and the shin's end, in its very arithmetic (angles summed as
+    ``A q + c`` sums them, segments added as ``_add_segment`` adds them) without its
+    Jacobians: the shin contact needs the two points at every evaluation, the Jacobian only
+    at a corner it touches."""
+    off = L.GLOBAL_SIZE + L.LEG_SIZE * leg
+    b = L.LEG_BLOCK * leg
+    l1, l2 = P[off + L.L_LEN_TH], P[off + L.L_LEN_SH]
+    phi_th = ((q[b + L.LA] + q[b + L.LS]) + q[L.TORSO]) + 0.0
+    phi_sh = ((q[b + L.LA] - q[b + L.LS]) + q[L.TORSO]) + 0.0
+    s1, c1 = math.sin(phi_th), math.cos(phi_th)
+    s2, c2 = math.sin(phi_sh), math.cos(phi_sh)
+    kx = q[L.HIP_X] + (0.0 * c1 - l1 * s1)
+    ky = q[L.HIP_Y] + (0.0 * s1 + l1 * c1)
+    return kx, ky, kx + (0.0 * c2 - l2 * s2), ky + (0.0 * s2 + l2 * c2)
+
+
+@nb.njit(cache=True)
 def shin_contact(q, dq, P, ex, ey, leg):
     """Generalized force of riser corners pressing on the front of a shin, and its size."""
     off = L.GLOBAL_SIZE + L.LEG_SIZE * leg
     l_sh = P[off + L.L_LEN_SH]
-    knee, _, _ = _point(q, dq, P, leg, 1, 0.0, P[off + L.L_LEN_TH])
-    toe_p, _, _ = _point(q, dq, P, leg, 2, 0.0, l_sh)
-    ux = (toe_p[0] - knee[0]) / l_sh
-    uy = (toe_p[1] - knee[1]) / l_sh
+    knee_x, knee_y, toe_x, toe_y = _knee_and_toe(q, P, leg)
+    ux = (toe_x - knee_x) / l_sh
+    uy = (toe_y - knee_y) / l_sh
     # forward normal of the shin: the axis turned 90 deg counter-clockwise (pointing +x when
     # the shin hangs down)
     fx, fy = -uy, ux
@@ -149,10 +167,10 @@ def shin_contact(q, dq, P, ex, ey, leg):
     gen = np.zeros(L.N_DETAILED)
     total = 0.0
     for i in range(ex.shape[0]):
-        if ex[i] < toe_p[0]:
+        if ex[i] < toe_x:
             continue  # behind the toe: the back face's side, not a crossing of the front
-        rx = ex[i] - knee[0]
-        ry = ey[i] - knee[1]
+        rx = ex[i] - knee_x
+        ry = ey[i] - knee_y
         along = rx * ux + ry * uy
         if along <= 0.0 or along >= l_sh:
             continue
