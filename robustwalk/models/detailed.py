@@ -218,7 +218,9 @@ def equations_of_motion(x, u, P, xs, hs, ex, ey, soft):
             gs, fs = shin_contact(q, dq, P, ex, ey, leg)
             gam += gs
             out[4 + leg] = fs
-    return M, gam - h, dd, out
+    for j in range(n):  # the right-hand side gam - h, in gam's own array
+        gam[j] -= h[j]
+    return M, gam, dd, out
 
 
 @nb.njit(cache=True)
@@ -626,7 +628,8 @@ def advance(x, u, P, xs, hs, ex, ey, h, n_sub, watch_leg):
             touchdown = elapsed + hi
         x = x_new
         elapsed += h
-    _, out = dynamics(x, u, P, xs, hs, ex, ey, True)
+    # the contact outputs at the end: they are the equations' own, no solve needed
+    _, _, _, out = equations_of_motion(x, u, P, xs, hs, ex, ey, True)
     return x, out, touchdown, True
 
 
