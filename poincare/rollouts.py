@@ -321,7 +321,7 @@ def cache_key(n: int, seed: int, *, model: str, lam: float, u_box: float, delay:
 
 #: wall seconds of one rollout on one core, per model (``python -m robustwalk.bench``'s
 #: ``rollout`` figures, rounded up), and of starting one worker process that loads the kernels
-ROLLOUT_SECONDS = {"detailed": 0.2, "design": 0.05}
+ROLLOUT_SECONDS = {"detailed": 0.1, "design": 0.03}
 WORKER_START_SECONDS = 3.0
 
 
