@@ -162,6 +162,18 @@ def _point(q, dq, P, leg, which, rx, ry):
 
 
 @nb.njit(cache=True)
+def _toe_chain(q, P, leg):
+    """The toe's chain hip -> knee -> toe: thigh and shin lengths and the sines and cosines
+    of phi_th = q_T + q_LA + q_LS and phi_sh = q_T + q_LA - q_LS (see :func:`toe`)."""
+    off = L.GLOBAL_SIZE + L.LEG_SIZE * leg
+    base = L.LEG_BLOCK * leg
+    a_th = q[L.TORSO] + q[base + L.LA] + q[base + L.LS]
+    a_sh = q[L.TORSO] + q[base + L.LA] - q[base + L.LS]
+    return (P[off + L.L_LEN_TH], P[off + L.L_LEN_SH], math.sin(a_th), math.cos(a_th),
+            math.sin(a_sh), math.cos(a_sh))
+
+
+@nb.njit(cache=True)
 def toe(q, dq, P, leg):
     """Toe position, Jacobian and J-dot q-dot of leg 0 or 1 in the detailed coordinates.
 
@@ -169,13 +181,8 @@ def toe(q, dq, P, leg):
     model needs it for both toes at every evaluation: toe = hip + l_th u(phi_th) + l_sh u(phi_sh)
     with phi_th = q_T + q_LA + q_LS, phi_sh = q_T + q_LA - q_LS; du/dphi = (-cos, -sin) and
     d^2u/dphi^2 = -u."""
-    off = L.GLOBAL_SIZE + L.LEG_SIZE * leg
     base = L.LEG_BLOCK * leg
-    l1, l2 = P[off + L.L_LEN_TH], P[off + L.L_LEN_SH]
-    a_th = q[L.TORSO] + q[base + L.LA] + q[base + L.LS]
-    a_sh = q[L.TORSO] + q[base + L.LA] - q[base + L.LS]
-    s1, c1 = math.sin(a_th), math.cos(a_th)
-    s2, c2 = math.sin(a_sh), math.cos(a_sh)
+    l1, l2, s1, c1, s2, c2 = _toe_chain(q, P, leg)
     w1 = dq[L.TORSO] + dq[base + L.LA] + dq[base + L.LS]
     w2 = dq[L.TORSO] + dq[base + L.LA] - dq[base + L.LS]
     p = np.empty(2)
@@ -208,13 +215,47 @@ def knee(q, P, leg):
 def toe_xy(q, P, leg):
     """Toe position (x, y) of leg 0 or 1: :func:`toe`'s position, the same expressions, without
     its Jacobian (the contact and clearance tests need only the point, many times a step)."""
+    l1, l2, s1, c1, s2, c2 = _toe_chain(q, P, leg)
+    return q[L.HIP_X] - l1 * s1 - l2 * s2, q[L.HIP_Y] + l1 * c1 + l2 * c2
+
+
+@nb.njit(cache=True)
+def toe_motion(q, dq, P, leg):
+    """A toe's position and velocity, and its Jacobian's non-zero entries: :func:`toe`
+    with scalars. The Jacobian's row x has (jxa, jxs, jxa, 1) in the columns of the leg's
+    q_LA, q_LS, q_T and the hip's x, row y (jya, jys, jya, 1) with the hip's y; the velocity
+    is summed in column order, as the full product J dq sums it (the skipped terms are
+    zeros). Returns (px, py, vx, vy, jxa, jya, jxs, jys)."""
+    b = L.LEG_BLOCK * leg
+    l1, l2, s1, c1, s2, c2 = _toe_chain(q, P, leg)
+    px = q[L.HIP_X] - l1 * s1 - l2 * s2
+    py = q[L.HIP_Y] + l1 * c1 + l2 * c2
+    d1x, d1y = -l1 * c1, -l1 * s1
+    d2x, d2y = -l2 * c2, -l2 * s2
+    jxa, jya = d1x + d2x, d1y + d2y
+    jxs, jys = d1x - d2x, d1y - d2y
+    vx = jxa * dq[b + L.LA] + jxs * dq[b + L.LS] + jxa * dq[L.TORSO] + dq[L.HIP_X]
+    vy = jya * dq[b + L.LA] + jys * dq[b + L.LS] + jya * dq[L.TORSO] + dq[L.HIP_Y]
+    return px, py, vx, vy, jxa, jya, jxs, jys
+
+
+@nb.njit(cache=True)
+def knee_and_toe(q, P, leg):
+    """Knee and toe positions (kx, ky, tx, ty) of a leg, the points :func:`_point`
+    gives for the thigh's end and the shin's end, in its very arithmetic (angles summed as
+    ``A q + c`` sums them, segments added as ``_add_segment`` adds them) without its
+    Jacobians: the shin contact needs the two points at every evaluation, the Jacobian only
+    at a corner it touches."""
     off = L.GLOBAL_SIZE + L.LEG_SIZE * leg
-    base = L.LEG_BLOCK * leg
+    b = L.LEG_BLOCK * leg
     l1, l2 = P[off + L.L_LEN_TH], P[off + L.L_LEN_SH]
-    a_th = q[L.TORSO] + q[base + L.LA] + q[base + L.LS]
-    a_sh = q[L.TORSO] + q[base + L.LA] - q[base + L.LS]
-    return (q[L.HIP_X] - l1 * math.sin(a_th) - l2 * math.sin(a_sh),
-            q[L.HIP_Y] + l1 * math.cos(a_th) + l2 * math.cos(a_sh))
+    phi_th = ((q[b + L.LA] + q[b + L.LS]) + q[L.TORSO]) + 0.0
+    phi_sh = ((q[b + L.LA] - q[b + L.LS]) + q[L.TORSO]) + 0.0
+    s1, c1 = math.sin(phi_th), math.cos(phi_th)
+    s2, c2 = math.sin(phi_sh), math.cos(phi_sh)
+    kx = q[L.HIP_X] + (0.0 * c1 - l1 * s1)
+    ky = q[L.HIP_Y] + (0.0 * s1 + l1 * c1)
+    return kx, ky, kx + (0.0 * c2 - l2 * s2), ky + (0.0 * s2 + l2 * c2)
 
 
 @nb.njit(cache=True)

@@ -297,3 +297,24 @@ def test_contact_rate_is_the_lugre_damping_on_the_toes_effective_mass():
     x[L.HIP_Y] -= 9 * depth
     h = S.SimOptions().sample_period / S.SimOptions().detailed_substeps
     assert Dm.contact_rate(x, P, xs, hs) * h > Dm.CONTACT_RATE_STEP
+
+
+@pytest.mark.parametrize("leg", [0, 1])
+def test_the_in_place_toe_contact_adds_exactly_the_jacobian_transpose_force(leg, P):
+    """_add_toe_contact is toe_contact's force added through J' f, bit for bit (the full
+    product's sums with their zero terms left out): a penetrating, sliding toe."""
+    rng = np.random.default_rng(leg)
+    xs, hs = np.array([-1e3]), np.array([0.0])
+    for _ in range(10):
+        q = rng.normal(scale=0.3, size=L.N_DETAILED)
+        dq = rng.normal(size=L.N_DETAILED)
+        q[L.HIP_Y] -= toe_position(q, P, leg)[1] + 0.002  # 2 mm into the ground
+        f, dd, fn, J = Dm.toe_contact(q, dq, 1e-4, P, xs, hs, leg)
+        assert fn > 0.0
+        gam = rng.normal(size=L.N_DETAILED)
+        want = gam.copy()
+        for j in range(L.N_DETAILED):
+            want[j] += J[0, j] * f[0] + J[1, j] * f[1]
+        fx, fy, dd2 = Dm._add_toe_contact(q, dq, 1e-4, P, xs, hs, leg, gam)
+        assert (fx, fy, dd2) == (f[0], f[1], dd)
+        np.testing.assert_array_equal(gam, want)

@@ -13,6 +13,7 @@ import pytest
 
 from robustwalk import kinematics as kin
 from robustwalk import layout as L
+from robustwalk._linalg import matvec
 from robustwalk.bezier import theta_of
 
 
@@ -154,3 +155,38 @@ def test_toe_jacobian_and_acceleration_term(P, seed):
         # the toe does not depend on motor or spring-pulley angles
         for idx in (L.MLA, L.MLS, L.BSP):
             assert np.all(J[:, L.LEG_BLOCK * k + idx] == 0.0)
+
+
+def _random_states(count=25, seed=3):
+    rng = np.random.default_rng(seed)
+    for _ in range(count):
+        q = rng.normal(size=L.N_DETAILED)
+        q[L.HIP_X], q[L.HIP_Y] = rng.uniform(-2, 2), rng.uniform(0.5, 1.2)
+        yield q, rng.normal(size=L.N_DETAILED)
+
+
+@pytest.mark.parametrize("leg", [0, 1])
+def test_the_scalar_toe_is_the_toe_bit_for_bit(leg, P):
+    """toe_motion and toe_xy are toe() without arrays: the same position, the same Jacobian
+    entries, and J dq summed in the full product's order (the fast contact path relies on
+    this being exact, not close)."""
+    for q, dq in _random_states():
+        p, J, _ = kin.toe(q, dq, P, leg)
+        px, py, vx, vy, jxa, jya, jxs, jys = kin.toe_motion(q, dq, P, leg)
+        b = L.LEG_BLOCK * leg
+        assert (px, py) == (p[0], p[1]) == kin.toe_xy(q, P, leg)
+        assert (jxa, jya, jxs, jys) == (J[0, b + L.LA], J[1, b + L.LA], J[0, b + L.LS],
+                                        J[1, b + L.LS])
+        assert (J[0, L.TORSO], J[1, L.TORSO]) == (jxa, jya)
+        assert np.count_nonzero(J) <= 8
+        v = matvec(J, dq)
+        assert (vx, vy) == (v[0], v[1])
+
+
+@pytest.mark.parametrize("leg", [0, 1])
+def test_the_scalar_knee_and_toe_are_the_generic_points_bit_for_bit(leg, P):
+    off = L.GLOBAL_SIZE + L.LEG_SIZE * leg
+    for q, dq in _random_states():
+        knee, _, _ = kin._point(q, dq, P, leg, 1, 0.0, P[off + L.L_LEN_TH])
+        toe_p, _, _ = kin._point(q, dq, P, leg, 2, 0.0, P[off + L.L_LEN_SH])
+        assert kin.knee_and_toe(q, P, leg) == (knee[0], knee[1], toe_p[0], toe_p[1])

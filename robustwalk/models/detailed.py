@@ -37,7 +37,7 @@ import numpy as np
 
 from robustwalk import layout as L
 from robustwalk._linalg import cholesky, cholesky_solve, matvec, spd_solve
-from robustwalk.kinematics import _point, toe, toe_position, toe_xy
+from robustwalk.kinematics import _point, knee_and_toe, toe, toe_motion, toe_position, toe_xy
 from robustwalk.models.forces import (add_cable_forces, add_motor_and_friction,
                                       spring_torque_soft, stop_engaged, stop_entry_time,
                                       stop_has_dampers, stop_relax, stop_torque)
@@ -91,37 +91,12 @@ def toe_contact(q, dq, d, P, xs, hs, leg):
 
 
 @nb.njit(cache=True)
-def _toe_motion(q, dq, P, leg):
-    """A toe's position and velocity, and its Jacobian's non-zero entries: ``kinematics.toe``
-    written with scalars. The Jacobian's row x has (jxa, jxs, jxa, 1) in the columns of the
-    leg's q_LA, q_LS, q_T and the hip's x, row y (jya, jys, jya, 1) with the hip's y; the
-    velocity is summed in column order, as the full product sums it (the skipped terms
-    are zeros). Returns (px, py, vx, vy, jxa, jya, jxs, jys)."""
-    off = L.GLOBAL_SIZE + L.LEG_SIZE * leg
-    b = L.LEG_BLOCK * leg
-    l1, l2 = P[off + L.L_LEN_TH], P[off + L.L_LEN_SH]
-    a_th = q[L.TORSO] + q[b + L.LA] + q[b + L.LS]
-    a_sh = q[L.TORSO] + q[b + L.LA] - q[b + L.LS]
-    s1, c1 = math.sin(a_th), math.cos(a_th)
-    s2, c2 = math.sin(a_sh), math.cos(a_sh)
-    px = q[L.HIP_X] - l1 * s1 - l2 * s2
-    py = q[L.HIP_Y] + l1 * c1 + l2 * c2
-    d1x, d1y = -l1 * c1, -l1 * s1
-    d2x, d2y = -l2 * c2, -l2 * s2
-    jxa, jya = d1x + d2x, d1y + d2y
-    jxs, jys = d1x - d2x, d1y - d2y
-    vx = jxa * dq[b + L.LA] + jxs * dq[b + L.LS] + jxa * dq[L.TORSO] + dq[L.HIP_X]
-    vy = jya * dq[b + L.LA] + jys * dq[b + L.LS] + jya * dq[L.TORSO] + dq[L.HIP_Y]
-    return px, py, vx, vy, jxa, jya, jxs, jys
-
-
-@nb.njit(cache=True)
 def _add_toe_contact(q, dq, d, P, xs, hs, leg, gam):
     """:func:`toe_contact` with its generalized force J' f added to ``gam`` in place through
-    the Jacobian's non-zero entries (:func:`_toe_motion`), in column order: every sum is the
+    the Jacobian's non-zero entries (``kinematics.toe_motion``), in column order: every sum is the
     one the full product forms. Returns (f_x, f_y, bristle rate)."""
     b = L.LEG_BLOCK * leg
-    px, py, vx, vy, jxa, jya, jxs, jys = _toe_motion(q, dq, P, leg)
+    px, py, vx, vy, jxa, jya, jxs, jys = toe_motion(q, dq, P, leg)
     fx, fy, dd, fn = _contact_force(px, py, vx, vy, d, P, xs, hs)
     if fn != 0.0 or fx != 0.0 or fy != 0.0:
         gam[b + L.LA] += jxa * fx + jya * fy
@@ -133,30 +108,11 @@ def _add_toe_contact(q, dq, d, P, xs, hs, leg, gam):
 
 
 @nb.njit(cache=True)
-def _knee_and_toe(q, P, leg):
-    """Knee and toe positions (kx, ky, tx, ty) of a leg, the points ``kinematics._point``
-    gives for the thigh's end and the shin's end, in its very arithmetic (angles summed as
-    ``A q + c`` sums them, segments added as ``_add_segment`` adds them) without its
-    Jacobians: the shin contact needs the two points at every evaluation, the Jacobian only
-    at a corner it touches."""
-    off = L.GLOBAL_SIZE + L.LEG_SIZE * leg
-    b = L.LEG_BLOCK * leg
-    l1, l2 = P[off + L.L_LEN_TH], P[off + L.L_LEN_SH]
-    phi_th = ((q[b + L.LA] + q[b + L.LS]) + q[L.TORSO]) + 0.0
-    phi_sh = ((q[b + L.LA] - q[b + L.LS]) + q[L.TORSO]) + 0.0
-    s1, c1 = math.sin(phi_th), math.cos(phi_th)
-    s2, c2 = math.sin(phi_sh), math.cos(phi_sh)
-    kx = q[L.HIP_X] + (0.0 * c1 - l1 * s1)
-    ky = q[L.HIP_Y] + (0.0 * s1 + l1 * c1)
-    return kx, ky, kx + (0.0 * c2 - l2 * s2), ky + (0.0 * s2 + l2 * c2)
-
-
-@nb.njit(cache=True)
 def shin_contact(q, dq, P, ex, ey, leg):
     """Generalized force of riser corners pressing on the front of a shin, and its size."""
     off = L.GLOBAL_SIZE + L.LEG_SIZE * leg
     l_sh = P[off + L.L_LEN_SH]
-    knee_x, knee_y, toe_x, toe_y = _knee_and_toe(q, P, leg)
+    knee_x, knee_y, toe_x, toe_y = knee_and_toe(q, P, leg)
     ux = (toe_x - knee_x) / l_sh
     uy = (toe_y - knee_y) / l_sh
     # forward normal of the shin: the axis turned 90 deg counter-clockwise (pointing +x when
@@ -418,7 +374,7 @@ def _contact_rate(x, P, xs, hs, G):
     damping = P[L.G_SIGMA1] + P[L.G_ALPHA2]
     expo = P[L.G_N]
     for leg in range(2):
-        px, py, vx, vy, _, _, _, _ = _toe_motion(q, dq, P, leg)
+        px, py, vx, vy, _, _, _, _ = toe_motion(q, dq, P, leg)
         depth, nx, ny = penetration(xs, hs, px, py)
         if depth <= 0.0:
             continue
