@@ -10,9 +10,9 @@ from __future__ import annotations
 import math
 import sys
 
-from .cli import (CommandFailed, UsageError, add_json_argument, emit_json, make_parser, number,
+from .cli import (CommandFailed, UsageError, add_json_argument, add_solver_arguments, emit_json, make_parser, number,
                   positive_float, run_cli)
-from .system import SystemError_, example_system_path, load_system_and_disturbance
+from .system import MapFileError, example_system_path, load_system_and_disturbance
 
 #: the largest --nu (deg): u are angles, and a saturation beyond half a turn never acts
 NU_MAX_DEG = 180.0
@@ -33,24 +33,24 @@ def build_parser():
                     help=f"saturation level of each input, in degrees, in (0, {NU_MAX_DEG:g}]")
     ap.add_argument("--lambda", dest="lam", type=positive_float, default=None,
                     metavar="M", help="w uniform in [-M, M]; sigma_w = M/sqrt(3) (overrides the file)")
-    ap.add_argument("--no-scs", action="store_true", help="never fall back to SCS")
+    add_solver_arguments(ap)
     add_json_argument(ap)
     return ap
 
 
 def body(args) -> int:
-    from .record import design_record, require_verified
+    from .record import VerificationFailed, design_record, require_verified
     from .synthesis import SynthesisError, design
     from .verify import verify_design
 
     path = args.system or str(example_system_path())
     try:
         sys_, lam, sigma_w = load_system_and_disturbance(path, args.lam)
-    except SystemError_ as exc:
+    except MapFileError as exc:
         raise UsageError(str(exc)) from None
     nu = math.radians(args.nu)                     # the one deg -> rad conversion
     try:
-        result = design(sys_, nu, sigma_w, allow_scs=not args.no_scs)
+        result = design(sys_, nu, sigma_w, solver=args.solver, allow_scs=not args.no_scs)
     except SynthesisError as exc:
         raise CommandFailed(str(exc)) from None
     rec = design_record(sys_, result, lam, path)
@@ -61,7 +61,10 @@ def body(args) -> int:
         print(f"nu = {args.nu:g} deg: gamma_min = {rec['gamma_min']:.6g}, N = "
               f"{[round(x, 6) for x in rec['qlc']['N']]}, status {rec['solver']['status']}, "
               f"{rec['solver']['time_s']:.2f} s, verification {'passed' if v['passed'] else 'FAILED'}")
-    require_verified(rec, args.nu)
+    try:
+        require_verified(rec, args.nu)
+    except VerificationFailed as exc:
+        raise CommandFailed(str(exc)) from None
     return 0
 
 

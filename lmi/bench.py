@@ -7,6 +7,7 @@ import time
 
 import numpy as np
 
+from .status import SolverStatus
 from .synthesis import compiled_problem, design, solve_h1
 from .system import LinearMap
 
@@ -38,14 +39,14 @@ def bench_solve(n_states: int = 24, seed: int = 0, nu_deg: float = 5.14, repeats
     for _ in range(repeats):
         t0 = time.perf_counter()
         if solver == "IPM":          # what a sweep point does: IPM, Clarabel if it fails
-            raw, _passes = solve_h1(sys_, nu, sigma_w, basis=cold["basis"])
+            raw, _passes = solve_h1(sys_, nu, sigma_w, basis=cold.basis)
         else:
-            raw = prob.solve(sys_, nu / sigma_w, cold["basis"], solver=solver)
+            raw = prob.solve(sys_, nu / sigma_w, cold.basis, solver=solver)
         warm.append(1e3 * (time.perf_counter() - t0))
         iters.append(raw.iterations)
-        if raw.status != "optimal":
+        if raw.status != SolverStatus.OPTIMAL:
             raise RuntimeError(f"warm bench solve returned {raw.status}")
     return {"ms": statistics.median(warm), "ms_min": min(warm), "cold_ms": cold_ms,
             "warm_ms_all": warm, "iterations": iters, "n_states": sys_.n,
-            "gamma_min": cold["gamma_min"], "gamma_min_warm": math.sqrt(raw.g),
-            "nu_deg": nu_deg, "solver": raw.solver, "cold_solver": cold["solver"]}
+            "gamma_min": cold.gamma_min, "gamma_min_warm": math.sqrt(raw.g),
+            "nu_deg": nu_deg, "solver": raw.solver, "cold_solver": cold.solver}

@@ -1,11 +1,11 @@
-"""The command-line layer of every command of this distribution (``robustwalk``, ``lmi`` and
-``studies``): SPEC's command-line contract, in one place.
+"""The command-line layer of every command of this distribution: SPEC's command-line contract,
+in one place. Only command modules import it (``tests/test_layering.py``); libraries raise
+``ValueError`` or their own named exceptions, and a command turns them into exit codes.
 
 Why it lives in ``lmi``: SPEC has ``lmi`` import nothing else of ours, so that it can be tested
-and reused alone; the one layer that every command shares must therefore be importable by
-``lmi`` without bringing the robot along. It imports only the standard library and numpy.
-The library layers of ``robustwalk`` never import it (they neither parse arguments nor write
-files); its command modules do, as do the studies.
+and reused alone; the layer every command shares must therefore be importable by ``lmi``
+without bringing the robot along. It imports only the standard library and numpy, and knows
+nothing of the robot: ``robustwalk.cli`` adds what the robot's compiled kernels need.
 
 * Exit codes: 0 success; 2 bad input, reported in one line on stderr before any work is done;
   3 the work could not be done (a solver or optimiser failure, reported in this package's
@@ -13,15 +13,14 @@ files); its command modules do, as do the studies.
 * Output files are written atomically (:func:`write_bytes`): a temporary file in the target
   directory, flushed to disk (fsync), renamed over the target; mode 0644 less the umask. A run
   that fails or is interrupted leaves neither a partial file nor a temporary one.
-* JSON (:func:`to_jsonable`): one sanitiser, one policy. Numpy scalars and arrays become JSON
-  numbers and lists, tuples lists, complex numbers ``[re, im]``, and a non-finite float
-  (NaN, +/-inf) becomes ``null``: JSON has no such numbers, and "no value" is what they mean
-  in every record written here.
+* JSON: :func:`lmi.jsonable.to_jsonable`, one sanitiser and one policy (a non-finite float is
+  ``null``).
+* Ctrl-C while a command is still importing (before :func:`run_cli` takes SIGINT over): one
+  line and exit 130 (:func:`guard_start_up`).
 """
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import signal
@@ -31,7 +30,7 @@ import threading
 from pathlib import Path
 from typing import Any, Callable
 
-import numpy as np
+from .jsonable import json_text, to_jsonable  # noqa: F401  (the commands' JSON)
 
 EXIT_OK, EXIT_WRITE_FAILED, EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 #: what every command's exit codes mean (``--help`` lists them)
@@ -43,9 +42,8 @@ EXIT_CODES = {
 }
 #: permissions of every file written (before the umask), as a plain ``open`` would give
 FILE_MODE = 0o644
-#: run_cli calls active (commands may run other commands in-process), and whether a SIGINT
-#: arrived during the outermost one
-_state = {"depth": 0, "interrupted": False}
+#: whether a SIGINT arrived while run_cli watched for it
+_state = {"interrupted": False}
 
 
 class UsageError(Exception):
@@ -224,6 +222,18 @@ def add_json_argument(parser: argparse.ArgumentParser) -> None:
                              "in FILE")
 
 
+def add_solver_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--solver`` and ``--no-scs``, as every command that solves Theorem H.1 takes them."""
+    from .status import SOLVERS
+
+    parser.add_argument("--solver", choices=SOLVERS, default="ipm",
+                        help="the LMI solver: our structured interior-point method (the "
+                             "fastest; it falls back to Clarabel, then SCS), or cvxpy's "
+                             "statement of Theorem H.1 solved by Clarabel (falling back to SCS) "
+                             "or by SCS")
+    parser.add_argument("--no-scs", action="store_true", help="never fall back to SCS")
+
+
 def make_output_dir(path: str | os.PathLike) -> Path:
     """Create an output directory checked by :func:`check_output_dir` (and its parents)."""
     p = Path(path)
@@ -232,37 +242,6 @@ def make_output_dir(path: str | os.PathLike) -> Path:
     except OSError as exc:
         raise OutputError(f"cannot create {p}: {exc.strerror}") from None
     return p
-
-
-# --------------------------------------------------------------------------------------------
-# JSON
-# --------------------------------------------------------------------------------------------
-
-def to_jsonable(obj: Any) -> Any:
-    """``obj`` with every value JSON can hold as JSON holds it (see the module docstring)."""
-    if isinstance(obj, dict):
-        return {str(k): to_jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [to_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return to_jsonable(obj.tolist())
-    if isinstance(obj, (bool, np.bool_)):
-        return bool(obj)
-    if isinstance(obj, (int, np.integer)):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        x = float(obj)
-        return x if math.isfinite(x) else None
-    if isinstance(obj, (complex, np.complexfloating)):
-        return [to_jsonable(obj.real), to_jsonable(obj.imag)]
-    if isinstance(obj, Path):
-        return str(obj)
-    return obj
-
-
-def json_text(obj: Any) -> str:
-    """The JSON text of ``obj`` after :func:`to_jsonable` (strict: no NaN literals)."""
-    return json.dumps(to_jsonable(obj), indent=1, allow_nan=False) + "\n"
 
 
 # --------------------------------------------------------------------------------------------
@@ -355,13 +334,15 @@ def emit_json(obj: Any, target: str | None) -> None:
 # --------------------------------------------------------------------------------------------
 
 def run_cli(parser: argparse.ArgumentParser, body: Callable[[argparse.Namespace], int],
-            argv: list[str] | None = None) -> int:
+            argv: list[str] | None = None, *, unsafe_modules: tuple[str, ...] = ()) -> int:
     """Parse ``argv`` and run ``body``; a :class:`UsageError` (argparse's own errors
     included) is one line and exit 2, a :class:`CommandFailed` one line and its code, Ctrl-C
-    one line and exit 130 (the atomic writers have removed their temporary files by then)."""
-    outermost = _state["depth"] == 0
-    previous = _watch_interrupts() if outermost else {}
-    _state["depth"] += 1
+    one line and exit 130 (the atomic writers have removed their temporary files by then).
+
+    ``unsafe_modules``: prefixes of the modules whose code C calls back and whose exceptions
+    C loses or mangles (a compiler's callbacks); Ctrl-C waits until the interpreter is out of
+    them (:func:`_watch_interrupts`)."""
+    previous = _watch_interrupts(unsafe_modules)
     try:
         args = parser.parse_args(argv)
         code = int(body(args) or 0)
@@ -374,38 +355,26 @@ def run_cli(parser: argparse.ArgumentParser, body: Callable[[argparse.Namespace]
         return _fail(parser.prog, str(exc), exc.code)
     except BaseException:
         # Ctrl-C raises KeyboardInterrupt wherever Python is; raised inside a callback of
-        # compiled code (numba) it reaches us wrapped in a SystemError, hence the flag
+        # compiled code it may reach us wrapped in another exception, hence the flag
         if not _state["interrupted"]:
             raise
-        if not outermost:  # a command run by another (studies.figures): the outer one says it
-            raise KeyboardInterrupt from None
         return _fail(parser.prog, "interrupted", EXIT_INTERRUPTED)
     finally:
-        _state["depth"] -= 1
-        if outermost:
-            _state["interrupted"] = False
-            sys.settrace(None)  # a raise still pending
-            for signum, handler in previous.items():
-                signal.signal(signum, handler)
+        _state["interrupted"] = False
+        sys.settrace(None)  # a raise still pending
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
 
 
-#: Python code that C calls back and whose exceptions C loses or mangles: numba's runtime
-#: callback that rebuilds Python objects for compiled code (a walk's compiled loop returns to
-#: Python through it first; an exception becomes a SystemError or is lost) and llvmlite's
-#: code-generation callbacks (an exception is printed and ignored). Ctrl-C waits until the
-#: interpreter is out of them, and out of any import (numba imports modules while it
-#: compiles; an interrupted import leaves a half-made module behind and makes the interpreter
-#: end by SIGINT whatever the exit code).
-_C_CALLBACKS = ("numba.core.serialize", "llvmlite.")
-
-
-def _unsafe_to_interrupt(frame) -> bool:
-    """Would a KeyboardInterrupt raised in ``frame`` be lost or do harm (see above)?"""
-    # any frame on the stack counts: a callback's own calls (llvmlite's object-cache callback
-    # calls ctypes.string_at) are inside the C callback too, and an exception raised there is
-    # printed as "Exception ignored" and lost
+def _unsafe_to_interrupt(frame, unsafe_modules: tuple[str, ...]) -> bool:
+    """Would a KeyboardInterrupt raised in ``frame`` be lost or do harm? Inside a module of
+    ``unsafe_modules`` (see :func:`run_cli`), or inside any import (a compiler may import
+    modules while it works; an interrupted import leaves a half-made module behind and makes
+    the interpreter end by SIGINT whatever the exit code)."""
+    # any frame on the stack counts: a callback's own calls are inside the C callback too,
+    # and an exception raised there is printed as "Exception ignored" and lost
     while frame is not None:
-        if frame.f_globals.get("__name__", "").startswith(_C_CALLBACKS):
+        if unsafe_modules and frame.f_globals.get("__name__", "").startswith(unsafe_modules):
             return True
         if frame.f_code.co_filename.startswith("<frozen importlib"):
             return True
@@ -413,27 +382,27 @@ def _unsafe_to_interrupt(frame) -> bool:
     return False
 
 
-def _watch_interrupts() -> dict:
+def _watch_interrupts(unsafe_modules: tuple[str, ...]) -> dict:
     """Handle SIGINT: note it, and raise KeyboardInterrupt as Python would, but never where
     it would be lost or do harm (:func:`_unsafe_to_interrupt`): there, a trace function raises
-    it at the next call into a safe frame instead (a walk's compiled loop returns to Python
-    through numba's callback at every event, so waiting for a safe moment by the clock can miss
-    it for seconds). Returns the handlers it replaced (none outside the main thread, where
-    signals cannot be handled)."""
+    it at the next call into a safe frame instead (compiled code may return to Python through
+    a callback at every event, so waiting for a safe moment by the clock can miss it for
+    seconds). Returns the handlers it replaced (none outside the main thread, where signals
+    cannot be handled)."""
     if threading.current_thread() is not threading.main_thread():
         return {}
 
     previous = {}
 
     def raise_when_safe(frame, event, arg):
-        if event == "call" and not _unsafe_to_interrupt(frame):
+        if event == "call" and not _unsafe_to_interrupt(frame, unsafe_modules):
             sys.settrace(None)
             raise KeyboardInterrupt
         return None
 
     def interrupt(signum, frame):
         _state["interrupted"] = True
-        if _unsafe_to_interrupt(frame):
+        if _unsafe_to_interrupt(frame, unsafe_modules):
             sys.settrace(raise_when_safe)
             return
         raise KeyboardInterrupt
@@ -445,3 +414,36 @@ def _watch_interrupts() -> dict:
 def _fail(prog: str, message: str, code: int) -> int:
     sys.stderr.write(f"{prog}: {' '.join(str(message).split())}\n")
     return code
+
+
+# --------------------------------------------------------------------------------------------
+# Ctrl-C before run_cli
+# --------------------------------------------------------------------------------------------
+
+def _main_module_name() -> str | None:
+    """The module ``python -m`` runs as the program (its ``__spec__``), or None for a script,
+    ``-c``, a notebook or an interactive interpreter."""
+    spec = getattr(sys.modules.get("__main__"), "__spec__", None)
+    return getattr(spec, "name", None)
+
+
+def _interrupted_while_starting(signum, frame):
+    """One line and exit 130, as at any other time (nothing has been written yet)."""
+    sys.stderr.write(f"python -m {_main_module_name()}: interrupted\n")
+    os._exit(130)
+
+
+def guard_start_up(packages: tuple[str, ...]) -> None:
+    """Ctrl-C while a command of ``packages`` is still importing (numba's kernels and cvxpy
+    take a second to load), before its :func:`run_cli` takes SIGINT over: one line and exit
+    130. Only when the program is ``python -m`` of a module of ``packages`` and Python's own
+    handler is in place: a program, test runner or notebook that imports a command module
+    keeps its Ctrl-C."""
+    name = _main_module_name()
+    if (name is not None and name.split(".")[0] in packages
+            and threading.current_thread() is threading.main_thread()
+            and signal.getsignal(signal.SIGINT) is signal.default_int_handler):
+        signal.signal(signal.SIGINT, _interrupted_while_starting)
+
+
+guard_start_up(("lmi",))

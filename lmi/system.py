@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 
-class SystemError_(ValueError):
+class MapFileError(ValueError):
     """Bad linear-map input; the message is one line fit for the command line."""
 
 
@@ -57,32 +57,21 @@ class LinearMap:
         """(lambda, sigma_w): an explicit ``lam`` wins over the file's values."""
         if lam is not None:
             if not (math.isfinite(lam) and lam > 0):
-                raise SystemError_(f"lambda must be a positive finite number, got {lam}")
+                raise MapFileError(f"lambda must be a positive finite number, got {lam}")
             return float(lam), float(lam) / math.sqrt(3.0)
         if self.sigma_w is not None:
             lam_ = self.lam if self.lam is not None else math.sqrt(3.0) * self.sigma_w
             return float(lam_), float(self.sigma_w)
         if self.lam is not None:
             return float(self.lam), float(self.lam) / math.sqrt(3.0)
-        raise SystemError_("the system file gives neither lambda nor sigma_w; pass --lambda")
-
-    def to_json_dict(self) -> dict:
-        d = {"A": self.A.tolist(), "B": self.B.tolist(), "Bw": self.Bw.tolist(),
-             "C": self.C.tolist(), "D": self.D.tolist(), "E": self.E.tolist()}
-        if self.lam is not None:
-            d["lambda"] = self.lam
-        if self.sigma_w is not None:
-            d["sigma_w"] = self.sigma_w
-        if self.state_labels is not None:
-            d["state_labels"] = list(self.state_labels)
-        return d
+        raise MapFileError("the system file gives neither lambda nor sigma_w; pass --lambda")
 
 
 def _matrix(obj: dict, key: str, *, vector_as: str | None = None) -> np.ndarray:
     try:
         arr = np.asarray(obj[key], dtype=float)
     except (TypeError, ValueError):
-        raise SystemError_(f"'{key}' is not a numeric matrix") from None
+        raise MapFileError(f"'{key}' is not a numeric matrix") from None
     if arr.ndim == 1 and vector_as == "column":
         arr = arr[:, None]
     elif arr.ndim == 1 and vector_as == "row":
@@ -90,50 +79,50 @@ def _matrix(obj: dict, key: str, *, vector_as: str | None = None) -> np.ndarray:
     elif arr.ndim == 0:
         arr = arr.reshape(1, 1)
     if arr.ndim != 2:
-        raise SystemError_(f"'{key}' must be a 2-D matrix, got {arr.ndim}-D")
+        raise MapFileError(f"'{key}' must be a 2-D matrix, got {arr.ndim}-D")
     if arr.size == 0:
-        raise SystemError_(f"'{key}' is empty")
+        raise MapFileError(f"'{key}' is empty")
     if not np.all(np.isfinite(arr)):
-        raise SystemError_(f"'{key}' has non-finite entries")
+        raise MapFileError(f"'{key}' has non-finite entries")
     return arr
 
 
 def from_dict(obj: dict) -> LinearMap:
-    """Validate shapes and finiteness; raise SystemError_ with a one-line message."""
+    """Validate shapes and finiteness; raise MapFileError with a one-line message."""
     if not isinstance(obj, dict):
-        raise SystemError_("the system file must hold a JSON object")
+        raise MapFileError("the system file must hold a JSON object")
     for key in ("A", "B", "Bw", "C"):
         if key not in obj:
-            raise SystemError_(f"the system file lacks '{key}'")
+            raise MapFileError(f"the system file lacks '{key}'")
     A = _matrix(obj, "A")
     B = _matrix(obj, "B", vector_as="column")
     Bw = _matrix(obj, "Bw", vector_as="column")
     C = _matrix(obj, "C", vector_as="row")
     n = A.shape[0]
     if A.shape != (n, n):
-        raise SystemError_(f"A must be square, got {A.shape[0]}x{A.shape[1]}")
+        raise MapFileError(f"A must be square, got {A.shape[0]}x{A.shape[1]}")
     if B.shape[0] != n:
-        raise SystemError_(f"B has {B.shape[0]} rows, A has {n}")
+        raise MapFileError(f"B has {B.shape[0]} rows, A has {n}")
     if Bw.shape[0] != n:
-        raise SystemError_(f"Bw has {Bw.shape[0]} rows, A has {n}")
+        raise MapFileError(f"Bw has {Bw.shape[0]} rows, A has {n}")
     if C.shape[1] != n:
-        raise SystemError_(f"C has {C.shape[1]} columns, A has {n}")
+        raise MapFileError(f"C has {C.shape[1]} columns, A has {n}")
     m, q, p = B.shape[1], Bw.shape[1], C.shape[0]
     D = _matrix(obj, "D", vector_as="row") if obj.get("D") is not None else np.zeros((p, m))
     E = _matrix(obj, "E", vector_as="row") if obj.get("E") is not None else np.zeros((p, q))
     if D.shape != (p, m):
-        raise SystemError_(f"D must be {p}x{m}, got {D.shape[0]}x{D.shape[1]}")
+        raise MapFileError(f"D must be {p}x{m}, got {D.shape[0]}x{D.shape[1]}")
     if E.shape != (p, q):
-        raise SystemError_(f"E must be {p}x{q}, got {E.shape[0]}x{E.shape[1]}")
+        raise MapFileError(f"E must be {p}x{q}, got {E.shape[0]}x{E.shape[1]}")
     lam = obj.get("lambda")
     sigma_w = obj.get("sigma_w")
     for name, val in (("lambda", lam), ("sigma_w", sigma_w)):
         if val is not None and not (isinstance(val, (int, float)) and math.isfinite(val) and val > 0):
-            raise SystemError_(f"'{name}' must be a positive finite number, got {val!r}")
+            raise MapFileError(f"'{name}' must be a positive finite number, got {val!r}")
     labels = obj.get("state_labels")
     if labels is not None and (not isinstance(labels, list) or len(labels) != n
                                or not all(isinstance(s, str) for s in labels)):
-        raise SystemError_(f"'state_labels' must be a list of {n} strings")
+        raise MapFileError(f"'state_labels' must be a list of {n} strings")
     return LinearMap(A, B, Bw, C, D, E,
                      None if lam is None else float(lam),
                      None if sigma_w is None else float(sigma_w), labels)
@@ -145,19 +134,19 @@ def load_system(path: str | Path) -> LinearMap:
     try:
         text = path.read_text()
     except FileNotFoundError:
-        raise SystemError_(f"system file not found: {path}") from None
+        raise MapFileError(f"system file not found: {path}") from None
     except OSError as exc:
-        raise SystemError_(f"cannot read {path}: {exc.strerror}") from None
+        raise MapFileError(f"cannot read {path}: {exc.strerror}") from None
     try:
         obj = json.loads(text)
     except json.JSONDecodeError as exc:
-        raise SystemError_(f"malformed JSON in {path}: {exc.msg} at line {exc.lineno}") from None
+        raise MapFileError(f"malformed JSON in {path}: {exc.msg} at line {exc.lineno}") from None
     return from_dict(obj)
 
 
 def load_system_and_disturbance(path: str | Path | None, lam: float | None = None):
     """The map in ``path`` (the shipped example if None) and its disturbance level
-    (lambda, sigma_w), ``lam`` overriding the file's. Raises SystemError_ on bad input."""
+    (lambda, sigma_w), ``lam`` overriding the file's. Raises MapFileError on bad input."""
     sys_ = load_system(path if path is not None else example_system_path())
     lam_, sigma_w = sys_.disturbance_level(lam)
     return sys_, lam_, sigma_w

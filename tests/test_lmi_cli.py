@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from lmi.example import make_example_system
-from lmi.system import SystemError_, example_system_path, from_dict, load_system
+from lmi.system import MapFileError, example_system_path, from_dict, load_system
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -53,7 +53,7 @@ def test_shipped_example_is_the_generated_one():
     ({"A": [[1]], "B": [[1]], "Bw": [[1]], "C": [[1]], "D": [[1, 2]]}, "D must be 1x1"),
 ])
 def test_bad_maps_are_rejected(obj, words):
-    with pytest.raises(SystemError_, match=words):
+    with pytest.raises(MapFileError, match=words):
         from_dict(obj)
 
 
@@ -139,6 +139,7 @@ def test_ctrl_c_waits_while_any_frame_on_the_stack_is_a_c_callback():
     import sys
 
     from lmi import cli
+    from robustwalk.cli import COMPILED_CODE_CALLBACKS
 
     seen = {}
 
@@ -148,6 +149,7 @@ def test_ctrl_c_waits_while_any_frame_on_the_stack_is_a_c_callback():
     callback_module = {"__name__": "llvmlite.binding.executionengine", "inner": inner}
     exec("def notify():\n    inner()\n", callback_module)
     callback_module["notify"]()
-    assert cli._unsafe_to_interrupt(seen["frame"])
+    assert cli._unsafe_to_interrupt(seen["frame"], COMPILED_CODE_CALLBACKS)
+    assert not cli._unsafe_to_interrupt(seen["frame"], ())   # lmi alone knows no compiler
     inner()
-    assert not cli._unsafe_to_interrupt(seen["frame"])
+    assert not cli._unsafe_to_interrupt(seen["frame"], COMPILED_CODE_CALLBACKS)

@@ -8,6 +8,7 @@ import scipy.optimize as sopt
 from lmi.bench import random_stable_map
 from lmi.qlc import solve_fixed_point
 from lmi.record import design_record
+from lmi.status import SolverStatus
 from lmi.synthesis import SynthesisError, design
 from lmi.system import LinearMap
 from lmi.verify import verify_design
@@ -68,8 +69,8 @@ def test_scalar_known_answer():
     # the saturation constraint binds: the unconstrained optimum Kt = -0.9 is not allowed
     assert g_hand > 1.0 + 1e-3
     res, ver = _design_and_verify(_map([[a]], [[b]], [[bw]], [[c]]), nu, sigma_w)
-    assert res["gamma_sq"] == pytest.approx(g_hand, rel=2e-4)
-    assert res["Kt"][0, 0] == pytest.approx(kt_hand, abs=2e-3)
+    assert res.gamma_sq == pytest.approx(g_hand, rel=2e-4)
+    assert res.Kt[0, 0] == pytest.approx(kt_hand, abs=2e-3)
     assert ver["passed"], ver
 
 
@@ -84,7 +85,7 @@ def test_diagonal_system_is_worst_channel():
     g2, _ = scalar_gamma_sq(a2, 1.0, 1.0, 1.0, c_sat)
     res, ver = _design_and_verify(_map(np.diag([a1, a2]), np.eye(2), np.eye(2), np.eye(2)),
                                   nu, sigma_w)
-    assert res["gamma_sq"] == pytest.approx(max(g1, g2), rel=2e-4)
+    assert res.gamma_sq == pytest.approx(max(g1, g2), rel=2e-4)
     assert ver["passed"], ver
 
 
@@ -105,14 +106,14 @@ def test_random_systems_pass_verification(kind):
     _lam, sigma_w = sys_.disturbance_level()
     nu = math.radians(5.14)
     res, ver = _design_and_verify(sys_, nu, sigma_w)
-    assert res["status"] == "optimal"
+    assert res.status == "optimal"
     assert ver["passed"], ver
     assert ver["qlc_residual"] <= 1e-8
-    assert ver["hinf_sweep"] <= res["gamma_min"]
+    assert ver["hinf_sweep"] <= res.gamma_min
     # The gain-first QLC solver, started away from the design's N, lands on it.
-    fp = solve_fixed_point(sys_.A, sys_.B, sys_.Bw, res["K"], nu, sigma_w)
+    fp = solve_fixed_point(sys_.A, sys_.B, sys_.Bw, res.K, nu, sigma_w)
     assert fp.exists and fp.residual <= 1e-8
-    np.testing.assert_allclose(fp.N, res["N"], atol=1e-7)
+    np.testing.assert_allclose(fp.N, res.N, atol=1e-7)
 
 
 def test_N_tends_to_identity_and_gamma_non_increasing():
@@ -121,8 +122,8 @@ def test_N_tends_to_identity_and_gamma_non_increasing():
     gammas, Ns = [], []
     for nu_deg in (0.3, 3.0, 30.0, 300.0):
         res = design(sys_, math.radians(nu_deg), sigma_w)
-        gammas.append(res["gamma_min"])
-        Ns.append(res["N"].min())
+        gammas.append(res.gamma_min)
+        Ns.append(res.N.min())
     assert all(b <= a * (1 + 1e-6) for a, b in zip(gammas, gammas[1:])), gammas
     assert gammas[-1] < gammas[0]
     assert Ns[-1] > 0.999 and Ns[-1] >= Ns[0], Ns
@@ -201,11 +202,12 @@ def test_ipm_failure_falls_back_to_clarabel(monkeypatch):
     sys_ = random_stable_map(6, seed=11)
     _lam, sigma_w = sys_.disturbance_level()
     ref = design(sys_, math.radians(3.0), sigma_w)
-    assert ref["solver"] == "IPM"
-    monkeypatch.setattr(syn, "_ipm_solve", lambda sdp, tol, **kw: ("stalled", None, 0))
+    assert ref.solver == "IPM"
+    monkeypatch.setattr(syn, "ipm_solve",
+                        lambda sdp, tol, **kw: (SolverStatus.STALLED, None, 0))
     res, ver = _design_and_verify(sys_, math.radians(3.0), sigma_w)
-    assert res["solver"] == "CLARABEL" and res["status"] == "optimal" and ver["passed"]
-    assert res["gamma_sq"] == pytest.approx(ref["gamma_sq"], rel=1e-6)
+    assert res.solver == "CLARABEL" and res.status == "optimal" and ver["passed"]
+    assert res.gamma_sq == pytest.approx(ref.gamma_sq, rel=1e-6)
 
 
 @pytest.mark.slow
@@ -216,6 +218,6 @@ def test_thirty_state_designs_pass_verification(kind, seed):
     sys_ = random_stable_map(30, seed=seed) if kind == "stable" else _random_unstable(30, seed)
     _lam, sigma_w = sys_.disturbance_level()
     res, ver = _design_and_verify(sys_, math.radians(5.14), sigma_w)
-    assert res["status"] == "optimal"
+    assert res.status == "optimal"
     assert ver["passed"], ver
-    assert ver["hinf_sweep"] <= res["gamma_min"] * (1 + 1e-7)
+    assert ver["hinf_sweep"] <= res.gamma_min * (1 + 1e-7)
