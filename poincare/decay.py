@@ -15,9 +15,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from poincare.rollouts import (DEFAULT_DELAY, MODELS, START_SCALES, _gait, _section,
-                               start_state)
-from robustwalk.controllers import make_controller
+from poincare.rollouts import (DEFAULT_DELAY, START_SCALES, section_reading, start_state,
+                               stored_gait)
+from robustwalk.controllers.registry import make_controller
+from robustwalk.models import MODELS
 from robustwalk.controllers.section import eta_of
 from robustwalk.simulator import DesignModel, DetailedModel, simulate
 from robustwalk.terrain import flat
@@ -29,12 +30,12 @@ def section_etas(model: str, offset, steps: int = 16, delay: float = DEFAULT_DEL
     if model not in MODELS:
         raise ValueError(f"model must be one of {', '.join(MODELS)}, not {model!r}")
     sim = DetailedModel() if model == "detailed" else DesignModel()
-    ctrl = make_controller("rw", _gait(), model=model)
+    ctrl = make_controller("rw", stored_gait(), model=model)
     tr = simulate(sim, ctrl, start_state(model, offset), terrain=flat(), steps=steps,
                   after_last_step=delay)
     if tr.outcome != "completed":
         raise RuntimeError(f"the flat walk from the perturbed start fell ({tr.failure})")
-    return np.array([eta_of(*_section(tr, k, delay)) for k in range(1, steps + 1)])
+    return np.array([eta_of(*section_reading(tr, k, delay)) for k in range(1, steps + 1)])
 
 
 def dominant_eigenvalue(model: str = "detailed", *, walks: int = 4, steps: int = 16,

@@ -20,9 +20,7 @@ From the rollouts' (xi(k), u(k), w(k), xi(k+1), eta(k+1)) (:mod:`poincare.rollou
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
@@ -202,17 +200,16 @@ def compare_dominant(eigenvalues, reference, count: int = 3) -> dict:
             "dominant_relative_difference": float(abs(ours[0] - theirs[0]) / theirs[0])}
 
 
-def write_system_json(fitted: FittedMap, path, *, lam: float = 0.05) -> dict:
-    """The map (H.12) in the file ``python -m lmi --system`` reads: A, B, Bw, C, D, E, lambda
-    (W = [-lam, lam], m), the state labels, and the fit's report under ``fit`` (not read by
-    lmi). Returns the written object."""
+def system_record(fitted: FittedMap, *, lam: float = 0.05) -> dict:
+    """The map (H.12) as the file ``python -m lmi --system`` reads it: A, B, Bw, C, D, E,
+    lambda (W = [-lam, lam], m), the state labels, and the fit's report under ``fit`` (not
+    read by lmi)."""
     obj = {"A": fitted.A.tolist(), "B": fitted.B.tolist(), "Bw": fitted.Bw.tolist(),
            "C": fitted.C.tolist(), "D": fitted.D.tolist(), "E": fitted.E.tolist(),
            "lambda": float(lam), "state_labels": list(fitted.state_labels),
            "fit": fitted.summary()}
     if fitted.projection is not None:
         obj["projection"] = fitted.projection.tolist()
-    Path(path).write_text(json.dumps(obj, indent=1))
     return obj
 
 

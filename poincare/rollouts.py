@@ -65,7 +65,7 @@ from pathlib import Path
 import numpy as np
 
 from robustwalk.cache import cache_root, source_hash
-from robustwalk.controllers import make_controller
+from robustwalk.controllers.registry import make_controller
 from robustwalk.controllers.section import (N_SECTION, N_STATE, SECTION_INDICES,  # noqa: F401
                                              SECTION_NAMES, eta_of, section_state)
 from robustwalk.gait import GAIT_PATH, load_gait
@@ -73,6 +73,7 @@ from robustwalk.gait.section import StepFailed
 from robustwalk.gait.start import design_start, detailed_start
 from robustwalk.simulator import FAILURES, DesignModel, DetailedModel, simulate
 from robustwalk.terrain import from_profile
+from robustwalk.models import MODELS
 
 #: where the rollouts are cached unless told otherwise (this environment variable, then the
 #: ``rollouts`` directory of ``robustwalk.cache.cache_root()``: ~/.cache/robustwalk/rollouts)
@@ -99,7 +100,6 @@ START_SCALES = np.array([0.01, 0.3, 0.0, 0.01, 0.3, 0.01, 0.1, 3.0, 0.0, 0.1, 3.
 #: the default multiplier of START_SCALES: the start is the fixed point plus a uniform draw
 #: in +/- perturbation * START_SCALES
 DEFAULT_PERTURBATION = 1.0
-MODELS = ("detailed", "design")
 #: the cause recorded for a rollout that walked but has no section reading of its second step
 SECTION_MISSED = "section_missed"
 #: the cause recorded for a perturbed start the detailed model could not be put in (its
@@ -148,21 +148,21 @@ class Dataset:
 
 
 @functools.lru_cache(maxsize=None)
-def _gait():
+def stored_gait():
     return load_gait()
 
 
 @functools.lru_cache(maxsize=None)
 def _detailed_start():
     # the rollout terrain is level at 0 under the start's stance toe: one start serves all
-    return detailed_start(_gait())[0]
+    return detailed_start(stored_gait())[0]
 
 
 def start_state(model: str, offset=None):
     """The rollout's start: the gait's fixed point plus ``offset`` (12 design coordinates,
     None: none) on the design model, or the detailed state (3.28) made from it
     (``gait.start.detailed_start``, which raises ``StepFailed`` if the swing toe cannot lift)."""
-    gait = _gait()
+    gait = stored_gait()
     if offset is not None and np.any(offset):
         gait = dataclasses.replace(
             gait, fixed_point=(np.asarray(gait.fixed_point, float) + offset).tolist())
@@ -174,12 +174,12 @@ def start_state(model: str, offset=None):
 def rollout_terrain(d: float, w: float):
     """Flat treads at 0, d and d + w, risers half a nominal step length ahead of the nominal
     stance toes of steps 0 and 1 (stance toe at x = 0 at the start)."""
-    half = 0.5 * float(_gait().figures["step_length"])
+    half = 0.5 * float(stored_gait().figures["step_length"])
     return from_profile([{"x": -10.0, "h": 0.0}, {"x": half, "h": float(d)},
                          {"x": 3.0 * half, "h": float(d) + float(w)}])
 
 
-def _section(tr, k: int, delay: float):
+def section_reading(tr, k: int, delay: float):
     """(q, dq) of step k's section reading, or None if the run ended before it."""
     if k >= len(tr.step_start_times):
         return None
@@ -223,7 +223,7 @@ def simulate_rollout(v, d, u, w, *, model: str = "detailed", delay: float = DEFA
     """Walk one rollout with the given draws (``earlier``: u(k-2), used when delay > 0,
     default 0; ``offset``: the start's perturbation, :func:`start_state`); returns
     (trajectory, terrain)."""
-    gait = _gait()
+    gait = stored_gait()
     if model not in MODELS:
         raise ValueError(f"model must be one of {', '.join(MODELS)}, not {model!r}")
     sim_model = DetailedModel() if model == "detailed" else DesignModel()
@@ -257,7 +257,7 @@ def rollout(seed, *, model: str = "detailed", lam: float = DEFAULT_LAMBDA,
                                        offset=offset)
     except StepFailed:
         return Rollout(v, d, u, w, None, None, None, START_FAILED)
-    first, second = _section(tr, 1, delay), _section(tr, 2, delay)
+    first, second = section_reading(tr, 1, delay), section_reading(tr, 2, delay)
     if tr.outcome != "completed" or first is None or second is None:
         # (completed without a section reading: a third step began within the delay)
         return Rollout(v, d, u, w, None, None, None, tr.failure or SECTION_MISSED)
@@ -287,12 +287,12 @@ def nominal_sections(model: str, delay: float) -> tuple:
     if model not in MODELS:
         raise ValueError(f"model must be one of {', '.join(MODELS)}, not {model!r}")
     sim = DetailedModel() if model == "detailed" else DesignModel()
-    ctrl = make_controller("rw", _gait(), model=model)
+    ctrl = make_controller("rw", stored_gait(), model=model)
     tr = simulate(sim, ctrl, start_state(model, None), terrain=from_profile([{"x": -10.0, "h": 0.0}]),
                   steps=NOMINAL_STEPS, after_last_step=delay)
     out = [None, None]
     for k in (NOMINAL_STEPS - 1, NOMINAL_STEPS):
-        reading = _section(tr, k, delay)
+        reading = section_reading(tr, k, delay)
         if tr.outcome != "completed" or reading is None:
             raise RuntimeError(f"the nominal flat walk fell ({tr.failure})")
         out[_stance_at(tr, k, delay)] = tuple(section_state(*reading))
@@ -307,7 +307,7 @@ def cache_key(n: int, seed: int, *, model: str, lam: float, u_box: float, delay:
     of this module, i.e. its source and that of every module of ours it imports, transitively
     (the simulator, the models, the controllers, the gait's start), so an edit to any of them
     invalidates the cached rollouts and an edit elsewhere does not."""
-    ctrl = make_controller("rw", _gait(), model=model)
+    ctrl = make_controller("rw", stored_gait(), model=model)
     controller = {k: (np.asarray(v).tolist() if isinstance(v, np.ndarray) else v)
                   for k, v in vars(ctrl).items()
                   if isinstance(v, (int, float, str, bool, np.ndarray)) and not k.startswith("_")}

@@ -4,7 +4,7 @@ One sample of either model is always the same sequence: read the sensors, ask th
 for torques, record, integrate one period with the torques held, then *detect* what happened
 during the period. Detection is a bit set (``HAND_*``): something Python must decide about.
 The compiled stretches (:func:`design_samples`, :func:`detailed_samples`) run samples for a
-:class:`~robustwalk.controller.CompiledController` until a detection, the end of the stretch or
+:class:`~robustwalk.controllers.interface.CompiledController` until a detection, the end of the stretch or
 a full record buffer; the Python path of :mod:`robustwalk.simulator` runs one sample at a time
 through the *same* period-and-detect functions (:func:`design_period`, :func:`detailed_period`),
 so the two paths integrate, record and detect identically, and everything they hand back is

@@ -15,8 +15,8 @@ import numba as nb
 import numpy as np
 
 from robustwalk import layout as L
-from lmi.cli import add_json_argument, emit_json, make_parser, run_cli
-from robustwalk.controller import CompiledController
+from robustwalk.cli import add_json_argument, emit_json, make_parser, run_cli
+from robustwalk.controllers.interface import CompiledController
 from robustwalk.models import design as D
 from robustwalk.models import detailed as Dm
 from robustwalk.simulator import (DesignModel, DesignState, DetailedModel, DetailedState,
@@ -129,7 +129,7 @@ def detailed_standing() -> tuple[DetailedModel, DetailedState, PosturePD]:
 
 def design_walking():
     """The design model on the stored gait's fixed point, walking on flat ground under rw."""
-    from robustwalk.controllers import make_controller
+    from robustwalk.controllers.registry import make_controller
     from robustwalk.gait import load_gait
     from robustwalk.gait.start import design_start
 
@@ -139,7 +139,7 @@ def design_walking():
 
 def detailed_walking():
     """The detailed model started on the stored gait, walking on flat ground under rw."""
-    from robustwalk.controllers import make_controller
+    from robustwalk.controllers.registry import make_controller
     from robustwalk.gait import load_gait
     from robustwalk.gait.start import detailed_start
 

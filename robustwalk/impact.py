@@ -183,7 +183,7 @@ def rigid_estimate(q_hat, dq_hat, stance: str, params=None) -> float:
     chart = D.DesignChart(P)
     q_hat = np.asarray(q_hat, float)
     anchor = np.asarray(toe_position(q_hat, P, 0), float)  # leg block 0: the stance leg
-    x = Dm.to_design(q_hat, np.asarray(dq_hat, float))
+    x = L.to_design(q_hat, np.asarray(dq_hat, float))
     _, _, impulse, _ = D.impact(x, chart.P, chart.T, chart.A, chart.c, chart.R, anchor)
     return float(impulse[1])
 

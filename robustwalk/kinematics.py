@@ -156,7 +156,7 @@ def point_into(q, phi, omega, P, A, ix, iy, leg, which, rx, ry, p, J, Jdqd):
 
 
 @nb.njit(cache=True)
-def _point(q, dq, P, leg, which, rx, ry):
+def detailed_point(q, dq, P, leg, which, rx, ry):
     """:func:`point_in` for the detailed coordinates (3.14)."""
     return point_in(q, dq, P, ANGLE_MATRIX, ANGLE_OFFSET, L.HIP_X, L.HIP_Y, leg, which, rx, ry)
 
@@ -177,7 +177,7 @@ def _toe_chain(q, P, leg):
 def toe(q, dq, P, leg):
     """Toe position, Jacobian and J-dot q-dot of leg 0 or 1 in the detailed coordinates.
 
-    The same point as ``_point(q, dq, P, leg, 2, 0, l_shin)``, written out because the contact
+    The same point as ``detailed_point(q, dq, P, leg, 2, 0, l_shin)``, written out because the contact
     model needs it for both toes at every evaluation: toe = hip + l_th u(phi_th) + l_sh u(phi_sh)
     with phi_th = q_T + q_LA + q_LS, phi_sh = q_T + q_LA - q_LS; du/dphi = (-cos, -sin) and
     d^2u/dphi^2 = -u."""
@@ -207,7 +207,7 @@ def toe(q, dq, P, leg):
 def knee(q, P, leg):
     """Knee position of leg 0 or 1."""
     off = L.GLOBAL_SIZE + L.LEG_SIZE * leg
-    p, _, _ = _point(q, np.zeros_like(q), P, leg, 1, 0.0, P[off + L.L_LEN_TH])
+    p, _, _ = detailed_point(q, np.zeros_like(q), P, leg, 1, 0.0, P[off + L.L_LEN_TH])
     return p
 
 
@@ -241,7 +241,7 @@ def toe_motion(q, dq, P, leg):
 
 @nb.njit(cache=True)
 def knee_and_toe(q, P, leg):
-    """Knee and toe positions (kx, ky, tx, ty) of a leg, the points :func:`_point`
+    """Knee and toe positions (kx, ky, tx, ty) of a leg, the points :func:`detailed_point`
     gives for the thigh's end and the shin's end, in its very arithmetic (angles summed as
     ``A q + c`` sums them, segments added as ``_add_segment`` adds them) without its
     Jacobians: the shin contact needs the two points at every evaluation, the Jacobian only
@@ -275,13 +275,13 @@ def body_coms(q, P):
     coms = np.zeros((9, 2))
     masses = np.zeros(9)
     zero = np.zeros_like(q)
-    p, _, _ = _point(q, zero, P, 0, 0, P[L.G_TORSO_RX], P[L.G_TORSO_RY])
+    p, _, _ = detailed_point(q, zero, P, 0, 0, P[L.G_TORSO_RX], P[L.G_TORSO_RY])
     coms[0] = p
     masses[0] = P[L.G_TORSO_M]
     for leg in range(2):
         off = L.GLOBAL_SIZE + L.LEG_SIZE * leg
         for i, (which, moff) in enumerate(((1, L.L_TH), (2, L.L_SH), (3, L.L_CSP), (4, L.L_CSH))):
-            p, _, _ = _point(q, zero, P, leg, which, P[off + moff + 1], P[off + moff + 2])
+            p, _, _ = detailed_point(q, zero, P, leg, which, P[off + moff + 1], P[off + moff + 2])
             coms[1 + 4 * leg + i] = p
             masses[1 + 4 * leg + i] = P[off + moff]
     return coms, masses
@@ -293,10 +293,3 @@ def center_of_mass(q, P):
     coms, masses = body_coms(q, P)
     total = masses.sum()
     return np.array([(coms[:, 0] * masses).sum() / total, (coms[:, 1] * masses).sum() / total])
-
-
-@nb.njit(cache=True)
-def shin_front_segment(q, P, leg):
-    """Knee and toe of a leg: the shin's front face, where the shin switch sits (Fig. 2.8a),
-    is the segment between them."""
-    return knee(q, P, leg), toe_position(q, P, leg)

@@ -132,3 +132,31 @@ def swap_leg_coordinates(x: np.ndarray) -> np.ndarray:
         y[base:base + LEG_BLOCK] = y[base + LEG_BLOCK:base + 2 * LEG_BLOCK]
         y[base + LEG_BLOCK:base + 2 * LEG_BLOCK] = a
     return y
+
+
+def from_design(q_hat: np.ndarray, dq_hat: np.ndarray, stance: str = "left") -> np.ndarray:
+    """(3.27)-(3.28): the detailed state (left/right order) from relabelled detailed
+    coordinates built from a design state (``models.design.to_detailed``); bristles at rest."""
+    if stance not in ("left", "right"):
+        raise ValueError(f"stance must be 'left' or 'right', not {stance!r}")
+    q = np.asarray(q_hat, float)
+    dq = np.asarray(dq_hat, float)
+    if stance == "right":
+        q, dq = swap_leg_coordinates(q), swap_leg_coordinates(dq)
+    return np.concatenate([q, dq, np.zeros(2)])
+
+
+def to_relabelled(x: np.ndarray, stance: str) -> tuple[np.ndarray, np.ndarray]:
+    """(3.27): the detailed coordinates and rates with the stance leg first."""
+    q = x[:N_DETAILED]
+    dq = x[N_DETAILED:2 * N_DETAILED]
+    if stance == "right":
+        return swap_leg_coordinates(q), swap_leg_coordinates(dq)
+    return q.copy(), dq.copy()
+
+
+def to_design(q_hat: np.ndarray, dq_hat: np.ndarray) -> np.ndarray:
+    """(3.28) the other way: the design state (3.1) read off relabelled detailed coordinates
+    (the states (3.27) has and (3.1) lacks are dropped)."""
+    idx = DESIGN_FROM_DETAILED
+    return np.concatenate([np.asarray(q_hat)[idx], np.asarray(dq_hat)[idx]])

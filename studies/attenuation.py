@@ -64,11 +64,12 @@ from pathlib import Path
 
 import numpy as np
 
-from lmi.cli import (CommandFailed, UsageError, add_json_argument, emit_json, make_output_dir, make_parser,
+from robustwalk.cli import (CommandFailed, UsageError, add_json_argument, emit_json, make_output_dir, make_parser,
                      number, output_dir, positive_float, run_cli, save_figure, write_json,
                      write_text)
+from robustwalk.models import MODELS
+from robustwalk.simulator.outcomes import Outcome
 
-MODELS = ("detailed", "design")
 #: the disturbance of App. H.2.1, the W the design is told about (m): not the rollouts' own
 #: fitting range (poincare.rollouts.DEFAULT_LAMBDA, 2 cm), over which the map is linear
 DESIGN_LAMBDA = 0.05
@@ -140,7 +141,7 @@ def clearance(toes, terrain) -> float | None:
 # --------------------------------------------------------------------------------------------
 
 def _controller(name: str, gait, model: str, gain):
-    from robustwalk.controllers import make_controller
+    from robustwalk.controllers.registry import make_controller
 
     kw = {"gain": gain} if gain is not None and "outer" in name else {}
     return make_controller(name, gait, model=model, **kw)
@@ -162,12 +163,12 @@ def _simulate(controller: str, model: str, terrain, steps: int, delay: float, ga
 
 def section_etas(tr, delay: float) -> list[float]:
     """eta (H.10) at the section reading of each step 1, 2, ... begun, until one is missing."""
-    from poincare.rollouts import _section
+    from poincare.rollouts import section_reading
     from robustwalk.controllers.section import eta_of
 
     out = []
     for k in range(1, len(tr.step_start_times)):
-        reading = _section(tr, k, delay)
+        reading = section_reading(tr, k, delay)
         if reading is None:
             break
         out.append(eta_of(*reading))
@@ -227,7 +228,7 @@ def walk_sequence(w, controller: str, model: str, step_length: float, delay: flo
     etas = section_etas(tr, delay)
     outcome, cause = tr.outcome, tr.failure
     # a completed walk with a step shorter than the delay (a stumble) has no reading there
-    missed = outcome == "completed" and len(etas) < n
+    missed = outcome == Outcome.COMPLETED and len(etas) < n
     x, _, _ = terrain.risers()
     k = min(len(toes), len(x))
     return {"outcome": outcome, "cause": cause, "steps": tr.steps, "section_missed": missed,
@@ -291,7 +292,7 @@ def summarise(records: list[dict], controllers: list[str], gamma: float | None) 
     out = {}
     for name in controllers:
         mine = [r for r in records if r["controller"] == name]
-        completed = [r for r in mine if r["outcome"] == "completed"]
+        completed = [r for r in mine if r["outcome"] == Outcome.COMPLETED]
         # the ratio's runs: completed, with a section reading at every step
         done = [r for r in completed if not r["section_missed"]]
         ratios = np.array([r["ratio"] for r in done if r["ratio"] is not None], float)
@@ -391,7 +392,7 @@ def attenuation_figure(result: dict):
         mine = [r for r in result["runs"] if r["controller"] == name]
         c = colours[j % len(colours)]
         ok = [(r["sequence"], r["ratio"]) for r in mine
-              if r["outcome"] == "completed" and not r["section_missed"]
+              if r["outcome"] == Outcome.COMPLETED and not r["section_missed"]
               and r["ratio"] is not None]
         if ok:
             ax1.plot(*zip(*ok), ".", ms=5, color=c, label=f"{name}")
@@ -400,7 +401,7 @@ def attenuation_figure(result: dict):
             ax1.plot(fell, [0.0] * len(fell), "x", color=c, label=f"{name}: fell")
         first = True
         for r in mine:
-            if r["outcome"] == "completed" and not r["section_missed"]:
+            if r["outcome"] == Outcome.COMPLETED and not r["section_missed"]:
                 ax2.plot(np.arange(len(r["y"])), r["y"], color=c, lw=0.6, alpha=0.5,
                          label=name if first else None)
                 first = False
@@ -504,16 +505,19 @@ def build_parser():
 def body(args) -> int:
     from studies.random_terrain import parse_controllers
     from robustwalk.jitcache import announce_compilation
-    from robustwalk.walk import load_gain
+    from robustwalk.walking import GainFileError, load_gain
 
-    from robustwalk.controllers import OUTER_LOOP_CONTROLLERS
+    from robustwalk.controllers.registry import OUTER_LOOP_CONTROLLERS
     from robustwalk.controllers.outer import DEFAULT_DESIGN
 
     controllers = parse_controllers(args.controllers)
     if args.gain is None and any(c in OUTER_LOOP_CONTROLLERS for c in controllers):
         # the outer loop walks the shipped design: compare against its gamma_min
         args.gain = str(DEFAULT_DESIGN)
-    gain = load_gain(args.gain) if args.gain is not None else None
+    try:
+        gain = load_gain(args.gain) if args.gain is not None else None
+    except GainFileError as exc:
+        raise UsageError(str(exc)) from None
     if gain is not None and "gamma_min" in gain:
         g = gain["gamma_min"]
         if not (isinstance(g, (int, float)) and math.isfinite(g) and g > 0):

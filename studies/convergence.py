@@ -21,7 +21,7 @@ import time
 
 import numpy as np
 
-from lmi.cli import UsageError, add_json_argument, emit_json, make_parser, number, run_cli
+from robustwalk.cli import UsageError, add_json_argument, emit_json, make_parser, number, run_cli
 
 #: flat ground, step-downs 2-20 cm and step-ups 2-12 cm, each about 1 m ahead
 TERRAINS = ("flat", "step:-0.02", "step:-0.04", "step:-0.06", "step:-0.08", "step:-0.10",
@@ -36,7 +36,7 @@ RATE_TOL = 0.1  # rad/s (m/s): post-impact rates
 
 def walk_at(terrain: str, factor: int, steps: int = STEPS) -> dict:
     """One rw walk on the detailed model with the integration step divided by ``factor``."""
-    from robustwalk.controllers import make_controller
+    from robustwalk.controllers.registry import make_controller
     from robustwalk.gait import load_gait
     from robustwalk.gait.start import detailed_start
     from robustwalk.simulator import DetailedModel, SimOptions, simulate
@@ -47,7 +47,7 @@ def walk_at(terrain: str, factor: int, steps: int = STEPS) -> dict:
     ctrl = make_controller("rw", gait, model="detailed")
     start, _ = detailed_start(gait, ground)
     base = SimOptions()
-    options = SimOptions(detailed_substeps=base.detailed_substeps * factor)
+    options = base.refined("detailed", factor)
     t0 = time.perf_counter()
     traj = simulate(DetailedModel(), ctrl, start, terrain=ground, steps=steps, options=options)
     wall = time.perf_counter() - t0
@@ -57,7 +57,7 @@ def walk_at(terrain: str, factor: int, steps: int = STEPS) -> dict:
         if i < len(traj.t):
             post.append({"t": float(traj.t[i]), "q": traj.q[i].tolist(), "dq": traj.dq[i].tolist()})
     return {"terrain": terrain, "factor": factor,
-            "step_s": base.sample_period / options.detailed_substeps,
+            "step_s": options.integration_step("detailed"),
             "outcome": traj.outcome, "failure": traj.failure, "steps": traj.steps,
             "distance": traj.distance, "duration": traj.duration, "wall_s": wall,
             "post_impact": post}

@@ -48,17 +48,21 @@ from pathlib import Path
 
 import numpy as np
 
-from lmi.cli import (UsageError, add_json_argument, emit_json, make_output_dir, make_parser,
+from robustwalk.cli import (UsageError, add_json_argument, emit_json, make_output_dir, make_parser,
                      number, output_dir, positive_float, run_cli, save_figure, write_json,
                      write_text)
 from robustwalk.controllers.fsm_logic import S_EARLY
-from robustwalk.params import SAMPLE_PERIOD
-from robustwalk.simulator import compress_modes as compress, mode_sequence_of
+from robustwalk.simulator import compress_modes as compress
+from robustwalk.models import MODELS
+from robustwalk.simulator.analysis import (settled_stance_force, stance_toes, swing_toe_reach,
+                                           unloaded_time)
+from robustwalk.simulator.outcomes import FailureCause, Outcome
 
-MODELS = ("detailed", "design")
 SENSING = ("exact", "realistic")
 #: steps after the last riser that complete a course (at least 5 walked past the last obstacle)
 STEPS_AFTER = 5
+#: the controller the courses are walked with by default (Ch. VII's machine)
+DEFAULT_CONTROLLER = "fsm"
 #: the longest walk a course is given (steps)
 MAX_COURSE_STEPS = 200
 #: (m) a swing toe this close to the first riser has met it: the shin meets a 10-12.5 cm
@@ -209,7 +213,7 @@ def place_riser(path: SwingPath, height: float, phase: float,
 def placement_walk(placement: Placement = PLACEMENT):
     """rw on flat ground from the stored start, to the end of the crossing step: (trajectory,
     gait)."""
-    from robustwalk.controllers import make_controller
+    from robustwalk.controllers.registry import make_controller
     from robustwalk.gait import load_gait
     from robustwalk.gait.start import detailed_start
     from robustwalk.simulator import DetailedModel, simulate
@@ -246,69 +250,11 @@ def placement_table(placement: Placement = PLACEMENT) -> dict:
 # One course
 # --------------------------------------------------------------------------------------------
 
-def mode_sequence(traj) -> list[str]:
-    """The controller's modes in the order they ran (``Trajectory.mode_sequence``)."""
-    return mode_sequence_of(traj.step_modes, traj.mode_changes)
-
-
-def walked_steps(traj) -> int:
-    """Steps with samples (``Trajectory.steps_walked``)."""
-    return traj.steps_walked
-
-
-def stance_toes(traj, params) -> list[float]:
-    """x (m) of the stance toe at the first sample of each step walked."""
-    from robustwalk import layout as L
-    from studies.random_terrain import _first_sample, _stance_toe_x
-
-    packs = {"left": L.pack(params, first="left"), "right": L.pack(params, first="right")}
-    return [_stance_toe_x(traj, _first_sample(traj, k), packs) for k in range(walked_steps(traj))]
-
-
-def steps_past(toes, riser_x: float, completed_steps: int) -> int:
-    """Completed steps (index < ``completed_steps``, step 0 excluded: the start) that began with
-    the stance toe beyond ``riser_x``."""
-    return sum(1 for k in range(1, min(len(toes), completed_steps)) if toes[k] > riser_x)
-
-
-def swing_toe_reach(traj, params) -> list[float]:
-    """The largest x (m) the swing toe reaches in each step walked."""
-    from robustwalk import layout as L
-    from robustwalk.kinematics import toe_position
-
-    packs = (L.pack(params, first="left"), L.pack(params, first="right"))
-    out = []
-    for k in range(walked_steps(traj)):
-        sel = np.flatnonzero(traj.step == k)
-        out.append(max(float(toe_position(np.ascontiguousarray(traj.q[i]),
-                                          packs[int(traj.stance[i])], 1)[0]) for i in sel)
-                   if sel.size else -math.inf)
-    return out
-
-
 def event_step(reach, first_riser_x: float, ahead: float = EVENT_REACH) -> int:
     """The first step whose swing toe comes within ``ahead`` of the first riser or passes it:
     the step whose swing leg meets or crosses it (the last step walked if none does)."""
     return next((k for k, x in enumerate(reach) if x >= first_riser_x - ahead),
                 max(len(reach) - 1, 0))
-
-
-def _settled_samples(traj, k: int, window: float) -> np.ndarray:
-    return np.flatnonzero((traj.step == k) & (traj.t >= traj.step_start_times[k] + window))
-
-
-def settled_stance_force(traj, k: int, window: float) -> float | None:
-    """The smallest stance-toe normal force (N) over step k's samples later than ``window``
-    after the step began (None if it has none)."""
-    sel = _settled_samples(traj, k, window)
-    return float(traj.grf[sel, 1].min()) if sel.size else None
-
-
-def unloaded_time(traj, k: int, window: float, threshold: float = UNLOADED_N) -> float:
-    """Time (s) of step k's samples later than ``window`` after its start with the stance
-    toe's normal force at most ``threshold`` (N): the stance toe off the ground."""
-    sel = _settled_samples(traj, k, window)
-    return float(np.sum(traj.grf[sel, 1] <= threshold)) * SAMPLE_PERIOD
 
 
 def step_down_impacts(traj, ground, toes, params) -> list[dict]:
@@ -332,11 +278,10 @@ def step_down_impacts(traj, ground, toes, params) -> list[dict]:
 
 
 def _simulate(terrain_spec: str, controller: str, model: str, sensing: str, dt, steps: int):
-    from robustwalk.walk import walk_trajectory
+    from robustwalk.walking import simulate_walk
 
-    traj, _, ground, gait, sim_model = walk_trajectory(model, controller, terrain_spec, steps,
-                                                       sensing, dt=dt)
-    return traj, ground, gait, sim_model.params
+    run = simulate_walk(model, controller, terrain_spec, steps, sensing, dt=dt)
+    return run.trajectory, run.terrain, run.gait, run.model.params
 
 
 def walk_course(name: str, controller: str, model: str = "detailed", sensing: str = "exact",
@@ -356,16 +301,16 @@ def walk_course(name: str, controller: str, model: str = "detailed", sensing: st
                                                steps)
         toes = stance_toes(traj, params)
         after = steps_past(toes, float(riser_x[-1]), traj.steps)
-        if traj.outcome == "fell" or after >= steps_after or steps >= MAX_COURSE_STEPS:
+        if traj.outcome == Outcome.FELL or after >= steps_after or steps >= MAX_COURSE_STEPS:
             break
         steps = min(2 * steps, MAX_COURSE_STEPS)
-    if traj.outcome == "fell":
-        outcome, failure = "fell", traj.failure
+    if traj.outcome == Outcome.FELL:
+        outcome, failure = Outcome.FELL, traj.failure
     elif after >= steps_after:
-        outcome, failure = "completed", None
+        outcome, failure = Outcome.COMPLETED, None
     else:
-        outcome, failure = "fell", "stalled"
-    walked = walked_steps(traj)
+        outcome, failure = Outcome.FELL, FailureCause.STALLED
+    walked = traj.steps_walked
     k_event = event_step(swing_toe_reach(traj, params), float(riser_x[0]))
     p2p = traj.torso_p2p_deg()
     forces = [(settled_stance_force(traj, k, IMPACT_WINDOW), k) for k in range(k_event, walked)]
@@ -374,13 +319,13 @@ def walk_course(name: str, controller: str, model: str = "detailed", sensing: st
     record = {
         "course": name, "outcome": outcome, "failure": failure, "steps": traj.steps,
         "steps_requested": steps, "steps_after_last_obstacle": after,
-        "modes": list(traj.step_modes[:walked]), "mode_sequence": mode_sequence(traj),
+        "modes": list(traj.step_modes[:walked]), "mode_sequence": traj.mode_sequence,
         "event_step": k_event,
         "torso_p2p_deg": max(p2p[k_event:walked]) if p2p[k_event:walked] else None,
         "torso_p2p_deg_per_step": p2p[:walked],
         "min_stance_force_N": min(forces)[0] if forces else None,
         "min_stance_force_step": min(forces)[1] if forces else None,
-        "stance_unloaded_s": sum(unloaded_time(traj, k, IMPACT_WINDOW)
+        "stance_unloaded_s": sum(unloaded_time(traj, k, IMPACT_WINDOW, UNLOADED_N)
                                  for k in range(k_event, walked)),
         "step_down_impacts": impacts,
         "impact_after_step_down_Ns": max((r["intensity_Ns"] for r in impacts
@@ -403,7 +348,7 @@ def flat_reference(controller: str, model: str, sensing: str, dt,
     from robustwalk.impact import IMPACT_WINDOW, landing_intensities, summary
 
     traj, _, _, params = _simulate("flat", controller, model, sensing, dt, steps)
-    walked = walked_steps(traj)
+    walked = traj.steps_walked
     p2p = traj.torso_p2p_deg()[1:walked]
     forces = [f for f in (settled_stance_force(traj, k, IMPACT_WINDOW)
                           for k in range(1, walked)) if f is not None]
@@ -411,7 +356,7 @@ def flat_reference(controller: str, model: str, sensing: str, dt,
     return {"outcome": traj.outcome, "failure": traj.failure, "steps": traj.steps,
             "torso_p2p_deg": max(p2p) if p2p else None,
             "min_stance_force_N": min(forces) if forces else None,
-            "stance_unloaded_s": sum(unloaded_time(traj, k, IMPACT_WINDOW)
+            "stance_unloaded_s": sum(unloaded_time(traj, k, IMPACT_WINDOW, UNLOADED_N)
                                      for k in range(1, walked)),
             "impact_intensity_Ns": summary(impacts)}
 
@@ -444,13 +389,12 @@ def protocol(controller: str, model: str, sensing: str, dt, steps_after: int) ->
     from dataclasses import asdict
 
     from robustwalk.impact import IMPACT_WINDOW
-    from robustwalk.walk import sim_options
-    from studies.random_terrain import _gait_digest
+    from robustwalk.simulator import SimOptions
+    from studies.random_terrain import gait_digest
 
-    opts = sim_options(model, dt)
-    substeps = opts.design_substeps if model == "design" else opts.detailed_substeps
+    opts = SimOptions().with_step(model, dt)
     return {"controller": controller, "model": model, "sensing": sensing,
-            "integration_step_s": opts.sample_period / substeps, "steps_after": steps_after,
+            "integration_step_s": opts.integration_step(model), "steps_after": steps_after,
             "completion": f"not fallen and {steps_after} completed steps begun with the "
                           "stance toe beyond the last riser",
             "event_step": f"the first step whose swing toe comes within {EVENT_REACH:g} m of "
@@ -460,7 +404,7 @@ def protocol(controller: str, model: str, sensing: str, dt, steps_after: int) ->
                                   f"step's samples {IMPACT_WINDOW:g} s after its start on",
             "impact": "I_F (robustwalk.impact) of the landing that first put the stance toe "
                       "beyond each drop riser",
-            "gait_sha256": _gait_digest(),
+            "gait_sha256": gait_digest(),
             "placement": {**asdict(PLACEMENT),
                           **{name: getattr(PLACEMENT, name) for name in
                              ("early_phase", "late_phase", "latest_early_phase")}}}
@@ -554,14 +498,14 @@ def parse_courses(text: str | None) -> list[str]:
 
 
 def build_parser():
-    from robustwalk.controllers import ALL_CONTROLLERS
+    from robustwalk.controllers.registry import ALL_CONTROLLERS
 
     ap = make_parser("python -m studies.courses", __doc__.split("\n\n")[0],
                      epilog="\n\n".join(__doc__.split("\n\n")[2:]))
     ap.add_argument("--courses", default=None, metavar="A,B,...",
                     help="comma-separated course names (default: every course of "
                          "robustwalk.terrain.COURSES)")
-    ap.add_argument("--controller", default="fsm",
+    ap.add_argument("--controller", default=DEFAULT_CONTROLLER,
                     help=f"one of {', '.join(ALL_CONTROLLERS)}")
     ap.add_argument("--model", choices=MODELS, default="detailed", help="the robot model")
     ap.add_argument("--sensing", choices=SENSING, default="exact",
@@ -585,14 +529,17 @@ def build_parser():
 
 def body(args) -> int:
     from robustwalk.jitcache import announce_compilation
-    from robustwalk.controllers import ALL_CONTROLLERS
-    from robustwalk.walk import sim_options
+    from robustwalk.controllers.registry import ALL_CONTROLLERS
+    from robustwalk.simulator import SimOptions
 
     courses = parse_courses(args.courses)
     if args.controller not in ALL_CONTROLLERS:
         raise UsageError(f"unknown controller {args.controller!r}: expected one of "
                          f"{', '.join(ALL_CONTROLLERS)}")
-    sim_options(args.model, args.dt)  # a --dt that does not divide the sample period: exit 2
+    try:  # a --dt that does not divide the sample period: exit 2
+        SimOptions().with_step(args.model, args.dt)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
     announce_compilation()
     out = None if args.out is None else Path(args.out)
     result = run_study(courses, args.controller, args.model, args.sensing, args.dt,

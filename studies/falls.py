@@ -40,10 +40,11 @@ from pathlib import Path
 
 import numpy as np
 
-from lmi.cli import (UsageError, add_json_argument, emit_json, make_output_dir, make_parser,
+from robustwalk.cli import (UsageError, add_json_argument, emit_json, make_output_dir, make_parser,
                      output_dir, run_cli, save_figure, write_text)
 from studies.random_terrain import (ADDED_PER_STEP, MODELS, PER_STEP_DECIMALS, PROTOCOL_VERSION,
                                     run_path)
+from robustwalk.simulator.outcomes import Outcome
 
 #: the signs of a ground-height change, as the tables name them
 SIGNS = ("drop", "flat", "rise")
@@ -293,7 +294,7 @@ def analyse(runs: list[dict]) -> dict:
                             "touchdown": _touchdown({"fall": mine})}
     return {
         "runs": len(runs),
-        "completed": sum(1 for r in runs if r["outcome"] == "completed"),
+        "completed": sum(1 for r in runs if r["outcome"] == Outcome.COMPLETED),
         "failures": len(falls),
         "causes": causes,
         "steps": {"fall": len(falls), "survived": len(survived)},

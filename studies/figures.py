@@ -1,7 +1,7 @@
 """``python -m studies.figures --out DIR [--quick] [--json [FILE]]``: regenerate every figure.
 
-Figures are never committed; this command makes them all, as PNG and PDF, from the package's
-own commands (so each figure is exactly what its command produces):
+Figures are never committed; this command makes them all, as PNG and PDF, by calling the
+functions behind the package's commands (so each figure is exactly what its command produces):
 
 * ``outer_loop/``: Fig. H.5 (gamma_min over nu, ``studies.tradeoff``) and Figs. H.6-H.7 (the
   saturated linear loop under 500 random disturbance sequences, ``studies.linear_verification``)
@@ -22,11 +22,12 @@ random terrains (for tests).
 from __future__ import annotations
 
 import contextlib
+import math
 import sys
 from pathlib import Path
 
-from lmi.cli import (add_json_argument, emit_json, make_output_dir, make_parser, number,
-                     output_dir, run_cli)
+from robustwalk.cli import (add_json_argument, emit_json, make_output_dir, make_parser, number,
+                            output_dir, run_cli, save_figure, write_json)
 
 #: (file stem, model, terrain, steps, quick steps)
 WALKS = (
@@ -40,62 +41,103 @@ QUICK_COURSES = "stepup12_5"
 FALLS_STUDY = (150, 2, 9000, "rw")
 
 
-def _run(label: str, main, argv: list[str]) -> dict:
-    """Run one command's main in-process (Ctrl-C propagates out of it); a nonzero exit
-    becomes part of the report. What the command prints for a reader goes to stderr, so that
-    stdout carries only this command's JSON."""
-    sys.stderr.write(f"[figures] {label}: {' '.join(argv)}\n")
-    with contextlib.redirect_stdout(sys.stderr):
-        code = main(argv)
-    return {"figure": label, "exit_code": code, "argv": argv}
+def _figure(label: str, make, *args, **kw) -> dict:
+    """Make one figure group by calling its study's function; a failure (an exception other
+    than Ctrl-C) becomes part of the report, in one line, and the next group is made."""
+    sys.stderr.write(f"[figures] {label}\n")
+    try:
+        with contextlib.redirect_stdout(sys.stderr):
+            make(*args, **kw)
+    except (ValueError, RuntimeError, OSError) as exc:
+        return {"figure": label, "ok": False, "error": " ".join(str(exc).split())}
+    return {"figure": label, "ok": True, "error": None}
+
+
+def _outer_loop(ol: Path, quick: bool) -> None:
+    """Figs. H.5-H.7 on lmi's shipped example map: the design at nu = 5.14 deg, the trade-off
+    and the saturated linear loop."""
+    from lmi.record import design_record
+    from lmi.synthesis import design
+    from lmi.system import example_system_path, load_system_and_disturbance
+    from lmi.verify import verify_design
+    from studies import linear_verification, tradeoff
+
+    path = str(example_system_path())
+    sys_, lam, sigma_w = load_system_and_disturbance(path)
+    rec = design_record(sys_, design(sys_, math.radians(5.14), sigma_w), lam, path)
+    rec["verification"] = verify_design(rec)
+    gain = ol / "design_example_nu5.14.json"
+    write_json(gain, rec)
+    sweep = tradeoff.sweep(sys_, lam, sigma_w, 5 if quick else 30, progress=False)
+    sweep["files"] = tradeoff.write_outputs(sweep, make_output_dir(ol / "tradeoff"))
+    write_json(ol / "tradeoff.json", sweep)
+    res = linear_verification.run_study(linear_verification.load_gain(str(gain)),
+                                        50 if quick else 500, 100, 0)
+    res["files"] = linear_verification.write_figures(
+        res, make_output_dir(ol / "linear_verification"))
+    res.pop("_arrays")
+    write_json(ol / "linear_verification.json", res)
+
+
+def _walk(walks: Path, stem: str, model: str, terrain: str, steps: int) -> None:
+    import matplotlib.pyplot as plt
+
+    from robustwalk.walking import walk
+
+    done = walk(model, "rw", terrain, steps)
+    r = done.summary
+    fig = done.figure(title=f"{model} model, rw, {terrain}: {r['outcome']} ({r['steps']} steps)")
+    for suffix in ("png", "pdf"):
+        save_figure(fig, walks / f"{stem}.{suffix}", dpi=110)
+    plt.close(fig)
+    write_json(walks / f"{stem}.json", r)
+
+
+def _courses(course_dir: Path, quick: bool, jobs: int) -> None:
+    from studies import courses
+
+    names = courses.parse_courses(QUICK_COURSES if quick else None)
+    result = courses.run_study(names, courses.DEFAULT_CONTROLLER, "detailed", "exact", None,
+                               courses.STEPS_AFTER, jobs=jobs, out=course_dir, progress=False)
+    courses.write_outputs(result, course_dir)
+    write_json(course_dir / "courses.json", result)
+
+
+def _falls(fall_dir: Path, quick: bool, jobs: int) -> None:
+    from studies import falls, random_terrain
+
+    runs, quick_runs, seed, controller = FALLS_STUDY
+    study = make_output_dir(fall_dir / "study")
+    summary = random_terrain.run_study(quick_runs if quick else runs, seed, [controller],
+                                       "detailed", study, jobs=jobs, progress=False)
+    write_json(fall_dir / "study.json", {**summary, "out": str(study)})
+    stored, older = falls.load_runs(study, "detailed", controller)
+    analysis = falls.analyse(stored)
+    title = f"{controller} on the detailed model, {analysis['runs']} H.4 terrains"
+    files = falls.write_outputs(falls.step_rows(stored), analysis, fall_dir, title)
+    write_json(fall_dir / "falls.json", {"dir": str(study), "model": "detailed",
+                                         "controller": controller,
+                                         "older_protocol_runs": older, **analysis,
+                                         "files": files})
 
 
 def make_figures(out: Path, quick: bool = False, jobs: int = 1) -> list[dict]:
-    import lmi.__main__ as lmi_cli
-    from robustwalk import walk
-    from studies import courses, falls, linear_verification, random_terrain, tradeoff
-
+    """Every figure under ``out`` (the module docstring lists them); one report entry per
+    group: ``{"figure", "ok", "error"}``."""
     out = Path(out)
-    ol = make_output_dir(out / "outer_loop")
-    gain = ol / "design_example_nu5.14.json"
-    done = [_run("design", lmi_cli.main, ["--nu", "5.14", "--json", str(gain)])]
-    done.append(_run("fig_h5", tradeoff.main,
-                     ["--points", "5" if quick else "30", "--out", str(ol / "tradeoff"),
-                      "--json", str(ol / "tradeoff.json")]))
-    if done[0]["exit_code"] == 0:
-        done.append(_run("fig_h6_h7", linear_verification.main,
-                         ["--gain", str(gain), "--runs", "50" if quick else "500",
-                          "--out", str(ol / "linear_verification"),
-                          "--json", str(ol / "linear_verification.json")]))
+    done = [_figure("outer_loop", _outer_loop, make_output_dir(out / "outer_loop"), quick)]
     walks = make_output_dir(out / "walks")
     for stem, model, terrain, steps, quick_steps in WALKS:
-        done.append(_run(stem, walk.main,
-                         ["--model", model, "--controller", "rw", "--terrain", terrain,
-                          "--steps", str(quick_steps if quick else steps), "--no-progress",
-                          "--plot", str(walks / f"{stem}.png"),
-                          "--plot", str(walks / f"{stem}.pdf"),
-                          "--json", str(walks / f"{stem}.json")]))
-    course_dir = make_output_dir(out / "courses")
-    done.append(_run("courses", courses.main,
-                     (["--courses", QUICK_COURSES] if quick else [])
-                     + ["--jobs", str(jobs), "--no-progress", "--out", str(course_dir),
-                        "--json", str(course_dir / "courses.json")]))
-    fall_dir = make_output_dir(out / "falls")
-    runs, quick_runs, seed, controller = FALLS_STUDY
-    done.append(_run("random_terrain", random_terrain.main,
-                     ["--runs", str(quick_runs if quick else runs), "--seed", str(seed),
-                      "--controllers", controller, "--jobs", str(jobs), "--no-progress",
-                      "--out", str(fall_dir / "study"), "--json", str(fall_dir / "study.json")]))
-    if done[-1]["exit_code"] == 0:
-        done.append(_run("falls", falls.main,
-                         [str(fall_dir / "study"), "--controller", controller, "--out",
-                          str(fall_dir), "--json", str(fall_dir / "falls.json")]))
+        done.append(_figure(stem, _walk, walks, stem, model, terrain,
+                            quick_steps if quick else steps))
+    done.append(_figure("courses", _courses, make_output_dir(out / "courses"), quick, jobs))
+    done.append(_figure("falls", _falls, make_output_dir(out / "falls"), quick, jobs))
     return done
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = make_parser("python -m studies.figures", "Regenerate every figure (PNG and PDF).",
-                         exit_codes={3: "a figure's command failed (the report lists it)"})
+                         exit_codes={3: "a figure group failed (the report lists it)"})
     parser.add_argument("--out", default="results/figures", metavar="DIR", type=output_dir,
                         help="output directory, created if missing")
     parser.add_argument("--quick", action="store_true",
@@ -107,9 +149,9 @@ def main(argv: list[str] | None = None) -> int:
     def body(args) -> int:
         done = make_figures(Path(args.out), quick=args.quick, jobs=args.jobs)
         files = sorted(str(p) for p in Path(args.out).rglob("*") if p.suffix in (".png", ".pdf"))
-        failed = [d for d in done if d["exit_code"] != 0]
+        failed = [d for d in done if not d["ok"]]
         if args.json is not None:
-            emit_json({"out": args.out, "figures": files, "commands": done,
+            emit_json({"out": args.out, "figures": files, "groups": done,
                        "failed": [d["figure"] for d in failed]}, args.json)
         else:
             print("\n".join(files))

@@ -17,11 +17,11 @@ from pathlib import Path
 
 import numpy as np
 
-from lmi.cli import (UsageError, add_json_argument, emit_json, make_output_dir, make_parser,
+from robustwalk.cli import (UsageError, add_json_argument, emit_json, make_output_dir, make_parser,
                      number, output_dir, positive_float, run_cli, save_figure)
 from lmi.simulate import l2_ratios, running_l2_ratio, simulate_saturated, uniform_disturbances
-from lmi.system import SystemError_, from_dict
-from robustwalk.design import SHIPPED_COMMAND, shipped_design
+from lmi.system import MapFileError, from_dict
+from robustwalk.controllers.outer import MAKE_DESIGN, shipped_design
 
 import json
 
@@ -43,25 +43,25 @@ def load_gain(path: str) -> dict:
     try:
         obj = json.loads(Path(path).read_text())
     except FileNotFoundError:
-        raise SystemError_(f"gain file not found: {path}") from None
+        raise MapFileError(f"gain file not found: {path}") from None
     except json.JSONDecodeError as exc:
-        raise SystemError_(f"malformed JSON in {path}: {exc.msg} at line {exc.lineno}") from None
+        raise MapFileError(f"malformed JSON in {path}: {exc.msg} at line {exc.lineno}") from None
     except OSError as exc:
-        raise SystemError_(f"cannot read {path}: {exc.strerror}") from None
+        raise MapFileError(f"cannot read {path}: {exc.strerror}") from None
     sys_ = from_dict(obj if isinstance(obj, dict) else None)
     for key in ("K", "nu_deg", "gamma_min"):
         if key not in obj:
-            raise SystemError_(f"the gain file lacks '{key}'")
+            raise MapFileError(f"the gain file lacks '{key}'")
     try:
         K = np.asarray(obj["K"], float).reshape(sys_.m, sys_.n)
     except (TypeError, ValueError):
-        raise SystemError_(f"'K' must be {sys_.m}x{sys_.n}") from None
+        raise MapFileError(f"'K' must be {sys_.m}x{sys_.n}") from None
     if not np.all(np.isfinite(K)):
-        raise SystemError_("'K' has non-finite entries")
+        raise MapFileError("'K' has non-finite entries")
     nu_deg, gamma = obj["nu_deg"], obj["gamma_min"]
     for name, val in (("nu_deg", nu_deg), ("gamma_min", gamma)):
         if not (isinstance(val, (int, float)) and math.isfinite(val) and val > 0):
-            raise SystemError_(f"'{name}' must be a positive number, got {val!r}")
+            raise MapFileError(f"'{name}' must be a positive number, got {val!r}")
     lam, _sw = sys_.disturbance_level()
     return {"sys": sys_, "K": K, "nu": math.radians(nu_deg), "nu_deg": float(nu_deg),
             "gamma": float(gamma), "lambda": lam}
@@ -162,12 +162,12 @@ def body(args) -> int:
     if args.gain is None:
         shipped = shipped_design()
         if shipped is None:
-            raise UsageError(f"no --gain given and no robot design shipped yet ({SHIPPED_COMMAND}"
+            raise UsageError(f"no --gain given and no robot design shipped yet ({MAKE_DESIGN}"
                              " writes it)")
         args.gain = str(shipped)
     try:
         g = load_gain(args.gain)
-    except SystemError_ as exc:
+    except MapFileError as exc:
         raise UsageError(str(exc)) from None
     need = sequence_bytes(g, args.runs, args.steps)
     if need > MAX_BYTES:

@@ -43,9 +43,13 @@ from pathlib import Path
 
 import numpy as np
 
-from lmi.cli import (UsageError, add_json_argument, emit_json, make_output_dir, make_parser,
+from robustwalk.cli import (UsageError, add_json_argument, emit_json, make_output_dir, make_parser,
                      number, output_dir, run_cli, write_json, write_text)
 from robustwalk.params import SAMPLE_PERIOD
+from robustwalk.models import MODELS
+from robustwalk.simulator.analysis import first_sample, stance_toe_x
+from studies.statistics import mcnemar_exact, wilson_interval
+from robustwalk.simulator.outcomes import FailureCause, Outcome
 
 #: the most terrains a study walks: 150 is the thesis's study; every walk is minutes of CPU
 MAX_RUNS = 10_000
@@ -64,11 +68,10 @@ MAX_WALK_STEPS = 200
 #: causes reported in summary.json; ``other`` there counts the simulator's ``other``,
 #: ``stalled`` and ``numerical`` (each also reported on its own, so none is hidden)
 SUMMARY_CAUSES = ("falling_back", "tripping", "slipping", "other")
-MODELS = ("detailed", "design")
 #: a change of the completion rule or of the record's fields changes this, and stored runs of
 #: the old protocol are walked again (2: every run keeps its per-step record, ``per_step``)
 PROTOCOL_VERSION = 2
-#: z of the two-sided 95 % normal quantile, for the Wilson interval
+
 Z95 = 1.959963984540054
 
 #: the window after a landing in which the new stance toe's lift-offs are counted (s): a quarter
@@ -102,20 +105,7 @@ def terrain_seeds(seed: int, runs: int) -> list[int]:
     return [seed + i for i in range(runs)]
 
 
-def wilson_interval(failures: int, runs: int, z: float = Z95) -> list[float] | None:
-    """Wilson score interval of a binomial proportion ``failures / runs`` (None for no runs):
-    ``(p + z^2/2n -/+ z sqrt(p(1-p)/n + z^2/4n^2)) / (1 + z^2/n)``."""
-    if runs <= 0:
-        return None
-    p = failures / runs
-    z2 = z * z
-    centre = p + z2 / (2 * runs)
-    half = z * math.sqrt(p * (1 - p) / runs + z2 / (4 * runs * runs))
-    scale = 1 + z2 / runs
-    return [max(0.0, (centre - half) / scale), min(1.0, (centre + half) / scale)]
-
-
-def _gait_digest() -> str:
+def gait_digest() -> str:
     from robustwalk.gait import GAIT_PATH
 
     return hashlib.sha256(Path(GAIT_PATH).read_bytes()).hexdigest()[:16]
@@ -130,10 +120,10 @@ def _design_digest() -> str:
 def protocol(model: str, controller: str) -> dict:
     """What a stored run was made under; a run stored under another protocol is redone. An
     outer-loop controller walks the shipped design, so its file is part of the protocol."""
-    from robustwalk.controllers import OUTER_LOOP_CONTROLLERS
+    from robustwalk.controllers.registry import OUTER_LOOP_CONTROLLERS
 
     out = {"version": PROTOCOL_VERSION, "model": model, "controller": controller,
-           "gait_sha256": _gait_digest(), "flat_steps": FLAT_STEPS}
+           "gait_sha256": gait_digest(), "flat_steps": FLAT_STEPS}
     if controller in OUTER_LOOP_CONTROLLERS:
         out["design_sha256"] = _design_digest()
     return out
@@ -142,14 +132,6 @@ def protocol(model: str, controller: str) -> dict:
 # --------------------------------------------------------------------------------------------
 # One walk
 # --------------------------------------------------------------------------------------------
-
-def _stance_toe_x(traj, i: int, packs: dict) -> float:
-    """x of the stance toe at sample ``i`` (leg 0 of the relabelled coordinates (3.27))."""
-    from robustwalk.kinematics import toe_position
-
-    P = packs["right" if int(traj.stance[i]) == 1 else "left"]
-    return float(toe_position(np.ascontiguousarray(traj.q[i]), P, 0)[0])
-
 
 def judge(traj, ground, params) -> dict:
     """The run's verdict from a trajectory on ``ground`` (H.4 completion rule, see the module
@@ -164,25 +146,20 @@ def judge(traj, ground, params) -> dict:
         samples = np.flatnonzero(traj.step == k)
         if samples.size == 0:  # the impact that ends a completed walk starts no sample
             break
-        if _stance_toe_x(traj, int(samples[0]), packs) > last_riser:
+        if stance_toe_x(traj, int(samples[0]), packs) > last_riser:
             on_flat += 1
             if on_flat == FLAT_STEPS:
                 return {"outcome": "completed", "cause": None, "steps": k,
                         "end_sample": int(samples[0])}
-    if traj.outcome == "completed":
+    if traj.outcome == Outcome.COMPLETED:
         return None
-    return {"outcome": "fell", "cause": traj.failure, "steps": traj.steps,
+    return {"outcome": Outcome.FELL, "cause": traj.failure, "steps": traj.steps,
             "end_sample": len(traj.t) - 1}
 
 
 # --------------------------------------------------------------------------------------------
 # The per-step record: where and how each step of a run was taken
 # --------------------------------------------------------------------------------------------
-
-def _first_sample(traj, k: int) -> int:
-    """The first recorded sample of step ``k`` (the step labels never decrease)."""
-    return min(int(np.searchsorted(traj.step, k)), len(traj.t) - 1)
-
 
 def same_sign_runs(changes) -> tuple[list[int], list[float]]:
     """For each step's ground-height change, the number of same-sign changes in a row ending
@@ -225,7 +202,7 @@ def touchdown_contact(traj, k: int, last_sample: int,
     if not landings:
         return None
     t_touch = max(landings)  # the touchdown the step rule accepted: the last before relabelling
-    first = _first_sample(traj, k)
+    first = first_sample(traj, k)
     leg = traj.stance[first]  # the physical leg that landed
     i0 = int(np.searchsorted(traj.t, t_touch, side="right"))
     i1 = min(int(np.searchsorted(traj.t, t_touch + window, side="right")), last_sample + 1)
@@ -263,7 +240,7 @@ def step_records(traj, ground, params, last_step: int, end_sample: int) -> dict:
                for r in landing_intensities(traj, params, rigid=False)}
     toe_prev = None
     for k in range(last_step + 1):
-        toe_x = _stance_toe_x(traj, _first_sample(traj, k), packs)
+        toe_x = stance_toe_x(traj, first_sample(traj, k), packs)
         change = 0.0 if toe_prev is None else float(ground.height(toe_x) - ground.height(toe_prev))
         toe_prev = toe_x
         t0 = float(traj.step_start_times[k])
@@ -293,7 +270,8 @@ def step_records(traj, ground, params, last_step: int, end_sample: int) -> dict:
 def walk_run(run: int, terrain_seed: int, controller: str, model: str) -> dict:
     """Walk terrain ``random:terrain_seed`` with ``controller`` on ``model`` and return the run's
     record (the row of runs.csv and what summary.json counts, plus the walk's wall time)."""
-    from robustwalk.controllers import make_controller
+    from robustwalk import layout as L
+    from robustwalk.controllers.registry import make_controller
     from robustwalk.gait import load_gait
     from robustwalk.gait.start import design_start, detailed_start
     from robustwalk.simulator import DesignModel, DetailedModel, simulate
@@ -317,18 +295,18 @@ def walk_run(run: int, terrain_seed: int, controller: str, model: str) -> dict:
         if verdict is not None:
             break
         if steps >= MAX_WALK_STEPS:
-            verdict = {"outcome": "fell", "cause": "stalled", "steps": traj.steps,
+            verdict = {"outcome": Outcome.FELL, "cause": FailureCause.STALLED, "steps": traj.steps,
                        "end_sample": len(traj.t) - 1}
             break
         steps = min(2 * steps, MAX_WALK_STEPS)
     end = verdict["end_sample"]
-    hip_x = traj.q[:, 11]
+    hip_x = traj.q[:, L.HIP_X]
     t_end = float(traj.t[end])
     # the step the run ended in (a fall) or the last one it completed
-    k_end = verdict["steps"] if verdict["outcome"] == "fell" else verdict["steps"] - 1
+    k_end = verdict["steps"] if verdict["outcome"] == Outcome.FELL else verdict["steps"] - 1
     k_end = max(0, min(k_end, len(traj.step_start_times) - 1))
     t_step = float(traj.step_start_times[k_end])
-    t_step_end = t_end if verdict["outcome"] == "fell" else float(
+    t_step_end = t_end if verdict["outcome"] == Outcome.FELL else float(
         traj.step_start_times[min(k_end + 1, len(traj.step_start_times) - 1)])
     if t_step_end > t_step:
         speed = float((np.interp(t_step_end, traj.t, hip_x) - np.interp(t_step, traj.t, hip_x))
@@ -339,12 +317,12 @@ def walk_run(run: int, terrain_seed: int, controller: str, model: str) -> dict:
         "run": run, "terrain_seed": terrain_seed, "controller": controller, "model": model,
         "outcome": verdict["outcome"], "cause": verdict["cause"], "steps": verdict["steps"],
         "distance_m": float(hip_x[end] - hip_x[0]),
-        "fall_time_s": t_end if verdict["outcome"] == "fell" else None,
+        "fall_time_s": t_end if verdict["outcome"] == Outcome.FELL else None,
         "fall_hip_x_m": None, "fall_riser": None, "fall_riser_change_m": None,
         "fall_toe_x_m": None, "fall_tread": None,
         "step_speed_mps": speed,
     }
-    if verdict["outcome"] == "fell":
+    if verdict["outcome"] == Outcome.FELL:
         # the riser: how many risers the hip has passed at the fall (0: none, still over the
         # run-in), with that last riser's height change; the tread: the segment under the
         # stance toe at the fall (0 the run-in, 1..11 the treads, 12 the flat after the last
@@ -358,7 +336,7 @@ def walk_run(run: int, terrain_seed: int, controller: str, model: str) -> dict:
         record["fall_riser_change_m"] = float(changes[passed - 1]) if passed else None
         packs = {"left": L.pack(sim_model.params, first="left"),
                  "right": L.pack(sim_model.params, first="right")}
-        toe_x = _stance_toe_x(traj, end, packs)
+        toe_x = stance_toe_x(traj, end, packs)
         record["fall_toe_x_m"] = toe_x
         record["fall_tread"] = int(segment_index(ground.x_starts, toe_x))
     # the steps of the run: for a fall up to the one it ended in, for a completed run up to
@@ -415,7 +393,7 @@ def summarise(records: list[dict], controllers: list[str]) -> dict:
     for name in controllers:
         mine = [r for r in records if r["controller"] == name]
         n = len(mine)
-        counts = {"runs": n, "completed": sum(r["outcome"] == "completed" for r in mine)}
+        counts = {"runs": n, "completed": sum(r["outcome"] == Outcome.COMPLETED for r in mine)}
         counts["failures"] = n - counts["completed"]
         for cause in ("falling_back", "tripping", "slipping", "stalled", "numerical", "other"):
             counts[cause] = sum(r["cause"] == cause for r in mine)
@@ -431,22 +409,6 @@ def summarise(records: list[dict], controllers: list[str]) -> dict:
         entry["counts"] = counts
         out[name] = entry
     return out
-
-
-def mcnemar_exact(b: int, c: int) -> float:
-    """Two-sided p-value of the exact McNemar test on the discordant pairs of a paired
-    comparison: ``b`` terrains on which the first controller fails and the second survives,
-    ``c`` the other way round. Under the null hypothesis (same failure probability) each
-    discordant pair goes either way with probability 1/2, so the p-value is that of the
-    two-sided binomial test of b successes in b + c trials at 1/2 (``scipy.stats.binomtest``);
-    1 with no discordant pair. Example: b = 7, c = 1 gives 2 (1 + 8) / 2^8 = 0.0703125."""
-    if b < 0 or c < 0:
-        raise ValueError(f"discordant counts must be >= 0, got {b}, {c}")
-    if b + c == 0:
-        return 1.0
-    from scipy.stats import binomtest
-
-    return float(min(1.0, binomtest(int(b), int(b + c), 0.5).pvalue))
 
 
 def paired(records: list[dict], controllers: list[str]) -> list[dict]:
@@ -512,7 +474,7 @@ def run_study(runs: int, seed: int, controllers: list[str], model: str, out: Pat
         "completion": f"{FLAT_STEPS} steps onto the flat after the last riser",
         "other_includes": ["other", "stalled", "numerical"],
         "interval": "Wilson score, 95 %",
-        "gait_sha256": _gait_digest(),
+        "gait_sha256": gait_digest(),
         "timing": {"wall_s": time.perf_counter() - t0, "walked_now": len(todo),
                    "stored_before": len(tasks) - len(todo),
                    "walks_wall_s_total": float(sum(r["wall_s"] for r in records)), "jobs": jobs},

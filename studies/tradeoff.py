@@ -23,14 +23,14 @@ import numpy as np
 from joblib import Parallel, delayed
 from tqdm import tqdm
 
-from lmi.cli import (CommandFailed, UsageError, add_json_argument, emit_json, make_output_dir,
+from robustwalk.cli import (CommandFailed, UsageError, add_json_argument, add_solver_arguments, emit_json, make_output_dir,
                      make_parser, number, output_dir, positive_float, positive_int, run_cli,
                      save_figure, write_text)
 from lmi.record import design_record
 from lmi.synthesis import Basis, SynthesisError, design
-from lmi.system import LinearMap, SystemError_, example_system_path, load_system_and_disturbance
+from lmi.system import LinearMap, MapFileError, example_system_path, load_system_and_disturbance
 from lmi.verify import verify_design
-from robustwalk.design import SHIPPED_COMMAND, shipped_map
+from robustwalk.controllers.outer import MAKE_DESIGN, shipped_map
 
 NU_RANGE_DEG = (0.114, 11.43)
 #: the most points a sweep takes: each is one Theorem H.1 solve and its verification
@@ -41,28 +41,31 @@ def nu_grid(points: int, lo: float = NU_RANGE_DEG[0], hi: float = NU_RANGE_DEG[1
     return np.geomspace(lo, hi, points) if points > 1 else np.array([lo])
 
 
-def _point(sys_: LinearMap, lam: float, sigma_w: float, nu_deg: float, T, r) -> dict:
+def _point(sys_: LinearMap, lam: float, sigma_w: float, nu_deg: float, T, r,
+           solver: str = "ipm", allow_scs: bool = True) -> dict:
     try:
-        res = design(sys_, math.radians(nu_deg), sigma_w, basis=Basis(np.asarray(T), r))
+        res = design(sys_, math.radians(nu_deg), sigma_w, basis=Basis(np.asarray(T), r),
+                     solver=solver, allow_scs=allow_scs)
     except SynthesisError as exc:
-        return {"nu_deg": nu_deg, "gamma_min": None, "status": exc.status, "error": str(exc)}
+        return {"nu_deg": nu_deg, "gamma_min": None, "status": exc.status.value, "error": str(exc)}
     rec = design_record(sys_, res, lam)
     ver = verify_design(rec)
-    return {"nu_deg": nu_deg, "gamma_min": res["gamma_min"], "N": res["N"].tolist(),
-            "status": res["status"], "solver": res["solver"],
-            "solve_time_s": res["solve_time_s"], "iterations": res["iterations"],
+    return {"nu_deg": nu_deg, "gamma_min": res.gamma_min, "N": res.N.tolist(),
+            "status": res.status.value, "solver": res.solver,
+            "solve_time_s": res.solve_time_s, "iterations": res.iterations,
             "hinf": ver["hinf_sweep"], "verified": ver["passed"]}
 
 
 def sweep(sys_: LinearMap, lam: float, sigma_w: float, points: int = 30, jobs: int = 1,
-          progress: bool = True) -> dict:
+          progress: bool = True, solver: str = "ipm", allow_scs: bool = True) -> dict:
     """gamma_min at ``points`` log-spaced nu; returns the study's JSON object."""
     grid = nu_grid(points)
     t0 = time.perf_counter()
     pilot_nu = math.sqrt(NU_RANGE_DEG[0] * NU_RANGE_DEG[1])
-    pilot = design(sys_, math.radians(pilot_nu), sigma_w)
-    T, r = pilot["basis"].T, pilot["basis"].r
-    tasks = (delayed(_point)(sys_, lam, sigma_w, float(nu), T, r) for nu in grid)
+    pilot = design(sys_, math.radians(pilot_nu), sigma_w, solver=solver, allow_scs=allow_scs)
+    T, r = pilot.basis.T, pilot.basis.r
+    tasks = (delayed(_point)(sys_, lam, sigma_w, float(nu), T, r, solver, allow_scs)
+             for nu in grid)
     par = Parallel(n_jobs=jobs, return_as="generator")
     out = list(tqdm(par(tasks), total=len(grid), desc="gamma_min(nu)", file=sys.stderr,
                     disable=not progress))
@@ -72,7 +75,7 @@ def sweep(sys_: LinearMap, lam: float, sigma_w: float, points: int = 30, jobs: i
     # Non-increasing up to the solver's accuracy (relative 1e-6 of gamma).
     non_increasing = ok and all(b <= a * (1 + 1e-6) for a, b in zip(gam, gam[1:]))
     return {"points": out, "lambda": lam, "sigma_w": sigma_w, "pilot_nu_deg": pilot_nu,
-            "pilot_time_s": pilot["solve_time_s"], "sweep_time_s": elapsed, "jobs": jobs,
+            "pilot_time_s": pilot.solve_time_s, "sweep_time_s": elapsed, "jobs": jobs,
             "all_optimal": ok and all(p["status"] == "optimal" for p in out),
             "all_verified": ok and all(p["verified"] for p in out),
             "non_increasing": non_increasing,
@@ -119,7 +122,7 @@ def default_system() -> tuple[str, str | None]:
     if robot is not None:
         return str(robot), None
     return (str(example_system_path()),
-            f"no robot map yet ({SHIPPED_COMMAND} writes it): the sweep is of lmi's example map")
+            f"no robot map yet ({MAKE_DESIGN} writes it): the sweep is of lmi's example map")
 
 
 def build_parser():
@@ -136,6 +139,7 @@ def build_parser():
     ap.add_argument("--lambda", dest="lam", type=positive_float, default=None, metavar="M",
                     help="w uniform in [-M, M] (default: the map file's lambda or sigma_w)")
     ap.add_argument("--jobs", type=positive_int, default=1, help="joblib workers")
+    add_solver_arguments(ap)
     ap.add_argument("--out", default="results/tradeoff", metavar="DIR", type=output_dir,
                     help="directory for tradeoff.png/.pdf/.csv, created if missing")
     add_json_argument(ap)
@@ -146,10 +150,11 @@ def body(args) -> int:
     path, notice = (args.system, None) if args.system else default_system()
     try:
         sys_, lam, sigma_w = load_system_and_disturbance(path, args.lam)
-    except SystemError_ as exc:
+    except MapFileError as exc:
         raise UsageError(str(exc)) from None
     try:
-        result = sweep(sys_, lam, sigma_w, args.points, args.jobs)
+        result = sweep(sys_, lam, sigma_w, args.points, args.jobs, solver=args.solver,
+                       allow_scs=not args.no_scs)
     except SynthesisError as exc:
         raise CommandFailed(f"pilot design failed: {exc}") from None
     result["system_file"] = path

@@ -59,7 +59,10 @@ def test_the_real_closures_hold_what_the_kernels_and_rollouts_run():
     loop = cache.module_closure("robustwalk._fastloop")
     assert {"robustwalk.models.detailed", "robustwalk.models.design", "robustwalk.terrain",
             "robustwalk.layout", "robustwalk.models._generated"} <= set(loop)
-    assert not any(m.startswith("robustwalk.controllers") for m in loop)
+    # the controller interface, and the package it is in (whose names load lazily), but no
+    # controller: editing one recompiles no period kernel
+    assert {m for m in loop if m.startswith("robustwalk.controllers")} <= {
+        "robustwalk.controllers", "robustwalk.controllers.interface"}
     rollouts = cache.module_closure("poincare.rollouts")
     assert {"robustwalk.simulator", "robustwalk.models.detailed", "robustwalk.controllers.outputs",
             "robustwalk.controllers.outer", "robustwalk.gait.start"} <= set(rollouts)

@@ -509,18 +509,23 @@ def test_the_first_compilation_of_our_code_is_announced_once():
     assert not jitcache._first_compilation(numba.njit(lambda x: x))  # not ours
 
 
-@pytest.mark.parametrize("package", ["robustwalk", "lmi", "studies"])
-def test_ctrl_c_while_a_command_is_still_importing_is_one_line_exit_130(package):
-    """Before a command's run_cli takes SIGINT over, importing its package under ``python -m``
-    (argv[0] is "-m" then) has installed a handler that says one line and exits 130; a plain
-    import keeps Python's own Ctrl-C."""
-    code = ("import os, signal, sys, time; sys.argv[0] = '-m'; "
-            f"sys.orig_argv[:] = [sys.executable, '-m', '{package}.cmd']; import {package}; "
-            "os.kill(os.getpid(), signal.SIGINT); time.sleep(30)")
+@pytest.mark.parametrize("package, layer", [("robustwalk", "robustwalk.cli"), ("lmi", "lmi.cli"),
+                                            ("studies", "robustwalk.cli")])
+def test_ctrl_c_while_a_command_is_still_importing_is_one_line_exit_130(package, layer):
+    """Before a command's run_cli takes SIGINT over, importing the command-line layer under
+    ``python -m`` of one of our modules (``__main__.__spec__`` names it then) has installed a
+    handler that says one line and exits 130; a program that imports it keeps Python's own
+    Ctrl-C, and so does ``python -m`` of another package (a test runner)."""
+    as_main = ("import importlib.machinery, os, signal, sys, time; "
+               "sys.modules['__main__'].__spec__ = importlib.machinery.ModuleSpec('{name}', None); "
+               f"import {layer}; ")
+    code = as_main.format(name=f"{package}.cmd") + "os.kill(os.getpid(), signal.SIGINT); time.sleep(30)"
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, timeout=60, cwd=ROOT)
     assert done.returncode == 130
     assert done.stderr.decode().strip().splitlines() == [f"python -m {package}.cmd: interrupted"]
-    plain = subprocess.run([sys.executable, "-c", f"import signal, {package}; "
-                            "print(signal.getsignal(signal.SIGINT) is signal.default_int_handler)"],
-                           capture_output=True, timeout=60, cwd=ROOT)
-    assert plain.stdout.decode().strip() == "True"
+    keeps = "print(signal.getsignal(signal.SIGINT) is signal.default_int_handler)"
+    for program in (f"import signal, {layer}; {keeps}",
+                    as_main.format(name="pytest.__main__") + keeps):
+        plain = subprocess.run([sys.executable, "-c", program], capture_output=True, timeout=60,
+                               cwd=ROOT)
+        assert plain.stdout.decode().strip() == "True"

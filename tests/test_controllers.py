@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from robustwalk import layout as L
-from robustwalk.controller import Sensors
+from robustwalk.controllers.interface import Sensors
 from robustwalk.controllers import Baseline, RegularWalking, make_controller
 from robustwalk.controllers import outputs as O
 from robustwalk.controllers.model import affine, model_block

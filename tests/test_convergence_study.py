@@ -33,10 +33,14 @@ def test_convergence_rejects_bad_input(capsys):
 
 def test_walk_dt_sets_the_integration_step():
     """``walk --dt`` reaches the simulator; a step that does not divide 1 ms is refused."""
-    from robustwalk.walk import sim_options
-    from lmi.cli import UsageError
+    from robustwalk.simulator import SimOptions
 
-    assert sim_options("detailed", 1.25e-4 / 16).detailed_substeps == 128
-    assert sim_options("design", 2.5e-4).design_substeps == 4
-    with pytest.raises(UsageError):
-        sim_options("detailed", 3e-4)
+    opts = SimOptions()
+    assert opts.with_step("detailed", 1.25e-4 / 16).detailed_substeps == 128
+    assert opts.with_step("design", 2.5e-4).design_substeps == 4
+    assert opts.refined("detailed", 16) == opts.with_step("detailed", 1.25e-4 / 16)
+    assert opts.refined("design", 4).integration_step("design") == pytest.approx(2.5e-4)
+    with pytest.raises(ValueError):
+        opts.with_step("detailed", 3e-4)
+    with pytest.raises(ValueError):
+        opts.refined("detailed", 0)

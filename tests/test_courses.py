@@ -14,6 +14,7 @@ import pytest
 
 import studies.courses as study
 from robustwalk.controllers.fsm_logic import Q_EARLY, S_EARLY
+from robustwalk.simulator import mode_sequence_of
 from robustwalk.terrain import COURSES, from_profile
 
 
@@ -87,7 +88,7 @@ def test_mode_sequence_compresses_the_mode_events():
     traj = SimpleNamespace(step_modes=["RW", "RW", "SU"],
                            mode_changes=[{"mode": "RE"}, {"mode": "RE"}, {"mode": "SU"},
                                          {"mode": "RW"}])
-    assert study.mode_sequence(traj) == ["RW", "RE", "SU", "RW"]
+    assert mode_sequence_of(traj.step_modes, traj.mode_changes) == ["RW", "RE", "SU", "RW"]
     assert study.compress(["RW", "RW", "RE", "RC", "RC", "SU"]) == ["RW", "RE", "RC", "SU"]
 
 

@@ -96,13 +96,6 @@ def test_the_design_is_the_gain_file_rw_outer_reads(first):
     assert d["nu"] == pytest.approx(np.radians(5.14))
 
 
-def test_the_commands_default_cut_is_the_identifications():
-    from poincare.identify import DESIGN_EXCITED_TOL
-    from robustwalk import design
-
-    assert design.DEFAULT_EXCITED_TOL == DESIGN_EXCITED_TOL
-
-
 def test_the_map_file_is_read_by_python_m_lmi(first, tmp_path, capsys):
     rec = first["record"]
     map_file = first["dir"] / "d.map.json"
@@ -304,14 +297,14 @@ def test_the_shipped_design_is_theorem_h1_on_the_shipped_map_and_verified():
     from lmi.synthesis import design
     from lmi.system import load_system_and_disturbance
     from lmi.verify import verify_design
-    from robustwalk.controllers.outer import parse_design
+    from robustwalk.controllers.outer import DEFAULT_DESIGN, DEFAULT_MAP, parse_design
 
-    rec = json.loads(design_command.SHIPPED_DESIGN.read_text())
-    sys_, lam, sigma_w = load_system_and_disturbance(design_command.SHIPPED_MAP, None)
+    rec = json.loads(DEFAULT_DESIGN.read_text())
+    sys_, lam, sigma_w = load_system_and_disturbance(DEFAULT_MAP, None)
     assert lam == 0.05 and rec["nu_deg"] == pytest.approx(5.14)
     again = design(sys_, rec["nu_rad"], sigma_w)
-    assert again["gamma_min"] == pytest.approx(rec["gamma_min"], rel=1e-5)
-    np.testing.assert_allclose(again["K"], rec["K"], rtol=1e-3, atol=1e-6)
+    assert again.gamma_min == pytest.approx(rec["gamma_min"], rel=1e-5)
+    np.testing.assert_allclose(again.K, rec["K"], rtol=1e-3, atol=1e-6)
     assert verify_design(rec)["passed"]
     assert rec["fit"]["r2_holdout"] >= 0.95 and rec["rollouts"]["model"] == "detailed"
     assert parse_design(rec)["K"].shape == (2, len(rec["A"]))

@@ -170,8 +170,8 @@ def test_design_to_detailed_round_trip():
     for stance in ("left", "right"):
         ds.stance = stance
         st = S.design_to_detailed_state(ds, dm)
-        q_hat, dq_hat = Dm.to_relabelled(st.x, stance)
-        np.testing.assert_allclose(Dm.to_design(q_hat, dq_hat), ds.x, atol=1e-12)
+        q_hat, dq_hat = L.to_relabelled(st.x, stance)
+        np.testing.assert_allclose(L.to_design(q_hat, dq_hat), ds.x, atol=1e-12)
         for v in (q_hat, dq_hat):
             for leg in range(2):
                 b = L.LEG_BLOCK * leg
@@ -184,8 +184,8 @@ def test_design_to_detailed_round_trip():
 
 def test_relabelling_twice_is_identity():
     x = _flight_state(np.random.default_rng(9))
-    q, dq = Dm.to_relabelled(x, "right")
-    back = Dm.from_design(q, dq, "right")
+    q, dq = L.to_relabelled(x, "right")
+    back = L.from_design(q, dq, "right")
     np.testing.assert_array_equal(back[:2 * L.N_DETAILED], x[:2 * L.N_DETAILED])
 
 
@@ -246,7 +246,7 @@ def test_shin_front_meets_corners_ahead_of_the_toe_only():
 
 def test_closed_form_toe_equals_generic_chain():
     """kinematics.toe (written out for speed) equals the generic rotating-vector chain."""
-    from robustwalk.kinematics import _point, toe
+    from robustwalk.kinematics import detailed_point, toe
 
     P = L.pack(MabelParams())
     rng = np.random.default_rng(11)
@@ -255,7 +255,7 @@ def test_closed_form_toe_equals_generic_chain():
         q, dq = x[:L.N_DETAILED], x[L.N_DETAILED:2 * L.N_DETAILED]
         q[L.HIP_X] = rng.normal()
         for leg in range(2):
-            ref = _point(q, dq, P, leg, 2, 0.0, 0.5)
+            ref = detailed_point(q, dq, P, leg, 2, 0.0, 0.5)
             for a, b in zip(toe(q, dq, P, leg), ref):
                 np.testing.assert_allclose(a, b, rtol=1e-13, atol=1e-13)
 

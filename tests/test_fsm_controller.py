@@ -205,9 +205,10 @@ def test_q_early_follows_the_gait(gait):
 def test_the_7cm_bump_is_met_by_su_then_sd_on_the_detailed_model(gait):
     """Sec. 7.4.1's bump (``course:bump7``): the machine, told nothing, walks SU on the bump
     (the landing 7 cm up, (7.5)) and SD off it ((7.4)), then RW; the walk completes."""
-    from robustwalk.walk import run_walk
+    from robustwalk.walking import walk
 
-    r, traj, ctrl, _ = run_walk("detailed", "fsm", "course:bump7", 10)
+    done = walk("detailed", "fsm", "course:bump7", 10)
+    r, traj, ctrl = done.summary, done.trajectory, done.run.controller
     assert r["outcome"] == "completed"
     impacts = [e for e in r["fsm_transitions"] if e["event"] == "impact"]
     su = [e for e in impacts if e["target"] == "SU"]
@@ -273,9 +274,10 @@ def test_sd_is_scheduled_and_raised_for_its_drop_then_the_transition(gait, start
 def test_the_blind_20cm_step_down_walks_sd_then_the_transition(gait):
     """``course:stepdown20`` on the detailed model: the landing 20.32 cm down switches SD in
     ((7.4), the estimate within 5 mm), the next step is the transition, then RW."""
-    from robustwalk.walk import run_walk
+    from robustwalk.walking import walk
 
-    r, traj, ctrl, _ = run_walk("detailed", "fsm", "course:stepdown20", 9)
+    done = walk("detailed", "fsm", "course:stepdown20", 9)
+    r, traj, ctrl = done.summary, done.trajectory, done.run.controller
     sd = [e for e in r["fsm_transitions"] if e["event"] == "impact" and e["target"] == "SD"]
     assert len(sd) == 1 and sd[0]["height_change"] == pytest.approx(-0.2032, abs=0.005)
     k = sd[0]["step"]

@@ -58,17 +58,13 @@ def test_hip_weight_is_robot_plus_boom_share():
 
 
 def _python_path_walk(model, steps):
-    """``run_walk`` on the simulator's Python path (SimOptions.compiled False: the same run,
+    """``walk`` on the simulator's Python path (SimOptions.compiled False: the same run,
     without compiling the sample loop for the controller's kernel, about 15 s a process)."""
-    import dataclasses
+    from robustwalk.simulator import SimOptions
+    from robustwalk.walking import walk
 
-    from robustwalk import walk
-
-    compiled = walk.sim_options
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(walk, "sim_options",
-                   lambda m, dt: dataclasses.replace(compiled(m, dt), compiled=False))
-        result, traj, _, _ = walk.run_walk(model, "rw", "flat", steps)
+    done = walk(model, "rw", "flat", steps, options=SimOptions(compiled=False))
+    result, traj = done.summary, done.trajectory
     assert result["outcome"] == "completed"
     return result, traj
 

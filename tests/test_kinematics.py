@@ -187,6 +187,6 @@ def test_the_scalar_toe_is_the_toe_bit_for_bit(leg, P):
 def test_the_scalar_knee_and_toe_are_the_generic_points_bit_for_bit(leg, P):
     off = L.GLOBAL_SIZE + L.LEG_SIZE * leg
     for q, dq in _random_states():
-        knee, _, _ = kin._point(q, dq, P, leg, 1, 0.0, P[off + L.L_LEN_TH])
-        toe_p, _, _ = kin._point(q, dq, P, leg, 2, 0.0, P[off + L.L_LEN_SH])
+        knee, _, _ = kin.detailed_point(q, dq, P, leg, 1, 0.0, P[off + L.L_LEN_TH])
+        toe_p, _, _ = kin.detailed_point(q, dq, P, leg, 2, 0.0, P[off + L.L_LEN_SH])
         assert kin.knee_and_toe(q, P, leg) == (knee[0], knee[1], toe_p[0], toe_p[1])

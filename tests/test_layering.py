@@ -4,9 +4,14 @@ Every ``import`` and ``from ... import`` statement counts, at module level or in
 function (a lazy import is still a dependency). The rules:
 
 * ``lmi`` imports only ``lmi`` (and third-party packages): it works on any linear map alone.
-  The command-line layer every command shares, ``lmi.cli``, is part of ``lmi`` for that reason.
-* The library layers of ``robustwalk`` (every module but its command modules) never import
-  ``lmi``, ``poincare`` or ``studies``, nor a ``robustwalk`` command module.
+  The command-line layer every command shares, ``lmi.cli``, is part of ``lmi`` for that reason;
+  ``robustwalk.cli`` adds what the robot's compiled kernels need.
+* The command-line layer (:data:`CLI_LAYER`) is imported by command modules only: no library
+  module of ``robustwalk``, ``poincare`` or ``lmi`` imports it, even indirectly.
+* No module imports a command module of ``robustwalk`` or ``lmi`` (the studies are all
+  commands, and may use each other's functions).
+* The library layers of ``robustwalk`` (every module but its command modules and its
+  command-line layer) never import ``lmi``, ``poincare`` or ``studies``.
 * Nothing in ``robustwalk``, ``poincare`` or ``lmi`` imports ``studies``.
 * ``robustwalk.params`` and ``robustwalk.terrain`` import nothing of ours.
 * The models never import the controllers (nor the controller interface), even indirectly.
@@ -15,7 +20,8 @@ function (a lazy import is still a dependency). The rules:
 * ``poincare`` never imports the gait optimiser.
 
 A command module is a ``__main__.py`` or a module with an ``if __name__ == "__main__"`` guard;
-:data:`ROBUSTWALK_COMMANDS` lists robustwalk's, and a test keeps the list and the source in step.
+:data:`ROBUSTWALK_COMMANDS` and :data:`LMI_COMMANDS` list them, and a test keeps the lists and
+the source in step.
 """
 
 from __future__ import annotations
@@ -31,6 +37,8 @@ OURS = ("robustwalk", "poincare", "lmi", "studies")
 ROBUSTWALK_COMMANDS = {"robustwalk.bench", "robustwalk.design", "robustwalk.walk",
                        "robustwalk.gait.__main__", "robustwalk.params.__main__",
                        "robustwalk.gait.step_down_design", "robustwalk.gait.recovery_design"}
+LMI_COMMANDS = {"lmi.__main__", "lmi.example"}
+CLI_LAYER = {"lmi.cli", "robustwalk.cli"}
 
 
 def _module_files() -> dict[str, Path]:
@@ -118,10 +126,36 @@ def _has_main_guard(path: Path) -> bool:
     return False
 
 
-def test_the_command_list_is_the_source():
-    found = {m for m, p in MODULES.items()
-             if _under(m, "robustwalk") and (p.name == "__main__.py" or _has_main_guard(p))}
-    assert found == ROBUSTWALK_COMMANDS
+def _is_command(module: str) -> bool:
+    path = MODULES[module]
+    return path.name == "__main__.py" or _has_main_guard(path)
+
+
+def test_the_command_lists_are_the_source():
+    assert {m for m in _in("robustwalk") if _is_command(m)} == ROBUSTWALK_COMMANDS
+    assert {m for m in _in("lmi") if _is_command(m)} == LMI_COMMANDS
+    assert not [m for m in _in("poincare") if _is_command(m)]
+    # the studies' shared library (the rest of the package is commands)
+    assert [m for m in _in("studies") if m != "studies" and not _is_command(m)] == \
+        ["studies.statistics"]
+
+
+def _libraries() -> list[str]:
+    commands = ROBUSTWALK_COMMANDS | LMI_COMMANDS | CLI_LAYER
+    return [m for m in _in("robustwalk") + _in("poincare") + _in("lmi") + _in("studies")
+            if m not in commands and not (_under(m, "studies") and _is_command(m))]
+
+
+def test_no_library_module_imports_the_command_line_layer():
+    libraries = _libraries()
+    assert "robustwalk.simulator" in libraries and "lmi.record" in libraries
+    assert "poincare.pipeline" in libraries
+    assert _violations(libraries, sorted(CLI_LAYER), deps=transitive_imports) == []
+
+
+def test_no_module_imports_a_command_module():
+    commands = sorted(ROBUSTWALK_COMMANDS | LMI_COMMANDS)
+    assert _violations(list(MODULES), commands) == []
 
 
 def test_the_scanner_sees_imports_of_every_form():
@@ -145,7 +179,7 @@ def test_lmi_imports_only_lmi():
 
 
 def test_robustwalk_library_layers_import_no_outer_package_and_no_command():
-    library = [m for m in _in("robustwalk") if m not in ROBUSTWALK_COMMANDS]
+    library = [m for m in _in("robustwalk") if m not in ROBUSTWALK_COMMANDS | CLI_LAYER]
     assert "robustwalk.simulator" in library and "robustwalk.gait.section" in library
     banned = ["lmi", "poincare", "studies", *ROBUSTWALK_COMMANDS]
     assert _violations(library, banned) == []
@@ -162,7 +196,7 @@ def test_params_and_terrain_import_nothing_of_ours(module):
 
 
 def test_models_never_import_controllers():
-    banned = ["robustwalk.controllers", "robustwalk.controller"]
+    banned = ["robustwalk.controllers", "robustwalk.controllers.interface"]
     assert _violations(_in("robustwalk.models"), banned, deps=transitive_imports) == []
 
 

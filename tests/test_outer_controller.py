@@ -6,7 +6,7 @@ import json
 import numpy as np
 import pytest
 
-from poincare.rollouts import _section, _walked_height_changes
+from poincare.rollouts import section_reading, _walked_height_changes
 from robustwalk.bezier import N_COEFF
 from robustwalk.controllers import make_controller, outer
 from robustwalk.controllers import outputs as O
@@ -43,7 +43,7 @@ def x_star(gait):
     def get(model, delay):
         if (model, delay) not in cache:
             tr = _walk(gait, model, make_controller("rw", gait, model=model), 2)
-            cache[model, delay] = section_state(*_section(tr, 1, delay))
+            cache[model, delay] = section_state(*section_reading(tr, 1, delay))
         return cache[model, delay]
     return get
 
@@ -79,7 +79,7 @@ def test_zero_gain_walks_bit_identically_to_rw(gait, x_star, model):
 @pytest.mark.parametrize("delay", [0.15, 0.2])
 def test_kernel_snapshot_is_the_rollouts_section(gait, x_star, delay):
     """Detailed model: x+(k) the controller used is exactly section_state of the recorded
-    reading poincare.rollouts._section(tr, k, delay) reads (the first sample at or after the
+    reading poincare.rollouts.section_reading(tr, k, delay) reads (the first sample at or after the
     delay, in step k), for every step."""
     xs = x_star("detailed", 0.15)
     c = make_controller("rw+outer", gait, model="detailed",
@@ -87,7 +87,7 @@ def test_kernel_snapshot_is_the_rollouts_section(gait, x_star, delay):
     tr = _walk(gait, "detailed", c, 3)
     assert tr.steps == 3 and [e["k"] for e in c.log] == [0, 1, 2]
     for e in c.log:
-        q, dq = _section(tr, e["k"], delay)
+        q, dq = section_reading(tr, e["k"], delay)
         np.testing.assert_array_equal(e["xi"][:12], section_state(q, dq) - xs)
     # the snapshot is of a reading inside its own step, later than the delay by < 1 ms
     i = int(np.searchsorted(tr.t, tr.step_start_times[1] + delay - 1e-9))
@@ -104,7 +104,7 @@ def test_realistic_sensing_snapshots_the_sensed_reading(gait, x_star):
     assert [e["k"] for e in c.log] == [0, 1]
     res = c.params[O.K_RES:O.K_RES + 13]
     for e in c.log:
-        q, dq = _section(tr, e["k"], 0.15)
+        q, dq = section_reading(tr, e["k"], 0.15)
         qq = np.where(res > 0, res * np.floor(q / np.where(res > 0, res, 1.0) + 0.5), q)
         np.testing.assert_array_equal(e["xi"][:6] + xs[:6], section_state(qq, dq)[:6])
         rates = e["xi"][6:12] + xs[6:12]
@@ -135,7 +135,7 @@ def test_u_is_sat_K_T_xi_and_acts_in_the_next_step(gait, x_star):
     assert max(_walked_height_changes(tr, ter)) == pytest.approx(0.02)
     v, us = np.zeros(2), []
     for k in range(4):
-        q, dq = _section(tr, k, 0.15)
+        q, dq = section_reading(tr, k, 0.15)
         r = tr.step_start_readings[k]
         d = 0.0 if k == 0 else height_change_estimate(r.q, stance=r.stance)
         xi = np.concatenate([section_state(q, dq) - xs, v, [d]])
@@ -323,7 +323,7 @@ def test_each_section_subtracts_the_x_star_of_its_own_stance_leg(gait, x_star):
     tr = _walk(gait, "design", c, 4)
     assert len(c.log) >= 3
     for e in c.log:
-        q, dq = _section(tr, e["k"], 0.15)
+        q, dq = section_reading(tr, e["k"], 0.15)
         i = int(np.searchsorted(tr.t, tr.step_start_times[e["k"]] + 0.15 - 1e-9))
         leg = "left" if tr.stance[i] == 0 else "right"
         np.testing.assert_allclose(e["xi"][:12] + np.array(per_leg[leg]), section_state(q, dq),

@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 import studies.random_terrain as study
+import studies.statistics as stats
 from robustwalk.terrain import parse_terrain, random_terrain, step
 
 
@@ -67,7 +68,7 @@ def test_wilson_interval_of_57_failures_in_150_runs():
     half = z sqrt(p(1-p)/n + z^2/4n^2) = 1.959964 sqrt(0.0015707 + 0.0000427) = 0.078725;
     scale = 1 + z^2/n = 1.025610; interval = (0.314080, 0.471530) / 1.025610
     = (0.30624, 0.45976)."""
-    lo, hi = study.wilson_interval(57, 150)
+    lo, hi = stats.wilson_interval(57, 150)
     assert lo == pytest.approx(0.30624, abs=1e-5)
     assert hi == pytest.approx(0.45976, abs=1e-5)
 
@@ -75,9 +76,9 @@ def test_wilson_interval_of_57_failures_in_150_runs():
 def test_wilson_interval_at_the_ends():
     """k = 0: (0, z^2/(n + z^2)) = (0, 3.841459/153.841459 = 0.024970); k = n mirrors it;
     no runs: no interval."""
-    assert study.wilson_interval(0, 150) == pytest.approx([0.0, 0.024970], abs=1e-6)
-    assert study.wilson_interval(150, 150) == pytest.approx([1 - 0.024970, 1.0], abs=1e-6)
-    assert study.wilson_interval(0, 0) is None
+    assert stats.wilson_interval(0, 150) == pytest.approx([0.0, 0.024970], abs=1e-6)
+    assert stats.wilson_interval(150, 150) == pytest.approx([1 - 0.024970, 1.0], abs=1e-6)
+    assert stats.wilson_interval(0, 0) is None
 
 
 def test_summary_counts_stalled_and_numerical_as_other():
@@ -92,8 +93,8 @@ def test_summary_counts_stalled_and_numerical_as_other():
     assert rw["counts"]["runs"] == 10 and rw["counts"]["failures"] == 5
     assert rw["failure_rate"] == 0.5 and rw["slipping"] == 0.2 and rw["other"] == 0.3
     assert rw["numerical"] == 0.1 and rw["stalled"] == 0.1 and rw["tripping"] == 0.0
-    assert rw["ci95"]["failure_rate"] == study.wilson_interval(5, 10)
-    assert rw["ci95"]["other"] == study.wilson_interval(3, 10)
+    assert rw["ci95"]["failure_rate"] == stats.wilson_interval(5, 10)
+    assert rw["ci95"]["other"] == stats.wilson_interval(3, 10)
     assert s["baseline"]["failure_rate"] == 1.0 and s["baseline"]["tripping"] == 1.0
 
 
@@ -367,11 +368,11 @@ def test_exact_mcnemar_by_hand():
     """b = 7, c = 1: the two-sided binomial p of 7 in 8 at 1/2 is 2 (C(8,0) + C(8,1)) / 2^8
     = 2 * 9 / 256 = 0.0703125; symmetric in b, c; b = c gives 1; no discordant pair gives 1;
     b = 5, c = 0: 2 / 2^5 = 0.0625."""
-    assert study.mcnemar_exact(7, 1) == pytest.approx(0.0703125, abs=1e-12)
-    assert study.mcnemar_exact(1, 7) == pytest.approx(0.0703125, abs=1e-12)
-    assert study.mcnemar_exact(3, 3) == 1.0
-    assert study.mcnemar_exact(0, 0) == 1.0
-    assert study.mcnemar_exact(5, 0) == pytest.approx(0.0625, abs=1e-12)
+    assert stats.mcnemar_exact(7, 1) == pytest.approx(0.0703125, abs=1e-12)
+    assert stats.mcnemar_exact(1, 7) == pytest.approx(0.0703125, abs=1e-12)
+    assert stats.mcnemar_exact(3, 3) == 1.0
+    assert stats.mcnemar_exact(0, 0) == 1.0
+    assert stats.mcnemar_exact(5, 0) == pytest.approx(0.0625, abs=1e-12)
 
 
 def test_paired_counts_discordant_terrains_and_the_table_shows_them():
@@ -406,6 +407,6 @@ def test_a_two_controller_study_has_the_paired_section(tmp_path, capsys):
                                           for s in seeds)
     assert p["b_fails_a_survives"] == sum(fell[("baseline", s)] and not fell[("rw", s)]
                                           for s in seeds)
-    assert p["mcnemar_exact_p"] == study.mcnemar_exact(p["a_fails_b_survives"],
+    assert p["mcnemar_exact_p"] == stats.mcnemar_exact(p["a_fails_b_survives"],
                                                        p["b_fails_a_survives"])
     assert "paired" not in _study(tmp_path / "one", 1, capsys)

@@ -112,7 +112,7 @@ def test_written_json_loads_with_lmi(tmp_path):
     rng = np.random.default_rng(4)
     f = R.fit(_dataset(*_stable_map(rng)), seed=0)
     path = tmp_path / "map.json"
-    R.write_system_json(f, path, lam=0.05)
+    path.write_text(json.dumps(R.system_record(f, lam=0.05)))
     m = lmi_system.load_system(path)
     assert m.A.shape == (N_STATE, N_STATE) and m.B.shape == (N_STATE, 2)
     assert m.Bw.shape == (N_STATE, 1) and m.C.shape == (1, N_STATE)
@@ -122,7 +122,7 @@ def test_written_json_loads_with_lmi(tmp_path):
     assert json.loads(path.read_text())["fit"]["r2_eta"] == pytest.approx(f.r2_eta)
     data = _dataset(*_stable_map(rng))
     T, _ = R.excited_subspace(data.xi_k @ np.diag([1.0] * 14 + [0.0]))
-    R.write_system_json(R.fit(data, seed=0, projection=T), path)
+    path.write_text(json.dumps(R.system_record(R.fit(data, seed=0, projection=T))))
     m = lmi_system.load_system(path)
     assert m.A.shape == (N_STATE - 1, N_STATE - 1) and m.C.shape == (1, N_STATE - 1)
     assert np.allclose(json.loads(path.read_text())["projection"], T)

@@ -91,7 +91,7 @@ def test_section_reading_is_the_first_sample_at_or_after_the_delay():
     assert tr.outcome == "completed" and tr.steps == 2
     # the run walks on into its last step to the section sample and ends there
     assert 0.1 <= tr.t[-1] - tr.step_start_times[2] < 0.1 + SAMPLE_PERIOD
-    q, dq = R._section(tr, 1, 0.1)
+    q, dq = R.section_reading(tr, 1, 0.1)
     i = int(np.flatnonzero(tr.t >= tr.step_start_times[1] + 0.1 - 1e-9)[0])
     np.testing.assert_array_equal(q, tr.q[i])
     np.testing.assert_array_equal(R.section_state(q, dq)[:6], tr.q[i, R.SECTION_INDICES])
@@ -161,7 +161,7 @@ def test_updates_are_causal_for_the_section():
     for delay in (0.0, 0.1):
         def sections(v, u):
             tr, _ = R.simulate_rollout(v, 0.0, u, 0.0, model="design", delay=delay)
-            return [R.section_state(*R._section(tr, k, delay)) for k in (1, 2)]
+            return [R.section_state(*R.section_reading(tr, k, delay)) for k in (1, 2)]
 
         nominal = sections(zero, zero)
         with_v = sections(push, zero)
@@ -175,7 +175,7 @@ def test_after_last_step_must_be_a_finite_time():
     from robustwalk.gait.start import design_start
     from robustwalk.simulator import DesignModel, simulate
 
-    gait = R._gait()
+    gait = R.stored_gait()
     for bad in (-0.1, math.inf, math.nan):
         with pytest.raises(ValueError):
             simulate(DesignModel(), R.make_controller("rw", gait), design_start(gait), steps=1,
@@ -186,7 +186,7 @@ def test_the_start_is_the_fixed_point_plus_the_drawn_perturbation():
     """The start's perturbation is drawn after every other draw, uniform in
     +/- perturbation * START_SCALES, and added to the gait's fixed point (design coordinates);
     the spring pulley, on its hard stop on the orbit, is never moved."""
-    gait = R._gait()
+    gait = R.stored_gait()
     offset = 0.5 * R.START_SCALES
     state = R.start_state("design", offset)
     np.testing.assert_allclose(state.x, np.asarray(gait.fixed_point) + offset, rtol=0, atol=1e-15)

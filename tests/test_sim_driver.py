@@ -10,12 +10,14 @@ import pytest
 
 from robustwalk import _fastloop as F
 from robustwalk import bench, layout as L, simulator as S
-from robustwalk.controller import Controller
+from robustwalk.controllers.interface import Controller
 from robustwalk.controllers import make_controller
 from robustwalk.controllers.regular import RegularWalking
 from robustwalk.gait import load_gait
 from robustwalk.gait.start import detailed_start
 from robustwalk.models import design as D
+from robustwalk.models import detailed as Dm
+from robustwalk.simulator.adapters import model_limits
 from robustwalk.params import MabelParams
 from robustwalk.terrain import step
 
@@ -243,14 +245,14 @@ def test_slip_needs_the_stance_toe_sliding_with_saturated_bristles(det_start):
     from where its step began is a slip only with its bristles near that value."""
     model = S.DetailedModel()
     opts = S.SimOptions()
-    limits = S._limits(model, opts)
+    limits = model_limits(model, opts)
     g = model.params.ground
     saturated = g.static_coefficient / g.bristle_stiffness
     xs, hs = step(0.0, at=5.0).as_arrays()
     empty = np.zeros(0)
     x = det_start.x.copy()
-    _, out = S.Dm.dynamics(x, np.zeros(4), model.P, xs, hs, empty, empty, True)
-    toe_x = S.Dm.toe_position_of(x, model.P, 0)[0]
+    _, out = Dm.dynamics(x, np.zeros(4), model.P, xs, hs, empty, empty, True)
+    toe_x = Dm.toe_position_of(x, model.P, 0)[0]
 
     def slipped(d):
         y = x.copy()
@@ -282,7 +284,7 @@ def test_a_slip_is_recorded_with_its_slide_and_bristles(gait, det_start):
 def test_step_rule():
     """(3.18) plus the simulator's rule: ahead of the stance toe, minimum step time and swing
     travel, stance toe still on the ground."""
-    lim = S._limits(S.DetailedModel(), S.SimOptions())
+    lim = model_limits(S.DetailedModel(), S.SimOptions())
     o = S.SimOptions()
     assert F.is_step(0.2, 0.0, -0.2, 0.4, 0.0, lim)
     assert not F.is_step(-0.05, 0.0, -0.2, 0.4, 0.0, lim)  # behind the stance toe

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from robustwalk import bench, layout as L, simulator as S
-from robustwalk.controller import Controller
+from robustwalk.controllers.interface import Controller
 from robustwalk.models import design as D
 from robustwalk.terrain import flat, step
 
@@ -35,7 +35,7 @@ def test_impact_is_located_on_the_surface():
     x = ds.x.copy()
     for k in range(1000):
         q_hat, dq_hat = D.relabelled_reading(x, chart.P, chart.T, chart.A, chart.c, ds.anchor)
-        from robustwalk.controller import Sensors
+        from robustwalk.controllers.interface import Sensors
         u = ctrl.torques(Sensors(k * 1e-3, q_hat, dq_hat, (True, False), (False, False),
                                  "left", 0, k * 1e-3))
         x, elapsed, code, _ = D.advance(x, u, chart.P, chart.T, chart.A, chart.c, chart.R,
@@ -83,7 +83,7 @@ def test_zero_order_hold_torques_are_constant_within_a_period():
     """The recorded torque of each sample is what the controller returned at that sample."""
     dm, ds, ctrl = bench.design_stance_phase()
     tr = S.simulate(dm, ctrl, ds, duration=0.05, options=S.SimOptions(compiled=False))
-    from robustwalk.controller import Sensors
+    from robustwalk.controllers.interface import Sensors
     for i in (0, 10, 30):
         s = Sensors(tr.t[i], tr.q[i], tr.dq[i], (True, False), (False, False), "left", 0, tr.t[i])
         np.testing.assert_allclose(ctrl.torques(s), tr.u[i], rtol=1e-12)

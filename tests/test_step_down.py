@@ -152,7 +152,7 @@ def test_step_down_with_a_drop_raises_only_the_swing_leg_shape_row(gait):
 
 def _reading(gait):
     """A step's first reading with the legs straight (no 7.3 modification applies)."""
-    from robustwalk.controller import Sensors
+    from robustwalk.controllers.interface import Sensors
 
     return Sensors(t=0.0, q=np.zeros(13), dq=np.zeros(13), toe_switch=(True, False),
                    shin_switch=(False, False), stance="left", step=1, step_time=0.0)

@@ -13,7 +13,7 @@ from robustwalk.controllers.regular import RegularWalking
 from robustwalk.controllers.step_up import (ALPHA_MLS_SW_THESIS, STEP_UP_PATH, THETA_RW,
                                             StepUp, ThetaSU, approach_swing_row, load_theta,
                                             su_swing_rows)
-from robustwalk.controller import Sensors
+from robustwalk.controllers.interface import Sensors
 from robustwalk.gait import load_gait
 from robustwalk.gait import step_up as G
 from robustwalk.gait.robustness import height_change_walk

@@ -1,54 +1,23 @@
-"""Controllers: Bezier virtual constraints (Sec. 5.1), the virtual compliance (5.7) and the
-regular-walking controller (7.1). :func:`make_controller` builds one by name."""
+"""Controllers: Bezier virtual constraints (Sec. 5.1), the virtual compliance (5.7), the
+regular-walking controller (7.1), the reflexes and the finite-state machine (Chs. V-VII) and the
+outer loop (App. H). :func:`make_controller` builds one by name.
 
-from __future__ import annotations
+The interface the simulator calls (:mod:`robustwalk.controllers.interface`) is importable
+without the controllers themselves: the names below load on first use.
+"""
+from importlib import import_module
 
-from robustwalk.controllers.baseline import Baseline
-from robustwalk.controllers.fsm import FsmWalking
-from robustwalk.controllers.outer import OuterLoopWalking, load_design
-from robustwalk.controllers.regular import GAMMA_VC_DETAILED, RegularWalking
+_HOME = {
+    "Baseline": "baseline", "RegularWalking": "regular", "FsmWalking": "fsm",
+    "OuterLoopWalking": "outer", "CONTROLLERS": "registry",
+    "OUTER_LOOP_CONTROLLERS": "registry", "ALL_CONTROLLERS": "registry",
+    "make_controller": "registry",
+}
 
-#: the controllers that need nothing but the gait and the package's stored designs
-CONTROLLERS = ("baseline", "rw", "fsm")
-#: the controllers with an outer loop (App. H): they take a design (``gain``)
-OUTER_LOOP_CONTROLLERS = ("rw+outer",)
-#: every name :func:`make_controller` knows
-ALL_CONTROLLERS = CONTROLLERS + OUTER_LOOP_CONTROLLERS
-
-
-def make_controller(name: str, gait, *, model: str = "design", sensing: str = "exact",
-                    law: str | None = None, gain=None, **kw):
-    """A controller by its command-line name (``baseline``, ``rw``, ``fsm`` or ``rw+outer``) walking
-    ``gait`` (a ``robustwalk.gait.Gait``) on the design or the detailed model. ``rw+outer``
-    takes ``gain``: the design (a dict, or the path of the design JSON; default the package's
-    ``robustwalk/data/outer_design.json``, see ``controllers.outer``); the others refuse one. On the detailed model the
-    App. E / 7.3 modifications are switched on and the default law is the feedforward + PD law
-    (5.6); on the design model it is the gait's (computed torque)."""
-    if model not in ("design", "detailed"):
-        raise ValueError(f"model must be 'design' or 'detailed', not {model!r}")
-    detailed = model == "detailed"
-    if law is None and detailed:
-        # the feedforward + PD law (5.6), as on the robot: computed torque on the design model
-        # fights the detailed model's cable stretch and compliant ground at touchdown
-        law = "pd"
-    if gain is not None and name not in OUTER_LOOP_CONTROLLERS:
-        raise ValueError(f"controller {name!r} takes no gain")
-    if name == "baseline":
-        return Baseline(gait, sensing=sensing, law=law, **kw)
-    if name == "rw":
-        kw.setdefault("gamma_vc", GAMMA_VC_DETAILED if detailed else 1.0)
-        kw.setdefault("detailed_mods", detailed)
-        return RegularWalking(gait, sensing=sensing, law=law, **kw)
-    if name == "fsm":
-        kw.setdefault("gamma_vc", GAMMA_VC_DETAILED if detailed else 1.0)
-        kw.setdefault("detailed_mods", detailed)
-        return FsmWalking(gait, sensing=sensing, law=law, **kw)
-    if name == "rw+outer":
-        kw.setdefault("gamma_vc", GAMMA_VC_DETAILED if detailed else 1.0)
-        kw.setdefault("detailed_mods", detailed)
-        return OuterLoopWalking(gait, load_design(gain), sensing=sensing, law=law, **kw)
-    raise ValueError(f"unknown controller {name!r}: expected one of {', '.join(ALL_CONTROLLERS)}")
+__all__ = list(_HOME)
 
 
-__all__ = ["Baseline", "RegularWalking", "FsmWalking", "OuterLoopWalking", "CONTROLLERS",
-           "OUTER_LOOP_CONTROLLERS", "ALL_CONTROLLERS", "make_controller"]
+def __getattr__(name: str):
+    if name in _HOME:
+        return getattr(import_module(f".{_HOME[name]}", __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -7,7 +7,7 @@ import numpy as np
 
 from robustwalk import layout as L
 from robustwalk.bezier import N_COEFF, phase, theta_of
-from robustwalk.controller import CompiledController, Sensors
+from robustwalk.controllers.interface import CompiledController, Sensors
 from robustwalk.controllers import outputs as O
 from robustwalk.controllers.fsm_logic import S_EARLY  # (3.18)'s s_early: its one home
 from robustwalk.controllers.model import model_block
@@ -20,7 +20,10 @@ U_MAX = 10.0
 #: zeta = 1 (settles in about 0.15 s, a third of a step).
 CT_OMEGA = 40.0
 #: Default PD gains of (5.6) per output row (mLS_st, LA_sw, mLS_sw, T): leg-shape rows in
-#: N m/rad and N m s/rad at the motor, leg-angle and torso rows at the joint.
+#: N m/rad and N m s/rad at the motor, leg-angle and torso rows at the joint. (5.6) names the law,
+#: the thesis gives no gains: these are this package's choice (docs/controllers.md,
+#: "Feedforward + PD(+I)"), and every walk, course and study of the package is walked with
+#: them.
 PD_KP = (3.0, 900.0, 3.0, 1500.0)
 PD_KD = (0.06, 25.0, 0.06, 70.0)
 #: Realistic sensing: low-pass time constant of the numerical derivative (s).

@@ -162,7 +162,7 @@ def elevation(alpha, s0: float, chi: float | None = None, *, gamma: float = GAMM
         raise ValueError(f"chi must be finite, got {chi!r}")
     chi = float(chi)
     chi_p = shortened_leg_shape(chi, shorten)
-    target = gamma * chi_p
+    target = elevated_motor_target(chi, gamma, shorten)
     keep, one = patterns(s0)
     a_hat = keep * a
     fixed = s0 < s_c_fixed

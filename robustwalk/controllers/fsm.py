@@ -26,7 +26,7 @@ sensing, gamma_vc, the 7.3 modifications), so a mode here is exactly the control
 its own module hold; the 7.3 modifications (``RegularWalking.start_of_step``: the scuff raise and
 the softened k_vc) apply at the start of every step, whatever its mode.
 
-Hooks (``robustwalk.controller.Controller``):
+Hooks (``robustwalk.controllers.interface.Controller``):
 
 * ``on_event(sensors, "touchdown")`` -> ``fsm_logic.Contact("toe", ...)``;
   ``on_event(sensors, "shin_contact")`` with the swing shin's switch closed -> ``Contact("shin")``
@@ -53,7 +53,7 @@ import numpy as np
 
 from robustwalk import layout as L
 from robustwalk.bezier import N_COEFF, phase, theta_of
-from robustwalk.controller import Sensors
+from robustwalk.controllers.interface import Sensors
 from robustwalk.controllers import fsm_logic as FL
 from robustwalk.controllers import outputs as O
 from robustwalk.controllers.elevation import ROW_MLS_SW, elevation

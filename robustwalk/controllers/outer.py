@@ -41,10 +41,22 @@ from robustwalk.controllers.section import (N_SECTION, N_STATE, height_change_es
 from robustwalk.controllers.update_law import N_INPUTS
 from robustwalk.params import MabelParams
 
-#: the package's default design file (made by ``python -m robustwalk.design``)
+#: the package's default design file (made by ``python -m robustwalk.design``), and its map
+#: (``<stem>.map.json``, the file ``python -m lmi --system`` and ``studies.tradeoff`` read)
 DEFAULT_DESIGN = Path(__file__).resolve().parents[1] / "data" / "outer_design.json"
-#: how to make it
+DEFAULT_MAP = DEFAULT_DESIGN.with_name("outer_design.map.json")
+#: how to make them
 MAKE_DESIGN = "python -m robustwalk.design --nu 5.14 --out robustwalk/data/outer_design.json"
+
+
+def shipped_design() -> Path | None:
+    """The robot's shipped design JSON, None until it is generated."""
+    return DEFAULT_DESIGN if DEFAULT_DESIGN.is_file() else None
+
+
+def shipped_map() -> Path | None:
+    """The robot's shipped map, None until it is generated."""
+    return DEFAULT_MAP if DEFAULT_MAP.is_file() else None
 
 
 def _matrix(value, key: str, shape_text: str) -> np.ndarray:
@@ -211,4 +223,5 @@ class OuterLoopWalking(RegularWalking):
         return u
 
 
-__all__ = ["OuterLoopWalking", "parse_design", "load_design", "DEFAULT_DESIGN", "MAKE_DESIGN"]
+__all__ = ["OuterLoopWalking", "parse_design", "load_design", "DEFAULT_DESIGN", "DEFAULT_MAP",
+           "MAKE_DESIGN", "shipped_design", "shipped_map"]

@@ -1,7 +1,7 @@
 """Virtual-constraint outputs (5.1)-(5.5) and the compiled control law shared by the
 ``baseline`` and ``rw`` controllers.
 
-What the controller sees is the :class:`~robustwalk.controller.Sensors` reading (relabelled
+What the controller sees is the :class:`~robustwalk.controllers.interface.Sensors` reading (relabelled
 detailed coordinates (3.27), stance first). From it the design coordinates (3.1) are read
 directly, ``q_s = (q_LA_st, q_mLS_st, q_Bsp_st, q_LA_sw, q_mLS_sw, q_T)``: every one is an
 encoder of Sec. 2.3.
@@ -45,7 +45,7 @@ Section snapshot (the outer loop, App. H.2.3, ``controllers.outer``). With
 ``state[S_SNAP_TAKEN]``; the Python hook ``on_step`` reads it at the next step's start and
 clears the flag. The reading copied is the one the law itself uses, (qm, dqm) of
 :func:`sense`: with exact sensing that is the very (q, dq) the simulator handed over (and
-records, so the snapshot equals ``poincare.rollouts._section`` of the recorded trajectory);
+records, so the snapshot equals ``poincare.rollouts.section_reading`` of the recorded trajectory);
 with realistic sensing it is the quantised angles and filtered numerical rates, the estimate
 the robot would have. Off (``SNAP_OFF``, the default) nothing is written.
 """

@@ -21,10 +21,11 @@ import math
 import numpy as np
 
 from robustwalk import layout as L
-from robustwalk.controller import Sensors
+from robustwalk.controllers.interface import Sensors
 from robustwalk.controllers import outputs as O
 from robustwalk.controllers.base import VirtualConstraintController
 from robustwalk.controllers.update_law import ROWS, control_coefficients
+from robustwalk.params import Transmission
 
 #: alpha_vc^RW of (7.1): N m/rad, N m s/rad at the motor, rad at the motor
 ALPHA_VC_RW = (1.8, 0.1297, 2.7)
@@ -34,6 +35,9 @@ GAMMA_VC_DETAILED = 2.5
 #: detailed model the toe meets a 3 cm lower tread at s = 1.19, a 5 cm one (H.4's deepest) at
 #: 1.34 with the outputs held; the value was chosen on training terrains, docs/controllers.md
 S_EXTEND_RW = 1.2
+#: 7.3.1.3 (b): the swing leg-shape motor's rise per rad of excess stance leg shape: the
+#: motor-to-leg-shape ratio gamma_LS->mLS of (2.4), so the swing leg shortens by the excess
+SCUFF_GAIN = Transmission().ls_to_mls
 
 
 class RegularWalking(VirtualConstraintController):
@@ -43,7 +47,7 @@ class RegularWalking(VirtualConstraintController):
     mode = "RW"
 
     def __init__(self, gait, *, detailed_mods: bool = False, scuff_threshold: float = math.radians(10.0),
-                 scuff_gain: float = 31.42, knee_nominal: float = math.radians(60.0),
+                 scuff_gain: float = SCUFF_GAIN, knee_nominal: float = math.radians(60.0),
                  soften_gain: float = 2.0, **kw):
         kw.setdefault("s_extend", S_EXTEND_RW)
         super().__init__(gait, **kw)

@@ -39,7 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from robustwalk.bezier import N_COEFF
-from robustwalk.controller import Sensors
+from robustwalk.controllers.interface import Sensors
 from robustwalk.controllers import outputs as O
 from robustwalk.controllers.elevation import GAMMA_LS_MLS, ROW_MLS_SW, shortened_leg_shape
 from robustwalk.controllers.fsm_logic import DELTA_H

@@ -51,7 +51,7 @@ from pathlib import Path
 
 import numpy as np
 
-from robustwalk.controller import Sensors
+from robustwalk.controllers.interface import Sensors
 from robustwalk.controllers import outputs as O
 from robustwalk.controllers.elevation import ROW_MLS_SW, elevation
 from robustwalk.controllers.regular import ALPHA_VC_RW, RegularWalking

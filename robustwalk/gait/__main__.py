@@ -7,7 +7,7 @@ data ``robustwalk/data/step_up.json``)."""
 
 from __future__ import annotations
 
-from lmi.cli import (CommandFailed, UsageError, add_json_argument, emit_json, make_parser,
+from robustwalk.cli import (CommandFailed, UsageError, add_json_argument, emit_json, make_parser,
                      number, output_file, run_cli, write_json)
 from robustwalk.jitcache import announce_compilation
 from robustwalk.gait.metrics import check

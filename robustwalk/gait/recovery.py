@@ -62,7 +62,7 @@ import numpy as np
 
 from robustwalk import layout as L
 from robustwalk.bezier import theta_of
-from robustwalk.controllers import make_controller
+from robustwalk.controllers.registry import make_controller
 from robustwalk.controllers import outputs as O
 from robustwalk.controllers.fsm_logic import S_EARLY, landing_gate
 from robustwalk.controllers.regular import RegularWalking
@@ -155,7 +155,7 @@ def trip_walk(gait: Gait, riser_x: float, steps: int = TRIP_STEPS, factor: int =
     ctrl = controller if controller is not None else make_controller("rw", gait,
                                                                      model="detailed")
     start, _ = detailed_start(gait, ground)
-    opts = SimOptions(detailed_substeps=SimOptions().detailed_substeps * factor)
+    opts = SimOptions().refined("detailed", factor)
     tr = simulate(DetailedModel(), ctrl, start, terrain=ground, steps=steps, options=opts)
     return Trip(float(riser_x), tr, ctrl, first_swing_shin_contact(tr, ctrl))
 
@@ -222,7 +222,7 @@ def t1_state(trip: Trip) -> T1:
     q, dq = np.asarray(tr.q[i], float), np.asarray(tr.dq[i], float)
     anchor = np.asarray(toe_position(q, _packed(stance), 0), float)
     anchor[1] = 0.0  # the stance toe on the tread (its ground penetration dropped)
-    x = Dm.to_design(q, dq)
+    x = L.to_design(q, dq)
     chart = design_model().chart(stance)
     x_plus, toe, _, info = D.impact_map(x, chart, anchor)
     new_anchor = np.array([float(toe[0]), 0.0])

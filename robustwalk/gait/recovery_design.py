@@ -3,7 +3,7 @@ controller's protocol (the late-trip scan on the detailed model) and re-optimise
 design model (Sec. 6.2.1, ``robustwalk.gait.recovery``), replacing package data
 ``robustwalk/data/recovery.json``; ``--check`` re-evaluates the stored Theta^RC from the stored
 riser position ((5.9)-(5.14), (6.7)-(6.14)). Either prints a summary, or the whole result with
-``--json [FILE]``. The command's frame is the step-down one's (``gait.step_down_design``)."""
+``--json [FILE]``. The command's frame is the step-down one's (``robustwalk.cli.run_theta_design``)."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import json
 
 from robustwalk.controllers.recovery import RECOVERY_PATH, load_theta
 from robustwalk.gait import recovery as R
-from robustwalk.gait.step_down_design import run_theta_design, stored, theta_design_parser
+from robustwalk.cli import run_theta_design, stored, theta_design_parser
 
 #: COBYLA needs the 8 variables plus one evaluations to start
 MIN_MAXFEV = 10

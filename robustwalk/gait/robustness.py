@@ -28,6 +28,7 @@ from robustwalk.gait.section import design_model, section_of
 from robustwalk.models import design as D
 from robustwalk.simulator import DesignState, SimOptions, Trajectory, simulate
 from robustwalk.terrain import Terrain, step
+from robustwalk.simulator.outcomes import Outcome
 
 
 @dataclass
@@ -60,7 +61,7 @@ class HeightChangeWalk:
     riser_x: float  # m, where the riser stands (the start's stance toe at x = 0)
     terrain: Terrain
     trajectory: Trajectory
-    outcome: str  # "completed" / "fell"
+    outcome: Outcome
     failure: str | None  # the simulator's failure cause
     failure_kind: str | None  # the terminal event that ended the walk
     failure_step: int | None  # the step it ended (0: the step onto the new level)
@@ -75,7 +76,7 @@ class HeightChangeWalk:
         not fall: the controller samples at 1 ms, not at the impact, so even a walk from the
         fixed point on level ground wanders about 0.005 from it.)"""
         d = [s.section_distance for s in self.steps]
-        return (self.outcome == "completed" and len(d) >= 2 and None not in d
+        return (self.outcome == Outcome.COMPLETED and len(d) >= 2 and None not in d
                 and d[-1] < d[0])
 
     def to_dict(self) -> dict:
@@ -118,7 +119,7 @@ def _evaluate(gait, tr: Trajectory, ground: Terrain, height, riser_x) -> HeightC
     z_star = section_of(gait.fixed_point)
     # the last sample is the run's final record (no torques, no force): not a sample of a step
     n = len(tr.t) - 1
-    walked = tr.steps + (1 if tr.outcome == "fell" else 0)
+    walked = tr.steps_walked
     figures = []
     for k in range(walked):
         sel = np.flatnonzero(tr.step[:n] == k)

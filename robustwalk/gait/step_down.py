@@ -145,7 +145,7 @@ def detailed_drop(gait: Gait, height: float = H, steps_before: int = 3) -> Drop:
     ``robustwalk.impact``), while the design model's SD step must start from a post-impact
     state with the new stance toe pinned. The SD step is walked with (B), the swing row raised
     for ``-height``, as on the detailed model."""
-    from robustwalk.controllers import make_controller
+    from robustwalk.controllers.registry import make_controller
     from robustwalk.controllers.section import height_change_estimate
     from robustwalk.gait.start import detailed_start
     from robustwalk.kinematics import toe_position
@@ -170,7 +170,7 @@ def detailed_drop(gait: Gait, height: float = H, steps_before: int = 3) -> Drop:
     chart = model.chart(stance)
     q, dq = np.ascontiguousarray(tr.q[i]), np.ascontiguousarray(tr.dq[i])
     anchor = np.asarray(toe_position(q, chart.P, 0), float)
-    x_plus, new_anchor, _, info = D.impact_map(Dm.to_design(q, dq), chart, anchor)
+    x_plus, new_anchor, _, info = D.impact_map(L.to_design(q, dq), chart, anchor)
     new_anchor = np.array(new_anchor, float)
     new_anchor[1] = ground.height(new_anchor[0])  # on the tread, as the simulator's impact
     st = DesignState(x_plus, new_anchor, "right" if stance == "left" else "left")

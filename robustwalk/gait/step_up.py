@@ -52,6 +52,7 @@ from robustwalk.gait.record import Gait
 from robustwalk.gait.robustness import height_change_walk
 from robustwalk.gait.section import design_model
 from robustwalk.models import design as D
+from robustwalk.simulator.outcomes import Outcome
 
 #: Sec. 6.1's settings
 HEIGHT = 0.10  # m, H
@@ -100,7 +101,7 @@ def evaluate(gait: Gait, theta: ThetaSU | None, height: float = HEIGHT, *,
     tr = walk.trajectory
     n = len(tr.t) - 1  # the last record is the run's final state (no force)
     sel = np.flatnonzero(tr.step[:n] == 1) if walk.change_step == 1 else np.array([], int)
-    reached = walk.outcome == "completed" and walk.change_step == 1
+    reached = walk.outcome == Outcome.COMPLETED and walk.change_step == 1
     out = {"height": float(height), "outcome": walk.outcome, "failure": walk.failure,
            "failure_kind": walk.failure_kind, "failure_step": walk.failure_step,
            "landed_on_tread": walk.change_step == 1, "reached_t2": bool(reached),

@@ -37,7 +37,7 @@ import numpy as np
 
 from robustwalk import layout as L
 from robustwalk._linalg import cholesky, cholesky_solve, matvec, spd_solve
-from robustwalk.kinematics import _point, knee_and_toe, toe, toe_motion, toe_position, toe_xy
+from robustwalk.kinematics import detailed_point, knee_and_toe, toe, toe_motion, toe_position, toe_xy
 from robustwalk.models.forces import (add_cable_forces, add_motor_and_friction,
                                       spring_torque_soft, stop_engaged, stop_entry_time,
                                       stop_has_dampers, stop_relax, stop_torque)
@@ -134,7 +134,7 @@ def shin_contact(q, dq, P, ex, ey, leg):
         depth = -(rx * fx + ry * fy)
         if depth <= 0.0 or depth > SHIN_CONTACT_MAX_DEPTH:
             continue
-        pc, Jc, _ = _point(q, dq, P, leg, 2, 0.0, along)
+        pc, Jc, _ = detailed_point(q, dq, P, leg, 2, 0.0, along)
         vc = matvec(Jc, dq)
         rate = vc[0] * fx + vc[1] * fy  # the shin moving forward drives the corner deeper
         fn = ground_force(depth, rate, P)
@@ -593,31 +593,3 @@ def advance(x, u, P, xs, hs, ex, ey, h, n_sub, watch_leg):
 def toe_position_of(x, P, leg):
     """Toe position of leg 0 (left) or 1 (right) in a detailed state."""
     return toe_position(x, P, leg)
-
-
-def from_design(q_hat: np.ndarray, dq_hat: np.ndarray, stance: str = "left") -> np.ndarray:
-    """(3.27)-(3.28): the detailed state (left/right order) from relabelled detailed
-    coordinates built from a design state (``models.design.to_detailed``); bristles at rest."""
-    if stance not in ("left", "right"):
-        raise ValueError(f"stance must be 'left' or 'right', not {stance!r}")
-    q = np.asarray(q_hat, float)
-    dq = np.asarray(dq_hat, float)
-    if stance == "right":
-        q, dq = L.swap_leg_coordinates(q), L.swap_leg_coordinates(dq)
-    return np.concatenate([q, dq, np.zeros(2)])
-
-
-def to_relabelled(x: np.ndarray, stance: str) -> tuple[np.ndarray, np.ndarray]:
-    """(3.27): the detailed coordinates and rates with the stance leg first."""
-    q = x[:L.N_DETAILED]
-    dq = x[L.N_DETAILED:2 * L.N_DETAILED]
-    if stance == "right":
-        return L.swap_leg_coordinates(q), L.swap_leg_coordinates(dq)
-    return q.copy(), dq.copy()
-
-
-def to_design(q_hat: np.ndarray, dq_hat: np.ndarray) -> np.ndarray:
-    """(3.28) the other way: the design state (3.1) read off relabelled detailed coordinates
-    (the states (3.27) has and (3.1) lacks are dropped)."""
-    idx = L.DESIGN_FROM_DETAILED
-    return np.concatenate([np.asarray(q_hat)[idx], np.asarray(dq_hat)[idx]])

@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 import sys
 
-from lmi.cli import add_json_argument, emit_json, make_parser, run_cli
+from robustwalk.cli import add_json_argument, emit_json, make_parser, run_cli
 from robustwalk.params import parameter_table
 
 

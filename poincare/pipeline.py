@@ -1,0 +1,252 @@
+"""The outer loop on the robot, end to end (App. H.2.3-H.3): rollouts -> regression ->
+Theorem H.1 -> the verified gain. ``python -m robustwalk.design`` is a shell over
+:func:`design_outer_loop`; a notebook calls it directly.
+
+The steps: :func:`poincare.identify.identify` (the two-step rollouts, cached on disk, and the
+least-squares map (H.12)-(H.14), fitted on the excited subspace unless ``excited_tol`` is 0),
+the map as the file ``python -m lmi --system`` reads (:func:`poincare.regression.system_record`),
+the Theorem H.1 design on it (:func:`lmi.synthesis.design`), its record
+(:func:`lmi.record.design_record`, the fields of ``python -m lmi``) and its independent
+verification (:func:`lmi.verify.verify_design`). The design record adds ``fit`` (the
+regression's held-out report, ``fit.r2_holdout`` = R^2 of eta(k+1), and the gait's
+eigenvalues beside the map's), ``rollouts`` (count, seed, model, walked, fell by cause, cache
+key, whether the cache was hit, wall time), ``section`` (delay, x+*), ``projection`` (for a
+reduced map: z = T xi) and ``map_file``.
+
+``lam`` is the W of the design (sigma_w = lam/sqrt(3)); the rollouts draw their d, w from the
+protocol's own W (:mod:`poincare.rollouts`). The data, and so the design, do not depend on the
+backend or the number of workers (:mod:`poincare.parallel`).
+"""
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from lmi import synthesis, verify
+from lmi.record import design_record
+from lmi.synthesis import H1Design
+from lmi.system import from_dict
+from poincare import identify as identification
+from poincare.identify import DEFAULT_ROLLOUTS, DESIGN_EXCITED_TOL, Identified
+from poincare.parallel import BackendError, backend
+from poincare.regression import STATE_LABELS, compare_dominant, system_record
+from poincare.rollouts import DEFAULT_DELAY, rollout_cache_dir
+
+#: the W of the design, m (App. H.2.1: steps of up to 5 cm)
+DEFAULT_LAMBDA = 0.05
+GAIT_NOTE = ("gait: the design model's Poincare map at its fixed point (robustwalk.gait "
+             "--check, 10 section coordinates); its state is not the regressed map's, but the "
+             "dominant mode should be shared")
+
+
+class FitFailed(RuntimeError):
+    """The regression could not be fitted on the rollouts that walked."""
+
+
+def _snapshot(directory: Path) -> dict:
+    """name -> (size, mtime) of the files in ``directory`` (empty if it does not exist)."""
+    try:
+        return {p.name: (st.st_size, st.st_mtime_ns) for p in directory.iterdir()
+                if p.is_file() and (st := p.stat())}
+    except FileNotFoundError:
+        return {}
+
+
+def fit_record(report: dict) -> dict:
+    """The regression's report as the design JSON's ``fit``: r2_holdout (held-out R^2 of
+    eta(k+1)) first, then the rest of the report, and the gait's eigenvalues beside the map's
+    (:func:`poincare.regression.compare_dominant`)."""
+    fit = {"r2_holdout": report.get("r2_eta")}
+    fit.update({k: v for k, v in report.items() if k not in ("rollouts", "x_star", "section",
+                                                             "r2_holdout")})
+    try:
+        from robustwalk.gait import load_gait
+
+        gait_ev = load_gait().figures["eigenvalues"]
+        fit["gait_eigenvalues"] = gait_ev
+        fit["dominant_vs_gait"] = compare_dominant(report["eigenvalues"], gait_ev)
+        fit["gait_note"] = GAIT_NOTE
+    except Exception as exc:  # the comparison is a report, never a reason to fail the design
+        fit["gait_eigenvalues"] = None
+        fit["gait_note"] = f"the stored gait's eigenvalues could not be read: {exc}"
+    return fit
+
+
+def section_record(report: dict) -> dict:
+    """{"delay": s, "x_star": [...], "names": [...]}: the report's section when it gives one,
+    else the rollouts module's default delay and the report's x+*."""
+    from robustwalk.controllers.section import SECTION_NAMES
+
+    section = dict(report.get("section") or {})
+    section.setdefault("delay", DEFAULT_DELAY)
+    section.setdefault("x_star", report.get("x_star"))
+    # x+*: the readings, then their rates (per stance leg when the report gives two)
+    section.setdefault("names", list(SECTION_NAMES) + [f"d{n}" for n in SECTION_NAMES])
+    return section
+
+
+@dataclass(frozen=True)
+class RobotMap:
+    """The regressed map of the robot: ``record`` as the file ``python -m lmi --system`` reads
+    it, ``identified`` the rollouts and the fit, ``lam`` the design's W, ``cache_hit`` whether
+    every rollout came from the cache, ``rollouts`` what the design record says of them."""
+    record: dict
+    identified: Identified
+    lam: float
+    cache_hit: bool
+    wall_s: float
+    rollouts: dict
+
+
+@dataclass(frozen=True)
+class OuterLoopDesign:
+    """An outer-loop design on the robot: ``record`` is the design JSON (the input of
+    ``walk --controller rw+outer --gain``), ``h1`` the Theorem H.1 solution, ``map`` the map it
+    was designed on."""
+    record: dict
+    h1: H1Design
+    map: RobotMap
+
+    @property
+    def gamma_min(self) -> float:
+        return self.h1.gamma_min
+
+    @property
+    def K(self) -> np.ndarray:
+        return self.h1.K
+
+    @property
+    def verified(self) -> bool:
+        return bool(self.record["verification"]["passed"])
+
+
+def fit_robot_map(*, model: str = "detailed", rollouts: int = DEFAULT_ROLLOUTS,
+                  lam: float = DEFAULT_LAMBDA, excited_tol: float = DESIGN_EXCITED_TOL,
+                  seed: int = 0, jobs: int = -1, backend_name: str = "loky",
+                  scheduler: str | None = None, cache: str | Path | None = None,
+                  progress: bool = True) -> RobotMap:
+    """The rollouts and the regressed map (H.12)-(H.14); the parameters are
+    :func:`design_outer_loop`'s. Raises :class:`poincare.parallel.BackendError` (before any
+    work) or :class:`FitFailed`."""
+    cache_dir = rollout_cache_dir(cache)
+    tol = excited_tol or None
+    before = _snapshot(cache_dir)
+    t0 = time.perf_counter()
+    try:
+        # a degenerate fit's R^2 or error is reported as null, not warned about on stderr
+        with backend(backend_name, scheduler, jobs) as n_jobs, \
+                np.errstate(divide="ignore", invalid="ignore"):
+            ident = identification.identify(rollouts, seed, model=model, n_jobs=n_jobs, cache_dir=cache_dir,
+                             progress=progress, excited_tol=tol, lam_design=lam)
+    except BackendError:
+        raise
+    except ValueError as exc:  # the fit: too few rollouts walked to split or fit
+        raise FitFailed(f"the regression failed on {rollouts} rollouts: {exc}") from None
+    wall = time.perf_counter() - t0
+    f = ident.fitted
+    unknowns = f.A.shape[0] + f.B.shape[1] + f.Bw.shape[1] + 1  # per row of (H.14), with c
+    if f.n_train < unknowns:
+        raise FitFailed(f"too few rollouts walked to fit the map: {f.n_train} training rows "
+                        f"for {unknowns} unknowns per row ({ident.report['rollouts']['walked']}"
+                        f" of {rollouts} walked); raise the rollout count")
+    # a miss writes the dataset into the cache; a hit writes nothing
+    cache_hit = _snapshot(cache_dir) == before
+    # the home directory as ~: the shipped design should not carry one machine's paths
+    ro = {**ident.report["rollouts"], "cache_hit": cache_hit,
+          "cache_dir": str(cache_dir).replace(str(Path.home()), "~", 1),
+          "wall_s": wall, "backend": backend_name, "jobs": jobs, "scheduler": scheduler}
+    return RobotMap(system_record(f, lam=lam), ident, lam, cache_hit, wall, ro)
+
+
+def design_on_map(robot_map: RobotMap, nu_deg: float, *, solver: str = "ipm",
+                  allow_scs: bool = True, map_file: str | None = None) -> OuterLoopDesign:
+    """Theorem H.1 on a regressed map at nu (deg), recorded and verified; the parameters are
+    :func:`design_outer_loop`'s. Raises :class:`lmi.synthesis.SynthesisError`."""
+    # the map as lmi reads it from its file (a JSON round trip leaves the floats unchanged)
+    sys_ = from_dict(json.loads(json.dumps(robot_map.record)))
+    lam, sigma_w = sys_.disturbance_level(robot_map.lam)
+    h1 = synthesis.design(sys_, math.radians(nu_deg), sigma_w, solver=solver,
+                          allow_scs=allow_scs)
+    rec = design_record(sys_, h1, lam, map_file)
+    f = robot_map.identified.fitted
+    report = robot_map.identified.report
+    rec["fit"] = fit_record(report)
+    rec["rollouts"] = dict(robot_map.rollouts)
+    rec["section"] = section_record(report)
+    if f.projection is not None:
+        # the matrix itself, as the rw+outer controller reads it (controllers.outer)
+        rec["projection"] = f.projection
+        rec["projection_info"] = {"excited_tol": report["excited_tol"],
+                                  "states": int(f.projection.shape[0]),
+                                  "of": list(STATE_LABELS),
+                                  "note": "z = T xi, xi = (x+ - x+*, v, d) (H.11); K acts on z"}
+    else:
+        rec["projection"] = None
+    rec["map_file"] = map_file
+    rec["verification"] = verify.verify_design(rec)
+    return OuterLoopDesign(rec, h1, robot_map)
+
+
+def design_outer_loop(nu_deg: float, *, model: str = "detailed",
+                      rollouts: int = DEFAULT_ROLLOUTS, lam: float = DEFAULT_LAMBDA,
+                      excited_tol: float = DESIGN_EXCITED_TOL, seed: int = 0,
+                      jobs: int = -1, backend_name: str = "loky", scheduler: str | None = None,
+                      cache: str | Path | None = None, solver: str = "ipm",
+                      allow_scs: bool = True, map_file: str | None = None,
+                      progress: bool = True) -> OuterLoopDesign:
+    """The outer loop's saturated gain on the robot at nu (App. H): :func:`fit_robot_map`,
+    then :func:`design_on_map`.
+
+    Parameters
+    ----------
+    nu_deg : float
+        Saturation level of each input, in degrees (App. H speaks of nu in deg; converted to
+        rad, the units of u, in :func:`design_on_map` and nowhere else).
+    model : {"detailed", "design"}
+        The robot model the rollouts walk.
+    rollouts : int
+        Two-step rollouts of the fit (at least :data:`poincare.identify.MIN_ROLLOUTS`).
+    lam : float
+        W = [-lam, lam] of the design, m; sigma_w = lam/sqrt(3).
+    excited_tol : float
+        Fit the map on the directions whose singular value is at least this fraction of the
+        largest; 0 fits the full 15-state map.
+    seed : int
+        Seed of the rollouts' SeedSequence.
+    jobs, backend_name, scheduler
+        Where the rollouts run (:func:`poincare.parallel.backend`).
+    cache : path, optional
+        Rollout cache directory (:func:`poincare.rollouts.rollout_cache_dir`).
+    solver : {"ipm", "clarabel", "scs"}
+        Theorem H.1's solver (:func:`lmi.synthesis.solve_h1`).
+    allow_scs : bool
+        Let the IPM and Clarabel fall back to SCS.
+    map_file : str, optional
+        Where the caller keeps the map: the record names it (``map_file``, ``system_file``).
+    progress : bool
+        Progress bars and stage lines on stderr.
+
+    Returns
+    -------
+    OuterLoopDesign
+        Verified or not: ``verified`` (and ``record["verification"]``) says.
+
+    Raises
+    ------
+    poincare.parallel.BackendError
+        The backend cannot be used (before any work).
+    FitFailed
+        Too few rollouts walked to fit the map.
+    lmi.synthesis.SynthesisError
+        Theorem H.1 infeasible or in numerical trouble.
+    """
+    robot_map = fit_robot_map(model=model, rollouts=rollouts, lam=lam, excited_tol=excited_tol,
+                              seed=seed, jobs=jobs, backend_name=backend_name,
+                              scheduler=scheduler, cache=cache, progress=progress)
+    return design_on_map(robot_map, nu_deg, solver=solver, allow_scs=allow_scs,
+                         map_file=map_file)

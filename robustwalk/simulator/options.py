@@ -1,0 +1,76 @@
+"""The simulator's settings: integration, step counting and failure detection (see
+:mod:`robustwalk.simulator` for what each limit decides, and ``docs/model.md`` for the
+measurements behind them)."""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from robustwalk.params import SAMPLE_PERIOD
+
+#: the most integration steps per sample period (``with_step``): finer is hours per walk
+MAX_SUBSTEPS = 4096
+
+
+@dataclass(frozen=True)
+class SimOptions:
+    """Integration, step-counting and failure-detection settings."""
+
+    sample_period: float = SAMPLE_PERIOD  # s, Sec. 2.4
+    design_substeps: int = 1  # RK4 steps per sample, design model
+    detailed_substeps: int = 8  # RK4 steps per sample, detailed model (0.125 ms, see above)
+    friction_limit: float = 1.0  # design model: |F_t / F_n| beyond this is a slip
+    slip_distance: float = 0.02  # m, detailed model: stance-toe slide that counts as a slip...
+    slip_saturation: float = 0.9  # ...with |d| at least this fraction of alpha_h0/sigma_h0 (3.25)
+    min_hip_height: float = 0.5  # m above the ground under the hip: below it the robot fell
+    max_torso_angle: float = 1.2  # rad, |q_T| beyond it the robot fell
+    min_step_time: float = 0.1  # s: a touchdown earlier in the step does not end it (a quarter
+    #                             of the gait period)
+    min_swing_travel: float = 0.1  # m the swing toe must have moved forward in the step (a
+    #                                quarter of the gait's 0.39 m step length)
+    max_stance_flight: float = 0.04  # s the stance toe may have been off the ground at the
+    #                                   touchdown that ends its step (see the module docstring)
+    step_period: float = 0.41  # s, the stored gait's period (0.409 s): the time limits' unit
+    stall_periods: float = 4.0  # a step longer than this many gait periods ends the run stalled
+    trip_impulse: float = 1.0  # N s of riser corners on the shins in a step that block a leg
+    #                            (a fifth of a swinging leg's ~5 kg m/s; trips measured 76-80 N s,
+    #                            a graze that closes the switch for 1 ms 0.0015 N s)
+    record: bool = True
+    compiled: bool = True  # run CompiledController kernels in the compiled sample loop
+
+    @property
+    def stall_time(self) -> float:
+        """Longest step (s) before a run that asked for steps ends ``stalled``."""
+        return self.stall_periods * self.step_period
+
+    def substeps(self, model: str) -> int:
+        """Integration steps per sample period on ``model`` ("design" or "detailed")."""
+        return self.design_substeps if model == "design" else self.detailed_substeps
+
+    def integration_step(self, model: str) -> float:
+        """The integration step (s) on ``model``."""
+        return self.sample_period / self.substeps(model)
+
+    def refined(self, model: str, factor: int) -> "SimOptions":
+        """These options with ``model``'s integration step divided by ``factor``: the one way
+        a verdict is checked at a finer step."""
+        if not (isinstance(factor, (int, np.integer)) and factor >= 1):
+            raise ValueError(f"the refinement factor must be an integer >= 1, not {factor!r}")
+        field_name = "design_substeps" if model == "design" else "detailed_substeps"
+        return dataclasses.replace(self, **{field_name: self.substeps(model) * int(factor)})
+
+    def with_step(self, model: str, dt: float | None) -> "SimOptions":
+        """These options with ``model``'s integration step set to ``dt`` (s; None keeps it), a
+        whole fraction of the sample period: 1 to :data:`MAX_SUBSTEPS` equal steps. Raises
+        ValueError otherwise."""
+        if dt is None:
+            return self
+        per_sample = self.sample_period / dt
+        n = int(round(per_sample))
+        if n < 1 or abs(per_sample - n) > 1e-6 * per_sample or n > MAX_SUBSTEPS:
+            raise ValueError(f"--dt must divide the {self.sample_period * 1e3:g} ms sample period "
+                             f"into 1 to {MAX_SUBSTEPS} equal steps, not {dt!r}")
+        field_name = "design_substeps" if model == "design" else "detailed_substeps"
+        return dataclasses.replace(self, **{field_name: n})
