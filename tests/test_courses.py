@@ -13,9 +13,13 @@ import numpy as np
 import pytest
 
 import studies.courses as study
-from robustwalk.controllers.fsm_logic import Q_EARLY, S_EARLY
+from robustwalk.controllers.fsm_logic import S_EARLY, q_early_for
+from robustwalk.gait import load_gait
 from robustwalk.simulator import mode_sequence_of
 from robustwalk.terrain import COURSES, from_profile
+
+#: q_early of the stored gait (``fsm_logic.q_early_for``)
+Q_EARLY = q_early_for(load_gait().theta_plus, load_gait().theta_minus)
 
 
 def _run(argv, capsys):

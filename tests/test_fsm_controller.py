@@ -22,6 +22,9 @@ from robustwalk.gait.start import design_start, detailed_start
 from robustwalk.simulator import DesignModel, DetailedModel, simulate
 from robustwalk.terrain import flat
 
+#: q_early of the stored gait (``fsm_logic.q_early_for``)
+Q_EARLY = FL.q_early_for(load_gait().theta_plus, load_gait().theta_minus)
+
 
 @pytest.fixture(scope="module")
 def gait():
@@ -124,22 +127,22 @@ def test_an_early_shin_trip_elevates_the_swing_leg_by_app_f(gait, start_reading)
     np.testing.assert_allclose(fsm.alpha[ROW_MLS_SW], expected)
     assert len(fsm.elevations) == 1
     # RE lands on (3.18) as printed, s >= s_early, the leg held back or not (choice (h))
-    advanced = FL.Q_EARLY + 0.05
+    advanced = Q_EARLY + 0.05
     assert not fsm.allow_relabel(reading_at(gait, 0.5, stance_reading=start_reading,
                                             q_abs=advanced))
     assert fsm.allow_relabel(reading_at(gait, 0.9, stance_reading=start_reading,
-                                        q_abs=FL.Q_EARLY - 0.01))
+                                        q_abs=Q_EARLY - 0.01))
     assert fsm.allow_relabel(reading_at(gait, 0.9, stance_reading=start_reading, q_abs=advanced))
 
 
 def test_a_step_mode_lands_only_through_the_gate(gait, start_reading):
     fsm = FsmWalking(gait, step_controllers=tagged_controllers(gait))
     fsm.reset(start_reading)
-    advanced = FL.Q_EARLY + 0.05
+    advanced = Q_EARLY + 0.05
     assert not fsm.allow_relabel(reading_at(gait, 0.5, stance_reading=start_reading,
                                             q_abs=advanced))
     assert not fsm.allow_relabel(reading_at(gait, 0.9, stance_reading=start_reading,
-                                            q_abs=FL.Q_EARLY - 0.01))
+                                            q_abs=Q_EARLY - 0.01))
     assert fsm.allow_relabel(reading_at(gait, 0.9, stance_reading=start_reading, q_abs=advanced))
     assert fsm.mode == "RW"
 
@@ -158,7 +161,7 @@ def test_a_late_trip_keeps_the_controller_and_the_impact_loads_rc(gait, start_re
     fsm = FsmWalking(gait, step_controllers=ctrls)
     fsm.reset(start_reading)
     params = fsm.params.copy()
-    late = reading_at(gait, 0.9, shin=True, stance_reading=start_reading, q_abs=FL.Q_EARLY + 0.05)
+    late = reading_at(gait, 0.9, shin=True, stance_reading=start_reading, q_abs=Q_EARLY + 0.05)
     fsm.on_event(late, "shin_contact")
     assert fsm.mode == "RL"
     np.testing.assert_array_equal(fsm.params, params)  # "the controller is not changed"

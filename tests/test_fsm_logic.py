@@ -7,6 +7,7 @@ from __future__ import annotations
 import ast
 import json
 import math
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -16,7 +17,13 @@ from robustwalk.controllers import fsm_logic as F
 from robustwalk.controllers.fsm_logic import Arc, Contact, FsmState, Impact
 
 ROOT = Path(__file__).resolve().parents[1]
-DH, SE, QE, CF = F.DELTA_H, F.S_EARLY, F.Q_EARLY, F.C_FAIL
+#: the stored gait's theta+ and theta- (rad, (5.4)), read off its file
+GAIT = json.loads((ROOT / "robustwalk" / "data" / "gait.json").read_text())
+TH = F.Thresholds.for_gait(GAIT["theta_plus"], GAIT["theta_minus"])
+DH, SE, QE, CF = TH.delta_h, TH.s_early, TH.q_early, TH.c_fail
+step, transition, replay = (partial(f, th=TH) for f in (F.step, F.transition, F.replay))
+accepts_touchdown, landing_gate, toe_contact_counts = (
+    partial(f, th=TH) for f in (F.accepts_touchdown, F.landing_gate, F.toe_contact_counts))
 S_LATE, S_MID = 0.85, 0.40  # well inside / outside s >= s_early
 Q_OK, Q_BACK = QE + 0.06, QE - 0.06  # swing leg advanced / held back
 TRIP_X = 0.10  # the swing toe's position at the trip of a reflex-mode start state
@@ -67,10 +74,10 @@ ARC_TABLE += [
                          ids=[f"{a.source}-{a.kind}-{a.target}-{i}" for i, (_, _, a) in
                               enumerate(ARC_TABLE)])
 def test_each_arc(source, event, arc):
-    new, taken = F.step(start(source), event)
+    new, taken = step(start(source), event)
     assert taken == arc
     assert new.mode == arc.target and taken in F.ARCS
-    assert F.transition(start(source), event) == new
+    assert transition(start(source), event) == new
 
 
 def test_the_table_is_every_arc_of_the_machine():
@@ -89,51 +96,51 @@ def test_the_table_is_every_arc_of_the_machine():
 # -- the boundaries of the surfaces ----------------------------------------------------------
 def test_height_boundaries_are_the_thesis_ones():
     up, down = math.nextafter(DH, 1.0), math.nextafter(-DH, -1.0)
-    assert F.transition(start("RW"), impact(DH)).mode == "RW"  # (7.3): |h| <= dH
-    assert F.transition(start("RW"), impact(-DH)).mode == "RW"
-    assert F.transition(start("RW"), impact(up)).mode == "SU"  # (7.5): h > dH
-    assert F.transition(start("RW"), impact(down)).mode == "SD"  # (7.4): h < -dH
+    assert transition(start("RW"), impact(DH)).mode == "RW"  # (7.3): |h| <= dH
+    assert transition(start("RW"), impact(-DH)).mode == "RW"
+    assert transition(start("RW"), impact(up)).mode == "SU"  # (7.5): h > dH
+    assert transition(start("RW"), impact(down)).mode == "SD"  # (7.4): h < -dH
     # from RE at exactly +/-dH, stuck: (6.16)'s |h| <= dH holds
     stuck = dict(x=TRIP_X)
-    assert F.transition(start("RE"), impact(DH, **stuck)).mode == "RC"
-    assert F.transition(start("RE"), impact(-DH, **stuck)).mode == "RC"
-    assert F.transition(start("RE"), impact(up, **stuck)).mode == "SU"
-    assert F.transition(start("RE"), impact(down, **stuck)).mode == "SD"
+    assert transition(start("RE"), impact(DH, **stuck)).mode == "RC"
+    assert transition(start("RE"), impact(-DH, **stuck)).mode == "RC"
+    assert transition(start("RE"), impact(up, **stuck)).mode == "SU"
+    assert transition(start("RE"), impact(down, **stuck)).mode == "SD"
 
 
 def test_phase_and_leg_angle_boundaries():
     below_s, below_q = math.nextafter(SE, 0.0), math.nextafter(QE, 0.0)
     rw = start("RW")
     # (6.5) s >= s_early and q_abs >= q_early: late; else (6.15) early
-    assert F.transition(rw, contact("shin", s=SE, q=QE)).mode == "RL"
-    assert F.transition(rw, contact("shin", s=below_s)).mode == "RE"
-    assert F.transition(rw, contact("shin", q=below_q)).mode == "RE"
-    assert F.transition(rw, contact("shin", s=S_LATE, q=Q_BACK)).mode == "RE"  # leg held back
+    assert transition(rw, contact("shin", s=SE, q=QE)).mode == "RL"
+    assert transition(rw, contact("shin", s=below_s)).mode == "RE"
+    assert transition(rw, contact("shin", q=below_q)).mode == "RE"
+    assert transition(rw, contact("shin", s=S_LATE, q=Q_BACK)).mode == "RE"  # leg held back
     # the toe: a landing at the gate, an early trip just below it
-    assert F.transition(rw, contact("toe", s=SE, q=QE)).mode == "RW"
-    assert F.transition(rw, contact("toe", s=below_s)).mode == "RE"
-    assert F.transition(rw, contact("toe", q=below_q)).mode == "RE"
+    assert transition(rw, contact("toe", s=SE, q=QE)).mode == "RW"
+    assert transition(rw, contact("toe", s=below_s)).mode == "RE"
+    assert transition(rw, contact("toe", q=below_q)).mode == "RE"
     # the impact surfaces share the gate
-    assert F.transition(rw, impact(0.0, s=SE, q=QE)).mode == "RW"
-    assert F.transition(rw, impact(0.0, s=below_s)).mode == "RC"
-    assert F.transition(rw, impact(0.0, q=below_q)).mode == "RC"
+    assert transition(rw, impact(0.0, s=SE, q=QE)).mode == "RW"
+    assert transition(rw, impact(0.0, s=below_s)).mode == "RC"
+    assert transition(rw, impact(0.0, q=below_q)).mode == "RC"
 
 
 def test_re_lands_on_the_phase_alone_and_a_held_back_leg_that_moved_on_is_rw():
     """Choice (h): RE's impact does not read q_abs; the stuck test and the heights do."""
     re = FsmState("RE", trip_toe_x=0.0)
-    assert F.transition(re, impact(0.0, q=Q_BACK, x=0.3)).mode == "RW"
-    assert F.transition(re, impact(0.0, q=Q_BACK, x=0.005)).mode == "RC"  # stuck
-    assert F.transition(re, impact(0.08, q=Q_BACK)).mode == "SU"
-    assert F.transition(re, impact(0.0, s=math.nextafter(SE, 0.0))).mode == "RC"
+    assert transition(re, impact(0.0, q=Q_BACK, x=0.3)).mode == "RW"
+    assert transition(re, impact(0.0, q=Q_BACK, x=0.005)).mode == "RC"  # stuck
+    assert transition(re, impact(0.08, q=Q_BACK)).mode == "SU"
+    assert transition(re, impact(0.0, s=math.nextafter(SE, 0.0))).mode == "RC"
 
 
 def test_advance_boundary_of_616():
     re = FsmState("RE", trip_toe_x=0.0)  # so that the advance is exactly the toe's x
-    assert F.transition(re, impact(0.0, x=CF)).mode == "RW"  # |dp| < c_fail fails
-    assert F.transition(re, impact(0.0, x=math.nextafter(CF, 0.0))).mode == "RC"
-    assert F.transition(re, impact(0.0, x=-0.5 * CF)).mode == "RC"  # |dp|: slid back
-    assert F.transition(re, impact(0.0, x=-CF)).mode == "RW"
+    assert transition(re, impact(0.0, x=CF)).mode == "RW"  # |dp| < c_fail fails
+    assert transition(re, impact(0.0, x=math.nextafter(CF, 0.0))).mode == "RC"
+    assert transition(re, impact(0.0, x=-0.5 * CF)).mode == "RC"  # |dp|: slid back
+    assert transition(re, impact(0.0, x=-CF)).mode == "RW"
 
 
 def test_accepts_touchdown_is_the_toe_contact_landing():
@@ -142,17 +149,17 @@ def test_accepts_touchdown_is_the_toe_contact_landing():
         s = float(rng.choice([SE, math.nextafter(SE, 0.0), rng.uniform(0.0, 1.3)]))
         q = float(rng.choice([QE, math.nextafter(QE, 0.0), rng.uniform(QE - 0.2, QE + 0.2)]))
         for m in F.STEP_MODES:
-            landing = F.step(start(m), contact("toe", s=s, q=q))[1].guard != F.EARLY_TRIP_615
-            assert F.accepts_touchdown(start(m), s, q) == landing
-            assert F.accepts_touchdown(start(m), s, q) == F.landing_gate(s, q)
+            landing = step(start(m), contact("toe", s=s, q=q))[1].guard != F.EARLY_TRIP_615
+            assert accepts_touchdown(start(m), s, q) == landing
+            assert accepts_touchdown(start(m), s, q) == landing_gate(s, q)
         # choice (h): RE lands on (3.18) as printed, the leg held back or not
-        assert F.accepts_touchdown(start("RE"), s, q) == (s >= SE)
-        assert F.accepts_touchdown(start("RL"), s, q)  # RL lowers the foot to its landing
+        assert accepts_touchdown(start("RE"), s, q) == (s >= SE)
+        assert accepts_touchdown(start("RL"), s, q)  # RL lowers the foot to its landing
 
 
 # -- the thesis's own sequences --------------------------------------------------------------
 def modes_of(events, state=None):
-    return [s.mode for s, _ in F.replay(events, state)]
+    return [s.mode for s, _ in replay(events, state)]
 
 
 def test_sequences_of_the_thesis():
@@ -200,7 +207,7 @@ def test_random_sequences_stay_defined_and_cover_every_arc():
     rng = np.random.default_rng(20261215)
     state, seen = FsmState(), set()
     for ev in random_events(rng, 20000):
-        new, arc = F.step(state, ev)
+        new, arc = step(state, ev)
         assert new.mode in F.MODES and arc in F.ARCS
         assert arc.source == state.mode and arc.target == new.mode and arc.kind == ev.kind
         assert (new.trip_toe_x is not None) == (new.mode in F.REFLEX_MODES)
@@ -215,10 +222,10 @@ def test_random_sequences_stay_defined_and_cover_every_arc():
 
 def test_replay_is_deterministic_and_pure():
     evs = list(random_events(np.random.default_rng(3), 300))
-    a, b = F.replay(evs), F.replay(evs)
+    a, b = replay(evs), replay(evs)
     assert a == b
     s0 = FsmState("RE", trip_toe_x=0.1)
-    F.step(s0, impact(0.0))
+    step(s0, impact(0.0))
     assert s0 == FsmState("RE", trip_toe_x=0.1)
     with pytest.raises(AttributeError):
         s0.mode = "RW"  # frozen
@@ -230,23 +237,24 @@ def test_bad_states_and_events_are_refused():
                 lambda: Contact("knee", 0.5, 3.3, 0.0),
                 lambda: Contact("toe", float("nan"), 3.3, 0.0),
                 lambda: Impact(float("inf"), 0.9, 3.3, 0.0),
-                lambda: F.Thresholds(delta_h=0.0), lambda: F.Thresholds(s_early=float("nan"))):
+                lambda: F.Thresholds(q_early=QE, delta_h=0.0),
+                lambda: F.Thresholds(q_early=QE, s_early=float("nan"))):
         with pytest.raises(ValueError):
             bad()
     with pytest.raises(TypeError):
-        F.step(FsmState(), "touchdown")
+        step(FsmState(), "touchdown")
 
 
 def test_thresholds_are_parameters():
-    th = F.Thresholds(delta_h=0.03)
+    th = F.Thresholds(q_early=QE, delta_h=0.03)
     assert F.transition(start("RW"), impact(0.04), th).mode == "SU"
-    assert F.transition(start("RW"), impact(0.04)).mode == "RW"
+    assert transition(start("RW"), impact(0.04)).mode == "RW"
 
 
 # -- the choices and where they come from ----------------------------------------------------
 def test_gait_numbers_and_q_early():
-    gait = json.loads((ROOT / "robustwalk" / "data" / "gait.json").read_text())
-    assert (F.GAIT_THETA_PLUS, F.GAIT_THETA_MINUS) == (gait["theta_plus"], gait["theta_minus"])
+    gait = GAIT
+    assert QE == pytest.approx(3.2231, abs=1e-4)  # the number the module docstring gives
     # (6.5): from q_early the next step starts at s <= S_NEXT_MAX (its theta is pi - q_abs)
     thp, thm = gait["theta_plus"], gait["theta_minus"]
     assert (math.pi - QE - thp) / (thm - thp) == pytest.approx(F.S_NEXT_MAX)
@@ -288,7 +296,7 @@ def test_imports_nothing_but_numpy_and_the_allowed():
         elif isinstance(node, ast.ImportFrom):
             mods.add(node.module)
     allowed = {"__future__", "math", "dataclasses", "typing", "numpy",
-               "robustwalk.controllers.section", "robustwalk.params"}
+               "robustwalk.controllers.outer_section", "robustwalk.params"}
     assert mods <= allowed, mods - allowed
 
 
@@ -298,16 +306,16 @@ def test_a_toe_closure_counts_only_off_its_footprint():
     moved more than lift_travel forward: both."""
     late = F.DOUBLE_SUPPORT_TIME + 1e-6
     far = F.LIFT_TRAVEL + 1e-6
-    assert F.toe_contact_counts(far, late)
-    assert not F.toe_contact_counts(F.LIFT_TRAVEL, late)
-    assert not F.toe_contact_counts(far, F.DOUBLE_SUPPORT_TIME)
-    assert not F.toe_contact_counts(0.15, 0.035)  # a long step's re-touch, 35 ms in
-    assert not F.toe_contact_counts(0.02, 0.3)
-    assert F.toe_contact_counts(0.02, 0.02, F.Thresholds(lift_travel=0.01,
+    assert toe_contact_counts(far, late)
+    assert not toe_contact_counts(F.LIFT_TRAVEL, late)
+    assert not toe_contact_counts(far, F.DOUBLE_SUPPORT_TIME)
+    assert not toe_contact_counts(0.15, 0.035)  # a long step's re-touch, 35 ms in
+    assert not toe_contact_counts(0.02, 0.3)
+    assert F.toe_contact_counts(0.02, 0.02, F.Thresholds(q_early=QE, lift_travel=0.01,
                                                          double_support_time=0.01))
     with pytest.raises(ValueError):
-        F.Thresholds(lift_travel=-0.01)
+        F.Thresholds(q_early=QE, lift_travel=-0.01)
     with pytest.raises(ValueError):
-        F.Thresholds(double_support_time=-0.01)
+        F.Thresholds(q_early=QE, double_support_time=-0.01)
     with pytest.raises(ValueError):
-        F.toe_contact_counts(float("nan"), 0.1)
+        toe_contact_counts(float("nan"), 0.1)

@@ -1,5 +1,5 @@
 """The recovery controller Theta^RC (Sec. 6.2.1, (6.6)-(6.14)), its late-trip protocol and its
-design-model optimisation (``robustwalk.gait.recovery``, package data
+design-model optimisation (``robustwalk.reflexes.theta_rc``, package data
 ``robustwalk/data/recovery.json``)."""
 
 import json
@@ -10,17 +10,21 @@ import pytest
 
 from robustwalk import layout as L
 from robustwalk.controllers import outputs as O
-from robustwalk.controllers.fsm_logic import Q_EARLY, S_EARLY
+from robustwalk.controllers.fsm_logic import S_EARLY, q_early_for
+from robustwalk.gait import load_gait
 from robustwalk.controllers.recovery import (ALPHA_T_INDEX, Q_LS_LANDING, RECOVERY_PATH,
                                              THETA_RC_THESIS, Recovery, ThetaRC, load_theta,
                                              rc_swing_rows)
 from robustwalk.controllers.regular import RegularWalking
 from robustwalk.gait import load_gait
-from robustwalk.gait import recovery as R
+from robustwalk.reflexes import theta_rc as R
 from robustwalk.gait.section import design_model, one_step
 from robustwalk.kinematics import toe_position
 from robustwalk.simulator import DesignState, simulate
 from robustwalk.terrain import flat
+
+#: q_early of the stored gait (``fsm_logic.q_early_for``)
+Q_EARLY = q_early_for(load_gait().theta_plus, load_gait().theta_minus)
 
 
 @pytest.fixture(scope="module")
@@ -93,7 +97,7 @@ def test_the_swing_rows_rule(gait):
 
 
 def test_s1_is_where_the_orbits_swing_toe_passes_the_stance_toe(gait):
-    """S1_RC's reason (gait.recovery): on the stored orbit the swing toe passes the stance toe
+    """S1_RC's reason (reflexes.theta_rc): on the stored orbit the swing toe passes the stance toe
     within 0.02 of s = 0.45."""
     tr = one_step(gait, np.array(gait.fixed_point), record=True)
     P = L.pack(design_model().params, first="left")

@@ -70,9 +70,8 @@ import numpy as np
 
 from robustwalk.bezier import N_COEFF, bezier, bezier_d
 from robustwalk.params import Transmission
+from robustwalk.controllers.outputs import ROW_MLS_SW
 
-#: row of the swing leg-shape motor in the 4 x 6 coefficients (``outputs.OUTPUT_NAMES``)
-ROW_MLS_SW = 2
 #: (F.1): the leg is shortened by 0.15 m (the leg length is 2 l cos(q_LS), 2 l = 1 m)
 SHORTEN = 0.15
 #: (F.2): gamma_LS->mLS of (2.4)

@@ -33,7 +33,7 @@ Hooks (``robustwalk.controllers.interface.Controller``):
   (a stance-shin closure is not a trip of the swing leg);
 * ``allow_relabel`` -> ``fsm_logic.accepts_touchdown``: the legs swap only at a landing;
 * ``on_step`` (first reading of the new step) -> ``fsm_logic.Impact`` with the encoders'
-  height-change estimate of that reading (``section.height_change_estimate``) and s, q_abs and
+  height-change estimate of that reading (``kinematics.height_change_estimate``) and s, q_abs and
   the swing toe's advance of the last touchdown reading of the step that ended.
 
 What the machine reads is what the robot reads: the phase s (5.4), q_abs = q_LA_sw + q_T, the
@@ -58,11 +58,11 @@ from robustwalk.controllers import fsm_logic as FL
 from robustwalk.controllers import outputs as O
 from robustwalk.controllers.elevation import ROW_MLS_SW, elevation
 from robustwalk.controllers.regular import RegularWalking
-from robustwalk.controllers.section import height_change_estimate, toe_offsets
+from robustwalk.kinematics import height_change_estimate, toe_offsets
 from robustwalk.controllers.step_up import THETA_SU_THESIS, StepUp
-from robustwalk.controllers.step_down import (ALPHA_T_INDEX, THETA_THESIS, TORSO_ROW, StepDown,
-                                              ThetaSD, drop_of, raised_swing_row,
-                                              transition_theta)
+from robustwalk.controllers.step_down import (THETA_THESIS, StepDown, StepParams, ThetaSD,
+                                              drop_of, sd_numbers, transition_theta)
+from robustwalk.controllers.step_numbers import StepNumbers, load_step_numbers
 
 #: the modes whose numbers are loaded at an impact (``fsm_logic.STEP_MODES``)
 STEP_MODES = FL.STEP_MODES
@@ -86,27 +86,6 @@ SD_DESIGN_DROP = 0.20
 #: k_vc (1.22 against 1.93 N m/rad) extends the stance leg on the tread less violently, the
 #: stored point vaults the body off it at the end of the SU step.
 THETA_SU = THETA_SU_THESIS
-
-
-@dataclass(frozen=True)
-class StepNumbers:
-    """What a step mode loads into the compiled law at its impact: the 4 x 6 Bezier
-    coefficients (rows mLS_st, LA_sw, mLS_sw, T; rad and motor rad) and the virtual
-    compliance (5.7) (k_vc before gamma_vc and the 7.3.2 softening, N m/rad at the motor;
-    k_vd, N m s/rad; q_mLS_vr, motor rad)."""
-
-    alpha: np.ndarray = field(repr=False)
-    k_vc: float
-    k_vd: float
-    q_mls_vr: float
-
-    @classmethod
-    def of(cls, controller: RegularWalking) -> "StepNumbers":
-        """The numbers a freshly built controller walks its steps with."""
-        a = np.array(controller.alpha_nominal, float).reshape(O.N_OUT, N_COEFF)
-        a.setflags(write=False)
-        return cls(a, float(controller.k_vc_nominal), float(controller.params[O.K_KVD]),
-                   float(controller.params[O.K_QVR]))
 
 
 def default_step_controllers(gait, **kw) -> dict[str, RegularWalking]:
@@ -139,7 +118,7 @@ class FsmWalking(RegularWalking):
                  sd_design_drop: float = SD_DESIGN_DROP, **kw):
         super().__init__(gait, **kw)
         if thresholds is None:
-            thresholds = FL.Thresholds(q_early=FL.q_early_for(gait.theta_plus, gait.theta_minus))
+            thresholds = FL.Thresholds.for_gait(gait.theta_plus, gait.theta_minus)
         self.thresholds = thresholds
         self.robot_params = robot_params
         ctrls = step_controllers if step_controllers is not None else \
@@ -208,33 +187,26 @@ class FsmWalking(RegularWalking):
         rw, sd = self.theta_rw.vector(), self.theta_sd.vector()
         return ThetaSD.from_vector(rw + w * (sd - rw))
 
-    def _numbers_of(self, theta: ThetaSD) -> StepNumbers:
-        """The numbers of rw with a Theta^SD (5.8): ``StepDown``'s for that Theta."""
-        a = np.array(self.numbers["RW"].alpha)
-        a[TORSO_ROW, list(ALPHA_T_INDEX)] = theta.alpha_T
-        a.setflags(write=False)
-        return StepNumbers(a, theta.k_vc, theta.k_vd, theta.q_mLS_vr)
-
-    def _load(self, mode: str, height_change: float = 0.0) -> None:
-        """The numbers of the step that begins (before ``start_of_step``): the step mode's, or
-        for SD and the transition those of their Theta^SD; after a landing more than Delta H
-        below the tread left, an SD or transition step's swing row is raised for that drop
-        (Sec. 5.3 (B))."""
+    def step_numbers(self, mode: str, height_change: float = 0.0) -> StepNumbers:
+        """The numbers of a step that begins in ``mode``: the step mode's, or for SD and the
+        transition those of their Theta^SD (``step_down.sd_numbers``: rw's with the Theta);
+        after a landing more than Delta H below the tread left, an SD or transition step's
+        swing row is raised for that drop (Sec. 5.3 (B))."""
         drop = drop_of(height_change, self.thresholds.delta_h)
+        if self.theta_sd is None:
+            drop = 0.0
         if mode == "SD" and self.theta_sd is not None:
             self._theta_walked = self.scheduled_theta_sd(drop)
-            n = self._numbers_of(self._theta_walked)
+            theta = self._theta_walked
         elif mode == TRANSITION_MODE:
-            n = self._numbers_of(transition_theta(self.gait, self._theta_walked))
+            theta = transition_theta(self.gait, self._theta_walked)
         else:
-            n = self.numbers[mode]
-        self.alpha_nominal = np.array(n.alpha)
-        self.k_vc_nominal = n.k_vc
-        self.params[O.K_KVD] = n.k_vd
-        self.params[O.K_QVR] = n.q_mls_vr
-        if self.theta_sd is not None and mode in ("SD", TRANSITION_MODE) and drop > 0.0:
-            self.alpha_nominal[ROW_MLS_SW] = raised_swing_row(self.alpha_nominal[ROW_MLS_SW],
-                                                              drop)
+            return self.numbers[mode]
+        return sd_numbers(self.numbers["RW"], StepParams(mode, theta, drop))
+
+    def _load(self, mode: str, height_change: float = 0.0) -> None:
+        """Load the numbers of the step that begins (before ``start_of_step``)."""
+        load_step_numbers(self, self.step_numbers(mode, height_change))
 
     def _log(self, sensors: Sensors, event: str, arc: FL.Arc, **values) -> None:
         self.transitions.append({"t": float(sensors.t), "step": int(sensors.step),

@@ -18,7 +18,7 @@ Two kinds of event drive it:
   phase ``s`` (5.4), the absolute swing-leg angle ``q_abs = q_LA_sw + q_T`` (6.5) and the swing
   toe's horizontal position relative to the stance toe, ``toe_x``, all from the encoders;
 * :class:`Impact`: a step ended (the first reading of the new step, ``on_step``), with the
-  estimated height change ``h`` (``section.height_change_estimate``: the tread landed on minus
+  estimated height change ``h`` (``kinematics.height_change_estimate``: the tread landed on minus
   the tread left, > 0 a step up; it is the thesis's "height of the swing toe at the moment of
   the impact", p^v_toesw, measured from the tread left), and ``s``, ``q_abs``, ``toe_x`` of the
   step that ended (its last reading, before the legs were relabelled).
@@ -86,7 +86,7 @@ Choices where the thesis is silent or ambiguous (Ch. VIII (b): hand-tuned thresh
     reaches SU by (7.5) (with s_early past 0.75 no landing above Delta H would, and (7.5)
     would be reachable only through RE). 0.66 lies between the two bounds; it also closes the
     gait's clearance window s in [0.35, 0.65] (``gait.constraints``).
-(e) ``q_early`` (:data:`Q_EARLY` = 3.2231 rad = 184.7 deg): (6.5) asks the swing leg to be
+(e) ``q_early`` (:func:`q_early_for` the gait; 3.2231 rad = 184.7 deg for the stored one): (6.5) asks the swing leg to be
     "advanced sufficiently to yield the next step starting with a value of s close to 0". The
     next step's theta is pi - q_abs (the swing leg becomes the stance leg, (5.5)), so its first
     s is ``(pi - q_abs - theta+) / (theta- - theta+)``; we ask it to be at most
@@ -94,7 +94,7 @@ Choices where the thesis is silent or ambiguous (Ch. VIII (b): hand-tuned thresh
     (:func:`q_early_for`). The value is read off rw's own landings on rough ground, the
     "iterative simulation study" Ch. VIII (b) proposes for the thresholds: on the H.4
     training terrains ``random:100``-``199`` (detailed model, 25 steps each, 2487 landings,
-    ``scripts/fsm_thresholds.py``) rw's landings have q_abs >= 3.2409 rad; 0.31 puts q_early
+    ``python -m studies.landings``) rw's landings have q_abs >= 3.2409 rad; 0.31 puts q_early
     1.0 deg below the lowest, so no landing rw makes there is an early trip. The first
     choice, 0.25 (q_early = 3.2468, from the gait's own retraction to 3.2847 rad past s = 1
     with a 2.2 deg margin), called 4 of those landings early trips, and on ``random:9120``
@@ -137,7 +137,7 @@ the same modes (:func:`replay`), the state pickles to joblib workers, and the te
 with synthetic events alone. The controller's hooks map onto it: ``on_event(sensors,
 "touchdown" | "shin_contact")`` -> :class:`Contact`; ``allow_relabel`` ->
 :func:`accepts_touchdown`; ``on_step`` -> :class:`Impact` with
-``section.height_change_estimate`` of the new step's first reading.
+``kinematics.height_change_estimate`` of the new step's first reading.
 """
 
 from __future__ import annotations
@@ -161,10 +161,6 @@ EVENTS = ("impact", "toe", "shin")
 DELTA_H = 0.05
 #: s_early of (3.18), (6.5), (6.15), (6.16), (7.3)-(7.5); choice (d) of the module docstring
 S_EARLY = 0.66
-#: theta+ and theta- (rad, (5.4)) of the stored gait, ``robustwalk/data/gait.json`` (a test
-#: keeps them in step with the file)
-GAIT_THETA_PLUS = -0.20429691750669762
-GAIT_THETA_MINUS = 0.19190695628710844
 #: the largest first phase of the next step that (6.5)'s "close to 0" admits; choice (e)
 S_NEXT_MAX = 0.31
 #: c_fail of (6.16) (m); choice (f)
@@ -182,8 +178,6 @@ def q_early_for(theta_plus: float, theta_minus: float, s_next_max: float = S_NEX
     return math.pi - theta_plus - s_next_max * (theta_minus - theta_plus)
 
 
-#: q_early of (6.5), (6.15), (6.16) for the stored gait: 3.2231 rad (184.7 deg)
-Q_EARLY = q_early_for(GAIT_THETA_PLUS, GAIT_THETA_MINUS)
 
 
 def _finite(name: str, value) -> float:
@@ -196,13 +190,14 @@ def _finite(name: str, value) -> float:
     return v
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Thresholds:
-    """The thresholds of the switching surfaces (defaults: the module's constants)."""
+    """The thresholds of the switching surfaces (defaults: the module's constants). q_early
+    belongs to a gait (:func:`q_early_for`, :meth:`for_gait`), so it has no default."""
 
     delta_h: float = DELTA_H
     s_early: float = S_EARLY
-    q_early: float = Q_EARLY
+    q_early: float
     c_fail: float = C_FAIL
     lift_travel: float = LIFT_TRAVEL
     double_support_time: float = DOUBLE_SUPPORT_TIME
@@ -216,8 +211,13 @@ class Thresholds:
             raise ValueError("delta_h must be positive; c_fail, lift_travel and "
                              "double_support_time non-negative")
 
+    @classmethod
+    def for_gait(cls, theta_plus: float, theta_minus: float, **kw) -> "Thresholds":
+        """The thresholds of a gait with these theta+ and theta- (rad, (5.4)): its q_early
+        (:func:`q_early_for`), the module's constants for the rest unless ``kw`` sets them."""
+        return cls(q_early=q_early_for(theta_plus, theta_minus), **kw)
 
-DEFAULT_THRESHOLDS = Thresholds()
+
 
 
 @dataclass(frozen=True)
@@ -245,7 +245,7 @@ class Contact:
 
 @dataclass(frozen=True)
 class Impact:
-    """A step ended: ``height_change`` (m, > 0 up; ``section.height_change_estimate`` of the
+    """A step ended: ``height_change`` (m, > 0 up; ``kinematics.height_change_estimate`` of the
     new step's first reading); ``s``, ``q_abs`` and ``toe_x`` of the step that ended, read
     just before the legs were relabelled (``toe_x`` as in :class:`Contact`: for (6.16)'s
     advance since the trip)."""
@@ -328,14 +328,14 @@ def _arcs() -> frozenset[Arc]:
 ARCS = _arcs()
 
 
-def landing_gate(s: float, q_abs: float, th: Thresholds = DEFAULT_THRESHOLDS) -> bool:
+def landing_gate(s: float, q_abs: float, th: Thresholds) -> bool:
     """G = s >= s_early and q_abs >= q_early: the conjunct that (6.5), (6.16) and (7.3)-(7.5)
     share (choice (a)); its negation is (6.15)'s state condition."""
     return s >= th.s_early and q_abs >= th.q_early
 
 
 def toe_contact_counts(travel: float, step_time: float,
-                       th: Thresholds = DEFAULT_THRESHOLDS) -> bool:
+                       th: Thresholds) -> bool:
     """Is a swing-toe closure an event of the machine? Only ``step_time`` >
     ``double_support_time`` s into the step with the swing toe ``travel`` > ``lift_travel`` m
     forward of where it began (choice (g)); otherwise it is the end of the double support."""
@@ -344,7 +344,7 @@ def toe_contact_counts(travel: float, step_time: float,
 
 
 def accepts_touchdown(state: FsmState, s: float, q_abs: float,
-                      th: Thresholds = DEFAULT_THRESHOLDS) -> bool:
+                      th: Thresholds) -> bool:
     """(3.18), for ``Controller.allow_relabel``: does a swing-toe touchdown at (s, q_abs) end
     the step? In RL always (the lowered foot's touchdown is the landing); in RE with
     s >= s_early, (3.18) as printed (choice (h)); otherwise only with the landing gate G (a
@@ -387,7 +387,7 @@ def _contact_arc(mode: str, ev: Contact, th: Thresholds) -> Arc:
 
 
 def step(state: FsmState, event: Contact | Impact,
-         th: Thresholds = DEFAULT_THRESHOLDS) -> tuple[FsmState, Arc]:
+         th: Thresholds) -> tuple[FsmState, Arc]:
     """The new state after ``event``, and the arc taken (a member of :data:`ARCS`)."""
     if isinstance(event, Impact):
         arc = _impact_arc(state.mode, event, state.trip_toe_x, th)
@@ -401,13 +401,13 @@ def step(state: FsmState, event: Contact | Impact,
 
 
 def transition(state: FsmState, event: Contact | Impact,
-               th: Thresholds = DEFAULT_THRESHOLDS) -> FsmState:
+               th: Thresholds) -> FsmState:
     """The new state after ``event`` (pure: ``state`` is not changed)."""
     return step(state, event, th)[0]
 
 
-def replay(events: Iterable[Contact | Impact], state: FsmState | None = None,
-           th: Thresholds = DEFAULT_THRESHOLDS) -> list[tuple[FsmState, Arc]]:
+def replay(events: Iterable[Contact | Impact], state: FsmState | None = None, *,
+           th: Thresholds) -> list[tuple[FsmState, Arc]]:
     """Run ``events`` from ``state`` (default RW): the state and arc after each."""
     state = state if state is not None else FsmState()
     out = []

@@ -106,6 +106,8 @@ STATE_SIZE = S_SNAP_DQ + L.N_DETAILED
 #: design coordinate (3.1) of each output row
 OUTPUT_COORD = np.array([L.S_MLS_ST, L.S_LA_SW, L.S_MLS_SW, L.S_T])
 OUTPUT_NAMES = ("q_mLS_st", "q_LA_sw", "q_mLS_sw", "q_T")
+#: the rows of the 4 x 6 Bezier coefficients alpha, in the order of OUTPUT_NAMES
+ROW_MLS_ST, ROW_LA_SW, ROW_MLS_SW, ROW_T = range(N_OUT)
 
 
 @nb.njit(cache=True)

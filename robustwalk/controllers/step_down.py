@@ -24,11 +24,11 @@ height is increased according to the platform height calculated at impact" (here
 :func:`raised_swing_row`) and (C) "a one-step transition phase ... between the step-down and
 baseline controller" (here :func:`transition_theta`, :class:`StepDownTransition`, mode
 "SD->RW"). :func:`step_down_params` and :func:`transition_params` give what a switch loads
-for each step (:func:`load_step`); :class:`BlindStepDown` is the blind harness that uses them.
+for each step (:func:`sd_numbers`, loaded by ``step_numbers.load_step_numbers``); :class:`BlindStepDown` is the blind harness that uses them.
 
 The optimised Theta^SD lives in package data ``robustwalk/data/step_down.json``, made by
 ``python -m robustwalk.gait.step_down_design --write`` (the optimisation (5.9)-(5.14) on the design
-model, ``robustwalk.gait.step_down``); :func:`load_theta` reads it.
+model, ``robustwalk.reflexes.theta_sd``); :func:`load_theta` reads it.
 """
 
 from __future__ import annotations
@@ -44,12 +44,13 @@ from robustwalk.controllers import outputs as O
 from robustwalk.controllers.elevation import GAMMA_LS_MLS, ROW_MLS_SW, shortened_leg_shape
 from robustwalk.controllers.fsm_logic import DELTA_H
 from robustwalk.controllers.regular import RegularWalking
-from robustwalk.controllers.section import height_change_estimate
+from robustwalk.kinematics import height_change_estimate
+from robustwalk.controllers.step_numbers import StepNumbers, load_step_numbers
 from robustwalk.controllers.torso_theta import TORSO_ROW, TorsoTheta
 
 #: the coefficients of the torso row that Theta^SD redesigns (5.8): all but the first and last
 ALPHA_T_INDEX = (1, 2, 3, 4)
-#: package data: the optimised Theta^SD and its figures (``robustwalk.gait.step_down``)
+#: package data: the optimised Theta^SD and its figures (``robustwalk.reflexes.theta_sd``)
 STEP_DOWN_PATH = Path(__file__).resolve().parents[1] / "data" / "step_down.json"
 MAKE_STEP_DOWN = "python -m robustwalk.gait.step_down_design --write"
 
@@ -116,7 +117,7 @@ class StepParams:
 
 def drop_of(height: float, delta_h: float = DELTA_H) -> float:
     """The drop (m, >= 0) the swing row is raised for after a landing of estimated height
-    change ``height`` (m, ``section.height_change_estimate``): -height below -``delta_h``
+    change ``height`` (m, ``kinematics.height_change_estimate``): -height below -``delta_h``
     (the drop that switches SD in), else 0."""
     return -float(height) if height < -delta_h else 0.0
 
@@ -135,26 +136,16 @@ def transition_params(gait, theta_sd: ThetaSD, height: float,
     return StepParams("SD->RW", transition_theta(gait, theta_sd), drop_of(height, delta_h))
 
 
-def load_step(ctrl: RegularWalking, p: StepParams) -> None:
-    """Write ``p`` into a rw controller's coefficients in use (``ctrl.alpha``, a view into its
-    params) and its virtual compliance, at a step's start before rw's own start-of-step
-    modifications (7.3) are added."""
-    ctrl.alpha[TORSO_ROW, list(ALPHA_T_INDEX)] = p.theta.alpha_T
+def sd_numbers(base: StepNumbers, p: StepParams) -> StepNumbers:
+    """The numbers of a step of the step-down sequence: ``base`` (rw's) with the torso's
+    middle coefficients and the virtual compliance of ``p.theta`` (5.8), and the swing
+    leg-shape row raised for ``p.drop`` by (B) when it is positive."""
+    a = np.array(base.alpha, float)
+    a[TORSO_ROW, list(ALPHA_T_INDEX)] = p.theta.alpha_T
     if p.drop > 0.0:
-        ctrl.alpha[ROW_MLS_SW] = raised_swing_row(ctrl.alpha[ROW_MLS_SW], p.drop)
-    ctrl.params[O.K_KVD] = p.theta.k_vd
-    ctrl.params[O.K_QVR] = p.theta.q_mLS_vr
-    ctrl.k_vc_nominal = p.theta.k_vc
-    ctrl.mode = p.mode
-
-
-def load_nominal(ctrl: RegularWalking, p: StepParams) -> None:
-    """:func:`load_step` into a controller's nominal coefficients and compliance (what every
-    step of a one-mode controller starts from: ``on_step`` restores ``alpha_nominal``)."""
-    ctrl.params[O.K_ALPHA:O.K_ALPHA + ctrl.alpha_nominal.size] = ctrl.alpha_nominal.ravel()
-    load_step(ctrl, p)
-    ctrl.alpha_nominal = ctrl.alpha.copy()
-    ctrl.params[O.K_KVC] = p.theta.k_vc
+        a[ROW_MLS_SW] = raised_swing_row(a[ROW_MLS_SW], p.drop)
+    a.setflags(write=False)
+    return StepNumbers(a, p.theta.k_vc, p.theta.k_vd, p.theta.q_mLS_vr)
 
 
 class StepDown(RegularWalking):
@@ -169,7 +160,8 @@ class StepDown(RegularWalking):
     def __init__(self, gait, theta: ThetaSD | None = None, *, drop: float = 0.0, **kw):
         super().__init__(gait, **kw)
         self.theta = theta if theta is not None else load_theta()
-        load_nominal(self, StepParams("SD", self.theta, float(drop)))
+        p = StepParams("SD", self.theta, float(drop))
+        load_step_numbers(self, sd_numbers(StepNumbers.of(self), p), p.mode)
 
 
 class StepDownTransition(RegularWalking):
@@ -182,13 +174,14 @@ class StepDownTransition(RegularWalking):
                  delta_h: float = DELTA_H, **kw):
         super().__init__(gait, **kw)
         self.theta_sd = theta_sd if theta_sd is not None else load_theta()
-        load_nominal(self, transition_params(gait, self.theta_sd, height, delta_h))
+        p = transition_params(gait, self.theta_sd, height, delta_h)
+        load_step_numbers(self, sd_numbers(StepNumbers.of(self), p), p.mode)
 
 
 class BlindStepDown(RegularWalking):
     """rw with SD switched in blind (Sec. 5.2.1's switching policy, not the FSM): at the start
     of each step the height change of the landing that began it is estimated from the encoders
-    (``controllers.section.height_change_estimate``). Below ``-delta_h`` (default the FSM's
+    (``kinematics.height_change_estimate``). Below ``-delta_h`` (default the FSM's
     Delta H = 5 cm; the thesis's Ch. V uses 3 cm) the step is walked with Theta^SD
     (:func:`step_down_params`), the step after an SD step with the transition
     (:func:`transition_params`, when ``transition``), any other with rw's values, untouched.
@@ -206,6 +199,8 @@ class BlindStepDown(RegularWalking):
         super().__init__(gait, **kw)
         self.theta_sd = theta if theta is not None else load_theta()
         self.theta_rw = ThetaSD.of_gait(gait)
+        #: rw's numbers, which every step's are made from
+        self.rw_numbers = StepNumbers.of(self)
 
     def plan(self, step: int, h: float) -> StepParams:
         """The params of step ``step``, whose landing was estimated ``h`` (m); in RW, rw's own
@@ -220,7 +215,8 @@ class BlindStepDown(RegularWalking):
 
     def start_of_step(self, sensors: Sensors) -> None:
         h = height_change_estimate(sensors.q, self.robot_params, sensors.stance)
-        load_step(self, self.plan(int(sensors.step), h))
+        p = self.plan(int(sensors.step), h)
+        load_step_numbers(self, sd_numbers(self.rw_numbers, p), p.mode)
         self.estimates.append((int(sensors.step), float(h), self.mode))
         super().start_of_step(sensors)
 

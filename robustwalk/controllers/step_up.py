@@ -10,7 +10,7 @@ What the thesis gives (Sec. 6.1):
   for the torso could be retained").
 * (6.3) the thesis's optimum for H = 0.10 m: ``[1.2198, 0.1417, 2.7027]`` (its own model and
   gait; :data:`THETA_SU_THESIS`). Our optimum on our design model is
-  ``robustwalk/data/step_up.json`` (``robustwalk.gait.step_up``), loaded by :func:`load_theta`.
+  ``robustwalk/data/step_up.json`` (``robustwalk.reflexes.theta_su``), loaded by :func:`load_theta`.
 * (6.4) hand-tuned swing-leg coefficients for the thesis's gait (:data:`ALPHA_LA_SW_THESIS`
   in rad, :data:`ALPHA_MLS_SW_THESIS` in motor rad: the same units as our coefficients, whose
   rw rows are 3.08..3.47 rad and 4.2..18 motor rad), designed by the rule "the knee is bent
@@ -53,11 +53,11 @@ import numpy as np
 
 from robustwalk.controllers.interface import Sensors
 from robustwalk.controllers import outputs as O
-from robustwalk.controllers.elevation import ROW_MLS_SW, elevation
+from robustwalk.controllers.elevation import elevation
+from robustwalk.controllers.outputs import ROW_LA_SW, ROW_MLS_SW
 from robustwalk.controllers.regular import ALPHA_VC_RW, RegularWalking
+from robustwalk.controllers.step_numbers import StepNumbers, load_step_numbers
 
-#: row of the swing leg angle in the 4 x 6 coefficients (``outputs.OUTPUT_NAMES``)
-ROW_LA_SW = 1
 #: Sec. 6.1: the step-up controller is switched in at an impact higher than Delta H (m)
 DELTA_H = 0.05
 #: the stored optimum on our design model (``python -m robustwalk.gait --step-up``)
@@ -162,10 +162,9 @@ class SwitchAtStep(RegularWalking):
         return self._then if sensors.step >= self._at else self._first
 
     def _adopt(self, c: RegularWalking) -> None:
-        self.alpha_nominal = c.alpha_nominal.copy()
-        self.k_vc_nominal = c.k_vc_nominal
+        # the law's other parameters too: the two may differ in more than their numbers
         self.params[:] = c.params  # in place: the simulator holds this array
-        self.mode = c.mode
+        load_step_numbers(self, StepNumbers.of(c), c.mode)
 
     def reset(self, sensors: Sensors) -> None:
         self._adopt(self._pick(sensors))

@@ -19,8 +19,8 @@ import numpy as np
 
 from robustwalk.controllers import outputs as O
 
-#: the torso row of alpha (rows mLS_st, LA_sw, mLS_sw, T)
-TORSO_ROW = 3
+#: the torso row of alpha (``outputs.ROW_T``)
+TORSO_ROW = O.ROW_T
 #: the virtual compliance (5.7), in Theta's order after alpha_T: names and units (at the motor)
 COMPLIANCE_NAMES = ("k_vc", "k_vd", "q_mLS_vr")
 COMPLIANCE_UNITS = ("N m/rad", "N m s/rad", "rad")
