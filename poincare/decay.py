@@ -19,7 +19,7 @@ from poincare.rollouts import (DEFAULT_DELAY, START_SCALES, section_reading, sta
                                stored_gait)
 from robustwalk.controllers.registry import make_controller
 from robustwalk.models import MODELS
-from robustwalk.controllers.section import eta_of
+from robustwalk.controllers.outer_section import eta_of
 from robustwalk.simulator import DesignModel, DetailedModel, simulate
 from robustwalk.terrain import flat
 

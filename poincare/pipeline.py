@@ -80,7 +80,7 @@ def fit_record(report: dict) -> dict:
 def section_record(report: dict) -> dict:
     """{"delay": s, "x_star": [...], "names": [...]}: the report's section when it gives one,
     else the rollouts module's default delay and the report's x+*."""
-    from robustwalk.controllers.section import SECTION_NAMES
+    from robustwalk.controllers.outer_section import SECTION_NAMES
 
     section = dict(report.get("section") or {})
     section.setdefault("delay", DEFAULT_DELAY)

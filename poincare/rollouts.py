@@ -66,8 +66,9 @@ import numpy as np
 
 from robustwalk.cache import cache_root, source_hash
 from robustwalk.controllers.registry import make_controller
-from robustwalk.controllers.section import (N_SECTION, N_STATE, SECTION_INDICES,  # noqa: F401
-                                             SECTION_NAMES, eta_of, section_state)
+from robustwalk.controllers.outer_section import (N_SECTION, N_STATE,  # noqa: F401
+                                                  SECTION_INDICES, SECTION_NAMES, eta_of,
+                                                  section_state)
 from robustwalk.gait import GAIT_PATH, load_gait
 from robustwalk.gait.section import StepFailed
 from robustwalk.gait.start import design_start, detailed_start

@@ -36,7 +36,7 @@ simulation, ``clearance_nominal_placement_m``).
 
 Per run: outcome and the simulator's failure cause, steps walked, the sequence w(k) as walked
 (from the touchdown's toes), eta at each step's section reading (``delay`` s after the step
-starts, the reading of ``robustwalk.controllers.section`` and ``poincare.rollouts``) and
+starts, the reading of ``robustwalk.controllers.outer_section`` and ``poincare.rollouts``) and
 y(k) = eta(k+1) - eta*(k+1): the reading of the step that *begins* with the landing of w(k),
 as the map's y(k) = eta(k+1) (H.10). eta*(j) is the same reading of step j of a flat walk of
 the same controller from the same start (so the start's transient and the detailed robot's
@@ -164,7 +164,7 @@ def _simulate(controller: str, model: str, terrain, steps: int, delay: float, ga
 def section_etas(tr, delay: float) -> list[float]:
     """eta (H.10) at the section reading of each step 1, 2, ... begun, until one is missing."""
     from poincare.rollouts import section_reading
-    from robustwalk.controllers.section import eta_of
+    from robustwalk.controllers.outer_section import eta_of
 
     out = []
     for k in range(1, len(tr.step_start_times)):

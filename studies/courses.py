@@ -230,9 +230,10 @@ def placement_table(placement: Placement = PLACEMENT) -> dict:
     """For each trip course: its height, target phase and the riser position the procedure
     gives, with the meeting's phase, q_abs - q_early, the part met and the clearance ahead of
     the previous landing (m)."""
-    from robustwalk.controllers.fsm_logic import Q_EARLY
+    from robustwalk.controllers.fsm_logic import q_early_for
 
     traj, gait = placement_walk(placement)
+    q_early = q_early_for(gait.theta_plus, gait.theta_minus)
     path = swing_path(traj, placement.crossing_step, gait.theta_plus, gait.theta_minus)
     out = {}
     for name, (height, which) in TRIP_COURSES.items():
@@ -241,7 +242,7 @@ def placement_table(placement: Placement = PLACEMENT) -> dict:
         i, part = first_meeting(path, x, height)
         out[name] = {"height_m": height, "target": which, "target_phase": target,
                      "riser_x_m": x, "phase": float(path.s[i]),
-                     "q_abs_minus_q_early_rad": float(path.q_abs[i] - Q_EARLY), "part": part,
+                     "q_abs_minus_q_early_rad": float(path.q_abs[i] - q_early), "part": part,
                      "ahead_of_stance_toe_m": x - path.stance_toe_x}
     return out
 
@@ -249,6 +250,12 @@ def placement_table(placement: Placement = PLACEMENT) -> dict:
 # --------------------------------------------------------------------------------------------
 # One course
 # --------------------------------------------------------------------------------------------
+
+def steps_past(toes, riser_x: float, completed_steps: int) -> int:
+    """Completed steps (index < ``completed_steps``, step 0 excluded: the start) that began with
+    the stance toe beyond ``riser_x``."""
+    return sum(1 for k in range(1, min(len(toes), completed_steps)) if toes[k] > riser_x)
+
 
 def event_step(reach, first_riser_x: float, ahead: float = EVENT_REACH) -> int:
     """The first step whose swing toe comes within ``ahead`` of the first riser or passes it:

@@ -19,7 +19,7 @@ state the robot met it:
   lean is q_T < 0) and its rate at the step's start, at the fall step, at the step before it
   and at the survived steps (median and quartiles);
 * the landing: the new stance toe's lift-offs after touchdown, its airborne time and the peak
-  normal force in the first 100 ms (``studies.random_terrain.touchdown_contact``), on fall
+  normal force in the first 100 ms (``studies.per_step.touchdown_contact``), on fall
   steps and on survived steps (all, and on flat ground, drops and rises);
 * all of it per cause as well.
 
@@ -42,8 +42,8 @@ import numpy as np
 
 from robustwalk.cli import (UsageError, add_json_argument, emit_json, make_output_dir, make_parser,
                      output_dir, run_cli, save_figure, write_text)
-from studies.random_terrain import (ADDED_PER_STEP, MODELS, PER_STEP_DECIMALS, PROTOCOL_VERSION,
-                                    run_path)
+from studies.per_step import ADDED_PER_STEP, PER_STEP_DECIMALS
+from studies.random_terrain import MODELS, PROTOCOL_VERSION, run_path
 from robustwalk.simulator.outcomes import Outcome
 
 #: the signs of a ground-height change, as the tables name them

@@ -108,9 +108,9 @@ def _falls(fall_dir: Path, quick: bool, jobs: int) -> None:
 
     runs, quick_runs, seed, controller = FALLS_STUDY
     study = make_output_dir(fall_dir / "study")
-    summary = random_terrain.run_study(quick_runs if quick else runs, seed, [controller],
-                                       "detailed", study, jobs=jobs, progress=False)
-    write_json(fall_dir / "study.json", {**summary, "out": str(study)})
+    done = random_terrain.run_study(quick_runs if quick else runs, seed, [controller],
+                                    "detailed", study, jobs=jobs, progress=False)
+    write_json(fall_dir / "study.json", {**done.summary, "out": str(study)})
     stored, older = falls.load_runs(study, "detailed", controller)
     analysis = falls.analyse(stored)
     title = f"{controller} on the detailed model, {analysis['runs']} H.4 terrains"

@@ -39,6 +39,7 @@ import json
 import math
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -48,6 +49,7 @@ from robustwalk.cli import (UsageError, add_json_argument, emit_json, make_outpu
 from robustwalk.params import SAMPLE_PERIOD
 from robustwalk.models import MODELS
 from robustwalk.simulator.analysis import first_sample, stance_toe_x
+from studies.per_step import ADDED_PER_STEP, PER_STEP_DECIMALS, step_records  # noqa: F401
 from studies.statistics import mcnemar_exact, wilson_interval
 from robustwalk.simulator.outcomes import FailureCause, Outcome
 
@@ -72,24 +74,6 @@ SUMMARY_CAUSES = ("falling_back", "tripping", "slipping", "other")
 #: the old protocol are walked again (2: every run keeps its per-step record, ``per_step``)
 PROTOCOL_VERSION = 2
 
-Z95 = 1.959963984540054
-
-#: the window after a landing in which the new stance toe's lift-offs are counted (s): a quarter
-#: of the gait's 0.41 s period, and the simulator's shortest step (``SimOptions.min_step_time``),
-#: so the window never reaches the next landing of a step that goes on
-TOUCHDOWN_WINDOW = 0.1
-#: the per-step record's columns (``record["per_step"]``, one value per step the run began), each
-#: rounded to the given decimals: well below what the study resolves, so the file stays small
-PER_STEP_DECIMALS = {
-    "step": None, "start_s": 4, "toe_x_m": 5, "height_change_m": 6, "same_sign_run": None,
-    "same_sign_change_m": 6, "hip_speed_mps": 5, "hip_rate_start_mps": 5, "torso_rad": 6,
-    "torso_rate_radps": 5, "td_liftoffs": None, "td_airborne_s": 4, "td_peak_force_n": 1,
-    "td_impact_ns": 2,
-}
-#: per-step columns added after PROTOCOL_VERSION 2's runs were stored: a post-processing of the
-#: recorded trajectory that changes no verdict, so those runs are not walked again; a reader
-#: takes a missing one as None for each step (``studies.falls``)
-ADDED_PER_STEP = ("td_impact_ns",)
 
 CSV_FIELDS = ("run", "terrain_seed", "controller", "model", "outcome", "cause", "steps",
               "distance_m", "fall_time_s", "fall_hip_x_m", "fall_riser", "fall_riser_change_m",
@@ -149,122 +133,12 @@ def judge(traj, ground, params) -> dict:
         if stance_toe_x(traj, int(samples[0]), packs) > last_riser:
             on_flat += 1
             if on_flat == FLAT_STEPS:
-                return {"outcome": "completed", "cause": None, "steps": k,
+                return {"outcome": Outcome.COMPLETED, "cause": None, "steps": k,
                         "end_sample": int(samples[0])}
     if traj.outcome == Outcome.COMPLETED:
         return None
     return {"outcome": Outcome.FELL, "cause": traj.failure, "steps": traj.steps,
             "end_sample": len(traj.t) - 1}
-
-
-# --------------------------------------------------------------------------------------------
-# The per-step record: where and how each step of a run was taken
-# --------------------------------------------------------------------------------------------
-
-def same_sign_runs(changes) -> tuple[list[int], list[float]]:
-    """For each step's ground-height change, the number of same-sign changes in a row ending
-    at it and their sum (m). The row is taken over the walk's nonzero changes, the terrain
-    steps ("12 steps with heights and depths", H.4) as the robot met them: a second step on one
-    tread changes no height, so it gets 0 and neither ends nor breaks the row. Example:
-    changes (0, -2, 0, -3, +1, +2, -1) cm give (0, 1, 0, 2, 1, 2, 1) and
-    (0, -2, 0, -5, +1, +3, -1) cm."""
-    lengths, sums = [], []
-    sign, length, total = 0.0, 0, 0.0
-    for change in changes:
-        change = float(change)
-        if change == 0.0:
-            lengths.append(0)
-            sums.append(0.0)
-            continue
-        if math.copysign(1.0, change) == sign:
-            length, total = length + 1, total + change
-        else:
-            sign, length, total = math.copysign(1.0, change), 1, change
-        lengths.append(length)
-        sums.append(total)
-    return lengths, sums
-
-
-def touchdown_contact(traj, k: int, last_sample: int,
-                      window: float = TOUCHDOWN_WINDOW) -> tuple[int, float, float] | None:
-    """The landing that began step ``k`` (k >= 1) on the detailed model's compliant ground
-    (3.22)-(3.26): ``(lift-offs, airborne time (s), peak normal force (N))`` of the new stance
-    toe in the ``window`` after its touchdown, read from the toe switch (closed while the toe's
-    normal force is positive, Fig. 2.8b) as the controller sees it every 1 ms (Sec. 2.4), up to
-    sample ``last_sample`` (the end of the run). A lift-off is the switch opening again; a
-    bounce shorter than a sample may fall between two samples and go unseen. None on the design
-    model, whose stance toe is pinned by its rigid impact (3.11), and for a step that began
-    without a located touchdown."""
-    if traj.model != "detailed" or k < 1:
-        return None
-    t_start = traj.step_start_times[k]
-    landings = [e["t"] for e in traj.events if e["kind"] == "touchdown" and e["t"] <= t_start]
-    if not landings:
-        return None
-    t_touch = max(landings)  # the touchdown the step rule accepted: the last before relabelling
-    first = first_sample(traj, k)
-    leg = traj.stance[first]  # the physical leg that landed
-    i0 = int(np.searchsorted(traj.t, t_touch, side="right"))
-    i1 = min(int(np.searchsorted(traj.t, t_touch + window, side="right")), last_sample + 1)
-    if i1 <= i0:
-        return 0, 0.0, 0.0
-    own = traj.stance[i0:i1] == leg  # before relabelling the landing toe is still the swing toe
-    closed = np.where(own, traj.switches[i0:i1, 0], traj.switches[i0:i1, 1])
-    normal = np.where(own, traj.grf[i0:i1, 1], traj.grf[i0:i1, 3])
-    opened = ~closed
-    before = np.concatenate(([True], closed[:-1]))  # the toe was down at the touchdown
-    return (int(np.sum(opened & before)), float(np.sum(opened)) * SAMPLE_PERIOD,
-            float(normal.max()))
-
-
-def step_records(traj, ground, params, last_step: int, end_sample: int) -> dict:
-    """The run's per-step record, one value per step 0..``last_step`` in each column of
-    :data:`PER_STEP_DECIMALS`: the step's start time; the new stance toe's x at the start;
-    the ground-height change the step made (the height under the new stance toe minus that
-    under the previous one; 0 for step 0, the stored start on the run-in); the same-sign row
-    ending at it (:func:`same_sign_runs`); the hip's mean speed over the step (to the end of
-    the run for its last step); the hip rate, torso angle q_T and its rate at the start (the
-    controller's reading; a forward lean is q_T < 0); and the touchdown contact of the landing
-    that began it (:func:`touchdown_contact`) and its impact intensity I_F (N s,
-    ``robustwalk.impact``: the landing toe's vertical impulse beyond the weight the other toe
-    leaves uncarried, over the 0.1 s after the touchdown on the detailed model, None if the
-    run ended inside it; the rigid impact's vertical impulse on the design model)."""
-    from robustwalk import layout as L
-    from robustwalk.impact import landing_intensities
-
-    packs = {"left": L.pack(params, first="left"), "right": L.pack(params, first="right")}
-    hip_x = traj.q[:, L.HIP_X]
-    t_end = float(traj.t[end_sample])
-    cols = {name: [] for name in PER_STEP_DECIMALS}
-    impacts = {r["step"]: r["intensity_Ns"]
-               for r in landing_intensities(traj, params, rigid=False)}
-    toe_prev = None
-    for k in range(last_step + 1):
-        toe_x = stance_toe_x(traj, first_sample(traj, k), packs)
-        change = 0.0 if toe_prev is None else float(ground.height(toe_x) - ground.height(toe_prev))
-        toe_prev = toe_x
-        t0 = float(traj.step_start_times[k])
-        t1 = (float(traj.step_start_times[k + 1]) if k + 1 < len(traj.step_start_times)
-              and k < last_step else t_end)
-        speed = (float((np.interp(t1, traj.t, hip_x) - np.interp(t0, traj.t, hip_x)) / (t1 - t0))
-                 if t1 > t0 else None)
-        reading = traj.step_start_readings[k]
-        contact = touchdown_contact(traj, k, end_sample)
-        cols["step"].append(k)
-        cols["start_s"].append(t0)
-        cols["toe_x_m"].append(toe_x)
-        cols["height_change_m"].append(change)
-        cols["hip_speed_mps"].append(speed)
-        cols["hip_rate_start_mps"].append(float(reading.dq[L.HIP_X]))
-        cols["torso_rad"].append(float(reading.q[L.TORSO]))
-        cols["torso_rate_radps"].append(float(reading.dq[L.TORSO]))
-        cols["td_impact_ns"].append(impacts.get(k))
-        for name, value in zip(("td_liftoffs", "td_airborne_s", "td_peak_force_n"),
-                               contact if contact is not None else (None, None, None)):
-            cols[name].append(value)
-    cols["same_sign_run"], cols["same_sign_change_m"] = same_sign_runs(cols["height_change_m"])
-    return {name: [v if v is None or digits is None else round(v, digits) for v in cols[name]]
-            for name, digits in PER_STEP_DECIMALS.items()}
 
 
 def walk_run(run: int, terrain_seed: int, controller: str, model: str) -> dict:
@@ -434,10 +308,64 @@ def paired(records: list[dict], controllers: list[str]) -> list[dict]:
 # The study
 # --------------------------------------------------------------------------------------------
 
+@dataclass(frozen=True)
+class TerrainStudy:
+    """A random-terrain study: ``summary`` is its JSON (``summary.json``: per controller the
+    failure rate and causes with Wilson 95 % intervals and counts, the paired comparisons),
+    ``out`` the directory that stores its runs."""
+    summary: dict
+    out: Path
+
+    @property
+    def controllers(self) -> list[str]:
+        return list(self.summary["controllers"])
+
+    def failure_rate(self, controller: str) -> float:
+        """The fraction of terrains ``controller`` fell on."""
+        return self.summary["controllers"][controller]["failure_rate"]
+
+    def interval(self, controller: str) -> list[float]:
+        """The failure rate's Wilson 95 % interval."""
+        return self.summary["controllers"][controller]["ci95"]["failure_rate"]
+
+    def counts(self, controller: str) -> dict:
+        """Runs, completions, failures and failures by cause."""
+        return self.summary["controllers"][controller]["counts"]
+
+    @property
+    def paired(self) -> list[dict]:
+        """Each pair of controllers on the same terrains: discordant counts and the exact
+        McNemar p-value (:func:`studies.statistics.mcnemar_exact`)."""
+        return self.summary.get("paired", [])
+
+
 def run_study(runs: int, seed: int, controllers: list[str], model: str, out: Path,
-              jobs: int = 1, progress: bool = True) -> dict:
-    """Walk every (terrain, controller) not stored yet in ``out``, store each as it ends, then
-    rebuild runs.csv and summary.json from the stored runs; returns the summary."""
+              jobs: int = 1, progress: bool = True) -> TerrainStudy:
+    """The App. H.4 study: walk every (terrain, controller) not stored yet in ``out``, store
+    each as it ends, then rebuild runs.csv and summary.json from the stored runs.
+
+    Parameters
+    ----------
+    runs : int
+        Terrains ``random:seed`` .. ``random:seed+runs-1``.
+    seed : int
+        The first terrain's seed.
+    controllers : list of str
+        Controller names (``robustwalk.controllers.make_controller``'s), each walked on every
+        terrain.
+    model : {"detailed", "design"}
+        The model walked.
+    out : Path
+        Where the runs are stored (a rerun walks only what is missing).
+    jobs : int
+        joblib workers (the results do not depend on it).
+    progress : bool
+        A progress bar on stderr.
+
+    Returns
+    -------
+    TerrainStudy
+    """
     from joblib import Parallel, delayed
     from tqdm import tqdm
 
@@ -482,7 +410,7 @@ def run_study(runs: int, seed: int, controllers: list[str], model: str, out: Pat
     if len(controllers) >= 2:
         summary["paired"] = paired(records, controllers)
     write_json(out / "summary.json", summary)
-    return summary
+    return TerrainStudy(summary, Path(out))
 
 
 def format_table(summary: dict) -> str:
@@ -558,11 +486,11 @@ def body(args) -> int:
 
     controllers = parse_controllers(args.controllers)
     announce_compilation()
-    summary = run_study(args.runs, args.seed, controllers, args.model, Path(args.out),
-                        jobs=args.jobs, progress=not args.no_progress)
-    emit_json({**summary, "out": args.out}, args.json)
+    done = run_study(args.runs, args.seed, controllers, args.model, Path(args.out),
+                     jobs=args.jobs, progress=not args.no_progress)
+    emit_json({**done.summary, "out": args.out}, args.json)
     if args.json != "-":
-        print(format_table(summary))
+        print(format_table(done.summary))
     return 0
 
 

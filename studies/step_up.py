@@ -1,5 +1,5 @@
 """Measurements of the step-up controller SU (Sec. 6.1): rw against SU on the design model's
-10 cm step (the optimisation's protocol, ``robustwalk.gait.step_up``), and the detailed model
+10 cm step (the optimisation's protocol, ``robustwalk.reflexes.theta_su``), and the detailed model
 walking up 10 and 12.5 cm with SU switched in by a small test harness (not an FSM):
 :class:`SwitchOnRise` walks rw and, at the start of a step whose new stance toe landed more than
 Delta H = 5 cm above the swing toe (the impact that reveals the rise, (7.5)), SU for that one
@@ -20,12 +20,12 @@ import time
 import numpy as np
 
 from robustwalk import layout as L
-from robustwalk.controllers import GAMMA_VC_DETAILED
+from robustwalk.controllers.regular import GAMMA_VC_DETAILED
 from robustwalk.controllers.regular import RegularWalking
 from robustwalk.controllers.step_up import (DELTA_H, StepUp, StepUpApproach, SwitchAtStep,
                                             load_theta)
 from robustwalk.gait import load_gait
-from robustwalk.gait import step_up as G
+from robustwalk.reflexes import theta_su as G
 from robustwalk.gait.start import detailed_start
 from robustwalk.kinematics import toe_position
 from robustwalk.params import MabelParams

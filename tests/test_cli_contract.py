@@ -30,12 +30,16 @@ import robustwalk.gait.step_down_design as step_down_command
 import robustwalk.params.__main__ as params_command
 import robustwalk.walk as walk_command
 import studies.attenuation as attenuation_command
+import studies.blind_steps as blind_steps_command
 import studies.convergence as convergence_command
 import studies.courses as courses_command
 import studies.falls as falls_command
 import studies.figures as figures_command
+import studies.landings as landings_command
 import studies.linear_verification as lv_command
 import studies.random_terrain as random_terrain_command
+import studies.recovery_walks as recovery_walks_command
+import studies.step_down_walks as step_down_walks_command
 import studies.tradeoff as tradeoff_command
 from lmi.cli import UsageError, check_output_file
 from lmi.system import example_system_path
@@ -66,6 +70,11 @@ COMMANDS = {
                                                "design", "--no-progress"]),
     "courses": (courses_command.main, ["--courses", "bump7", "--model", "design",
                                        "--no-progress"]),
+    "landings": (landings_command.main, ["--runs", "1", "--steps", "2", "--no-progress"]),
+    "blind_steps": (blind_steps_command.main, ["drops", "--heights", "0.06", "--steps", "1",
+                                               "--no-progress"]),
+    "step_down_walks": (step_down_walks_command.main, ["--controllers", "rw", "--steps", "1"]),
+    "recovery_walks": (recovery_walks_command.main, []),
 }
 
 
@@ -387,7 +396,33 @@ def _check_attenuation(report, tmp_path):
         "attenuation.json", "attenuation.pdf", "attenuation.png", "runs.csv"]
 
 
-CHECKS = {"attenuation": _check_attenuation, "figures": _check_figures, "walk": _check_walk, "bench": _check_bench,
+def _check_landings(report, _tmp):
+    assert report["runs"] == 1 and report["landings"] == len(report["walks"][0][2]) >= 1
+    assert report["q_abs_min"] == min(report["walks"][0][2])
+    assert report["below_q_early"] == sum(q < report["q_early"] for q in report["walks"][0][2])
+
+
+def _check_blind_steps(report, _tmp):
+    (w,) = report["walks"]
+    assert w["terrain"] == "step:-0.06" and w["outcome"] in ("completed", "fell")
+    assert w["mode_sequence"][0] == "RW" and report["completed"] == {
+        "0.06": int(w["outcome"] == "completed")}
+
+
+def _check_step_down_walks(report, _tmp):
+    (w,) = report["walks"]
+    assert (w["controller"], w["terrain"], w["factor"]) == ("rw", "course:stepdown20", 1)
+
+
+def _check_recovery_walks(report, _tmp):
+    assert [w["controller"] for w in report["walks"]] == ["rw", "rc"]
+    assert all(w["riser_x"] == report["protocol_riser_x"] for w in report["walks"])
+    assert report["walks"][1]["after_t1"]["mode"] == "RC"
+
+
+CHECKS = {"attenuation": _check_attenuation, "landings": _check_landings,
+          "blind_steps": _check_blind_steps, "step_down_walks": _check_step_down_walks,
+          "recovery_walks": _check_recovery_walks, "figures": _check_figures, "walk": _check_walk, "bench": _check_bench,
           "random_terrain": _check_random_terrain, "falls": _check_falls}
 
 

@@ -18,6 +18,7 @@ import pytest
 import studies.falls as falls
 import studies.random_terrain as study
 from robustwalk.terrain import step
+import studies.per_step as step_record
 
 
 def _run(argv, capsys):
@@ -38,10 +39,10 @@ def _one_line_error(code, out, err, words):
 def test_same_sign_rows_skip_flat_steps_and_restart_at_a_change_of_sign():
     """(0, -2, 0, -3, +1, +2, -1, -1) cm: the second step on a tread neither ends nor breaks a
     row of drops; lengths (0, 1, 0, 2, 1, 2, 1, 2), sums (0, -2, 0, -5, 1, 3, -1, -2) cm."""
-    lengths, sums = study.same_sign_runs([0.0, -0.02, 0.0, -0.03, 0.01, 0.02, -0.01, -0.01])
+    lengths, sums = step_record.same_sign_runs([0.0, -0.02, 0.0, -0.03, 0.01, 0.02, -0.01, -0.01])
     assert lengths == [0, 1, 0, 2, 1, 2, 1, 2]
     assert sums == pytest.approx([0.0, -0.02, 0.0, -0.05, 0.01, 0.03, -0.01, -0.02])
-    assert study.same_sign_runs([]) == ([], [])
+    assert step_record.same_sign_runs([]) == ([], [])
 
 
 def _hand_made_landing():
@@ -80,13 +81,13 @@ def _hand_made_landing():
 
 def test_touchdown_bounces_are_counted_on_the_landing_toe():
     traj = _hand_made_landing()
-    liftoffs, airborne, peak = study.touchdown_contact(traj, 1, len(traj.t) - 1)
+    liftoffs, airborne, peak = step_record.touchdown_contact(traj, 1, len(traj.t) - 1)
     assert liftoffs == 2 and airborne == pytest.approx(0.004) and peak == 900.0
     # the run ended at sample 15, in the first bounce: one lift-off, 2 ms so far
-    assert study.touchdown_contact(traj, 1, 15) == (1, pytest.approx(0.002), 900.0)
-    assert study.touchdown_contact(traj, 0, len(traj.t) - 1) is None  # the stored start
+    assert step_record.touchdown_contact(traj, 1, 15) == (1, pytest.approx(0.002), 900.0)
+    assert step_record.touchdown_contact(traj, 0, len(traj.t) - 1) is None  # the stored start
     traj.model = "design"  # a rigid impact pins the toe: nothing to count
-    assert study.touchdown_contact(traj, 1, len(traj.t) - 1) is None
+    assert step_record.touchdown_contact(traj, 1, len(traj.t) - 1) is None
 
 
 @pytest.fixture(scope="module")
@@ -110,7 +111,7 @@ def test_the_step_down_is_on_the_step_that_lands_past_the_riser(step_down_walk):
     # as for a completed run: the steps before the last one begun, which the walk ended at
     last = traj.steps - 1
     end = int(np.searchsorted(traj.step, traj.steps))
-    rec = study.step_records(traj, ground, model.params, last, end)
+    rec = step_record.step_records(traj, ground, model.params, last, end)
     assert rec["step"] == list(range(last + 1))
     assert len(set(map(len, rec.values()))) == 1
     toe = np.array(rec["toe_x_m"])
@@ -149,7 +150,7 @@ HAND_MADE = [
 def _record(seed, outcome, cause, changes, speeds, liftoffs, version=study.PROTOCOL_VERSION,
             gait="a" * 16):
     n = len(changes)
-    lengths, sums = study.same_sign_runs(changes)
+    lengths, sums = step_record.same_sign_runs(changes)
     per_step = {
         "step": list(range(n)), "start_s": [0.4 * k for k in range(n)],
         "toe_x_m": [0.39 * k for k in range(n)], "height_change_m": changes,

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from robustwalk import impact as I
+import studies.per_step as per_step
 
 H = 1e-3  # the 1 ms record
 
@@ -133,7 +134,7 @@ def test_random_terrain_per_step_record_carries_it(flat_walk):
     from studies import random_terrain as study
 
     result, traj = flat_walk
-    rec = study.step_records(traj, flat(), MabelParams(), traj.steps, len(traj.t) - 1)
+    rec = per_step.step_records(traj, flat(), MabelParams(), traj.steps, len(traj.t) - 1)
     assert rec["td_impact_ns"][0] is None  # step 0 is the stored start, not a landing
     assert rec["td_impact_ns"][1:] == [None if v is None else round(v, 2)
                                        for v in result["impact_intensity_Ns"]]

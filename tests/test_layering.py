@@ -15,8 +15,9 @@ function (a lazy import is still a dependency). The rules:
 * Nothing in ``robustwalk``, ``poincare`` or ``lmi`` imports ``studies``.
 * ``robustwalk.params`` and ``robustwalk.terrain`` import nothing of ours.
 * The models never import the controllers (nor the controller interface), even indirectly.
-* The controllers never import the simulator or the gait (``robustwalk.gait``, whose section,
-  map and optimiser run the simulator), even indirectly.
+* The controllers never import the simulator, the gait (``robustwalk.gait``, whose section,
+  map and optimiser run the simulator) or the reflex optimisations (``robustwalk.reflexes``),
+  even indirectly.
 * ``poincare`` never imports the gait optimiser.
 
 A command module is a ``__main__.py`` or a module with an ``if __name__ == "__main__"`` guard;
@@ -137,7 +138,7 @@ def test_the_command_lists_are_the_source():
     assert not [m for m in _in("poincare") if _is_command(m)]
     # the studies' shared library (the rest of the package is commands)
     assert [m for m in _in("studies") if m != "studies" and not _is_command(m)] == \
-        ["studies.statistics"]
+        ["studies.per_step", "studies.statistics"]
 
 
 def _libraries() -> list[str]:
@@ -201,7 +202,8 @@ def test_models_never_import_controllers():
 
 
 def test_controllers_import_neither_simulator_nor_gait():
-    banned = ["robustwalk.simulator", "robustwalk._fastloop", "robustwalk.gait"]
+    banned = ["robustwalk.simulator", "robustwalk._fastloop", "robustwalk.gait",
+              "robustwalk.reflexes"]
     assert _violations(_in("robustwalk.controllers"), banned, deps=transitive_imports) == []
 
 

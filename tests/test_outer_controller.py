@@ -11,7 +11,8 @@ from robustwalk.bezier import N_COEFF
 from robustwalk.controllers import make_controller, outer
 from robustwalk.controllers import outputs as O
 from robustwalk.controllers.outer import OuterLoopWalking, parse_design
-from robustwalk.controllers.section import height_change_estimate, section_state
+from robustwalk.controllers.outer_section import section_state
+from robustwalk.kinematics import height_change_estimate
 from robustwalk.controllers.update_law import ROWS, control_coefficients
 from robustwalk.gait import load_gait
 from robustwalk.gait.start import design_start, detailed_start

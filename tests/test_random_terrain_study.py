@@ -20,6 +20,7 @@ import pytest
 import studies.random_terrain as study
 import studies.statistics as stats
 from robustwalk.terrain import parse_terrain, random_terrain, step
+import studies.per_step as per_step
 
 
 def _run(argv, capsys):
@@ -347,14 +348,14 @@ def test_every_stored_run_keeps_its_per_step_record(tmp_path, capsys):
     for seed in (9000, 9001):
         record = json.loads((tmp_path / "runs" / "design" / "rw" / f"{seed}.json").read_text())
         steps = record["per_step"]
-        assert set(steps) == set(study.PER_STEP_DECIMALS)
+        assert set(steps) == set(per_step.PER_STEP_DECIMALS)
         last = record["steps"] if record["outcome"] == "fell" else record["steps"] - 1
         assert steps["step"] == list(range(last + 1))
         ground = parse_terrain(f"random:{seed}")
         toe = steps["toe_x_m"]
         expected = [0.0] + [ground.height(b) - ground.height(a) for a, b in zip(toe, toe[1:])]
         assert steps["height_change_m"] == pytest.approx(expected, abs=1e-5)
-        assert steps["same_sign_run"] == study.same_sign_runs(steps["height_change_m"])[0]
+        assert steps["same_sign_run"] == per_step.same_sign_runs(steps["height_change_m"])[0]
         assert steps["hip_speed_mps"][-1] == pytest.approx(record["step_speed_mps"], abs=1e-5)
         assert steps["td_liftoffs"] == [None] * (last + 1)
         assert steps["start_s"] == sorted(steps["start_s"]) and steps["start_s"][0] == 0.0

@@ -1,5 +1,5 @@
 """The step-down controller Theta^SD (Sec. 5.2, (5.8)-(5.15)) and its design-model
-optimisation (``robustwalk.gait.step_down``, package data ``robustwalk/data/step_down.json``)."""
+optimisation (``robustwalk.reflexes.theta_sd``, package data ``robustwalk/data/step_down.json``)."""
 
 import json
 import math
@@ -16,7 +16,7 @@ from robustwalk.controllers.step_down import (ALPHA_T_INDEX, RAISE_INDEX, STEP_D
                                               raised_swing_row, step_down_params,
                                               transition_params, transition_theta)
 from robustwalk.gait import load_gait
-from robustwalk.gait import step_down as S
+from robustwalk.reflexes import theta_sd as S
 from robustwalk.gait.section import design_model
 from robustwalk.simulator import DesignState, SimOptions, simulate
 from robustwalk.terrain import flat
@@ -283,7 +283,7 @@ def test_on_the_detailed_model_the_blind_20cm_step_down_needs_the_swing_raise(ga
     """Sec. 5.3 on `course:stepdown20` (20.32 cm), walked blind with (5.15): without (B) the
     swing toe slides along the platform and the robot falls in the step after the drop; with
     (B) and (C) it walks SD, the transition and 5 rw steps more (the verdicts are the same at
-    h/16, ``scripts/step_down_walks.py --factor 1 16``)."""
+    h/16, ``python -m studies.step_down_walks --factor 1,16``)."""
     from robustwalk.controllers.regular import GAMMA_VC_DETAILED
     from robustwalk.gait.start import detailed_start
     from robustwalk.simulator import DetailedModel

@@ -15,7 +15,7 @@ from robustwalk.controllers.step_up import (ALPHA_MLS_SW_THESIS, STEP_UP_PATH, T
                                             su_swing_rows)
 from robustwalk.controllers.interface import Sensors
 from robustwalk.gait import load_gait
-from robustwalk.gait import step_up as G
+from robustwalk.reflexes import theta_su as G
 from robustwalk.gait.robustness import height_change_walk
 from robustwalk.gait.section import design_model
 from robustwalk.models import design as D

@@ -10,7 +10,7 @@ or relabelling) :meth:`OuterLoopWalking.start_of_step`, through ``update_policy`
 
 with x+(k) = ``section_state`` of the snapshot, v(k) = u(k-1) the update in force during step
 k, and d(k) the height change of the landing that began step k, estimated from the encoders
-at that landing (``section.height_change_estimate``); it then sets
+at that landing (``kinematics.height_change_estimate``); it then sets
 
     u(k) = clip(K T xi(k), -nu, nu)        ((H.15), T the design's projection, identity if none)
 
@@ -36,8 +36,8 @@ import numpy as np
 
 from robustwalk.controllers import outputs as O
 from robustwalk.controllers.regular import RegularWalking
-from robustwalk.controllers.section import (N_SECTION, N_STATE, height_change_estimate,
-                                             section_state)
+from robustwalk.controllers.outer_section import N_SECTION, N_STATE, section_state
+from robustwalk.kinematics import height_change_estimate
 from robustwalk.controllers.update_law import N_INPUTS
 from robustwalk.params import MabelParams
 

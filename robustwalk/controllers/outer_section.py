@@ -16,7 +16,6 @@ from __future__ import annotations
 import numpy as np
 
 from robustwalk import layout as L
-from robustwalk.params import MabelParams
 
 #: the coordinates of x+ in a relabelled reading (3.27): positions; the rates are the same
 #: indices of dq
@@ -36,40 +35,3 @@ def section_state(q: np.ndarray, dq: np.ndarray) -> np.ndarray:
 def eta_of(q: np.ndarray, dq: np.ndarray) -> float:
     """(H.10): dtheta + dq_T / 2 with theta = pi - q_LA_st - q_T (5.5)."""
     return float(-dq[L.LA] - 0.5 * dq[L.TORSO])
-
-
-def toe_offsets(q: np.ndarray, params=None, stance: str = "left") -> tuple[float, float]:
-    """The swing toe's position relative to the stance toe, (dx, dy) in m (x forward, y up),
-    from a relabelled reading (3.27) by forward kinematics of the encoders alone
-    (``kinematics.toe``; the hip cancels). ``params`` a :class:`~robustwalk.params.MabelParams`
-    (default the measured robot's) and ``stance`` the physical stance leg, for the thigh and
-    shin lengths. The finite-state machine reads the advance of the swing toe ((6.16)) from
-    dx; :func:`height_change_estimate` is -dy at the first reading of a step."""
-    p = params if params is not None else MabelParams()
-    other = "right" if stance == "left" else "left"
-    q = np.asarray(q, float)
-    xs, ys = [], []
-    for leg, side in ((0, stance), (1, other)):
-        lg = p.leg(side)
-        b = L.LEG_BLOCK * leg
-        a_th = q[L.TORSO] + q[b + L.LA] + q[b + L.LS]
-        a_sh = q[L.TORSO] + q[b + L.LA] - q[b + L.LS]
-        # toe relative to the hip (kinematics.toe): -l sin(phi), l cos(phi) per link
-        xs.append(-lg.thigh.length * np.sin(a_th) - lg.shin.length * np.sin(a_sh))
-        ys.append(lg.thigh.length * np.cos(a_th) + lg.shin.length * np.cos(a_sh))
-    return float(xs[1] - xs[0]), float(ys[1] - ys[0])
-
-
-def height_change_estimate(q: np.ndarray, params=None, stance: str = "left") -> float:
-    """The ground-height change of the landing that began a step, estimated from the encoders
-    alone (Sec. 5.2.1 / 7.2: the height change at impact from the leg lengths and joint
-    angles): at the first reading of the new step, relabelled (3.27), the new stance toe's
-    height minus the new swing toe's (:func:`toe_offsets`): the tread just landed on relative
-    to the one left (m, > 0 a step up).
-
-    Measured against the terrain (flat, +/-5 cm steps): on the detailed model within 0.5 mm
-    (the toes' penetration of the compliant ground); on the design model 3.4-4.1 mm too high
-    on every step, its impact setting the old stance leg's spring at rest, which draws that toe
-    about 4 mm into its tread (docs/outer_loop.md, "Walking with it").
-    """
-    return -toe_offsets(q, params, stance)[1]

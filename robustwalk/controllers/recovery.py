@@ -17,7 +17,7 @@ rows of its own. Its optimised parameters are (6.6),
 
 The swing-leg rows are "tuned by hand" in the thesis against (6.11)-(6.14) and not printed. Ours
 are a rule, :func:`rc_swing_rows`, checked against (6.11)-(6.14) on the design model by the
-optimisation (``robustwalk.gait.recovery``):
+optimisation (``robustwalk.reflexes.theta_rc``):
 
 * swing leg angle: rw's row (the thesis names no change to it; (6.11)-(6.12) only bound it);
 * swing leg-shape motor: App. F's rapid elevation from s0 = 0 (``controllers.elevation``:
@@ -56,7 +56,7 @@ ALPHA_T_INDEX = (0, 1, 2, 3, 4)
 #: rows, its middle (23 deg)
 Q_LS_SW_T2B_BAND = (math.radians(20.0), math.radians(26.0))
 Q_LS_LANDING = 0.5 * (Q_LS_SW_T2B_BAND[0] + Q_LS_SW_T2B_BAND[1])
-#: package data: the optimised Theta^RC and its figures (``robustwalk.gait.recovery``)
+#: package data: the optimised Theta^RC and its figures (``robustwalk.reflexes.theta_rc``)
 RECOVERY_PATH = Path(__file__).resolve().parents[1] / "data" / "recovery.json"
 MAKE_RECOVERY = "python -m robustwalk.gait.recovery_design --write"
 

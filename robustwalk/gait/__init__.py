@@ -14,6 +14,11 @@
   post-impact state, with the figures of the Ch. V-VI design-model optimisations;
 * ``python -m robustwalk.gait --check | --optimize`` (:mod:`robustwalk.gait.__main__`).
 
+The reflexes' parameters, optimised on the design model with the gait's section and
+:mod:`~robustwalk.gait.robustness`, are :mod:`robustwalk.reflexes`; their commands keep their
+places here (``python -m robustwalk.gait --step-up``, ``robustwalk.gait.step_down_design``,
+``robustwalk.gait.recovery_design``).
+
 Only the record is imported here, so that the rollouts can use the section and the map
 without the optimiser.
 """

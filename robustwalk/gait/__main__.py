@@ -2,7 +2,7 @@
 default the stored one, package data ``robustwalk/data/gait.json``);
 ``python -m robustwalk.gait --optimize --out FILE | --overwrite-packaged`` regenerates it
 (``robustwalk.gait``); ``python -m robustwalk.gait --step-up --out FILE | --overwrite-packaged``
-regenerates the step-up controller's Theta^SU (Sec. 6.1, ``robustwalk.gait.step_up``, package
+regenerates the step-up controller's Theta^SU (Sec. 6.1, ``robustwalk.reflexes.theta_su``, package
 data ``robustwalk/data/step_up.json``)."""
 
 from __future__ import annotations
@@ -55,7 +55,7 @@ def main(argv=None) -> int:
     def body(args) -> int:
         if args.step_up:
             from robustwalk.controllers.step_up import STEP_UP_PATH
-            from robustwalk.gait import step_up as SU
+            from robustwalk.reflexes import theta_su as SU
             if args.gait is not None:
                 raise UsageError("--gait goes with --check")
             if (args.out is None) == (not args.overwrite_packaged):

@@ -1,6 +1,6 @@
 """``python -m robustwalk.gait.recovery_design --write [--maxfev N]`` re-runs the recovery
 controller's protocol (the late-trip scan on the detailed model) and re-optimises Theta^RC on the
-design model (Sec. 6.2.1, ``robustwalk.gait.recovery``), replacing package data
+design model (Sec. 6.2.1, ``robustwalk.reflexes.theta_rc``), replacing package data
 ``robustwalk/data/recovery.json``; ``--check`` re-evaluates the stored Theta^RC from the stored
 riser position ((5.9)-(5.14), (6.7)-(6.14)). Either prints a summary, or the whole result with
 ``--json [FILE]``. The command's frame is the step-down one's (``robustwalk.cli.run_theta_design``)."""
@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 
 from robustwalk.controllers.recovery import RECOVERY_PATH, load_theta
-from robustwalk.gait import recovery as R
+from robustwalk.reflexes import theta_rc as R
 from robustwalk.cli import run_theta_design, stored, theta_design_parser
 
 #: COBYLA needs the 8 variables plus one evaluations to start

@@ -1,5 +1,5 @@
 """``python -m robustwalk.gait.step_down_design --write [--maxfev N]`` re-optimises the step-down
-controller's Theta^SD on the design model (Sec. 5.2.3, ``robustwalk.gait.step_down``) and
+controller's Theta^SD on the design model (Sec. 5.2.3, ``robustwalk.reflexes.theta_sd``) and
 replaces package data ``robustwalk/data/step_down.json``; ``--check`` re-evaluates the stored
 Theta^SD ((5.9)-(5.14)). Either prints a summary, or the whole result with ``--json [FILE]``.
 
@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from robustwalk.cli import UsageError, run_theta_design, stored, theta_design_parser
 from robustwalk.controllers.step_down import STEP_DOWN_PATH, load_theta
-from robustwalk.gait import step_down as S
+from robustwalk.reflexes import theta_sd as S
 
 #: COBYLA needs the 7 variables plus one evaluations to start
 MIN_MAXFEV = 9

@@ -35,7 +35,7 @@ Objective (5.9): J = max q_T - min q_T over the samples of [t1, t2b] (rad; repor
 Constraints, each a margin >= 0 when met (SI units; COBYLA sees margin / unit), the Sec. 6.2.1
 settings:
 
-* (5.10)-(5.14) on [t1, t2b], figures as ``gait.step_down.step_figures``: (5.10) p_2^h(t2b) > 0;
+* (5.10)-(5.14) on [t1, t2b], figures as ``reflexes.theta_sd.step_figures``: (5.10) p_2^h(t2b) > 0;
   (5.11) max |F_t/F_n| < mu_s = 0.6 (a sample with F_n <= 0 counts as 10); (5.12)
   min F_n > C = 300 N; (5.13) s(t2b) > 1 - delta, delta = 0.1; (5.14) max |dq_T| < 240 deg/s;
 * (6.7) |dq_T(t2b)| < 115 deg/s; (6.8) q_T(t2b) > -10 deg; (6.9) dq_T(t2a) <= 0 (scenario a);
@@ -64,14 +64,14 @@ from robustwalk import layout as L
 from robustwalk.bezier import theta_of
 from robustwalk.controllers.registry import make_controller
 from robustwalk.controllers import outputs as O
-from robustwalk.controllers.fsm_logic import S_EARLY, landing_gate
+from robustwalk.controllers.fsm_logic import S_EARLY, Thresholds, landing_gate
 from robustwalk.controllers.regular import RegularWalking
 from robustwalk.controllers.recovery import THETA_RC_THESIS, Recovery, ThetaRC
 from robustwalk.gait.record import Gait, load_gait
 from robustwalk.gait.section import design_model
 from robustwalk.gait.start import detailed_start
-from robustwalk.gait.step_down import step_constraints, step_figures
-from robustwalk.gait.theta_search import (STARTS, cobyla_search, constraint_report,
+from robustwalk.reflexes.theta_sd import step_constraints, step_figures
+from robustwalk.reflexes.theta_search import (STARTS, cobyla_search, constraint_report,
                                           design_from_starts, margins_of, scaled_margins_of,
                                           start_of)
 from robustwalk.kinematics import toe_position
@@ -174,7 +174,8 @@ def first_swing_shin_contact(tr, ctrl) -> dict | None:
     s = (th - thp) / (thm - thp)
     q_abs = float(q[L.LEG_BLOCK + L.LA] + q[L.TORSO])
     return {"t": float(ev["t"]), "sample": i, "step": int(tr.step[i]), "s": float(s),
-            "q_abs": q_abs, "late": bool(landing_gate(float(s), q_abs))}
+            "q_abs": q_abs,
+            "late": bool(landing_gate(float(s), q_abs, Thresholds.for_gait(thp, thm)))}
 
 
 def scan(gait: Gait, xs=SCAN_XS) -> list[dict]:
@@ -336,7 +337,7 @@ def start_theta(gait: Gait, name: str) -> ThetaRC:
 
 
 def optimize(gait: Gait, start: ThetaRC, t1: T1, maxfev: int = MAXFEV) -> dict:
-    """COBYLA on (5.9)-(5.14), (6.7)-(6.14) from ``start`` (``gait.theta_search``: variables
+    """COBYLA on (5.9)-(5.14), (6.7)-(6.14) from ``start`` (``reflexes.theta_search``: variables
     scaled by :data:`RHOBEG_SCALE`, rhobeg = 1; k_vc, k_vd >= 0). The best feasible point
     evaluated, else the least infeasible (largest smallest scaled margin; ties keep the
     earliest)."""
@@ -355,7 +356,7 @@ def settings() -> dict:
             "gamma_dqLAsw_deg_s": -340.0, "toe_clearance": TOE_CLEARANCE,
             "qLS_sw_t2b_band_deg": [20.0, 26.0], "s1_rc": S1_RC, "s2_rc": S2_RC,
             "thin_width": THIN_WIDTH, "model": "design",
-            "trip": "rw on the detailed model into a 10 cm riser (gait.recovery.scan)",
+            "trip": "rw on the detailed model into a 10 cm riser (reflexes.theta_rc.scan)",
             "friction_limit": "off ((5.11) is a constraint)"}
 
 
@@ -377,7 +378,7 @@ def design(gait: Gait | None = None, maxfev: int = MAXFEV, starts=STARTS) -> dic
                                     lambda th: evaluate(gait, th, t1)[0], CONSTRAINTS, maxfev)
     rw_fig, _ = evaluate(gait, None, t1, controller=RegularWalking)
     return {"description": "Theta^RC (6.6) of the recovery controller, optimised on the design "
-                           "model, Sec. 6.2.1 (robustwalk.gait.recovery)",
+                           "model, Sec. 6.2.1 (robustwalk.reflexes.theta_rc)",
             "command": "python -m robustwalk.gait.recovery_design --write",
             "settings": settings(), **kept,
             "rw_report": {"figures": rw_fig, "margins": margins(rw_fig)}, **runs,

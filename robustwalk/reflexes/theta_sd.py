@@ -52,7 +52,7 @@ from robustwalk.controllers.regular import RegularWalking
 from robustwalk.controllers.step_down import THETA_THESIS, StepDown, ThetaSD
 from robustwalk.gait.record import Gait, load_gait
 from robustwalk.gait.section import design_model
-from robustwalk.gait.theta_search import (STARTS, cobyla_search, constraint_report,
+from robustwalk.reflexes.theta_search import (STARTS, cobyla_search, constraint_report,
                                           design_from_starts, margins_of, scaled_margins_of,
                                           start_of)
 from robustwalk.models import design as D
@@ -146,7 +146,7 @@ def detailed_drop(gait: Gait, height: float = H, steps_before: int = 3) -> Drop:
     state with the new stance toe pinned. The SD step is walked with (B), the swing row raised
     for ``-height``, as on the detailed model."""
     from robustwalk.controllers.registry import make_controller
-    from robustwalk.controllers.section import height_change_estimate
+    from robustwalk.kinematics import height_change_estimate
     from robustwalk.gait.start import detailed_start
     from robustwalk.kinematics import toe_position
     from robustwalk.models import detailed as Dm
@@ -247,7 +247,7 @@ def start_theta(gait: Gait, name: str) -> ThetaSD:
 
 
 def optimize(gait: Gait, start: ThetaSD, maxfev: int = MAXFEV, d: Drop | None = None) -> dict:
-    """COBYLA on (5.9)-(5.14) from ``start`` (``gait.theta_search``: variables scaled by
+    """COBYLA on (5.9)-(5.14) from ``start`` (``reflexes.theta_search``: variables scaled by
     :data:`RHOBEG_SCALE`, so rhobeg = 1; k_vc, k_vd >= 0, a shock absorber). The best feasible
     point evaluated, else the least infeasible (largest smallest scaled margin; ties keep the
     earliest, the start)."""
@@ -274,7 +274,7 @@ def design(gait: Gait | None = None, maxfev: int = MAXFEV, starts=STARTS,
                                     lambda th0: optimize(gait, th0, maxfev, d),
                                     lambda th: evaluate(gait, th, d)[0], CONSTRAINTS, maxfev)
     return {"description": "Theta^SD (5.8) of the step-down controller, optimised on the design "
-                           "model, Sec. 5.2.3 (robustwalk.gait.step_down)",
+                           "model, Sec. 5.2.3 (robustwalk.reflexes.theta_sd)",
             "command": "python -m robustwalk.gait.step_down_design --write",
             "settings": {**settings(), "protocol": protocol, "swing_raise_m": d.swing_raise},
             **kept, **runs,

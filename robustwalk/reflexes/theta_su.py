@@ -178,7 +178,7 @@ def optimize(gait: Gait, start: ThetaSU = THETA_SU_THESIS, maxfev: int = MAXFEV,
     start_ev = evaluate(gait, start)
     return {
         "description": "Theta^SU (6.1) of the step-up controller, optimised on the design model "
-                       "for H = 0.10 m (Sec. 6.1); robustwalk.gait.step_up",
+                       "for H = 0.10 m (Sec. 6.1); robustwalk.reflexes.theta_su",
         "command": COMMAND,
         "theta": best["theta"],
         "theta_names": ["k_vc", "k_vd", "q_mLS_vr"],

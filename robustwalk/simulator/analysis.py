@@ -29,12 +29,6 @@ def stance_toes(traj, params) -> list[float]:
     return [stance_toe_x(traj, first_sample(traj, k), packs) for k in range(traj.steps_walked)]
 
 
-def steps_past(toes, riser_x: float, completed_steps: int) -> int:
-    """Completed steps (index < ``completed_steps``, step 0 excluded: the start) that began with
-    the stance toe beyond ``riser_x``."""
-    return sum(1 for k in range(1, min(len(toes), completed_steps)) if toes[k] > riser_x)
-
-
 def swing_toe_reach(traj, params) -> list[float]:
     """The largest x (m) the swing toe reaches in each step walked."""
     packs = (L.pack(params, first="left"), L.pack(params, first="right"))

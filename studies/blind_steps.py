@@ -1,0 +1,180 @@
+"""``python -m studies.blind_steps drops|rises``: the finite-state machine walks blind drops of
+several heights, or blind rises at many riser positions, on the detailed model, with a choice
+of its step modes' numbers; the measurements behind the fsm controller's choices of Theta^SD
+and Theta^SU (``robustwalk.controllers.fsm``, docs/controllers.md "The fsm controller").
+
+Drops are ``step:-H`` (the riser at x = 1 m); rises of each height stand at each riser
+position. ``--sd``/``--su`` pick the thesis's Theta (5.15)/(6.3) or the stored optimum,
+``--no-schedule`` walks Theta^SD unscheduled, and ``--factor F`` divides the integration step
+by F (the check that a verdict holds at a finer step). Per walk: outcome, cause, steps, the
+mode sequence and the torso's largest peak-to-peak from the fourth step on.
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+
+import numpy as np
+
+from robustwalk.cli import (UsageError, add_json_argument, emit_json, make_parser, number,
+                            positive_int, run_cli)
+
+KINDS = ("drops", "rises")
+THETAS = ("stored", "thesis")
+#: the drops (m) and rises (m) walked by default, and the riser positions of the rises (m)
+DEFAULT_DROPS = (0.06, 0.07, 0.10, 0.15, 0.18, 0.2032, 0.22, 0.25, 0.30, 0.35, 0.40)
+DEFAULT_RISES = (0.10, 0.125)
+DEFAULT_RISERS = (0.79, 1.19, 0.02)
+#: steps a walk is given: drops, rises
+DEFAULT_STEPS = {"drops": 12, "rises": 10}
+#: the torso's peak-to-peak is taken from this step on (the first steps are the start's)
+TORSO_FROM_STEP = 3
+
+
+@dataclass(frozen=True)
+class Choice:
+    """The step modes' numbers the machine walks with."""
+    sd: str = "thesis"
+    su: str = "thesis"
+    schedule: bool = True
+
+
+def machine(gait, choice: Choice):
+    """The fsm controller (detailed model) with the chosen Theta^SD and Theta^SU."""
+    from robustwalk.controllers import fsm as F
+    from robustwalk.controllers.regular import GAMMA_VC_DETAILED
+    from robustwalk.controllers.step_down import THETA_THESIS, StepDown, load_theta
+    from robustwalk.controllers.step_up import THETA_SU_THESIS, StepUp
+    from robustwalk.controllers.step_up import load_theta as load_su
+
+    kw = dict(law="pd", gamma_vc=GAMMA_VC_DETAILED, detailed_mods=True)
+    ctrls = F.default_step_controllers(gait, **kw)
+    ctrls["SD"] = StepDown(gait, THETA_THESIS if choice.sd == "thesis" else load_theta(), **kw)
+    ctrls["SU"] = StepUp(gait, THETA_SU_THESIS if choice.su == "thesis" else load_su(), **kw)
+    return F.FsmWalking(gait, step_controllers=ctrls, sd_schedule=choice.schedule, **kw)
+
+
+def walk(terrain, label: str, steps: int, factor: int, choice: Choice) -> dict:
+    """One blind walk of the machine on ``terrain`` (a :class:`robustwalk.terrain.Terrain`)."""
+    from robustwalk.gait import load_gait
+    from robustwalk.gait.start import detailed_start
+    from robustwalk.simulator import DetailedModel, SimOptions, simulate
+
+    gait = load_gait()
+    start, _ = detailed_start(gait, terrain)
+    tr = simulate(DetailedModel(), machine(gait, choice), start, terrain=terrain, steps=steps,
+                  options=SimOptions().refined("detailed", factor))
+    p2p = tr.torso_p2p_deg()
+    return {"terrain": label, "outcome": tr.outcome, "failure": tr.failure, "steps": tr.steps,
+            "mode_sequence": tr.mode_sequence,
+            "torso_p2p_max_deg": max(p2p[TORSO_FROM_STEP:] or [0.0])}
+
+
+def terrains(kind: str, heights, risers) -> list[tuple[float, float | None, str, object]]:
+    """(height, riser x or None, label, terrain) of every walk: a drop of each height at
+    x = 1 m, or a rise of each height at each riser position."""
+    from robustwalk.terrain import from_profile, parse_terrain
+
+    if kind == "drops":
+        return [(h, None, f"step:{-h:g}", parse_terrain(f"step:{-h}")) for h in heights]
+    lo, hi, dx = risers
+    xs = np.round(np.arange(lo, hi + 0.5 * dx, dx), 4)
+    return [(h, float(x), f"rise {h:g} m at {x:g} m",
+             from_profile([{"x": 0.0, "h": 0.0}, {"x": float(x), "h": h}]))
+            for h in heights for x in xs]
+
+
+def study(kind: str, heights=None, risers=DEFAULT_RISERS, choice: Choice = Choice(),
+          steps: int | None = None, factor: int = 1, jobs: int = 1,
+          progress: bool = True) -> dict:
+    """Every walk of ``kind`` (module docstring): the walks, and per height how many
+    completed."""
+    from joblib import Parallel, delayed
+    from tqdm import tqdm
+
+    heights = tuple(heights) if heights is not None else (
+        DEFAULT_DROPS if kind == "drops" else DEFAULT_RISES)
+    steps = steps or DEFAULT_STEPS[kind]
+    todo = terrains(kind, heights, risers)
+    tasks = (delayed(walk)(terrain, label, steps, factor, choice)
+             for _, _, label, terrain in todo)
+    walks = list(tqdm(Parallel(n_jobs=jobs, return_as="generator")(tasks), total=len(todo),
+                      desc=kind, file=sys.stderr, disable=not progress))
+    for (h, x, _, _), w in zip(todo, walks):
+        w.update({"height_m": h, "riser_x_m": x})
+    completed = {f"{h:g}": sum(w["outcome"] == "completed" for w in walks if w["height_m"] == h)
+                 for h in heights}
+    return {"kind": kind, "sd": choice.sd, "su": choice.su, "schedule": choice.schedule,
+            "steps": steps, "factor": factor, "walks": walks, "completed": completed}
+
+
+def _heights(text: str) -> tuple[float, ...]:
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise UsageError(f"--heights: comma-separated numbers (m), not {text!r}") from None
+    if not all(0.0 < v <= 0.5 for v in values):
+        raise UsageError(f"--heights: each must be in (0, 0.5] m (a riser is at most half a "
+                         f"leg), got {text}")
+    return values
+
+
+def _risers(text: str) -> tuple[float, float, float]:
+    try:
+        lo, hi, dx = (float(v) for v in text.split(":"))
+    except ValueError:
+        raise UsageError(f"--risers: FIRST:LAST:STEP in m, not {text!r}") from None
+    if not (0.3 <= lo <= hi <= 5.0 and dx > 0.0 and (hi - lo) / dx <= 1000):
+        raise UsageError(f"--risers: 0.3 <= FIRST <= LAST <= 5 m, STEP > 0, at most 1000 "
+                         f"positions, got {text}")
+    return lo, hi, dx
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = make_parser("python -m studies.blind_steps",
+                         "The fsm controller on blind drops or rises (detailed model).")
+    parser.add_argument("kind", choices=KINDS, help="drops (step:-H) or rises at each position")
+    parser.add_argument("--heights", default=None, metavar="H,...",
+                        help="heights (m); default: drops "
+                             f"{','.join(f'{h:g}' for h in DEFAULT_DROPS)}, rises "
+                             f"{','.join(f'{h:g}' for h in DEFAULT_RISES)}")
+    parser.add_argument("--risers", default=":".join(f"{v:g}" for v in DEFAULT_RISERS),
+                        metavar="FIRST:LAST:STEP", help="riser positions of the rises (m)")
+    parser.add_argument("--sd", choices=THETAS, default="thesis", help="Theta^SD of SD")
+    parser.add_argument("--su", choices=THETAS, default="thesis", help="Theta^SU of SU")
+    parser.add_argument("--no-schedule", action="store_true", help="Theta^SD unscheduled")
+    parser.add_argument("--steps", type=number(int, 1, 200), default=None,
+                        help="steps per walk (default: 12 drops, 10 rises)")
+    parser.add_argument("--factor", type=number(int, 1, 64, why="a finer step is hours per walk"),
+                        default=1, help="divide the integration step by this")
+    parser.add_argument("--jobs", type=positive_int, default=1, help="joblib workers")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    add_json_argument(parser)
+
+    def body(args) -> int:
+        from robustwalk.jitcache import announce_compilation
+
+        heights = _heights(args.heights) if args.heights is not None else None
+        risers = _risers(args.risers)
+        announce_compilation()
+        result = study(args.kind, heights, risers,
+                       Choice(args.sd, args.su, not args.no_schedule), args.steps,
+                       args.factor, args.jobs, not args.no_progress)
+        emit_json(result, args.json)
+        if args.json != "-":
+            for w in result["walks"]:
+                where = f" at {w['riser_x_m']:.2f} m" if w["riser_x_m"] is not None else ""
+                print(f"{args.kind[:-1]} {w['height_m']:.4f} m{where}: {w['outcome']} "
+                      f"{w['failure'] or ''} steps={w['steps']} modes={'-'.join(w['mode_sequence'])}"
+                      f" torso_p2p={w['torso_p2p_max_deg']:.1f}")
+            for h, n in result["completed"].items():
+                total = sum(f"{w['height_m']:g}" == h for w in result["walks"])
+                print(f"{args.kind[:-1]} {h} m: {n} of {total} completed")
+        return 0
+
+    return run_cli(parser, body, argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
