@@ -47,10 +47,10 @@ from robustwalk.controllers.registry import OUTER_LOOP_CONTROLLERS, make_control
 from robustwalk.controllers import outer
 from robustwalk.controllers.outputs import design_state
 from robustwalk.gait import load_gait
-from robustwalk.gait.start import design_start, detailed_start
+from robustwalk.gait.start import model_and_start
 from robustwalk.impact import IMPACT_WINDOW, landing_intensities
 from robustwalk.layout import DESIGN_NAMES
-from robustwalk.simulator import DesignModel, DetailedModel, SimOptions, Trajectory, simulate
+from robustwalk.simulator import SimOptions, Trajectory, simulate
 from robustwalk.terrain import Terrain, parse_terrain
 
 #: the longest walk (steps): every 1 ms sample is recorded (about 150 kB a step)
@@ -154,10 +154,7 @@ def simulate_walk(model: str = "design", controller: str = "rw", terrain: str = 
     gait = load_gait(gait_path)
     extra = {"gain": gain} if gain is not None else {}
     ctrl = make_controller(controller, gait, model=model, sensing=sensing, law=law, **extra)
-    if model == "design":
-        sim_model, start = DesignModel(), design_start(gait, ter)
-    else:
-        sim_model, start = DetailedModel(), detailed_start(gait, ter)[0]
+    sim_model, start = model_and_start(model, gait, ter)
     bar = None
     if progress:
         from tqdm import tqdm

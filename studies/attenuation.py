@@ -149,14 +149,11 @@ def _controller(name: str, gait, model: str, gain):
 
 def _simulate(controller: str, model: str, terrain, steps: int, delay: float, gain):
     from robustwalk.gait import load_gait
-    from robustwalk.gait.start import design_start, detailed_start
-    from robustwalk.simulator import DesignModel, DetailedModel, simulate
+    from robustwalk.gait.start import model_and_start
+    from robustwalk.simulator import simulate
 
     gait = load_gait()
-    if model == "design":
-        sim_model, start = DesignModel(), design_start(gait, terrain)
-    else:
-        sim_model, start = DetailedModel(), detailed_start(gait, terrain)[0]
+    sim_model, start = model_and_start(model, gait, terrain)
     ctrl = _controller(controller, gait, model, gain)
     return simulate(sim_model, ctrl, start, terrain=terrain, steps=steps, after_last_step=delay)
 

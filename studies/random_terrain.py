@@ -147,18 +147,15 @@ def walk_run(run: int, terrain_seed: int, controller: str, model: str) -> dict:
     from robustwalk import layout as L
     from robustwalk.controllers.registry import make_controller
     from robustwalk.gait import load_gait
-    from robustwalk.gait.start import design_start, detailed_start
-    from robustwalk.simulator import DesignModel, DetailedModel, simulate
+    from robustwalk.gait.start import model_and_start
+    from robustwalk.simulator import simulate
     from robustwalk.terrain import parse_terrain
 
     t0 = time.perf_counter()
     spec = f"random:{terrain_seed}"
     ground = parse_terrain(spec)
     gait = load_gait()
-    if model == "design":
-        sim_model, start = DesignModel(), design_start(gait, ground)
-    else:
-        sim_model, start = DetailedModel(), detailed_start(gait, ground)[0]
+    sim_model, start = model_and_start(model, gait, ground)
     x, h_low, h_high = ground.risers()
     changes = np.diff(ground.heights)[np.diff(ground.heights) != 0.0]
     steps = math.ceil(float(x[-1]) / STEP_LENGTH_LOWER) + FLAT_STEPS  # the robot starts at x = 0

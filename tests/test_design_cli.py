@@ -337,3 +337,18 @@ def test_the_compile_notice_is_armed_before_the_rollouts(tmp_path, monkeypatch, 
     assert design_command.main(args) == 3 and armed == [True]
     assert design_command.main(args + ["--no-progress"]) == 3 and armed == [True]
     capsys.readouterr()
+
+
+def test_the_solver_option_reaches_theorem_h1(first, tmp_path, capsys):
+    """``--solver clarabel`` designs on the same map (the cached rollouts) with cvxpy's problem
+    and Clarabel: the record names the solver, and gamma_min is the IPM's to the solvers'
+    tolerance."""
+    out = tmp_path / "c.json"
+    code = design_command.main(ARGS + ["--cache", str(first["cache"]), "--out", str(out),
+                                       "--solver", "clarabel", "--no-scs"])
+    capsys.readouterr()
+    assert code == 0
+    rec = json.loads(out.read_text())
+    assert rec["solver"]["name"] == "CLARABEL" and rec["verification"]["passed"]
+    assert rec["gamma_min"] == pytest.approx(first["record"]["gamma_min"], rel=1e-5)
+    assert rec["A"] == first["record"]["A"]  # the same map

@@ -211,3 +211,16 @@ def test_poincare_can_use_the_section_without_the_optimiser():
     assert "robustwalk.gait.optimize" not in transitive_imports("robustwalk.gait.section")
     assert _violations(_in("poincare"), ["robustwalk.gait.optimize"],
                        deps=transitive_imports) == []
+
+
+#: modules written by a generator (``scripts/generate_dynamics.py``), not by hand
+GENERATED = {"robustwalk.models._generated"}
+#: the longest a hand-written module may be: one topic, readable in one sitting
+MAX_MODULE_LINES = 600
+
+
+def test_no_hand_written_module_is_over_600_lines():
+    long = {m: n for m, p in MODULES.items() if m not in GENERATED
+            and (n := len(p.read_text().splitlines())) > MAX_MODULE_LINES}
+    assert long == {}
+    assert GENERATED <= set(MODULES)

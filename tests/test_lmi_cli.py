@@ -109,6 +109,15 @@ def test_design_then_studies_end_to_end(tmp_path):
         assert key in d
     assert d["fit"]["r2_holdout"] is None and len(d["qlc"]["N"]) == 2
     assert d["solver"]["status"] == "optimal" and d["verification"]["passed"]
+    assert d["solver"]["name"] == "IPM"
+    r = run("lmi", "--system", str(sysf), "--nu", "5.14", "--solver", "clarabel", "--no-scs",
+            "--json")
+    assert r.returncode == 0, r.stderr
+    c = json.loads(r.stdout)
+    assert c["solver"]["name"] == "CLARABEL" and c["verification"]["passed"]
+    assert c["gamma_min"] == pytest.approx(d["gamma_min"], rel=1e-5)
+    r = run("lmi", "--nu", "5.14", "--solver", "gurobi")
+    assert r.returncode == 2 and "invalid choice" in r.stderr
 
     r = run("studies.tradeoff", "--system", str(sysf), "--points", "4", "--jobs", "2",
             "--json", "--out", str(tmp_path / "to"))

@@ -221,3 +221,46 @@ def test_thirty_state_designs_pass_verification(kind, seed):
     assert res.status == "optimal"
     assert ver["passed"], ver
     assert ver["hinf_sweep"] <= res.gamma_min * (1 + 1e-7)
+
+
+@pytest.mark.parametrize("solver, name", [("clarabel", "CLARABEL"), ("scs", "SCS")])
+def test_every_solver_solves_the_same_theorem(solver, name):
+    """The cvxpy statement of Theorem H.1, solved by Clarabel or by SCS alone, gives the
+    structured IPM's optimum (to the solvers' tolerances) and a gain that passes the same
+    independent verification."""
+    from lmi.verify import verify_design
+
+    sys_ = random_stable_map(8, seed=3)
+    lam, sigma_w = sys_.disturbance_level()
+    nu = math.radians(4.0)
+    ipm = design(sys_, nu, sigma_w)
+    other = design(sys_, nu, sigma_w, solver=solver, allow_scs=False)
+    assert ipm.solver == "IPM" and other.solver == name
+    assert other.status == SolverStatus.OPTIMAL and other.status.solved
+    assert other.gamma_min == pytest.approx(ipm.gamma_min, rel=1e-5)
+    rec = design_record(sys_, other, lam)
+    assert rec["solver"]["name"] == name and rec["solver"]["status"] == "optimal"
+    assert verify_design(rec)["passed"]
+
+
+def test_an_unknown_solver_is_a_value_error():
+    sys_ = random_stable_map(4, seed=1)
+    with pytest.raises(ValueError, match="unknown solver"):
+        design(sys_, 0.1, 0.03, solver="mosek")
+
+
+def test_the_status_vocabulary_is_closed_and_grouped():
+    from lmi import status as S
+
+    assert S.SOLVED | S.CERTIFIED | S.TROUBLE == frozenset(SolverStatus)
+    assert not (S.SOLVED & S.CERTIFIED) and not (S.TROUBLE & (S.SOLVED | S.CERTIFIED))
+    assert SolverStatus.of("infeasible_inaccurate").infeasible
+    assert SolverStatus.of("infeasible_inaccurate").inaccurate
+    assert SolverStatus.OPTIMAL == "optimal"  # the JSON's value
+    import cvxpy as cp
+
+    for name in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE, cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE,
+                 cp.UNBOUNDED, cp.UNBOUNDED_INACCURATE, cp.SOLVER_ERROR, cp.USER_LIMIT):
+        assert SolverStatus.of(name) == name  # every status cvxpy returns has a member
+    with pytest.raises(ValueError):
+        SolverStatus.of("done")

@@ -90,8 +90,9 @@ THETA_SU = THETA_SU_THESIS
 
 def default_step_controllers(gait, **kw) -> dict[str, RegularWalking]:
     """The four step modes' controllers on ``gait`` with the options ``kw`` (law, sensing,
-    gamma_vc, detailed_mods, ...): rw, SD, SU and RC with their stored designs
-    (``robustwalk/data/step_down.json``, ``step_up.json``, ``recovery.json``)."""
+    gamma_vc, detailed_mods, ...): rw; SD and SU with :data:`THETA_SD` and :data:`THETA_SU`
+    (the thesis's (5.15) and (6.3): our optimisations found no feasible point on our gait, see
+    above); RC with its stored design (``robustwalk/data/recovery.json``)."""
     from robustwalk.controllers.recovery import Recovery
 
     return {"RW": RegularWalking(gait, **kw), "SD": StepDown(gait, THETA_SD, **kw),
@@ -102,8 +103,8 @@ class FsmWalking(RegularWalking):
     """The controller of Ch. VII: RW, SD, SU and the trip reflexes RE, RL, RC of Fig. 6.7,
     switched by the surfaces of Fig. 7.2 (``controllers.fsm_logic``).
 
-    ``thresholds``: a ``fsm_logic.Thresholds`` (default: the module's, with q_early computed
-    for this gait's theta+/- by ``fsm_logic.q_early_for``). ``step_controllers``: a dict mode ->
+    ``thresholds``: a ``fsm_logic.Thresholds`` (default ``Thresholds.for_gait``: the module's
+    constants, with q_early computed for this gait's theta+/-). ``step_controllers``: a dict mode ->
     controller for "RW", "SD", "SU", "RC" (default :func:`default_step_controllers` with this
     controller's options); only their numbers (:class:`StepNumbers`) are used. With a
     ``StepDown`` as "SD" the SD step is raised for its drop ((B)) and, with ``transition``,

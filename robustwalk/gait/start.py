@@ -56,3 +56,16 @@ def detailed_start(gait: Gait, terrain: Terrain | None = None, lift: float = 1.0
     det = design_to_detailed_state(state, model)
     det.x[L.HIP_Y] -= ground_sink
     return det, t
+
+
+def model_and_start(model: str, gait: Gait, terrain: Terrain | None = None):
+    """The simulator's model named ``model`` ("design" or "detailed", ``models.MODELS``) and
+    where a walk of ``gait`` on it starts on ``terrain``: (DesignModel(), :func:`design_start`)
+    or (DetailedModel(), :func:`detailed_start`'s state)."""
+    from robustwalk.simulator import DesignModel, DetailedModel
+
+    if model == "design":
+        return DesignModel(), design_start(gait, terrain)
+    if model == "detailed":
+        return DetailedModel(), detailed_start(gait, terrain)[0]
+    raise ValueError(f"model must be 'design' or 'detailed', not {model!r}")
