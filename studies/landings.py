@@ -108,6 +108,9 @@ def main(argv: list[str] | None = None) -> int:
         emit_json({**done.summary, "walks": done.per_walk}, args.json)
         if args.json != "-":
             s = done.summary
+            if not s["landings"]:
+                print(f"no landings on {s['runs']} terrains (every walk fell in its first step)")
+                return 0
             print(f"{s['landings']} landings on {s['runs']} terrains; lowest q_abs "
                   f"{s['q_abs_min']:.4f} rad; {s['below_q_early']} below q_early "
                   f"{s['q_early']:.4f} rad; s_next_max for 1 deg below the lowest: "
