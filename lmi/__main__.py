@@ -10,8 +10,8 @@ from __future__ import annotations
 import math
 import sys
 
-from .cli import (CommandFailed, UsageError, add_json_argument, add_solver_arguments, emit_json, make_parser, number,
-                  positive_float, run_cli)
+from .cli import (CommandFailed, UsageError, add_json_argument, add_solver_arguments, emit_json,
+                  make_parser, number, positive_float, run_cli)
 from .system import MapFileError, example_system_path, load_system_and_disturbance
 
 #: the largest --nu (deg): u are angles, and a saturation beyond half a turn never acts

@@ -329,6 +329,14 @@ def emit_json(obj: Any, target: str | None) -> None:
         write_json(target, obj)
 
 
+def emit_report(obj: Any, target: str | None, summary: Callable[[Any], str]) -> None:
+    """A command's result: JSON per ``--json`` (:func:`emit_json`), and ``summary(obj)`` for a
+    reader on stdout unless the JSON goes there (``--json`` alone: nothing else on stdout)."""
+    emit_json(obj, target)
+    if target != "-":
+        print(summary(obj))
+
+
 # --------------------------------------------------------------------------------------------
 # Running a command
 # --------------------------------------------------------------------------------------------

@@ -141,8 +141,9 @@ def fit_robot_map(*, model: str = "detailed", rollouts: int = DEFAULT_ROLLOUTS,
         # a degenerate fit's R^2 or error is reported as null, not warned about on stderr
         with backend(backend_name, scheduler, jobs) as n_jobs, \
                 np.errstate(divide="ignore", invalid="ignore"):
-            ident = identification.identify(rollouts, seed, model=model, n_jobs=n_jobs, cache_dir=cache_dir,
-                             progress=progress, excited_tol=tol, lam_design=lam)
+            ident = identification.identify(rollouts, seed, model=model, n_jobs=n_jobs,
+                                            cache_dir=cache_dir, progress=progress,
+                                            excited_tol=tol, lam_design=lam)
     except BackendError:
         raise
     except ValueError as exc:  # the fit: too few rollouts walked to split or fit

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from robustwalk.cli import (UsageError, add_json_argument, emit_json, make_parser, number,
+from robustwalk.cli import (UsageError, add_json_argument, emit_report, make_parser, number,
                             positive_int, run_cli)
 
 KINDS = ("drops", "rises")
@@ -109,6 +109,21 @@ def study(kind: str, heights=None, risers=DEFAULT_RISERS, choice: Choice = Choic
             "steps": steps, "factor": factor, "walks": walks, "completed": completed}
 
 
+def format_result(result: dict) -> str:
+    """One line per walk, then per height how many completed."""
+    kind = result["kind"][:-1]
+    lines = []
+    for w in result["walks"]:
+        where = f" at {w['riser_x_m']:.2f} m" if w["riser_x_m"] is not None else ""
+        lines.append(f"{kind} {w['height_m']:.4f} m{where}: {w['outcome']} {w['failure'] or ''} "
+                     f"steps={w['steps']} modes={'-'.join(w['mode_sequence'])} "
+                     f"torso_p2p={w['torso_p2p_max_deg']:.1f}")
+    for h, n in result["completed"].items():
+        total = sum(f"{w['height_m']:g}" == h for w in result["walks"])
+        lines.append(f"{kind} {h} m: {n} of {total} completed")
+    return "\n".join(lines)
+
+
 def _heights(text: str) -> tuple[float, ...]:
     try:
         values = tuple(float(v) for v in text.split(","))
@@ -161,16 +176,7 @@ def main(argv: list[str] | None = None) -> int:
         result = study(args.kind, heights, risers,
                        Choice(args.sd, args.su, not args.no_schedule), args.steps,
                        args.factor, args.jobs, not args.no_progress)
-        emit_json(result, args.json)
-        if args.json != "-":
-            for w in result["walks"]:
-                where = f" at {w['riser_x_m']:.2f} m" if w["riser_x_m"] is not None else ""
-                print(f"{args.kind[:-1]} {w['height_m']:.4f} m{where}: {w['outcome']} "
-                      f"{w['failure'] or ''} steps={w['steps']} modes={'-'.join(w['mode_sequence'])}"
-                      f" torso_p2p={w['torso_p2p_max_deg']:.1f}")
-            for h, n in result["completed"].items():
-                total = sum(f"{w['height_m']:g}" == h for w in result["walks"])
-                print(f"{args.kind[:-1]} {h} m: {n} of {total} completed")
+        emit_report(result, args.json, format_result)
         return 0
 
     return run_cli(parser, body, argv)

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from robustwalk.cli import (add_json_argument, emit_json, make_parser, number, positive_int,
+from robustwalk.cli import (add_json_argument, emit_report, make_parser, number, positive_int,
                             run_cli)
 
 #: the training terrains (App. H.4's generator; the study's seeds start at 9000)
@@ -86,6 +86,16 @@ def study(seed: int = DEFAULT_SEED, runs: int = DEFAULT_RUNS, steps: int = DEFAU
     return Landings(walks, summary)
 
 
+def format_summary(s: dict) -> str:
+    """The study's figures in one line."""
+    if not s["landings"]:
+        return f"no landings on {s['runs']} terrains (every walk fell in its first step)"
+    return (f"{s['landings']} landings on {s['runs']} terrains; lowest q_abs "
+            f"{s['q_abs_min']:.4f} rad; {s['below_q_early']} below q_early {s['q_early']:.4f} "
+            f"rad; s_next_max for 1 deg below the lowest: "
+            f"{s['s_next_max_1deg_below_lowest']:.3f} (in use: {s['s_next_max']})")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = make_parser("python -m studies.landings",
                          "Where rw's swing leg lands on H.4 ground: the data behind the "
@@ -105,16 +115,7 @@ def main(argv: list[str] | None = None) -> int:
 
         announce_compilation()
         done = study(args.seed, args.runs, args.steps, args.jobs, not args.no_progress)
-        emit_json({**done.summary, "walks": done.per_walk}, args.json)
-        if args.json != "-":
-            s = done.summary
-            if not s["landings"]:
-                print(f"no landings on {s['runs']} terrains (every walk fell in its first step)")
-                return 0
-            print(f"{s['landings']} landings on {s['runs']} terrains; lowest q_abs "
-                  f"{s['q_abs_min']:.4f} rad; {s['below_q_early']} below q_early "
-                  f"{s['q_early']:.4f} rad; s_next_max for 1 deg below the lowest: "
-                  f"{s['s_next_max_1deg_below_lowest']:.3f} (in use: {s['s_next_max']})")
+        emit_report({**done.summary, "walks": done.per_walk}, args.json, format_summary)
         return 0
 
     return run_cli(parser, body, argv)

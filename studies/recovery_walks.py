@@ -19,7 +19,7 @@ import json
 import numpy as np
 
 from robustwalk import layout as L
-from robustwalk.cli import add_json_argument, emit_json, make_parser, number, run_cli
+from robustwalk.cli import add_json_argument, emit_report, make_parser, number, run_cli
 from robustwalk.controllers.registry import make_controller
 from robustwalk.controllers.recovery import RECOVERY_PATH, Recovery, load_theta
 from robustwalk.controllers.regular import GAMMA_VC_DETAILED
@@ -78,6 +78,19 @@ def study(factor: int = 1, band: bool = False) -> dict:
             "walks": [walk(gait, x, rc, factor) for x in xs for rc in (False, True)]}
 
 
+def format_walks(result: dict) -> str:
+    """One line per walk: the verdict and the step after t1."""
+    lines = []
+    for w in result["walks"]:
+        after = w["after_t1"] or {}
+        p2p = after.get("torso_p2p_deg")
+        lines.append(f"riser {w['riser_x']:.3f} m, {w['controller']} (h/{w['factor']}): "
+                     f"{w['outcome']} {w['failure'] or ''} steps={w['steps']}; the step after "
+                     f"t1: {after.get('mode')}, torso p2p "
+                     f"{'n/a' if p2p is None else f'{p2p:.1f} deg'}")
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = make_parser("python -m studies.recovery_walks",
                          "rw's late trip over a 10 cm riser, and the recovery controller for "
@@ -92,13 +105,7 @@ def main(argv: list[str] | None = None) -> int:
 
         announce_compilation()
         result = study(args.factor, args.band)
-        emit_json(result, args.json)
-        if args.json != "-":
-            for w in result["walks"]:
-                after = w["after_t1"] or {}
-                print(f"riser {w['riser_x']:.3f} m, {w['controller']} (h/{w['factor']}): "
-                      f"{w['outcome']} {w['failure'] or ''} steps={w['steps']}; the step after "
-                      f"t1: {after.get('mode')}, torso p2p {after.get('torso_p2p_deg', float('nan')):.1f} deg")
+        emit_report(result, args.json, format_walks)
         return 0
 
     return run_cli(parser, body, argv)

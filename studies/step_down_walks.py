@@ -26,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 
 from robustwalk import layout as L
-from robustwalk.cli import (UsageError, add_json_argument, emit_json, make_parser, number,
+from robustwalk.cli import (UsageError, add_json_argument, emit_report, make_parser, number,
                             run_cli)
 from robustwalk.controllers.registry import make_controller
 from robustwalk.controllers.regular import GAMMA_VC_DETAILED
@@ -153,6 +153,17 @@ def h4_study(seed: int, count: int, factors, steps: int = 10) -> dict:
                    for f in factors]}
 
 
+def format_result(result: dict) -> str:
+    """One line per walk (or per H.4 pair)."""
+    lines = [f"{w['terrain']} {w['controller']} (h/{w['factor']}): {w['outcome']} "
+             f"{w['failure'] or ''} steps={w['steps']} modes={' '.join(w['modes'])}"
+             for w in result.get("walks", [])]
+    lines += [f"{p['terrain']} (h/{p['factor']}): SD steps {p['sd_steps']}, bit for bit "
+              f"{p['bit_for_bit']}, rw {p['rw']}, blind step-down {p['blind_step_down']}"
+              for p in result.get("h4", [])]
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = make_parser("python -m studies.step_down_walks",
                          "rw and the blind step-down controller over a drop (detailed model).")
@@ -199,15 +210,7 @@ def main(argv: list[str] | None = None) -> int:
         announce_compilation()
         result = (h4_study(h4[0], h4[1], factors, args.steps) if h4 is not None
                   else study(terrains, controllers, factors, args.steps, args.sensing))
-        emit_json(result, args.json)
-        if args.json != "-":
-            for w in result.get("walks", []):
-                print(f"{w['terrain']} {w['controller']} (h/{w['factor']}): {w['outcome']} "
-                      f"{w['failure'] or ''} steps={w['steps']} modes={' '.join(w['modes'])}")
-            for p in result.get("h4", []):
-                print(f"{p['terrain']} (h/{p['factor']}): SD steps {p['sd_steps']}, bit for "
-                      f"bit {p['bit_for_bit']}, rw {p['rw']}, blind step-down "
-                      f"{p['blind_step_down']}")
+        emit_report(result, args.json, format_result)
         return 0
 
     return run_cli(parser, body, argv)

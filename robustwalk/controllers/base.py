@@ -116,6 +116,10 @@ class VirtualConstraintController(CompiledController):
         p[O.K_MODEL:O.K_MODEL + len(model_block())] = model_block()
         self.params = p
         self.state = np.zeros(O.STATE_SIZE)
+        #: the options it was built with (a controller of the same kind is built from them)
+        self.options = {"law": law, "sensing": sensing, "gamma_vc": gamma_vc, "u_max": u_max,
+                        "ct_omega": ct_omega, "pd_gains": pd_gains, "s_early": s_early,
+                        "s_extend": s_extend, "params": params}
 
     # -- views -------------------------------------------------------------------------------
     @property

@@ -86,8 +86,9 @@ Choices where the thesis is silent or ambiguous (Ch. VIII (b): hand-tuned thresh
     reaches SU by (7.5) (with s_early past 0.75 no landing above Delta H would, and (7.5)
     would be reachable only through RE). 0.66 lies between the two bounds; it also closes the
     gait's clearance window s in [0.35, 0.65] (``gait.constraints``).
-(e) ``q_early`` (:func:`q_early_for` the gait; 3.2231 rad = 184.7 deg for the stored one): (6.5) asks the swing leg to be
-    "advanced sufficiently to yield the next step starting with a value of s close to 0". The
+(e) ``q_early`` (:func:`q_early_for` the gait; 3.2231 rad = 184.7 deg for the stored one):
+    (6.5) asks the swing leg to be "advanced sufficiently to yield the next step starting
+    with a value of s close to 0". The
     next step's theta is pi - q_abs (the swing leg becomes the stance leg, (5.5)), so its first
     s is ``(pi - q_abs - theta+) / (theta- - theta+)``; we ask it to be at most
     :data:`S_NEXT_MAX` = 0.31: ``q_early = pi - theta+ - 0.31 (theta- - theta+)``

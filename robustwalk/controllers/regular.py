@@ -57,6 +57,9 @@ class RegularWalking(VirtualConstraintController):
         self.knee_nominal = knee_nominal
         self.soften_gain = soften_gain
         self.k_vc_nominal = float(self.params[O.K_KVC])
+        self.options.update(detailed_mods=detailed_mods, scuff_threshold=scuff_threshold,
+                            scuff_gain=scuff_gain, knee_nominal=knee_nominal,
+                            soften_gain=soften_gain)
 
     # -- the step-to-step update (App. H.2.2) --------------------------------------------------
     update = None  # u(k) for the current step (rad, (H.7)), None: none

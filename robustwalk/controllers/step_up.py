@@ -152,11 +152,11 @@ class SwitchAtStep(RegularWalking):
     step's start. Both are built on the same gait and options; ``mode`` follows."""
 
     def __init__(self, first: RegularWalking, then: RegularWalking, at: int = 1):
-        self.__dict__.update(first.__dict__)
+        # rw with ``first``'s options; each step's numbers and law parameters are adopted
+        # from the controller that walks it (``_adopt``)
+        super().__init__(first.gait, **first.options)
         self._first, self._then, self._at = first, then, at
-        self.mode = first.mode
-        self.params = first.params.copy()
-        self.state = first.state
+        self._adopt(first)
 
     def _pick(self, sensors: Sensors) -> RegularWalking:
         return self._then if sensors.step >= self._at else self._first
