@@ -8,7 +8,9 @@ import pytest
 
 from robustwalk import layout as L
 from robustwalk.controllers.interface import Sensors
-from robustwalk.controllers import Baseline, RegularWalking, make_controller
+from robustwalk.controllers import make_controller
+from robustwalk.controllers.baseline import Baseline
+from robustwalk.controllers.regular import RegularWalking
 from robustwalk.controllers import outputs as O
 from robustwalk.controllers.model import affine, model_block
 from robustwalk.gait import load_gait

@@ -5,7 +5,7 @@ import pytest
 
 from robustwalk import layout as L
 from robustwalk.bezier import evaluate
-from robustwalk.controllers import RegularWalking
+from robustwalk.controllers.regular import RegularWalking
 from robustwalk.controllers import update_law as U
 from robustwalk.gait import load_gait
 from robustwalk.gait.start import design_start

@@ -1,23 +1,26 @@
 """Controllers: Bezier virtual constraints (Sec. 5.1), the virtual compliance (5.7), the
 regular-walking controller (7.1), the reflexes and the finite-state machine (Chs. V-VII) and the
-outer loop (App. H). :func:`make_controller` builds one by name.
+outer loop (App. H), one per module; :func:`make_controller` builds one by name
+(:mod:`robustwalk.controllers.registry`).
 
-The interface the simulator calls (:mod:`robustwalk.controllers.interface`) is importable
-without the controllers themselves: the names below load on first use.
+Importing the package loads no controller: the interface the simulator calls
+(:mod:`robustwalk.controllers.interface`) comes without them, and so does the kernel cache's
+view of what the simulator's compiled code depends on.
 """
-from importlib import import_module
 
-_HOME = {
-    "Baseline": "baseline", "RegularWalking": "regular", "FsmWalking": "fsm",
-    "OuterLoopWalking": "outer", "CONTROLLERS": "registry",
-    "OUTER_LOOP_CONTROLLERS": "registry", "ALL_CONTROLLERS": "registry",
-    "make_controller": "registry",
-}
-
-__all__ = list(_HOME)
+#: the controllers that need nothing but the gait and the package's stored designs
+CONTROLLERS = ("baseline", "rw", "fsm")
+#: the controllers with an outer loop (App. H): they take a design (``gain``)
+OUTER_LOOP_CONTROLLERS = ("rw+outer",)
+#: every name :func:`make_controller` knows
+ALL_CONTROLLERS = CONTROLLERS + OUTER_LOOP_CONTROLLERS
 
 
-def __getattr__(name: str):
-    if name in _HOME:
-        return getattr(import_module(f".{_HOME[name]}", __name__), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+def make_controller(name: str, gait, **kw):
+    """:func:`robustwalk.controllers.registry.make_controller` (loaded on first use)."""
+    from robustwalk.controllers.registry import make_controller as make
+
+    return make(name, gait, **kw)
+
+
+__all__ = ["CONTROLLERS", "OUTER_LOOP_CONTROLLERS", "ALL_CONTROLLERS", "make_controller"]

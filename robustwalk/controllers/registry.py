@@ -3,18 +3,13 @@
 
 from __future__ import annotations
 
+from robustwalk.controllers import ALL_CONTROLLERS, CONTROLLERS, OUTER_LOOP_CONTROLLERS  # noqa: F401
 from robustwalk.controllers.baseline import Baseline
 from robustwalk.controllers.fsm import FsmWalking
 from robustwalk.controllers.outer import OuterLoopWalking, load_design
 from robustwalk.controllers.regular import GAMMA_VC_DETAILED, RegularWalking
 from robustwalk.models import MODELS
 
-#: the controllers that need nothing but the gait and the package's stored designs
-CONTROLLERS = ("baseline", "rw", "fsm")
-#: the controllers with an outer loop (App. H): they take a design (``gain``)
-OUTER_LOOP_CONTROLLERS = ("rw+outer",)
-#: every name :func:`make_controller` knows
-ALL_CONTROLLERS = CONTROLLERS + OUTER_LOOP_CONTROLLERS
 
 
 def make_controller(name: str, gait, *, model: str = "design", sensing: str = "exact",
