@@ -442,7 +442,7 @@ def _interrupted_while_starting(signum, frame):
 
 
 def guard_start_up(packages: tuple[str, ...]) -> None:
-    """Ctrl-C while a command of ``packages`` is still importing (numba's kernels and cvxpy
+    """Ctrl-C while a command of ``packages`` is still importing (compiled code and cvxpy
     take a second to load), before its :func:`run_cli` takes SIGINT over: one line and exit
     130. Only when the program is ``python -m`` of a module of ``packages`` and Python's own
     handler is in place: a program, test runner or notebook that imports a command module

@@ -1,7 +1,7 @@
 """The structured interior-point method for the LMIs of Theorem H.1 (the default solver).
 
 A primal-dual method for exactly the blocks (H.24), (H.25)_1..m of :mod:`lmi.synthesis`, in
-their scaled form; ~10x faster than a generic conic solver on the robot's 24-state map
+their scaled form; ~10x faster than a generic conic solver on a 24-state map
 (docs/outer_loop.md, "The structured IPM"). It returns a status of
 :class:`lmi.status.SolverStatus` and its iterate; the caller (:meth:`TheoremH1.solve`) decides
 what to accept and falls back to cvxpy + Clarabel.
