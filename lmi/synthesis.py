@@ -183,6 +183,11 @@ class TheoremH1:
         self.set_data(sys, rho, basis)
         kw = {"direct_solve_method": "faer"} if solver == "CLARABEL" else {}
         kw.update(opts)
+        # no warm start: cvxpy would update the previous solve's solver in place (Clarabel
+        # keeps the old data's equilibration; SCS starts from the old iterate), and a solve's
+        # answer would depend on what was solved before it (a Clarabel solve of the shipped
+        # example made Clarabel fail numerically on the example's A x 100 afterwards)
+        kw.setdefault("warm_start", False)
         t0 = time.perf_counter()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")      # the status is checked below, not warned about

@@ -264,3 +264,22 @@ def test_the_status_vocabulary_is_closed_and_grouped():
         assert SolverStatus.of(name) == name  # every status cvxpy returns has a member
     with pytest.raises(ValueError):
         SolverStatus.of("done")
+
+
+@pytest.mark.slow
+def test_a_solve_does_not_depend_on_what_was_solved_before():
+    """One compiled cvxpy problem serves every map of a shape; without warm starts a solve's
+    verdict is the same after any earlier solve (a warm-started Clarabel kept the shipped
+    example's equilibration and failed numerically on the example's A x 100, which is
+    infeasible)."""
+    from lmi.system import example_system_path, from_dict, load_system_and_disturbance
+    import json
+
+    example, _lam, sigma_w = load_system_and_disturbance(example_system_path())
+    design(example, math.radians(5.14), sigma_w, solver="clarabel")
+    d = json.loads(example_system_path().read_text())
+    d["A"] = (100.0 * np.array(d["A"])).tolist()
+    unstable = from_dict(d)
+    with pytest.raises(SynthesisError) as info:
+        design(unstable, math.radians(5.14), unstable.disturbance_level()[1])
+    assert info.value.infeasible
