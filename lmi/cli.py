@@ -376,15 +376,21 @@ def run_cli(parser: argparse.ArgumentParser, body: Callable[[argparse.Namespace]
 
 def _unsafe_to_interrupt(frame, unsafe_modules: tuple[str, ...]) -> bool:
     """Would a KeyboardInterrupt raised in ``frame`` be lost or do harm? Inside a module of
-    ``unsafe_modules`` (see :func:`run_cli`), or inside any import (a compiler may import
+    ``unsafe_modules`` (see :func:`run_cli`), inside any import (a compiler may import
     modules while it works; an interrupted import leaves a half-made module behind and makes
-    the interpreter end by SIGINT whatever the exit code)."""
+    the interpreter end by SIGINT whatever the exit code), or inside ``tempfile`` (the atomic
+    writer's temporary file would be left behind)."""
     # any frame on the stack counts: a callback's own calls are inside the C callback too,
     # and an exception raised there is printed as "Exception ignored" and lost
     while frame is not None:
-        if unsafe_modules and frame.f_globals.get("__name__", "").startswith(unsafe_modules):
+        name = frame.f_globals.get("__name__", "")
+        if unsafe_modules and name.startswith(unsafe_modules):
             return True
         if frame.f_code.co_filename.startswith("<frozen importlib"):
+            return True
+        if name == "tempfile":
+            # inside mkstemp the temporary file exists before the atomic writer knows its
+            # name: an interrupt there would leave it behind
             return True
         frame = frame.f_back
     return False

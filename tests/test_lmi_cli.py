@@ -162,3 +162,25 @@ def test_ctrl_c_waits_while_any_frame_on_the_stack_is_a_c_callback():
     assert not cli._unsafe_to_interrupt(seen["frame"], ())   # lmi alone knows no compiler
     inner()
     assert not cli._unsafe_to_interrupt(seen["frame"], COMPILED_CODE_CALLBACKS)
+
+
+def test_ctrl_c_waits_while_tempfile_makes_the_temporary_file():
+    """Inside ``tempfile.mkstemp`` the temporary file exists before the atomic writer knows
+    its name: a KeyboardInterrupt raised there (at once, or deferred to the next call) would
+    leave it behind, so a frame of ``tempfile`` is unsafe too; the writer's own frames are
+    not (its cleanup runs there)."""
+    import sys
+
+    from lmi import cli
+
+    seen = {}
+
+    def inner():
+        seen["frame"] = sys._getframe()
+
+    tempfile_module = {"__name__": "tempfile", "inner": inner}
+    exec("def _mkstemp_inner():\n    inner()\n", tempfile_module)
+    tempfile_module["_mkstemp_inner"]()
+    assert cli._unsafe_to_interrupt(seen["frame"], ())
+    inner()
+    assert not cli._unsafe_to_interrupt(seen["frame"], ())
