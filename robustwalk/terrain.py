@@ -45,6 +45,9 @@ __all__ = [
     "parse_terrain",
     "penetration",
     "random_terrain",
+    "random_spec",
+    "parse_height_range",
+    "H4_HEIGHTS",
     "read_json_file",
     "segment_index",
     "step",
@@ -60,7 +63,7 @@ MAX_RISER = 0.5
 MAX_HEIGHT = 100.0
 
 _UNKNOWN_TERRAIN = (
-    "unknown terrain {spec!r}: expected flat, step:H, course:NAME, random:SEED "
+    "unknown terrain {spec!r}: expected flat, step:H, course:NAME, random:SEED[:HMIN:HMAX] "
     "or a JSON profile path"
 )
 
@@ -453,11 +456,40 @@ COURSES: dict[str, list[dict]] = {
 }
 
 
+#: App. H.4's riser heights (m): "heights and depths from 1.5 cm to 5 cm"
+H4_HEIGHTS = (0.015, 0.05)
+
+
+def parse_height_range(text: str) -> tuple[float, float]:
+    """``HMIN:HMAX`` (m) of the H.4 generator's riser heights: 0 <= HMIN <= HMAX <= the
+    largest riser (:data:`MAX_RISER`). Raises ``ValueError`` with a one-line message."""
+    low, sep, high = str(text).partition(":")
+    try:
+        h_min, h_max = float(low), float(high)
+    except ValueError:
+        h_min = h_max = math.nan
+    if not (sep and math.isfinite(h_min) and math.isfinite(h_max)):
+        raise ValueError(f"bad riser heights {text!r}: expected HMIN:HMAX in metres")
+    if not 0.0 <= h_min <= h_max <= MAX_RISER:
+        raise ValueError(f"bad riser heights {text!r}: need 0 <= HMIN <= HMAX <= {MAX_RISER:g} m")
+    return h_min, h_max
+
+
+def random_spec(seed: int, heights: tuple[float, float] = H4_HEIGHTS) -> str:
+    """The terrain spec of the H.4 generator at ``seed`` with riser ``heights`` (m):
+    ``random:SEED`` for the thesis's 1.5-5 cm, ``random:SEED:HMIN:HMAX`` otherwise."""
+    if tuple(float(h) for h in heights) == H4_HEIGHTS:
+        return f"random:{int(seed)}"
+    return f"random:{int(seed)}:{heights[0]:g}:{heights[1]:g}"
+
+
 def parse_terrain(spec: str) -> Terrain:
     """Terrain from a command-line string: ``flat``, ``step:H`` (a rise or drop of H m at
     x = 1.0), ``course:NAME`` (a key of :data:`COURSES`), ``random:SEED`` (App. H.4, a
-    non-negative int seed) or the path of a JSON profile file.  Bad strings raise ``ValueError``
-    with a one-line message."""
+    non-negative int seed), ``random:SEED:HMIN:HMAX`` (the same generator with riser heights
+    drawn from [HMIN, HMAX] m: the same seed gives the same treads and signs at any range) or
+    the path of a JSON profile file.  Bad strings raise ``ValueError`` with a one-line
+    message."""
     if not isinstance(spec, str):
         raise ValueError(_UNKNOWN_TERRAIN.format(spec=spec))
     text = spec.strip()
@@ -473,13 +505,20 @@ def parse_terrain(spec: str) -> Terrain:
             raise ValueError(f"bad terrain {spec!r}: step:H needs H as a finite number of metres")
         return step(height)
     if sep and kind == "random":
+        seed_text, sep_h, heights_text = argument.partition(":")
         try:
-            seed = int(argument)
+            seed = int(seed_text)
         except ValueError:
             seed = -1
         if seed < 0:
             raise ValueError(f"bad terrain {spec!r}: random:SEED needs a non-negative integer seed")
-        return random_terrain(seed)
+        if not sep_h:
+            return random_terrain(seed)
+        try:
+            heights = parse_height_range(heights_text)
+        except ValueError as exc:
+            raise ValueError(f"bad terrain {spec!r}: {exc}") from None
+        return random_terrain(seed, step_height_range=heights)
     if sep and kind == "course":
         if argument not in COURSES:
             raise ValueError(

@@ -42,6 +42,7 @@ import numpy as np
 
 from robustwalk.cli import (UsageError, add_json_argument, emit_json, make_output_dir, make_parser,
                      output_dir, run_cli, save_figure, write_text)
+from robustwalk.terrain import H4_HEIGHTS, random_spec
 from studies.per_step import ADDED_PER_STEP, PER_STEP_DECIMALS
 from studies.random_terrain import MODELS, PROTOCOL_VERSION, run_path
 from robustwalk.simulator.outcomes import Outcome
@@ -146,7 +147,8 @@ def step_rows(runs: list[dict]) -> list[dict]:
     for run in runs:
         steps = run["per_step"]
         n = len(steps["step"])
-        ground = parse_terrain(f"random:{run['terrain_seed']}")
+        heights = run["protocol"].get("heights_m", H4_HEIGHTS)
+        ground = parse_terrain(random_spec(run["terrain_seed"], heights))
         riser_x, _, _ = ground.risers()
         streak_sign, streak_length, streak_change = "none", 0, 0.0
         for i in range(n):

@@ -49,6 +49,7 @@ from robustwalk.cli import (UsageError, add_json_argument, emit_json, make_outpu
 from robustwalk.params import SAMPLE_PERIOD
 from robustwalk.models import MODELS
 from robustwalk.simulator.analysis import first_sample, stance_toe_x
+from robustwalk.terrain import H4_HEIGHTS, parse_height_range, random_spec
 from studies.per_step import ADDED_PER_STEP, PER_STEP_DECIMALS, step_records  # noqa: F401
 from studies.statistics import mcnemar_exact, wilson_interval
 from robustwalk.simulator.outcomes import FailureCause, Outcome
@@ -101,15 +102,18 @@ def _design_digest() -> str:
     return hashlib.sha256(Path(DEFAULT_DESIGN).read_bytes()).hexdigest()[:16]
 
 
-def protocol(model: str, controller: str) -> dict:
+def protocol(model: str, controller: str, heights=H4_HEIGHTS) -> dict:
     """What a stored run was made under; a run stored under another protocol is redone. An
-    outer-loop controller walks the shipped design, so its file is part of the protocol."""
+    outer-loop controller walks the shipped design, so its file is part of the protocol; a
+    riser-height range other than H.4's is too (so a directory holds one range)."""
     from robustwalk.controllers.registry import OUTER_LOOP_CONTROLLERS
 
     out = {"version": PROTOCOL_VERSION, "model": model, "controller": controller,
            "gait_sha256": gait_digest(), "flat_steps": FLAT_STEPS}
     if controller in OUTER_LOOP_CONTROLLERS:
         out["design_sha256"] = _design_digest()
+    if tuple(heights) != H4_HEIGHTS:
+        out["heights_m"] = [float(h) for h in heights]
     return out
 
 
@@ -141,9 +145,11 @@ def judge(traj, ground, params) -> dict:
             "end_sample": len(traj.t) - 1}
 
 
-def walk_run(run: int, terrain_seed: int, controller: str, model: str) -> dict:
-    """Walk terrain ``random:terrain_seed`` with ``controller`` on ``model`` and return the run's
-    record (the row of runs.csv and what summary.json counts, plus the walk's wall time)."""
+def walk_run(run: int, terrain_seed: int, controller: str, model: str,
+             heights=H4_HEIGHTS) -> dict:
+    """Walk terrain ``random:terrain_seed`` (riser ``heights``, m) with ``controller`` on
+    ``model`` and return the run's record (the row of runs.csv and what summary.json counts,
+    plus the walk's wall time)."""
     from robustwalk import layout as L
     from robustwalk.controllers.registry import make_controller
     from robustwalk.gait import load_gait
@@ -152,7 +158,7 @@ def walk_run(run: int, terrain_seed: int, controller: str, model: str) -> dict:
     from robustwalk.terrain import parse_terrain
 
     t0 = time.perf_counter()
-    spec = f"random:{terrain_seed}"
+    spec = random_spec(terrain_seed, heights)
     ground = parse_terrain(spec)
     gait = load_gait()
     sim_model, start = model_and_start(model, gait, ground)
@@ -214,7 +220,7 @@ def walk_run(run: int, terrain_seed: int, controller: str, model: str) -> dict:
     # the last before the step at whose start it completed
     record["per_step"] = step_records(traj, ground, sim_model.params, k_end, end)
     record["steps_requested"] = steps
-    record["protocol"] = protocol(model, controller)
+    record["protocol"] = protocol(model, controller, heights)
     record["wall_s"] = time.perf_counter() - t0
     return record
 
@@ -337,7 +343,7 @@ class TerrainStudy:
 
 
 def run_study(runs: int, seed: int, controllers: list[str], model: str, out: Path,
-              jobs: int = 1, progress: bool = True) -> TerrainStudy:
+              jobs: int = 1, progress: bool = True, heights=H4_HEIGHTS) -> TerrainStudy:
     """The App. H.4 study: walk every (terrain, controller) not stored yet in ``out``, store
     each as it ends, then rebuild runs.csv and summary.json from the stored runs.
 
@@ -358,6 +364,9 @@ def run_study(runs: int, seed: int, controllers: list[str], model: str, out: Pat
         joblib workers (the results do not depend on it).
     progress : bool
         A progress bar on stderr.
+    heights : (float, float)
+        The risers' height range (m): H.4's 1.5-5 cm by default; ``random:SEED:HMIN:HMAX``
+        otherwise (the same treads and signs, :func:`robustwalk.terrain.random_terrain`).
 
     Returns
     -------
@@ -368,7 +377,8 @@ def run_study(runs: int, seed: int, controllers: list[str], model: str, out: Pat
 
     t0 = time.perf_counter()
     seeds = terrain_seeds(seed, runs)
-    protocols = {c: protocol(model, c) for c in controllers}
+    heights = tuple(float(h) for h in heights)
+    protocols = {c: protocol(model, c, heights) for c in controllers}
     tasks = [(i, s, c) for i, s in enumerate(seeds) for c in controllers]
     stored = {}
     for i, s, c in tasks:
@@ -379,7 +389,7 @@ def run_study(runs: int, seed: int, controllers: list[str], model: str, out: Pat
     make_output_dir(out)
     if todo:
         results = Parallel(n_jobs=jobs, return_as="generator_unordered")(
-            delayed(walk_run)(i, s, c, model) for i, s, c in todo)
+            delayed(walk_run)(i, s, c, model, heights) for i, s, c in todo)
         with tqdm(total=len(tasks), initial=len(tasks) - len(todo), desc="random terrain",
                   unit="walk", file=sys.stderr, disable=not progress) as bar:
             for record in results:
@@ -395,7 +405,7 @@ def run_study(runs: int, seed: int, controllers: list[str], model: str, out: Pat
     summary = {
         "model": model, "controllers": summarise(records, controllers),
         "runs": runs, "seed": seed, "terrain_seeds": seeds,
-        "terrains": [f"random:{s}" for s in seeds],
+        "terrains": [random_spec(s, heights) for s in seeds], "heights_m": list(heights),
         "completion": f"{FLAT_STEPS} steps onto the flat after the last riser",
         "other_includes": ["other", "stalled", "numerical"],
         "interval": "Wilson score, 95 %",
@@ -425,9 +435,12 @@ def format_table(summary: dict) -> str:
                      f"and {p['b']} survives {p['a_fails_b_survives']}, the reverse "
                      f"{p['b_fails_a_survives']}; exact McNemar p = {p['mcnemar_exact_p']:.4g}")
     t = summary["timing"]
-    lines.append(f"{summary['model']} model; terrains random:{summary['seed']}.."
-                 f"random:{summary['seed'] + summary['runs'] - 1}; walked {t['walked_now']} now, "
-                 f"{t['stored_before']} stored before; wall {t['wall_s']:.0f} s")
+    terrains = summary.get("terrains") or [f"random:{summary['seed']}",
+                                            f"random:{summary['seed'] + summary['runs'] - 1}"]
+    first, last = terrains[0], terrains[-1]
+    lines.append(f"{summary['model']} model; terrains {first}..{last}; walked "
+                 f"{t['walked_now']} now, {t['stored_before']} stored before; wall "
+                 f"{t['wall_s']:.0f} s")
     return "\n".join(lines)
 
 
@@ -453,6 +466,16 @@ def parse_controllers(text: str) -> list[str]:
     return parse_names(text, "--controllers", "controller", CONTROLLERS)
 
 
+def height_range(text: str) -> tuple[float, float]:
+    """argparse type of ``--heights HMIN:HMAX``."""
+    import argparse
+
+    try:
+        return parse_height_range(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def build_parser():
     from robustwalk.controllers import ALL_CONTROLLERS as CONTROLLERS
 
@@ -467,6 +490,9 @@ def build_parser():
                     default=0, help="terrain seed of run 0; run i walks random:SEED+i")
     ap.add_argument("--controllers", default="rw",
                     help=f"comma-separated, each one of {', '.join(CONTROLLERS)}")
+    ap.add_argument("--heights", default=None, metavar="HMIN:HMAX", type=height_range,
+                    help="riser heights (m) of the H.4 generator; default H.4's 0.015:0.05 "
+                         "(terrains random:SEED:HMIN:HMAX: the same treads and signs)")
     ap.add_argument("--model", choices=MODELS, default="detailed", help="the robot model")
     ap.add_argument("--jobs", type=number(int, 1, 256, why="joblib worker processes"),
                     default=1, help="parallel walks (joblib, loky processes)")
@@ -484,7 +510,8 @@ def body(args) -> int:
     controllers = parse_controllers(args.controllers)
     announce_compilation()
     done = run_study(args.runs, args.seed, controllers, args.model, Path(args.out),
-                     jobs=args.jobs, progress=not args.no_progress)
+                     jobs=args.jobs, progress=not args.no_progress,
+                     heights=args.heights or H4_HEIGHTS)
     emit_json({**done.summary, "out": args.out}, args.json)
     if args.json != "-":
         print(format_table(done.summary))

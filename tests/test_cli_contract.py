@@ -39,6 +39,7 @@ import studies.landings as landings_command
 import studies.linear_verification as lv_command
 import studies.random_terrain as random_terrain_command
 import studies.recovery_walks as recovery_walks_command
+import studies.roughness as roughness_command
 import studies.step_down_walks as step_down_walks_command
 import studies.tradeoff as tradeoff_command
 from lmi.cli import UsageError, check_output_file
@@ -75,6 +76,9 @@ COMMANDS = {
                                                "--no-progress"]),
     "step_down_walks": (step_down_walks_command.main, ["--controllers", "rw", "--steps", "1"]),
     "recovery_walks": (recovery_walks_command.main, []),
+    "roughness": (roughness_command.main, ["--levels", "0.015:0.05,0.02:0.065", "--runs", "1",
+                                           "--model", "design", "--controllers", "rw,rw-clamped",
+                                           "--no-progress"]),
 }
 
 
@@ -279,6 +283,10 @@ BOUNDS = [
     ("walk", ["--terrain", "step:1e9"], "at most 0.5 m"),
     ("walk", ["--steps", "100000"], "<= 1000"),
     ("random_terrain", ["--runs", "100000"], "<= 10000"),
+    ("random_terrain", ["--heights", "0.05:0.02"], "need 0 <= HMIN <= HMAX <= 0.5 m"),
+    ("random_terrain", ["--heights", "0.02"], "expected HMIN:HMAX in metres"),
+    ("roughness", ["--levels", "0.02:0.065,0.1:0.9"], "need 0 <= HMIN <= HMAX <= 0.5 m"),
+    ("roughness", ["--controllers", "rw,pid"], "unknown controller 'pid'"),
     ("random_terrain", ["--controllers", "rw+outer+re"], "unknown controller 'rw+outer+re'"),
     ("falls", ["--controller", "rw+outer+re"], "invalid choice: 'rw+outer+re'"),
     ("attenuation", ["--sequences", "1000000"], "<= 100000"),
@@ -396,6 +404,17 @@ def _check_attenuation(report, tmp_path):
         "attenuation.json", "attenuation.pdf", "attenuation.png", "runs.csv"]
 
 
+def _check_roughness(report, _tmp):
+    assert report["levels_m"] == [[0.015, 0.05], [0.02, 0.065]]
+    assert set(report["curves"]) == {"rw", "rw-clamped"}
+    for curve in report["curves"].values():
+        assert [p["heights_m"] for p in curve] == report["levels_m"]
+        assert all(p["counts"]["runs"] == 1 for p in curve)
+    assert [len(p["pairs"]) for p in report["paired"]] == [1, 1]
+    assert report["terrains"] == ["random:9000 .. random:9000",
+                                  "random:9000:0.02:0.065 .. random:9000:0.02:0.065"]
+
+
 def _check_landings(report, _tmp):
     assert report["runs"] == 1 and report["landings"] == len(report["walks"][0][2]) >= 1
     assert report["q_abs_min"] == min(report["walks"][0][2])
@@ -422,7 +441,7 @@ def _check_recovery_walks(report, _tmp):
 
 CHECKS = {"attenuation": _check_attenuation, "landings": _check_landings,
           "blind_steps": _check_blind_steps, "step_down_walks": _check_step_down_walks,
-          "recovery_walks": _check_recovery_walks, "figures": _check_figures, "walk": _check_walk, "bench": _check_bench,
+          "recovery_walks": _check_recovery_walks, "roughness": _check_roughness, "figures": _check_figures, "walk": _check_walk, "bench": _check_bench,
           "random_terrain": _check_random_terrain, "falls": _check_falls}
 
 
@@ -431,7 +450,7 @@ CHECKS = {"attenuation": _check_attenuation, "landings": _check_landings,
 def test_json_on_stdout_parses(name, tmp_path, inputs, capsys):
     extra = ["--json"]
     if name in ("tradeoff", "linear_verification", "figures", "random_terrain", "falls",
-                "attenuation"):
+                "attenuation", "roughness"):
         extra += ["--out", str(tmp_path / "out")]
     main, argv = _argv(name, inputs, extra)
     code, out, err = _run(main, argv, capsys)

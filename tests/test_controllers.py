@@ -240,3 +240,31 @@ def test_realistic_sensing_walks(gait, model):
                     options=SimOptions(record=True))
     assert traj.outcome == "completed", traj.failure
     assert 0.85 < traj.mean_speed < 1.15
+
+
+@pytest.mark.parametrize("model", ["design", "detailed"])
+def test_rw_clamped_is_rw_with_the_outputs_held_at_s_1(gait, model):
+    """``rw-clamped`` (the thesis's rw, (5.4) with s clamped at 1) differs from ``rw`` in the
+    one parameter that continues the outputs past s = 1, nothing else."""
+    from robustwalk.controllers import outputs as O
+    from robustwalk.controllers.regular import S_EXTEND_RW
+
+    rw = make_controller("rw", gait, model=model)
+    clamped = make_controller("rw-clamped", gait, model=model)
+    assert type(clamped) is type(rw)
+    assert rw.params[O.K_S_EXTEND] == S_EXTEND_RW and clamped.params[O.K_S_EXTEND] == 1.0
+    differ = np.flatnonzero(rw.params != clamped.params)
+    assert differ.tolist() == [O.K_S_EXTEND]
+    assert clamped.options == {**rw.options, "s_extend": 1.0}
+
+
+def test_rw_clamped_walks_rws_walk_while_s_stays_below_1():
+    """On the design model's flat orbit s never passes 1, so the two walk the same walk bit
+    for bit; down a 5 cm drop the step lasts past s = 1 and they part."""
+    from robustwalk.walking import walk
+
+    a, b = walk("design", "rw", "flat", 4).trajectory, walk("design", "rw-clamped", "flat", 4).trajectory
+    assert np.array_equal(a.u, b.u) and np.array_equal(a.q, b.q)
+    a = walk("design", "rw", "step:-0.05", 4).trajectory
+    b = walk("design", "rw-clamped", "step:-0.05", 4).trajectory
+    assert not (a.u.shape == b.u.shape and np.array_equal(a.u, b.u))

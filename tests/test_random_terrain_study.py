@@ -411,3 +411,23 @@ def test_a_two_controller_study_has_the_paired_section(tmp_path, capsys):
     assert p["mcnemar_exact_p"] == stats.mcnemar_exact(p["a_fails_b_survives"],
                                                        p["b_fails_a_survives"])
     assert "paired" not in _study(tmp_path / "one", 1, capsys)
+
+
+def test_a_height_range_is_part_of_the_protocol_and_the_terrains(tmp_path):
+    """``--heights`` walks random:SEED:HMIN:HMAX; the range is in each run's protocol (so a
+    directory's runs of another range are walked again) and in the summary; H.4's own range
+    leaves the protocol as it was."""
+    from robustwalk.terrain import H4_HEIGHTS
+
+    out = tmp_path / "study"
+    rough = study.run_study(1, 9000, ["rw"], "design", out, progress=False,
+                            heights=(0.02, 0.065))
+    assert rough.summary["terrains"] == ["random:9000:0.02:0.065"]
+    assert rough.summary["heights_m"] == [0.02, 0.065]
+    record = json.loads(study.run_path(out, "design", "rw", 9000).read_text())
+    assert record["protocol"]["heights_m"] == [0.02, 0.065]
+    assert "heights_m" not in study.protocol("design", "rw", H4_HEIGHTS)
+    assert study.load_run(study.run_path(out, "design", "rw", 9000),
+                          study.protocol("design", "rw")) is None  # another range: walk again
+    h4 = study.run_study(1, 9000, ["rw"], "design", out, progress=False)
+    assert h4.summary["terrains"] == ["random:9000"] and h4.summary["timing"]["walked_now"] == 1

@@ -1,5 +1,6 @@
 """Tests of robustwalk.terrain: heights, risers, contact penetration, parsing, App. H.4 generator."""
 import json
+import re
 import math
 
 import numpy as np
@@ -244,19 +245,27 @@ def test_parse_every_form(ground, tmp_path):
 @pytest.mark.parametrize(
     "spec, message",
     [
-        ("xyz", "unknown terrain 'xyz': expected flat, step:H, course:NAME, random:SEED or a JSON profile path"),
+        ("xyz", "unknown terrain 'xyz': expected flat, step:H, course:NAME, "
+                "random:SEED[:HMIN:HMAX] or a JSON profile path"),
         ("", "unknown terrain ''"),
         ("step:abc", "step:H needs H as a finite number"),
         ("step:", "step:H needs H as a finite number"),
         ("step:inf", "step:H needs H as a finite number"),
         ("random:1.5", "non-negative integer seed"),
         ("random:-3", "non-negative integer seed"),
+        ("random:-3:0.02:0.04", "non-negative integer seed"),
+        ("random:3:0.04:0.02", "need 0 <= HMIN <= HMAX <= 0.5 m"),
+        ("random:3:0.02:0.6", "need 0 <= HMIN <= HMAX <= 0.5 m"),
+        ("random:3:-0.01:0.02", "need 0 <= HMIN <= HMAX <= 0.5 m"),
+        ("random:3:0.02", "expected HMIN:HMAX in metres"),
+        ("random:3:a:b", "expected HMIN:HMAX in metres"),
+        ("random:3:0.02:nan", "expected HMIN:HMAX in metres"),
         ("course:nowhere", "unknown course 'nowhere': expected one of"),
         ("no/such/file.json", "terrain profile file not found"),
     ],
 )
 def test_parse_errors(spec, message):
-    with pytest.raises(ValueError, match=message.replace("(", r"\(")) as error:
+    with pytest.raises(ValueError, match=re.escape(message)) as error:
         parse_terrain(spec)
     assert "\n" not in str(error.value)
 
@@ -265,9 +274,31 @@ def test_unknown_terrain_message_is_exact():
     with pytest.raises(ValueError) as error:
         parse_terrain("xyz")
     assert str(error.value) == (
-        "unknown terrain 'xyz': expected flat, step:H, course:NAME, random:SEED "
+        "unknown terrain 'xyz': expected flat, step:H, course:NAME, random:SEED[:HMIN:HMAX] "
         "or a JSON profile path"
     )
+
+
+@pytest.mark.parametrize("seed", [0, 9000, 123456])
+def test_a_height_range_keeps_the_seeds_treads_and_signs(seed):
+    """random:SEED:HMIN:HMAX draws the signs, magnitudes and treads of random:SEED in the same
+    order: only the riser heights scale into the new range."""
+    from robustwalk.terrain import H4_HEIGHTS, random_spec
+
+    h4 = parse_terrain(f"random:{seed}")
+    assert parse_terrain(f"random:{seed}:{H4_HEIGHTS[0]}:{H4_HEIGHTS[1]}") == h4
+    for low, high in ((0.02, 0.065), (0.0, 0.01), (0.09, 0.09)):
+        other = parse_terrain(f"random:{seed}:{low}:{high}")
+        np.testing.assert_array_equal(other.x_starts, h4.x_starts)
+        d_h4, d_other = np.diff(h4.heights), np.diff(other.heights)
+        assert np.array_equal(np.sign(d_h4), np.sign(d_other)) or low == 0.0
+        magnitudes = np.abs(d_other)
+        assert np.all(magnitudes >= low - 1e-12) and np.all(magnitudes <= high + 1e-12)
+        # the same uniform draw, mapped to the range
+        u = (np.abs(d_h4) - H4_HEIGHTS[0]) / (H4_HEIGHTS[1] - H4_HEIGHTS[0])
+        np.testing.assert_allclose(magnitudes, low + u * (high - low), atol=1e-12)
+        assert parse_terrain(random_spec(seed, (low, high))) == other
+    assert random_spec(seed) == f"random:{seed}"
 
 
 def test_courses_have_the_thesis_heights():

@@ -9,7 +9,7 @@ view of what the simulator's compiled code depends on.
 """
 
 #: the controllers that need nothing but the gait and the package's stored designs
-CONTROLLERS = ("baseline", "rw", "fsm")
+CONTROLLERS = ("baseline", "rw", "rw-clamped", "fsm")
 #: the controllers with an outer loop (App. H): they take a design (``gain``)
 OUTER_LOOP_CONTROLLERS = ("rw+outer",)
 #: every name :func:`make_controller` knows

@@ -14,12 +14,14 @@ from robustwalk.models import MODELS
 
 def make_controller(name: str, gait, *, model: str = "design", sensing: str = "exact",
                     law: str | None = None, gain=None, **kw):
-    """A controller by its command-line name (``baseline``, ``rw``, ``fsm`` or ``rw+outer``) walking
-    ``gait`` (a ``robustwalk.gait.Gait``) on the design or the detailed model. ``rw+outer``
+    """A controller by its command-line name (``baseline``, ``rw``, ``rw-clamped``, ``fsm`` or
+    ``rw+outer``) walking ``gait`` (a ``robustwalk.gait.Gait``) on the design or the detailed model. ``rw+outer``
     takes ``gain``: the design (a dict, or the path of the design JSON; default the package's
     ``robustwalk/data/outer_design.json``, see ``controllers.outer``); the others refuse one. On the detailed model the
     App. E / 7.3 modifications are switched on and the default law is the feedforward + PD law
-    (5.6); on the design model it is the gait's (computed torque)."""
+    (5.6); on the design model it is the gait's (computed torque). ``rw-clamped`` is the thesis's
+    rw: the outputs held at s = 1 past the end of the step ((5.4) with s clamped), where ``rw``
+    continues them along their tangent to s = ``regular.S_EXTEND_RW``."""
     if model not in MODELS:
         raise ValueError(f"model must be 'design' or 'detailed', not {model!r}")
     detailed = model == "detailed"
@@ -31,7 +33,9 @@ def make_controller(name: str, gait, *, model: str = "design", sensing: str = "e
         raise ValueError(f"controller {name!r} takes no gain")
     if name == "baseline":
         return Baseline(gait, sensing=sensing, law=law, **kw)
-    if name == "rw":
+    if name in ("rw", "rw-clamped"):
+        if name == "rw-clamped":
+            kw["s_extend"] = 1.0
         kw.setdefault("gamma_vc", GAMMA_VC_DETAILED if detailed else 1.0)
         kw.setdefault("detailed_mods", detailed)
         return RegularWalking(gait, sensing=sensing, law=law, **kw)

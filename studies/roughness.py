@@ -1,0 +1,189 @@
+"""``python -m studies.roughness``: failure rate against roughness, per controller, on the same
+terrain seeds at several riser-height ranges of the App. H.4 generator.
+
+Each level is a range HMIN:HMAX (m) of the risers' heights: the terrains
+``random:SEED:HMIN:HMAX`` keep each seed's treads and signs and scale its heights into the
+range (``robustwalk.terrain.random_terrain``), so the levels differ in roughness alone. Every
+level is a random-terrain study of its own (``studies.random_terrain.run_study``, stored in
+``OUT/level_HMIN_HMAX``, resumable): per controller the failure rate with its Wilson 95 %
+interval and the causes, and per pair of controllers the exact McNemar test on the same
+terrains. The figure draws the failure rate against the level's largest riser, one line per
+controller, with the intervals.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from robustwalk.cli import (UsageError, add_json_argument, emit_report, make_output_dir,
+                            make_parser, number, output_dir, run_cli, save_figure, write_json)
+from robustwalk.models import MODELS
+from robustwalk.terrain import parse_height_range
+
+#: the default levels: H.4's 1.5-5 cm and the same range scaled by 1.3, 1.6 and 1.9
+DEFAULT_LEVELS = ((0.015, 0.05), (0.0195, 0.065), (0.024, 0.08), (0.0285, 0.095))
+DEFAULT_RUNS, DEFAULT_SEED = 150, 9000
+
+
+@dataclass(frozen=True)
+class RoughnessStudy:
+    """The levels (HMIN, HMAX in m) and, per level, its random-terrain study."""
+    levels: list
+    studies: list
+
+    def curve(self, controller: str) -> list[dict]:
+        """Per level: HMIN, HMAX, failure rate, its interval and the failures by cause."""
+        return [{"heights_m": list(level), "failure_rate": s.failure_rate(controller),
+                 "ci95": s.interval(controller), "counts": s.counts(controller)}
+                for level, s in zip(self.levels, self.studies)]
+
+    def record(self) -> dict:
+        controllers = self.studies[0].controllers if self.studies else []
+        return {"levels_m": [list(level) for level in self.levels],
+                "curves": {c: self.curve(c) for c in controllers},
+                "paired": [{"heights_m": list(level), "pairs": s.paired}
+                           for level, s in zip(self.levels, self.studies)],
+                "terrains": [s.summary["terrains"][0] + " .. " + s.summary["terrains"][-1]
+                             for s in self.studies],
+                "model": self.studies[0].summary["model"] if self.studies else None}
+
+
+def level_dir(out: Path, level) -> Path:
+    """Where a level's study is stored."""
+    return Path(out) / f"level_{level[0]:g}_{level[1]:g}"
+
+
+def study(levels, runs: int = DEFAULT_RUNS, seed: int = DEFAULT_SEED,
+          controllers=("rw", "rw+outer"), model: str = "detailed",
+          out: Path = Path("results/roughness"), jobs: int = 1,
+          progress: bool = True) -> RoughnessStudy:
+    """Every level's random-terrain study (module docstring).
+
+    Parameters
+    ----------
+    levels : sequence of (float, float)
+        Riser-height ranges (m).
+    runs, seed : int
+        Terrains ``random:SEED:..`` .. ``random:SEED+RUNS-1:..`` at every level.
+    controllers : sequence of str
+        Controller names, each walked on every terrain of every level.
+    model : {"detailed", "design"}
+    out : Path
+        One directory per level below it (:func:`level_dir`).
+    jobs : int
+        joblib workers.
+
+    Returns
+    -------
+    RoughnessStudy
+    """
+    from studies.random_terrain import run_study
+
+    levels = [tuple(float(h) for h in level) for level in levels]
+    done = [run_study(runs, seed, list(controllers), model, level_dir(out, level), jobs=jobs,
+                      progress=progress, heights=level) for level in levels]
+    return RoughnessStudy(levels, done)
+
+
+def figure(result: RoughnessStudy, path_stem: Path) -> list[str]:
+    """Failure rate (%) against the level's largest riser (cm), one line per controller, with
+    the Wilson 95 % intervals; PNG and PDF."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rec = result.record()
+    fig, ax = plt.subplots(figsize=(6.0, 4.0))
+    for k, (controller, curve) in enumerate(rec["curves"].items()):
+        x = [100 * p["heights_m"][1] + 0.08 * (k - 0.5) for p in curve]
+        y = [100 * p["failure_rate"] for p in curve]
+        lo = [y_i - 100 * p["ci95"][0] for y_i, p in zip(y, curve)]
+        hi = [100 * p["ci95"][1] - y_i for y_i, p in zip(y, curve)]
+        ax.errorbar(x, y, yerr=[lo, hi], marker="o", capsize=3, label=controller)
+    ax.set_xlabel("largest riser of the level (cm)")
+    ax.set_ylabel("failure rate (%), Wilson 95 %")
+    ax.set_title(f"{rec['model']} model, the same seeds at every level")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    files = []
+    for suffix in ("png", "pdf"):
+        path = Path(f"{path_stem}.{suffix}")
+        save_figure(fig, path, dpi=120)
+        files.append(str(path))
+    plt.close(fig)
+    return files
+
+
+def format_table(record: dict) -> str:
+    lines = [f"{'level (m)':16s}" + "".join(f"{c:>26s}" for c in record["curves"])]
+    for i, level in enumerate(record["levels_m"]):
+        cells = []
+        for curve in record["curves"].values():
+            p = curve[i]
+            lo, hi = p["ci95"]
+            cells.append(f"{100 * p['failure_rate']:7.1f} % ({100 * lo:4.1f}-{100 * hi:4.1f})")
+        lines.append(f"{level[0]:g}:{level[1]:g}".ljust(16) + "".join(f"{c:>26s}" for c in cells))
+        for pair in record["paired"][i]["pairs"]:
+            lines.append(f"{'':16s}{pair['a']} fails and {pair['b']} survives "
+                         f"{pair['a_fails_b_survives']}, the reverse "
+                         f"{pair['b_fails_a_survives']}; exact McNemar p = "
+                         f"{pair['mcnemar_exact_p']:.4g}")
+    return "\n".join(lines)
+
+
+def _levels(text: str) -> list[tuple[float, float]]:
+    try:
+        levels = [parse_height_range(part) for part in text.split(",") if part.strip()]
+    except ValueError as exc:
+        raise UsageError(f"--levels: {exc}") from None
+    if not levels:
+        raise UsageError("--levels: give at least one HMIN:HMAX")
+    return levels
+
+
+def main(argv: list[str] | None = None) -> int:
+    from robustwalk.controllers import ALL_CONTROLLERS
+
+    parser = make_parser("python -m studies.roughness",
+                         "Failure rate against roughness: the same H.4 seeds at several "
+                         "riser-height ranges.")
+    parser.add_argument("--levels", metavar="HMIN:HMAX,...",
+                        default=",".join(f"{a:g}:{b:g}" for a, b in DEFAULT_LEVELS),
+                        help="riser-height ranges (m)")
+    parser.add_argument("--runs", type=number(int, 1, 10_000), default=DEFAULT_RUNS,
+                        help="terrains per level")
+    parser.add_argument("--seed", type=number(int, 0, 2**32 - 1 - 10_000),
+                        default=DEFAULT_SEED, help="the first terrain's seed")
+    parser.add_argument("--controllers", default="rw,rw+outer",
+                        help=f"comma-separated, each one of {', '.join(ALL_CONTROLLERS)}")
+    parser.add_argument("--model", choices=MODELS, default="detailed", help="the robot model")
+    parser.add_argument("--jobs", type=number(int, 1, 256), default=1, help="joblib workers")
+    parser.add_argument("--out", default="results/roughness", metavar="DIR", type=output_dir,
+                        help="one study per level below it, and the figure")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    add_json_argument(parser)
+
+    def body(args) -> int:
+        from robustwalk.jitcache import announce_compilation
+        from studies.random_terrain import parse_controllers
+
+        levels = _levels(args.levels)
+        controllers = parse_controllers(args.controllers)
+        announce_compilation()
+        out = make_output_dir(args.out)
+        result = study(levels, args.runs, args.seed, controllers, args.model, out, args.jobs,
+                       not args.no_progress)
+        record = result.record()
+        record["files"] = figure(result, out / "roughness")
+        write_json(out / "roughness.json", record)
+        emit_report(record, args.json, format_table)
+        return 0
+
+    return run_cli(parser, body, argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
