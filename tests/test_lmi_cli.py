@@ -140,28 +140,34 @@ def test_design_then_studies_end_to_end(tmp_path):
             assert (tmp_path / "lv" / f"{name}.{ext}").stat().st_size > 0
 
 
+def _frames_called_from(module_name: str):
+    """(a frame called from a function of a module named ``module_name``, an ordinary one)."""
+    import sys
+
+    seen = []
+
+    def inner():
+        seen.append(sys._getframe())
+
+    scope = {"__name__": module_name, "inner": inner}
+    exec("def caller():\n    inner()\n", scope)
+    scope["caller"]()
+    inner()
+    return seen[0], seen[1]
+
+
 def test_ctrl_c_waits_while_any_frame_on_the_stack_is_a_c_callback():
     """llvmlite's object-cache callback calls ctypes.string_at: a KeyboardInterrupt raised in
     that call is inside the C callback too, and would be printed as "Exception ignored" and
     lost. So a frame counts as unsafe when any frame under it belongs to a C callback, not only
     when it does itself; an ordinary frame is safe."""
-    import sys
-
     from lmi import cli
     from robustwalk.cli import COMPILED_CODE_CALLBACKS
 
-    seen = {}
-
-    def inner():
-        seen["frame"] = sys._getframe()
-
-    callback_module = {"__name__": "llvmlite.binding.executionengine", "inner": inner}
-    exec("def notify():\n    inner()\n", callback_module)
-    callback_module["notify"]()
-    assert cli._unsafe_to_interrupt(seen["frame"], COMPILED_CODE_CALLBACKS)
-    assert not cli._unsafe_to_interrupt(seen["frame"], ())   # lmi alone knows no compiler
-    inner()
-    assert not cli._unsafe_to_interrupt(seen["frame"], COMPILED_CODE_CALLBACKS)
+    in_callback, ordinary = _frames_called_from("llvmlite.binding.executionengine")
+    assert cli._unsafe_to_interrupt(in_callback, COMPILED_CODE_CALLBACKS)
+    assert not cli._unsafe_to_interrupt(in_callback, ())   # lmi alone knows no compiler
+    assert not cli._unsafe_to_interrupt(ordinary, COMPILED_CODE_CALLBACKS)
 
 
 def test_ctrl_c_waits_while_tempfile_makes_the_temporary_file():
@@ -169,18 +175,8 @@ def test_ctrl_c_waits_while_tempfile_makes_the_temporary_file():
     its name: a KeyboardInterrupt raised there (at once, or deferred to the next call) would
     leave it behind, so a frame of ``tempfile`` is unsafe too; the writer's own frames are
     not (its cleanup runs there)."""
-    import sys
-
     from lmi import cli
 
-    seen = {}
-
-    def inner():
-        seen["frame"] = sys._getframe()
-
-    tempfile_module = {"__name__": "tempfile", "inner": inner}
-    exec("def _mkstemp_inner():\n    inner()\n", tempfile_module)
-    tempfile_module["_mkstemp_inner"]()
-    assert cli._unsafe_to_interrupt(seen["frame"], ())
-    inner()
-    assert not cli._unsafe_to_interrupt(seen["frame"], ())
+    in_tempfile, ordinary = _frames_called_from("tempfile")
+    assert cli._unsafe_to_interrupt(in_tempfile, ())
+    assert not cli._unsafe_to_interrupt(ordinary, ())
