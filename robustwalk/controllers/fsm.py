@@ -192,21 +192,21 @@ class FsmWalking(RegularWalking):
         """The numbers of a step that begins in ``mode``: the step mode's, or for SD and the
         transition those of their Theta^SD (``step_down.sd_numbers``: rw's with the Theta);
         after a landing more than Delta H below the tread left, an SD or transition step's
-        swing row is raised for that drop (Sec. 5.3 (B))."""
-        drop = drop_of(height_change, self.thresholds.delta_h)
-        if self.theta_sd is None:
-            drop = 0.0
-        if mode == "SD" and self.theta_sd is not None:
-            self._theta_walked = self.scheduled_theta_sd(drop)
-            theta = self._theta_walked
-        elif mode == TRANSITION_MODE:
-            theta = transition_theta(self.gait, self._theta_walked)
-        else:
+        swing row is raised for that drop (Sec. 5.3 (B)). The SD step walks the Theta^SD of
+        :meth:`_load` (``_theta_walked``), and the transition is built on it."""
+        if self.theta_sd is None or mode not in ("SD", TRANSITION_MODE):
             return self.numbers[mode]
+        drop = drop_of(height_change, self.thresholds.delta_h)
+        theta = (self._theta_walked if mode == "SD"
+                 else transition_theta(self.gait, self._theta_walked))
         return sd_numbers(self.numbers["RW"], StepParams(mode, theta, drop))
 
     def _load(self, mode: str, height_change: float = 0.0) -> None:
-        """Load the numbers of the step that begins (before ``start_of_step``)."""
+        """Load the numbers of the step that begins (before ``start_of_step``); an SD step
+        first schedules its Theta^SD on the drop."""
+        if mode == "SD" and self.theta_sd is not None:
+            self._theta_walked = self.scheduled_theta_sd(
+                drop_of(height_change, self.thresholds.delta_h))
         load_step_numbers(self, self.step_numbers(mode, height_change))
 
     def _log(self, sensors: Sensors, event: str, arc: FL.Arc, **values) -> None:

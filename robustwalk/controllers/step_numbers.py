@@ -36,14 +36,6 @@ class StepNumbers:
         return cls(a, float(controller.k_vc_nominal), float(controller.params[O.K_KVD]),
                    float(controller.params[O.K_QVR]))
 
-    def with_rows(self, rows: dict[int, np.ndarray]) -> "StepNumbers":
-        """These numbers with the coefficient rows ``{row: coefficients}`` replaced."""
-        a = np.array(self.alpha, float)
-        for row, values in rows.items():
-            a[row] = values
-        a.setflags(write=False)
-        return StepNumbers(a, self.k_vc, self.k_vd, self.q_mls_vr)
-
 
 def load_step_numbers(controller, numbers: StepNumbers, mode: str | None = None) -> None:
     """Set ``controller``'s numbers for the step that begins (and the steps after it, until

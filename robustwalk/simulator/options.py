@@ -58,8 +58,7 @@ class SimOptions:
         a verdict is checked at a finer step."""
         if not (isinstance(factor, (int, np.integer)) and factor >= 1):
             raise ValueError(f"the refinement factor must be an integer >= 1, not {factor!r}")
-        field_name = "design_substeps" if model == "design" else "detailed_substeps"
-        return dataclasses.replace(self, **{field_name: self.substeps(model) * int(factor)})
+        return self._with_substeps(model, self.substeps(model) * int(factor))
 
     def with_step(self, model: str, dt: float | None) -> "SimOptions":
         """These options with ``model``'s integration step set to ``dt`` (s; None keeps it), a
@@ -72,5 +71,8 @@ class SimOptions:
         if n < 1 or abs(per_sample - n) > 1e-6 * per_sample or n > MAX_SUBSTEPS:
             raise ValueError(f"--dt must divide the {self.sample_period * 1e3:g} ms sample period "
                              f"into 1 to {MAX_SUBSTEPS} equal steps, not {dt!r}")
+        return self._with_substeps(model, n)
+
+    def _with_substeps(self, model: str, n: int) -> "SimOptions":
         field_name = "design_substeps" if model == "design" else "detailed_substeps"
         return dataclasses.replace(self, **{field_name: n})
