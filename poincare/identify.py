@@ -89,25 +89,29 @@ class Identified:
 def identify(n: int = DEFAULT_ROLLOUTS, seed: int = 0, *, model: str = "detailed",
              lam_design: float = 0.05, n_jobs: int = -1, cache_dir=None, progress: bool = True,
              excited_tol: float | None = DESIGN_EXCITED_TOL, validate: bool = True,
-             decay_check: bool = True) -> Identified:
-    """Collect ``n`` rollouts (cached) and fit (H.12) to them on the excited subspace
-    (``excited_tol``; None: the full 15 states); with ``validate``, a second set over
-    W = [-lam_design, lam_design] measures the map's error there; with ``decay_check``, the
-    flat-walk decay gives the dominant eigenvalue without a fit."""
+             decay_check: bool = True, delay: float = DEFAULT_DELAY, outputs=("eta",),
+             weights=(1.0,), lam: float = DEFAULT_LAMBDA,
+             u_box: float = DEFAULT_U_BOX) -> Identified:
+    """Collect ``n`` rollouts (cached) at the section ``delay`` and fit (H.12) to them, with
+    the output rows ``outputs`` (``regression.fit``), on the excited subspace (``excited_tol``;
+    None: the full 15 states); with ``validate``, a second set over W = [-lam_design,
+    lam_design] measures the map's error there; with ``decay_check``, the flat-walk decay gives
+    the dominant eigenvalue without a fit. ``lam`` and ``u_box`` are the rollouts' ranges of
+    d, w (m) and u, v (rad)."""
     data = collect(n, seed, model=model, n_jobs=n_jobs, cache_dir=cache_dir, progress=progress,
-                   label="rollouts: fit")
+                   label="rollouts: fit", delay=delay, lam=lam, u_box=u_box)
     projection = None
     if excited_tol is not None:
         projection, _ = excited_subspace(np.vstack([data.xi_k, data.xi_next]), excited_tol)
-    fitted = fit(data, holdout=HOLDOUT, projection=projection)
+    fitted = fit(data, holdout=HOLDOUT, projection=projection, outputs=outputs, weights=weights)
     summary = fitted.summary()
     report = {"rollouts": {"count": n, "seed": seed, "model": model, "walked": len(data.xi_k),
                            "fell": data.n_fell,
                            "fell_by_cause": {k: v for k, v in data.fell.items() if v},
-                           "cache_key": data.key, "lambda": DEFAULT_LAMBDA,
-                           "u_box": DEFAULT_U_BOX, "perturbation": DEFAULT_PERTURBATION,
+                           "cache_key": data.key, "lambda": float(lam),
+                           "u_box": float(u_box), "perturbation": DEFAULT_PERTURBATION,
                            "start_scales": START_SCALES.tolist()},
-              "section": {"delay": DEFAULT_DELAY,
+              "section": {"delay": float(delay),
                           "x_star": {"left": data.x_star[0].tolist(),
                                      "right": data.x_star[1].tolist()}},
               "r2_holdout": fitted.r2_eta, **summary,
@@ -115,7 +119,8 @@ def identify(n: int = DEFAULT_ROLLOUTS, seed: int = 0, *, model: str = "detailed
     if validate:
         n_val = max(8, int(round(VALIDATION_FRACTION * n)))
         val = collect(n_val, seed + 1, model=model, lam=lam_design, n_jobs=n_jobs,
-                      cache_dir=cache_dir, progress=progress, label="rollouts: validation")
+                      cache_dir=cache_dir, progress=progress, label="rollouts: validation",
+                      delay=delay, u_box=u_box)
         report["validation_over_W"] = {"lambda": lam_design, "seed": seed + 1,
                                        "fell": val.n_fell, **evaluate(fitted, val)}
     if decay_check:

@@ -36,6 +36,7 @@ from poincare.identify import DEFAULT_ROLLOUTS, DESIGN_EXCITED_TOL, Identified
 from poincare.parallel import BackendError, backend
 from poincare.regression import STATE_LABELS, compare_dominant, system_record
 from poincare.rollouts import DEFAULT_DELAY, rollout_cache_dir
+from poincare.variants import ETA, Variant, design_matrices
 
 #: the W of the design, m (App. H.2.1: steps of up to 5 cm)
 DEFAULT_LAMBDA = 0.05
@@ -101,6 +102,7 @@ class RobotMap:
     cache_hit: bool
     wall_s: float
     rollouts: dict
+    variant: Variant = ETA
 
 
 @dataclass(frozen=True)
@@ -129,10 +131,10 @@ def fit_robot_map(*, model: str = "detailed", rollouts: int = DEFAULT_ROLLOUTS,
                   lam: float = DEFAULT_LAMBDA, excited_tol: float = DESIGN_EXCITED_TOL,
                   seed: int = 0, jobs: int = -1, backend_name: str = "loky",
                   scheduler: str | None = None, cache: str | Path | None = None,
-                  progress: bool = True) -> RobotMap:
-    """The rollouts and the regressed map (H.12)-(H.14); the parameters are
-    :func:`design_outer_loop`'s. Raises :class:`poincare.parallel.BackendError` (before any
-    work) or :class:`FitFailed`."""
+                  progress: bool = True, variant: Variant = ETA) -> RobotMap:
+    """The rollouts and the regressed map (H.12)-(H.14), in the form ``variant`` designs on
+    (:func:`poincare.variants.design_matrices`); the parameters are :func:`design_outer_loop`'s.
+    Raises :class:`poincare.parallel.BackendError` (before any work) or :class:`FitFailed`."""
     cache_dir = rollout_cache_dir(cache)
     tol = excited_tol or None
     before = _snapshot(cache_dir)
@@ -143,7 +145,10 @@ def fit_robot_map(*, model: str = "detailed", rollouts: int = DEFAULT_ROLLOUTS,
                 np.errstate(divide="ignore", invalid="ignore"):
             ident = identification.identify(rollouts, seed, model=model, n_jobs=n_jobs,
                                             cache_dir=cache_dir, progress=progress,
-                                            excited_tol=tol, lam_design=lam)
+                                            excited_tol=tol, lam_design=lam,
+                                            delay=variant.delay, outputs=variant.outputs,
+                                            weights=variant.weights,
+                                            lam=variant.rollout_lambda, u_box=variant.u_box)
     except BackendError:
         raise
     except ValueError as exc:  # the fit: too few rollouts walked to split or fit
@@ -161,24 +166,31 @@ def fit_robot_map(*, model: str = "detailed", rollouts: int = DEFAULT_ROLLOUTS,
     ro = {**ident.report["rollouts"], "cache_hit": cache_hit,
           "cache_dir": str(cache_dir).replace(str(Path.home()), "~", 1),
           "wall_s": wall, "backend": backend_name, "jobs": jobs, "scheduler": scheduler}
-    return RobotMap(system_record(f, lam=lam), ident, lam, cache_hit, wall, ro)
+    record = system_record(f, lam=lam, matrices=design_matrices(f, variant))
+    record["variant"] = variant.record()
+    return RobotMap(record, ident, lam, cache_hit, wall, ro, variant)
 
 
 def design_on_map(robot_map: RobotMap, nu_deg: float, *, solver: str = "ipm",
-                  allow_scs: bool = True, map_file: str | None = None) -> OuterLoopDesign:
+                  allow_scs: bool = True, map_file: str | None = None,
+                  gamma_factor: float = 1.0) -> OuterLoopDesign:
     """Theorem H.1 on a regressed map at nu (deg), recorded and verified; the parameters are
     :func:`design_outer_loop`'s. Raises :class:`lmi.synthesis.SynthesisError`."""
     # the map as lmi reads it from its file (a JSON round trip leaves the floats unchanged)
     sys_ = from_dict(json.loads(json.dumps(robot_map.record)))
     lam, sigma_w = sys_.disturbance_level(robot_map.lam)
     h1 = synthesis.design(sys_, math.radians(nu_deg), sigma_w, solver=solver,
-                          allow_scs=allow_scs)
+                          allow_scs=allow_scs, gamma_factor=gamma_factor)
     rec = design_record(sys_, h1, lam, map_file)
     f = robot_map.identified.fitted
     report = robot_map.identified.report
     rec["fit"] = fit_record(report)
     rec["rollouts"] = dict(robot_map.rollouts)
     rec["section"] = section_record(report)
+    rec["section"]["landing"] = robot_map.variant.landing
+    rec["variant"] = robot_map.variant.record()
+    # the inputs K moves (0 alpha^1, 1 alpha^2), as the rw+outer controller reads them
+    rec["inputs"] = list(robot_map.variant.inputs)
     if f.projection is not None:
         # the matrix itself, as the rw+outer controller reads it (controllers.outer)
         rec["projection"] = f.projection
@@ -199,7 +211,8 @@ def design_outer_loop(nu_deg: float, *, model: str = "detailed",
                       jobs: int = -1, backend_name: str = "loky", scheduler: str | None = None,
                       cache: str | Path | None = None, solver: str = "ipm",
                       allow_scs: bool = True, map_file: str | None = None,
-                      progress: bool = True) -> OuterLoopDesign:
+                      progress: bool = True, variant: Variant = ETA,
+                      gamma_factor: float = 1.0) -> OuterLoopDesign:
     """The outer loop's saturated gain on the robot at nu (App. H): :func:`fit_robot_map`,
     then :func:`design_on_map`.
 
@@ -231,6 +244,12 @@ def design_outer_loop(nu_deg: float, *, model: str = "detailed",
         Where the caller keeps the map: the record names it (``map_file``, ``system_file``).
     progress : bool
         Progress bars and stage lines on stderr.
+    variant : poincare.variants.Variant
+        The section, outputs, inputs and information of the design (default: eta at the
+        rollouts' default section, both inputs).
+    gamma_factor : float
+        1: the gain of gamma_min; above 1, the least-effort gain guaranteeing this multiple of
+        gamma_min (:func:`lmi.synthesis.design`).
 
     Returns
     -------
@@ -248,6 +267,7 @@ def design_outer_loop(nu_deg: float, *, model: str = "detailed",
     """
     robot_map = fit_robot_map(model=model, rollouts=rollouts, lam=lam, excited_tol=excited_tol,
                               seed=seed, jobs=jobs, backend_name=backend_name,
-                              scheduler=scheduler, cache=cache, progress=progress)
+                              scheduler=scheduler, cache=cache, progress=progress,
+                              variant=variant)
     return design_on_map(robot_map, nu_deg, solver=solver, allow_scs=allow_scs,
-                         map_file=map_file)
+                         map_file=map_file, gamma_factor=gamma_factor)

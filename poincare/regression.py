@@ -14,6 +14,10 @@ From the rollouts' (xi(k), u(k), w(k), xi(k+1), eta(k+1)) (:mod:`poincare.rollou
   the same reading (eta = -dq_LA_st - dq_T / 2), so C is fitted by least squares of eta(k+1) on
   xi(k+1) (exact up to rounding on the rollouts; compare :func:`eta_row`) and D = E = 0: u(k)
   and w(k) act after the reading.
+* Other output rows (``outputs``): ``"speed"``, the hip's mean speed over the step u(k) acts in
+  (``Dataset.speed_u``) minus its nominal value, times a weight (rad/s per m/s, so that gamma
+  keeps eta's units), regressed on [xi(k), u(k), w(k), 1]: its D and E are what u(k) and the
+  landing w(k) do to that step's speed, which the LMIs see directly.
 * The rows are split into training and held-out sets by a seeded permutation; R^2 and the
   one-step error are measured on the held-out rows, which the fit never saw.
 """
@@ -32,6 +36,8 @@ RCOND = 1e-8
 #: a singular value below this fraction of the largest marks a direction the data barely
 #: excite (the default of the projection, :func:`excited_subspace`)
 EXCITED_TOL = 1e-3
+#: the output rows a map can carry: eta (H.10) and the speed of the step u(k) acts in
+OUTPUTS = ("eta", "speed")
 #: the names of xi's coordinates (H.11)
 STATE_LABELS = ([f"{n} - *" for n in SECTION_NAMES] + [f"d{n} - *" for n in SECTION_NAMES]
                 + ["v_alpha1", "v_alpha2", "d"])
@@ -96,9 +102,9 @@ class FittedMap:
     A: np.ndarray  # (n, n)
     B: np.ndarray  # (n, 2)
     Bw: np.ndarray  # (n, 1)
-    C: np.ndarray  # (1, n)
-    D: np.ndarray  # (1, 2)
-    E: np.ndarray  # (1, 1)
+    C: np.ndarray  # (p, n), one row per output
+    D: np.ndarray  # (p, 2)
+    E: np.ndarray  # (p, 1)
     offset: np.ndarray  # (n,) the constant column c, not part of (H.12)
     singular_values: np.ndarray  # of the scaled [X_k; U_k; W_k; 1]^T, descending
     r2_state: np.ndarray  # (n,) held-out R^2 of each coordinate of xi(k+1)
@@ -110,6 +116,13 @@ class FittedMap:
     state_labels: list = field(default_factory=lambda: list(STATE_LABELS))
     #: (r, 15) rows T with z = T xi the reduced state, None when the full state is kept
     projection: np.ndarray | None = None
+    #: the output rows of C, D, E (names of :data:`OUTPUTS`) and their weights
+    outputs: tuple = ("eta",)
+    weights: tuple = (1.0,)
+    #: held-out R^2 of each output row (eta's as predicted through the map, the others directly)
+    r2_outputs: dict = field(default_factory=dict)
+    #: (1, n) eta(k) - eta* = C_eta xi(k), kept for the reports whatever the outputs are
+    C_eta: np.ndarray | None = None
 
     @property
     def eigenvalues(self) -> np.ndarray:
@@ -133,7 +146,9 @@ class FittedMap:
                 "eigenvalues": [[float(z.real), float(z.imag)] for z in ev],
                 "spectral_radius": float(np.abs(ev).max()),
                 "offset": self.offset.tolist(),
-                "reduced": None if self.projection is None else int(self.projection.shape[0])}
+                "reduced": None if self.projection is None else int(self.projection.shape[0]),
+                "outputs": list(self.outputs), "output_weights": list(self.weights),
+                "r2_outputs": dict(self.r2_outputs)}
 
 
 def _regressor(xi, u, w) -> np.ndarray:
@@ -141,11 +156,19 @@ def _regressor(xi, u, w) -> np.ndarray:
 
 
 def fit(dataset: Dataset, holdout: float = 0.3, seed: int = 0, *,
-        rcond: float = RCOND, projection: np.ndarray | None = None) -> FittedMap:
+        rcond: float = RCOND, projection: np.ndarray | None = None,
+        outputs: tuple = ("eta",), weights: tuple | None = None) -> FittedMap:
     """(H.13)-(H.14) on a seeded training split of ``dataset``, C from (H.10) (see the module
     docstring); R^2 and the one-step error on the held-out rows. With ``projection`` T (r, n)
     the map is fitted on the reduced state z = T xi (both sides; :func:`excited_subspace`),
-    and C on z(k+1), so ``c_residual`` says whether z still carries eta."""
+    and C on z(k+1), so ``c_residual`` says whether z still carries eta. ``outputs`` names the
+    rows of y (:data:`OUTPUTS`), ``weights`` multiplies each (default 1)."""
+    outputs = tuple(outputs)
+    weights = tuple(float(x) for x in (weights if weights is not None else [1.0] * len(outputs)))
+    if not outputs or any(o not in OUTPUTS for o in outputs) or len(set(outputs)) < len(outputs):
+        raise ValueError(f"outputs must be distinct names of {OUTPUTS}, not {outputs!r}")
+    if len(weights) != len(outputs) or not all(w_ > 0 for w_ in weights):
+        raise ValueError("give one positive weight per output")
     xi, u, w = dataset.xi_k, dataset.u_k, np.asarray(dataset.w_k).reshape(-1)
     xi_next, eta_next = dataset.xi_next, np.asarray(dataset.eta_next).reshape(-1)
     if projection is not None:
@@ -159,14 +182,31 @@ def fit(dataset: Dataset, holdout: float = 0.3, seed: int = 0, *,
     # y(k) of the same reading: eta(k+1) on xi(k+1) with a constant for eta*; D = E = 0
     c_theta, _ = scaled_lstsq(np.column_stack([xi_next[train], np.ones(len(train))]),
                               eta_next[train], rcond)
-    C = c_theta[:n_state].reshape(1, -1)
+    C_eta = c_theta[:n_state].reshape(1, -1)
     eta_star = float(c_theta[-1])
-    c_residual = float(np.max(np.abs(xi_next @ C[0] + eta_star - eta_next)))
+    c_residual = float(np.max(np.abs(xi_next @ C_eta[0] + eta_star - eta_next)))
     pred = regressor[held] @ theta
-    fitted = FittedMap(A, B, Bw, C, np.zeros((1, m)), np.zeros((1, 1)), offset,
-                       singular_values, r_squared(xi_next[held], pred),
-                       float(r_squared(eta_next[held], pred @ C[0] + eta_star)[0]),
-                       relative_error(xi_next[held], pred), c_residual, len(train), len(held))
+    r2_eta = float(r_squared(eta_next[held], pred @ C_eta[0] + eta_star)[0])
+    rows_C, rows_D, rows_E, r2_outputs = [], [], [], {}
+    for name, weight in zip(outputs, weights):
+        if name == "eta":
+            rows_C.append(weight * C_eta[0])
+            rows_D.append(np.zeros(m))
+            rows_E.append(np.zeros(1))
+            r2_outputs[name] = r2_eta
+            continue
+        speed = None if dataset.speed_u is None else np.asarray(dataset.speed_u, float)
+        if speed is None or speed.shape != (len(xi),) or not np.all(np.isfinite(speed)):
+            raise ValueError("the rollouts carry no step speed (speed_u): collect them again")
+        s_theta, _ = scaled_lstsq(regressor[train], speed[train], rcond)
+        rows_C.append(weight * s_theta[:n_state])
+        rows_D.append(weight * s_theta[n_state:n_state + m])
+        rows_E.append(weight * s_theta[n_state + m:n_state + m + 1])
+        r2_outputs[name] = float(r_squared(speed[held], regressor[held] @ s_theta)[0])
+    fitted = FittedMap(A, B, Bw, np.array(rows_C), np.array(rows_D), np.array(rows_E), offset,
+                       singular_values, r_squared(xi_next[held], pred), r2_eta,
+                       relative_error(xi_next[held], pred), c_residual, len(train), len(held),
+                       outputs=outputs, weights=weights, r2_outputs=r2_outputs, C_eta=C_eta)
     if projection is not None:
         fitted.state_labels, fitted.projection = [f"z{i}" for i in range(n_state)], projection
     elif n_state != len(STATE_LABELS):
@@ -200,14 +240,16 @@ def compare_dominant(eigenvalues, reference, count: int = 3) -> dict:
             "dominant_relative_difference": float(abs(ours[0] - theirs[0]) / theirs[0])}
 
 
-def system_record(fitted: FittedMap, *, lam: float = 0.05) -> dict:
+def system_record(fitted: FittedMap, *, lam: float = 0.05, matrices: dict | None = None) -> dict:
     """The map (H.12) as the file ``python -m lmi --system`` reads it: A, B, Bw, C, D, E,
     lambda (W = [-lam, lam], m), the state labels, and the fit's report under ``fit`` (not
-    read by lmi)."""
-    obj = {"A": fitted.A.tolist(), "B": fitted.B.tolist(), "Bw": fitted.Bw.tolist(),
-           "C": fitted.C.tolist(), "D": fitted.D.tolist(), "E": fitted.E.tolist(),
-           "lambda": float(lam), "state_labels": list(fitted.state_labels),
-           "fit": fitted.summary()}
+    read by lmi). ``matrices`` (A, B, Bw, C, D, E, state_labels) replaces the fitted ones: the
+    map a variant is designed on (``poincare.variants.design_matrices``)."""
+    mats = matrices or {"A": fitted.A, "B": fitted.B, "Bw": fitted.Bw, "C": fitted.C,
+                        "D": fitted.D, "E": fitted.E, "state_labels": fitted.state_labels}
+    obj = {k: np.asarray(mats[k]).tolist() for k in ("A", "B", "Bw", "C", "D", "E")}
+    obj.update({"lambda": float(lam), "state_labels": list(mats["state_labels"]),
+                "fit": fitted.summary()})
     if fitted.projection is not None:
         obj["projection"] = fitted.projection.tolist()
     return obj
@@ -223,8 +265,17 @@ def evaluate(fitted: FittedMap, dataset: Dataset) -> dict:
         xi, xi_next = xi @ fitted.projection.T, xi_next @ fitted.projection.T
     pred = fitted.predict(xi, dataset.u_k, dataset.w_k)
     eta = np.asarray(dataset.eta_next, float).reshape(-1)
-    eta_pred = pred @ fitted.C[0]
-    eta_pred = eta_pred + np.mean(eta - xi_next @ fitted.C[0])
-    return {"rows": int(len(xi)), "r2_eta": float(r_squared(eta, eta_pred)[0]),
-            "r2_state": r_squared(xi_next, pred).tolist(),
-            "relative_error": relative_error(xi_next, pred)}
+    c_eta = (fitted.C if fitted.C_eta is None else fitted.C_eta)[0]
+    eta_pred = pred @ c_eta
+    eta_pred = eta_pred + np.mean(eta - xi_next @ c_eta)
+    out = {"rows": int(len(xi)), "r2_eta": float(r_squared(eta, eta_pred)[0]),
+           "r2_state": r_squared(xi_next, pred).tolist(),
+           "relative_error": relative_error(xi_next, pred)}
+    if "speed" in fitted.outputs and dataset.speed_u is not None:
+        # the speed row's prediction, its constant re-estimated as eta*'s is
+        i = fitted.outputs.index("speed")
+        speed = np.asarray(dataset.speed_u, float) * fitted.weights[i]
+        s_pred = (xi @ fitted.C[i] + np.asarray(dataset.u_k) @ fitted.D[i]
+                  + np.asarray(dataset.w_k).reshape(-1) * fitted.E[i, 0])
+        out["r2_speed"] = float(r_squared(speed, s_pred + np.mean(speed - s_pred))[0])
+    return out

@@ -20,6 +20,12 @@ before (docs/outer_loop.md).
 **The output** (H.10): eta(k) = dtheta + dq_T / 2 of the same reading, theta = pi - q_LA_st -
 q_T (5.5), so eta = -dq_LA_st - dq_T / 2.
 
+**The step speed** of the step u(k) acts in (step k with delay 0, step k + 1 with a delay):
+the hip's horizontal travel over that step divided by its duration, recorded with each rollout
+(``speed_u``), so that an output row can weigh it (:mod:`poincare.regression`): u(k) moves it
+directly (a D term), where it cannot move eta(k+1) at delay 0. With a delay the rollout walks
+that step to its end (three steps), not only to its section.
+
 **x+*** is the orbit's section reading for each stance leg (:func:`nominal_sections`): the
 measured robot is asymmetric, so the detailed model's orbit is period two; xi subtracts the
 x+* of the leg in stance at that section.
@@ -121,6 +127,7 @@ class Rollout:
     eta_next: float | None  # y(k) = eta(k+1)
     failure: str | None = None  # the simulator's cause, None if it walked both steps
     stances: tuple = (1, 0)  # the stance leg (0 left, 1 right) at sections k and k+1
+    speed_u: float | None = None  # m/s, the hip's mean speed over the step u(k) acts in
 
 
 @dataclass
@@ -136,12 +143,15 @@ class Dataset:
     index: np.ndarray  # (n,) each row's rollout index (its seed is spawn(count)[index])
     #: (n, 2) the stance leg (0 left, 1 right) at sections k and k+1 (None: not recorded)
     stances: np.ndarray | None = None
+    #: (n,) m/s, the hip's mean speed over the step u(k) acts in (None: not recorded)
+    speed_u: np.ndarray | None = None
     fell: dict = field(default_factory=dict)  # cause -> count
     fallen: list = field(default_factory=list)  # [rollout index, cause] of each that fell
     key: str = ""
 
     #: the fields stored as arrays in the cache file
-    ARRAYS = ("xi_k", "u_k", "w_k", "xi_next", "eta_next", "x_star", "index", "stances")
+    ARRAYS = ("xi_k", "u_k", "w_k", "xi_next", "eta_next", "x_star", "index", "stances",
+              "speed_u")
 
     @property
     def n_fell(self) -> int:
@@ -234,8 +244,26 @@ def simulate_rollout(v, d, u, w, *, model: str = "detailed", delay: float = DEFA
     updates = step_updates(v, u, earlier, delay)
     # step-indexed, set at each step's start and held (App. H.2.2)
     ctrl.update_policy = lambda sensors: updates[min(sensors.step, 2)]
-    tr = simulate(sim_model, ctrl, state, terrain=terrain, steps=2, after_last_step=delay)
+    # the step u(k) acts in is walked to its end: step 1 at delay 0, step 2 with a delay
+    steps = 2 if delay == 0.0 else 3
+    tr = simulate(sim_model, ctrl, state, terrain=terrain, steps=steps)
     return tr, terrain
+
+
+def acting_step(delay: float) -> int:
+    """The rollout step u(k) acts in (its first): 1 at delay 0, 2 with a delay."""
+    return 1 if delay == 0.0 else 2
+
+
+def step_speed(tr, k: int) -> float | None:
+    """The hip's mean horizontal speed over step k (m/s), None if step k did not end."""
+    from robustwalk import layout as L
+
+    if k + 1 >= len(tr.step_start_times):
+        return None
+    t0, t1 = float(tr.step_start_times[k]), float(tr.step_start_times[k + 1])
+    hip_x = tr.q[:, L.HIP_X]
+    return float((np.interp(t1, tr.t, hip_x) - np.interp(t0, tr.t, hip_x)) / (t1 - t0))
 
 
 def rollout(seed, *, model: str = "detailed", lam: float = DEFAULT_LAMBDA,
@@ -264,7 +292,8 @@ def rollout(seed, *, model: str = "detailed", lam: float = DEFAULT_LAMBDA,
         return Rollout(v, d, u, w, None, None, None, tr.failure or SECTION_MISSED)
     walked = _walked_height_changes(tr, terrain)
     return Rollout(v, walked[0], u, walked[1], section_state(*first), section_state(*second),
-                   eta_of(*second), stances=(_stance_at(tr, 1, delay), _stance_at(tr, 2, delay)))
+                   eta_of(*second), stances=(_stance_at(tr, 1, delay), _stance_at(tr, 2, delay)),
+                   speed_u=step_speed(tr, acting_step(delay)))
 
 
 def _stance_at(tr, k: int, delay: float) -> int:
@@ -356,7 +385,8 @@ def _assemble(rollouts: list[Rollout], x_star: np.ndarray, key: str) -> Dataset:
                    np.array([r.w for r in ok], float), xi_next,
                    np.array([r.eta_next for r in ok], float), x_star,
                    np.array([i for i, r in enumerate(rollouts) if r.failure is None], int),
-                   np.array([r.stances for r in ok], int).reshape(-1, 2), fell=fell,
+                   np.array([r.stances for r in ok], int).reshape(-1, 2),
+                   np.array([r.speed_u for r in ok], float), fell=fell,
                    fallen=fallen, key=key)
 
 

@@ -35,9 +35,45 @@ def _jobs(text: str) -> int:
     return val
 
 
+def _outputs(text: str) -> str:
+    from poincare.variants import parse_outputs
+
+    try:
+        parse_outputs(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return text
+
+
+INPUT_NAMES = ("alpha1", "alpha2")
+
+
+def _input_names(text: str) -> str:
+    names = [n.strip() for n in text.split(",")]
+    if not names or any(n not in INPUT_NAMES for n in names) or len(set(names)) != len(names):
+        raise argparse.ArgumentTypeError(f"give alpha1, alpha2 or both, comma-separated, "
+                                         f"not {text!r}")
+    return text
+
+
+def variant_of(args):
+    """The ``poincare.variants.Variant`` the options ask for (UsageError if inconsistent)."""
+    from poincare.variants import Variant, parse_outputs
+
+    outputs, weights = parse_outputs(args.outputs, args.speed_weight)
+    inputs = tuple(sorted(INPUT_NAMES.index(n.strip()) for n in args.inputs.split(",")))
+    try:
+        return Variant(delay=args.delay, outputs=outputs, weights=weights, inputs=inputs,
+                       landing=args.landing, rollout_lambda=args.rollout_lambda,
+                       u_box=args.u_box)
+    except ValueError as exc:
+        raise UsageError(f"--landing/--delay: {exc}") from None
+
+
 def build_parser():
     from poincare.identify import DEFAULT_ROLLOUTS, DESIGN_EXCITED_TOL, MIN_ROLLOUTS
     from poincare.pipeline import DEFAULT_LAMBDA
+    from poincare.variants import DEFAULT_VARIANT, SPEED_WEIGHT
 
     ap = make_parser("python -m robustwalk.design",
                      "Rollouts -> regression -> Theorem H.1: the outer loop's saturated gain "
@@ -73,6 +109,30 @@ def build_parser():
     ap.add_argument("--seed", type=number(int, 0, why="a numpy SeedSequence takes "
                                                      "non-negative seeds"),
                     default=0, help="seed of the rollouts' SeedSequence")
+    ap.add_argument("--delay", type=number(float, 0.0, 0.3), default=DEFAULT_VARIANT.delay,
+                    metavar="S", help="the section, s into the step (0: the relabelling, u(k) "
+                                      "acting in step k)")
+    ap.add_argument("--outputs", type=_outputs, default="+".join(DEFAULT_VARIANT.outputs),
+                    metavar="Y", help="regulated outputs: eta, speed (of the step u(k) acts "
+                                      "in) or eta+speed")
+    ap.add_argument("--speed-weight", type=positive_float, default=SPEED_WEIGHT, metavar="W",
+                    help="rad/s of y per m/s of step speed")
+    ap.add_argument("--inputs", type=_input_names, default=",".join(
+                        INPUT_NAMES[i] for i in DEFAULT_VARIANT.inputs), metavar="NAMES",
+                    help="inputs the loop moves: alpha1,alpha2, alpha1 or alpha2")
+    ap.add_argument("--landing", action=argparse.BooleanOptionalAction,
+                    default=DEFAULT_VARIANT.landing,
+                    help="full information: the gain also reads the estimate of the landing "
+                         "that begins the step u(k) acts in (a delayed section only)")
+    ap.add_argument("--rollout-lambda", type=number(float, 0.0, 0.1, low_open=True),
+                    default=DEFAULT_VARIANT.rollout_lambda, metavar="M",
+                    help="the rollouts' d, w uniform in [-M, M] (m): where the map is fitted")
+    ap.add_argument("--u-box", type=number(float, 0.0, 0.3, low_open=True),
+                    default=DEFAULT_VARIANT.u_box, metavar="RAD",
+                    help="the rollouts' u, v uniform in [-RAD, RAD]")
+    ap.add_argument("--gamma-factor", type=number(float, 1.0, 100.0), default=1.0,
+                    metavar="F", help="1: the gain of gamma_min; above 1, the least-effort gain "
+                                      "that still guarantees F x gamma_min")
     add_solver_arguments(ap)
     ap.add_argument("--out", default="design.json", metavar="FILE", type=output_file,
                     help="the design JSON; the map is written beside it as <stem>.map.json")
@@ -97,6 +157,7 @@ def body(args) -> int:
         check_backend(args.backend, args.scheduler)
     except BackendError as exc:
         raise UsageError(str(exc)) from None
+    variant = variant_of(args)
     out = Path(args.out)
     map_path = map_path_for(out)
     check_output_file(str(map_path))
@@ -107,7 +168,7 @@ def body(args) -> int:
             model=args.model, rollouts=args.rollouts, lam=args.lam,
             excited_tol=args.excited_tol, seed=args.seed, jobs=args.jobs,
             backend_name=args.backend, scheduler=args.scheduler, cache=args.cache,
-            progress=not args.no_progress)
+            progress=not args.no_progress, variant=variant)
     except BackendError as exc:
         raise UsageError(str(exc)) from None
     except FitFailed as exc:
@@ -115,7 +176,8 @@ def body(args) -> int:
     write_json(map_path, robot_map.record)
     try:
         result = design_on_map(robot_map, args.nu, solver=args.solver,
-                               allow_scs=not args.no_scs, map_file=str(map_path))
+                               allow_scs=not args.no_scs, map_file=str(map_path),
+                               gamma_factor=args.gamma_factor)
     except SynthesisError as exc:
         raise CommandFailed(f"{exc} (the map is in {map_path})") from None
     rec = result.record

@@ -88,13 +88,33 @@ def test_eta_is_dtheta_plus_half_dq_T_of_the_section_reading():
 
 def test_section_reading_is_the_first_sample_at_or_after_the_delay():
     tr, _ = R.simulate_rollout(np.zeros(2), 0.0, np.zeros(2), 0.0, model="design", delay=0.1)
-    assert tr.outcome == "completed" and tr.steps == 2
-    # the run walks on into its last step to the section sample and ends there
-    assert 0.1 <= tr.t[-1] - tr.step_start_times[2] < 0.1 + SAMPLE_PERIOD
+    # with a delay the step u(k) acts in (step 2) is walked to its end, for its speed
+    assert tr.outcome == "completed" and tr.steps == 3
+    assert R.section_reading(tr, 2, 0.1) is not None
     q, dq = R.section_reading(tr, 1, 0.1)
     i = int(np.flatnonzero(tr.t >= tr.step_start_times[1] + 0.1 - 1e-9)[0])
     np.testing.assert_array_equal(q, tr.q[i])
     np.testing.assert_array_equal(R.section_state(q, dq)[:6], tr.q[i, R.SECTION_INDICES])
+
+
+@pytest.mark.parametrize("delay", [0.0, 0.1])
+def test_speed_u_is_the_mean_hip_speed_of_the_step_u_acts_in(delay):
+    """u(k) acts from step 1 at delay 0, from step 2 with a delay; on the design model's
+    nominal rollout that step's speed is the gait's mean hip speed (near its fixed point), and
+    a faster update (alpha^2 > 0 lengthens nothing, the step is shorter) changes it."""
+    assert R.acting_step(delay) == (1 if delay == 0.0 else 2)
+    tr, _ = R.simulate_rollout(np.zeros(2), 0.0, np.zeros(2), 0.0, model="design", delay=delay)
+    k = R.acting_step(delay)
+    speed = R.step_speed(tr, k)
+    gait = R.stored_gait()
+    assert speed == pytest.approx(gait.figures["mean_hip_speed"], rel=0.02)
+    # the speed is hip travel over duration: a step of the orbit covers one step length
+    duration = tr.step_start_times[k + 1] - tr.step_start_times[k]
+    assert speed * duration == pytest.approx(gait.figures["step_length"], rel=0.03)
+    assert R.step_speed(tr, len(tr.step_start_times) - 1) is None  # a step that did not end
+    moved, _ = R.simulate_rollout(np.zeros(2), 0.0, np.array([0.05, 0.05]), 0.0, model="design",
+                                  delay=delay)
+    assert abs(R.step_speed(moved, k) - speed) > 1e-3
 
 
 def test_design_model_nominal_rollout_maps_near_itself():

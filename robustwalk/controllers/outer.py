@@ -20,10 +20,16 @@ d of the walk's first step is 0 (the walk starts on level ground, no landing beg
 ``delay = 0`` the section is the reading at the step's start and u(k) acts in step k itself, as
 in the thesis and in the rollouts' delay-0 protocol.
 
-**The design** (a dict, the design JSON of ``python -m robustwalk.design``): ``K`` (2 x r),
-optional ``projection`` (r x 15; absent: r = 15 and T = I), ``nu_rad`` (rad; if absent
-``nu_deg``, degrees), ``section`` = {``delay``: s >= 0, ``x_star``: 12 numbers, x+* in the
-order of ``section.SECTION_NAMES`` then their rates}. :func:`parse_design` checks them.
+**Variants** (``poincare.variants``): ``inputs`` lists the inputs K moves (0 alpha^1, 1
+alpha^2; default both), the others held at 0; with ``section.landing`` (a delayed section
+only) the gain also reads the landing that begins the step u(k) acts in, w(k), estimated from
+the encoders at that landing: u(k) = clip(K [T xi(k); w(k)], -nu, nu), full information.
+
+**The design** (a dict, the design JSON of ``python -m robustwalk.design``): ``K``
+(len(inputs) x (r + landing)), optional ``projection`` (r x 15; absent: r = 15 and T = I),
+``nu_rad`` (rad; if absent ``nu_deg``, degrees), optional ``inputs``, ``section`` =
+{``delay``: s >= 0, ``x_star``: 12 numbers, x+* in the order of ``section.SECTION_NAMES`` then
+their rates, optional ``landing``: bool}. :func:`parse_design` checks them.
 """
 
 from __future__ import annotations
@@ -69,26 +75,45 @@ def _matrix(value, key: str, shape_text: str) -> np.ndarray:
     return a
 
 
+def _inputs(design: dict) -> list[int]:
+    inputs = design.get("inputs")
+    if inputs is None:
+        return list(range(N_INPUTS))
+    if (not isinstance(inputs, list) or not inputs
+            or any(not isinstance(i, int) or isinstance(i, bool) for i in inputs)
+            or inputs != sorted(set(inputs)) or inputs[0] < 0 or inputs[-1] >= N_INPUTS):
+        raise ValueError(f"design key 'inputs' must list distinct input indices in "
+                         f"0..{N_INPUTS - 1} in order, not {inputs!r}")
+    return inputs
+
+
 def parse_design(design: dict) -> dict:
-    """Check a design dict; returns {"K" (2, r), "T" (r, 15), "nu" (rad, scalar or (2,)),
-    "delay" (s), "x_star" (12,)}. A missing or mis-shaped field raises ValueError naming it."""
+    """Check a design dict; returns {"K" (len(inputs), r + landing), "T" (r, 15), "nu" (rad,
+    scalar or (2,)), "delay" (s), "x_star" (12,), "inputs", "landing"}. A missing or
+    mis-shaped field raises ValueError naming it."""
     if not isinstance(design, dict):
         raise ValueError("the design must be a JSON object")
     if "K" not in design:
         raise ValueError("design key 'K' is missing")
-    K = _matrix(design["K"], "K", f"{N_INPUTS} x r matrix")
-    if K.ndim != 2 or K.shape[0] != N_INPUTS or K.shape[1] < 1:
-        raise ValueError(f"design key 'K' must be {N_INPUTS} x r, not {K.shape}")
-    r = K.shape[1]
+    inputs = _inputs(design)
+    sec = design.get("section")
+    landing = isinstance(sec, dict) and sec.get("landing", False)
+    if not isinstance(landing, bool):
+        raise ValueError("design key 'section.landing' must be true or false")
+    K = _matrix(design["K"], "K", f"{len(inputs)} x r matrix")
+    if K.ndim != 2 or K.shape[0] != len(inputs) or K.shape[1] < 1 + landing:
+        raise ValueError(f"design key 'K' must be {len(inputs)} x r (one row per input), "
+                         f"not {K.shape}")
+    r = K.shape[1] - landing
     if design.get("projection") is not None:
         T = _matrix(design["projection"], "projection", f"r x {N_STATE} matrix")
         if T.shape != (r, N_STATE):
             raise ValueError(f"design key 'projection' must be {r} x {N_STATE} (K is "
-                             f"{N_INPUTS} x {r}), not {T.shape}")
+                             f"{K.shape[0]} x {K.shape[1]}), not {T.shape}")
     else:
         if r != N_STATE:
-            raise ValueError(f"design key 'K' must be {N_INPUTS} x {N_STATE} without a "
-                             f"'projection', not {K.shape}")
+            raise ValueError(f"design key 'K' must be {len(inputs)} x {N_STATE + landing} "
+                             f"without a 'projection', not {K.shape}")
         T = np.eye(N_STATE)
     if "nu_rad" in design:
         nu = _matrix(design["nu_rad"], "nu_rad", "number or 2 numbers (rad)")
@@ -100,7 +125,6 @@ def parse_design(design: dict) -> dict:
         raise ValueError("design key 'nu_rad' (or 'nu_deg') is missing")
     if nu.shape not in ((), (N_INPUTS,)) or np.any(nu <= 0.0):
         raise ValueError(f"design key {key!r} must be one positive number or {N_INPUTS}")
-    sec = design.get("section")
     if not isinstance(sec, dict):
         raise ValueError("design key 'section' ({'delay': s, 'x_star': [12 numbers]}) is missing")
     if "delay" not in sec:
@@ -108,6 +132,8 @@ def parse_design(design: dict) -> dict:
     delay = _matrix(sec["delay"], "section.delay", "number (s)")
     if delay.shape != () or float(delay) < 0.0:
         raise ValueError("design key 'section.delay' must be one number >= 0 (s)")
+    if landing and float(delay) == 0.0:
+        raise ValueError("design key 'section.landing' needs a delayed section (delay > 0)")
     if "x_star" not in sec:
         raise ValueError("design key 'section.x_star' is missing")
     raw = sec["x_star"]
@@ -123,7 +149,8 @@ def parse_design(design: dict) -> dict:
             raise ValueError(f"design key 'section.x_star' must have {N_SECTION} numbers per "
                              f"leg, not shape {x.shape}")
         x_star[leg] = x
-    return {"K": K, "T": T, "nu": nu, "delay": float(delay), "x_star": x_star}
+    return {"K": K, "T": T, "nu": nu, "delay": float(delay), "x_star": x_star,
+            "inputs": inputs, "landing": landing}
 
 
 def load_design(gain=None) -> dict:
@@ -157,6 +184,7 @@ class OuterLoopWalking(RegularWalking):
         d = parse_design(design)
         self.K, self.projection, self.nu = d["K"], d["T"], d["nu"]
         self.delay, self.x_star = d["delay"], d["x_star"]
+        self.inputs, self.landing = d["inputs"], d["landing"]
         self.robot = kw.get("params") if kw.get("params") is not None else MabelParams()
         self.params[O.K_SNAP_DELAY] = self.delay if self.delay > 0.0 else O.SNAP_OFF
         self.update_policy = self._policy
@@ -168,9 +196,16 @@ class OuterLoopWalking(RegularWalking):
         self.log: list[dict] = []
         self.applied: list[np.ndarray] = []
 
-    def outer_law(self, xi) -> np.ndarray:
-        """u = clip(K T xi, -nu, nu) (rad)."""
-        return np.clip(self.K @ (self.projection @ np.asarray(xi, float)), -self.nu, self.nu)
+    def outer_law(self, xi, w=None) -> np.ndarray:
+        """u = clip(K T xi, -nu, nu) (rad), or clip(K [T xi; w], -nu, nu) with the landing's
+        estimate w; the inputs K does not move are 0."""
+        z = self.projection @ np.asarray(xi, float)
+        if self.landing:
+            z = np.append(z, float(w))
+        u = np.zeros(N_INPUTS)
+        nu = np.broadcast_to(self.nu, (N_INPUTS,))[self.inputs]
+        u[self.inputs] = np.clip(self.K @ z, -nu, nu)
+        return u
 
     def xi_of(self, q, dq, v, d, stance: str = "left") -> np.ndarray:
         """xi = (x+ - x+*, v, d) (H.11) of a section reading taken with ``stance`` in stance."""
@@ -208,16 +243,20 @@ class OuterLoopWalking(RegularWalking):
                 self.log.append({"k": step, "xi": xi, "u": u, "applied_in_step": step})
         else:
             snap = self.snapshot() if step > 0 else None
+            # the landing that began this step: d of the next section, w(k) of this decision
+            d = self._d_estimate(sensors)
             if snap is not None:
                 # the section was read in the step that just ended, on the other leg
                 previous = "right" if sensors.stance == "left" else "left"
                 xi = self.xi_of(snap[0], snap[1], self.last_u, self.last_d, previous)
-                u = self.outer_law(xi)
-                self.log.append({"k": step - 1, "xi": xi, "u": u, "applied_in_step": step})
+                u = self.outer_law(xi, d)
+                entry = {"k": step - 1, "xi": xi, "u": u, "applied_in_step": step}
+                if self.landing:
+                    entry["w"] = d
+                self.log.append(entry)
             else:
                 u = np.zeros(N_INPUTS)  # no section read in the step before (or no step before)
             self.state[O.S_SNAP_TAKEN] = 0.0  # the new step's section is still to come
-            d = self._d_estimate(sensors)
         self.last_u, self.last_d = u, d
         self.applied.append(u)
         return u
