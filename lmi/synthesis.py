@@ -124,10 +124,10 @@ class TheoremH1:
         self.margin = margin
         self.sdp = StructuredSDP(n, m, q, p)
         self._cvx = None
+        self._gentlest = None
 
     def _build_cvxpy(self) -> None:
         n, m, q, p = self.shape
-        margin = self.margin
         self.As = cp.Parameter((n, n), name="As")
         self.Bs = cp.Parameter((n, m), name="Bs")
         self.Bws = cp.Parameter((n, q), name="Bws")
@@ -137,7 +137,13 @@ class TheoremH1:
         self.Pbar = cp.Variable((n, n), symmetric=True, name="Pbar_s")
         self.L = cp.Variable((m, n), name="L_s")
         self.g = cp.Variable((1, 1), name="g_s")
-        Pb, L = self.Pbar, self.L
+        self._cvx = cp.Problem(cp.Minimize(self.g[0, 0]),
+                               self._constraints(self.Pbar, self.L, self.g))
+
+    def _constraints(self, Pb, L, g) -> list:
+        """(H.24) with g (1 x 1, variable or parameter) and each row's (H.25), scaled."""
+        n, m, q, p = self.shape
+        margin = self.margin
         # Every block as an explicit 2-D piece; the lower triangle is the transpose
         # of the upper one, so the matrix is symmetric by construction.
         X12 = self.As @ Pb + self.Bs @ L                    # A Pbar + B L
@@ -147,14 +153,55 @@ class TheoremH1:
             [Pb, X12, self.Bws, Z((n, p))],
             [X12.T, Pb, Z((n, q)), X24],
             [self.Bws.T, Z((q, n)), np.eye(q), self.Es.T],
-            [Z((p, n)), X24.T, self.Es, self.g if p == 1 else cp.kron(np.eye(p), self.g)],
+            [Z((p, n)), X24.T, self.Es, g if p == 1 else cp.kron(np.eye(p), g)],
         ])
         cons = [H24 >> margin * np.eye(2 * n + q + p)]
         corner = np.full((1, 1), 2.0 / math.pi)              # 2 nu^2/(pi sigma_w^2), scaled
         for i in range(m):
             Li = L[i:i + 1, :]
             cons.append(cp.bmat([[corner, Li], [Li.T, Pb]]) >> margin * np.eye(n + 1))
-        self._cvx = cp.Problem(cp.Minimize(self.g[0, 0]), cons)
+        return cons
+
+    def _build_gentlest(self) -> None:
+        """Theorem H.1's LMIs at a fixed g, minimising sum_i t_i with
+        [t_i, L_i; L_i^T, Pbar] >= 0, i.e. t_i >= Kt_i Pbar Kt_i^T, the bound (H.21) puts on
+        the variance entering saturation i: the least effort that still guarantees gamma."""
+        self.problem  # the data parameters
+        n, m = self.shape[0], self.shape[1]
+        self.g_fixed = cp.Parameter((1, 1), name="g_fixed", nonneg=True)
+        self.Pbar_e = cp.Variable((n, n), symmetric=True, name="Pbar_e")
+        self.L_e = cp.Variable((m, n), name="L_e")
+        t = cp.Variable((m, 1), name="t")
+        cons = self._constraints(self.Pbar_e, self.L_e, self.g_fixed)
+        for i in range(m):
+            Li = self.L_e[i:i + 1, :]
+            cons.append(cp.bmat([[t[i:i + 1, :], Li], [Li.T, self.Pbar_e]]) >> 0)
+        self._gentlest = cp.Problem(cp.Minimize(cp.sum(t)), cons)
+
+    def solve_gentlest(self, sys: LinearMap, rho: float, basis: Basis, g: float,
+                       solver: str = "CLARABEL") -> RawSolution:
+        """The least-effort certificate at gamma^2 = ``g`` (unscaled), by cvxpy + ``solver``."""
+        if getattr(self, "_gentlest", None) is None:
+            self._build_gentlest()
+        self.set_data(sys, rho, basis)
+        self.g_fixed.value = np.full((1, 1), g / basis.r ** 2)
+        kw = {"direct_solve_method": "faer"} if solver == "CLARABEL" else dict(SCS_OPTIONS)
+        t0 = time.perf_counter()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            try:
+                self._gentlest.solve(solver=solver, warm_start=False, **kw)
+            except cp.error.SolverError as exc:
+                return RawSolution(SolverStatus.SOLVER_ERROR, math.nan, None, None,
+                                   time.perf_counter() - t0, 0, solver, basis, detail=str(exc))
+        status = SolverStatus.of(self._gentlest.status)
+        iters = self._gentlest.solver_stats.num_iters or 0
+        if not status.solved:
+            return RawSolution(status, math.nan, None, None, time.perf_counter() - t0, iters,
+                               solver, basis)
+        Pb_s = 0.5 * (self.Pbar_e.value + self.Pbar_e.value.T)
+        return RawSolution(status, float(g), Pb_s, self.L_e.value.copy(),
+                           time.perf_counter() - t0, iters, solver, basis)
 
     @property
     def problem(self) -> cp.Problem:
@@ -374,11 +421,22 @@ class H1Design:
     final_solve_time_s: float
     iterations: list[int]
     basis: Basis = field(repr=False)
+    #: the design guarantees gamma = gamma_factor * gamma_min (1: the optimum itself; above
+    #: 1, the least-effort certificate at that gamma, :meth:`TheoremH1.solve_gentlest`)
+    gamma_factor: float = 1.0
+
+    @property
+    def gamma(self) -> float:
+        """The H-infinity bound the certificate (Pbar, L) guarantees."""
+        return self.gamma_factor * self.gamma_min
 
 
 def design(sys: LinearMap, nu: float, sigma_w: float, basis: Basis | None = None,
-           solver: str = "ipm", allow_scs: bool = True) -> H1Design:
-    """Theorem H.1 design at nu (rad): gamma_min, K, N and the LMI certificate.
+           solver: str = "ipm", allow_scs: bool = True,
+           gamma_factor: float = 1.0) -> H1Design:
+    """Theorem H.1 design at nu (rad): gamma_min, K, N and the LMI certificate; with
+    ``gamma_factor`` > 1, the gain of least effort (sum of the variances entering the
+    saturations, (H.21)) whose certificate still guarantees gamma_factor * gamma_min.
 
     Parameters
     ----------
@@ -394,6 +452,8 @@ def design(sys: LinearMap, nu: float, sigma_w: float, basis: Basis | None = None
         See :func:`solve_h1`.
     allow_scs : bool
         Let the IPM and Clarabel fall back to SCS.
+    gamma_factor : float
+        >= 1: the bound the design guarantees, relative to gamma_min.
 
     Returns
     -------
@@ -405,8 +465,19 @@ def design(sys: LinearMap, nu: float, sigma_w: float, basis: Basis | None = None
     SynthesisError
         Infeasible, numerical trouble, or no quasilinear fixed point for the solved LMIs.
     """
+    if not (math.isfinite(gamma_factor) and gamma_factor >= 1.0):
+        raise ValueError(f"gamma_factor must be >= 1, got {gamma_factor}")
     raw, passes = solve_h1(sys, nu, sigma_w, basis, solver=solver, allow_scs=allow_scs)
     rho = nu / sigma_w
+    gamma_min, optimum = math.sqrt(raw.g), raw
+    if gamma_factor > 1.0:
+        prob = compiled_problem(sys.n, sys.m, sys.q, sys.p)
+        raw = prob.solve_gentlest(sys, rho, basis_from(optimum), gamma_factor ** 2 * optimum.g)
+        passes.append(raw)
+        if raw.status != SolverStatus.OPTIMAL:
+            raise SynthesisError(nu, raw.status,
+                                 f"the least-effort gain at {gamma_factor:g} x gamma_min was "
+                                 f"not found (status {raw.status})")
     Pbar, L, Kt = unscale(raw, rho)
     try:
         qlc = quasilinear_gains_for_loop(sys.A, sys.B, sys.Bw, Kt, nu, sigma_w)
@@ -417,12 +488,13 @@ def design(sys: LinearMap, nu: float, sigma_w: float, basis: Basis | None = None
         raise SynthesisError(nu, SolverStatus.OPTIMAL,
                              f"the LMIs are solved, but {qlc.message}")
     return H1Design(
-        nu=nu, sigma_w=sigma_w, gamma_min=math.sqrt(raw.g), gamma_sq=raw.g,
+        nu=nu, sigma_w=sigma_w, gamma_min=gamma_min, gamma_sq=gamma_min ** 2,
         K=qlc.K, N=qlc.N, Kt=Kt, P=qlc.P, sigma_u=qlc.sigma,
         qlc_residual=qlc.residual, Pbar=Pbar, L=L,
         status=raw.status, solver=raw.solver,
         solve_time_s=sum(p.solve_time for p in passes),
         final_solve_time_s=raw.solve_time,
         iterations=[p.iterations for p in passes],
-        basis=basis_from(raw),
+        basis=basis_from(optimum),
+        gamma_factor=float(gamma_factor),
     )

@@ -128,7 +128,8 @@ def verify_design(d: dict, qlc_tol: float = 1e-8, hinf_rtol: float = 1e-7,
     E = _arr(d["E"]).reshape(p, q) if d.get("E") is not None else np.zeros((p, q))
     K = _arr(d["K"]).reshape(m, n)
     N = np.asarray(d["qlc"]["N"], float).reshape(m)
-    gamma = float(d["gamma_min"])
+    # the bound the certificate is for: gamma_min, or the design's gamma above it
+    gamma = float(d.get("gamma", d["gamma_min"]))
     nu = math.radians(float(d["nu_deg"]))
     sigma_w = float(d["sigma_w"])
     report: dict = {}

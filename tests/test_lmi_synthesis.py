@@ -283,3 +283,37 @@ def test_a_solve_does_not_depend_on_what_was_solved_before():
     with pytest.raises(SynthesisError) as info:
         design(unstable, math.radians(5.14), unstable.disturbance_level()[1])
     assert info.value.infeasible
+
+
+def _effort(res):
+    """sum_i Kt_i Pbar Kt_i^T: the certificate's bound on the variance entering saturation."""
+    return float(np.trace(res.Kt @ res.Pbar @ res.Kt.T))
+
+
+def test_gamma_above_the_minimum_gives_the_least_effort_gain():
+    """gamma_factor > 1: the certificate guarantees factor x gamma_min (verified), and it
+    takes no more effort than the optimum's, whose certificate is feasible at that gamma too;
+    once gamma exceeds the open loop's norm (a stable map), the least effort is no gain."""
+    sys_ = random_stable_map(6, seed=11)
+    _lam, sigma_w = sys_.disturbance_level()
+    nu = math.radians(5.14)
+    best = design(sys_, nu, sigma_w)
+    assert best.gamma_factor == 1.0 and best.gamma == best.gamma_min
+    efforts = [_effort(best)]
+    for factor in (1.1, 1.5):
+        res = design(sys_, nu, sigma_w, gamma_factor=factor)
+        assert res.gamma_min == pytest.approx(best.gamma_min, rel=1e-9)
+        assert res.gamma == pytest.approx(factor * best.gamma_min, rel=1e-12)
+        rec = design_record(sys_, res, math.sqrt(3) * sigma_w)
+        assert rec["gamma"] == res.gamma and rec["gamma_factor"] == factor
+        ver = verify_design(rec)
+        assert ver["passed"], ver
+        assert best.gamma_min * (1 - 1e-6) <= ver["hinf_sweep"] <= res.gamma
+        efforts.append(_effort(res))
+    assert efforts[0] > efforts[1] > efforts[2]
+    open_norm = max(abs(np.asarray(sys_.C) @ np.linalg.solve(
+        np.exp(1j * t) * np.eye(6) - sys_.A, sys_.Bw))[0, 0] for t in np.linspace(0, math.pi, 4001))
+    loose = design(sys_, nu, sigma_w, gamma_factor=1.05 * open_norm / best.gamma_min)
+    assert np.abs(loose.Kt).max() < 1e-3 * np.abs(best.Kt).max()
+    with pytest.raises(ValueError, match="gamma_factor"):
+        design(sys_, nu, sigma_w, gamma_factor=0.9)
