@@ -96,22 +96,23 @@ def gait_digest() -> str:
     return hashlib.sha256(Path(GAIT_PATH).read_bytes()).hexdigest()[:16]
 
 
-def _design_digest() -> str:
+def _design_digest(gain=None) -> str:
     from robustwalk.controllers.outer import DEFAULT_DESIGN
 
-    return hashlib.sha256(Path(DEFAULT_DESIGN).read_bytes()).hexdigest()[:16]
+    return hashlib.sha256(Path(gain or DEFAULT_DESIGN).read_bytes()).hexdigest()[:16]
 
 
-def protocol(model: str, controller: str, heights=H4_HEIGHTS) -> dict:
+def protocol(model: str, controller: str, heights=H4_HEIGHTS, gain=None) -> dict:
     """What a stored run was made under; a run stored under another protocol is redone. An
-    outer-loop controller walks the shipped design, so its file is part of the protocol; a
-    riser-height range other than H.4's is too (so a directory holds one range)."""
+    outer-loop controller walks a design file (``gain``, default the shipped one), so its
+    digest is part of the protocol; a riser-height range other than H.4's is too (so a
+    directory holds one range)."""
     from robustwalk.controllers.registry import OUTER_LOOP_CONTROLLERS
 
     out = {"version": PROTOCOL_VERSION, "model": model, "controller": controller,
            "gait_sha256": gait_digest(), "flat_steps": FLAT_STEPS}
     if controller in OUTER_LOOP_CONTROLLERS:
-        out["design_sha256"] = _design_digest()
+        out["design_sha256"] = _design_digest(gain)
     if tuple(heights) != H4_HEIGHTS:
         out["heights_m"] = [float(h) for h in heights]
     return out
@@ -146,10 +147,14 @@ def judge(traj, ground, params) -> dict:
 
 
 def walk_run(run: int, terrain_seed: int, controller: str, model: str,
-             heights=H4_HEIGHTS) -> dict:
+             heights=H4_HEIGHTS, gain=None, refine: int = 1) -> dict:
     """Walk terrain ``random:terrain_seed`` (riser ``heights``, m) with ``controller`` on
-    ``model`` and return the run's record (the row of runs.csv and what summary.json counts,
-    plus the walk's wall time)."""
+    ``model`` (an outer-loop controller on the design file ``gain``, default the shipped one)
+    and return the run's record (the row of runs.csv and what summary.json counts, plus the
+    walk's wall time). ``refine`` divides the integration step (``SimOptions.refined``;
+    ``studies.recheck`` walks a verdict again that way)."""
+    from robustwalk.simulator import SimOptions
+    from robustwalk.controllers.registry import OUTER_LOOP_CONTROLLERS
     from robustwalk import layout as L
     from robustwalk.controllers.registry import make_controller
     from robustwalk.gait import load_gait
@@ -166,8 +171,10 @@ def walk_run(run: int, terrain_seed: int, controller: str, model: str,
     changes = np.diff(ground.heights)[np.diff(ground.heights) != 0.0]
     steps = math.ceil(float(x[-1]) / STEP_LENGTH_LOWER) + FLAT_STEPS  # the robot starts at x = 0
     while True:
-        ctrl = make_controller(controller, gait, model=model)
-        traj = simulate(sim_model, ctrl, start, terrain=ground, steps=steps)
+        extra = {"gain": gain} if gain is not None and controller in OUTER_LOOP_CONTROLLERS else {}
+        ctrl = make_controller(controller, gait, model=model, **extra)
+        traj = simulate(sim_model, ctrl, start, terrain=ground, steps=steps,
+                        options=SimOptions().refined(model, refine))
         verdict = judge(traj, ground, sim_model.params)
         if verdict is not None:
             break
@@ -220,7 +227,8 @@ def walk_run(run: int, terrain_seed: int, controller: str, model: str,
     # the last before the step at whose start it completed
     record["per_step"] = step_records(traj, ground, sim_model.params, k_end, end)
     record["steps_requested"] = steps
-    record["protocol"] = protocol(model, controller, heights)
+    record["protocol"] = protocol(model, controller, heights, gain)
+    record["refine"] = int(refine)
     record["wall_s"] = time.perf_counter() - t0
     return record
 
@@ -343,7 +351,8 @@ class TerrainStudy:
 
 
 def run_study(runs: int, seed: int, controllers: list[str], model: str, out: Path,
-              jobs: int = 1, progress: bool = True, heights=H4_HEIGHTS) -> TerrainStudy:
+              jobs: int = 1, progress: bool = True, heights=H4_HEIGHTS,
+              gain=None) -> TerrainStudy:
     """The App. H.4 study: walk every (terrain, controller) not stored yet in ``out``, store
     each as it ends, then rebuild runs.csv and summary.json from the stored runs.
 
@@ -367,6 +376,8 @@ def run_study(runs: int, seed: int, controllers: list[str], model: str, out: Pat
     heights : (float, float)
         The risers' height range (m): H.4's 1.5-5 cm by default; ``random:SEED:HMIN:HMAX``
         otherwise (the same treads and signs, :func:`robustwalk.terrain.random_terrain`).
+    gain : path, optional
+        The design file the outer-loop controllers walk (default: the shipped design).
 
     Returns
     -------
@@ -378,7 +389,8 @@ def run_study(runs: int, seed: int, controllers: list[str], model: str, out: Pat
     t0 = time.perf_counter()
     seeds = terrain_seeds(seed, runs)
     heights = tuple(float(h) for h in heights)
-    protocols = {c: protocol(model, c, heights) for c in controllers}
+    gain = None if gain is None else str(gain)
+    protocols = {c: protocol(model, c, heights, gain) for c in controllers}
     tasks = [(i, s, c) for i, s in enumerate(seeds) for c in controllers]
     stored = {}
     for i, s, c in tasks:
@@ -389,7 +401,7 @@ def run_study(runs: int, seed: int, controllers: list[str], model: str, out: Pat
     make_output_dir(out)
     if todo:
         results = Parallel(n_jobs=jobs, return_as="generator_unordered")(
-            delayed(walk_run)(i, s, c, model, heights) for i, s, c in todo)
+            delayed(walk_run)(i, s, c, model, heights, gain) for i, s, c in todo)
         with tqdm(total=len(tasks), initial=len(tasks) - len(todo), desc="random terrain",
                   unit="walk", file=sys.stderr, disable=not progress) as bar:
             for record in results:
@@ -476,6 +488,16 @@ def height_range(text: str) -> tuple[float, float]:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
+def check_gain(path: str) -> None:
+    """A --gain that is not a readable design file is a usage error, before any walk."""
+    from robustwalk.controllers.outer import load_design, parse_design
+
+    try:
+        parse_design(load_design(path))
+    except (OSError, ValueError) as exc:  # json's decode error is a ValueError
+        raise UsageError(f"--gain: {exc}") from None
+
+
 def build_parser():
     from robustwalk.controllers import ALL_CONTROLLERS as CONTROLLERS
 
@@ -494,6 +516,8 @@ def build_parser():
                     help="riser heights (m) of the H.4 generator; default H.4's 0.015:0.05 "
                          "(terrains random:SEED:HMIN:HMAX: the same treads and signs)")
     ap.add_argument("--model", choices=MODELS, default="detailed", help="the robot model")
+    ap.add_argument("--gain", default=None, metavar="FILE",
+                    help="the design JSON rw+outer walks (default: the shipped design)")
     ap.add_argument("--jobs", type=number(int, 1, 256, why="joblib worker processes"),
                     default=1, help="parallel walks (joblib, loky processes)")
     ap.add_argument("--out", default="results/random_terrain", metavar="DIR", type=output_dir,
@@ -508,10 +532,12 @@ def body(args) -> int:
     from robustwalk.jitcache import announce_compilation
 
     controllers = parse_controllers(args.controllers)
+    if args.gain is not None:
+        check_gain(args.gain)
     announce_compilation()
     done = run_study(args.runs, args.seed, controllers, args.model, Path(args.out),
                      jobs=args.jobs, progress=not args.no_progress,
-                     heights=args.heights or H4_HEIGHTS)
+                     heights=args.heights or H4_HEIGHTS, gain=args.gain)
     emit_json({**done.summary, "out": args.out}, args.json)
     if args.json != "-":
         print(format_table(done.summary))

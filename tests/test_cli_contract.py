@@ -39,7 +39,9 @@ import studies.landings as landings_command
 import studies.linear_verification as lv_command
 import studies.random_terrain as random_terrain_command
 import studies.recovery_walks as recovery_walks_command
+import studies.recheck as recheck_command
 import studies.roughness as roughness_command
+import studies.single_changes as single_changes_command
 import studies.step_down_walks as step_down_walks_command
 import studies.tradeoff as tradeoff_command
 from lmi.cli import UsageError, check_output_file
@@ -79,6 +81,9 @@ COMMANDS = {
     "roughness": (roughness_command.main, ["--levels", "0.015:0.05,0.02:0.065", "--runs", "1",
                                            "--model", "design", "--controllers", "rw,rw-clamped",
                                            "--no-progress"]),
+    "recheck": (recheck_command.main, ["--factor", "2", "--falls", "--no-progress"]),
+    "single_changes": (single_changes_command.main, ["--changes=0.02", "--model", "design",
+                                                     "--no-open-loop"]),
 }
 
 
@@ -113,7 +118,7 @@ def _argv(name: str, inputs, extra: list[str]) -> tuple:
     main, base = COMMANDS[name]
     if name == "linear_verification":
         base = base + ["--gain", str(inputs.gain)]
-    if name == "falls":
+    if name in ("falls", "recheck"):
         base = [str(inputs.study)] + base
     if name == "design":
         base = base + ["--out", str(inputs.design / "d.json"), "--cache",
