@@ -98,8 +98,9 @@ def identify(n: int = DEFAULT_ROLLOUTS, seed: int = 0, *, model: str = "detailed
     lam_design] measures the map's error there; with ``decay_check``, the flat-walk decay gives
     the dominant eigenvalue without a fit. ``lam`` and ``u_box`` are the rollouts' ranges of
     d, w (m) and u, v (rad)."""
+    speed = "speed" in outputs  # the rollouts walk the step u acts in to its end
     data = collect(n, seed, model=model, n_jobs=n_jobs, cache_dir=cache_dir, progress=progress,
-                   label="rollouts: fit", delay=delay, lam=lam, u_box=u_box)
+                   label="rollouts: fit", delay=delay, lam=lam, u_box=u_box, speed=speed)
     projection = None
     if excited_tol is not None:
         projection, _ = excited_subspace(np.vstack([data.xi_k, data.xi_next]), excited_tol)
@@ -120,7 +121,7 @@ def identify(n: int = DEFAULT_ROLLOUTS, seed: int = 0, *, model: str = "detailed
         n_val = max(8, int(round(VALIDATION_FRACTION * n)))
         val = collect(n_val, seed + 1, model=model, lam=lam_design, n_jobs=n_jobs,
                       cache_dir=cache_dir, progress=progress, label="rollouts: validation",
-                      delay=delay, u_box=u_box)
+                      delay=delay, u_box=u_box, speed=speed)
         report["validation_over_W"] = {"lambda": lam_design, "seed": seed + 1,
                                        "fell": val.n_fell, **evaluate(fitted, val)}
     if decay_check:

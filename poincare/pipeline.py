@@ -36,7 +36,7 @@ from poincare.identify import DEFAULT_ROLLOUTS, DESIGN_EXCITED_TOL, Identified
 from poincare.parallel import BackendError, backend
 from poincare.regression import STATE_LABELS, compare_dominant, system_record
 from poincare.rollouts import DEFAULT_DELAY, rollout_cache_dir
-from poincare.variants import ETA, Variant, design_matrices
+from poincare.variants import DEFAULT_VARIANT, Variant, design_matrices
 
 #: the W of the design, m (App. H.2.1: steps of up to 5 cm)
 DEFAULT_LAMBDA = 0.05
@@ -102,7 +102,7 @@ class RobotMap:
     cache_hit: bool
     wall_s: float
     rollouts: dict
-    variant: Variant = ETA
+    variant: Variant = DEFAULT_VARIANT
 
 
 @dataclass(frozen=True)
@@ -131,7 +131,7 @@ def fit_robot_map(*, model: str = "detailed", rollouts: int = DEFAULT_ROLLOUTS,
                   lam: float = DEFAULT_LAMBDA, excited_tol: float = DESIGN_EXCITED_TOL,
                   seed: int = 0, jobs: int = -1, backend_name: str = "loky",
                   scheduler: str | None = None, cache: str | Path | None = None,
-                  progress: bool = True, variant: Variant = ETA) -> RobotMap:
+                  progress: bool = True, variant: Variant = DEFAULT_VARIANT) -> RobotMap:
     """The rollouts and the regressed map (H.12)-(H.14), in the form ``variant`` designs on
     (:func:`poincare.variants.design_matrices`); the parameters are :func:`design_outer_loop`'s.
     Raises :class:`poincare.parallel.BackendError` (before any work) or :class:`FitFailed`."""
@@ -211,7 +211,7 @@ def design_outer_loop(nu_deg: float, *, model: str = "detailed",
                       jobs: int = -1, backend_name: str = "loky", scheduler: str | None = None,
                       cache: str | Path | None = None, solver: str = "ipm",
                       allow_scs: bool = True, map_file: str | None = None,
-                      progress: bool = True, variant: Variant = ETA,
+                      progress: bool = True, variant: Variant = DEFAULT_VARIANT,
                       gamma_factor: float = 1.0) -> OuterLoopDesign:
     """The outer loop's saturated gain on the robot at nu (App. H): :func:`fit_robot_map`,
     then :func:`design_on_map`.
@@ -245,8 +245,9 @@ def design_outer_loop(nu_deg: float, *, model: str = "detailed",
     progress : bool
         Progress bars and stage lines on stderr.
     variant : poincare.variants.Variant
-        The section, outputs, inputs and information of the design (default: eta at the
-        rollouts' default section, both inputs).
+        The section, outputs, inputs and information of the design (default
+        :data:`poincare.variants.DEFAULT_VARIANT`: eta, both inputs, the section 0.2 s into
+        the step and the landing's estimate read when u is decided).
     gamma_factor : float
         1: the gain of gamma_min; above 1, the least-effort gain guaranteeing this multiple of
         gamma_min (:func:`lmi.synthesis.design`).

@@ -197,7 +197,8 @@ def fit(dataset: Dataset, holdout: float = 0.3, seed: int = 0, *,
             continue
         speed = None if dataset.speed_u is None else np.asarray(dataset.speed_u, float)
         if speed is None or speed.shape != (len(xi),) or not np.all(np.isfinite(speed)):
-            raise ValueError("the rollouts carry no step speed (speed_u): collect them again")
+            raise ValueError("the rollouts carry no step speed (speed_u): collect them with "
+                             "speed=True")
         s_theta, _ = scaled_lstsq(regressor[train], speed[train], rcond)
         rows_C.append(weight * s_theta[:n_state])
         rows_D.append(weight * s_theta[n_state:n_state + m])

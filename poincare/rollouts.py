@@ -23,8 +23,9 @@ q_T (5.5), so eta = -dq_LA_st - dq_T / 2.
 **The step speed** of the step u(k) acts in (step k with delay 0, step k + 1 with a delay):
 the hip's horizontal travel over that step divided by its duration, recorded with each rollout
 (``speed_u``), so that an output row can weigh it (:mod:`poincare.regression`): u(k) moves it
-directly (a D term), where it cannot move eta(k+1) at delay 0. With a delay the rollout walks
-that step to its end (three steps), not only to its section.
+directly (a D term). At delay 0 that step is the rollout's second and always walked; with a
+delay it is the third, and the rollout walks it to its end (three steps, not two and the
+delay) only when asked to (``speed=True``; otherwise ``speed_u`` is None).
 
 **x+*** is the orbit's section reading for each stance leg (:func:`nominal_sections`): the
 measured robot is asymmetric, so the detailed model's orbit is period two; xi subtracts the
@@ -230,10 +231,10 @@ def step_updates(v, u, earlier, delay: float) -> tuple:
 
 
 def simulate_rollout(v, d, u, w, *, model: str = "detailed", delay: float = DEFAULT_DELAY,
-                     earlier=None, offset=None):
+                     earlier=None, offset=None, speed: bool = False):
     """Walk one rollout with the given draws (``earlier``: u(k-2), used when delay > 0,
-    default 0; ``offset``: the start's perturbation, :func:`start_state`); returns
-    (trajectory, terrain)."""
+    default 0; ``offset``: the start's perturbation, :func:`start_state`; ``speed``: walk the
+    step u(k) acts in to its end); returns (trajectory, terrain)."""
     gait = stored_gait()
     if model not in MODELS:
         raise ValueError(f"model must be one of {', '.join(MODELS)}, not {model!r}")
@@ -244,9 +245,11 @@ def simulate_rollout(v, d, u, w, *, model: str = "detailed", delay: float = DEFA
     updates = step_updates(v, u, earlier, delay)
     # step-indexed, set at each step's start and held (App. H.2.2)
     ctrl.update_policy = lambda sensors: updates[min(sensors.step, 2)]
-    # the step u(k) acts in is walked to its end: step 1 at delay 0, step 2 with a delay
-    steps = 2 if delay == 0.0 else 3
-    tr = simulate(sim_model, ctrl, state, terrain=terrain, steps=steps)
+    if delay > 0.0 and speed:
+        # the step u(k) acts in, step 2, walked to its end for its speed
+        tr = simulate(sim_model, ctrl, state, terrain=terrain, steps=3)
+    else:
+        tr = simulate(sim_model, ctrl, state, terrain=terrain, steps=2, after_last_step=delay)
     return tr, terrain
 
 
@@ -268,10 +271,11 @@ def step_speed(tr, k: int) -> float | None:
 
 def rollout(seed, *, model: str = "detailed", lam: float = DEFAULT_LAMBDA,
             u_box: float = DEFAULT_U_BOX, delay: float = DEFAULT_DELAY,
-            perturbation: float = DEFAULT_PERTURBATION) -> Rollout:
+            perturbation: float = DEFAULT_PERTURBATION, speed: bool = False) -> Rollout:
     """One rollout from ``seed`` (a ``SeedSequence`` or an int): v, u (and, with delay > 0,
     u(k-2), see :func:`step_updates`) uniform in the u box, d, w uniform in [-lam, lam], the
-    start perturbed uniformly in +/- perturbation * START_SCALES."""
+    start perturbed uniformly in +/- perturbation * START_SCALES. With ``speed`` (or at delay
+    0) the speed of the step u(k) acts in is recorded."""
     ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
     rng = np.random.default_rng(ss)
     v = rng.uniform(-u_box, u_box, 2)
@@ -283,7 +287,7 @@ def rollout(seed, *, model: str = "detailed", lam: float = DEFAULT_LAMBDA,
     offset = perturbation * START_SCALES * rng.uniform(-1.0, 1.0, N_SECTION)
     try:
         tr, terrain = simulate_rollout(v, d, u, w, model=model, delay=delay, earlier=earlier,
-                                       offset=offset)
+                                       offset=offset, speed=speed)
     except StepFailed:
         return Rollout(v, d, u, w, None, None, None, START_FAILED)
     first, second = section_reading(tr, 1, delay), section_reading(tr, 2, delay)
@@ -293,7 +297,7 @@ def rollout(seed, *, model: str = "detailed", lam: float = DEFAULT_LAMBDA,
     walked = _walked_height_changes(tr, terrain)
     return Rollout(v, walked[0], u, walked[1], section_state(*first), section_state(*second),
                    eta_of(*second), stances=(_stance_at(tr, 1, delay), _stance_at(tr, 2, delay)),
-                   speed_u=step_speed(tr, acting_step(delay)))
+                   speed_u=step_speed(tr, acting_step(delay)) if speed or delay == 0.0 else None)
 
 
 def _stance_at(tr, k: int, delay: float) -> int:
@@ -330,10 +334,10 @@ def nominal_sections(model: str, delay: float) -> tuple:
 
 
 def cache_key(n: int, seed: int, *, model: str, lam: float, u_box: float, delay: float,
-              perturbation: float = DEFAULT_PERTURBATION) -> str:
+              perturbation: float = DEFAULT_PERTURBATION, speed: bool = False) -> str:
     """sha256 of everything that changes the data: the model, the gait file, the controller's
     parameters, lambda, the u box, the section delay, the start's perturbation (multiplier and
-    scales), the count, the seed, and the code that simulates them: ``robustwalk.cache.source_hash``
+    scales), whether the step speeds are walked for, the count, the seed, and the code that simulates them: ``robustwalk.cache.source_hash``
     of this module, i.e. its source and that of every module of ours it imports, transitively
     (the simulator, the models, the controllers, the gait's start), so an edit to any of them
     invalidates the cached rollouts and an edit elsewhere does not."""
@@ -345,7 +349,8 @@ def cache_key(n: int, seed: int, *, model: str, lam: float, u_box: float, delay:
                        "controller": controller, "lambda": float(lam), "u_box": float(u_box),
                        "delay": float(delay), "perturbation": float(perturbation),
                        "start_scales": START_SCALES.tolist(), "n": int(n), "seed": int(seed),
-                       "code": source_hash(__name__)}, sort_keys=True, default=str)
+                       "code": source_hash(__name__),
+                       **({"speed": True} if speed else {})}, sort_keys=True, default=str)
     return hashlib.sha256(blob.encode()).hexdigest()
 
 
@@ -393,13 +398,14 @@ def _assemble(rollouts: list[Rollout], x_star: np.ndarray, key: str) -> Dataset:
 def collect(n: int, seed: int, *, model: str = "detailed", lam: float = DEFAULT_LAMBDA,
             u_box: float = DEFAULT_U_BOX, delay: float = DEFAULT_DELAY,
             perturbation: float = DEFAULT_PERTURBATION, n_jobs: int = -1, cache_dir=None,
-            progress: bool = True, label: str = "rollouts") -> Dataset:
+            progress: bool = True, label: str = "rollouts", speed: bool = False) -> Dataset:
     """n rollouts (H.8)-(H.9), rollout i seeded by ``SeedSequence(seed).spawn(n)[i]`` (so the
     data do not depend on ``n_jobs``), run through joblib; those that fell are counted in
     ``fell`` and left out. Cached on disk under :func:`cache_key` (``cache_dir``, else
     $ROBUSTWALK_ROLLOUT_CACHE, else ~/.cache/robustwalk/rollouts, :func:`rollout_cache_dir`): a second call with the same
     arguments simulates nothing. With ``progress``, a line on stderr says what is about to run
-    and about how long it takes (:func:`estimate_seconds`), then a bar labelled ``label``."""
+    and about how long it takes (:func:`estimate_seconds`), then a bar labelled ``label``.
+    ``speed``: walk the step u(k) acts in to its end and record its speed (:func:`rollout`)."""
     if model not in MODELS:
         raise ValueError(f"model must be one of {', '.join(MODELS)}, not {model!r}")
     if not (isinstance(n, int) and n > 0):
@@ -407,7 +413,7 @@ def collect(n: int, seed: int, *, model: str = "detailed", lam: float = DEFAULT_
     if not (lam >= 0.0 and u_box >= 0.0 and delay >= 0.0 and perturbation >= 0.0):
         raise ValueError("lam, u_box, delay and perturbation must be >= 0")
     key = cache_key(n, seed, model=model, lam=lam, u_box=u_box, delay=delay,
-                    perturbation=perturbation)
+                    perturbation=perturbation, speed=speed)
     path = rollout_cache_dir(cache_dir) / f"{key}.npz"
     if path.exists():
         with np.load(path) as z:
@@ -429,7 +435,7 @@ def collect(n: int, seed: int, *, model: str = "detailed", lam: float = DEFAULT_
     # ordered results: rollout i is row i whatever finished first
     results = Parallel(n_jobs=n_jobs, return_as="generator")(
         delayed(rollout)(s, model=model, lam=lam, u_box=u_box, delay=delay,
-                         perturbation=perturbation) for s in seeds)
+                         perturbation=perturbation, speed=speed) for s in seeds)
     rollouts = list(tqdm(results, total=n, desc=label, disable=not progress))
     data = _assemble(rollouts, x_star, key)
     path.parent.mkdir(parents=True, exist_ok=True)

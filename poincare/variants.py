@@ -80,10 +80,16 @@ class Variant:
         return out
 
 
-#: the thesis's choices at our default section (the design as shipped before the variants)
+#: the thesis's choices at the rollouts' default section (the design shipped before the
+#: variants: it made the robot fall more than rw, docs/outer_loop.md "Variants")
 ETA = Variant()
+#: the section of the shipped design (s): of the variants walked paired with rw on training
+#: terrains (docs/outer_loop.md), the landing's estimate read at the decision with the section
+#: 0.2 s into the step failed least at nu = 5.14 deg (30 against rw's 47 of 200 terrains at
+#: 1.95-6.5 cm risers); the held-out R^2(eta) there is 0.975 and no rollout step ended first
+DESIGN_DELAY = 0.2
 #: what ``python -m robustwalk.design`` designs by default
-DEFAULT_VARIANT = ETA
+DEFAULT_VARIANT = Variant(delay=DESIGN_DELAY, landing=True)
 
 
 def parse_outputs(text: str, speed_weight: float = SPEED_WEIGHT) -> tuple[tuple, tuple]:

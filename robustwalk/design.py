@@ -61,10 +61,15 @@ def variant_of(args):
     from poincare.variants import Variant, parse_outputs
 
     outputs, weights = parse_outputs(args.outputs, args.speed_weight)
+    from poincare.variants import DEFAULT_VARIANT
+
     inputs = tuple(sorted(INPUT_NAMES.index(n.strip()) for n in args.inputs.split(",")))
+    landing = args.landing
+    if landing is None:  # at delay 0 the landing is already in the state, as d(k)
+        landing = DEFAULT_VARIANT.landing and args.delay > 0.0
     try:
         return Variant(delay=args.delay, outputs=outputs, weights=weights, inputs=inputs,
-                       landing=args.landing, rollout_lambda=args.rollout_lambda,
+                       landing=landing, rollout_lambda=args.rollout_lambda,
                        u_box=args.u_box)
     except ValueError as exc:
         raise UsageError(f"--landing/--delay: {exc}") from None
@@ -120,10 +125,11 @@ def build_parser():
     ap.add_argument("--inputs", type=_input_names, default=",".join(
                         INPUT_NAMES[i] for i in DEFAULT_VARIANT.inputs), metavar="NAMES",
                     help="inputs the loop moves: alpha1,alpha2, alpha1 or alpha2")
-    ap.add_argument("--landing", action=argparse.BooleanOptionalAction,
-                    default=DEFAULT_VARIANT.landing,
+    ap.add_argument("--landing", action=argparse.BooleanOptionalAction, default=None,
                     help="full information: the gain also reads the estimate of the landing "
-                         "that begins the step u(k) acts in (a delayed section only)")
+                         "that begins the step u(k) acts in (a delayed section only; default: "
+                         f"{'on' if DEFAULT_VARIANT.landing else 'off'} with a delay, off at "
+                         "--delay 0)")
     ap.add_argument("--rollout-lambda", type=number(float, 0.0, 0.1, low_open=True),
                     default=DEFAULT_VARIANT.rollout_lambda, metavar="M",
                     help="the rollouts' d, w uniform in [-M, M] (m): where the map is fitted")

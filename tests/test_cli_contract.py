@@ -60,7 +60,8 @@ COMMANDS = {
     "walk": (walk_command.main, ["--steps", "2", "--no-progress"]),
     "lmi": (lmi_command.main, ["--nu", "5.14"]),
     "lmi.example": (lmi_example.main, []),
-    "design": (design_command.main, ["--nu", "5.14", "--model", "design", "--rollouts", "40",
+    "design": (design_command.main, ["--nu", "5.14", "--model", "design", "--delay", "0.15",
+                                     "--no-landing", "--rollouts", "40",
                                      "--jobs", "1", "--no-progress"]),  # and --out, --cache
     "tradeoff": (tradeoff_command.main, ["--points", "2"]),
     "linear_verification": (lv_command.main, ["--runs", "20"]),

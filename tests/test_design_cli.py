@@ -21,9 +21,11 @@ from poincare.rollouts import Dataset, collect
 
 #: the design's arguments besides --cache, --out and --json: 80 design-model rollouts (65
 #: walk) give a stable 10-state map; from 40 (35 walk) the map's A is unstable (spectral
-#: radius 1.4-1.6) and Theorem H.1 is infeasible at the trade-off's pilot nu of 1.14 deg
+#: radius 1.4-1.6) and Theorem H.1 is infeasible at the trade-off's pilot nu of 1.14 deg. The
+#: section is the variant's of 0.15 s without the landing: at the shipped 0.2 s the 65 design-
+#: model rollouts give an unstable map (spectral radius 1.19) and Theorem H.1 is infeasible
 ARGS = ["--nu", "5.14", "--model", "design", "--rollouts", "80", "--seed", "0", "--jobs", "1",
-        "--no-progress"]
+        "--no-progress", "--delay", "0.15", "--no-landing"]
 #: SPEC's fields of the design JSON (dotted: nested)
 SPEC_FIELDS = ("nu_deg", "gamma_min", "K", "A", "B", "Bw", "C", "sigma_w", "lambda",
                "fit.r2_holdout", "qlc.N")

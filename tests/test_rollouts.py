@@ -88,9 +88,9 @@ def test_eta_is_dtheta_plus_half_dq_T_of_the_section_reading():
 
 def test_section_reading_is_the_first_sample_at_or_after_the_delay():
     tr, _ = R.simulate_rollout(np.zeros(2), 0.0, np.zeros(2), 0.0, model="design", delay=0.1)
-    # with a delay the step u(k) acts in (step 2) is walked to its end, for its speed
-    assert tr.outcome == "completed" and tr.steps == 3
-    assert R.section_reading(tr, 2, 0.1) is not None
+    assert tr.outcome == "completed" and tr.steps == 2
+    # the run walks on into its last step to the section sample and ends there
+    assert 0.1 <= tr.t[-1] - tr.step_start_times[2] < 0.1 + SAMPLE_PERIOD
     q, dq = R.section_reading(tr, 1, 0.1)
     i = int(np.flatnonzero(tr.t >= tr.step_start_times[1] + 0.1 - 1e-9)[0])
     np.testing.assert_array_equal(q, tr.q[i])
@@ -103,7 +103,8 @@ def test_speed_u_is_the_mean_hip_speed_of_the_step_u_acts_in(delay):
     nominal rollout that step's speed is the gait's mean hip speed (near its fixed point), and
     a faster update (alpha^2 > 0 lengthens nothing, the step is shorter) changes it."""
     assert R.acting_step(delay) == (1 if delay == 0.0 else 2)
-    tr, _ = R.simulate_rollout(np.zeros(2), 0.0, np.zeros(2), 0.0, model="design", delay=delay)
+    tr, _ = R.simulate_rollout(np.zeros(2), 0.0, np.zeros(2), 0.0, model="design", delay=delay,
+                               speed=True)
     k = R.acting_step(delay)
     speed = R.step_speed(tr, k)
     gait = R.stored_gait()
@@ -113,8 +114,16 @@ def test_speed_u_is_the_mean_hip_speed_of_the_step_u_acts_in(delay):
     assert speed * duration == pytest.approx(gait.figures["step_length"], rel=0.03)
     assert R.step_speed(tr, len(tr.step_start_times) - 1) is None  # a step that did not end
     moved, _ = R.simulate_rollout(np.zeros(2), 0.0, np.array([0.05, 0.05]), 0.0, model="design",
-                                  delay=delay)
+                                  delay=delay, speed=True)
     assert abs(R.step_speed(moved, k) - speed) > 1e-3
+    # without speed a delayed rollout ends at its section and records none; its sections are
+    # the same numbers either way
+    r, r_speed = R.rollout(4, model="design", delay=delay), R.rollout(4, model="design",
+                                                                      delay=delay, speed=True)
+    assert (r.speed_u is None) == (delay > 0.0) and r_speed.speed_u is not None
+    np.testing.assert_array_equal(r.x_next, r_speed.x_next)
+    assert R.cache_key(5, 0, model="design", lam=0.02, u_box=0.05, delay=delay) != \
+        R.cache_key(5, 0, model="design", lam=0.02, u_box=0.05, delay=delay, speed=True)
 
 
 def test_design_model_nominal_rollout_maps_near_itself():
