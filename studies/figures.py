@@ -10,13 +10,15 @@ functions behind the package's commands (so each figure is exactly what its comm
   model over a blind 7.5 cm step-down and a 7 cm step-up (the panels of Figs. 5.8-5.9);
 * ``courses/``: the blind courses of Chs. V-VII (``studies.courses`` with its default
   controller on the detailed model), one figure per course like Figs. 6.11 and 7.8;
+* ``single_changes/``: the shipped outer-loop design on the detailed model against its own
+  linear map after single drops and rises of 2, 3 and 5 cm (``studies.single_changes``);
 * ``falls/``: why rw fails on the H.4 random terrain (``studies.falls``), from the 150-terrain
   study of ``studies.random_terrain --seed 9000`` stored in ``falls/study`` (resumable: a
   second run of this command walks only what is not stored there; ``--jobs`` walks in
   parallel).
 
-``--quick`` uses 5 trade-off points, 50 disturbance runs, short walks, one course and 2
-random terrains (for tests).
+``--quick`` uses 5 trade-off points, 50 disturbance runs, short walks, one course, two single
+changes and 2 random terrains (for tests).
 """
 
 from __future__ import annotations
@@ -121,6 +123,23 @@ def _falls(fall_dir: Path, quick: bool, jobs: int) -> None:
                                          "files": files})
 
 
+def _single_changes(sc_dir: Path, quick: bool) -> None:
+    import matplotlib.pyplot as plt
+
+    from robustwalk.controllers.outer import load_design
+    from studies import single_changes
+
+    design = load_design(None)
+    changes = (-0.05, 0.03) if quick else single_changes.DEFAULT_CHANGES
+    record, responses = single_changes.study(design, changes, steps=8 if quick else
+                                             single_changes.DEFAULT_STEPS)
+    fig = single_changes.figure(responses, design)
+    for suffix in ("png", "pdf"):
+        save_figure(fig, sc_dir / f"single_changes.{suffix}", dpi=130)
+    plt.close(fig)
+    write_json(sc_dir / "single_changes.json", record)
+
+
 def make_figures(out: Path, quick: bool = False, jobs: int = 1) -> list[dict]:
     """Every figure under ``out`` (the module docstring lists them); one report entry per
     group: ``{"figure", "ok", "error"}``."""
@@ -131,6 +150,8 @@ def make_figures(out: Path, quick: bool = False, jobs: int = 1) -> list[dict]:
         done.append(_figure(stem, _walk, walks, stem, model, terrain,
                             quick_steps if quick else steps))
     done.append(_figure("courses", _courses, make_output_dir(out / "courses"), quick, jobs))
+    done.append(_figure("single_changes", _single_changes,
+                        make_output_dir(out / "single_changes"), quick))
     done.append(_figure("falls", _falls, make_output_dir(out / "falls"), quick, jobs))
     return done
 

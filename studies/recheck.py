@@ -5,7 +5,8 @@ A paired comparison (``studies.random_terrain``'s ``paired``, the exact McNemar 
 its discordant terrains: those where one controller fell and the other did not. Each walk of
 such a terrain, for both controllers, is walked again with the integration step divided by
 ``--factor`` (default 16, ``SimOptions.refined``), and its outcome and cause compared with the
-stored one (``--falls`` adds every other fall of the study). Reported: each rechecked walk
+stored one (``--falls`` adds every other fall of the study; ``--controllers`` restricts both to
+those controllers and their pairs). Reported: each rechecked walk
 (seed, controller, stored and refined outcome and cause, whether it held), and the paired
 counts and McNemar p-value with the refined verdicts in place of the stored ones. The walks of
 an outer-loop controller need the design file they were made with (``--gain``, default the
@@ -57,9 +58,9 @@ def to_check(summary: dict, runs: dict, falls: bool = False) -> list[tuple]:
 
 
 def recheck(directory, factor: int = DEFAULT_FACTOR, gain=None, jobs: int = 1,
-            falls: bool = False, progress: bool = True) -> dict:
+            falls: bool = False, progress: bool = True, controllers=None) -> dict:
     """Walk the study in ``directory`` again where its comparison is decided (module
-    docstring); returns the report."""
+    docstring), for ``controllers`` (default: the study's); returns the report."""
     from joblib import Parallel, delayed
     from tqdm import tqdm
 
@@ -67,6 +68,14 @@ def recheck(directory, factor: int = DEFAULT_FACTOR, gain=None, jobs: int = 1,
 
     directory = Path(directory)
     summary = json.loads((directory / "summary.json").read_text())
+    if controllers is not None:
+        unknown = [c for c in controllers if c not in summary["controllers"]]
+        if unknown:
+            raise ValueError(f"the study has no {', '.join(unknown)} (it walked "
+                             f"{', '.join(summary['controllers'])})")
+        summary = {**summary, "controllers": list(controllers),
+                   "paired": [p for p in summary.get("paired", [])
+                              if p["a"] in controllers and p["b"] in controllers]}
     runs = _runs(directory, summary)
     heights = tuple(summary.get("heights_m") or (0.015, 0.05))
     keys = to_check(summary, runs, falls)
@@ -125,6 +134,8 @@ def build_parser():
     ap.add_argument("--gain", default=None, metavar="FILE",
                     help="the design the outer-loop runs were walked with (default: shipped)")
     ap.add_argument("--falls", action="store_true", help="also every other fall")
+    ap.add_argument("--controllers", default=None, metavar="A,B",
+                    help="only these of the study's controllers (default: all)")
     ap.add_argument("--jobs", type=number(int, 1, 256), default=1, help="parallel walks")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     add_json_argument(ap)
@@ -138,8 +149,9 @@ def body(args) -> int:
         raise UsageError(f"{args.directory}: no summary.json (not a random-terrain study)")
     announce_compilation()
     try:
+        controllers = None if args.controllers is None else args.controllers.split(",")
         report = recheck(args.directory, args.factor, args.gain, args.jobs, args.falls,
-                         progress=not args.no_progress)
+                         progress=not args.no_progress, controllers=controllers)
     except (OSError, ValueError) as exc:
         raise UsageError(str(exc)) from None
     emit_report(report, args.json, summary_text)

@@ -32,3 +32,9 @@ def test_recheck_walks_the_study_again_and_recounts(tmp_path):
     for w in report["walks"]:
         assert w["refined"][0] in ("completed", "fell")
     assert [p["terrains"] for p in report["paired_refined"]] == [2]
+    only = recheck(out, factor=2, falls=True, progress=False, controllers=["rw"])
+    assert {w["controller"] for w in only["walks"]} <= {"rw"} and only["paired_refined"] == []
+    import pytest
+
+    with pytest.raises(ValueError, match="fsm"):
+        recheck(out, factor=2, progress=False, controllers=["fsm"])
