@@ -38,10 +38,12 @@ import numpy as np
 from poincare.regression import OUTPUTS, FittedMap
 from poincare.rollouts import DEFAULT_DELAY, DEFAULT_LAMBDA, DEFAULT_U_BOX
 
-#: eta's rad/s per m/s of step speed in the ``speed`` row: the weight that makes the two rows
-#: comparable, a 5 cm drop moving eta at the section by about 1.35 rad/s (docs/outer_loop.md)
-#: and the step speed by about 0.1 m/s
-SPEED_WEIGHT = 10.0
+#: eta's rad/s per m/s of step speed in the ``speed`` row, chosen so the two rows weigh alike:
+#: on the detailed model a 5 cm drop moves eta at the next section by about 0.66 rad/s
+#: (``studies.single_changes``) and the speed of the step after it by about 0.33 m/s (the
+#: fitted row's landing coefficient, -6.6 m/s per m); at 10 the speed row set gamma alone
+#: (139 against eta's 23, docs/outer_loop.md "Variants")
+SPEED_WEIGHT = 2.0
 
 
 @dataclass(frozen=True)
