@@ -195,24 +195,26 @@ def check_cache_dir(path: str) -> Path:
     return p
 
 
-def _as_type(check):
+def as_type(check, errors=(UsageError,)):
+    """An argparse type from ``check(text)``: the text itself, or argparse's error with the
+    message of any of ``errors`` the check raises."""
     def parse(text: str) -> str:
         try:
             check(text)
-        except UsageError as exc:
+        except errors as exc:
             raise argparse.ArgumentTypeError(str(exc)) from None
         return text
     return parse
 
 
 #: argparse type of an output file (checked before any work)
-output_file = _as_type(check_output_file)
+output_file = as_type(check_output_file)
 #: argparse type of an output directory, created when the first file is written into it
-output_dir = _as_type(check_output_dir)
+output_dir = as_type(check_output_dir)
 #: argparse type of a cache directory (it or its parent exists)
-cache_directory = _as_type(check_cache_dir)
+cache_directory = as_type(check_cache_dir)
 #: argparse type of ``--json [FILE]``: '-' (stdout) or an output file
-json_target = _as_type(lambda text: None if text == "-" else check_output_file(text))
+json_target = as_type(lambda text: None if text == "-" else check_output_file(text))
 
 
 def add_json_argument(parser: argparse.ArgumentParser) -> None:

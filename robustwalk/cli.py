@@ -15,7 +15,7 @@ from typing import Callable
 from lmi import cli as _lmi_cli
 from lmi.cli import (EXIT_BAD_INPUT, EXIT_CODES, EXIT_FAILED, EXIT_INTERRUPTED,  # noqa: F401
                      EXIT_OK, EXIT_WRITE_FAILED, CommandFailed, OutputError, UsageError,
-                     add_json_argument, add_solver_arguments, cache_directory,
+                     add_json_argument, add_solver_arguments, as_type, cache_directory,
                      check_cache_dir, check_output_dir, check_output_file, emit_json,
                      emit_report, json_target, json_text, make_output_dir, make_parser, number,
                      output_dir, output_file, positive_float, positive_int, save_figure,

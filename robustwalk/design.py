@@ -15,8 +15,8 @@ from pathlib import Path
 
 
 from robustwalk.cli import (CommandFailed, UsageError, add_json_argument, add_solver_arguments,
-                            cache_directory, check_output_file, emit_json, make_parser, number,
-                            output_file, positive_float, run_cli, write_json)
+                            as_type, cache_directory, check_output_file, emit_json, make_parser,
+                            number, output_file, positive_float, run_cli, write_json)
 from robustwalk.models import MODELS
 
 #: the largest --nu (deg), as python -m lmi: u are angles
@@ -35,25 +35,23 @@ def _jobs(text: str) -> int:
     return val
 
 
-def _outputs(text: str) -> str:
-    from poincare.variants import parse_outputs
-
-    try:
-        parse_outputs(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
-    return text
-
-
 INPUT_NAMES = ("alpha1", "alpha2")
 
 
-def _input_names(text: str) -> str:
+def _check_outputs(text: str) -> None:
+    from poincare.variants import parse_outputs
+
+    parse_outputs(text)
+
+
+def _check_input_names(text: str) -> None:
     names = [n.strip() for n in text.split(",")]
     if not names or any(n not in INPUT_NAMES for n in names) or len(set(names)) != len(names):
-        raise argparse.ArgumentTypeError(f"give alpha1, alpha2 or both, comma-separated, "
-                                         f"not {text!r}")
-    return text
+        raise ValueError(f"give alpha1, alpha2 or both, comma-separated, not {text!r}")
+
+
+_outputs = as_type(_check_outputs, ValueError)
+_input_names = as_type(_check_input_names, ValueError)
 
 
 def variant_of(args):

@@ -96,7 +96,8 @@ def gait_digest() -> str:
     return hashlib.sha256(Path(GAIT_PATH).read_bytes()).hexdigest()[:16]
 
 
-def _design_digest(gain=None) -> str:
+def design_digest(gain=None) -> str:
+    """The first 16 hex digits of the sha256 of a design file (default: the shipped one)."""
     from robustwalk.controllers.outer import DEFAULT_DESIGN
 
     return hashlib.sha256(Path(gain or DEFAULT_DESIGN).read_bytes()).hexdigest()[:16]
@@ -112,7 +113,7 @@ def protocol(model: str, controller: str, heights=H4_HEIGHTS, gain=None) -> dict
     out = {"version": PROTOCOL_VERSION, "model": model, "controller": controller,
            "gait_sha256": gait_digest(), "flat_steps": FLAT_STEPS}
     if controller in OUTER_LOOP_CONTROLLERS:
-        out["design_sha256"] = _design_digest(gain)
+        out["design_sha256"] = design_digest(gain)
     if tuple(heights) != H4_HEIGHTS:
         out["heights_m"] = [float(h) for h in heights]
     return out

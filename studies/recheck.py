@@ -64,7 +64,7 @@ def recheck(directory, factor: int = DEFAULT_FACTOR, gain=None, jobs: int = 1,
     from joblib import Parallel, delayed
     from tqdm import tqdm
 
-    from studies.random_terrain import _design_digest, paired, walk_run
+    from studies.random_terrain import design_digest, paired, walk_run
 
     directory = Path(directory)
     summary = json.loads((directory / "summary.json").read_text())
@@ -81,7 +81,7 @@ def recheck(directory, factor: int = DEFAULT_FACTOR, gain=None, jobs: int = 1,
     keys = to_check(summary, runs, falls)
     from robustwalk.controllers.registry import OUTER_LOOP_CONTROLLERS
 
-    digest = _design_digest(gain)
+    digest = design_digest(gain)
     for c, s in keys:
         stored = runs[c, s]["protocol"].get("design_sha256")
         if c in OUTER_LOOP_CONTROLLERS and stored != digest:

@@ -243,8 +243,6 @@ def build_parser():
 
 
 def body(args) -> int:
-    import json
-
     from robustwalk.cli import UsageError, write_json
     from robustwalk.controllers.outer import load_design, parse_design
 
@@ -257,7 +255,7 @@ def body(args) -> int:
                               open_loop=not args.no_open_loop)
     if args.out is not None:
         out = make_output_dir(args.out)
-        write_json(out / "single_changes.json", json.loads(json.dumps(record, default=float)))
+        write_json(out / "single_changes.json", record)
         fig = figure(responses, design)
         save_figure(fig, out / "single_changes.png", dpi=130)
         save_figure(fig, out / "single_changes.pdf")
