@@ -55,8 +55,8 @@ HAND_SHIN_BLOCKED = 256  # the shins' contact impulse in this step reached the t
 # layout of the ``limits`` vector built by the simulator from SimOptions
 LIM_MIN_HIP, LIM_MAX_TORSO, LIM_SLIP_DISTANCE, LIM_SLIP_BRISTLE = 0, 1, 2, 3
 LIM_MIN_STEP_TIME, LIM_MIN_SWING_TRAVEL, LIM_FRICTION, LIM_RECORD = 4, 5, 6, 7
-LIM_MAX_STANCE_FLIGHT, LIM_TRIP_IMPULSE = 8, 9
-N_LIMITS = 10
+LIM_MAX_STANCE_FLIGHT, LIM_TRIP_IMPULSE, LIM_MIN_NORMAL = 8, 9, 10
+N_LIMITS = 11
 
 # layout of the detailed model's per-step ``track`` vector (see :func:`detailed_period`)
 TRK_TOE_X0 = 0  # stance toe x when the step began or it last landed (the slip reference)
@@ -94,9 +94,11 @@ def has_fallen(q_hat, xs, hs, limits):
 
 @nb.njit(cache=True)
 def force_outside_cone(F, limits):
-    """Design model: the pinned stance toe unloaded (F_n <= 0) or |F_t| beyond the friction
-    limit times F_n (the pin would slide)."""
-    return F[1] <= 0.0 or abs(F[0]) > limits[LIM_FRICTION] * F[1]
+    """Design model: the pinned stance toe unloaded (F_n at or below the limit, 0 N unless a
+    reflex design looks through the post-impact transient) or |F_t| beyond the friction limit
+    times F_n (the pin would slide)."""
+    return F[1] <= limits[LIM_MIN_NORMAL] or (F[1] > 0.0
+                                              and abs(F[0]) > limits[LIM_FRICTION] * F[1])
 
 
 @nb.njit(cache=True)

@@ -101,6 +101,7 @@ class DesignAdapter(ModelAdapter):
         limits = model_limits(model, opts)
         self.stance = state.stance
         self.chart = model.chart(self.stance)
+        self.landing_spring = model.landing_spring
         self.x = np.array(state.x, float)
         self.anchor = np.array(state.anchor, float)
         self.xs, self.hs = terrain.as_arrays()
@@ -111,6 +112,7 @@ class DesignAdapter(ModelAdapter):
         self.swing_x0 = 0.0
         #: the tread the swing toe took off from (``models.design.takeoff_tread``)
         self.takeoff = D.level_takeoff()
+        self.surface_from_below = state.swing_below_surface
 
     def reading(self, t, step, step_time) -> Sensors:
         c = self.chart
@@ -130,6 +132,9 @@ class DesignAdapter(ModelAdapter):
         aside until the toe clears it if the step began at a height change)."""
         self.swing_x0 = self.swing_toe_x()
         self.takeoff = D.takeoff_tread(self.xs, self.hs, self.swing_x0, self.anchor[0])
+        if self.surface_from_below:  # the first step, on S^H alone (DesignState)
+            self.takeoff = D.surface_takeoff(float(self.terrain.height(self.swing_x0)))
+            self.surface_from_below = False
 
     def _detection(self, flags, code, Fst, u, period_start, t_start, elapsed, k_next):
         whole = code == D.EVENT_NONE and not flags & F.HAND_NUMERICAL
@@ -183,7 +188,8 @@ class DesignAdapter(ModelAdapter):
     def impact(self, t_event) -> tuple[dict, bool]:
         """(3.11): the rigid impact and relabelling; the event record and whether it is valid
         (positive vertical impulse, the old stance toe lifting off)."""
-        self.x, self.anchor, self.chart, info = D.impact_map(self.x, self.chart, self.anchor)
+        self.x, self.anchor, self.chart, info = D.impact_map(self.x, self.chart, self.anchor,
+                                                             self.landing_spring)
         self.anchor[1] = self.terrain.height(self.anchor[0])  # on the surface, not 1e-13 m off it
         self.stance = "right" if self.stance == "left" else "left"
         impulse = info["impulse"]
@@ -380,4 +386,5 @@ def model_limits(model, opts: SimOptions) -> np.ndarray:
     lim[F.LIM_RECORD] = 1.0 if opts.record else 0.0
     lim[F.LIM_MAX_STANCE_FLIGHT] = opts.max_stance_flight
     lim[F.LIM_TRIP_IMPULSE] = opts.trip_impulse
+    lim[F.LIM_MIN_NORMAL] = opts.min_normal_force
     return lim

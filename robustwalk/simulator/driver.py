@@ -202,7 +202,8 @@ class _Run:
             if f & F.HAND_FORCE:
                 # the force at the start of the period: before anything else in it
                 Fst = det.F
-                kind = "stance_toe_unloaded" if Fst[1] <= 0.0 else "friction_exceeded"
+                kind = ("stance_toe_unloaded" if Fst[1] <= self.opts.min_normal_force
+                        else "friction_exceeded")
                 self.terminal(det.t_start, kind, force=[float(Fst[0]), float(Fst[1])])
                 if f & F.HAND_FALL:
                     self.fall(det.t_end)

@@ -20,8 +20,13 @@ class DesignModel:
 
     name = "design"
 
-    def __init__(self, params: MabelParams | None = None):
+    def __init__(self, params: MabelParams | None = None, landing_spring: str = "locked"):
         self.params = params if params is not None else MabelParams().symmetric()
+        if landing_spring not in D.LANDING_SPRINGS:
+            raise ValueError(f"unknown landing_spring {landing_spring!r}: expected one of "
+                             f"{', '.join(D.LANDING_SPRINGS)}")
+        #: the landing leg's spring through every impact (``models.design.LANDING_SPRINGS``)
+        self.landing_spring = landing_spring
 
     def adapter(self, state: "DesignState", terrain: Terrain, opts: SimOptions):
         """The driver's view of this model (:class:`robustwalk.simulator.adapters.ModelAdapter`)."""
@@ -56,6 +61,11 @@ class DesignState:
     x: np.ndarray  # (12,) q_s, dq_s
     anchor: np.ndarray = field(default_factory=lambda: np.zeros(2))
     stance: str = "left"
+    #: the swing toe starts below the ground, on a level the terrain does not have: a step
+    #: walked on its switching surface S^H alone (3.12), the ground H above the level it takes
+    #: off from (the reflex designs). It is not judged against that ground until it has risen
+    #: above it; it then lands on it. Only the first step of a run.
+    swing_below_surface: bool = False
 
 
 @dataclass

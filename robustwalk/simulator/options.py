@@ -22,6 +22,8 @@ class SimOptions:
     design_substeps: int = 1  # RK4 steps per sample, design model
     detailed_substeps: int = 8  # RK4 steps per sample, detailed model (0.125 ms, see above)
     friction_limit: float = 1.0  # design model: |F_t / F_n| beyond this is a slip
+    min_normal_force: float = 0.0  # N, design model: a stance-toe F_n at or below it ends the
+    #                               walk unloaded (-inf: a reflex design reads F_n itself)
     slip_distance: float = 0.02  # m, detailed model: stance-toe slide that counts as a slip...
     slip_saturation: float = 0.9  # ...with |d| at least this fraction of alpha_h0/sigma_h0 (3.25)
     min_hip_height: float = 0.5  # m above the ground under the hip: below it the robot fell
