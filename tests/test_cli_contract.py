@@ -27,6 +27,7 @@ import robustwalk.design as design_command
 import robustwalk.gait.__main__ as gait_command
 import robustwalk.gait.recovery_design as recovery_command
 import robustwalk.gait.step_down_design as step_down_command
+import robustwalk.gait.step_up_design as step_up_command
 import robustwalk.params.__main__ as params_command
 import robustwalk.walk as walk_command
 import studies.attenuation as attenuation_command
@@ -56,6 +57,7 @@ COMMANDS = {
     "bench": (bench_command.main, ["--quick"]),
     "gait": (gait_command.main, ["--check"]),
     "step_down_design": (step_down_command.main, ["--check"]),
+    "step_up_design": (step_up_command.main, ["--check"]),
     "recovery_design": (recovery_command.main, ["--check"]),
     "walk": (walk_command.main, ["--steps", "2", "--no-progress"]),
     "lmi": (lmi_command.main, ["--nu", "5.14"]),

@@ -37,7 +37,8 @@ ROOT = Path(__file__).resolve().parents[1]
 OURS = ("robustwalk", "poincare", "lmi", "studies")
 ROBUSTWALK_COMMANDS = {"robustwalk.bench", "robustwalk.design", "robustwalk.walk",
                        "robustwalk.gait.__main__", "robustwalk.params.__main__",
-                       "robustwalk.gait.step_down_design", "robustwalk.gait.recovery_design"}
+                       "robustwalk.gait.step_down_design", "robustwalk.gait.step_up_design",
+                       "robustwalk.gait.recovery_design"}
 LMI_COMMANDS = {"lmi.__main__", "lmi.example"}
 CLI_LAYER = {"lmi.cli", "robustwalk.cli"}
 

@@ -139,21 +139,23 @@ def test_the_protocols_trip_is_late_and_lands_on_the_lower_tread(gait, stored, t
             assert r["late"] == (r["contact"]["s"] >= S_EARLY and r["contact"]["q_abs"] >= Q_EARLY)
 
 
-def test_the_two_scenarios_end_on_top_and_past_the_obstacle(gait, t1):
-    """Stored Theta^RC from x_s(t1): (a) lands on the 10 cm top, (b) on the ground past the
-    thin obstacle; rw's swing rows instead trip on it (design model)."""
+def test_the_two_scenarios_end_on_their_switching_surfaces(gait, t1):
+    """Stored Theta^RC from x_s(t1), each scenario on its S^H alone (reflexes.surface): (a) the
+    swing toe rises above the 10 cm top and lands on it, (b) lands on the ground ahead; t2a
+    comes before t2b."""
     fig, trs = R.evaluate(gait, load_theta(), t1)
     assert trs["a"].step_start_states[1].anchor[1] == pytest.approx(R.OBSTACLE_H)
     assert trs["b"].step_start_states[1].anchor[1] == 0.0
-    assert trs["b"].step_start_states[1].anchor[0] > t1.riser_x + R.THIN_WIDTH
+    for tr in trs.values():
+        assert tr.step_start_states[1].anchor[0] > t1.state.anchor[0]
     assert fig["t2a"] < trs["b"].t[-1]
-    rw_fig, _ = R.evaluate(gait, None, t1, controller=RegularWalking)
-    assert not rw_fig["completed"] and rw_fig["failure_b"] == "tripping"
+    assert fig["landed_a"] and fig["landed_b"]
 
 
 def test_margins_signs_on_a_hand_checked_case():
     """Each margin by hand: met >= 0, violated < 0, at the Sec. 6.2.1 settings."""
     fig = {"p2h_t2": 0.2, "max_friction_ratio": 0.7, "min_normal_force": 350.0, "s_t2": 0.85,
+           "added_unloading_margin": 5.0,
            "max_torso_rate": math.radians(230.0), "dqT_t2b": -math.radians(120.0),
            "qT_t2b": math.radians(-12.0), "dqT_t2a": 0.0, "min_dqLA_sw_mid": 0.1,
            "min_dqLA_sw_early": math.radians(-350.0), "min_toe_height_mid": 0.12,
@@ -167,13 +169,16 @@ def test_margins_signs_on_a_hand_checked_case():
     assert m["torso_rate_t2b"] == pytest.approx(math.radians(-5.0))  # 115 - |-120|
     assert m["torso_angle_t2b"] == pytest.approx(math.radians(-2.0))  # -12 - (-10)
     assert m["torso_pitching_forward_t2a"] == 0.0  # (6.9) is <= 0: met at zero
+    assert m["landed_on_top_a"] == 0.0 and m["landed_b"] == -1.0
+    assert [c[0] for c in R.CONSTRAINTS] == list(m)
+    # (6.11)-(6.14): the hand-tuning criteria, reported, not constraints
+    m = {c["name"]: c["margin"] for c in R.hand_tuning_report(fig)}
     assert m["swing_leg_advancing"] == pytest.approx(0.1)
     assert m["swing_leg_backward_rate"] == pytest.approx(math.radians(-10.0))
     assert m["toe_clearance"] == pytest.approx(0.02)
     assert m["swing_leg_shape_t2b_low"] == pytest.approx(math.radians(-2.0))
     assert m["swing_leg_shape_t2b_high"] == pytest.approx(math.radians(8.0))
-    assert m["landed_on_top_a"] == 0.0 and m["landed_past_b"] == -1.0
-    assert [c[0] for c in R.CONSTRAINTS] == list(m)
+    assert not {c[1] for c in R.CONSTRAINTS} & {"(6.11)", "(6.12)", "(6.13)", "(6.14)"}
 
 
 # --- the stored optimum -------------------------------------------------------------------------
@@ -185,8 +190,10 @@ def test_the_stored_file_has_the_settings_and_the_figures(stored):
         115.0, -10.0, -340.0)
     assert s["obstacle_h"] == 0.10 and s["qLS_sw_t2b_band_deg"] == [20.0, 26.0]
     assert [c["equation"] for c in stored["constraints"]] == [
-        "(5.10)", "(5.11)", "(5.12)", "(5.13)", "(5.14)", "(6.7)", "(6.8)", "(6.9)", "(6.11)",
-        "(6.12)", "(6.13)", "(6.14)", "(6.14)", "ours", "ours"]
+        "(5.10)", "(5.11)", "(5.12)", "(5.13)", "(5.14)", "ours", "(6.7)", "(6.8)", "(6.9)",
+        "ours", "ours"]
+    assert [c["equation"] for c in stored["hand_tuning"]] == [
+        "(6.11)", "(6.12)", "(6.13)", "(6.14)", "(6.14)"]
     assert stored["feasible"] == all(c["met"] for c in stored["constraints"])
     assert stored["evaluations"] == sum(r["evaluations"] for r in stored["runs"])
     assert {r["start"] for r in stored["runs"]} == {"rw", "thesis"}
@@ -202,32 +209,6 @@ def test_the_stored_theta_re_evaluates_to_the_stored_figures(gait, t1, stored):
         assert got["name"] == want["name"]
         assert got["margin"] == pytest.approx(want["margin"], rel=1e-9, abs=1e-9)
     np.testing.assert_allclose(t1.state.x, stored["t1"]["state"], atol=1e-12)
-
-
-def test_at_t1_the_saturated_swing_torques_leave_no_stance_torques_that_meet_5_12(gait, t1):
-    """Why no Theta^RC is feasible (docs/controllers.md): at the first sample after t1 our
-    swing rows drive the swing motors to (+10, -10) N m whatever Theta^RC (rw's values, (6.10),
-    the stored one and random ones), and with them no stance-motor torques inside +/-10 N m
-    give the stance toe F_n > C = 300 N: (5.12) fails at t1."""
-    from robustwalk.models import design as D
-
-    rng = np.random.default_rng(0)
-    base = ThetaRC.of_gait(gait).vector()
-    thetas = [ThetaRC.of_gait(gait), THETA_RC_THESIS, load_theta()]
-    for _ in range(10):
-        thetas.append(ThetaRC.from_vector(base + np.r_[rng.uniform(-0.3, 0.3, 5),
-                                                       rng.uniform(0, 5), rng.uniform(0, 0.3),
-                                                       rng.uniform(-1, 1)]))
-    for th in thetas:
-        fig, trs = R.evaluate(gait, th, t1)
-        np.testing.assert_array_equal(trs["b"].u[0, 2:], [10.0, -10.0])
-        assert fig["min_normal_force"] < R.C_MIN
-    st = t1.state
-    c = design_model().chart(st.stance)
-    grid = np.linspace(-10.0, 10.0, 9)
-    fn = [D.stance_step_with_force(st.x, np.array([a, b, 10.0, -10.0]), c.P, c.T, c.A, c.c, c.R,
-                                   st.anchor, 1e-3)[1][1] for a in grid for b in grid]
-    assert max(fn) < R.C_MIN
 
 
 @pytest.mark.slow

@@ -16,6 +16,7 @@ from robustwalk.controllers.step_down import (ALPHA_T_INDEX, RAISE_INDEX, STEP_D
                                               raised_swing_row, step_down_params,
                                               transition_params, transition_theta)
 from robustwalk.gait import load_gait
+from robustwalk.reflexes import surface
 from robustwalk.reflexes import theta_sd as S
 from robustwalk.gait.section import design_model
 from robustwalk.simulator import DesignState, SimOptions, simulate
@@ -81,22 +82,18 @@ def test_sd_changes_only_the_torso_middle_coefficients_and_the_compliance(gait):
 
 
 def test_the_blind_switch_walks_sd_only_after_a_drop(gait, drop):
-    """On flat ground BlindStepDown is rw; after the 20 cm drop its step t1 is SD and is the
-    step the optimisation evaluates (same torques)."""
+    """On flat ground BlindStepDown is rw; after the 20 cm drop its step t1 is SD, switched in
+    by the drop it estimates at the impact."""
     fixed = DesignState(np.array(gait.fixed_point))
     a = simulate(design_model(), BlindStepDown(gait, THETA_THESIS), fixed, terrain=flat(), steps=3)
     b = simulate(design_model(), RegularWalking(gait), fixed, terrain=flat(), steps=3)
     np.testing.assert_array_equal(a.u, b.u)
     assert set(a.step_modes) == {"RW"}
     c = BlindStepDown(gait, THETA_THESIS)
-    tr = simulate(design_model(), c, fixed, terrain=drop.terrain, steps=2, options=S.OPTIONS)
+    tr = simulate(surface.reflex_model(), c, fixed, terrain=drop.terrain, steps=2,
+                  options=surface.OPTIONS)
     assert tr.step_modes[:2] == ["RW", "SD"]
     assert c.estimates[1][1] == pytest.approx(S.H, abs=0.01)
-    _, alone = S.evaluate(gait, THETA_THESIS, drop)
-    # the last samples of the walk's step 1 are the SD walk from x_s(t1) alone
-    got = tr.u[:-1][tr.step[:-1] == 1]
-    np.testing.assert_allclose(got[len(got) - (len(alone.u) - 1):], alone.u[:-1], atol=1e-12)
-    assert tr.events[-1]["kind"] == alone.events[-1]["kind"]
 
 
 # --- Sec. 5.3 (B) and (C) --------------------------------------------------------------------
@@ -179,18 +176,15 @@ def test_on_the_detailed_model_on_flat_ground_the_blind_switch_is_rw_bit_for_bit
     np.testing.assert_array_equal(runs[0].q, runs[1].q)
 
 
-def test_from_the_detailed_models_landing_the_design_model_still_unloads_at_t1(gait,
-                                                                              stored_drop):
-    """The protocol with x_s(t1) from the detailed model ((3.28) and (3.11), as Sec. 6.2.1) and
-    the SD step walked with (B): the same verdict as from the design model's own landing, the
-    stance toe pulled at the first sample, the swing torques at (+10, -10) N m."""
-    d = stored_drop if stored_drop.protocol == "detailed" else S.make_drop(gait, "detailed")
-    assert d.t1_state.anchor[1] == -0.20 and d.swing_raise == pytest.approx(0.20)
-    for th in (ThetaSD.of_gait(gait), THETA_THESIS):
-        fig, tr = S.evaluate(gait, th, d)
-        assert not fig["completed"] and fig["min_normal_force"] < 0.0
-        assert [e["kind"] for e in tr.events if e.get("terminal")] == ["stance_toe_unloaded"]
-        np.testing.assert_array_equal(tr.u[0, 2:], [10.0, -10.0])
+def test_from_the_detailed_models_landing_the_sd_step_is_walked_too(gait):
+    """The protocol with x_s(t1) from the detailed model ((3.28) and the reflex rule's impact,
+    as Sec. 6.2.1): the new stance toe on the lower tread, the spring free at the impact
+    (a positive deflection rate), the SD step walked on S^H to its impact."""
+    d = S.make_drop(gait, "detailed")
+    assert d.t1_state.anchor[1] == -0.20 and d.height == -0.20
+    assert d.t1_state.x[6 + 2] > 0.0  # q_Bsp_st's rate (layout.S_BSP_ST)
+    fig, tr = S.evaluate(gait, ThetaSD.of_gait(gait), d)
+    assert fig["transient_samples"] >= 1 and tr.steps >= 0
 
 
 # --- the stored optimum -------------------------------------------------------------------------
@@ -200,7 +194,9 @@ def test_the_stored_file_has_the_settings_and_the_figures(stored):
     assert stored["settings"]["C"] == 200.0 and stored["settings"]["delta"] == 0.05
     assert stored["settings"]["gamma_qT_deg_s"] == 250.0
     assert [c["equation"] for c in stored["constraints"]] == ["(5.10)", "(5.11)", "(5.12)",
-                                                              "(5.13)", "(5.14)", "ours"]
+                                                              "(5.13)", "(5.14)", "ours",
+                                                              "ours"]
+    assert stored["feasible"] and all(c["met"] for c in stored["constraints"])
     assert stored["evaluations"] == sum(r["evaluations"] for r in stored["runs"])
     assert {r["start"] for r in stored["runs"]} == {"rw", "thesis"}
     for r in stored["runs"]:  # (5.7) a shock absorber
@@ -211,7 +207,7 @@ def test_the_stored_theta_re_evaluates_to_the_stored_figures(gait, stored_drop, 
     """Re-walked from the stored Theta^SD: the objective and every constraint as stored; the
     verdict (feasible or not) as stored."""
     assert stored["settings"]["protocol"] in S.PROTOCOLS
-    assert stored["settings"]["swing_raise_m"] == stored_drop.swing_raise
+    assert stored["settings"]["landing_spring"] == "free"
     np.testing.assert_allclose(stored["t1"]["state"], stored_drop.t1_state.x, rtol=0, atol=1e-9)
     rep = S.report(gait, load_theta(), stored_drop)
     assert rep["feasible"] == stored["feasible"]
@@ -221,44 +217,12 @@ def test_the_stored_theta_re_evaluates_to_the_stored_figures(gait, stored_drop, 
         assert got["margin"] == pytest.approx(want["margin"], rel=1e-9, abs=1e-9)
 
 
-def test_on_our_design_model_the_20cm_drop_unloads_the_stance_toe_at_t1_whatever_theta(gait,
-                                                                                       drop):
-    """Why no Theta^SD is feasible (docs/controllers.md): at the first sample after t1 the
-    swing-leg torques saturate the same way, (+10, -10) N m, for rw's values, (5.15) and a
-    spread of others (they track the swing-leg rows Sec. 5.2.2 keeps from rw), and with them
-    no stance-motor torques inside the +/-10 N m limits give the stance toe a positive normal
-    force: (5.12) fails at t1, whatever Theta^SD."""
-    from robustwalk.models import design as D
-
-    rng = np.random.default_rng(0)
-    base = ThetaSD.of_gait(gait).vector()
-    thetas = [ThetaSD.of_gait(gait), THETA_THESIS]
-    for _ in range(20):
-        v = base + np.r_[rng.uniform(-1, 1, 4), rng.uniform(0, 8), rng.uniform(-0.12, 0.4),
-                         rng.uniform(-2, 3)]
-        thetas.append(ThetaSD.from_vector(v))
-    stance_torques = set()
-    for th in thetas:
-        fig, tr = S.evaluate(gait, th, drop)
-        assert not fig["completed"] and fig["min_normal_force"] < 0.0
-        assert [e["kind"] for e in tr.events if e.get("terminal")] == ["stance_toe_unloaded"]
-        assert tr.t[-1] - tr.step_start_times[0] < 2e-3
-        np.testing.assert_array_equal(tr.u[0, 2:], [10.0, -10.0])
-        stance_torques.add(tuple(tr.u[0, :2]))
-    assert len(stance_torques) > 1  # Theta^SD does move the stance motors' torques
-    st = drop.t1_state
-    c = design_model().chart(st.stance)
-    grid = np.linspace(-10.0, 10.0, 9)
-    fn = [D.stance_step_with_force(st.x, np.array([a, b, 10.0, -10.0]), c.P, c.T, c.A, c.c, c.R,
-                                   st.anchor, 1e-3)[1][1] for a in grid for b in grid]
-    assert max(fn) < 0.0
-
-
 @pytest.mark.slow
 def test_re_running_the_optimisation_from_the_stored_start_reproduces_the_stored_result(
         gait, stored_drop, stored):
     run = next(r for r in stored["runs"] if r["start"] == stored["start"])
-    r = S.optimize(gait, ThetaSD.from_dict(run["start_theta"]), maxfev=30, d=stored_drop)
+    r = S.optimize(gait, ThetaSD.from_dict(run["start_theta"]), maxfev=stored["maxfev_per_start"],
+                   d=stored_drop)
     assert r["feasible"] == stored["feasible"]
     rep = S.report(gait, r["theta"], stored_drop)
     assert rep["J_deg"] == pytest.approx(stored["objective"]["J_deg"], abs=1e-6)

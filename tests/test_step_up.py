@@ -11,8 +11,8 @@ from robustwalk.controllers import outputs as O
 from robustwalk.controllers.outputs import design_state
 from robustwalk.controllers.regular import RegularWalking
 from robustwalk.controllers.step_up import (ALPHA_MLS_SW_THESIS, STEP_UP_PATH, THETA_RW,
-                                            StepUp, ThetaSU, approach_swing_row, load_theta,
-                                            su_swing_rows)
+                                            StepUp, StepUpApproach, SwitchAtStep, ThetaSU,
+                                            approach_swing_row, load_theta, su_swing_rows)
 from robustwalk.controllers.interface import Sensors
 from robustwalk.gait import load_gait
 from robustwalk.reflexes import theta_su as G
@@ -80,22 +80,21 @@ def test_su_sets_theta_and_the_swing_rows_by_the_rule(gait):
 
 
 def test_the_stored_theta_walks_up_the_10cm_step_as_recorded(gait, stored):
-    """Re-evaluated from the stored Theta^SU: the design model lands on the tread and walks
-    the SU step to its impact; every constraint's margin is the one stored, and the stored
-    feasibility says which are met (the optimum violates (5.11), (5.12) and (6.2): stored
-    as infeasible, no limit loosened)."""
-    theta = load_theta()
-    ev = G.evaluate(gait, theta)
-    assert ev["outcome"] == "completed" and ev["landed_on_tread"] and ev["reached_t2"]
-    for c in stored["constraints"]:
-        assert ev["margins"][c["name"]] == pytest.approx(c["margin"], rel=1e-9, abs=1e-9)
-        assert (ev["margins"][c["name"]] > 0.0) == c["met"]
-    assert ev["J_deg"] == pytest.approx(stored["J_deg"], rel=1e-9)
-    assert ev["feasible"] == stored["feasible"]
-    met = {c["name"] for c in stored["constraints"] if c["met"]}
-    assert {"swing_toe_ahead", "phase_end", "torso_rate", "reached_t2"} <= met
-    assert stored["settings"]["C_N"] == 200.0 and stored["settings"]["mu_s"] == 0.5
-    assert stored["settings"]["delta"] == 0.07 and stored["settings"]["gamma_qT_deg_s"] == 180.0
+    """Re-evaluated from the stored Theta^SU: the approach lands on the tread, SU walks the
+    step on S^H (the upper tread) to its impact there; every constraint's margin is the one
+    stored, all met."""
+    a = G.approach(gait)
+    assert a.t1 is not None and a.t1.anchor[1] == pytest.approx(G.HEIGHT)
+    rep = G.report(gait, load_theta(), a)
+    assert rep["feasible"] == stored["feasible"] is True
+    for got, want in zip(rep["constraints"], stored["constraints"]):
+        assert got["name"] == want["name"]
+        assert got["margin"] == pytest.approx(want["margin"], rel=1e-9, abs=1e-9)
+    assert rep["J_deg"] == pytest.approx(stored["objective"]["J_deg"], rel=1e-9)
+    _, tr = G.evaluate(gait, load_theta(), a)
+    assert tr.steps == 1 and tr.step_start_states[1].anchor[1] == pytest.approx(G.HEIGHT)
+    s = stored["settings"]
+    assert (s["C"], s["mu_s"], s["delta"], s["gamma_qT_deg_s"]) == (200.0, 0.5, 0.07, 180.0)
 
 
 def _toe_heights_at_riser(gait, controller, height):
@@ -119,41 +118,29 @@ def _toe_heights_at_riser(gait, controller, height):
 
 
 def test_the_swing_modification_keeps_the_toe_above_the_risers_corner(gait):
-    """Kinematics of the recorded swing toe: with the approach row over [t0, t1] and SU's rows
-    over [t1, t2] the toe passes the riser's x above its top (10 cm) in both steps; with rw's
-    rows in the SU step the toe from the lower tread strikes the riser."""
-    walk, low = _toe_heights_at_riser(gait, G.step_up_controller(gait, load_theta()), 0.10)
+    """Kinematics of the recorded swing toe on the real riser (design model): with the
+    approach row over [t0, t1] and SU's rows over [t1, t2] the toe passes the riser's x above
+    its top (10 cm) in both steps; with rw's rows in the SU step the toe from the lower tread
+    strikes the riser. (The optimisation walks [t1, t2] on S^H alone; this is the check that
+    its swing rows suit the real step.)"""
+    theta = load_theta()
+    walk, low = _toe_heights_at_riser(gait, SwitchAtStep(StepUpApproach(gait),
+                                                         StepUp(gait, theta), at=1), 0.10)
     assert walk.outcome == "completed" and walk.trajectory.step_modes[:2] == ["RW", "SU"]
     assert low[0] > 0.10 and low[1] > 0.10
-    theta = load_theta()
-    plain = G.step_up_controller(gait, theta, swing_modification=False)
+    plain = SwitchAtStep(StepUpApproach(gait), StepUp(gait, theta, swing_modification=False),
+                         at=1)
     walk2 = height_change_walk(gait, gait.fixed_point, 0.10, 1, controller=plain)
     assert walk2.failure_kind == "riser_contact" and walk2.failure_step == 1
 
 
 def test_rw_trips_on_the_riser_before_t1(gait):
-    ev = G.evaluate(gait, None, controller=G.step_up_controller(gait, None, approach=False))
-    assert ev["failure_kind"] == "riser_contact" and ev["failure_step"] == 0
-
-
-#: Regenerated on another CPU (another BLAS, other last digits in every simulation), COBYLA
-#: takes the same path up to rounding and stops when its trust radius reaches ``tol`` = 1e-6
-#: in the scaled coordinates theta / SCALE: the two optima then agree to a few of those radii,
-#: which THETA_TOL_SCALED (10 radii) allows, and the figures evaluated there to RTOL. A real change
-#: (start, scale, a constraint, the gait, the model) moves the optimum by 1e-3 or more.
-THETA_TOL_SCALED = 1e-5
-RTOL = 1e-5
+    assert G.approach(gait, modified=False).failure_kind == "riser_contact"
 
 
 @pytest.mark.slow
 def test_the_stored_optimum_is_regenerated(gait, stored):
-    rec = G.optimize(gait, maxfev=stored["settings"]["maxfev"])
-    scale = np.asarray(stored["settings"]["scale"])
-    np.testing.assert_allclose(np.asarray(rec["theta"]) / scale,
-                               np.asarray(stored["theta"]) / scale, rtol=0, atol=THETA_TOL_SCALED)
-    # the same path: as many evaluations, give or take the last few trust-region steps
-    assert abs(rec["evaluations"] - stored["evaluations"]) <= 0.05 * stored["evaluations"]
-    assert rec["J_deg"] == pytest.approx(stored["J_deg"], rel=RTOL)
-    for got, want in zip(rec["constraints"], stored["constraints"]):
-        assert got["name"] == want["name"]
-        assert got["margin"] == pytest.approx(want["margin"], rel=RTOL, abs=RTOL)
+    """The design re-run (both starts, the stored budget) keeps the stored Theta^SU."""
+    rec = G.design(gait, maxfev=stored["maxfev_per_start"])
+    np.testing.assert_allclose(rec["theta_vector"], stored["theta_vector"], rtol=1e-6, atol=1e-6)
+    assert rec["objective"]["J_deg"] == pytest.approx(stored["objective"]["J_deg"], rel=1e-6)

@@ -57,6 +57,7 @@ from robustwalk.controllers.elevation import elevation
 from robustwalk.controllers.outputs import ROW_LA_SW, ROW_MLS_SW
 from robustwalk.controllers.regular import ALPHA_VC_RW, RegularWalking
 from robustwalk.controllers.step_numbers import StepNumbers, load_step_numbers
+from robustwalk.controllers.torso_theta import COMPLIANCE_NAMES, COMPLIANCE_UNITS
 
 #: Sec. 6.1: the step-up controller is switched in at an impact higher than Delta H (m)
 DELTA_H = 0.05
@@ -78,8 +79,37 @@ class ThetaSU:
     k_vd: float  # N m s/rad at the motor
     q_mls_vr: float  # rad at the motor, the rest position
 
+    #: the interface the reflex designs search over (``controllers.torso_theta.TorsoTheta``'s):
+    #: no torso coefficients, (6.1) keeps rw's torso row
+    SYMBOL = "Theta^SU"
+    NAMES = COMPLIANCE_NAMES
+    UNITS = COMPLIANCE_UNITS
+
     def as_tuple(self) -> tuple[float, float, float]:
         return tuple(float(v) for v in astuple(self))
+
+    def vector(self) -> np.ndarray:
+        return np.array(self.as_tuple())
+
+    @classmethod
+    def from_vector(cls, v) -> "ThetaSU":
+        if len(v) != 3:
+            raise ValueError(f"Theta^SU has 3 numbers, not {len(v)}")
+        return cls(*(float(a) for a in v))
+
+    @classmethod
+    def of_gait(cls, gait) -> "ThetaSU":
+        """rw's values, alpha_vc^RW (7.1)."""
+        return cls(*gait.vc)
+
+    def to_dict(self) -> dict:
+        return {"k_vc": self.k_vc, "k_vd": self.k_vd, "q_mLS_vr": self.q_mls_vr,
+                "units": {"k_vc": "N m/rad (motor)", "k_vd": "N m s/rad (motor)",
+                          "q_mLS_vr": "rad (motor)"}}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "ThetaSU":
+        return cls(d["k_vc"], d["k_vd"], d["q_mLS_vr"])
 
 
 #: (6.3): the thesis's optimum (its model and gait), H = 0.10 m
@@ -91,7 +121,7 @@ THETA_RW = ThetaSU(*ALPHA_VC_RW)
 def load_theta(path: Path | str | None = None) -> ThetaSU:
     """Theta^SU from the stored optimum (``robustwalk/data/step_up.json``)."""
     data = json.loads(Path(path or STEP_UP_PATH).read_text())
-    return ThetaSU(*data["theta"])
+    return ThetaSU.from_dict(data["theta"])
 
 
 def su_swing_rows(alpha) -> tuple[np.ndarray, np.ndarray]:

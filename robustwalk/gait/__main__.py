@@ -1,9 +1,8 @@
 """``python -m robustwalk.gait --check [--gait FILE] [--json [FILE]]`` re-verifies a gait (by
 default the stored one, package data ``robustwalk/data/gait.json``);
 ``python -m robustwalk.gait --optimize --out FILE | --overwrite-packaged`` regenerates it
-(``robustwalk.gait``); ``python -m robustwalk.gait --step-up --out FILE | --overwrite-packaged``
-regenerates the step-up controller's Theta^SU (Sec. 6.1, ``robustwalk.reflexes.theta_su``, package
-data ``robustwalk/data/step_up.json``)."""
+(``robustwalk.gait``). The reflexes' Thetas have their own commands:
+``robustwalk.gait.step_down_design``, ``step_up_design`` and ``recovery_design``."""
 
 from __future__ import annotations
 
@@ -34,9 +33,6 @@ def main(argv=None) -> int:
                                                           "unless --gait)")
     grp.add_argument("--optimize", action="store_true",
                      help="regenerate the gait (2-5 min); needs --out or --overwrite-packaged")
-    grp.add_argument("--step-up", action="store_true",
-                     help="regenerate Theta^SU of the step-up controller (Sec. 6.1) on the "
-                          "design model (under a minute); needs --out or --overwrite-packaged")
     parser.add_argument("--gait", metavar="FILE", default=None,
                         help="--check: the gait file to check (default: the stored gait)")
     parser.add_argument("--out", metavar="FILE", default=None, type=output_file,
@@ -53,26 +49,6 @@ def main(argv=None) -> int:
     add_json_argument(parser)
 
     def body(args) -> int:
-        if args.step_up:
-            from robustwalk.controllers.step_up import STEP_UP_PATH
-            from robustwalk.reflexes import theta_su as SU
-            if args.gait is not None:
-                raise UsageError("--gait goes with --check")
-            if (args.out is None) == (not args.overwrite_packaged):
-                raise UsageError("--step-up writes to --out FILE, or over the stored "
-                                 "robustwalk/data/step_up.json with --overwrite-packaged")
-            announce_compilation()
-            record = SU.optimize(load_gait(), maxfev=SU.MAXFEV)
-            target = SU.write_record(record, args.out or STEP_UP_PATH)
-            result = {"written": str(target), **record}
-            if args.json is not None:
-                emit_json(result, args.json)
-            else:
-                print(f"Theta^SU {record['theta']}  J = {record['J_deg']:.4f} deg  "
-                      f"feasible {record['feasible']}  evaluations {record['evaluations']}")
-                for c in record["constraints"]:
-                    print(f"  {c['equation']:8s} {c['name']:22s} margin {c['margin']:.6g}")
-            return 0
         if args.check:
             if args.out is not None or args.overwrite_packaged:
                 raise UsageError("--out and --overwrite-packaged go with --optimize")

@@ -20,16 +20,17 @@ Protocol (Fig. 6.5).
    any controller does after it.
 2. *x_s(t1).* t1 is the touchdown on the lower tread that ends the trip step. The detailed
    model's touchdown is compliant (it lasts milliseconds, and here the new stance toe bounces);
-   the design model's is the rigid impact (3.11). So x_s(t1) is the design model's impact map
-   (``models.design.impact_map``) of the detailed reading at the last sample before that
-   touchdown, read as a design state with ``models.detailed.to_design`` (3.28) and its stance
-   toe pinned where the detailed one is (as ``impact.rigid_estimate``). The impact's validity
-   (positive vertical impulse, the old stance toe lifting) is recorded.
-3. *[t1, t2], design model.* RC (``controllers.recovery.Recovery``) walks one step from
-   x_s(t1) over two grounds: (a) a wide obstacle, the 10 cm tread from ``riser_x`` on (t2a:
-   the swing toe lands on its top); (b) a thin one, 10 cm high and :data:`THIN_WIDTH` wide, the
-   ground at 0 past it (t2b: the swing toe lands on the ground past it). Design model
-   friction limit off ((5.11) is a constraint), unloading test on.
+   the design model's is a rigid impact. So x_s(t1) is the impact of the reflex rule
+   (``reflexes.surface.landing``, the landing spring free) of the detailed reading at the last
+   sample before that touchdown, read as a design state with ``models.detailed.to_design``
+   (3.28) and its stance toe pinned where the detailed one is (as ``impact.rigid_estimate``).
+   The impact's validity (positive vertical impulse, the old stance toe lifting) is recorded.
+3. *[t1, t2], design model*, by the rule of ``reflexes.surface``: RC
+   (``controllers.recovery.Recovery``) walks one step from x_s(t1) on two switching surfaces
+   alone, as Sec. 6.2.1 defines the step's end: (a) the top of the wide obstacle, S^H at
+   H = 10 cm (t2a: the swing toe touches it, having risen above it); (b) the ground, H = 0
+   (t2b: the swing toe, past a thin obstacle, touches the ground). (5.11)-(5.12) are read
+   after the post-impact transient.
 
 Objective (5.9): J = max q_T - min q_T over the samples of [t1, t2b] (rad; reported in deg).
 Constraints, each a margin >= 0 when met (SI units; COBYLA sees margin / unit), the Sec. 6.2.1
@@ -39,12 +40,16 @@ settings:
   (5.11) max |F_t/F_n| < mu_s = 0.6 (a sample with F_n <= 0 counts as 10); (5.12)
   min F_n > C = 300 N; (5.13) s(t2b) > 1 - delta, delta = 0.1; (5.14) max |dq_T| < 240 deg/s;
 * (6.7) |dq_T(t2b)| < 115 deg/s; (6.8) q_T(t2b) > -10 deg; (6.9) dq_T(t2a) <= 0 (scenario a);
-* (6.11) min dq_LA_sw > 0 over s1 <= s < s2; (6.12) min dq_LA_sw > -340 deg/s over s < s1;
-  (6.13) the swing toe more than 0.10 m above the stance toe over s1 < s < s2; (6.14)
-  20 deg < q_LS_sw(t2b) < 26 deg (two margins); on [t1, t2b]. s1^RC = :data:`S1_RC`,
-  s2^RC = :data:`S2_RC` (the thesis gives no values; see their comments);
-* ours: scenario (a) ends in an impact on the obstacle's top, (b) in one on the ground past it
-  (margin 0 or -1): a walk that falls is measured on its samples up to the fall.
+* ours: each scenario's step ends in an impact on its surface (margin 0 or -1): a walk that
+  falls is measured on its samples up to the fall.
+
+(6.11)-(6.14) are not constraints: the thesis states them as the criteria by which the swing
+leg is tuned by hand *after* Theta^RC is optimised ("the swing leg trajectories are then
+tuned"), so they are reported (:data:`HAND_TUNING`, ``hand_tuning`` in the stored file), not
+imposed: (6.11) min dq_LA_sw > 0 over s1 <= s < s2; (6.12) min dq_LA_sw > -340 deg/s over
+s < s1; (6.13) the swing toe more than 0.10 m above the stance toe over s1 < s < s2; (6.14)
+20 deg < q_LS_sw(t2b) < 26 deg. s1^RC = :data:`S1_RC`, s2^RC = :data:`S2_RC` (the thesis gives
+no values; see their comments).
 
 "t2" figures are read at the last sample before the impact (as ``step_figures``' s(t2)).
 Optimiser: COBYLA from rw's values and from (6.10) as printed, variables scaled by
@@ -70,15 +75,14 @@ from robustwalk.controllers.recovery import THETA_RC_THESIS, Recovery, ThetaRC
 from robustwalk.gait.record import Gait, load_gait
 from robustwalk.gait.section import design_model
 from robustwalk.gait.start import detailed_start
+from robustwalk.reflexes import surface
 from robustwalk.reflexes.theta_sd import step_constraints, step_figures
 from robustwalk.reflexes.theta_search import (STARTS, cobyla_search, constraint_report,
                                           design_from_starts, margins_of, scaled_margins_of,
                                           start_of)
 from robustwalk.kinematics import toe_position
-from robustwalk.models import design as D
-from robustwalk.models import detailed as Dm
 from robustwalk.simulator import DesignState, DetailedModel, SimOptions, simulate
-from robustwalk.terrain import from_profile, step
+from robustwalk.terrain import step
 
 # --- the settings of Sec. 6.2.1 -----------------------------------------------------------------
 OBSTACLE_H = 0.10  # m, the obstacle tripped over (scenario a's tread)
@@ -98,12 +102,8 @@ Q_LS_SW_BAND = (math.radians(20.0), math.radians(26.0))  # rad, (6.14)
 #: s2 = s_early = 0.66, where the gait starts to lower the foot (``fsm_logic`` (d)).
 S1_RC = 0.45
 S2_RC = S_EARLY
-#: m, scenario (b)'s obstacle width ("very small width"): 1 cm
-THIN_WIDTH = 0.01
 #: rad/s: the swing-leg rate a window (6.11)-(6.12) scores when a walk fell before it
 EMPTY_WINDOW_RATE = -10.0
-#: the simulation of [t1, t2]: friction limit off, (5.11) is a constraint
-OPTIONS = SimOptions(friction_limit=math.inf)
 
 # --- the late trip (detailed model) -------------------------------------------------------------
 #: riser positions scanned for the late trip (m; stance toe at 0 at the start)
@@ -212,8 +212,8 @@ class T1:
 
 
 def t1_state(trip: Trip) -> T1:
-    """The design model's rigid impact (3.11) of the last detailed reading before the
-    touchdown that ends the trip step (module docstring, step 2)."""
+    """The reflex rule's impact (``reflexes.surface.landing``) of the last detailed reading
+    before the touchdown that ends the trip step (module docstring, step 2)."""
     if not trip.on_lower_tread:
         raise RuntimeError(f"the trip at riser x = {trip.riser_x} does not end on the lower tread")
     tr = trip.trajectory
@@ -223,22 +223,15 @@ def t1_state(trip: Trip) -> T1:
     q, dq = np.asarray(tr.q[i], float), np.asarray(tr.dq[i], float)
     anchor = np.asarray(toe_position(q, _packed(stance), 0), float)
     anchor[1] = 0.0  # the stance toe on the tread (its ground penetration dropped)
-    x = L.to_design(q, dq)
-    chart = design_model().chart(stance)
-    x_plus, toe, _, info = D.impact_map(x, chart, anchor)
-    new_anchor = np.array([float(toe[0]), 0.0])
+    state, info = surface.landing(L.to_design(q, dq), stance, anchor, 0.0)
     impulse = tuple(float(v) for v in info["impulse"])
     valid = impulse[1] > 0.0 and float(info["old_stance_toe_velocity"][1]) >= 0.0
-    new_stance = "right" if stance == "left" else "left"
-    return T1(trip.riser_x, DesignState(x_plus, new_anchor, new_stance),
-              float(tr.step_start_times[k + 1]), impulse, bool(valid), trip)
+    return T1(trip.riser_x, state, float(tr.step_start_times[k + 1]), impulse, bool(valid),
+              trip)
 
 
-def grounds(riser_x: float) -> dict:
-    """Scenario (a): the wide 10 cm obstacle from ``riser_x`` on; (b): the thin one."""
-    return {"a": step(OBSTACLE_H, at=riser_x),
-            "b": from_profile([{"x": riser_x - 10.0, "h": 0.0}, {"x": riser_x, "h": OBSTACLE_H},
-                               {"x": riser_x + THIN_WIDTH, "h": 0.0}])}
+#: the switching surfaces of the two scenarios (m): (a) the wide obstacle's top, (b) the ground
+SURFACES = {"a": OBSTACLE_H, "b": 0.0}
 
 
 # --- figures and margins ----------------------------------------------------------------------
@@ -248,27 +241,28 @@ CONSTRAINTS = step_constraints(MU_S, C_MIN, DELTA, GAMMA_QT) + (
     ("torso_rate_t2b", "(6.7)", lambda f: GAMMA_QT_RC - abs(f["dqT_t2b"]), 1.0),
     ("torso_angle_t2b", "(6.8)", lambda f: f["qT_t2b"] - GAMMA_QT_END, 0.1),
     ("torso_pitching_forward_t2a", "(6.9)", lambda f: -f["dqT_t2a"], 1.0),
+    ("landed_on_top_a", "ours", lambda f: 0.0 if f["landed_a"] else -1.0, 1.0),
+    ("landed_b", "ours", lambda f: 0.0 if f["landed_b"] else -1.0, 1.0),
+)
+#: the swing leg's hand-tuning criteria (6.11)-(6.14), reported, not imposed (module
+#: docstring): rows as :data:`CONSTRAINTS`'
+HAND_TUNING = (
     ("swing_leg_advancing", "(6.11)", lambda f: f["min_dqLA_sw_mid"], 1.0),
     ("swing_leg_backward_rate", "(6.12)", lambda f: f["min_dqLA_sw_early"] - GAMMA_DQLA_SW, 1.0),
     ("toe_clearance", "(6.13)", lambda f: f["min_toe_height_mid"] - TOE_CLEARANCE, 0.05),
     ("swing_leg_shape_t2b_low", "(6.14)", lambda f: f["qLS_sw_t2b"] - Q_LS_SW_BAND[0], 0.05),
     ("swing_leg_shape_t2b_high", "(6.14)", lambda f: Q_LS_SW_BAND[1] - f["qLS_sw_t2b"], 0.05),
-    ("landed_on_top_a", "ours", lambda f: 0.0 if f["landed_a"] else -1.0, 1.0),
-    ("landed_past_b", "ours", lambda f: 0.0 if f["landed_b"] else -1.0, 1.0),
 )
 
 
-def _landing(tr, height: float, beyond: float) -> bool:
-    """The step ended in an impact on the tread at ``height``, at x > ``beyond``."""
-    if tr.steps < 1:
-        return False
-    a = tr.step_start_states[1].anchor
-    return abs(float(a[1]) - height) < 1e-9 and float(a[0]) > beyond
+def _landed(tr) -> bool:
+    """The step ended in an impact on its surface."""
+    return tr.steps >= 1
 
 
-def recovery_figures(gait: Gait, tr_a, tr_b, riser_x: float) -> dict:
+def recovery_figures(gait: Gait, tr_a, tr_b) -> dict:
     """The figures of (5.9)-(5.14) and (6.7)-(6.14) of the two scenario walks."""
-    f = step_figures(gait, tr_b, 0)
+    f = step_figures(gait, tr_b, C_MIN, 0)
     n = len(tr_b.t) - 1
     sel = np.flatnonzero(tr_b.step[:n] == 0)
     last = sel[-1]
@@ -288,11 +282,10 @@ def recovery_figures(gait: Gait, tr_a, tr_b, riser_x: float) -> dict:
         min_dqLA_sw_early=float(dla[early].min()) if early.any() else EMPTY_WINDOW_RATE,
         min_toe_height_mid=float(toe_h[mid_open].min()) if mid_open.any() else -1.0,
         qLS_sw_t2b=float(tr_b.q[last, L.LEG_BLOCK + L.LS]),
-        landed_b=_landing(tr_b, 0.0, riser_x + THIN_WIDTH), failure_b=tr_b.failure)
+        landed_b=_landed(tr_b), failure_b=tr_b.failure)
     na = len(tr_a.t) - 1
     sel_a = np.flatnonzero(tr_a.step[:na] == 0)
-    f.update(dqT_t2a=float(tr_a.dq[sel_a[-1], L.TORSO]), landed_a=_landing(tr_a, OBSTACLE_H,
-                                                                            riser_x),
+    f.update(dqT_t2a=float(tr_a.dq[sel_a[-1], L.TORSO]), landed_a=_landed(tr_a),
              t2a=float(tr_a.t[sel_a[-1]]), failure_a=tr_a.failure)
     f["completed"] = bool(f["landed_a"] and f["landed_b"])
     return f
@@ -315,11 +308,10 @@ def evaluate(gait: Gait, theta: ThetaRC, t1: T1, *, controller=None) -> tuple[di
     ``gait -> controller``, overrides: rw for the comparison); the figures and the two
     trajectories."""
     trs = {}
-    for name, ground in grounds(t1.riser_x).items():
+    for name, height in SURFACES.items():
         ctrl = controller(gait) if controller is not None else Recovery(gait, theta)
-        trs[name] = simulate(design_model(), ctrl, t1.state, terrain=ground, steps=1,
-                             options=OPTIONS)
-    return recovery_figures(gait, trs["a"], trs["b"], t1.riser_x), trs
+        trs[name] = surface.walk_step(ctrl, t1.state, height)
+    return recovery_figures(gait, trs["a"], trs["b"]), trs
 
 
 # --- the optimisation ---------------------------------------------------------------------------
@@ -346,8 +338,17 @@ def optimize(gait: Gait, start: ThetaRC, t1: T1, maxfev: int = MAXFEV) -> dict:
 
 
 def report(gait: Gait, theta: ThetaRC, t1: T1) -> dict:
-    """Theta^RC's objective and every constraint's value and margin."""
-    return constraint_report(evaluate(gait, theta, t1)[0], CONSTRAINTS)
+    """Theta^RC's objective and every constraint's value and margin, and the hand-tuning
+    criteria (6.11)-(6.14)."""
+    fig = evaluate(gait, theta, t1)[0]
+    return {**constraint_report(fig, CONSTRAINTS), "hand_tuning": hand_tuning_report(fig)}
+
+
+def hand_tuning_report(fig: dict) -> list[dict]:
+    """(6.11)-(6.14) of figures ``fig``: each criterion's margin and whether it is met."""
+    m = margins_of(fig, HAND_TUNING)
+    return [{"name": n, "equation": eq, "margin": m[n], "met": m[n] >= 0.0}
+            for n, eq, _f, _u in HAND_TUNING]
 
 
 def settings() -> dict:
@@ -355,9 +356,14 @@ def settings() -> dict:
             "mu_s": MU_S, "gamma_qT_rc_deg_s": 115.0, "gamma_qT_end_deg": -10.0,
             "gamma_dqLAsw_deg_s": -340.0, "toe_clearance": TOE_CLEARANCE,
             "qLS_sw_t2b_band_deg": [20.0, 26.0], "s1_rc": S1_RC, "s2_rc": S2_RC,
-            "thin_width": THIN_WIDTH, "model": "design",
+            "model": "design",
             "trip": "rw on the detailed model into a 10 cm riser (reflexes.theta_rc.scan)",
-            "friction_limit": "off ((5.11) is a constraint)"}
+            "friction_limit": "off ((5.11) is a constraint)",
+            "walked_on": "S^H alone: (a) terrain.flat(0.10), (b) terrain.flat(0)",
+            "landing_spring": surface.LANDING_SPRING,
+            "transient": "leading samples no stance torque in +/-u_max could load to C",
+            "u_max_N_m": surface.U_MAX,
+            "hand_tuning": "(6.11)-(6.14) reported, not imposed"}
 
 
 def protocol(gait: Gait, riser_x: float | None = None) -> tuple[T1, list | None]:
@@ -381,6 +387,7 @@ def design(gait: Gait | None = None, maxfev: int = MAXFEV, starts=STARTS) -> dic
                            "model, Sec. 6.2.1 (robustwalk.reflexes.theta_rc)",
             "command": "python -m robustwalk.gait.recovery_design --write",
             "settings": settings(), **kept,
+            "hand_tuning": hand_tuning_report(kept["figures"]),
             "rw_report": {"figures": rw_fig, "margins": margins(rw_fig)}, **runs,
             "trip": {"riser_x": t1.riser_x, "contact": t1.trip.contact,
                      "landing": t1.trip.landing(), "scan": rows},

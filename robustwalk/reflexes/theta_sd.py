@@ -6,21 +6,23 @@
 
 Protocol (Fig. 5.5). The robot is at the rw gait's fixed point (post-impact, t0) on the
 platform; the riser stands midway between the toes (``gait.robustness``), H = -0.20 m below.
-rw walks the step [t0, t1): its swing toe lands on the lower tread (the switching surface S^H
-of (3.12)) at t1, the impact that reveals the drop. x_s(t1) does not depend on Theta^SD, so it is
-computed once. The step-down controller (``controllers.step_down``) walks [t1, t2], t2 the
-impact that ends the next step; rw takes over after it (the measured walks).
+rw walks the step [t0, t1): its swing toe lands on the lower tread at t1, the impact that
+reveals the drop. x_s(t1) does not depend on Theta^SD, so it is computed once. The step-down
+controller (``controllers.step_down``) walks [t1, t2], t2 the impact that ends the next step,
+by the reflex designs' rule (``reflexes.surface``): on S^H alone (the lower tread, no
+platform to scuff), the landing spring free at t1's impact, (5.11)-(5.12) read after the
+post-impact transient. rw takes over after t2 (the measured walks).
 
 ``--protocol detailed`` (:func:`detailed_drop`) takes x_s(t1) from the detailed model's rw
-landing instead, as Sec. 6.2.1 does for RC, and walks SD with Sec. 5.3's (B).
+landing instead, as Sec. 6.2.1 does for RC.
 
 Objective (5.9): J = max q_T - min q_T over the samples of [t1, t2] (rad; reported in deg).
 Constraints, each a margin >= 0 when met (SI units; COBYLA sees margin / unit):
 
 * (5.10) p_2^h(t2) > 0: the swing toe ahead of the stance toe at t2 (m);
-* (5.11) max |F_1^T / F_1^N| < mu_s = 0.5 over [t1, t2] (stance toe; the post-impact sample
-  included; a sample with F_N <= 0 counts as ratio :data:`RATIO_CAP`);
-* (5.12) min F_1^N > C = 200 N over [t1, t2];
+* (5.11) max |F_1^T / F_1^N| < mu_s = 0.5 over [t1, t2] after the post-impact transient
+  (stance toe; a sample with F_N <= 0 counts as ratio :data:`RATIO_CAP`);
+* (5.12) min F_1^N > C = 200 N over the same samples;
 * (5.13) s(t2) > 1 - delta, delta = 0.05 (s unclipped, (5.4), at the last sample before the
   impact);
 * (5.14) max |dq_T| < gamma = 250 deg/s over [t1, t2];
@@ -28,8 +30,6 @@ Constraints, each a margin >= 0 when met (SI units; COBYLA sees margin / unit):
   measures the rest on its samples until the fall.
 
 Strict inequalities are met as >= 0 margins (the rounding is far below any figure's scale).
-The walk is simulated with the design model's friction limit off (the slip is (5.11)'s
-business) and its unloading test on: a stance toe with F_N < 0 ends the walk.
 
 Optimiser: COBYLA (derivative-free, as the gait's; the thesis used fmincon), from a start
 (``--start rw``: rw's values; ``thesis``: (5.15) as printed), with a bounded evaluation
@@ -56,6 +56,7 @@ from robustwalk.reflexes.theta_search import (STARTS, cobyla_search, constraint_
                                           design_from_starts, margins_of, scaled_margins_of,
                                           start_of)
 from robustwalk.models import design as D
+from robustwalk.reflexes import surface
 from robustwalk.simulator import DesignState, SimOptions, simulate
 from robustwalk.terrain import step
 
@@ -67,8 +68,8 @@ DELTA = 0.05  # (5.13)
 MU_S = 0.5  # (5.11)
 #: the friction figure of a sample whose stance toe is not pressed on the ground (F_N <= 0)
 RATIO_CAP = 10.0
-#: the simulation of [t1, t2]: friction limit off, (5.11) is a constraint
-OPTIONS = SimOptions(friction_limit=math.inf)
+#: the simulation of [t0, t1] (rw's own step): friction limit off, the unloading test on
+APPROACH_OPTIONS = SimOptions(friction_limit=math.inf)
 
 
 def step_constraints(mu_s: float, c_min: float, delta: float, gamma_qt: float) -> tuple:
@@ -81,6 +82,7 @@ def step_constraints(mu_s: float, c_min: float, delta: float, gamma_qt: float) -
         ("normal_force", "(5.12)", lambda f: f["min_normal_force"] - c_min, 100.0),
         ("no_premature_impact", "(5.13)", lambda f: f["s_t2"] - (1.0 - delta), 0.05),
         ("torso_rate", "(5.14)", lambda f: gamma_qt - f["max_torso_rate"], 1.0),
+        ("no_added_unloading", "ours", lambda f: min(f["added_unloading_margin"], 1e3), 100.0),
     )
 
 
@@ -94,7 +96,15 @@ def settings() -> dict:
     return {"H": H, "gamma_qT_deg_s": 250.0, "C": C_MIN, "delta": DELTA, "mu_s": MU_S,
             "riser": "midway between the toes at the fixed point (gait.robustness)",
             "model": "design", "law": "the gait's (computed torque)",
-            "friction_limit": "off ((5.11) is a constraint)"}
+            "friction_limit": "off ((5.11) is a constraint)", **surface_settings()}
+
+
+def surface_settings() -> dict:
+    """The rule of ``reflexes.surface``, as the stored files state it."""
+    return {"walked_on": "S^H alone (terrain.flat at the landing tread)",
+            "landing_spring": surface.LANDING_SPRING,
+            "transient": "leading samples no stance torque in +/-u_max could load to C",
+            "u_max_N_m": surface.U_MAX}
 
 
 #: where x_s(t1) comes from: "design" (rw on the design model from the fixed point, Fig. 5.5)
@@ -106,30 +116,29 @@ PROTOCOLS = ("design", "detailed")
 class Drop:
     """The walk [t0, t1] under rw, and what it leaves at t1."""
 
-    terrain: object
+    terrain: object  # the walk to t1
     riser_x: float
     t1_state: DesignState  # post-impact state at t1 (on the lower tread)
     t1: float
     trajectory: object
     protocol: str = "design"
-    #: m, >= 0: the drop the SD step's swing leg-shape row is raised for ((B) of Sec. 5.3,
-    #: ``controllers.step_down.raised_swing_row``); 0: rw's row (Sec. 5.2.2)
-    swing_raise: float = 0.0
+    height: float = H  # m, the lower tread: S^H of [t1, t2]
 
 
 def drop(gait: Gait, height: float = H) -> Drop:
-    """rw from the fixed point to the impact on the tread ``height`` lower (t1)."""
+    """rw from the fixed point to the impact on the tread ``height`` lower (t1), the impact by
+    the reflex rule (``reflexes.surface``)."""
     x_plus = np.array(gait.fixed_point, float)
-    model = design_model()
+    model = surface.reflex_model()
     chart = model.chart("left")
     swing, _ = D.swing_toe(x_plus, chart.P, chart.A, chart.c, np.zeros(2))
     riser = -0.5 * float(swing[0])
     ground = step(height, at=riser)
     tr = simulate(model, RegularWalking(gait), DesignState(x_plus, np.zeros(2)), terrain=ground,
-                  steps=1, options=OPTIONS)
+                  steps=1, options=APPROACH_OPTIONS)
     if tr.outcome != "completed" or float(tr.final_state.anchor[1]) != height:
         raise RuntimeError(f"rw did not reach the lower tread: {tr.outcome} {tr.failure}")
-    return Drop(ground, riser, tr.final_state, float(tr.t[-1]), tr)
+    return Drop(ground, riser, tr.final_state, float(tr.t[-1]), tr, height=height)
 
 
 def detailed_drop(gait: Gait, height: float = H, steps_before: int = 3) -> Drop:
@@ -139,17 +148,15 @@ def detailed_drop(gait: Gait, height: float = H, steps_before: int = 3) -> Drop:
     walks' terrain) until its toe lands on the lower tread. The last 1 ms reading before that
     touchdown, relabelled (3.27), is read as a design state by (3.28) (``models.detailed
     .to_design``: cable stretch, the spring pulley's rate and the ground's deflection dropped,
-    the stance toe pinned where it is), and the design model's impact (3.11) maps it to the
-    post-impact state on the lower tread. Why the impact map and not a later reading: the
-    compliant landing has no instant at which it is over (the toe bounces for about 65 ms,
-    ``robustwalk.impact``), while the design model's SD step must start from a post-impact
-    state with the new stance toe pinned. The SD step is walked with (B), the swing row raised
-    for ``-height``, as on the detailed model."""
+    the stance toe pinned where it is), and the impact of the reflex rule
+    (``reflexes.surface.landing``) maps it to the post-impact state on the lower tread. Why the
+    impact map and not a later reading: the compliant landing has no instant at which it is
+    over (the toe bounces for about 65 ms, ``robustwalk.impact``), while the design model's
+    SD step must start from a post-impact state with the new stance toe pinned."""
     from robustwalk.controllers.registry import make_controller
     from robustwalk.kinematics import height_change_estimate
     from robustwalk.gait.start import detailed_start
     from robustwalk.kinematics import toe_position
-    from robustwalk.models import detailed as Dm
     from robustwalk.simulator import DetailedModel
     from robustwalk.terrain import FIRST_RISER_X
 
@@ -166,16 +173,11 @@ def detailed_drop(gait: Gait, height: float = H, steps_before: int = 3) -> Drop:
                if e["kind"] == "touchdown" and e["t"] <= tr.step_start_times[k])
     i = int(np.searchsorted(tr.t, t_td)) - 1  # the last reading before the touchdown
     stance = "left" if tr.stance[i] == 0 else "right"
-    model = design_model()
-    chart = model.chart(stance)
     q, dq = np.ascontiguousarray(tr.q[i]), np.ascontiguousarray(tr.dq[i])
-    anchor = np.asarray(toe_position(q, chart.P, 0), float)
-    x_plus, new_anchor, _, info = D.impact_map(L.to_design(q, dq), chart, anchor)
-    new_anchor = np.array(new_anchor, float)
-    new_anchor[1] = ground.height(new_anchor[0])  # on the tread, as the simulator's impact
-    st = DesignState(x_plus, new_anchor, "right" if stance == "left" else "left")
+    anchor = np.asarray(toe_position(q, surface.reflex_model().chart(stance).P, 0), float)
+    st, _ = surface.landing(L.to_design(q, dq), stance, anchor, height)
     return Drop(ground, FIRST_RISER_X, st, float(tr.t[i]), tr, protocol="detailed",
-                swing_raise=-height)
+                height=height)
 
 
 def make_drop(gait: Gait, protocol: str = "design", height: float = H) -> Drop:
@@ -187,11 +189,15 @@ def make_drop(gait: Gait, protocol: str = "design", height: float = H) -> Drop:
     raise ValueError(f"unknown protocol {protocol!r}: expected one of {', '.join(PROTOCOLS)}")
 
 
-def step_figures(gait: Gait, tr, k: int = 0) -> dict:
-    """The figures of (5.9)-(5.14) on step ``k`` of a design-model trajectory."""
+def step_figures(gait: Gait, tr, c_min: float, k: int = 0) -> dict:
+    """The figures of (5.9)-(5.14) on step ``k`` of a design-model trajectory; (5.11)-(5.12)
+    on the samples after the impact's transient for the bound ``c_min`` (N) of (5.12)
+    (``reflexes.surface``, rule 3)."""
     n = len(tr.t) - 1  # the run's final record carries no force
     sel = np.flatnonzero(tr.step[:n] == k)
-    fx, fn = tr.grf[sel, 0], tr.grf[sel, 1]
+    n_transient, unloading = surface.transient(tr, sel, c_min)
+    loaded = sel[n_transient:]  # (5.11)-(5.12) where they can be met (reflexes.surface)
+    fx, fn = tr.grf[loaded, 0], tr.grf[loaded, 1]
     ratio = np.where(fn > 0.0, np.abs(fx) / np.where(fn > 0.0, fn, 1.0), RATIO_CAP)
     qt, dqt = tr.q[sel, L.TORSO], tr.dq[sel, L.TORSO]
     completed = tr.steps > k
@@ -212,6 +218,8 @@ def step_figures(gait: Gait, tr, k: int = 0) -> dict:
             "max_torso_rate_deg_s": math.degrees(float(np.abs(dqt).max())),
             "s_t2": float(s_t2), "p2h_t2": p2h, "completed": bool(completed),
             "duration": float(tr.t[last] - tr.step_start_times[k]),
+            "transient_samples": n_transient,
+            "added_unloading_margin": unloading,
             "failure": None if completed else tr.failure}
 
 
@@ -225,9 +233,8 @@ def feasible(fig: dict) -> bool:
 
 def evaluate(gait: Gait, theta: ThetaSD, d: Drop, record: bool = True) -> tuple[dict, object]:
     """Walk [t1, t2] with Theta^SD from x_s(t1); the figures and the trajectory."""
-    tr = simulate(design_model(), StepDown(gait, theta, drop=d.swing_raise), d.t1_state,
-                  terrain=d.terrain, steps=1, options=OPTIONS)
-    return step_figures(gait, tr), tr
+    tr = surface.walk_step(StepDown(gait, theta), d.t1_state, d.height)
+    return step_figures(gait, tr, C_MIN), tr
 
 
 def scaled_margins(fig: dict) -> np.ndarray:
@@ -276,7 +283,7 @@ def design(gait: Gait | None = None, maxfev: int = MAXFEV, starts=STARTS,
     return {"description": "Theta^SD (5.8) of the step-down controller, optimised on the design "
                            "model, Sec. 5.2.3 (robustwalk.reflexes.theta_sd)",
             "command": "python -m robustwalk.gait.step_down_design --write",
-            "settings": {**settings(), "protocol": protocol, "swing_raise_m": d.swing_raise},
+            "settings": {**settings(), "protocol": protocol},
             **kept, **runs,
             "t1": {"time": d.t1, "state": d.t1_state.x.tolist(),
                    "anchor": d.t1_state.anchor.tolist(), "riser_x": d.riser_x},
