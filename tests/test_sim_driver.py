@@ -424,3 +424,35 @@ def test_step_start_states_and_readings(gait):
     impacts = tr.events_of("impact")
     assert len(impacts) == 2 and impacts[0]["t"] == tr.step_start_times[1]
     assert math.isclose(tr.step_start_states[1].anchor[0], impacts[0]["anchor"][0])
+
+
+# --- a controller's wake-up call (Controller.wake_time) ------------------------------------------
+
+class WakesEvery7ms(RegularWalking):
+    """rw that asks to be woken 7 ms after every wake, from 20 ms on; it only records."""
+
+    def reset(self, sensors):
+        super().reset(sensors)
+        self.woken = []
+        self.wake_time = 0.020
+
+    def on_event(self, sensors, kind):
+        if kind == "wake":
+            assert self.wake_time is None  # the driver cleared it first
+            self.woken.append(sensors.t)
+            self.wake_time = sensors.t + 0.007
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_a_controller_is_woken_at_the_sample_it_asked_for(gait, det_start, compiled):
+    """The first sample at or after wake_time, on either path, and the walk is rw's."""
+    ctrl = WakesEvery7ms(gait, law="pd", detailed_mods=True)
+    opts = S.SimOptions(compiled=compiled)
+    tr = S.simulate(S.DetailedModel(), ctrl, det_start, terrain=step(0.0), duration=0.2,
+                    options=opts)
+    np.testing.assert_allclose(ctrl.woken, 0.020 + 0.007 * np.arange(len(ctrl.woken)),
+                               atol=1e-9)
+    assert len(ctrl.woken) == int((0.2 - 0.020) / 0.007) + 1
+    ref = S.simulate(S.DetailedModel(), RegularWalking(gait, law="pd", detailed_mods=True),
+                     det_start, terrain=step(0.0), duration=0.2, options=opts)
+    np.testing.assert_array_equal(tr.u, ref.u)

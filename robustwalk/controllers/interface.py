@@ -46,6 +46,10 @@ class Controller(ABC):
     #: the finite-state-machine mode ("RW", "SD", ...): recorded at the start of each step, and
     #: every change of it (after any hook) as a "mode" event
     mode: str = "--"
+    #: s: a time at which the controller asks to look at a reading although nothing happened:
+    #: the simulator calls ``on_event(sensors, "wake")`` at the first sample at or after it
+    #: (and sets it back to None first); None asks nothing
+    wake_time: float | None = None
 
     def reset(self, sensors: Sensors) -> None:
         """Called once before the first sample."""
@@ -69,7 +73,8 @@ class Controller(ABC):
         """Called inside a step when something happens, with the reading of the sample that
         saw it: ``kind`` is ``"touchdown"`` (the swing toe reached the ground; on the design
         model the reading just before its impact), ``"shin_contact"`` (a shin switch closed,
-        Fig. 2.8a) or ``"relabel"`` (a new step begins; called just before :meth:`on_step`).
+        Fig. 2.8a), ``"relabel"`` (a new step begins; called just before :meth:`on_step`) or
+        ``"wake"`` (the sample :attr:`wake_time` asked for).
         A finite-state machine may change :attr:`mode` (and a compiled controller its
         ``params``) here: the simulator records the change with its time."""
 

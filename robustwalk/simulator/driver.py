@@ -147,8 +147,14 @@ class _Run:
                     break
                 if k >= self.k_end:
                     break
+                k_wake = self.wake_sample(k)
+                if k_wake == k:  # the controller asked to look at this sample's reading
+                    ctrl.wake_time = None
+                    self.notify(self.reading(k * T), "wake")
+                    k_wake = self.wake_sample(k)
                 if self.compiled:
-                    reason, k, det = ad.compiled_stretch(ctrl, k, min(self.k_end, k_stall),
+                    reason, k, det = ad.compiled_stretch(ctrl, k,
+                                                         min(self.k_end, k_stall, k_wake),
                                                          self.step, self.step_starts[-1],
                                                          self.rec, self.record)
                     self.t_now = k * T
@@ -185,6 +191,14 @@ class _Run:
                           failure=failure,
                           final_state=ad.state(), step_start_states=self.states,
                           step_start_readings=self.readings)
+
+    def wake_sample(self, k: int) -> int:
+        """The sample at which the controller asked to be woken (``Controller.wake_time``),
+        no earlier than ``k``; a large number when it asked nothing."""
+        t = getattr(self.ctrl, "wake_time", None)
+        if t is None:
+            return 1 << 62
+        return max(k, _first_sample_at_or_after(t, self.T))
 
     def decide(self, det: Detection) -> bool:
         """Act on what a period handed back, in the documented order; True ends the run.
