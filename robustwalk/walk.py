@@ -3,7 +3,7 @@
 
     python -m robustwalk.walk --model design|detailed --controller baseline|rw|fsm|rw+outer --terrain T
         --steps N [--gain FILE] [--sensing exact|realistic] [--law ct|pd] [--gait FILE]
-        [--dt SECONDS] [--json [FILE]] [--plot FILE ...]
+        [--dt SECONDS] [--thetas optimised|thesis] [--json [FILE]] [--plot FILE ...]
 """
 
 from __future__ import annotations
@@ -12,6 +12,7 @@ from pathlib import Path
 
 from robustwalk.cli import (UsageError, add_json_argument, emit_json, make_parser, number,
                             output_file, positive_float, run_cli, save_figure)
+from robustwalk.controllers.fsm import THETA_SETS
 from robustwalk.controllers.registry import ALL_CONTROLLERS, OUTER_LOOP_CONTROLLERS
 from robustwalk.models import MODELS
 from robustwalk.walking import MAX_STEPS, GainFileError, load_gain, load_outer_gain, walk
@@ -57,6 +58,10 @@ def main(argv=None) -> int:
                         help="integration step, a whole fraction of the 1 ms sample period "
                              "(default 1e-3 design, 1.25e-4 detailed); to check a verdict, divide it")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    parser.add_argument("--thetas", default=None, choices=THETA_SETS,
+                        help="fsm: the reflexes' Theta^SD, Theta^SU, Theta^RC: our design "
+                             "model's optima (optimised, the default) or the thesis's printed "
+                             "(5.15), (6.3), (6.10)")
 
     def body(args) -> int:
         from robustwalk.gait import GaitFileError, load_gait
@@ -73,6 +78,8 @@ def main(argv=None) -> int:
             raise UsageError(f"unknown sensing {args.sensing!r}: expected exact or realistic")
         if args.law not in (None, "ct", "pd"):
             raise UsageError(f"unknown law {args.law!r}: expected ct or pd")
+        if args.thetas is not None and args.controller != "fsm":
+            raise UsageError(f"--thetas goes with --controller fsm, not {args.controller}")
         plots = args.plot or []
         for plot in plots:
             if Path(plot).suffix.lower() not in (".png", ".pdf", ".svg"):
@@ -98,7 +105,8 @@ def main(argv=None) -> int:
             raise UsageError(str(exc)) from None
         announce_compilation()
         done = walk(args.model, args.controller, args.terrain, args.steps, args.sensing,
-                    args.law, args.gait, progress=not args.no_progress, dt=args.dt, gain=gain)
+                    args.law, args.gait, progress=not args.no_progress, dt=args.dt, gain=gain,
+                    thetas=args.thetas)
         result = done.summary
         if plots:
             import matplotlib.pyplot as plt

@@ -27,7 +27,8 @@ adds ``outer_updates`` (the update u = [alpha^1, alpha^2], rad, in force in each
 u(k) from the section of step k, applied in step k+1), ``outer_sections`` ([{k, xi, u}] of
 each section used) and ``outer_delay`` (s).
 
-``fsm`` (Ch. VII, ``robustwalk.controllers.fsm``) adds ``fsm_transitions``: every switch event
+``fsm`` (Ch. VII, ``robustwalk.controllers.fsm``) adds ``fsm_thetas`` (the reflexes'
+parameter set, ``controllers.fsm.THETA_SETS``), ``fsm_transitions``: every switch event
 the machine saw, ``{t, step, event ("toe", "shin", "impact"), source, target, guard, s, q_abs,
 toe_x[, height_change]}`` (the guard's equation and the encoder-derived numbers it read), and
 ``mode_sequence``, the modes in the order they were entered (e.g. RW, RE, SU, RW).
@@ -148,11 +149,13 @@ def simulate_walk(model: str = "design", controller: str = "rw", terrain: str = 
                   steps: int = 10, sensing: str = "exact", law: str | None = None,
                   gait_path: str | None = None, progress: bool = False,
                   dt: float | None = None, gain=None,
-                  options: SimOptions | None = None) -> WalkRun:
+                  options: SimOptions | None = None, thetas: str | None = None) -> WalkRun:
     """Simulate one walk from the stored gait's start; the arguments are :func:`walk`'s."""
     ter = parse_terrain(terrain)
     gait = load_gait(gait_path)
     extra = {"gain": gain} if gain is not None else {}
+    if thetas is not None:
+        extra["thetas"] = thetas
     ctrl = make_controller(controller, gait, model=model, sensing=sensing, law=law, **extra)
     sim_model, start = model_and_start(model, gait, ter)
     bar = None
@@ -174,7 +177,7 @@ def simulate_walk(model: str = "design", controller: str = "rw", terrain: str = 
 def walk(model: str = "design", controller: str = "rw", terrain: str = "flat",
          steps: int = 10, sensing: str = "exact", law: str | None = None,
          gait_path: str | None = None, progress: bool = False, dt: float | None = None,
-         gain=None, options: SimOptions | None = None) -> Walk:
+         gain=None, options: SimOptions | None = None, thetas: str | None = None) -> Walk:
     """One walk of a controller on a model and a terrain, from the stored gait's start.
 
     Parameters
@@ -204,6 +207,9 @@ def walk(model: str = "design", controller: str = "rw", terrain: str = "flat",
         ``rw+outer``'s design (default: the package's ``robustwalk/data/outer_design.json``).
     options : SimOptions, optional
         The simulator's settings (default ``SimOptions()``); ``dt`` applies on top of them.
+    thetas : {"optimised", "thesis"}, optional
+        ``fsm``'s reflex parameters (``controllers.fsm.THETA_SETS``; default the stored
+        optima); the other controllers take none.
 
     Returns
     -------
@@ -217,7 +223,7 @@ def walk(model: str = "design", controller: str = "rw", terrain: str = "flat",
         A bad terrain, controller, model, law, integration step or gain.
     """
     run = simulate_walk(model, controller, terrain, steps, sensing, law, gait_path, progress,
-                        dt, gain, options)
+                        dt, gain, options, thetas)
     return Walk(walk_summary(run, model=model, controller=controller, terrain=terrain,
                              sensing=sensing, dt=dt), run)
 
@@ -269,6 +275,7 @@ def walk_summary(run: WalkRun, *, model: str, controller: str, terrain: str, sen
     result["impact_intensity_rigid_Ns"] = [r["rigid_Ns"] for r in landings]
     result["impact_window_s"] = IMPACT_WINDOW if model == "detailed" else None
     if hasattr(ctrl, "transitions"):
+        result["fsm_thetas"] = ctrl.thetas
         result["fsm_transitions"] = list(ctrl.transitions)
         result["mode_sequence"] = traj.mode_sequence
     if controller in OUTER_LOOP_CONTROLLERS:

@@ -4,7 +4,8 @@ of its step modes' numbers; the measurements behind the fsm controller's choices
 and Theta^SU (``robustwalk.controllers.fsm``, docs/controllers.md "The fsm controller").
 
 Drops are ``step:-H`` (the riser at x = 1 m); rises of each height stand at each riser
-position. ``--sd``/``--su`` pick the thesis's Theta (5.15)/(6.3) or the stored optimum,
+position. ``--sd``/``--su``/``--rc`` pick the stored optimum (the default, as the fsm's) or the thesis's
+Theta (5.15)/(6.3)/(6.10),
 ``--no-schedule`` walks Theta^SD unscheduled, and ``--factor F`` divides the integration step
 by F (the check that a verdict holds at a finer step). Per walk: outcome, cause, steps, the
 mode sequence and the torso's largest peak-to-peak from the fourth step on.
@@ -35,23 +36,26 @@ TORSO_FROM_STEP = 3
 @dataclass(frozen=True)
 class Choice:
     """The step modes' numbers the machine walks with."""
-    sd: str = "thesis"
-    su: str = "thesis"
+    sd: str = "stored"
+    su: str = "stored"
+    rc: str = "stored"
     schedule: bool = True
 
 
 def machine(gait, choice: Choice):
-    """The fsm controller (detailed model) with the chosen Theta^SD and Theta^SU."""
+    """The fsm controller (detailed model) with the chosen Theta^SD, Theta^SU and Theta^RC."""
     from robustwalk.controllers import fsm as F
+    from robustwalk.controllers.recovery import Recovery
     from robustwalk.controllers.regular import GAMMA_VC_DETAILED
-    from robustwalk.controllers.step_down import THETA_THESIS, StepDown, load_theta
-    from robustwalk.controllers.step_up import THETA_SU_THESIS, StepUp
-    from robustwalk.controllers.step_up import load_theta as load_su
+    from robustwalk.controllers.step_down import StepDown
+    from robustwalk.controllers.step_up import StepUp
 
     kw = dict(law="pd", gamma_vc=GAMMA_VC_DETAILED, detailed_mods=True)
+    sets = {"stored": F.reflex_thetas("optimised"), "thesis": F.reflex_thetas("thesis")}
     ctrls = F.default_step_controllers(gait, **kw)
-    ctrls["SD"] = StepDown(gait, THETA_THESIS if choice.sd == "thesis" else load_theta(), **kw)
-    ctrls["SU"] = StepUp(gait, THETA_SU_THESIS if choice.su == "thesis" else load_su(), **kw)
+    ctrls["SD"] = StepDown(gait, sets[choice.sd]["SD"], **kw)
+    ctrls["SU"] = StepUp(gait, sets[choice.su]["SU"], **kw)
+    ctrls["RC"] = Recovery(gait, sets[choice.rc]["RC"], **kw)
     return F.FsmWalking(gait, step_controllers=ctrls, sd_schedule=choice.schedule, **kw)
 
 
@@ -105,7 +109,8 @@ def study(kind: str, heights=None, risers=DEFAULT_RISERS, choice: Choice = Choic
         w.update({"height_m": h, "riser_x_m": x})
     completed = {f"{h:g}": sum(w["outcome"] == "completed" for w in walks if w["height_m"] == h)
                  for h in heights}
-    return {"kind": kind, "sd": choice.sd, "su": choice.su, "schedule": choice.schedule,
+    return {"kind": kind, "sd": choice.sd, "su": choice.su, "rc": choice.rc,
+            "schedule": choice.schedule,
             "steps": steps, "factor": factor, "walks": walks, "completed": completed}
 
 
@@ -156,8 +161,9 @@ def main(argv: list[str] | None = None) -> int:
                              f"{','.join(f'{h:g}' for h in DEFAULT_RISES)}")
     parser.add_argument("--risers", default=":".join(f"{v:g}" for v in DEFAULT_RISERS),
                         metavar="FIRST:LAST:STEP", help="riser positions of the rises (m)")
-    parser.add_argument("--sd", choices=THETAS, default="thesis", help="Theta^SD of SD")
-    parser.add_argument("--su", choices=THETAS, default="thesis", help="Theta^SU of SU")
+    parser.add_argument("--sd", choices=THETAS, default="stored", help="Theta^SD of SD")
+    parser.add_argument("--su", choices=THETAS, default="stored", help="Theta^SU of SU")
+    parser.add_argument("--rc", choices=THETAS, default="stored", help="Theta^RC of RC")
     parser.add_argument("--no-schedule", action="store_true", help="Theta^SD unscheduled")
     parser.add_argument("--steps", type=number(int, 1, 200), default=None,
                         help="steps per walk (default: 12 drops, 10 rises)")
@@ -174,7 +180,7 @@ def main(argv: list[str] | None = None) -> int:
         risers = _risers(args.risers)
         announce_compilation()
         result = study(args.kind, heights, risers,
-                       Choice(args.sd, args.su, not args.no_schedule), args.steps,
+                       Choice(args.sd, args.su, args.rc, not args.no_schedule), args.steps,
                        args.factor, args.jobs, not args.no_progress)
         emit_report(result, args.json, format_result)
         return 0

@@ -2,7 +2,7 @@
 
 ``python -m studies.courses [--courses a,b,...] [--controller C] [--model detailed|design]
 [--sensing exact|realistic] [--dt SECONDS] [--steps-after N] [--jobs J] [--out DIR]
-[--json [FILE]] [--no-progress]``.
+[--thetas optimised|thesis] [--json [FILE]] [--no-progress]``.
 
 Protocol. Each course (``robustwalk.terrain.COURSES``, ``--terrain course:NAME``) is walked
 blind by the controller from the stored gait's start (stance toe at x = 0 on the run-in, as
@@ -284,18 +284,20 @@ def step_down_impacts(traj, ground, toes, params) -> list[dict]:
     return out
 
 
-def _simulate(terrain_spec: str, controller: str, model: str, sensing: str, dt, steps: int):
+def _simulate(terrain_spec: str, controller: str, model: str, sensing: str, dt, steps: int,
+              thetas: str | None = None):
     from robustwalk.walking import simulate_walk
 
-    run = simulate_walk(model, controller, terrain_spec, steps, sensing, dt=dt)
+    run = simulate_walk(model, controller, terrain_spec, steps, sensing, dt=dt, thetas=thetas)
     return run.trajectory, run.terrain, run.gait, run.model.params
 
 
 def walk_course(name: str, controller: str, model: str = "detailed", sensing: str = "exact",
                 dt: float | None = None, steps_after: int = STEPS_AFTER,
-                figure_dir: Path | None = None) -> dict:
+                figure_dir: Path | None = None, thetas: str | None = None) -> dict:
     """Walk course ``name`` and judge it (module docstring); with ``figure_dir``, its figure
-    is written there as ``<name>.png`` and ``.pdf``."""
+    is written there as ``<name>.png`` and ``.pdf``. ``thetas``: the fsm's reflex parameters
+    (``controllers.fsm.THETA_SETS``; default the stored optima)."""
     from robustwalk.impact import IMPACT_WINDOW
     from robustwalk.terrain import parse_terrain
     from studies.random_terrain import STEP_LENGTH_LOWER
@@ -305,7 +307,7 @@ def walk_course(name: str, controller: str, model: str = "detailed", sensing: st
     steps = math.ceil(float(riser_x[-1]) / STEP_LENGTH_LOWER) + steps_after + 1
     while True:
         traj, ground, gait, params = _simulate(f"course:{name}", controller, model, sensing, dt,
-                                               steps)
+                                               steps, thetas)
         toes = stance_toes(traj, params)
         after = steps_past(toes, float(riser_x[-1]), traj.steps)
         if traj.outcome == Outcome.FELL or after >= steps_after or steps >= MAX_COURSE_STEPS:
@@ -350,11 +352,11 @@ def walk_course(name: str, controller: str, model: str = "detailed", sensing: st
 
 
 def flat_reference(controller: str, model: str, sensing: str, dt,
-                   steps: int = FLAT_REFERENCE_STEPS) -> dict:
+                   steps: int = FLAT_REFERENCE_STEPS, thetas: str | None = None) -> dict:
     """The same measurements on flat ground (steps 1..steps-1: the start's step left out)."""
     from robustwalk.impact import IMPACT_WINDOW, landing_intensities, summary
 
-    traj, _, _, params = _simulate("flat", controller, model, sensing, dt, steps)
+    traj, _, _, params = _simulate("flat", controller, model, sensing, dt, steps, thetas)
     walked = traj.steps_walked
     p2p = traj.torso_p2p_deg()[1:walked]
     forces = [f for f in (settled_stance_force(traj, k, IMPACT_WINDOW)
@@ -392,7 +394,8 @@ def course_figures(traj, gait, ground, record, controller, model, out: Path) -> 
 # The study
 # --------------------------------------------------------------------------------------------
 
-def protocol(controller: str, model: str, sensing: str, dt, steps_after: int) -> dict:
+def protocol(controller: str, model: str, sensing: str, dt, steps_after: int,
+             thetas: str | None = None) -> dict:
     from dataclasses import asdict
 
     from robustwalk.impact import IMPACT_WINDOW
@@ -400,7 +403,10 @@ def protocol(controller: str, model: str, sensing: str, dt, steps_after: int) ->
     from studies.random_terrain import gait_digest
 
     opts = SimOptions().with_step(model, dt)
+    from robustwalk.controllers.fsm import DEFAULT_THETAS
+
     return {"controller": controller, "model": model, "sensing": sensing,
+            "thetas": (thetas or DEFAULT_THETAS) if controller == "fsm" else None,
             "integration_step_s": opts.integration_step(model), "steps_after": steps_after,
             "completion": f"not fallen and {steps_after} completed steps begun with the "
                           "stance toe beyond the last riser",
@@ -419,15 +425,15 @@ def protocol(controller: str, model: str, sensing: str, dt, steps_after: int) ->
 
 def run_study(courses: list[str], controller: str, model: str, sensing: str, dt,
               steps_after: int, jobs: int = 1, out: Path | None = None,
-              progress: bool = True) -> dict:
+              progress: bool = True, thetas: str | None = None) -> dict:
     from joblib import Parallel, delayed
     from tqdm import tqdm
 
     t0 = time.perf_counter()
     figure_dir = None if out is None else Path(out)
-    tasks = [delayed(walk_course)(c, controller, model, sensing, dt, steps_after, figure_dir)
-             for c in courses]
-    tasks.append(delayed(flat_reference)(controller, model, sensing, dt))
+    tasks = [delayed(walk_course)(c, controller, model, sensing, dt, steps_after, figure_dir,
+                                  thetas) for c in courses]
+    tasks.append(delayed(flat_reference)(controller, model, sensing, dt, thetas=thetas))
     records, flat = {}, None
     results = Parallel(n_jobs=jobs, return_as="generator_unordered")(tasks)
     with tqdm(total=len(tasks), desc="courses", unit="walk", file=sys.stderr,
@@ -439,7 +445,7 @@ def run_study(courses: list[str], controller: str, model: str, sensing: str, dt,
                 flat = r
             bar.update(1)
     return {"courses": [records[c] for c in courses], "flat_reference": flat,
-            "protocol": protocol(controller, model, sensing, dt, steps_after),
+            "protocol": protocol(controller, model, sensing, dt, steps_after, thetas),
             "wall_s": time.perf_counter() - t0, "jobs": jobs}
 
 
@@ -505,6 +511,7 @@ def parse_courses(text: str | None) -> list[str]:
 
 
 def build_parser():
+    from robustwalk.controllers.fsm import THETA_SETS
     from robustwalk.controllers.registry import ALL_CONTROLLERS
 
     ap = make_parser("python -m studies.courses", __doc__.split("\n\n")[0],
@@ -530,6 +537,9 @@ def build_parser():
                     help="directory for summary.json, courses.csv and one figure per course "
                          "(PNG and PDF), created if missing")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    ap.add_argument("--thetas", choices=THETA_SETS, default=None,
+                    help="fsm: the reflexes' parameters, our optima (optimised, the default) "
+                         "or the thesis's printed ones (thesis)")
     add_json_argument(ap)
     return ap
 
@@ -543,6 +553,8 @@ def body(args) -> int:
     if args.controller not in ALL_CONTROLLERS:
         raise UsageError(f"unknown controller {args.controller!r}: expected one of "
                          f"{', '.join(ALL_CONTROLLERS)}")
+    if args.thetas is not None and args.controller != "fsm":
+        raise UsageError(f"--thetas goes with --controller fsm, not {args.controller}")
     try:  # a --dt that does not divide the sample period: exit 2
         SimOptions().with_step(args.model, args.dt)
     except ValueError as exc:
@@ -550,7 +562,8 @@ def body(args) -> int:
     announce_compilation()
     out = None if args.out is None else Path(args.out)
     result = run_study(courses, args.controller, args.model, args.sensing, args.dt,
-                       args.steps_after, jobs=args.jobs, out=out, progress=not args.no_progress)
+                       args.steps_after, jobs=args.jobs, out=out, progress=not args.no_progress,
+                       thetas=args.thetas)
     if out is not None:
         write_outputs(result, out)
     emit_json(result, args.json)

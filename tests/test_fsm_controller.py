@@ -111,8 +111,13 @@ def start_reading(gait):
     return tr.step_start_readings[0]
 
 
+def at_once(gait):
+    """The thresholds of the thesis's (6.15): an early contact is RE at once (no (i))."""
+    return FL.Thresholds.for_gait(gait.theta_plus, gait.theta_minus, confirm_time=0.0)
+
+
 def test_an_early_shin_trip_elevates_the_swing_leg_by_app_f(gait, start_reading):
-    fsm = FsmWalking(gait, step_controllers=tagged_controllers(gait))
+    fsm = FsmWalking(gait, step_controllers=tagged_controllers(gait), thresholds=at_once(gait))
     fsm.reset(start_reading)
     before = fsm.alpha.copy()
     trip = reading_at(gait, 0.3, shin=True, stance_reading=start_reading, swing_knee=0.35)
@@ -225,17 +230,33 @@ def test_the_7cm_bump_is_met_by_su_then_sd_on_the_detailed_model(gait):
 
 
 def test_make_controller_knows_fsm(gait):
-    from robustwalk.controllers.fsm import THETA_SD, THETA_SU
+    from robustwalk.controllers import recovery, step_down, step_up
+    from robustwalk.controllers.fsm import THETA_SETS, reflex_thetas
 
     c = make_controller("fsm", gait, model="detailed")
     assert isinstance(c, FsmWalking) and c.law == "pd" and c.detailed_mods
-    # the step modes' defaults: (5.15) for SD, (6.3) for SU (fsm's docstrings say why)
-    assert c.theta_sd == THETA_SD == THETA_THESIS
-    assert (c.numbers["SU"].k_vc, c.numbers["SU"].k_vd, c.numbers["SU"].q_mls_vr) == \
-        THETA_SU.as_tuple() == THETA_SU_THESIS.as_tuple()
     assert c.params[O.K_GVC] == GAMMA_VC_DETAILED
     d = make_controller("fsm", gait, model="design")
     assert not d.detailed_mods and d.params[O.K_GVC] == 1.0
+    # the reflexes' parameters: the stored optima by default, the printed ones on request
+    assert THETA_SETS == ("optimised", "thesis") and c.thetas == "optimised"
+    assert reflex_thetas("optimised") == {"SD": step_down.load_theta(),
+                                          "SU": step_up.load_theta(),
+                                          "RC": recovery.load_theta()}
+    assert reflex_thetas("thesis") == {"SD": THETA_THESIS, "SU": THETA_SU_THESIS,
+                                       "RC": recovery.THETA_RC_THESIS}
+    for thetas, want in (("optimised", reflex_thetas()), ("thesis", reflex_thetas("thesis"))):
+        f = make_controller("fsm", gait, model="detailed", thetas=thetas)
+        assert f.theta_sd == want["SD"]
+        su, rc = want["SU"], want["RC"]
+        assert (f.numbers["SU"].k_vc, f.numbers["SU"].k_vd, f.numbers["SU"].q_mls_vr) == \
+            su.as_tuple()
+        assert (f.numbers["RC"].k_vc, f.numbers["RC"].k_vd, f.numbers["RC"].q_mls_vr) == \
+            (rc.k_vc, rc.k_vd, rc.q_mLS_vr)
+    with pytest.raises(ValueError, match="thetas"):
+        make_controller("fsm", gait, thetas="best")
+    with pytest.raises(ValueError, match="thetas"):
+        FsmWalking(gait, step_controllers=tagged_controllers(gait), thetas="thesis")
 
 
 def test_sd_is_scheduled_and_raised_for_its_drop_then_the_transition(gait, start_reading):
@@ -287,3 +308,71 @@ def test_the_blind_20cm_step_down_walks_sd_then_the_transition(gait):
     assert r["modes"][k] == "SD" and r["modes"][k + 1] == "SD->RW"
     assert set(r["modes"][k + 2:]) == {"RW"}
     assert r["outcome"] == "completed"
+
+
+def test_an_early_contact_is_confirmed_before_re_and_a_graze_keeps_the_mode(gait):
+    """fsm_logic choice (i) on the detailed model (random:105 at 2-6.5 cm, a trailing shin
+    on a riser corner): every early contact is decided confirm_time after it, RE only where
+    the leg lagged by block_lag; with confirm_time = 0 the same contact is RE at once (the
+    thesis's (6.15))."""
+    from robustwalk.walking import simulate_walk
+
+    run = simulate_walk("detailed", "fsm", "random:105:0.02:0.065", 11)
+    th = run.controller.thresholds
+    decided = [t for t in run.controller.transitions if "lag" in t]
+    assert any(t["guard"] == FL.GRAZE for t in decided)
+    for t in decided:
+        assert (t["target"] == "RE") == (t["lag"] >= th.block_lag)
+        assert t["guard"] in (FL.GRAZE, FL.EARLY_TRIP_615)
+    first = decided[0]
+    at_once = FsmWalking(gait, law="pd", gamma_vc=GAMMA_VC_DETAILED, detailed_mods=True,
+                         thresholds=FL.Thresholds.for_gait(gait.theta_plus, gait.theta_minus,
+                                                           confirm_time=0.0))
+    start, _ = detailed_start(gait, run.terrain)
+    simulate(DetailedModel(), at_once, start, terrain=run.terrain, steps=11)
+    same = [t for t in at_once.transitions if abs(t["t"] - first["t"] + th.confirm_time) < 2e-3]
+    assert same and same[0]["target"] == "RE" and "lag" not in same[0]
+
+
+def test_an_early_contact_waits_for_its_confirmation(gait, start_reading):
+    """(i) in the controller, synthetic readings: the contact asks to be woken confirm_time
+    later and keeps the mode; woken with the swing leg where it was heading it is a graze,
+    held back by block_lag it is RE (App. F from the phase reached)."""
+    for lag, mode in ((0.0, "RW"), (0.003, "RE")):
+        fsm = FsmWalking(gait, step_controllers=tagged_controllers(gait))
+        fsm.reset(start_reading)
+        trip = reading_at(gait, 0.3, shin=True, stance_reading=start_reading)
+        trip.dq = np.zeros_like(trip.dq)  # the leg at rest: it should stay where it is
+        fsm.on_event(trip, "shin_contact")
+        assert fsm.mode == "RW" and fsm.wake_time == pytest.approx(
+            trip.t + fsm.thresholds.confirm_time)
+        later = copy.copy(trip)
+        later.t = fsm.wake_time
+        later.q = trip.q.copy()
+        later.q[L.LEG_BLOCK + L.LA] -= lag
+        fsm.wake_time = None  # as the simulator does
+        fsm.on_event(later, "wake")
+        assert fsm.mode == mode and fsm.transitions[-1]["lag"] == pytest.approx(lag)
+        assert len(fsm.elevations) == (mode == "RE")
+    fsm.on_event(trip, "shin_contact")  # in RE: absorbed, nothing pending
+    assert fsm.wake_time is None
+
+
+def test_su_is_scheduled_on_the_rise(gait, start_reading):
+    """Ours, as the step-down schedule: rw's numbers at Delta H, SU's from its design rise
+    (10 cm) on, linear between; off with su_schedule=False."""
+    from robustwalk.controllers.fsm import SU_DESIGN_RISE
+
+    fsm = FsmWalking(gait, step_controllers=tagged_controllers(gait))
+    rw, su = fsm.numbers["RW"], fsm.numbers["SU"]
+    assert fsm.step_numbers("SU", SU_DESIGN_RISE) is su
+    low = fsm.step_numbers("SU", FL.DELTA_H)
+    np.testing.assert_array_equal(low.alpha, rw.alpha)
+    assert (low.k_vc, low.k_vd, low.q_mls_vr) == (rw.k_vc, rw.k_vd, rw.q_mls_vr)
+    mid = fsm.step_numbers("SU", 0.5 * (FL.DELTA_H + SU_DESIGN_RISE))
+    np.testing.assert_allclose(mid.alpha, 0.5 * (rw.alpha + su.alpha))
+    assert mid.k_vc == pytest.approx(0.5 * (rw.k_vc + su.k_vc))
+    fixed = FsmWalking(gait, step_controllers=tagged_controllers(gait), su_schedule=False)
+    assert fixed.step_numbers("SU", 0.06) is fixed.numbers["SU"]
+    with pytest.raises(ValueError, match="su_design_rise"):
+        FsmWalking(gait, step_controllers=tagged_controllers(gait), su_design_rise=0.04)

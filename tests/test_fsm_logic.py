@@ -70,6 +70,35 @@ ARC_TABLE += [
 ]
 
 
+#: choice (i): an early contact confirmed 3 ms later, a block (RE) or a graze (the mode kept)
+BLOCK, GRAZED = TH.block_lag, 0.5 * TH.block_lag
+CONFIRM_TABLE = [(m, contact(sw, s=S_MID), lag, Arc(m, sw, guard, to))
+                 for m in ("RW", "SD", "SU", "RC") for sw in ("shin", "toe")
+                 for lag, guard, to in ((BLOCK, F.EARLY_TRIP_615, "RE"), (GRAZED, F.GRAZE, m))]
+
+
+@pytest.mark.parametrize("source,event,lag,arc", CONFIRM_TABLE,
+                         ids=[f"{a.source}-{a.kind}-{a.target}-{i}" for i, (_, _, _, a) in
+                              enumerate(CONFIRM_TABLE)])
+def test_each_confirmation(source, event, lag, arc):
+    """(i): the early trip of ``step`` is RE only if the leg was held back."""
+    _, first = step(start(source), event)
+    assert F.is_early_trip(first)
+    new, taken = F.confirm_trip(start(source), event, lag, TH)
+    assert taken == arc and taken in F.ARCS and new.mode == arc.target
+    assert (new.trip_toe_x == event.toe_x) if new.mode == "RE" else new == start(source)
+
+
+def test_a_confirmation_is_only_for_an_early_trip_and_its_boundary_is_a_block():
+    assert F.held_back(TH.block_lag, TH) and not F.held_back(math.nextafter(TH.block_lag, 0), TH)
+    with pytest.raises(ValueError, match="early trip"):
+        F.confirm_trip(start("RW"), contact("shin"), BLOCK, TH)  # a late trip: RL, no confirming
+    with pytest.raises(ValueError, match="early trip"):
+        F.confirm_trip(start("RE"), contact("shin", s=S_MID), BLOCK, TH)  # absorbed
+    with pytest.raises(ValueError):
+        F.Thresholds.for_gait(GAIT["theta_plus"], GAIT["theta_minus"], confirm_time=-1e-3)
+
+
 @pytest.mark.parametrize("source,event,arc", ARC_TABLE,
                          ids=[f"{a.source}-{a.kind}-{a.target}-{i}" for i, (_, _, a) in
                               enumerate(ARC_TABLE)])
@@ -83,6 +112,7 @@ def test_each_arc(source, event, arc):
 def test_the_table_is_every_arc_of_the_machine():
     tested = {arc for _, _, arc in ARC_TABLE}
     assert len(tested) == len(ARC_TABLE)  # no arc listed twice
+    tested |= {arc for _, _, _, arc in CONFIRM_TABLE}
     assert tested == F.ARCS, (f"untested arcs: {sorted(F.ARCS - tested)}; "
                               f"arcs the machine lacks: {sorted(tested - F.ARCS)}")
     # every mode can be left and reached; the figures' arcs are there
@@ -208,6 +238,9 @@ def test_random_sequences_stay_defined_and_cover_every_arc():
     state, seen = FsmState(), set()
     for ev in random_events(rng, 20000):
         new, arc = step(state, ev)
+        if F.is_early_trip(arc) and rng.random() < 0.5:  # (i): confirmed, block or graze
+            new, arc = F.confirm_trip(state, ev, float(rng.uniform(0.0, 2.0 * TH.block_lag)),
+                                      TH)
         assert new.mode in F.MODES and arc in F.ARCS
         assert arc.source == state.mode and arc.target == new.mode and arc.kind == ev.kind
         assert (new.trip_toe_x is not None) == (new.mode in F.REFLEX_MODES)

@@ -11,10 +11,13 @@ and each mode onto the numbers the compiled law reads:
   with Sec. 5.3 (B), the swing leg-shape row raised for the estimated drop
   (``step_down.raised_swing_row``); the step after it, when the machine goes back to RW, is
   Sec. 5.3 (C)'s transition (``step_down.transition_theta``, recorded as mode "SD->RW"; the
-  machine's state is RW). Theta^SD is the thesis's (5.15) (:data:`THETA_SD`, why there).
-* ``SU`` (Sec. 6.1): :class:`~robustwalk.controllers.step_up.StepUp`'s (Theta^SU (6.1), the
-  thesis's (6.3) (:data:`THETA_SU`, why there), and our (6.4) swing rows).
+  machine's state is RW).
+* ``SU`` (Sec. 6.1): :class:`~robustwalk.controllers.step_up.StepUp`'s (Theta^SU (6.1) and our
+  (6.4) swing rows).
 * ``RC`` (Sec. 6.2.1): :class:`~robustwalk.controllers.recovery.Recovery`'s (Theta^RC (6.6)).
+
+Theta^SD, Theta^SU and Theta^RC are our design model's stored optima by default, the thesis's
+printed ones with ``thetas="thesis"`` (:data:`THETA_SETS`, :func:`reflex_thetas`).
 * ``RE`` (Sec. 6.2.2, App. F): from the trip on, the swing leg-shape row is App. F's
   (``controllers.elevation.elevation``: (F.1)-(F.4) at the trip's phase s0 and the measured
   swing leg shape chi), the rest of the step mode's numbers kept.
@@ -68,35 +71,40 @@ from robustwalk.controllers.step_numbers import StepNumbers, load_step_numbers
 STEP_MODES = FL.STEP_MODES
 #: the recorded mode of Sec. 5.3 (C)'s transition step (the machine's state is RW)
 TRANSITION_MODE = "SD->RW"
-#: Theta^SD of the SD mode: the thesis's (5.15). Our own optimisation of (5.9)-(5.14) has no
-#: feasible point at 20 cm on our gait (``data/step_down.json``: every Theta tried unloads the
-#: stance toe at the first sample after t1, by both protocols), so the design model cannot
-#: rank candidates there; the stored file keeps rw's values as the first of equals. Verified
-#: on the detailed model (Sec. 5.3's procedure; docs/controllers.md, "Step-down controller")
-#: with (B) and (C), blind drops of 10-40 cm: (5.15) walks 10-30 cm, rw's values only 10, 14,
-#: 25 and 30 cm. The choice is between those two candidates, made on that verification.
-THETA_SD = THETA_THESIS
-#: the drop (m) Theta^SD was designed for: (5.15) is the optimum for H = -0.20 m (Sec. 5.2.3)
+#: the drop (m) Theta^SD was designed for: the optimum is for H = -0.20 m (Sec. 5.2.3)
 SD_DESIGN_DROP = 0.20
-#: Theta^SU of the SU mode: the thesis's (6.3). Our optimisation of (6.1)-(6.2) has no feasible
-#: point on our design model (``data/step_up.json``: (5.11) and (5.12) out of Theta's reach).
-#: Verified on the detailed model over blind rises at 21 riser positions (0.79-1.19 m by 2 cm,
-#: none a course's), the machine with the stored point walks 15 of 21 at 10 cm and 8 of 21 at
-#: 12.5 cm, with (6.3) 17 and 12 (docs/controllers.md, "The fsm controller"): (6.3)'s softer
-#: k_vc (1.22 against 1.93 N m/rad) extends the stance leg on the tread less violently, the
-#: stored point vaults the body off it at the end of the SU step.
-THETA_SU = THETA_SU_THESIS
+#: the rise (m) Theta^SU and the (6.4) swing rows were designed for (Sec. 6.1)
+SU_DESIGN_RISE = 0.10
+#: the reflexes' parameters the machine walks: "optimised", the stored optima of our design
+#: model (``robustwalk/data/step_down.json``, ``step_up.json``, ``recovery.json``, made by
+#: ``reflexes.theta_sd``, ``theta_su``, ``theta_rc`` on S^H alone, ``reflexes.surface``), or
+#: "thesis", the printed (5.15), (6.3), (6.10) (the thesis's own model and gait), for
+#: comparison
+THETA_SETS = ("optimised", "thesis")
+DEFAULT_THETAS = "optimised"
 
 
-def default_step_controllers(gait, **kw) -> dict[str, RegularWalking]:
+def reflex_thetas(thetas: str = DEFAULT_THETAS) -> dict:
+    """Theta^SD, Theta^SU and Theta^RC of the set ``thetas`` (:data:`THETA_SETS`), by mode."""
+    from robustwalk.controllers import recovery, step_down, step_up
+
+    if thetas == "optimised":
+        return {"SD": step_down.load_theta(), "SU": step_up.load_theta(),
+                "RC": recovery.load_theta()}
+    if thetas == "thesis":
+        return {"SD": THETA_THESIS, "SU": THETA_SU_THESIS, "RC": recovery.THETA_RC_THESIS}
+    raise ValueError(f"unknown thetas {thetas!r}: expected one of {', '.join(THETA_SETS)}")
+
+
+def default_step_controllers(gait, thetas: str = DEFAULT_THETAS, **kw) -> dict[str, RegularWalking]:
     """The four step modes' controllers on ``gait`` with the options ``kw`` (law, sensing,
-    gamma_vc, detailed_mods, ...): rw; SD and SU with :data:`THETA_SD` and :data:`THETA_SU`
-    (the thesis's (5.15) and (6.3): our optimisations found no feasible point on our gait, see
-    above); RC with its stored design (``robustwalk/data/recovery.json``)."""
+    gamma_vc, detailed_mods, ...): rw; SD, SU and RC with the Thetas of the set ``thetas``
+    (:func:`reflex_thetas`)."""
     from robustwalk.controllers.recovery import Recovery
 
-    return {"RW": RegularWalking(gait, **kw), "SD": StepDown(gait, THETA_SD, **kw),
-            "SU": StepUp(gait, THETA_SU, **kw), "RC": Recovery(gait, **kw)}
+    th = reflex_thetas(thetas)
+    return {"RW": RegularWalking(gait, **kw), "SD": StepDown(gait, th["SD"], **kw),
+            "SU": StepUp(gait, th["SU"], **kw), "RC": Recovery(gait, th["RC"], **kw)}
 
 
 class FsmWalking(RegularWalking):
@@ -111,19 +119,25 @@ class FsmWalking(RegularWalking):
     followed by the transition step ((C)) built on the Theta^SD walked. With ``sd_schedule``
     that Theta^SD is scheduled on the estimated drop (:meth:`scheduled_theta_sd`).
     ``robot_params``: the ``MabelParams`` of the thigh and shin lengths the kinematic
-    estimates use (default the measured robot's). Other options are rw's."""
+    estimates use (default the measured robot's). ``thetas``: the reflexes' parameter set of
+    the default step controllers (:data:`THETA_SETS`). Other options are rw's."""
 
     def __init__(self, gait, *, thresholds: FL.Thresholds | None = None,
                  step_controllers: dict | None = None, robot_params=None,
                  transition: bool = True, sd_schedule: bool = True,
-                 sd_design_drop: float = SD_DESIGN_DROP, **kw):
+                 sd_design_drop: float = SD_DESIGN_DROP, thetas: str = DEFAULT_THETAS,
+                 su_schedule: bool = True, su_design_rise: float = SU_DESIGN_RISE, **kw):
         super().__init__(gait, **kw)
         if thresholds is None:
             thresholds = FL.Thresholds.for_gait(gait.theta_plus, gait.theta_minus)
         self.thresholds = thresholds
         self.robot_params = robot_params
+        if step_controllers is not None and thetas != DEFAULT_THETAS:
+            raise ValueError("thetas chooses the default step controllers: not with "
+                             "step_controllers")
+        self.thetas = thetas
         ctrls = step_controllers if step_controllers is not None else \
-            default_step_controllers(gait, **kw)
+            default_step_controllers(gait, thetas, **kw)
         missing = set(STEP_MODES) - set(ctrls)
         if missing:
             raise ValueError(f"step_controllers lacks {', '.join(sorted(missing))}")
@@ -134,6 +148,10 @@ class FsmWalking(RegularWalking):
         self.theta_rw = ThetaSD.of_gait(gait)
         self.transition = bool(transition) and self.theta_sd is not None
         self.sd_schedule = bool(sd_schedule)
+        self.su_schedule = bool(su_schedule)
+        self.su_design_rise = float(su_design_rise)
+        if self.su_design_rise <= self.thresholds.delta_h:
+            raise ValueError("su_design_rise must exceed Delta H")
         self.sd_design_drop = float(sd_design_drop)
         if self.sd_design_drop <= self.thresholds.delta_h:
             raise ValueError("sd_design_drop must exceed Delta H")
@@ -143,10 +161,18 @@ class FsmWalking(RegularWalking):
         self.transitions: list[dict] = []
         self.elevations: list = []  # the App. F row of each RE (controllers.elevation.Elevation)
         self._landing = None  # (s, q_abs, toe_x) of the last touchdown reading
+        self._pending = None  # an early contact being confirmed (fsm_logic choice (i))
         self._toe_x0 = 0.0  # toe_x at the step's first reading (fsm_logic, choice (g))
         self._step_mode = "RW"  # the mode the current step began in
 
     # -- what the encoders say ---------------------------------------------------------------
+    def measured_dq(self, sensors: Sensors) -> np.ndarray:
+        """The rates the machine reads: exact, or the law's numerical rates of the encoders
+        (``outputs.sense``'s filter, as of the last sample)."""
+        if self.sensing == "exact":
+            return np.asarray(sensors.dq, float)
+        return np.array(self.state[O.S_DQF:O.S_DQF + L.N_DETAILED], float)
+
     def measured_q(self, sensors: Sensors) -> np.ndarray:
         """The angles the machine reads: exact, or quantised to the encoders' resolutions
         (``sensing="realistic"``, the same rounding as ``outputs.sense``)."""
@@ -188,12 +214,33 @@ class FsmWalking(RegularWalking):
         rw, sd = self.theta_rw.vector(), self.theta_sd.vector()
         return ThetaSD.from_vector(rw + w * (sd - rw))
 
+    def scheduled_su_numbers(self, rise: float) -> StepNumbers:
+        """SU's numbers for an estimated rise (m, > Delta H): rw's plus the share
+        w = (rise - Delta H) / (su_design_rise - Delta H), clipped to [0, 1], of the way to
+        SU's (its Theta^SU and its (6.4) swing rows alike). Ours, as the step-down schedule:
+        Theta^SU and (6.4) are designed for one rise, 10 cm (Sec. 6.1)."""
+        dh = self.thresholds.delta_h
+        w = min(1.0, max(0.0, (rise - dh) / (self.su_design_rise - dh)))
+        rw, su = self.numbers["RW"], self.numbers["SU"]
+        if w >= 1.0:
+            return su
+
+        def mix(a, b):
+            return a + w * (b - a)
+
+        alpha = mix(np.asarray(rw.alpha, float), np.asarray(su.alpha, float))
+        alpha.setflags(write=False)
+        return StepNumbers(alpha, mix(rw.k_vc, su.k_vc), mix(rw.k_vd, su.k_vd),
+                           mix(rw.q_mls_vr, su.q_mls_vr))
+
     def step_numbers(self, mode: str, height_change: float = 0.0) -> StepNumbers:
         """The numbers of a step that begins in ``mode``: the step mode's, or for SD and the
         transition those of their Theta^SD (``step_down.sd_numbers``: rw's with the Theta);
         after a landing more than Delta H below the tread left, an SD or transition step's
         swing row is raised for that drop (Sec. 5.3 (B)). The SD step walks the Theta^SD of
         :meth:`_load` (``_theta_walked``), and the transition is built on it."""
+        if mode == "SU" and self.su_schedule:
+            return self.scheduled_su_numbers(height_change)
         if self.theta_sd is None or mode not in ("SD", TRANSITION_MODE):
             return self.numbers[mode]
         drop = drop_of(height_change, self.thresholds.delta_h)
@@ -238,12 +285,18 @@ class FsmWalking(RegularWalking):
         self.transitions = []
         self.elevations = []
         self._landing = None
+        self._pending = None
+        self.wake_time = None
         self._toe_x0 = self.guard_values(sensors)[2]
         self._step_mode = "RW"
         self._load("RW")
         super().reset(sensors)
 
     def on_event(self, sensors: Sensors, kind: str) -> None:
+        if kind == "wake":
+            if self._pending is not None:
+                self._confirm(sensors)
+            return
         if kind == "touchdown":
             switch = "toe"
         elif kind == "shin_contact" and sensors.shin_switch[1]:
@@ -256,12 +309,38 @@ class FsmWalking(RegularWalking):
                                          self.thresholds):
                 return  # the end of the double support (fsm_logic, choice (g))
             self._landing = (s, q_abs, toe_x)
-        state, arc = FL.step(self.fsm, FL.Contact(switch, s, q_abs, toe_x), self.thresholds)
+        if self._pending is not None:
+            return  # an early contact is being confirmed: this one is part of it
+        contact = FL.Contact(switch, s, q_abs, toe_x)
+        state, arc = FL.step(self.fsm, contact, self.thresholds)
+        if FL.is_early_trip(arc) and self.thresholds.confirm_time > 0.0:
+            # choice (i): a block or a graze? look again confirm_time later
+            j = L.LEG_BLOCK + L.LA
+            self._pending = (contact, float(sensors.t), float(self.measured_q(sensors)[j]),
+                             float(self.measured_dq(sensors)[j]))
+            self.wake_time = float(sensors.t) + self.thresholds.confirm_time
+            return
         self._log(sensors, switch, arc, s=s, q_abs=q_abs, toe_x=toe_x)
+        self._apply(sensors, state, s)
+
+    def _apply(self, sensors: Sensors, state: FL.FsmState, s: float) -> None:
         entering = state.mode != self.fsm.mode
         self._enter(state)
         if entering and state.mode == "RE":
             self._rapid_elevation(sensors, s)
+
+    def _confirm(self, sensors: Sensors) -> None:
+        """Choice (i) of ``fsm_logic``: the early contact of ``_pending`` was a block (RE from
+        now, App. F from the phase reached) or a graze (the mode kept)."""
+        contact, t0, q0, v0 = self._pending
+        self._pending = None
+        j = L.LEG_BLOCK + L.LA
+        lag = q0 + (float(sensors.t) - t0) * v0 - float(self.measured_q(sensors)[j])
+        state, arc = FL.confirm_trip(self.fsm, contact, lag, self.thresholds)
+        s = self.guard_values(sensors)[0]
+        self._log(sensors, contact.switch, arc, s=contact.s, q_abs=contact.q_abs,
+                  toe_x=contact.toe_x, lag=lag, s_confirmed=s)
+        self._apply(sensors, state, s)
 
     def allow_relabel(self, sensors: Sensors) -> bool:
         s, q_abs, toe_x = self.guard_values(sensors)
@@ -279,6 +358,8 @@ class FsmWalking(RegularWalking):
             raise RuntimeError("a step ended without a touchdown reading")
         s, q_abs, toe_x = self._landing
         self._landing = None
+        self._pending = None  # an early contact not yet confirmed when the step ended
+        self.wake_time = None
         state, arc = FL.step(self.fsm, FL.Impact(h, s, q_abs, toe_x), self.thresholds)
         self._log(sensors, "impact", arc, height_change=h, s=s, q_abs=q_abs, toe_x=toe_x)
         self._enter(state)

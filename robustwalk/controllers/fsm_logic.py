@@ -126,6 +126,21 @@ Choices where the thesis is silent or ambiguous (Ch. VIII (b): hand-tuned thresh
     fell. Sending held-back landings that moved on to RC as well was measured worse on H.4
     terrain (random:9048, 9120): RC's swing leg is lifted for a 10 cm obstacle and its knee
     lands bent ((6.14)), and it fell where RW walks.
+(i) A graze from a block. (6.15) acts on the switch alone; a switch also closes when the
+    swing shin brushes a riser's corner or the toe scuffs a tread and the leg goes on, and on
+    H.4 ground most early closures are of that kind (the trailing leg leaving the tread
+    behind a riser, a toe scuffing a top), where RE's elevation, built for a foot blocked by
+    an obstacle ahead, changes the rest of the step for nothing and the landing that follows
+    slips. So an early contact is confirmed before RE: :data:`CONFIRM_TIME` = 3 ms after it,
+    from the encoders alone, the swing leg angle is compared with its extrapolation at the
+    contact's rate (``q_LA_sw(t0) + (t - t0) dq_LA_sw(t0)``); a lag of :data:`BLOCK_LAG` =
+    2 mrad or more (the leg held back) is a block and RE starts then, with App. F's elevation
+    from the phase reached; less is a graze and the mode is kept (:func:`confirm_trip`). The
+    values are read off rw walking H.4 training ground (``random:100``-``199``, 2-6.5 cm, the
+    detailed model): 3 ms after an early shin closure the lag is a median 5.2 mrad (10 % below
+    2.0) where the shin takes a blocking impulse (1 N s, ``SimOptions.trip_impulse``) within
+    30 ms and 0.9 mrad (90 % below 2.8) where it does not; after a toe closure it is a median
+    1.0 mrad.
 (f) ``c_fail = 2 cm`` (:data:`C_FAIL`, "c_fail ~ 0"): more than the few millimetres a toe
     pressed against a riser moves (toe compliance, the ground's 0.6 mm penetration, the
     estimate's error), less than the swing toe's travel over the last 10 % of a step on the
@@ -171,6 +186,11 @@ C_FAIL = 0.02
 LIFT_TRAVEL = 0.05
 #: how old a step must be before a swing-toe closure is an event (s); choice (g)
 DOUBLE_SUPPORT_TIME = 0.05
+#: how long after an early contact the machine looks whether the swing leg was held back (s),
+#: and the lag (rad) of the swing leg angle behind its extrapolation from the contact that
+#: makes the contact a block; choice (i)
+CONFIRM_TIME = 0.003
+BLOCK_LAG = 0.002
 
 
 def q_early_for(theta_plus: float, theta_minus: float, s_next_max: float = S_NEXT_MAX) -> float:
@@ -202,15 +222,17 @@ class Thresholds:
     c_fail: float = C_FAIL
     lift_travel: float = LIFT_TRAVEL
     double_support_time: float = DOUBLE_SUPPORT_TIME
+    confirm_time: float = CONFIRM_TIME
+    block_lag: float = BLOCK_LAG
 
     def __post_init__(self):
         for name in ("delta_h", "s_early", "q_early", "c_fail", "lift_travel",
-                     "double_support_time"):
+                     "double_support_time", "confirm_time", "block_lag"):
             object.__setattr__(self, name, _finite(name, getattr(self, name)))
         if (self.delta_h <= 0.0 or self.c_fail < 0.0 or self.lift_travel < 0.0
-                or self.double_support_time < 0.0):
-            raise ValueError("delta_h must be positive; c_fail, lift_travel and "
-                             "double_support_time non-negative")
+                or self.double_support_time < 0.0 or self.confirm_time < 0.0):
+            raise ValueError("delta_h must be positive; c_fail, lift_travel, "
+                             "double_support_time and confirm_time non-negative")
 
     @classmethod
     def for_gait(cls, theta_plus: float, theta_minus: float, **kw) -> "Thresholds":
@@ -308,6 +330,7 @@ LATE_TRIP_65 = "(6.5) s >= s_early and q_abs >= q_early"
 EARLY_TRIP_615 = "(6.15) s < s_early or q_abs < q_early"
 LANDING_318 = "(3.18) s >= s_early and q_abs >= q_early: the impact follows"
 ABSORBED = "reflex running: contact absorbed"
+GRAZE = "graze (ours, (i)): the swing leg not held back after the early contact"
 
 
 def _arcs() -> frozenset[Arc]:
@@ -316,7 +339,8 @@ def _arcs() -> frozenset[Arc]:
         arcs |= {Arc(m, "impact", RW_73, "RW"), Arc(m, "impact", SD_74, "SD"),
                  Arc(m, "impact", SU_75, "SU"), Arc(m, "impact", EARLY_IMPACT, "RC"),
                  Arc(m, "shin", LATE_TRIP_65, "RL"), Arc(m, "shin", EARLY_TRIP_615, "RE"),
-                 Arc(m, "toe", EARLY_TRIP_615, "RE"), Arc(m, "toe", LANDING_318, m)}
+                 Arc(m, "toe", EARLY_TRIP_615, "RE"), Arc(m, "toe", LANDING_318, m),
+                 Arc(m, "shin", GRAZE, m), Arc(m, "toe", GRAZE, m)}
     arcs |= {Arc("RE", "impact", RE_RC_616, "RC"), Arc("RE", "impact", RW_73_NOT_616, "RW"),
              Arc("RE", "impact", SD_74, "SD"), Arc("RE", "impact", SU_75, "SU"),
              Arc("RE", "impact", RE_EARLY_IMPACT, "RC"), Arc("RL", "impact", RL_IMPACT, "RC")}
@@ -399,6 +423,31 @@ def step(state: FsmState, event: Contact | Impact,
             return state, arc
         return FsmState(arc.target, trip_toe_x=event.toe_x), arc  # a trip: t_0 of (6.16)
     raise TypeError(f"event must be a Contact or an Impact, not {type(event).__name__}")
+
+
+def is_early_trip(arc: Arc) -> bool:
+    """The arc is (6.15)'s early trip, which the machine confirms before it acts on it
+    (choice (i), :func:`confirm_trip`)."""
+    return arc.guard == EARLY_TRIP_615
+
+
+def held_back(lag: float, th: Thresholds) -> bool:
+    """Choice (i): a swing leg whose angle lags its extrapolation from the contact by at least
+    ``block_lag`` rad ``confirm_time`` s later was blocked."""
+    return _finite("lag", lag) >= th.block_lag
+
+
+def confirm_trip(state: FsmState, contact: Contact, lag: float,
+                 th: Thresholds) -> tuple[FsmState, Arc]:
+    """The decision on an early contact (one :func:`step` called an early trip) once
+    ``confirm_time`` has passed: a block (:func:`held_back`) is the trip, RE from the
+    contact's t_0; a graze keeps the mode."""
+    arc = _contact_arc(state.mode, contact, th)
+    if not is_early_trip(arc):
+        raise ValueError(f"not an early trip in {state.mode}: {arc.guard}")
+    if held_back(lag, th):
+        return FsmState(arc.target, trip_toe_x=contact.toe_x), arc
+    return state, Arc(state.mode, contact.switch, GRAZE, state.mode)
 
 
 def transition(state: FsmState, event: Contact | Impact,

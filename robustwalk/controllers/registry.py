@@ -31,6 +31,8 @@ def make_controller(name: str, gait, *, model: str = "design", sensing: str = "e
         law = "pd"
     if gain is not None and name not in OUTER_LOOP_CONTROLLERS:
         raise ValueError(f"controller {name!r} takes no gain")
+    if "thetas" in kw and name != "fsm":
+        raise ValueError(f"controller {name!r} takes no thetas (the fsm's reflex parameters)")
     if name == "baseline":
         return Baseline(gait, sensing=sensing, law=law, **kw)
     if name in ("rw", "rw-clamped"):
