@@ -8,12 +8,22 @@ step-down, when the shin's fuse broke (baseline controller); the step-down contr
 detailed model gave 20.1 N s after a 20 cm step-down. So a number here well above the flat
 figure marks a landing the real leg may not survive.
 
-**Design model** (rigid impact (3.11)): the impact is an impulse, and I_F is its vertical
-component, the ``impulse`` the impact map (``models.design.impact``) solves for and the
-simulator's ``impact`` event records. Its peak force is unbounded (reported as None).
+Two figures per landing, ``intensity_Ns`` the headline (the thesis's definition) and
+``window_Ns`` ours:
 
-**Detailed model** (compliant ground (3.22)-(3.26)): the landing toe strikes, bounces and
-rings. Measured on flat ground with rw (docs/model.md, "Impact intensity"): a first pulse of
+**I_F, the thesis's definition** (``intensity_Ns``; [77] with the rigid impact model of [52]
+applied to measured states): on the design model (rigid impact (3.11)) the impact is an
+impulse and I_F its vertical component, the ``impulse`` the impact map
+(``models.design.impact``) solves for and the simulator's ``impact`` event records. On the
+detailed model, the vertical impulse of that impact map evaluated at the reading of the last
+sample before the touchdown (:func:`rigid_estimate`; through (3.28): cable stretch dropped,
+the stance toe taken as pinned where it is, the landing spring held at rest as (3.11) holds
+it). It needs only the pre-impact state, as the experimental estimate did: the kind of
+estimate the robot's 13 N s came from.
+
+**The momentum window, ours** (``window_Ns``; detailed model, compliant ground
+(3.22)-(3.26)): what the compliant leg and ground deliver, which may be less or more than the
+rigid estimate. The landing toe strikes, bounces and rings. Measured on flat ground with rw (docs/model.md, "Impact intensity"): a first pulse of
 about 4.3 kN for 11-12 ms (the old stance toe unloads in its first 6-7 ms), 20 ms with both toes
 in the air, a second pulse (2.9 kN, 12 ms), a third (2 kN, 14 ms), and from about 65 ms on the
 toe stays down, its force ringing about the weight at the leg spring's ~60 Hz. I_F is
@@ -21,7 +31,7 @@ toe stays down, its force ringing about the weight at the leg spring's ~60 Hz. I
     I_F = integral over [t_td, t_td + W] of (F_land(t) - max(W_g - F_other(t), 0)) dt,
     W = ``IMPACT_WINDOW`` = 0.1 s,
 
-with F_land the landing toe's vertical ground force, F_other the other toe's, t_td the
+(``window_Ns``) with F_land the landing toe's vertical ground force, F_other the other toe's, t_td the
 touchdown that began the step (the last one located before the relabelling, as
 ``studies.random_terrain.touchdown_contact`` reads it) and W_g the robot's weight on the hip's
 vertical coordinate (links plus the boom's share: the constant G of the hip-y row of (3.15),
@@ -52,15 +62,8 @@ the piecewise-linear interpolant of the samples) from the touchdown instant, whe
 to t_td + W, interpolated there. Its pulses last 11-14 ms, so 1 ms resolves them: the momentum
 identity holds to 0.1 N s per sample (``tests/test_impact_intensity.py``), and the figures do
 not move when the integration step is divided by 4 (docs/model.md). A landing whose window the
-run did not reach the end of (the run's last landing of a completed walk) has no I_F (None).
-``peak_N`` is the largest recorded sample of F_land in the window.
-
-**The thesis's estimator** ([77]: the rigid impact model of [52] applied to measured states):
-``rigid_Ns``, the vertical impulse of the design model's impact map (3.11) evaluated at the
-detailed model's reading at the last sample before the touchdown (through (3.28): cable stretch
-dropped, the stance toe taken as pinned where it is). It needs only the pre-impact state, as
-the experimental estimate did: the kind of estimate the robot's 13 N s came from; the
-compliant leg and ground of the detailed model deliver less or more than it (I_F).
+run did not reach the end of (the run's last landing of a completed walk) has no
+``window_Ns`` (None). ``peak_N`` is the largest recorded sample of F_land in the window.
 """
 
 from __future__ import annotations
@@ -188,15 +191,15 @@ def rigid_estimate(q_hat, dq_hat, stance: str, params=None) -> float:
     return float(impulse[1])
 
 
-def landing_intensities(traj, params=None, window: float = IMPACT_WINDOW,
-                        rigid: bool = True) -> list[dict]:
+def landing_intensities(traj, params=None, window: float = IMPACT_WINDOW) -> list[dict]:
     """One record per landing that began a step (steps 1..``traj.steps``): ``step``, ``t`` (the
-    touchdown or impact time), ``leg`` (0 left, 1 right), ``intensity_Ns`` (I_F, see the module
-    docstring; None if the run ended inside the window or, on the detailed model, no touchdown
-    was located), ``peak_N`` (detailed model; None on the design model's rigid impact),
-    ``gross_Ns`` (the integral of F_land itself, weight support included) and ``rigid_Ns``
-    (the thesis's estimator, :func:`rigid_estimate`, if ``rigid``; on the design model the
-    impact's own impulse)."""
+    touchdown or impact time), ``leg`` (0 left, 1 right), ``intensity_Ns`` (I_F by the
+    thesis's definition, :func:`rigid_estimate`; on the design model the impact's own
+    impulse; None where no reading before the touchdown was located or the impact map is
+    singular), ``window_Ns`` (ours: the landing toe's impulse over ``window`` beyond the
+    weight the other toe leaves uncarried, the module docstring; None if the run ended inside
+    the window), ``peak_N`` (detailed model; None on the design model's rigid impact) and
+    ``gross_Ns`` (the window's integral of F_land itself, weight support included)."""
     out = []
     if traj.model == "design":
         impacts = traj.events_of("impact")
@@ -206,29 +209,29 @@ def landing_intensities(traj, params=None, window: float = IMPACT_WINDOW,
             out.append({"step": k, "t": None if ev is None else float(ev["t"]),
                         "leg": int(traj.stance[min(int(np.searchsorted(traj.step, k)),
                                                    len(traj.t) - 1)]),
-                        "intensity_Ns": value, "peak_N": None, "gross_Ns": value,
-                        "rigid_Ns": value})
+                        "intensity_Ns": value, "window_Ns": value, "peak_N": None,
+                        "gross_Ns": value})
         return out
     weight = hip_weight(params)
     for k in range(1, traj.steps + 1):
         first = min(int(np.searchsorted(traj.step, k)), len(traj.t) - 1)
         leg = int(traj.stance[first])  # the physical leg that landed and began step k
         t_td = _landing_touchdown(traj, k)
-        rec = {"step": k, "t": t_td, "leg": leg, "intensity_Ns": None, "peak_N": None,
-               "gross_Ns": None, "rigid_Ns": None}
+        rec = {"step": k, "t": t_td, "leg": leg, "intensity_Ns": None, "window_Ns": None,
+               "peak_N": None, "gross_Ns": None}
         if t_td is not None:
             support = np.maximum(weight - toe_vertical_force(traj, 1 - leg), 0.0)
             own = toe_vertical_force(traj, leg)
             got = contact_impulse(traj.t, own, t_td, window, support)
             if got is not None:
-                rec["intensity_Ns"], rec["peak_N"] = got
+                rec["window_Ns"], rec["peak_N"] = got
                 rec["gross_Ns"] = contact_impulse(traj.t, own, t_td, window)[0]
             before = int(np.searchsorted(traj.t, t_td)) - 1  # the last sample before it
-            if rigid and before >= 0:
+            if before >= 0:
                 stance = "left" if traj.stance[before] == 0 else "right"
                 try:
-                    rec["rigid_Ns"] = rigid_estimate(traj.q[before], traj.dq[before], stance,
-                                                     params)
+                    rec["intensity_Ns"] = rigid_estimate(traj.q[before], traj.dq[before],
+                                                         stance, params)
                 except (ArithmeticError, np.linalg.LinAlgError):
                     pass
         out.append(rec)

@@ -12,14 +12,14 @@ change, in the design coordinates (3.1) and rates, of the state at the start of 
 one step to the next over the last 10 steps; on the design model these are exact post-impact
 states, on the detailed model the reading at relabelling). The detailed model is integrated
 at the simulator's default step (0.125 ms, see ``robustwalk.simulator``).
-``impact_intensity_Ns`` and ``impact_peak_force_N``: one entry per landing that began a step
-(steps 1..``steps``), the landing's impact intensity I_F (N s; on the detailed model the
-vertical impulse of the landing toe beyond the weight the other toe leaves uncarried, over
-``impact_window_s`` = 0.1 s after the touchdown; on the design model the rigid impact's
-vertical impulse, whose peak force is null) and the peak vertical force (N); null where the
-run ended inside the window (the last landing of a completed detailed walk);
-``impact_intensity_rigid_Ns``, the thesis's estimator of it (the rigid impact map (3.11) at
-the reading before the touchdown). See ``robustwalk.impact``.
+``impact_intensity_Ns``, ``impact_intensity_window_Ns`` and ``impact_peak_force_N``: one
+entry per landing that began a step (steps 1..``steps``). ``impact_intensity_Ns`` is I_F by
+the thesis's definition (N s; the vertical impulse of the rigid impact map (3.11) at the
+reading before the touchdown; on the design model the rigid impact's own); the window figure
+is ours (detailed model: the vertical impulse of the landing toe beyond the weight the other
+toe leaves uncarried, over ``impact_window_s`` = 0.1 s after the touchdown; null where the run
+ended inside the window, the last landing of a completed detailed walk); the peak vertical
+force (N) is the window's (null on the design model). See ``robustwalk.impact``.
 
 ``rw+outer`` (App. H) reads its design from ``--gain FILE`` (default
 ``robustwalk/data/outer_design.json``; fields in ``robustwalk.controllers.outer``) and the JSON
@@ -271,8 +271,8 @@ def walk_summary(run: WalkRun, *, model: str, controller: str, terrain: str, sen
     # one entry per landing that began a step (steps 1..steps), robustwalk.impact
     landings = landing_intensities(traj)
     result["impact_intensity_Ns"] = [r["intensity_Ns"] for r in landings]
+    result["impact_intensity_window_Ns"] = [r["window_Ns"] for r in landings]
     result["impact_peak_force_N"] = [r["peak_N"] for r in landings]
-    result["impact_intensity_rigid_Ns"] = [r["rigid_Ns"] for r in landings]
     result["impact_window_s"] = IMPACT_WINDOW if model == "detailed" else None
     if hasattr(ctrl, "transitions"):
         result["fsm_thetas"] = ctrl.thetas

@@ -22,8 +22,10 @@ peak-to-peak; ``min_stance_force_N``, the smallest stance-toe normal force over 
 samples later than ``IMPACT_WINDOW`` (0.1 s) after the step began (the landing's bounces, which
 leave the new stance toe airborne for a few ms on flat ground too, are left out: they are the
 impact intensity's business), and ``stance_unloaded_s``, the time in those samples with the
-stance toe's F_n <= 1 N; and per drop riser, the impact intensity I_F (N s, Fig. 5.4,
-``robustwalk.impact``) of the landing that first put the stance toe on the lower tread. The
+stance toe's F_n <= 1 N; and per drop riser, the impact intensity of the landing that first
+put the stance toe on the lower tread (N s, Fig. 5.4, ``robustwalk.impact``): I_F by the
+thesis's definition (``impact_after_step_down_Ns``, the rigid impact map at the reading before
+the touchdown) and our momentum window (``impact_after_step_down_window_Ns``). The
 flat-ground walk of the same controller gives the reference values (``flat_reference``).
 
 Files in ``--out DIR``: ``summary.json`` (the JSON object), ``courses.csv`` (one row per course)
@@ -74,7 +76,8 @@ UNLOADED_N = 1.0
 FLAT_REFERENCE_STEPS = 8
 CSV_FIELDS = ("course", "outcome", "failure", "steps", "steps_after_last_obstacle",
               "mode_sequence", "event_step", "torso_p2p_deg", "min_stance_force_N",
-              "stance_unloaded_s", "impact_after_step_down_Ns")
+              "stance_unloaded_s", "impact_after_step_down_Ns",
+              "impact_after_step_down_window_Ns")
 
 
 # --------------------------------------------------------------------------------------------
@@ -279,8 +282,8 @@ def step_down_impacts(traj, ground, toes, params) -> list[dict]:
         k = next((k for k in range(1, len(toes)) if toes[k] > x), None)
         rec = landings.get(k, {})
         out.append({"riser_x_m": x, "drop_m": drop, "step": k,
-                    "intensity_Ns": rec.get("intensity_Ns"), "peak_N": rec.get("peak_N"),
-                    "rigid_Ns": rec.get("rigid_Ns")})
+                    "intensity_Ns": rec.get("intensity_Ns"), "window_Ns": rec.get("window_Ns"),
+                    "peak_N": rec.get("peak_N")})
     return out
 
 
@@ -339,6 +342,8 @@ def walk_course(name: str, controller: str, model: str = "detailed", sensing: st
         "step_down_impacts": impacts,
         "impact_after_step_down_Ns": max((r["intensity_Ns"] for r in impacts
                                           if r["intensity_Ns"] is not None), default=None),
+        "impact_after_step_down_window_Ns": max((r["window_Ns"] for r in impacts
+                                                 if r["window_Ns"] is not None), default=None),
         "stance_toes_m": [round(x, 4) for x in toes],
         "shin_events": [{"t": e["t"], "kind": e["kind"]} for e in traj.events
                   if e["kind"] in ("shin_contact", "shin_blocked")],
@@ -361,13 +366,14 @@ def flat_reference(controller: str, model: str, sensing: str, dt,
     p2p = traj.torso_p2p_deg()[1:walked]
     forces = [f for f in (settled_stance_force(traj, k, IMPACT_WINDOW)
                           for k in range(1, walked)) if f is not None]
-    impacts = [r["intensity_Ns"] for r in landing_intensities(traj, params, rigid=False)]
+    landings = landing_intensities(traj, params)
     return {"outcome": traj.outcome, "failure": traj.failure, "steps": traj.steps,
             "torso_p2p_deg": max(p2p) if p2p else None,
             "min_stance_force_N": min(forces) if forces else None,
             "stance_unloaded_s": sum(unloaded_time(traj, k, IMPACT_WINDOW, UNLOADED_N)
                                      for k in range(1, walked)),
-            "impact_intensity_Ns": summary(impacts)}
+            "impact_intensity_Ns": summary([r["intensity_Ns"] for r in landings]),
+            "impact_intensity_window_Ns": summary([r["window_Ns"] for r in landings])}
 
 
 def course_figures(traj, gait, ground, record, controller, model, out: Path) -> list[str]:
@@ -415,8 +421,9 @@ def protocol(controller: str, model: str, sensing: str, dt, steps_after: int,
             "torso_p2p_deg": "largest per-step torso peak-to-peak from the event step on",
             "min_stance_force_N": f"smallest stance-toe F_n from the event step on, each "
                                   f"step's samples {IMPACT_WINDOW:g} s after its start on",
-            "impact": "I_F (robustwalk.impact) of the landing that first put the stance toe "
-                      "beyond each drop riser",
+            "impact": "I_F by the thesis's definition (robustwalk.impact, intensity_Ns) and "
+                      "our momentum window (window_Ns) of the landing that first put the "
+                      "stance toe beyond each drop riser",
             "gait_sha256": gait_digest(),
             "placement": {**asdict(PLACEMENT),
                           **{name: getattr(PLACEMENT, name) for name in

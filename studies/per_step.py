@@ -20,12 +20,12 @@ PER_STEP_DECIMALS = {
     "step": None, "start_s": 4, "toe_x_m": 5, "height_change_m": 6, "same_sign_run": None,
     "same_sign_change_m": 6, "hip_speed_mps": 5, "hip_rate_start_mps": 5, "torso_rad": 6,
     "torso_rate_radps": 5, "td_liftoffs": None, "td_airborne_s": 4, "td_peak_force_n": 1,
-    "td_impact_ns": 2,
+    "td_impact_ns": 2, "td_impact_window_ns": 2,
 }
-#: per-step columns added after PROTOCOL_VERSION 2's runs were stored: a post-processing of the
-#: recorded trajectory that changes no verdict, so those runs are not walked again; a reader
-#: takes a missing one as None for each step (``studies.falls``)
-ADDED_PER_STEP = ("td_impact_ns",)
+#: per-step columns added after the current PROTOCOL_VERSION's runs were stored: a
+#: post-processing of the recorded trajectory that changes no verdict, so those runs are not
+#: walked again; a reader takes a missing one as None for each step (``studies.falls``)
+ADDED_PER_STEP = ()
 
 
 def same_sign_runs(changes) -> tuple[list[int], list[float]]:
@@ -92,10 +92,12 @@ def step_records(traj, ground, params, last_step: int, end_sample: int) -> dict:
     ending at it (:func:`same_sign_runs`); the hip's mean speed over the step (to the end of
     the run for its last step); the hip rate, torso angle q_T and its rate at the start (the
     controller's reading; a forward lean is q_T < 0); and the touchdown contact of the landing
-    that began it (:func:`touchdown_contact`) and its impact intensity I_F (N s,
-    ``robustwalk.impact``: the landing toe's vertical impulse beyond the weight the other toe
-    leaves uncarried, over the 0.1 s after the touchdown on the detailed model, None if the
-    run ended inside it; the rigid impact's vertical impulse on the design model)."""
+    that began it (:func:`touchdown_contact`) and its impact intensity (N s,
+    ``robustwalk.impact``): ``td_impact_ns`` I_F by the thesis's definition (the rigid impact
+    map at the reading before the touchdown; on the design model the rigid impact's own
+    impulse), ``td_impact_window_ns`` ours (the landing toe's vertical impulse beyond the
+    weight the other toe leaves uncarried over the 0.1 s after the touchdown, None if the run
+    ended inside it)."""
     from robustwalk import layout as L
     from robustwalk.impact import landing_intensities
 
@@ -103,8 +105,7 @@ def step_records(traj, ground, params, last_step: int, end_sample: int) -> dict:
     hip_x = traj.q[:, L.HIP_X]
     t_end = float(traj.t[end_sample])
     cols = {name: [] for name in PER_STEP_DECIMALS}
-    impacts = {r["step"]: r["intensity_Ns"]
-               for r in landing_intensities(traj, params, rigid=False)}
+    impacts = {r["step"]: r for r in landing_intensities(traj, params)}
     toe_prev = None
     for k in range(last_step + 1):
         toe_x = stance_toe_x(traj, first_sample(traj, k), packs)
@@ -125,7 +126,8 @@ def step_records(traj, ground, params, last_step: int, end_sample: int) -> dict:
         cols["hip_rate_start_mps"].append(float(reading.dq[L.HIP_X]))
         cols["torso_rad"].append(float(reading.q[L.TORSO]))
         cols["torso_rate_radps"].append(float(reading.dq[L.TORSO]))
-        cols["td_impact_ns"].append(impacts.get(k))
+        cols["td_impact_ns"].append(impacts.get(k, {}).get("intensity_Ns"))
+        cols["td_impact_window_ns"].append(impacts.get(k, {}).get("window_Ns"))
         for name, value in zip(("td_liftoffs", "td_airborne_s", "td_peak_force_n"),
                                contact if contact is not None else (None, None, None)):
             cols[name].append(value)

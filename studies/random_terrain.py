@@ -72,8 +72,9 @@ MAX_WALK_STEPS = 200
 #: ``stalled`` and ``numerical`` (each also reported on its own, so none is hidden)
 SUMMARY_CAUSES = ("falling_back", "tripping", "slipping", "other")
 #: a change of the completion rule or of the record's fields changes this, and stored runs of
-#: the old protocol are walked again (2: every run keeps its per-step record, ``per_step``)
-PROTOCOL_VERSION = 2
+#: the old protocol are walked again (2: every run keeps its per-step record, ``per_step``; 3:
+#: its ``td_impact_ns`` is I_F by the thesis's definition, ``td_impact_window_ns`` ours)
+PROTOCOL_VERSION = 3
 
 
 CSV_FIELDS = ("run", "terrain_seed", "controller", "model", "outcome", "cause", "steps",

@@ -103,12 +103,16 @@ def walk(name: str, terrain: str, factor: int, steps: int = 10, sensing: str = "
                      "max_torso_rate_deg_s": float(np.degrees(np.abs(tr.dq[sel, L.TORSO]).max())),
                      "swing_drag_m": float(np.ptp(sw_x[drag])) if drag.any() else 0.0,
                      "swing_drag_impulse_Ns": float(tr.grf[sel, 3][late].sum() * SAMPLE_PERIOD),
-                     "impact_intensity_Ns": landings.get(k, {}).get("intensity_Ns")})
+                     "impact_intensity_Ns": landings.get(k, {}).get("intensity_Ns"),
+                     "impact_intensity_window_Ns": landings.get(k, {}).get("window_Ns")})
     sd = rows[0] if rows else {}
     out.update({"steps_after_drop": tr.steps - drop_step,
                 "sd_step_torso_p2p_deg": sd.get("torso_p2p_deg"),
                 "impact_intensity_t1_Ns": landings.get(drop_step, {}).get("intensity_Ns"),
                 "impact_intensity_t2_Ns": landings.get(drop_step + 1, {}).get("intensity_Ns"),
+                "impact_intensity_window_t1_Ns": landings.get(drop_step, {}).get("window_Ns"),
+                "impact_intensity_window_t2_Ns": landings.get(drop_step + 1, {}).get(
+                    "window_Ns"),
                 "riser_x": riser_x, "after_drop": rows})
     return out
 

@@ -159,6 +159,8 @@ def _record(seed, outcome, cause, changes, speeds, liftoffs, version=study.PROTO
         "torso_rate_radps": [0.0] * n, "td_liftoffs": liftoffs,
         "td_airborne_s": [None if v is None else 0.01 * v for v in liftoffs],
         "td_peak_force_n": [None if v is None else 4000.0 for v in liftoffs],
+        "td_impact_ns": [None if v is None else 19.0 for v in liftoffs],
+        "td_impact_window_ns": [None if v is None else 22.0 for v in liftoffs],
     }
     return {"run": seed, "terrain_seed": seed, "controller": "rw", "model": "detailed",
             "outcome": outcome, "cause": cause, "steps": n - 1 if cause else n,

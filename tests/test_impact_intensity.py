@@ -79,9 +79,10 @@ def test_flat_walk_intensities_and_the_momentum_they_arrest(flat_walk):
     result, traj = flat_walk
     landings = I.landing_intensities(traj)
     assert [r["step"] for r in landings] == list(range(1, traj.steps + 1))
-    # the last landing of a completed walk is where the run stops: no window, no value
-    assert landings[-1]["intensity_Ns"] is None
-    values = [r["intensity_Ns"] for r in landings[:-1]]
+    # the last landing of a completed walk is where the run stops: no window, no value; the
+    # thesis's estimator needs only the reading before the touchdown
+    assert landings[-1]["window_Ns"] is None and landings[-1]["intensity_Ns"] is not None
+    values = [r["window_Ns"] for r in landings[:-1]]
     assert all(v > 0.0 for v in values)
     # step to step alike (measured 20.5-22.9 N s, alternating legs of the asymmetric robot)
     assert max(values) - min(values) < 0.2 * np.mean(values)
@@ -93,7 +94,7 @@ def test_flat_walk_intensities_and_the_momentum_they_arrest(flat_walk):
         b = int(np.searchsorted(traj.t, t_td + I.IMPACT_WINDOW))  # the first at or after its end
         own = I.toe_vertical_force(traj, leg)
         other = I.toe_vertical_force(traj, 1 - leg)
-        assert other[a:b + 1].max() < weight  # so I_F is the momentum change (module docstring)
+        assert other[a:b + 1].max() < weight  # so the window is the momentum change (docstring)
         # the momentum balance of the hip-y row of (3.15) on the 1 ms record: the contact
         # impulse of both toes less the weight's is the change of p_y, to 0.5 N s
         contact = I.window_integral(traj.t, own + other, traj.t[a], traj.t[b])
@@ -101,19 +102,21 @@ def test_flat_walk_intensities_and_the_momentum_they_arrest(flat_walk):
         assert contact - weight * (traj.t[b] - traj.t[a]) == pytest.approx(dp, abs=0.5)
         # I_F over [t_td, t_td + W] against dp over the samples around it: they differ by at
         # most the partial sample periods at the two ends (< 1 ms x 1 kN)
-        assert r["intensity_Ns"] == pytest.approx(dp, abs=1.0)
+        assert r["window_Ns"] == pytest.approx(dp, abs=1.0)
         # the order the physics says: the landing arrests the downward momentum it meets,
         # -p_y before the touchdown (16-18 N s), and the robot rises 0.1 s later: at least
         # that momentum, less than twice it
         arrested = -p[a]
         assert 15.0 < arrested < 20.0
-        assert arrested < r["intensity_Ns"] < 2.0 * arrested
+        assert arrested < r["window_Ns"] < 2.0 * arrested
         assert 2000.0 < r["peak_N"] < 10000.0
-        # the rigid-map estimate (the thesis's estimator) is of the same order (18-19 N s)
-        assert 0.5 * arrested < r["rigid_Ns"] < 2.0 * arrested
-    assert result["impact_intensity_Ns"] == values + [None]
+        # I_F by the thesis's definition, the rigid impact map at the reading before the
+        # touchdown: an instantaneous impulse, at least the momentum it arrests, and less than
+        # the window, which adds the stance's rise (measured 18-19 N s against 21-23)
+        assert arrested < r["intensity_Ns"] < r["window_Ns"]
+    assert result["impact_intensity_window_Ns"] == values + [None]
+    assert result["impact_intensity_Ns"] == [r["intensity_Ns"] for r in landings]
     assert len(result["impact_peak_force_N"]) == result["steps"]
-    assert len(result["impact_intensity_rigid_Ns"]) == result["steps"]
     assert result["impact_window_s"] == I.IMPACT_WINDOW
 
 
@@ -136,5 +139,6 @@ def test_random_terrain_per_step_record_carries_it(flat_walk):
     result, traj = flat_walk
     rec = per_step.step_records(traj, flat(), MabelParams(), traj.steps, len(traj.t) - 1)
     assert rec["td_impact_ns"][0] is None  # step 0 is the stored start, not a landing
-    assert rec["td_impact_ns"][1:] == [None if v is None else round(v, 2)
-                                       for v in result["impact_intensity_Ns"]]
+    for col, key in (("td_impact_ns", "impact_intensity_Ns"),
+                     ("td_impact_window_ns", "impact_intensity_window_Ns")):
+        assert rec[col][1:] == [None if v is None else round(v, 2) for v in result[key]]
