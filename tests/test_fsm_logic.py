@@ -352,3 +352,17 @@ def test_a_toe_closure_counts_only_off_its_footprint():
         F.Thresholds(q_early=QE, double_support_time=-0.01)
     with pytest.raises(ValueError):
         toe_contact_counts(float("nan"), 0.1)
+
+
+def test_early_trips_are_confirmed_outside_a_step_down_and_never_at_confirm_time_zero():
+    """(i): RW, SU and RC confirm an early trip; SD acts at once (the toe on the platform it
+    leaves); a late trip or a landing is never confirmed; confirm_time = 0 is the thesis's."""
+    at_once = F.Thresholds.for_gait(GAIT["theta_plus"], GAIT["theta_minus"], confirm_time=0.0)
+    for mode in F.STEP_MODES:
+        for sw in ("shin", "toe"):
+            _, arc = step(start(mode), contact(sw, s=S_MID))
+            assert F.needs_confirmation(arc, TH) == (mode in F.CONFIRMED_MODES)
+            assert not F.needs_confirmation(arc, at_once)
+        for ev in (contact("shin"), contact("toe")):
+            assert not F.needs_confirmation(step(start(mode), ev)[1], TH)
+    assert set(F.CONFIRMED_MODES) == set(F.STEP_MODES) - {"SD"}

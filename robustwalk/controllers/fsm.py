@@ -313,7 +313,7 @@ class FsmWalking(RegularWalking):
             return  # an early contact is being confirmed: this one is part of it
         contact = FL.Contact(switch, s, q_abs, toe_x)
         state, arc = FL.step(self.fsm, contact, self.thresholds)
-        if FL.is_early_trip(arc) and self.thresholds.confirm_time > 0.0:
+        if FL.needs_confirmation(arc, self.thresholds):
             # choice (i): a block or a graze? look again confirm_time later
             j = L.LEG_BLOCK + L.LA
             self._pending = (contact, float(sensors.t), float(self.measured_q(sensors)[j]),

@@ -135,8 +135,11 @@ Choices where the thesis is silent or ambiguous (Ch. VIII (b): hand-tuned thresh
     from the encoders alone, the swing leg angle is compared with its extrapolation at the
     contact's rate (``q_LA_sw(t0) + (t - t0) dq_LA_sw(t0)``); a lag of :data:`BLOCK_LAG` =
     2 mrad or more (the leg held back) is a block and RE starts then, with App. F's elevation
-    from the phase reached; less is a graze and the mode is kept (:func:`confirm_trip`). The
-    values are read off rw walking H.4 training ground (``random:100``-``199``, 2-6.5 cm, the
+    from the phase reached; less is a graze and the mode is kept (:func:`confirm_trip`). Not in
+    SD (:data:`CONFIRMED_MODES`): there the swing foot leaves a platform above the stance foot
+    and a closure is the toe dragging on the top it must clear, which holds the leg angle back
+    no more than a graze does; left alone it lost the blind 15 and 18 cm drops (measured), and
+    the thesis's own run has an RE inside a step-down (Sec. 7.4.3). The values are read off rw walking H.4 training ground (``random:100``-``199``, 2-6.5 cm, the
     detailed model): 3 ms after an early shin closure the lag is a median 5.2 mrad (10 % below
     2.0) where the shin takes a blocking impulse (1 N s, ``SimOptions.trip_impulse``) within
     30 ms and 0.9 mrad (90 % below 2.8) where it does not; after a toe closure it is a median
@@ -191,6 +194,8 @@ DOUBLE_SUPPORT_TIME = 0.05
 #: makes the contact a block; choice (i)
 CONFIRM_TIME = 0.003
 BLOCK_LAG = 0.002
+#: the step modes whose early contacts are confirmed; choice (i)
+CONFIRMED_MODES = ("RW", "SU", "RC")
 
 
 def q_early_for(theta_plus: float, theta_minus: float, s_next_max: float = S_NEXT_MAX) -> float:
@@ -426,9 +431,15 @@ def step(state: FsmState, event: Contact | Impact,
 
 
 def is_early_trip(arc: Arc) -> bool:
-    """The arc is (6.15)'s early trip, which the machine confirms before it acts on it
-    (choice (i), :func:`confirm_trip`)."""
+    """The arc is (6.15)'s early trip."""
     return arc.guard == EARLY_TRIP_615
+
+
+def needs_confirmation(arc: Arc, th: Thresholds) -> bool:
+    """Is the machine to confirm this arc before it acts on it (choice (i),
+    :func:`confirm_trip`)? An early trip in a mode of :data:`CONFIRMED_MODES`, unless
+    ``confirm_time`` is 0 (the thesis's (6.15): at once)."""
+    return is_early_trip(arc) and arc.source in CONFIRMED_MODES and th.confirm_time > 0.0
 
 
 def held_back(lag: float, th: Thresholds) -> bool:
