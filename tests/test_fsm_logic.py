@@ -73,7 +73,7 @@ ARC_TABLE += [
 #: choice (i): an early contact confirmed 3 ms later, a block (RE) or a graze (the mode kept)
 BLOCK, GRAZED = TH.block_lag, 0.5 * TH.block_lag
 CONFIRM_TABLE = [(m, contact(sw, s=S_MID), lag, Arc(m, sw, guard, to))
-                 for m in ("RW", "SD", "SU", "RC") for sw in ("shin", "toe")
+                 for m in F.CONFIRMED_MODES for sw in ("shin", "toe")
                  for lag, guard, to in ((BLOCK, F.EARLY_TRIP_615, "RE"), (GRAZED, F.GRAZE, m))]
 
 
@@ -95,6 +95,8 @@ def test_a_confirmation_is_only_for_an_early_trip_and_its_boundary_is_a_block():
         F.confirm_trip(start("RW"), contact("shin"), BLOCK, TH)  # a late trip: RL, no confirming
     with pytest.raises(ValueError, match="early trip"):
         F.confirm_trip(start("RE"), contact("shin", s=S_MID), BLOCK, TH)  # absorbed
+    with pytest.raises(ValueError, match="early trip"):
+        F.confirm_trip(start("SD"), contact("toe", s=S_MID), BLOCK, TH)  # SD acts at once
     with pytest.raises(ValueError):
         F.Thresholds.for_gait(GAIT["theta_plus"], GAIT["theta_minus"], confirm_time=-1e-3)
 
@@ -238,7 +240,7 @@ def test_random_sequences_stay_defined_and_cover_every_arc():
     state, seen = FsmState(), set()
     for ev in random_events(rng, 20000):
         new, arc = step(state, ev)
-        if F.is_early_trip(arc) and rng.random() < 0.5:  # (i): confirmed, block or graze
+        if F.needs_confirmation(arc, TH) and rng.random() < 0.5:  # (i): block or graze
             new, arc = F.confirm_trip(state, ev, float(rng.uniform(0.0, 2.0 * TH.block_lag)),
                                       TH)
         assert new.mode in F.MODES and arc in F.ARCS

@@ -1,5 +1,5 @@
 """The step-up controller SU (Sec. 6.1) and its stored design-model optimum
-(``robustwalk/data/step_up.json``, ``python -m robustwalk.gait --step-up --overwrite-packaged``)."""
+(``robustwalk/data/step_up.json``, ``python -m robustwalk.gait.step_up_design --write``)."""
 
 import json
 import math

@@ -51,10 +51,11 @@ With ``G := s >= s_early and q_abs >= q_early`` (the landing gate, :func:`landin
 * RC lasts one step (Fig. 6.5); its impact goes by (7.3)-(7.5) like any step mode's
   (Fig. 7.5's "RE -> RC -> SU").
 
-The whole arc set is :data:`ARCS` (42 arcs; docs/controllers.md tabulates them): for each of
+The whole arc set is :data:`ARCS` (48 arcs; docs/controllers.md tabulates them): for each of
 the four step modes (32), the four impact arcs (7.3), (7.4), (7.5) and early impact, the shin
 trips (6.5) and (6.15), the toe's early trip (6.15) and its landing (3.18), which keeps the
-mode; RE's five impact arcs and RL's one; the two contact arcs of each reflex mode, which keep
+mode; a shin's and a toe's graze from RW, SU and RC (6; choice (i), :func:`confirm_trip`),
+which keep it too; RE's five impact arcs and RL's one; the two contact arcs of each reflex mode, which keep
 it.
 
 Choices where the thesis is silent or ambiguous (Ch. VIII (b): hand-tuned thresholds)
@@ -344,8 +345,8 @@ def _arcs() -> frozenset[Arc]:
         arcs |= {Arc(m, "impact", RW_73, "RW"), Arc(m, "impact", SD_74, "SD"),
                  Arc(m, "impact", SU_75, "SU"), Arc(m, "impact", EARLY_IMPACT, "RC"),
                  Arc(m, "shin", LATE_TRIP_65, "RL"), Arc(m, "shin", EARLY_TRIP_615, "RE"),
-                 Arc(m, "toe", EARLY_TRIP_615, "RE"), Arc(m, "toe", LANDING_318, m),
-                 Arc(m, "shin", GRAZE, m), Arc(m, "toe", GRAZE, m)}
+                 Arc(m, "toe", EARLY_TRIP_615, "RE"), Arc(m, "toe", LANDING_318, m)}
+    arcs |= {Arc(m, sw, GRAZE, m) for m in CONFIRMED_MODES for sw in ("shin", "toe")}
     arcs |= {Arc("RE", "impact", RE_RC_616, "RC"), Arc("RE", "impact", RW_73_NOT_616, "RW"),
              Arc("RE", "impact", SD_74, "SD"), Arc("RE", "impact", SU_75, "SU"),
              Arc("RE", "impact", RE_EARLY_IMPACT, "RC"), Arc("RL", "impact", RL_IMPACT, "RC")}
@@ -454,8 +455,8 @@ def confirm_trip(state: FsmState, contact: Contact, lag: float,
     ``confirm_time`` has passed: a block (:func:`held_back`) is the trip, RE from the
     contact's t_0; a graze keeps the mode."""
     arc = _contact_arc(state.mode, contact, th)
-    if not is_early_trip(arc):
-        raise ValueError(f"not an early trip in {state.mode}: {arc.guard}")
+    if not is_early_trip(arc) or state.mode not in CONFIRMED_MODES:
+        raise ValueError(f"not an early trip to confirm in {state.mode}: {arc.guard}")
     if held_back(lag, th):
         return FsmState(arc.target, trip_toe_x=contact.toe_x), arc
     return state, Arc(state.mode, contact.switch, GRAZE, state.mode)

@@ -61,7 +61,7 @@ from robustwalk.controllers.torso_theta import COMPLIANCE_NAMES, COMPLIANCE_UNIT
 
 #: Sec. 6.1: the step-up controller is switched in at an impact higher than Delta H (m)
 DELTA_H = 0.05
-#: the stored optimum on our design model (``python -m robustwalk.gait --step-up``)
+#: the stored optimum on our design model (``python -m robustwalk.gait.step_up_design --write``)
 STEP_UP_PATH = Path(__file__).resolve().parents[1] / "data" / "step_up.json"
 
 #: (6.4), thesis's gait: swing leg angle (rad) and swing leg-shape motor (motor rad)

@@ -16,7 +16,7 @@
 
 The reflexes' parameters, optimised on the design model with the gait's section and
 :mod:`~robustwalk.gait.robustness`, are :mod:`robustwalk.reflexes`; their commands keep their
-places here (``python -m robustwalk.gait --step-up``, ``robustwalk.gait.step_down_design``,
+places here (``robustwalk.gait.step_up_design``, ``robustwalk.gait.step_down_design``,
 ``robustwalk.gait.recovery_design``).
 
 Only the record is imported here, so that the rollouts can use the section and the map
