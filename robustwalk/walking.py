@@ -30,7 +30,9 @@ each section used) and ``outer_delay`` (s).
 ``fsm`` (Ch. VII, ``robustwalk.controllers.fsm``) adds ``fsm_thetas`` (the reflexes'
 parameter set, ``controllers.fsm.THETA_SETS``), ``fsm_transitions``: every switch event
 the machine saw, ``{t, step, event ("toe", "shin", "impact"), source, target, guard, s, q_abs,
-toe_x[, height_change]}`` (the guard's equation and the encoder-derived numbers it read), and
+toe_x[, height_change][, lag, s_confirmed]}`` (the guard's equation and the encoder-derived
+numbers it read; an early contact confirmed 3 ms later, ``fsm_logic`` choice (i), adds the
+swing leg's lag and the phase at the confirmation), and
 ``mode_sequence``, the modes in the order they were entered (e.g. RW, RE, SU, RW).
 """
 

@@ -93,18 +93,23 @@ def detailed_walk(height: float, factor: int = 1, *, su: bool = True, approach: 
 
 
 def design_comparison() -> dict:
+    """The design protocol (``reflexes.theta_su``): rw without the approach row never lands on
+    the tread; from the approach's landing, [t1, t2] on S^H with rw, SU and SU's Theta on rw's
+    swing rows; each walk's figures and margins."""
     gait = load_gait()
     theta = load_theta()
-    runs = {
-        "rw": G.evaluate(gait, None, controller=G.step_up_controller(gait, None, approach=False)),
-        "rw_with_approach_row": G.evaluate(gait, None),
-        "su": G.evaluate(gait, theta),
-        "su_theta_only_rw_swing": G.evaluate(
-            gait, theta, controller=G.step_up_controller(gait, theta, swing_modification=False)),
-    }
-    keys = ("outcome", "failure_kind", "failure_step", "torso_p2p_deg", "min_normal_force",
-            "max_friction_ratio", "stance_leg_shape_end_deg", "phase_end", "feasible")
-    return {k: {f: v.get(f) for f in keys} for k, v in runs.items()}
+    a = G.approach(gait)
+    runs = {"rw_without_approach_row": {"outcome": "never lands on the tread",
+                                        "failure_kind": G.approach(gait, modified=False)
+                                        .failure_kind}}
+    for name, th, swing in (("rw_with_approach_row", None, True), ("su", theta, True),
+                            ("su_theta_only_rw_swing", theta, False)):
+        fig, _ = G.evaluate(gait, th, a, swing_modification=swing)
+        runs[name] = {**{k: fig.get(k) for k in ("completed", "torso_p2p_deg",
+                                                  "min_normal_force", "max_friction_ratio",
+                                                  "qLS_st_t2_deg", "s_t2", "failure")},
+                      "margins": G.margins(fig)}
+    return runs
 
 
 def main(argv=None) -> int:
