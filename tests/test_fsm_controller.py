@@ -367,6 +367,7 @@ def test_su_is_scheduled_on_the_rise(gait, start_reading):
     rw, su = fsm.numbers["RW"], fsm.numbers["SU"]
     assert fsm.step_numbers("SU", SU_DESIGN_RISE) is su
     low = fsm.step_numbers("SU", FL.DELTA_H)
+    # w = 0: rw + 0 (SU - rw) is rw's numbers to the bit, on any CPU
     np.testing.assert_array_equal(low.alpha, rw.alpha)
     assert (low.k_vc, low.k_vd, low.q_mls_vr) == (rw.k_vc, rw.k_vd, rw.q_mls_vr)
     mid = fsm.step_numbers("SU", 0.5 * (FL.DELTA_H + SU_DESIGN_RISE))

@@ -455,4 +455,6 @@ def test_a_controller_is_woken_at_the_sample_it_asked_for(gait, det_start, compi
     assert len(ctrl.woken) == int((0.2 - 0.020) / 0.007) + 1
     ref = S.simulate(S.DetailedModel(), RegularWalking(gait, law="pd", detailed_mods=True),
                      det_start, terrain=step(0.0), duration=0.2, options=opts)
+    # both walks in this process, the same arithmetic sample by sample (a wake only splits
+    # the compiled stretch): bit-identical on any CPU
     np.testing.assert_array_equal(tr.u, ref.u)

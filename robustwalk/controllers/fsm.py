@@ -205,8 +205,7 @@ class FsmWalking(RegularWalking):
         walks (docs/controllers.md, "The fsm controller")."""
         if not self.sd_schedule:
             return self.theta_sd
-        dh = self.thresholds.delta_h
-        w = (drop - dh) / (self.sd_design_drop - dh)
+        w = self._schedule_share(drop, self.sd_design_drop)
         if w >= 1.0:
             return self.theta_sd
         if w <= 0.0:
@@ -214,13 +213,18 @@ class FsmWalking(RegularWalking):
         rw, sd = self.theta_rw.vector(), self.theta_sd.vector()
         return ThetaSD.from_vector(rw + w * (sd - rw))
 
+    def _schedule_share(self, change: float, design_change: float) -> float:
+        """w of the schedules: (change - Delta H) / (design_change - Delta H) clipped to
+        [0, 1] (0: rw's numbers, 1: the design's)."""
+        dh = self.thresholds.delta_h
+        return min(1.0, max(0.0, (change - dh) / (design_change - dh)))
+
     def scheduled_su_numbers(self, rise: float) -> StepNumbers:
         """SU's numbers for an estimated rise (m, > Delta H): rw's plus the share
         w = (rise - Delta H) / (su_design_rise - Delta H), clipped to [0, 1], of the way to
         SU's (its Theta^SU and its (6.4) swing rows alike). Ours, as the step-down schedule:
         Theta^SU and (6.4) are designed for one rise, 10 cm (Sec. 6.1)."""
-        dh = self.thresholds.delta_h
-        w = min(1.0, max(0.0, (rise - dh) / (self.su_design_rise - dh)))
+        w = self._schedule_share(rise, self.su_design_rise)
         rw, su = self.numbers["RW"], self.numbers["SU"]
         if w >= 1.0:
             return su

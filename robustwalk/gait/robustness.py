@@ -87,6 +87,15 @@ class HeightChangeWalk:
                 "steps": [s.to_dict() for s in self.steps]}
 
 
+def midway_riser(x_plus: np.ndarray) -> float:
+    """The riser position (m, stance toe at 0, left leg in stance) midway between the toes of
+    the post-impact state ``x_plus``: half the step just taken, so the step of ``x_plus``
+    lands beyond it (the protocols of Secs. 5.2.3 and 6.1)."""
+    chart = design_model().chart("left")
+    swing, _ = D.swing_toe(np.asarray(x_plus, float), chart.P, chart.A, chart.c, np.zeros(2))
+    return -0.5 * float(swing[0])
+
+
 def height_change_walk(gait: Gait, x_plus: np.ndarray, height: float, steps: int = 1, *,
                        riser_ahead: float | None = None, controller=None,
                        options: SimOptions | None = None) -> HeightChangeWalk:
@@ -100,11 +109,9 @@ def height_change_walk(gait: Gait, x_plus: np.ndarray, height: float, steps: int
     simulator's (the friction limit, unloading test and step rule unchanged)."""
     model = design_model()
     x_plus = np.array(x_plus, float)
-    chart = model.chart("left")
     anchor = np.zeros(2)
     if riser_ahead is None:
-        swing, _ = D.swing_toe(x_plus, chart.P, chart.A, chart.c, anchor)
-        riser_ahead = -0.5 * float(swing[0])
+        riser_ahead = midway_riser(x_plus)
     ground = step(height, at=riser_ahead)
     ctrl = controller if controller is not None else RegularWalking(gait)
     opts = options if options is not None else SimOptions()

@@ -51,6 +51,7 @@ from robustwalk.controllers.outputs import design_state
 from robustwalk.controllers.regular import RegularWalking
 from robustwalk.controllers.step_down import THETA_THESIS, StepDown, ThetaSD
 from robustwalk.gait.record import Gait, load_gait
+from robustwalk.gait.robustness import midway_riser
 from robustwalk.gait.section import design_model
 from robustwalk.reflexes.theta_search import (STARTS, cobyla_search, constraint_report,
                                           design_from_starts, margins_of, scaled_margins_of,
@@ -130,9 +131,7 @@ def drop(gait: Gait, height: float = H) -> Drop:
     the reflex rule (``reflexes.surface``)."""
     x_plus = np.array(gait.fixed_point, float)
     model = surface.reflex_model()
-    chart = model.chart("left")
-    swing, _ = D.swing_toe(x_plus, chart.P, chart.A, chart.c, np.zeros(2))
-    riser = -0.5 * float(swing[0])
+    riser = midway_riser(x_plus)
     ground = step(height, at=riser)
     tr = simulate(model, RegularWalking(gait), DesignState(x_plus, np.zeros(2)), terrain=ground,
                   steps=1, options=APPROACH_OPTIONS)

@@ -37,7 +37,7 @@ from robustwalk import layout as L
 from robustwalk.controllers.regular import RegularWalking
 from robustwalk.controllers.step_up import THETA_SU_THESIS, StepUp, StepUpApproach, ThetaSU
 from robustwalk.gait.record import Gait, load_gait
-from robustwalk.models import design as D
+from robustwalk.gait.robustness import midway_riser
 from robustwalk.reflexes import surface
 from robustwalk.reflexes.theta_sd import APPROACH_OPTIONS, step_constraints, step_figures
 from robustwalk.reflexes.theta_search import (STARTS, cobyla_search, constraint_report,
@@ -92,9 +92,7 @@ def approach(gait: Gait, height: float = HEIGHT, *, modified: bool = True) -> Ap
     ``height`` high midway between the toes, to the impact on the tread (t1)."""
     x_plus = np.array(gait.fixed_point, float)
     model = surface.reflex_model()
-    chart = model.chart("left")
-    swing, _ = D.swing_toe(x_plus, chart.P, chart.A, chart.c, np.zeros(2))
-    riser = -0.5 * float(swing[0])
+    riser = midway_riser(x_plus)
     ctrl = StepUpApproach(gait) if modified else RegularWalking(gait)
     tr = simulate(model, ctrl, DesignState(x_plus, np.zeros(2)), terrain=step(height, at=riser),
                   steps=1, options=APPROACH_OPTIONS)
