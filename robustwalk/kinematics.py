@@ -299,6 +299,28 @@ def center_of_mass(q, P):
 # What the encoders alone say of the toes (the controllers' view)
 # --------------------------------------------------------------------------------------------
 
+def _relative_points(q: np.ndarray, params, stance: str):
+    """Per leg (0 stance, 1 swing, of a relabelled reading (3.27)), the knee's x and the
+    toe's (x, y) relative to the hip (m), from the encoder angles and the thigh and shin
+    lengths of ``params`` (default the measured robot's) for the physical ``stance`` leg."""
+    from robustwalk.params import MabelParams
+
+    p = params if params is not None else MabelParams()
+    other = "right" if stance == "left" else "left"
+    q = np.asarray(q, float)
+    out = []
+    for leg, side in ((0, stance), (1, other)):
+        lg = p.leg(side)
+        b = L.LEG_BLOCK * leg
+        a_th = q[L.TORSO] + q[b + L.LA] + q[b + L.LS]
+        a_sh = q[L.TORSO] + q[b + L.LA] - q[b + L.LS]
+        # relative to the hip (as toe): -l sin(phi), l cos(phi) per link
+        knee_x = -lg.thigh.length * np.sin(a_th)
+        out.append((knee_x, knee_x - lg.shin.length * np.sin(a_sh),
+                    lg.thigh.length * np.cos(a_th) + lg.shin.length * np.cos(a_sh)))
+    return out
+
+
 def toe_offsets(q: np.ndarray, params=None, stance: str = "left") -> tuple[float, float]:
     """The swing toe's position relative to the stance toe, (dx, dy) in m (x forward, y up),
     from a relabelled reading (3.27) by forward kinematics of the encoders alone
@@ -306,21 +328,18 @@ def toe_offsets(q: np.ndarray, params=None, stance: str = "left") -> tuple[float
     (default the measured robot's) and ``stance`` the physical stance leg, for the thigh and
     shin lengths. The finite-state machine reads the advance of the swing toe ((6.16)) from
     dx; :func:`height_change_estimate` is -dy at the first reading of a step."""
-    from robustwalk.params import MabelParams
+    (_, sx, sy), (_, wx, wy) = _relative_points(q, params, stance)
+    return float(wx - sx), float(wy - sy)
 
-    p = params if params is not None else MabelParams()
-    other = "right" if stance == "left" else "left"
-    q = np.asarray(q, float)
-    xs, ys = [], []
-    for leg, side in ((0, stance), (1, other)):
-        lg = p.leg(side)
-        b = L.LEG_BLOCK * leg
-        a_th = q[L.TORSO] + q[b + L.LA] + q[b + L.LS]
-        a_sh = q[L.TORSO] + q[b + L.LA] - q[b + L.LS]
-        # toe relative to the hip (as toe): -l sin(phi), l cos(phi) per link
-        xs.append(-lg.thigh.length * np.sin(a_th) - lg.shin.length * np.sin(a_sh))
-        ys.append(lg.thigh.length * np.cos(a_th) + lg.shin.length * np.cos(a_sh))
-    return float(xs[1] - xs[0]), float(ys[1] - ys[0])
+
+def swing_shin_front(q: np.ndarray, params=None, stance: str = "left") -> float:
+    """How far ahead of the stance toe the swing shin reaches (m, forward > 0): the larger x
+    of its two ends, the knee and the toe, relative to the stance toe, from a relabelled
+    reading by the encoders alone, as :func:`toe_offsets`. Negative: the whole swing shin is
+    behind the stance toe, so anything it touches is too (``controllers.fsm_logic``, choice
+    (j))."""
+    (_, sx, _), (kx, wx, _) = _relative_points(q, params, stance)
+    return float(max(kx, wx) - sx)
 
 
 def height_change_estimate(q: np.ndarray, params=None, stance: str = "left") -> float:

@@ -186,7 +186,7 @@ def walk(model: str = "design", controller: str = "rw", terrain: str = "flat",
     ----------
     model : {"design", "detailed"}
         The design model (3.1)-(3.13) or the detailed model (3.14)-(3.26).
-    controller : {"baseline", "rw", "fsm", "rw+outer"}
+    controller : {"baseline", "rw", "rw-clamped", "fsm", "rw+outer", "rw+outer+re"}
         :func:`robustwalk.controllers.make_controller`'s names.
     terrain : str
         A terrain spec (:func:`robustwalk.terrain.parse_terrain`): ``flat``, ``step:H``,

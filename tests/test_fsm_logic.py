@@ -19,7 +19,9 @@ from robustwalk.controllers.fsm_logic import Arc, Contact, FsmState, Impact
 ROOT = Path(__file__).resolve().parents[1]
 #: the stored gait's theta+ and theta- (rad, (5.4)), read off its file
 GAIT = json.loads((ROOT / "robustwalk" / "data" / "gait.json").read_text())
-TH = F.Thresholds.for_gait(GAIT["theta_plus"], GAIT["theta_minus"])
+TH = F.Thresholds.for_gait(GAIT["theta_plus"], GAIT["theta_minus"], trailing_shin=True)
+#: the thesis's reading of a shin closure behind the stance toe, the fsm's default
+TH_THESIS = F.Thresholds.for_gait(GAIT["theta_plus"], GAIT["theta_minus"])
 DH, SE, QE, CF = TH.delta_h, TH.s_early, TH.q_early, TH.c_fail
 step, transition, replay = (partial(f, th=TH) for f in (F.step, F.transition, F.replay))
 accepts_touchdown, landing_gate, toe_contact_counts = (
@@ -33,8 +35,8 @@ def impact(h, s=S_LATE, q=Q_OK, x=0.30):
     return Impact(height_change=h, s=s, q_abs=q, toe_x=x)
 
 
-def contact(switch, s=S_LATE, q=Q_OK, x=TRIP_X):
-    return Contact(switch, s=s, q_abs=q, toe_x=x)
+def contact(switch, s=S_LATE, q=Q_OK, x=TRIP_X, front=math.inf):
+    return Contact(switch, s=s, q_abs=q, toe_x=x, shin_front=front)
 
 
 def start(mode):
@@ -51,6 +53,7 @@ _STEP_MODE_ROWS = [  # for every step mode M; "=" is M itself
     (contact("shin", s=S_MID), "shin", F.EARLY_TRIP_615, "RE"),
     (contact("toe", s=S_MID), "toe", F.EARLY_TRIP_615, "RE"),
     (contact("toe"), "toe", F.LANDING_318, "="),
+    (contact("shin", s=S_MID, front=-0.05), "shin", F.TRAILING_SHIN, "="),
 ]
 ARC_TABLE = [(m, ev, Arc(m, kind, guard, m if to == "=" else to))
              for m in ("RW", "SD", "SU", "RC") for ev, kind, guard, to in _STEP_MODE_ROWS]
@@ -232,7 +235,8 @@ def random_events(rng, n):
             h = float(rng.choice(heights)) if rng.random() < 0.6 else float(rng.normal(0, 0.07))
             yield Impact(h, s, q, x)
         else:
-            yield Contact("toe" if r < 0.7 else "shin", s, q, x)
+            front = float(rng.choice([-0.2, 0.2, math.inf]))  # choice (j): shin behind or not
+            yield Contact("toe" if r < 0.7 else "shin", s, q, x, front)
 
 
 def test_random_sequences_stay_defined_and_cover_every_arc():
@@ -368,3 +372,31 @@ def test_early_trips_are_confirmed_outside_a_step_down_and_never_at_confirm_time
         for ev in (contact("shin"), contact("toe")):
             assert not F.needs_confirmation(step(start(mode), ev)[1], TH)
     assert set(F.CONFIRMED_MODES) == set(F.STEP_MODES) - {"SD"}
+
+
+# -- choice (j): the trailing shin ------------------------------------------------------------
+def test_trailing_shin_boundary_is_the_stance_toe():
+    """A shin closure without G is an early trip unless the whole swing shin is behind the
+    stance toe (shin_front < 0); at 0 the shin reaches the stance toe: a trip."""
+    behind = step(start("RW"), contact("shin", s=S_MID, front=math.nextafter(0.0, -1.0)))[1]
+    at = step(start("RW"), contact("shin", s=S_MID, front=0.0))[1]
+    assert behind.guard == F.TRAILING_SHIN and at.guard == F.EARLY_TRIP_615
+
+
+def test_trailing_shin_is_for_the_shin_and_the_early_contact_only():
+    # a toe behind the stance toe (SD's trailing toe on the platform it leaves) is still a trip
+    assert step(start("SD"), contact("toe", s=S_MID, front=-0.3))[1].guard == F.EARLY_TRIP_615
+    # a late shin closure is rapid lowering wherever the shin is
+    assert step(start("RW"), contact("shin", front=-0.3))[1].guard == F.LATE_TRIP_65
+    # in a reflex mode it is absorbed like any contact
+    assert step(start("RE"), contact("shin", s=S_MID, front=-0.3))[1].guard == F.ABSORBED
+
+
+def test_the_thesis_reading_of_a_trailing_shin_is_the_default():
+    assert TH_THESIS.trailing_shin is False
+    arc = F.step(start("RW"), contact("shin", s=S_MID, front=-0.3), TH_THESIS)[1]
+    assert arc.guard == F.EARLY_TRIP_615
+    with pytest.raises(ValueError, match="trailing_shin"):
+        F.Thresholds.for_gait(GAIT["theta_plus"], GAIT["theta_minus"], trailing_shin=1)
+    with pytest.raises(ValueError, match="shin_front"):
+        Contact("shin", s=S_MID, q_abs=Q_OK, toe_x=0.0, shin_front=math.nan)

@@ -10,8 +10,9 @@ view of what the simulator's compiled code depends on.
 
 #: the controllers that need nothing but the gait and the package's stored designs
 CONTROLLERS = ("baseline", "rw", "rw-clamped", "fsm")
-#: the controllers with an outer loop (App. H): they take a design (``gain``)
-OUTER_LOOP_CONTROLLERS = ("rw+outer",)
+#: the controllers with an outer loop (App. H): they take a design (``gain``); ``rw+outer+re``
+#: adds the trip reflex's rapid elevation (App. H.5)
+OUTER_LOOP_CONTROLLERS = ("rw+outer", "rw+outer+re")
 #: every name :func:`make_controller` knows
 ALL_CONTROLLERS = CONTROLLERS + OUTER_LOOP_CONTROLLERS
 

@@ -61,7 +61,7 @@ from robustwalk.controllers import fsm_logic as FL
 from robustwalk.controllers import outputs as O
 from robustwalk.controllers.elevation import ROW_MLS_SW, elevation
 from robustwalk.controllers.regular import RegularWalking
-from robustwalk.kinematics import height_change_estimate, toe_offsets
+from robustwalk.kinematics import height_change_estimate, swing_shin_front, toe_offsets
 from robustwalk.controllers.step_up import THETA_SU_THESIS, StepUp
 from robustwalk.controllers.step_down import (THETA_THESIS, StepDown, StepParams, ThetaSD,
                                               drop_of, sd_numbers, transition_theta)
@@ -266,6 +266,17 @@ class FsmWalking(RegularWalking):
                                  "guard": arc.guard,
                                  **{k: float(v) for k, v in values.items()}})
 
+    # -- the machine -------------------------------------------------------------------------
+    def machine_step(self, state: FL.FsmState, event) -> tuple[FL.FsmState, FL.Arc]:
+        """``fsm_logic.step`` on ``event``, through :meth:`walked`."""
+        return self.walked(*FL.step(state, event, self.thresholds))
+
+    def walked(self, state: FL.FsmState, arc: FL.Arc) -> tuple[FL.FsmState, FL.Arc]:
+        """The state the controller walks for the machine's decision (``state``, ``arc``):
+        the whole machine of Fig. 7.2 walks every mode (a subclass with fewer reflexes maps the
+        others away, ``controllers.outer_elevation``)."""
+        return state, arc
+
     def _enter(self, state: FL.FsmState) -> None:
         self.fsm = state
         self.mode = state.mode
@@ -315,8 +326,9 @@ class FsmWalking(RegularWalking):
             self._landing = (s, q_abs, toe_x)
         if self._pending is not None:
             return  # an early contact is being confirmed: this one is part of it
-        contact = FL.Contact(switch, s, q_abs, toe_x)
-        state, arc = FL.step(self.fsm, contact, self.thresholds)
+        contact = FL.Contact(switch, s, q_abs, toe_x, swing_shin_front(
+            self.measured_q(sensors), self.robot_params, sensors.stance))
+        state, arc = self.machine_step(self.fsm, contact)
         if FL.needs_confirmation(arc, self.thresholds):
             # choice (i): a block or a graze? look again confirm_time later
             j = L.LEG_BLOCK + L.LA
@@ -340,7 +352,7 @@ class FsmWalking(RegularWalking):
         self._pending = None
         j = L.LEG_BLOCK + L.LA
         lag = q0 + (float(sensors.t) - t0) * v0 - float(self.measured_q(sensors)[j])
-        state, arc = FL.confirm_trip(self.fsm, contact, lag, self.thresholds)
+        state, arc = self.walked(*FL.confirm_trip(self.fsm, contact, lag, self.thresholds))
         s = self.guard_values(sensors)[0]
         self._log(sensors, contact.switch, arc, s=contact.s, q_abs=contact.q_abs,
                   toe_x=contact.toe_x, lag=lag, s_confirmed=s)
@@ -364,7 +376,7 @@ class FsmWalking(RegularWalking):
         self._landing = None
         self._pending = None  # an early contact not yet confirmed when the step ended
         self.wake_time = None
-        state, arc = FL.step(self.fsm, FL.Impact(h, s, q_abs, toe_x), self.thresholds)
+        state, arc = self.machine_step(self.fsm, FL.Impact(h, s, q_abs, toe_x))
         self._log(sensors, "impact", arc, height_change=h, s=s, q_abs=q_abs, toe_x=toe_x)
         self._enter(state)
         began_in_sd = self._step_mode == "SD"  # an SD step, a trip in it or not

@@ -51,10 +51,10 @@ With ``G := s >= s_early and q_abs >= q_early`` (the landing gate, :func:`landin
 * RC lasts one step (Fig. 6.5); its impact goes by (7.3)-(7.5) like any step mode's
   (Fig. 7.5's "RE -> RC -> SU").
 
-The whole arc set is :data:`ARCS` (48 arcs; docs/controllers.md tabulates them): for each of
-the four step modes (32), the four impact arcs (7.3), (7.4), (7.5) and early impact, the shin
+The whole arc set is :data:`ARCS` (52 arcs; docs/controllers.md tabulates them): for each of
+the four step modes (36), the four impact arcs (7.3), (7.4), (7.5) and early impact, the shin
 trips (6.5) and (6.15), the toe's early trip (6.15) and its landing (3.18), which keeps the
-mode; a shin's and a toe's graze from RW, SU and RC (6; choice (i), :func:`confirm_trip`),
+mode, and a trailing shin's closure (choice (j)), which keeps it too; a shin's and a toe's graze from RW, SU and RC (6; choice (i), :func:`confirm_trip`),
 which keep it too; RE's five impact arcs and RL's one; the two contact arcs of each reflex mode, which keep
 it.
 
@@ -145,6 +145,20 @@ Choices where the thesis is silent or ambiguous (Ch. VIII (b): hand-tuned thresh
     2.0) where the shin takes a blocking impulse (1 N s, ``SimOptions.trip_impulse``) within
     30 ms and 0.9 mrad (90 % below 2.8) where it does not; after a toe closure it is a median
     1.0 mrad.
+(j) A trailing shin (``Thresholds.trailing_shin``; off by default, on in ``rw+outer+re``).
+    On rough ground most early shin closures happen at the very start of a step (s = 0-0.1)
+    with the swing toe 0.2-0.5 m behind the stance toe: the trailing shin meeting the top edge
+    of the riser the robot has just stepped up. App. F's elevation is made to "place the swing
+    foot on top of the obstacle"; that obstacle's top is the tread the stance foot already
+    stands on, and the foot lands beyond it anyway. With ``trailing_shin`` a shin closure
+    without G whose whole swing shin is behind the stance toe (both its ends,
+    ``kinematics.swing_shin_front`` < 0, from the encoders) keeps the mode (arc
+    :data:`TRAILING_SHIN`), as rw does, which pushes through such a block. A toe behind the
+    stance toe is still a trip (SD's trailing toe on the platform it leaves needs RE,
+    choice (i)). Measured on training ground (``random:1000``-``1199`` at 2-6.5 cm, the
+    detailed model): rw+outer+re falls on 42 of 200 terrains with the thesis's reading and 37
+    with (j); the fsm on 52 and 54. So it is on for rw+outer+re and off for the fsm, whose
+    verification (the courses, the blind steps, H.4) is of the thesis's reading.
 (f) ``c_fail = 2 cm`` (:data:`C_FAIL`, "c_fail ~ 0"): more than the few millimetres a toe
     pressed against a riser moves (toe compliance, the ground's 0.6 mm penetration, the
     estimate's error), less than the swing toe's travel over the last 10 % of a step on the
@@ -230,8 +244,13 @@ class Thresholds:
     double_support_time: float = DOUBLE_SUPPORT_TIME
     confirm_time: float = CONFIRM_TIME
     block_lag: float = BLOCK_LAG
+    #: choice (j): a shin closure with the whole swing shin behind the stance toe is no trip
+    #: (False, the default: the thesis's (6.15), which reads it as one)
+    trailing_shin: bool = False
 
     def __post_init__(self):
+        if not isinstance(self.trailing_shin, bool):
+            raise ValueError(f"trailing_shin must be True or False, not {self.trailing_shin!r}")
         for name in ("delta_h", "s_early", "q_early", "c_fail", "lift_travel",
                      "double_support_time", "confirm_time", "block_lag"):
             object.__setattr__(self, name, _finite(name, getattr(self, name)))
@@ -254,18 +273,22 @@ class Contact:
     """A swing-leg switch closed inside a step: ``switch`` "toe" (Fig. 2.8b) or "shin"
     (Fig. 2.8a); ``s`` the phase (5.4); ``q_abs`` = q_LA_sw + q_T (rad, (6.5)); ``toe_x`` the
     swing toe's horizontal position relative to the stance toe (m, forward kinematics of the
-    encoders; kept as t_0's position for (6.16))."""
+    encoders; kept as t_0's position for (6.16)); ``shin_front`` how far ahead of the stance
+    toe the swing shin reaches (m, ``kinematics.swing_shin_front``; choice (j))."""
 
     switch: str
     s: float
     q_abs: float
     toe_x: float
+    shin_front: float = math.inf  # m; choice (j); inf: not read (ahead)
 
     def __post_init__(self):
         if self.switch not in ("toe", "shin"):
             raise ValueError(f"switch must be 'toe' or 'shin', not {self.switch!r}")
         for name in ("s", "q_abs", "toe_x"):
             object.__setattr__(self, name, _finite(name, getattr(self, name)))
+        if self.shin_front != math.inf:
+            object.__setattr__(self, "shin_front", _finite("shin_front", self.shin_front))
 
     @property
     def kind(self) -> str:
@@ -337,6 +360,7 @@ EARLY_TRIP_615 = "(6.15) s < s_early or q_abs < q_early"
 LANDING_318 = "(3.18) s >= s_early and q_abs >= q_early: the impact follows"
 ABSORBED = "reflex running: contact absorbed"
 GRAZE = "graze (ours, (i)): the swing leg not held back after the early contact"
+TRAILING_SHIN = "trailing shin (ours, (j)): the whole swing shin behind the stance toe"
 
 
 def _arcs() -> frozenset[Arc]:
@@ -345,7 +369,8 @@ def _arcs() -> frozenset[Arc]:
         arcs |= {Arc(m, "impact", RW_73, "RW"), Arc(m, "impact", SD_74, "SD"),
                  Arc(m, "impact", SU_75, "SU"), Arc(m, "impact", EARLY_IMPACT, "RC"),
                  Arc(m, "shin", LATE_TRIP_65, "RL"), Arc(m, "shin", EARLY_TRIP_615, "RE"),
-                 Arc(m, "toe", EARLY_TRIP_615, "RE"), Arc(m, "toe", LANDING_318, m)}
+                 Arc(m, "toe", EARLY_TRIP_615, "RE"), Arc(m, "toe", LANDING_318, m),
+                 Arc(m, "shin", TRAILING_SHIN, m)}
     arcs |= {Arc(m, sw, GRAZE, m) for m in CONFIRMED_MODES for sw in ("shin", "toe")}
     arcs |= {Arc("RE", "impact", RE_RC_616, "RC"), Arc("RE", "impact", RW_73_NOT_616, "RW"),
              Arc("RE", "impact", SD_74, "SD"), Arc("RE", "impact", SU_75, "SU"),
@@ -414,6 +439,8 @@ def _contact_arc(mode: str, ev: Contact, th: Thresholds) -> Arc:
         if ev.switch == "shin":
             return Arc(mode, "shin", LATE_TRIP_65, "RL")
         return Arc(mode, "toe", LANDING_318, mode)
+    if ev.switch == "shin" and th.trailing_shin and ev.shin_front < 0.0:
+        return Arc(mode, "shin", TRAILING_SHIN, mode)
     return Arc(mode, ev.switch, EARLY_TRIP_615, "RE")
 
 

@@ -1,5 +1,5 @@
 """The controllers by name: :func:`make_controller`, the one place a command-line name
-(``baseline``, ``rw``, ``fsm``, ``rw+outer``) becomes a controller object."""
+(``baseline``, ``rw``, ``fsm``, ``rw+outer``, ``rw+outer+re``) becomes a controller object."""
 
 from __future__ import annotations
 
@@ -7,6 +7,7 @@ from robustwalk.controllers import ALL_CONTROLLERS, CONTROLLERS, OUTER_LOOP_CONT
 from robustwalk.controllers.baseline import Baseline
 from robustwalk.controllers.fsm import FsmWalking
 from robustwalk.controllers.outer import OuterLoopWalking, load_design
+from robustwalk.controllers.outer_elevation import OuterLoopElevation
 from robustwalk.controllers.regular import GAMMA_VC_DETAILED, RegularWalking
 from robustwalk.models import MODELS
 
@@ -14,9 +15,10 @@ from robustwalk.models import MODELS
 
 def make_controller(name: str, gait, *, model: str = "design", sensing: str = "exact",
                     law: str | None = None, gain=None, **kw):
-    """A controller by its command-line name (``baseline``, ``rw``, ``rw-clamped``, ``fsm`` or
-    ``rw+outer``) walking ``gait`` (a ``robustwalk.gait.Gait``) on the design or the detailed model. ``rw+outer``
-    takes ``gain``: the design (a dict, or the path of the design JSON; default the package's
+    """A controller by its command-line name (``baseline``, ``rw``, ``rw-clamped``, ``fsm``,
+    ``rw+outer`` or ``rw+outer+re``) walking ``gait`` (a ``robustwalk.gait.Gait``) on the design
+    or the detailed model. ``rw+outer`` and ``rw+outer+re`` (App. H.5's rapid elevation added,
+    ``controllers.outer_elevation``) take ``gain``: the design (a dict, or the path of the design JSON; default the package's
     ``robustwalk/data/outer_design.json``, see ``controllers.outer``); the others refuse one. On the detailed model the
     App. E / 7.3 modifications are switched on and the default law is the feedforward + PD law
     (5.6); on the design model it is the gait's (computed torque). ``rw-clamped`` is the thesis's
@@ -49,6 +51,10 @@ def make_controller(name: str, gait, *, model: str = "design", sensing: str = "e
         kw.setdefault("gamma_vc", GAMMA_VC_DETAILED if detailed else 1.0)
         kw.setdefault("detailed_mods", detailed)
         return OuterLoopWalking(gait, load_design(gain), sensing=sensing, law=law, **kw)
+    if name == "rw+outer+re":
+        kw.setdefault("gamma_vc", GAMMA_VC_DETAILED if detailed else 1.0)
+        kw.setdefault("detailed_mods", detailed)
+        return OuterLoopElevation(gait, load_design(gain), sensing=sensing, law=law, **kw)
     raise ValueError(f"unknown controller {name!r}: expected one of {', '.join(ALL_CONTROLLERS)}")
 
 
