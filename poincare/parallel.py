@@ -34,6 +34,16 @@ class BackendError(ValueError):
     message is one line fit for the command line."""
 
 
+def add_backend_arguments(parser, work: str) -> None:
+    """``--backend`` and ``--scheduler`` on a command's ``argparse`` parser, the same on every
+    command that scales out (``work`` names what runs there, for the help)."""
+    parser.add_argument("--backend", choices=BACKENDS, default="loky",
+                        help=f"joblib backend of {work}")
+    parser.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                        help="dask only: the scheduler to connect to (default: a LocalCluster "
+                             "on this machine)")
+
+
 def _workers(n_jobs: int) -> int:
     cores = os.cpu_count() or 1
     return cores if n_jobs is None or n_jobs < 0 else max(1, int(n_jobs))

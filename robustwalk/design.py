@@ -22,7 +22,6 @@ from robustwalk.models import MODELS
 #: the largest --nu (deg), as python -m lmi: u are angles
 NU_MAX_DEG = 180.0
 MAX_ROLLOUTS = 100_000
-BACKENDS = ("loky", "dask", "ray")
 EXIT_CODES = {3: "the regression could not be fitted (too few rollouts walked), Theorem H.1 "
                  "is infeasible or in numerical trouble, or the design fails its verification "
                  "(then the JSON is written, with the failed checks)"}
@@ -75,6 +74,7 @@ def variant_of(args):
 
 def build_parser():
     from poincare.identify import DEFAULT_ROLLOUTS, DESIGN_EXCITED_TOL, MIN_ROLLOUTS
+    from poincare.parallel import add_backend_arguments
     from poincare.pipeline import DEFAULT_LAMBDA
     from poincare.variants import DEFAULT_VARIANT, SPEED_WEIGHT
 
@@ -101,11 +101,7 @@ def build_parser():
                                         "is >= TOL times the largest; 0: the full 15-state map")
     ap.add_argument("--jobs", type=_jobs, default=-1, metavar="J",
                     help="joblib workers (-1: every core; dask: the LocalCluster's workers)")
-    ap.add_argument("--backend", choices=BACKENDS, default="loky",
-                    help="joblib backend of the rollouts")
-    ap.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                    help="dask only: the scheduler to connect to (default: a LocalCluster on "
-                         "this machine)")
+    add_backend_arguments(ap, "the rollouts")
     ap.add_argument("--cache", default=None, metavar="DIR", type=cache_directory,
                     help="rollout cache directory (default: $ROBUSTWALK_ROLLOUT_CACHE, else "
                          "~/.cache/robustwalk/rollouts)")

@@ -48,6 +48,7 @@ __all__ = [
     "random_spec",
     "parse_height_range",
     "H4_HEIGHTS",
+    "H4_RISERS",
     "read_json_file",
     "segment_index",
     "step",
@@ -458,6 +459,8 @@ COURSES: dict[str, list[dict]] = {
 
 #: App. H.4's riser heights (m): "heights and depths from 1.5 cm to 5 cm"
 H4_HEIGHTS = (0.015, 0.05)
+#: H.4's riser count ("12 steps with heights and depths from 1.5 cm to 5 cm")
+H4_RISERS = 12
 
 
 def parse_height_range(text: str) -> tuple[float, float]:
@@ -475,9 +478,14 @@ def parse_height_range(text: str) -> tuple[float, float]:
     return h_min, h_max
 
 
-def random_spec(seed: int, heights: tuple[float, float] = H4_HEIGHTS) -> str:
-    """The terrain spec of the H.4 generator at ``seed`` with riser ``heights`` (m):
-    ``random:SEED`` for the thesis's 1.5-5 cm, ``random:SEED:HMIN:HMAX`` otherwise."""
+def random_spec(seed: int, heights: tuple[float, float] = H4_HEIGHTS,
+                risers: int = H4_RISERS) -> str:
+    """The terrain spec of the H.4 generator at ``seed`` with riser ``heights`` (m) and
+    ``risers`` risers: ``random:SEED`` for the thesis's 1.5-5 cm and 12 risers,
+    ``random:SEED:HMIN:HMAX`` for other heights, ``random:SEED:HMIN:HMAX:RISERS`` for another
+    count."""
+    if int(risers) != H4_RISERS:
+        return f"random:{int(seed)}:{heights[0]:g}:{heights[1]:g}:{int(risers)}"
     if tuple(float(h) for h in heights) == H4_HEIGHTS:
         return f"random:{int(seed)}"
     return f"random:{int(seed)}:{heights[0]:g}:{heights[1]:g}"
@@ -487,8 +495,10 @@ def parse_terrain(spec: str) -> Terrain:
     """Terrain from a command-line string: ``flat``, ``step:H`` (a rise or drop of H m at
     x = 1.0), ``course:NAME`` (a key of :data:`COURSES`), ``random:SEED`` (App. H.4, a
     non-negative int seed), ``random:SEED:HMIN:HMAX`` (the same generator with riser heights
-    drawn from [HMIN, HMAX] m: the same seed gives the same treads and signs at any range) or
-    the path of a JSON profile file.  Bad strings raise ``ValueError`` with a one-line
+    drawn from [HMIN, HMAX] m: the same seed gives the same treads and signs at any range),
+    ``random:SEED:HMIN:HMAX:RISERS`` (RISERS risers instead of H.4's 12: long rough ground for
+    first-passage walks; its first 12 risers are not those of ``random:SEED:HMIN:HMAX``, the
+    generator drawing each kind of number in one block) or the path of a JSON profile file.  Bad strings raise ``ValueError`` with a one-line
     message."""
     if not isinstance(spec, str):
         raise ValueError(_UNKNOWN_TERRAIN.format(spec=spec))
@@ -514,11 +524,21 @@ def parse_terrain(spec: str) -> Terrain:
             raise ValueError(f"bad terrain {spec!r}: random:SEED needs a non-negative integer seed")
         if not sep_h:
             return random_terrain(seed)
+        range_text, risers = heights_text, H4_RISERS
+        if heights_text.count(":") == 2:
+            range_text, _, risers_text = heights_text.rpartition(":")
+            try:
+                risers = int(risers_text)
+            except ValueError:
+                risers = 0
+            if risers < 1:
+                raise ValueError(f"bad terrain {spec!r}: random:SEED:HMIN:HMAX:RISERS needs "
+                                 f"RISERS as a positive integer")
         try:
-            heights = parse_height_range(heights_text)
+            heights = parse_height_range(range_text)
         except ValueError as exc:
             raise ValueError(f"bad terrain {spec!r}: {exc}") from None
-        return random_terrain(seed, step_height_range=heights)
+        return random_terrain(seed, n_steps=risers, step_height_range=heights)
     if sep and kind == "course":
         if argument not in COURSES:
             raise ValueError(

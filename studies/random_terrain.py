@@ -51,7 +51,7 @@ from robustwalk.models import MODELS
 from robustwalk.simulator.analysis import first_sample, stance_toe_x
 from robustwalk.terrain import H4_HEIGHTS, parse_height_range, random_spec
 from studies.per_step import ADDED_PER_STEP, PER_STEP_DECIMALS, step_records  # noqa: F401
-from studies.statistics import mcnemar_exact, wilson_interval
+from studies.statistics import mcnemar_exact, mcnemar_power, runs_for_power, wilson_interval
 from robustwalk.simulator.outcomes import FailureCause, Outcome
 
 #: the most terrains a study walks: 150 is the thesis's study; every walk is minutes of CPU
@@ -301,7 +301,10 @@ def summarise(records: list[dict], controllers: list[str]) -> dict:
 def paired(records: list[dict], controllers: list[str]) -> list[dict]:
     """For each pair (a, b) of ``controllers`` (in the order given), over the terrains both
     walked: the discordant counts (``a_fails_b_survives``, ``b_fails_a_survives``), the
-    concordant ones, and the exact McNemar p-value (:func:`mcnemar_exact`)."""
+    concordant ones, the exact McNemar p-value (:func:`mcnemar_exact`), and the test's power
+    at 5 % if the true discordance rates were the observed ones
+    (:func:`studies.statistics.mcnemar_power`), with the terrains that would give it 80 %
+    (``studies.statistics.runs_for_power``; None for equal rates)."""
     fell = {(r["controller"], r["terrain_seed"]): r["outcome"] != "completed" for r in records}
     out = []
     for i, a in enumerate(controllers):
@@ -310,10 +313,14 @@ def paired(records: list[dict], controllers: list[str]) -> list[dict]:
             ab = sum(fell[(a, s)] and not fell[(b, s)] for s in seeds)
             ba = sum(fell[(b, s)] and not fell[(a, s)] for s in seeds)
             both = sum(fell[(a, s)] and fell[(b, s)] for s in seeds)
-            out.append({"a": a, "b": b, "terrains": len(seeds), "a_fails_b_survives": ab,
+            n = len(seeds)
+            rates = (ab / n, ba / n) if n else (0.0, 0.0)
+            out.append({"a": a, "b": b, "terrains": n, "a_fails_b_survives": ab,
                         "b_fails_a_survives": ba, "both_fail": both,
-                        "both_survive": len(seeds) - ab - ba - both,
-                        "mcnemar_exact_p": mcnemar_exact(ab, ba)})
+                        "both_survive": n - ab - ba - both,
+                        "mcnemar_exact_p": mcnemar_exact(ab, ba),
+                        "power_at_observed": mcnemar_power(n, *rates) if n else None,
+                        "terrains_for_80pct_power": runs_for_power(*rates) if n else None})
     return out
 
 
@@ -354,7 +361,8 @@ class TerrainStudy:
 
 def run_study(runs: int, seed: int, controllers: list[str], model: str, out: Path,
               jobs: int = 1, progress: bool = True, heights=H4_HEIGHTS,
-              gain=None) -> TerrainStudy:
+              gain=None, backend_name: str = "loky",
+              scheduler: str | None = None) -> TerrainStudy:
     """The App. H.4 study: walk every (terrain, controller) not stored yet in ``out``, store
     each as it ends, then rebuild runs.csv and summary.json from the stored runs.
 
@@ -380,6 +388,9 @@ def run_study(runs: int, seed: int, controllers: list[str], model: str, out: Pat
         otherwise (the same treads and signs, :func:`robustwalk.terrain.random_terrain`).
     gain : path, optional
         The design file the outer-loop controllers walk (default: the shipped design).
+    backend_name, scheduler : str
+        Where the walks run (``poincare.parallel.backend``: loky on this machine, a dask
+        cluster, ray); the results do not depend on it.
 
     Returns
     -------
@@ -402,14 +413,17 @@ def run_study(runs: int, seed: int, controllers: list[str], model: str, out: Pat
     todo = [(i, s, c) for i, s, c in tasks if (s, c) not in stored]
     make_output_dir(out)
     if todo:
-        results = Parallel(n_jobs=jobs, return_as="generator_unordered")(
-            delayed(walk_run)(i, s, c, model, heights, gain) for i, s, c in todo)
-        with tqdm(total=len(tasks), initial=len(tasks) - len(todo), desc="random terrain",
-                  unit="walk", file=sys.stderr, disable=not progress) as bar:
-            for record in results:
-                store_run(out, record)
-                stored[(record["terrain_seed"], record["controller"])] = record
-                bar.update(1)
+        from poincare.parallel import backend
+
+        with backend(backend_name, scheduler, jobs) as n_jobs:
+            results = Parallel(n_jobs=n_jobs, return_as="generator_unordered")(
+                delayed(walk_run)(i, s, c, model, heights, gain) for i, s, c in todo)
+            with tqdm(total=len(tasks), initial=len(tasks) - len(todo), desc="random terrain",
+                      unit="walk", file=sys.stderr, disable=not progress) as bar:
+                for record in results:
+                    store_run(out, record)
+                    stored[(record["terrain_seed"], record["controller"])] = record
+                    bar.update(1)
     records = []
     for i, s, c in tasks:  # run order, whatever the order of completion
         record = dict(stored[(s, c)])
@@ -426,12 +440,21 @@ def run_study(runs: int, seed: int, controllers: list[str], model: str, out: Pat
         "gait_sha256": gait_digest(),
         "timing": {"wall_s": time.perf_counter() - t0, "walked_now": len(todo),
                    "stored_before": len(tasks) - len(todo),
-                   "walks_wall_s_total": float(sum(r["wall_s"] for r in records)), "jobs": jobs},
+                   "walks_wall_s_total": float(sum(r["wall_s"] for r in records)), "jobs": jobs,
+                   "backend": backend_name},
     }
     if len(controllers) >= 2:
         summary["paired"] = paired(records, controllers)
     write_json(out / "summary.json", summary)
     return TerrainStudy(summary, Path(out))
+
+
+def _power_text(p: dict) -> str:
+    if p.get("power_at_observed") is None:
+        return ""
+    need = p.get("terrains_for_80pct_power")
+    return (f"; power at the observed rates {100 * p['power_at_observed']:.0f} %"
+            + (f" (80 % needs {need} terrains)" if need is not None else ""))
 
 
 def format_table(summary: dict) -> str:
@@ -447,7 +470,8 @@ def format_table(summary: dict) -> str:
     for p in summary.get("paired", []):
         lines.append(f"paired {p['a']} vs {p['b']} on {p['terrains']} terrains: {p['a']} fails "
                      f"and {p['b']} survives {p['a_fails_b_survives']}, the reverse "
-                     f"{p['b_fails_a_survives']}; exact McNemar p = {p['mcnemar_exact_p']:.4g}")
+                     f"{p['b_fails_a_survives']}; exact McNemar p = {p['mcnemar_exact_p']:.4g}"
+                     + _power_text(p))
     t = summary["timing"]
     terrains = summary.get("terrains") or [f"random:{summary['seed']}",
                                             f"random:{summary['seed'] + summary['runs'] - 1}"]
@@ -501,6 +525,7 @@ def check_gain(path: str) -> None:
 
 
 def build_parser():
+    from poincare.parallel import add_backend_arguments
     from robustwalk.controllers import ALL_CONTROLLERS as CONTROLLERS
 
     ap = make_parser("python -m studies.random_terrain", __doc__.split("\n\n")[0],
@@ -521,7 +546,8 @@ def build_parser():
     ap.add_argument("--gain", default=None, metavar="FILE",
                     help="the design JSON rw+outer walks (default: the shipped design)")
     ap.add_argument("--jobs", type=number(int, 1, 256, why="joblib worker processes"),
-                    default=1, help="parallel walks (joblib, loky processes)")
+                    default=1, help="parallel walks (joblib workers; dask: the LocalCluster's)")
+    add_backend_arguments(ap, "the walks")
     ap.add_argument("--out", default="results/random_terrain", metavar="DIR", type=output_dir,
                     help="directory for runs/, runs.csv and summary.json, created if missing; "
                          "runs stored there are not walked again")
@@ -533,13 +559,23 @@ def build_parser():
 def body(args) -> int:
     from robustwalk.jitcache import announce_compilation
 
+    from poincare.parallel import BackendError, check_backend
+
     controllers = parse_controllers(args.controllers)
     if args.gain is not None:
         check_gain(args.gain)
+    try:
+        check_backend(args.backend, args.scheduler)
+    except BackendError as exc:
+        raise UsageError(str(exc)) from None
     announce_compilation()
-    done = run_study(args.runs, args.seed, controllers, args.model, Path(args.out),
-                     jobs=args.jobs, progress=not args.no_progress,
-                     heights=args.heights or H4_HEIGHTS, gain=args.gain)
+    try:
+        done = run_study(args.runs, args.seed, controllers, args.model, Path(args.out),
+                         jobs=args.jobs, progress=not args.no_progress,
+                         heights=args.heights or H4_HEIGHTS, gain=args.gain,
+                         backend_name=args.backend, scheduler=args.scheduler)
+    except BackendError as exc:
+        raise UsageError(str(exc)) from None
     emit_json({**done.summary, "out": args.out}, args.json)
     if args.json != "-":
         print(format_table(done.summary))

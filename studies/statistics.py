@@ -35,3 +35,101 @@ def mcnemar_exact(b: int, c: int) -> float:
     from scipy.stats import binomtest
 
     return float(min(1.0, binomtest(int(b), int(b + c), 0.5).pvalue))
+
+
+def rejection_bounds(d, alpha: float):
+    """For each count ``d`` of discordant pairs, the largest k with 2 P(B <= k) <= alpha,
+    B ~ Binomial(d, 1/2): the exact two-sided McNemar test at level ``alpha`` rejects when the
+    smaller of the two counts is at most k (-1: it cannot reject)."""
+    import numpy as np
+    from scipy.stats import binom
+
+    d = np.asarray(d, int)
+    k = binom.ppf(alpha / 2, d, 0.5)  # the smallest k with P(B <= k) >= alpha / 2
+    return np.where(binom.cdf(k, d, 0.5) <= alpha / 2, k, k - 1).astype(int)
+
+
+def mcnemar_power(runs: int, p_ab: float, p_ba: float, alpha: float = 0.05) -> float:
+    """Power of the exact McNemar test (:func:`mcnemar_exact`) at level ``alpha`` on ``runs``
+    paired terrains when a terrain is discordant one way (the first controller fails, the
+    second survives) with probability ``p_ab`` and the other way with ``p_ba``: the number of
+    discordant terrains d is Binomial(runs, p_ab + p_ba), and given d the first count is
+    Binomial(d, p_ab / (p_ab + p_ba)); the power sums P(d) P(reject | d) over d (exact, no
+    normal approximation). Example: every terrain discordant one way (p_ab = 1) gives 0 at
+    5 runs (p = 2/32 > 0.05) and 1 at 6 (p = 2/64)."""
+    import numpy as np
+    from scipy.stats import binom
+
+    if not (isinstance(runs, (int, np.integer)) and runs >= 0):
+        raise ValueError(f"runs must be a non-negative integer, got {runs!r}")
+    if not (0.0 <= p_ab <= 1.0 and 0.0 <= p_ba <= 1.0 and p_ab + p_ba <= 1.0):
+        raise ValueError(f"p_ab, p_ba must be probabilities with p_ab + p_ba <= 1, got "
+                         f"{p_ab}, {p_ba}")
+    if not 0.0 < alpha < 1.0:
+        raise ValueError(f"alpha must be in (0, 1), got {alpha}")
+    q = p_ab + p_ba
+    if q == 0.0:
+        return 0.0
+    share = p_ab / q
+    d = np.arange(runs + 1)
+    k = rejection_bounds(d, alpha)
+    given_d = np.where(k >= 0, binom.cdf(k, d, share) + binom.sf(d - k - 1, d, share), 0.0)
+    return float(min(1.0, np.sum(binom.pmf(d, runs, q) * given_d)))
+
+
+def runs_for_power(p_ab: float, p_ba: float, power: float = 0.8, alpha: float = 0.05,
+                   max_runs: int = 100_000) -> int | None:
+    """Paired terrains at which :func:`mcnemar_power` reaches ``power`` (None if not within
+    ``max_runs``, or the two rates are equal): the count bisection finds between the last
+    doubling below and the first above. The test being discrete, the power wobbles by a few
+    per cent from one count to the next, so a count a little smaller may reach it too."""
+    if p_ab == p_ba:
+        return None
+    lo, hi = 0, 1
+    while mcnemar_power(hi, p_ab, p_ba, alpha) < power:
+        lo, hi = hi, 2 * hi
+        if hi > max_runs:
+            return None
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if mcnemar_power(mid, p_ab, p_ba, alpha) >= power:
+            hi = mid
+        else:
+            lo = mid
+    return hi
+
+
+def first_passage(steps, fell, confidence: float = 0.95) -> dict:
+    """Mean first-passage time (Byl and Tedrake 2009) from walks on long rough ground, each
+    ending in a fall or cut off (censored) when its ground ran out.
+
+    Model: a metastable walker fails on each step with the same probability p, so the steps
+    until a fall are geometric with mean 1/p. A walk that fell on its n-th step contributes n
+    trials and one failure, a censored walk of n steps n trials and none; the likelihood is
+    p^F (1 - p)^(S - F) with F falls in S steps, so the estimate is p = F / S and the MFPT
+    S / F steps. Interval: Clopper-Pearson on F of S trials (exact for the binomial that has
+    this likelihood), inverted; with F = 0 the MFPT's upper end is infinite (None).
+
+    ``steps`` (ints >= 1 for a fall, >= 0 censored) and ``fell`` (bools), one per walk."""
+    from scipy.stats import beta
+
+    steps = [int(n) for n in steps]
+    fell = [bool(f) for f in fell]
+    if len(steps) != len(fell):
+        raise ValueError("steps and fell must have one entry per walk")
+    if any(n < 0 for n in steps) or any(f and n < 1 for n, f in zip(steps, fell)):
+        raise ValueError("steps must be >= 0, and >= 1 for a walk that fell")
+    if not 0.0 < confidence < 1.0:
+        raise ValueError(f"confidence must be in (0, 1), got {confidence}")
+    total, falls = sum(steps), sum(fell)
+    out = {"walks": len(steps), "steps": total, "falls": falls, "confidence": confidence}
+    if total == 0:
+        return {**out, "p_step": None, "p_step_interval": None, "mfpt_steps": None,
+                "mfpt_interval": None}
+    a = 1.0 - confidence
+    p_lo = 0.0 if falls == 0 else float(beta.ppf(a / 2, falls, total - falls + 1))
+    p_hi = 1.0 if falls == total else float(beta.ppf(1 - a / 2, falls + 1, total - falls))
+    p = falls / total
+    return {**out, "p_step": p, "p_step_interval": [p_lo, p_hi],
+            "mfpt_steps": (total / falls) if falls else None,
+            "mfpt_interval": [1.0 / p_hi, (1.0 / p_lo) if p_lo > 0.0 else None]}

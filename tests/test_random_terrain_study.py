@@ -255,6 +255,32 @@ def test_jobs_1_and_jobs_2_agree(tmp_path, capsys):
     assert rows[0] == rows[1]
 
 
+@pytest.mark.slow  # a loopback dask LocalCluster starts two workers that load the kernels
+def test_a_dask_cluster_gives_the_loky_study(tmp_path, capsys):
+    """Three terrains, three controllers, serially on loky and on a dask LocalCluster (two
+    worker processes): the same summary and the same rows."""
+    pytest.importorskip("distributed")
+    kw = ("--controllers", "rw,rw+outer,rw+outer+re")
+    loky = _study(tmp_path / "loky", 3, capsys, *kw)
+    dask = _study(tmp_path / "dask", 3, capsys, *kw, "--backend", "dask", "--jobs", "2")
+    assert dask["timing"]["backend"] == "dask"
+    assert _without_timing(loky) == _without_timing(dask)
+    rows = [(tmp_path / d / "runs.csv").read_text() for d in ("loky", "dask")]
+    assert rows[0] == rows[1]
+
+
+def test_every_pair_is_tested_with_its_power(tmp_path, capsys):
+    """Three controllers give three pairs, in --controllers order, each with the exact
+    McNemar p and the power at its observed discordance (``studies.statistics``)."""
+    summary = _study(tmp_path, 2, capsys, "--controllers", "rw,baseline,rw-clamped")
+    pairs = [(p["a"], p["b"]) for p in summary["paired"]]
+    assert pairs == [("rw", "baseline"), ("rw", "rw-clamped"), ("baseline", "rw-clamped")]
+    for p in summary["paired"]:
+        n, ab, ba = p["terrains"], p["a_fails_b_survives"], p["b_fails_a_survives"]
+        assert p["mcnemar_exact_p"] == stats.mcnemar_exact(ab, ba)
+        assert p["power_at_observed"] == stats.mcnemar_power(n, ab / n, ba / n)
+
+
 def test_rows_say_where_and_how_each_run_ended(tmp_path, capsys):
     """Design-model walks of H.4 terrains end early (it cannot take a 1.5 cm change):
     each row is a fall with a simulator cause, at a riser the hip passed and the tread under
@@ -310,7 +336,7 @@ def test_detailed_model_study_is_the_same_with_two_jobs(tmp_path, capsys):
 # --------------------------------------------------------------------------------------------
 
 BAD = [
-    (["--controllers", "rw+outer+re"], "unknown controller 'rw+outer+re'"),
+    (["--controllers", "rw+inner"], "unknown controller 'rw+inner'"),
     (["--controllers", "rw,,baseline"], "comma-separated"),
     (["--controllers", "rw,rw"], "each controller once"),
     (["--runs", "0"], ">= 1"),
@@ -319,6 +345,8 @@ BAD = [
     (["--seed", "-1"], ">= 0"),
     (["--seed", "1.5"], "expected an integer"),
     (["--jobs", "0"], ">= 1"),
+    (["--backend", "spark"], "invalid choice: 'spark'"),
+    (["--scheduler", "tcp://127.0.0.1:1"], "dask backend only"),
     (["--model", "toy"], "invalid choice"),
 ]
 
