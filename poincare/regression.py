@@ -38,6 +38,10 @@ RCOND = 1e-8
 EXCITED_TOL = 1e-3
 #: the output rows a map can carry: eta (H.10) and the speed of the step u(k) acts in
 OUTPUTS = ("eta", "speed")
+#: the units of a robot map's y (eta, (H.10), and the speed row, weighted into eta's units), of
+#: its w (the landing's height change) and so of its gamma, the L2 gain from w to y (H.16)
+Y_UNIT, W_UNIT = "rad/s", "m"
+GAMMA_UNIT = f"({Y_UNIT})/{W_UNIT}"
 #: the names of xi's coordinates (H.11)
 STATE_LABELS = ([f"{n} - *" for n in SECTION_NAMES] + [f"d{n} - *" for n in SECTION_NAMES]
                 + ["v_alpha1", "v_alpha2", "d"])

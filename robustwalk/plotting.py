@@ -46,10 +46,35 @@ def terrain_outline(terrain, x0: float, x1: float) -> tuple[np.ndarray, np.ndarr
     return np.array(xs), np.array(ys)
 
 
+#: the hip travel (m) between two stick figures of a walk strip: closer ones overlap (the
+#: figure is about 0.3 m wide at mid-stance)
+STICK_SPACING = 0.3
+
+
+def stick_samples(hip_x: np.ndarray, spacing: float = STICK_SPACING,
+                  max_figures: int = 40) -> list[int]:
+    """The samples a walk strip draws: the first, then each at which the hip has moved at
+    least ``spacing`` m on from the last one drawn (a fall that stops the hip adds no more),
+    at most ``max_figures``, and the last sample."""
+    if len(hip_x) == 0:
+        return []
+    if len(hip_x) > 1 and np.ptp(hip_x) / max(1, max_figures - 1) > spacing:
+        spacing = float(np.ptp(hip_x)) / (max_figures - 1)
+    picked, last = [0], float(hip_x[0])
+    for i in range(1, len(hip_x)):
+        if abs(float(hip_x[i]) - last) >= spacing:
+            picked.append(i)
+            last = float(hip_x[i])
+    if picked[-1] != len(hip_x) - 1:
+        picked.append(len(hip_x) - 1)
+    return picked
+
+
 def walk_figure(traj, theta_plus: float, theta_minus: float, terrain=None, title: str = "",
                 max_figures: int = 40, steps_walked: int | None = None):
     """The walk's figure (a matplotlib Figure; the caller saves and closes it): a stick-figure
-    strip drawn to scale over the ground, then the time panels, sharing their time axis, with
+    strip drawn to scale over the ground (one figure every :data:`STICK_SPACING` m of hip
+    travel, :func:`stick_samples`), then the time panels, sharing their time axis, with
     each step's start marked and its controller mode written at the top of the first panel.
     ``steps_walked`` (default: all the trajectory's step starts) limits the modes written."""
     from matplotlib.lines import Line2D
@@ -66,16 +91,16 @@ def walk_figure(traj, theta_plus: float, theta_minus: float, terrain=None, title
     modes = list(traj.step_modes)[:steps_walked]
     fig = plt.figure(figsize=(11, 9.5))
     strip = fig.add_gridspec(1, 1, top=0.90, bottom=0.60, left=0.09, right=0.97)
-    panels = fig.add_gridspec(4, 1, hspace=0.12, top=0.53, bottom=0.07, left=0.09, right=0.97)
+    # 0.22 of a panel between panels: more than one tick label high, so the lowest label of a
+    # panel and the highest of the one below never meet, wherever the ticks fall
+    panels = fig.add_gridspec(4, 1, hspace=0.22, top=0.53, bottom=0.07, left=0.09, right=0.97)
     fig.suptitle(title or "walk")
     ax = fig.add_subplot(strip[0])
     c_torso, c_st, c_sw, c_ground = "k", "tab:blue", "tab:red", "0.35"
     n = len(t)
     if n:
-        figures = min(max_figures, 6 * len(starts))  # about six a step
-        every = max(1, int(math.ceil(n / figures)))
         xs_all, ys_all = [], []
-        for k in range(0, n, every):
+        for k in stick_samples(q[:, L.HIP_X], max_figures=max_figures):
             pts = stick_points(q[k], P)
             ax.plot(*np.array([pts["hip"], pts["top"]]).T, color=c_torso, lw=2)
             for leg, col in ((0, c_st), (1, c_sw)):
@@ -114,6 +139,8 @@ def walk_figure(traj, theta_plus: float, theta_minus: float, terrain=None, title
         first = first or a
         a.plot(t, y, lw=1)
         a.set_ylabel(label)
+        # few ticks, the top one dropped: a panel's largest label does not reach the next one
+        a.yaxis.set_major_locator(MaxNLocator(nbins=4, prune="upper"))
         for k, ts in enumerate(starts):
             a.axvline(ts, color="0.7", lw=0.6)
             # every step's mode on short walks; on long ones only where the mode changes,
@@ -200,6 +227,16 @@ def course_figure(traj, theta_plus: float, theta_minus: float, terrain, title: s
     ax.set_anchor("S")
     ax.set_xlabel("x (m)", labelpad=1)
     ax.set_ylabel("y (m)")
+    from matplotlib.lines import Line2D
+
+    ax.legend([Line2D([], [], color="k", lw=0.8), Line2D([], [], color="tab:gray", lw=1.5),
+               Line2D([], [], color="tab:blue", lw=1.0), Line2D([], [], color="tab:red", lw=1.0),
+               Line2D([], [], ls="", marker="o", mfc="k", mec="k", ms=4),
+               Line2D([], [], color="tab:gray", lw=1.5, ls="--"),
+               Line2D([], [], color="0.35", lw=1.5)],
+              ["swing-toe path", "torso", "stance leg", "swing leg", "stance toe",
+               "last sample", "ground"], loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=7,
+              frameon=False, fontsize=7, borderaxespad=0.2)
     times, modes = mode_series(traj)
     order = list(MODES) + sorted(set(modes) - set(MODES))
     t_end = float(t[-1]) if len(t) else 0.0

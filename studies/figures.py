@@ -1,11 +1,23 @@
-"""``python -m studies.figures --out DIR [--quick] [--json [FILE]]``: regenerate every figure.
+"""``python -m studies.figures --out DIR [--quick] [--jobs J] [--json [FILE]]``: regenerate
+every figure.
 
 Figures are never committed; this command makes them all, as PNG and PDF, by calling the
-functions behind the package's commands (so each figure is exactly what its command produces):
+functions behind the package's commands (so each figure is exactly what its command produces).
+Files named for a thesis figure carry its number (``fig_h5`` ... ``fig_h10``):
 
-* ``outer_loop/``: Fig. H.5 (gamma_min over nu, ``studies.tradeoff``) and Figs. H.6-H.7 (the
-  saturated linear loop under 500 random disturbance sequences, ``studies.linear_verification``)
-  on the design of ``python -m lmi --nu 5.14`` for the shipped example map;
+* ``outer_loop/``: Fig. H.5 (gamma_min over nu on the robot's map, ``studies.tradeoff``),
+  Figs. H.6-H.7 (the robot's gain in the saturated linear loop under 500 random disturbance
+  sequences, ``studies.linear_verification``), the shipped design
+  ``robustwalk/data/outer_design.json`` and its map;
+* ``appendix_h/``: Fig. H.8 (an H.4 terrain with the robot's hip and toe paths, rw+outer+re
+  walking it), Figs. H.9 (rw, rw+outer) and H.10 (rw, rw+outer, rw+outer+re): failure rates
+  with Wilson intervals and the causes, from the 150-terrain study of
+  ``studies.random_terrain --seed 9000`` at H.4's 1.5-5 cm and at 2-6.5 cm, stored in
+  ``appendix_h/study_*`` (resumable: a second run walks only what is not stored there);
+* ``attenuation/``: the nonlinear attenuation figure (``studies.attenuation``, rw and rw+outer
+  under 50 random height sequences);
+* ``roughness/``: the failure rate against the riser height (``studies.roughness``, rw,
+  rw+outer, rw+outer+re; studies stored below it, resumable);
 * ``walks/``: the stored gait walked on the design model on flat ground, and on the detailed
   model over a blind 7.5 cm step-down and a 7 cm step-up (the panels of Figs. 5.8-5.9);
 * ``courses/``: the blind courses of Chs. V-VII (``studies.courses`` with its default
@@ -13,12 +25,11 @@ functions behind the package's commands (so each figure is exactly what its comm
 * ``single_changes/``: the shipped outer-loop design on the detailed model against its own
   linear map after single drops and rises of 2, 3 and 5 cm (``studies.single_changes``);
 * ``falls/``: why rw fails on the H.4 random terrain (``studies.falls``), from the 150-terrain
-  study of ``studies.random_terrain --seed 9000`` stored in ``falls/study`` (resumable: a
-  second run of this command walks only what is not stored there; ``--jobs`` walks in
-  parallel).
+  study of ``studies.random_terrain --seed 9000`` stored in ``falls/study``.
 
-``--quick`` uses 5 trade-off points, 50 disturbance runs, short walks, one course, two single
-changes and 2 random terrains (for tests).
+``--quick`` uses 5 trade-off points, 50 disturbance runs, short walks (still past the riser),
+one course, two single changes, 2 random terrains per study and 2 attenuation sequences (for
+tests). ``--jobs`` walks the studies in parallel.
 """
 
 from __future__ import annotations
@@ -31,12 +42,20 @@ from pathlib import Path
 from robustwalk.cli import (add_json_argument, emit_json, make_output_dir, make_parser, number,
                             output_dir, run_cli, save_figure, write_json)
 
-#: (file stem, model, terrain, steps, quick steps)
+#: (file stem, model, terrain, steps, quick steps); the quick walks still pass the riser at
+#: x = 1 m (the stored gait's step is 0.39 m)
 WALKS = (
     ("design_flat", "design", "flat", 6, 3),
-    ("detailed_stepdown_7_5cm", "detailed", "step:-0.075", 8, 3),
-    ("detailed_stepup_7cm", "detailed", "step:0.07", 8, 3),
+    ("detailed_stepdown_7_5cm", "detailed", "step:-0.075", 8, 5),
+    ("detailed_stepup_7cm", "detailed", "step:0.07", 8, 5),
 )
+#: App. H.5's three controllers, and the two ranges their study is drawn at: H.4's and the
+#: rougher ground where the outer loop shows (m)
+H_CONTROLLERS = ("rw", "rw+outer", "rw+outer+re")
+H_RANGES = ((0.015, 0.05), (0.02, 0.065))
+#: the App. H study: terrains, quick terrains, seed of the first; Fig. H.8's terrain
+H_STUDY = (150, 2, 9000)
+H8_TERRAIN = "random:9000"
 #: the course of ``--quick`` (one riser: a short walk)
 QUICK_COURSES = "stepup12_5"
 #: the fall analysis's study (App. H.4): terrains, quick terrains, seed of the first, controller
@@ -55,30 +74,96 @@ def _figure(label: str, make, *args, **kw) -> dict:
     return {"figure": label, "ok": True, "error": None}
 
 
+def save_both(fig, stem: Path, dpi: int = 200) -> list[str]:
+    """``stem``.png and ``stem``.pdf of a paper figure; the figure is closed."""
+    import matplotlib.pyplot as plt
+
+    files = []
+    for ext in ("png", "pdf"):
+        path = Path(f"{stem}.{ext}")
+        save_figure(fig, path, dpi=dpi, bbox_inches="tight")
+        files.append(str(path))
+    plt.close(fig)
+    return files
+
+
 def _outer_loop(ol: Path, quick: bool) -> None:
-    """Figs. H.5-H.7 on lmi's shipped example map: the design at nu = 5.14 deg, the trade-off
-    and the saturated linear loop."""
-    from lmi.record import design_record
-    from lmi.synthesis import design
-    from lmi.system import example_system_path, load_system_and_disturbance
-    from lmi.verify import verify_design
+    """Figs. H.5-H.7 on the robot: the trade-off on the shipped design's map, the shipped
+    design in the saturated linear loop."""
+    from lmi.system import load_system_and_disturbance
+    from robustwalk.controllers.outer import shipped_design, shipped_map
     from studies import linear_verification, tradeoff
 
-    path = str(example_system_path())
-    sys_, lam, sigma_w = load_system_and_disturbance(path)
-    rec = design_record(sys_, design(sys_, math.radians(5.14), sigma_w), lam, path)
-    rec["verification"] = verify_design(rec)
-    gain = ol / "design_example_nu5.14.json"
-    write_json(gain, rec)
+    design, robot_map = shipped_design(), shipped_map()
+    if design is None or robot_map is None:
+        raise RuntimeError("no shipped design and map: python -m robustwalk.design --nu 5.14 "
+                           "--out robustwalk/data/outer_design.json makes them")
+    unit = tradeoff.gamma_unit_of(robot_map)
+    sys_, lam, sigma_w = load_system_and_disturbance(str(robot_map))
     sweep = tradeoff.sweep(sys_, lam, sigma_w, 5 if quick else 30, progress=False)
-    sweep["files"] = tradeoff.write_outputs(sweep, make_output_dir(ol / "tradeoff"))
-    write_json(ol / "tradeoff.json", sweep)
-    res = linear_verification.run_study(linear_verification.load_gain(str(gain)),
+    sweep["system_file"] = str(robot_map)
+    sweep["files"] = tradeoff.write_outputs(sweep, ol, unit, stem="fig_h5")
+    write_json(ol / "fig_h5.json", sweep)
+    res = linear_verification.run_study(linear_verification.load_gain(str(design)),
                                         50 if quick else 500, 100, 0)
-    res["files"] = linear_verification.write_figures(
-        res, make_output_dir(ol / "linear_verification"))
+    res["gain_file"] = str(design)
+    res["files"] = linear_verification.write_figures(res, ol, unit)
     res.pop("_arrays")
-    write_json(ol / "linear_verification.json", res)
+    write_json(ol / "fig_h6_h7.json", res)
+
+
+def _appendix_h(h_dir: Path, quick: bool, jobs: int) -> None:
+    """Fig. H.8 from a walk, Figs. H.9-H.10 from the three controllers' study at each range."""
+    from robustwalk.params import MabelParams
+    from robustwalk.walking import walk
+    from studies import appendix_h, random_terrain
+
+    runs, quick_runs, seed = H_STUDY
+    done = walk("detailed", "rw+outer+re", H8_TERRAIN, 8 if quick else 32)
+    run = done.run
+    save_both(appendix_h.fig_h8(
+        run.trajectory, run.terrain, MabelParams().symmetric(),
+        f"{H8_TERRAIN} (H.4), rw+outer+re on the detailed model: {done.outcome}"),
+        h_dir / "fig_h8")
+    for low, high in H_RANGES:
+        tag = f"{100 * low:g}-{100 * high:g}cm"
+        study = make_output_dir(h_dir / f"study_{tag}")
+        result = random_terrain.run_study(quick_runs if quick else runs, seed,
+                                          list(H_CONTROLLERS), "detailed", study, jobs=jobs,
+                                          progress=False, heights=(low, high))
+        write_json(h_dir / f"study_{tag}.json", {**result.summary, "out": str(study)})
+        where = f"risers {100 * low:g}-{100 * high:g} cm"
+        save_both(appendix_h.failure_figure(
+            result.summary, H_CONTROLLERS[:2], f"Fig. H.9 on the robot: {where}"),
+            h_dir / f"fig_h9_{tag}")
+        save_both(appendix_h.failure_figure(
+            result.summary, H_CONTROLLERS, f"Fig. H.10 on the robot: {where}"),
+            h_dir / f"fig_h10_{tag}")
+
+
+def _attenuation(a_dir: Path, quick: bool, jobs: int) -> None:
+    from poincare.rollouts import DEFAULT_DELAY
+    from robustwalk.controllers.outer import DEFAULT_DESIGN
+    from robustwalk.walking import load_gain
+    from studies import attenuation
+
+    gain = load_gain(str(DEFAULT_DESIGN))
+    result = attenuation.run_study(2 if quick else 50, 6 if quick else 20,
+                                   attenuation.DESIGN_LAMBDA, 0, ["rw", "rw+outer"], "detailed",
+                                   DEFAULT_DELAY, gain, jobs=jobs, progress=False)
+    result["gain_file"] = str(DEFAULT_DESIGN)
+    attenuation.write_outputs(result, a_dir)
+
+
+def _roughness(r_dir: Path, quick: bool, jobs: int) -> None:
+    from studies import roughness
+
+    levels = roughness.DEFAULT_LEVELS[:2] if quick else roughness.DEFAULT_LEVELS
+    result = roughness.study(levels, 2 if quick else roughness.DEFAULT_RUNS,
+                             roughness.DEFAULT_SEED, H_CONTROLLERS, "detailed", r_dir, jobs=jobs,
+                             progress=False)
+    write_json(r_dir / "roughness.json", result.record())
+    roughness.figure(result, r_dir / "roughness")
 
 
 def _walk(walks: Path, stem: str, model: str, terrain: str, steps: int) -> None:
@@ -145,6 +230,12 @@ def make_figures(out: Path, quick: bool = False, jobs: int = 1) -> list[dict]:
     group: ``{"figure", "ok", "error"}``."""
     out = Path(out)
     done = [_figure("outer_loop", _outer_loop, make_output_dir(out / "outer_loop"), quick)]
+    done.append(_figure("appendix_h", _appendix_h, make_output_dir(out / "appendix_h"), quick,
+                        jobs))
+    done.append(_figure("attenuation", _attenuation, make_output_dir(out / "attenuation"),
+                        quick, jobs))
+    done.append(_figure("roughness", _roughness, make_output_dir(out / "roughness"), quick,
+                        jobs))
     walks = make_output_dir(out / "walks")
     for stem, model, terrain, steps, quick_steps in WALKS:
         done.append(_figure(stem, _walk, walks, stem, model, terrain,
@@ -164,7 +255,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true",
                         help="fewer sweep points, runs and steps (for tests)")
     parser.add_argument("--jobs", type=number(int, 1, 256, why="joblib worker processes"),
-                        default=1, help="parallel walks of the random-terrain study")
+                        default=1, help="parallel walks of the studies")
     add_json_argument(parser)
 
     def body(args) -> int:

@@ -90,10 +90,13 @@ def run_study(g: dict, runs: int, steps: int, seed: int, lam: float | None = Non
     }
 
 
-def write_figures(res: dict, out: Path) -> list[str]:
+def write_figures(res: dict, out: Path, gamma_unit: str | None = None) -> list[str]:
+    """Figs. H.6 and H.7 (PNG and PDF); ``gamma_unit`` the ratio's unit (None: unstated)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
+    unit = f" ({gamma_unit})" if gamma_unit else " (units of y per unit of w)"
     a = res["_arrays"]
     gamma = res["gamma"]
     k = np.arange(res["steps"])
@@ -102,15 +105,19 @@ def write_figures(res: dict, out: Path) -> list[str]:
     ax1.plot(k, running_l2_ratio(a["y_cl"][:1], a["w"][:1])[0], label="closed loop (saturated)")
     ax1.plot(k, running_l2_ratio(a["y_ol"][:1], a["w"][:1])[0], label="open loop")
     ax1.axhline(gamma, color="k", ls="--", label=r"$\gamma$")
-    ax1.set_ylabel(r"$\|y\|_2 / \|w\|_2$ up to step k")
+    ax1.set_ylabel(r"$\|y\|_2 / \|w\|_2$ up to step k" + unit, fontsize=8)
     ax1.legend(fontsize=8)
     u_deg = np.degrees(a["u_cl"][0])
+    # the inputs may be equal (equal rows of K): the later ones dashed and thinner, on top
+    styles = [dict(lw=2.2, ls="-"), dict(lw=1.0, ls="--"), dict(lw=0.8, ls=":")]
     for i in range(u_deg.shape[1]):
-        ax2.step(k, u_deg[:, i], where="post", label=fr"$u_{i + 1}$")
+        ax2.step(k, u_deg[:, i], where="post", label=fr"$u_{i + 1}$",
+                 **styles[min(i, len(styles) - 1)])
     for s in (1, -1):
         ax2.axhline(s * res["nu_deg"], color="k", ls="--", label=r"$\pm\nu$" if s > 0 else None)
     ax2.set_ylabel("u (deg)")
     ax2.set_xlabel("step k")
+    ax2.xaxis.set_major_locator(MaxNLocator(integer=True))
     # outside the panel: the saturated inputs fill it from -nu to +nu
     ax2.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     fig.suptitle("Saturated linear loop (H.18), one run")
@@ -125,7 +132,8 @@ def write_figures(res: dict, out: Path) -> list[str]:
     ax.plot(runs, a["r_ol"], ".", ms=3, label="open loop")
     ax.axhline(gamma, color="k", ls="--", label=r"$\gamma$")
     ax.set_xlabel("run")
-    ax.set_ylabel(r"$\|y\|_2 / \|w\|_2$")
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    ax.set_ylabel(r"$\|y\|_2 / \|w\|_2$" + unit)
     ax.legend(fontsize=8)
     ax.set_title(f"{res['runs']} random disturbance sequences")
     for ext in ("png", "pdf"):
@@ -175,7 +183,9 @@ def body(args) -> int:
                          f"{need / 2**30:.3g} GiB of sequences in memory; at most "
                          f"{MAX_BYTES // 2**20} MiB")
     res = run_study(g, args.runs, args.steps, args.seed, args.lam)
-    res["files"] = write_figures(res, Path(args.out))
+    from studies.tradeoff import gamma_unit_of
+
+    res["files"] = write_figures(res, Path(args.out), gamma_unit_of(args.gain))
     res["gain_file"] = args.gain
     res.pop("_arrays")
     emit_json(res, args.json)

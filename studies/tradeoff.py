@@ -83,7 +83,10 @@ def sweep(sys_: LinearMap, lam: float, sigma_w: float, points: int = 30, jobs: i
             if ok else None}
 
 
-def write_outputs(result: dict, out: Path) -> list[str]:
+def write_outputs(result: dict, out: Path, gamma_unit: str | None = None,
+                  stem: str = "tradeoff") -> list[str]:
+    """Fig. H.5 (``stem``.png/.pdf) and the points' CSV; ``gamma_unit`` labels gamma_min's
+    axis (None: a map of unstated units, "units of y per unit of w")."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -98,13 +101,13 @@ def write_outputs(result: dict, out: Path) -> list[str]:
     ax.set_xticks([0.1, 0.2, 0.5, 1, 2, 5, 10])
     ax.xaxis.set_major_formatter(ScalarFormatter())  # degrees as numbers, not powers of ten
     ax.set_xlabel(r"saturation level $\nu$ (deg)")
-    ax.set_ylabel(r"$\gamma_{\min}$")
+    ax.set_ylabel(r"$\gamma_{\min}$" + f" ({gamma_unit or 'units of y per unit of w'})")
     ax.set_title(r"Trade-off of $\nu$ and $\gamma_{\min}$ (Theorem H.1)")
     ax.grid(True, alpha=0.3)
     files = []
     for ext in ("png", "pdf"):
-        save_figure(fig, out / f"tradeoff.{ext}", dpi=150, bbox_inches="tight")
-        files.append(str(out / f"tradeoff.{ext}"))
+        save_figure(fig, out / f"{stem}.{ext}", dpi=150, bbox_inches="tight")
+        files.append(str(out / f"{stem}.{ext}"))
     plt.close(fig)
     buf = io.StringIO()
     w = csv.writer(buf)
@@ -114,6 +117,21 @@ def write_outputs(result: dict, out: Path) -> list[str]:
     write_text(out / "tradeoff.csv", buf.getvalue())
     files.append(str(out / "tradeoff.csv"))
     return files
+
+
+def gamma_unit_of(path) -> str | None:
+    """gamma's unit for a map or design file: a robot map's (``robustwalk.design`` writes a
+    ``variant`` into both; ``poincare.regression.GAMMA_UNIT``), None for a map of unstated
+    units (lmi's example)."""
+    import json
+
+    from poincare.regression import GAMMA_UNIT
+
+    try:
+        record = json.loads(Path(path).read_text())
+    except (OSError, ValueError):
+        return None
+    return GAMMA_UNIT if isinstance(record, dict) and "variant" in record else None
 
 
 def default_system() -> tuple[str, str | None]:
@@ -159,7 +177,7 @@ def body(args) -> int:
         raise CommandFailed(f"pilot design failed: {exc}") from None
     result["system_file"] = path
     result["system_notice"] = notice
-    result["files"] = write_outputs(result, Path(args.out))
+    result["files"] = write_outputs(result, Path(args.out), gamma_unit_of(path))
     emit_json(result, args.json)
     if args.json != "-":
         for p in result["points"]:

@@ -307,12 +307,12 @@ BOUNDS = [
     ("random_terrain", ["--heights", "0.02"], "expected HMIN:HMAX in metres"),
     ("roughness", ["--levels", "0.02:0.065,0.1:0.9"], "need 0 <= HMIN <= HMAX <= 0.5 m"),
     ("roughness", ["--controllers", "rw,pid"], "unknown controller 'pid'"),
-    ("random_terrain", ["--controllers", "rw+outer+re"], "unknown controller 'rw+outer+re'"),
-    ("falls", ["--controller", "rw+outer+re"], "invalid choice: 'rw+outer+re'"),
+    ("random_terrain", ["--controllers", "rw+inner"], "unknown controller 'rw+inner'"),
+    ("falls", ["--controller", "rw+inner"], "invalid choice: 'rw+inner'"),
     ("attenuation", ["--sequences", "1000000"], "<= 100000"),
     ("attenuation", ["--steps", "0"], ">= 1"),
     ("attenuation", ["--lambda", "-0.01"], "> 0"),
-    ("attenuation", ["--controllers", "rw+outer+re"], "unknown controller 'rw+outer+re'"),
+    ("attenuation", ["--controllers", "rw+inner"], "unknown controller 'rw+inner'"),
     ("attenuation", ["--gain", "/nonexistent/gain.json"], "gain file not found"),
 ]
 
@@ -384,8 +384,9 @@ def test_every_help_lists_the_exit_codes_and_the_defaults(capsys):
 def _check_figures(report, tmp_path):
     assert report["failed"] == []
     names = {Path(p).name for p in report["figures"]}
-    for stem in ("tradeoff", "fig_h6", "fig_h7", "design_flat", "detailed_stepdown_7_5cm",
-                 "detailed_stepup_7cm", "falls"):
+    for stem in ("fig_h5", "fig_h6", "fig_h7", "fig_h8", "fig_h9_1.5-5cm", "fig_h10_1.5-5cm",
+                 "fig_h9_2-6.5cm", "fig_h10_2-6.5cm", "attenuation", "roughness", "design_flat",
+                 "detailed_stepdown_7_5cm", "detailed_stepup_7cm", "falls"):
         assert f"{stem}.png" in names and f"{stem}.pdf" in names
     for p in report["figures"]:
         assert Path(p).stat().st_size > 1000

@@ -137,9 +137,10 @@ def test_the_command_lists_are_the_source():
     assert {m for m in _in("robustwalk") if _is_command(m)} == ROBUSTWALK_COMMANDS
     assert {m for m in _in("lmi") if _is_command(m)} == LMI_COMMANDS
     assert not [m for m in _in("poincare") if _is_command(m)]
-    # the studies' shared library (the rest of the package is commands)
+    # the studies' shared library (the rest of the package is commands): the per-step
+    # record, the statistics, the App. H result figures
     assert [m for m in _in("studies") if m != "studies" and not _is_command(m)] == \
-        ["studies.per_step", "studies.statistics"]
+        ["studies.appendix_h", "studies.per_step", "studies.statistics"]
 
 
 def _libraries() -> list[str]:
