@@ -66,7 +66,7 @@ def rough_steps(toes: list[float], first_riser: float, last_riser: float, fell: 
 
 
 def walk_long(walk: int, terrain_seed: int, controller: str, model: str, heights, risers: int,
-              gain=None) -> dict:
+              gain=None, sensing: str = "exact") -> dict:
     """One first-passage walk (module docstring): its record."""
     from robustwalk import layout as L
     from robustwalk.controllers.registry import OUTER_LOOP_CONTROLLERS, make_controller
@@ -87,7 +87,7 @@ def walk_long(walk: int, terrain_seed: int, controller: str, model: str, heights
     steps = math.ceil(last / STEP_LENGTH_LOWER) + 3
     extra = {"gain": gain} if gain is not None and controller in OUTER_LOOP_CONTROLLERS else {}
     while True:
-        ctrl = make_controller(controller, gait, model=model, **extra)
+        ctrl = make_controller(controller, gait, model=model, sensing=sensing, **extra)
         traj = simulate(sim_model, ctrl, start, terrain=ground, steps=steps,
                         options=SimOptions().refined(model, 1))
         toes = stance_toes(traj, sim_model.params)
@@ -139,7 +139,7 @@ def summarise(records: list[dict], controllers: list[str]) -> dict:
 def run_study(runs: int, seed: int, controllers: list[str], model: str = "detailed",
               heights=DEFAULT_HEIGHTS, risers: int = DEFAULT_RISERS, jobs: int = 1,
               backend_name: str = "loky", scheduler: str | None = None, gain=None,
-              progress: bool = True) -> dict:
+              progress: bool = True, sensing: str = "exact") -> dict:
     """Every (terrain, controller) walked (module docstring); the summary: per controller the
     MFPT with its interval, the falls by cause, the halves check; and every walk's record in
     walk order (``walks``), whatever the backend, the workers or the order of completion."""
@@ -153,7 +153,8 @@ def run_study(runs: int, seed: int, controllers: list[str], model: str = "detail
     tasks = [(i, seed + i, c) for i in range(runs) for c in controllers]
     with backend(backend_name, scheduler, jobs) as n_jobs:
         results = Parallel(n_jobs=n_jobs, return_as="generator_unordered")(
-            delayed(walk_long)(i, s, c, model, heights, risers, gain) for i, s, c in tasks)
+            delayed(walk_long)(i, s, c, model, heights, risers, gain, sensing)
+            for i, s, c in tasks)
         done = {}
         with tqdm(total=len(tasks), desc="first passage", unit="walk", file=sys.stderr,
                   disable=not progress) as bar:
@@ -161,7 +162,7 @@ def run_study(runs: int, seed: int, controllers: list[str], model: str = "detail
                 done[(r["walk"], r["controller"])] = r
                 bar.update(1)
     records = [done[(i, c)] for i, _s, c in tasks]
-    return {"model": model, "runs": runs, "seed": seed, "risers": risers,
+    return {"model": model, "sensing": sensing, "runs": runs, "seed": seed, "risers": risers,
             "heights_m": list(heights), "controllers": summarise(records, controllers),
             "counted": "steps on rough ground: from the first landing beyond the first riser "
                        "to the fall, or to the last step begun before the last riser",
@@ -215,6 +216,9 @@ def build_parser():
     ap.add_argument("--controllers", default="rw,rw+outer,rw+outer+re",
                     help=f"comma-separated, each one of {', '.join(ALL_CONTROLLERS)}")
     ap.add_argument("--model", choices=MODELS, default="detailed", help="the robot model")
+    ap.add_argument("--sensing", choices=("exact", "realistic"), default="exact",
+                    help="the controllers' readings: exact, or quantised encoders and "
+                         "numerical rates")
     ap.add_argument("--gain", default=None, metavar="FILE",
                     help="the design JSON the outer-loop controllers walk (default: shipped)")
     ap.add_argument("--jobs", type=number(int, 1, 256), default=1, help="parallel walks")
@@ -246,7 +250,7 @@ def body(args) -> int:
     try:
         summary = run_study(args.runs, args.seed, controllers, args.model, heights,
                             args.risers, args.jobs, args.backend, args.scheduler, args.gain,
-                            progress=not args.no_progress)
+                            progress=not args.no_progress, sensing=args.sensing)
     except BackendError as exc:
         raise UsageError(str(exc)) from None
     if args.out:

@@ -104,11 +104,12 @@ def design_digest(gain=None) -> str:
     return hashlib.sha256(Path(gain or DEFAULT_DESIGN).read_bytes()).hexdigest()[:16]
 
 
-def protocol(model: str, controller: str, heights=H4_HEIGHTS, gain=None) -> dict:
+def protocol(model: str, controller: str, heights=H4_HEIGHTS, gain=None,
+             sensing: str = "exact") -> dict:
     """What a stored run was made under; a run stored under another protocol is redone. An
     outer-loop controller walks a design file (``gain``, default the shipped one), so its
     digest is part of the protocol; a riser-height range other than H.4's is too (so a
-    directory holds one range)."""
+    directory holds one range), and so is realistic sensing."""
     from robustwalk.controllers.registry import OUTER_LOOP_CONTROLLERS
 
     out = {"version": PROTOCOL_VERSION, "model": model, "controller": controller,
@@ -117,6 +118,8 @@ def protocol(model: str, controller: str, heights=H4_HEIGHTS, gain=None) -> dict
         out["design_sha256"] = design_digest(gain)
     if tuple(heights) != H4_HEIGHTS:
         out["heights_m"] = [float(h) for h in heights]
+    if sensing != "exact":
+        out["sensing"] = sensing
     return out
 
 
@@ -149,12 +152,13 @@ def judge(traj, ground, params) -> dict:
 
 
 def walk_run(run: int, terrain_seed: int, controller: str, model: str,
-             heights=H4_HEIGHTS, gain=None, refine: int = 1) -> dict:
+             heights=H4_HEIGHTS, gain=None, refine: int = 1, sensing: str = "exact") -> dict:
     """Walk terrain ``random:terrain_seed`` (riser ``heights``, m) with ``controller`` on
     ``model`` (an outer-loop controller on the design file ``gain``, default the shipped one)
     and return the run's record (the row of runs.csv and what summary.json counts, plus the
     walk's wall time). ``refine`` divides the integration step (``SimOptions.refined``;
-    ``studies.recheck`` walks a verdict again that way)."""
+    ``studies.recheck`` walks a verdict again that way); ``sensing`` exact or realistic
+    (quantised encoders, numerical rates: ``controllers.base``)."""
     from robustwalk.simulator import SimOptions
     from robustwalk.controllers.registry import OUTER_LOOP_CONTROLLERS
     from robustwalk import layout as L
@@ -174,7 +178,7 @@ def walk_run(run: int, terrain_seed: int, controller: str, model: str,
     steps = math.ceil(float(x[-1]) / STEP_LENGTH_LOWER) + FLAT_STEPS  # the robot starts at x = 0
     while True:
         extra = {"gain": gain} if gain is not None and controller in OUTER_LOOP_CONTROLLERS else {}
-        ctrl = make_controller(controller, gait, model=model, **extra)
+        ctrl = make_controller(controller, gait, model=model, sensing=sensing, **extra)
         traj = simulate(sim_model, ctrl, start, terrain=ground, steps=steps,
                         options=SimOptions().refined(model, refine))
         verdict = judge(traj, ground, sim_model.params)
@@ -229,7 +233,7 @@ def walk_run(run: int, terrain_seed: int, controller: str, model: str,
     # the last before the step at whose start it completed
     record["per_step"] = step_records(traj, ground, sim_model.params, k_end, end)
     record["steps_requested"] = steps
-    record["protocol"] = protocol(model, controller, heights, gain)
+    record["protocol"] = protocol(model, controller, heights, gain, sensing)
     record["refine"] = int(refine)
     record["wall_s"] = time.perf_counter() - t0
     return record
@@ -362,7 +366,7 @@ class TerrainStudy:
 def run_study(runs: int, seed: int, controllers: list[str], model: str, out: Path,
               jobs: int = 1, progress: bool = True, heights=H4_HEIGHTS,
               gain=None, backend_name: str = "loky",
-              scheduler: str | None = None) -> TerrainStudy:
+              scheduler: str | None = None, sensing: str = "exact") -> TerrainStudy:
     """The App. H.4 study: walk every (terrain, controller) not stored yet in ``out``, store
     each as it ends, then rebuild runs.csv and summary.json from the stored runs.
 
@@ -391,6 +395,8 @@ def run_study(runs: int, seed: int, controllers: list[str], model: str, out: Pat
     backend_name, scheduler : str
         Where the walks run (``poincare.parallel.backend``: loky on this machine, a dask
         cluster, ray); the results do not depend on it.
+    sensing : {"exact", "realistic"}
+        The controllers' readings (a directory holds one kind: it is in the protocol).
 
     Returns
     -------
@@ -403,7 +409,7 @@ def run_study(runs: int, seed: int, controllers: list[str], model: str, out: Pat
     seeds = terrain_seeds(seed, runs)
     heights = tuple(float(h) for h in heights)
     gain = None if gain is None else str(gain)
-    protocols = {c: protocol(model, c, heights, gain) for c in controllers}
+    protocols = {c: protocol(model, c, heights, gain, sensing) for c in controllers}
     tasks = [(i, s, c) for i, s in enumerate(seeds) for c in controllers]
     stored = {}
     for i, s, c in tasks:
@@ -417,7 +423,8 @@ def run_study(runs: int, seed: int, controllers: list[str], model: str, out: Pat
 
         with backend(backend_name, scheduler, jobs) as n_jobs:
             results = Parallel(n_jobs=n_jobs, return_as="generator_unordered")(
-                delayed(walk_run)(i, s, c, model, heights, gain) for i, s, c in todo)
+                delayed(walk_run)(i, s, c, model, heights, gain, 1, sensing)
+                for i, s, c in todo)
             with tqdm(total=len(tasks), initial=len(tasks) - len(todo), desc="random terrain",
                       unit="walk", file=sys.stderr, disable=not progress) as bar:
                 for record in results:
@@ -431,7 +438,7 @@ def run_study(runs: int, seed: int, controllers: list[str], model: str, out: Pat
         records.append(record)
     write_text(out / "runs.csv", runs_csv(records))
     summary = {
-        "model": model, "controllers": summarise(records, controllers),
+        "model": model, "sensing": sensing, "controllers": summarise(records, controllers),
         "runs": runs, "seed": seed, "terrain_seeds": seeds,
         "terrains": [random_spec(s, heights) for s in seeds], "heights_m": list(heights),
         "completion": f"{FLAT_STEPS} steps onto the flat after the last riser",
@@ -543,6 +550,9 @@ def build_parser():
                     help="riser heights (m) of the H.4 generator; default H.4's 0.015:0.05 "
                          "(terrains random:SEED:HMIN:HMAX: the same treads and signs)")
     ap.add_argument("--model", choices=MODELS, default="detailed", help="the robot model")
+    ap.add_argument("--sensing", choices=("exact", "realistic"), default="exact",
+                    help="the controllers' readings: exact, or quantised encoders and "
+                         "numerical rates")
     ap.add_argument("--gain", default=None, metavar="FILE",
                     help="the design JSON rw+outer walks (default: the shipped design)")
     ap.add_argument("--jobs", type=number(int, 1, 256, why="joblib worker processes"),
@@ -573,7 +583,8 @@ def body(args) -> int:
         done = run_study(args.runs, args.seed, controllers, args.model, Path(args.out),
                          jobs=args.jobs, progress=not args.no_progress,
                          heights=args.heights or H4_HEIGHTS, gain=args.gain,
-                         backend_name=args.backend, scheduler=args.scheduler)
+                         backend_name=args.backend, scheduler=args.scheduler,
+                         sensing=args.sensing)
     except BackendError as exc:
         raise UsageError(str(exc)) from None
     emit_json({**done.summary, "out": args.out}, args.json)

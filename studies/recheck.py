@@ -87,8 +87,9 @@ def recheck(directory, factor: int = DEFAULT_FACTOR, gain=None, jobs: int = 1,
         if c in OUTER_LOOP_CONTROLLERS and stored != digest:
             raise ValueError(f"the stored {c} runs were walked with design {stored}, not the "
                              f"given one ({digest}): give their --gain")
+    sensing = summary.get("sensing", "exact")
     tasks = [delayed(walk_run)(0, s, c, summary["model"], heights,
-                               gain if c in OUTER_LOOP_CONTROLLERS else None, factor)
+                               gain if c in OUTER_LOOP_CONTROLLERS else None, factor, sensing)
              for c, s in keys]
     results = list(tqdm(Parallel(n_jobs=jobs, return_as="generator")(tasks), total=len(tasks),
                         desc=f"recheck at step / {factor}", file=sys.stderr,

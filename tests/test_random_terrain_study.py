@@ -269,6 +269,17 @@ def test_a_dask_cluster_gives_the_loky_study(tmp_path, capsys):
     assert rows[0] == rows[1]
 
 
+def test_realistic_sensing_is_part_of_the_protocol(tmp_path, capsys):
+    """A directory walked with exact readings is walked again with realistic ones (quantised
+    encoders, numerical rates), and the summary says which."""
+    exact = _study(tmp_path, 1, capsys)
+    real = _study(tmp_path, 1, capsys, "--sensing", "realistic")
+    assert exact["sensing"] == "exact" and real["sensing"] == "realistic"
+    assert real["timing"]["walked_now"] == 1
+    stored = json.loads(next((tmp_path / "runs").rglob("*.json")).read_text())
+    assert stored["protocol"]["sensing"] == "realistic"
+
+
 def test_every_pair_is_tested_with_its_power(tmp_path, capsys):
     """Three controllers give three pairs, in --controllers order, each with the exact
     McNemar p and the power at its observed discordance (``studies.statistics``)."""
