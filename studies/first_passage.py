@@ -33,8 +33,7 @@ import numpy as np
 
 from robustwalk.cli import (UsageError, add_json_argument, emit_json, make_output_dir,
                             make_parser, number, output_dir, run_cli, write_json, write_text)
-from robustwalk.models import MODELS
-from robustwalk.terrain import parse_height_range, random_spec
+from robustwalk.terrain import random_spec
 from studies.statistics import first_passage, wilson_interval
 
 #: risers of a first-passage terrain (H.4's generator; 12 in the thesis's study)
@@ -200,8 +199,8 @@ def format_table(summary: dict) -> str:
 
 
 def build_parser():
-    from poincare.parallel import add_backend_arguments
     from robustwalk.controllers import ALL_CONTROLLERS
+    from studies.random_terrain import add_walk_arguments, height_range
 
     ap = make_parser("python -m studies.first_passage", __doc__.split("\n\n")[0],
                      epilog="\n\n".join(__doc__.split("\n\n")[2:]))
@@ -211,18 +210,11 @@ def build_parser():
                     help="terrain seed of walk 0; walk i walks random:SEED+i:HMIN:HMAX:RISERS")
     ap.add_argument("--risers", type=number(int, 1, 10_000), default=DEFAULT_RISERS,
                     help="risers per terrain (H.4: 12)")
-    ap.add_argument("--heights", default=None, metavar="HMIN:HMAX",
-                    help=f"riser heights (m) (default {DEFAULT_HEIGHTS[0]}:{DEFAULT_HEIGHTS[1]})")
+    ap.add_argument("--heights", default=DEFAULT_HEIGHTS, metavar="HMIN:HMAX", type=height_range,
+                    help="riser heights (m)")
     ap.add_argument("--controllers", default="rw,rw+outer,rw+outer+re",
                     help=f"comma-separated, each one of {', '.join(ALL_CONTROLLERS)}")
-    ap.add_argument("--model", choices=MODELS, default="detailed", help="the robot model")
-    ap.add_argument("--sensing", choices=("exact", "realistic"), default="exact",
-                    help="the controllers' readings: exact, or quantised encoders and "
-                         "numerical rates")
-    ap.add_argument("--gain", default=None, metavar="FILE",
-                    help="the design JSON the outer-loop controllers walk (default: shipped)")
-    ap.add_argument("--jobs", type=number(int, 1, 256), default=1, help="parallel walks")
-    add_backend_arguments(ap, "the walks")
+    add_walk_arguments(ap)
     ap.add_argument("--out", default=None, metavar="DIR", type=output_dir,
                     help="directory for summary.json and walks.csv, created if missing")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
@@ -236,10 +228,7 @@ def body(args) -> int:
     from studies.random_terrain import check_gain, parse_controllers
 
     controllers = parse_controllers(args.controllers)
-    try:
-        heights = parse_height_range(args.heights) if args.heights else DEFAULT_HEIGHTS
-    except ValueError as exc:
-        raise UsageError(f"--heights: {exc}") from None
+    heights = args.heights
     try:
         check_backend(args.backend, args.scheduler)
     except BackendError as exc:

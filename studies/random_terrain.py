@@ -531,8 +531,24 @@ def check_gain(path: str) -> None:
         raise UsageError(f"--gain: {exc}") from None
 
 
-def build_parser():
+def add_walk_arguments(ap) -> None:
+    """How a study walks, the same on every study of many walks: --model, --sensing, --gain,
+    --jobs, --backend and --scheduler."""
     from poincare.parallel import add_backend_arguments
+
+    ap.add_argument("--model", choices=MODELS, default="detailed", help="the robot model")
+    ap.add_argument("--sensing", choices=("exact", "realistic"), default="exact",
+                    help="the controllers' readings: exact, or quantised encoders and "
+                         "numerical rates")
+    ap.add_argument("--gain", default=None, metavar="FILE",
+                    help="the design JSON the outer-loop controllers walk (default: the shipped "
+                         "design)")
+    ap.add_argument("--jobs", type=number(int, 1, 256, why="joblib worker processes"),
+                    default=1, help="parallel walks (joblib workers; dask: the LocalCluster's)")
+    add_backend_arguments(ap, "the walks")
+
+
+def build_parser():
     from robustwalk.controllers import ALL_CONTROLLERS as CONTROLLERS
 
     ap = make_parser("python -m studies.random_terrain", __doc__.split("\n\n")[0],
@@ -549,15 +565,7 @@ def build_parser():
     ap.add_argument("--heights", default=None, metavar="HMIN:HMAX", type=height_range,
                     help="riser heights (m) of the H.4 generator; default H.4's 0.015:0.05 "
                          "(terrains random:SEED:HMIN:HMAX: the same treads and signs)")
-    ap.add_argument("--model", choices=MODELS, default="detailed", help="the robot model")
-    ap.add_argument("--sensing", choices=("exact", "realistic"), default="exact",
-                    help="the controllers' readings: exact, or quantised encoders and "
-                         "numerical rates")
-    ap.add_argument("--gain", default=None, metavar="FILE",
-                    help="the design JSON rw+outer walks (default: the shipped design)")
-    ap.add_argument("--jobs", type=number(int, 1, 256, why="joblib worker processes"),
-                    default=1, help="parallel walks (joblib workers; dask: the LocalCluster's)")
-    add_backend_arguments(ap, "the walks")
+    add_walk_arguments(ap)
     ap.add_argument("--out", default="results/random_terrain", metavar="DIR", type=output_dir,
                     help="directory for runs/, runs.csv and summary.json, created if missing; "
                          "runs stored there are not walked again")

@@ -57,7 +57,7 @@ def test_a_tiny_study_is_the_same_on_two_workers(tmp_path, capsys):
 
 @pytest.mark.parametrize("argv, message", [
     (["--controllers", "rw+inner"], "unknown controller 'rw+inner'"),
-    (["--heights", "0.02"], "--heights"),
+    (["--heights", "0.02"], "--heights: bad riser heights"),
     (["--risers", "0"], ">= 1"),
     (["--scheduler", "tcp://127.0.0.1:1"], "dask backend only"),
 ])

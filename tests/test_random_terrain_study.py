@@ -426,12 +426,15 @@ def test_paired_counts_discordant_terrains_and_the_table_shows_them():
     (p,) = study.paired(records, ["a", "b"])
     assert p == {"a": "a", "b": "b", "terrains": 10, "a_fails_b_survives": 7,
                  "b_fails_a_survives": 1, "both_fail": 1, "both_survive": 1,
-                 "mcnemar_exact_p": pytest.approx(0.0703125, abs=1e-12)}
+                 "mcnemar_exact_p": pytest.approx(0.0703125, abs=1e-12),
+                 "power_at_observed": stats.mcnemar_power(10, 0.7, 0.1),
+                 "terrains_for_80pct_power": stats.runs_for_power(0.7, 0.1)}
     assert study.paired(records, ["a"]) == []
     summary = {"controllers": {}, "paired": [p], "model": "design", "seed": 0, "runs": 10,
                "timing": {"walked_now": 0, "stored_before": 20, "wall_s": 0.0}}
     table = study.format_table(summary)
     assert "paired a vs b on 10 terrains" in table and "p = 0.07031" in table
+    assert "power at the observed rates 48 % (80 % needs 18 terrains)" in table
 
 
 def test_a_two_controller_study_has_the_paired_section(tmp_path, capsys):
