@@ -26,7 +26,7 @@ Paired comparison. Every controller walks the same terrains, so with two or more
 ``summary.json`` has a ``paired`` section: for each pair (a, b), in the order of
 ``--controllers``, the terrains on which a fails and b survives and those on which b fails and
 a survives (the discordant pairs), and the exact McNemar test's two-sided p-value, the binomial
-test of one discordant count out of their sum at 1/2 (:func:`mcnemar_exact`). It uses what
+test of one discordant count out of their sum at 1/2 (``studies.statistics.paired``). It uses what
 the paired design knows and two independent failure rates do not: a terrain both survive, or
 both fail on, says nothing about which controller is better.
 """
@@ -51,7 +51,7 @@ from robustwalk.models import MODELS
 from robustwalk.simulator.analysis import first_sample, stance_toe_x
 from robustwalk.terrain import H4_HEIGHTS, parse_height_range, random_spec
 from studies.per_step import ADDED_PER_STEP, PER_STEP_DECIMALS, step_records  # noqa: F401
-from studies.statistics import mcnemar_exact, mcnemar_power, runs_for_power, wilson_interval
+from studies.statistics import paired, wilson_interval  # noqa: F401  (paired: the study API)
 from robustwalk.simulator.outcomes import FailureCause, Outcome
 
 #: the most terrains a study walks: 150 is the thesis's study; every walk is minutes of CPU
@@ -299,32 +299,6 @@ def summarise(records: list[dict], controllers: list[str]) -> dict:
                          **{c: wilson_interval(grouped[c], n) for c in SUMMARY_CAUSES}}
         entry["counts"] = counts
         out[name] = entry
-    return out
-
-
-def paired(records: list[dict], controllers: list[str]) -> list[dict]:
-    """For each pair (a, b) of ``controllers`` (in the order given), over the terrains both
-    walked: the discordant counts (``a_fails_b_survives``, ``b_fails_a_survives``), the
-    concordant ones, the exact McNemar p-value (:func:`mcnemar_exact`), and the test's power
-    at 5 % if the true discordance rates were the observed ones
-    (:func:`studies.statistics.mcnemar_power`), with the terrains that would give it 80 %
-    (``studies.statistics.runs_for_power``; None for equal rates)."""
-    fell = {(r["controller"], r["terrain_seed"]): r["outcome"] != "completed" for r in records}
-    out = []
-    for i, a in enumerate(controllers):
-        for b in controllers[i + 1:]:
-            seeds = sorted({s for (c, s) in fell if c == a} & {s for (c, s) in fell if c == b})
-            ab = sum(fell[(a, s)] and not fell[(b, s)] for s in seeds)
-            ba = sum(fell[(b, s)] and not fell[(a, s)] for s in seeds)
-            both = sum(fell[(a, s)] and fell[(b, s)] for s in seeds)
-            n = len(seeds)
-            rates = (ab / n, ba / n) if n else (0.0, 0.0)
-            out.append({"a": a, "b": b, "terrains": n, "a_fails_b_survives": ab,
-                        "b_fails_a_survives": ba, "both_fail": both,
-                        "both_survive": n - ab - ba - both,
-                        "mcnemar_exact_p": mcnemar_exact(ab, ba),
-                        "power_at_observed": mcnemar_power(n, *rates) if n else None,
-                        "terrains_for_80pct_power": runs_for_power(*rates) if n else None})
     return out
 
 

@@ -1,5 +1,6 @@
 """The statistics of failure rates the studies report: the Wilson score interval of one
-controller's rate and the exact McNemar test of two controllers walked on the same terrains."""
+controller's rate, the exact McNemar test of two controllers walked on the same terrains (and
+every pair of a study's, :func:`paired`) with its power, and the mean first-passage time."""
 from __future__ import annotations
 
 import math
@@ -133,3 +134,30 @@ def first_passage(steps, fell, confidence: float = 0.95) -> dict:
     return {**out, "p_step": p, "p_step_interval": [p_lo, p_hi],
             "mfpt_steps": (total / falls) if falls else None,
             "mfpt_interval": [1.0 / p_hi, (1.0 / p_lo) if p_lo > 0.0 else None]}
+
+
+def paired(records: list[dict], controllers: list[str]) -> list[dict]:
+    """For each pair (a, b) of ``controllers`` (in the order given), over the terrains both
+    walked (``records``: dicts with ``controller``, ``terrain_seed`` and ``outcome``): the
+    discordant counts (``a_fails_b_survives``, ``b_fails_a_survives``), the concordant ones,
+    the exact McNemar p-value (:func:`mcnemar_exact`), and the test's power at 5 % if the true
+    discordance rates were the observed ones (:func:`mcnemar_power`), with the terrains that
+    would give it 80 %
+    (:func:`runs_for_power`; None for equal rates)."""
+    fell = {(r["controller"], r["terrain_seed"]): r["outcome"] != "completed" for r in records}
+    out = []
+    for i, a in enumerate(controllers):
+        for b in controllers[i + 1:]:
+            seeds = sorted({s for (c, s) in fell if c == a} & {s for (c, s) in fell if c == b})
+            ab = sum(fell[(a, s)] and not fell[(b, s)] for s in seeds)
+            ba = sum(fell[(b, s)] and not fell[(a, s)] for s in seeds)
+            both = sum(fell[(a, s)] and fell[(b, s)] for s in seeds)
+            n = len(seeds)
+            rates = (ab / n, ba / n) if n else (0.0, 0.0)
+            out.append({"a": a, "b": b, "terrains": n, "a_fails_b_survives": ab,
+                        "b_fails_a_survives": ba, "both_fail": both,
+                        "both_survive": n - ab - ba - both,
+                        "mcnemar_exact_p": mcnemar_exact(ab, ba),
+                        "power_at_observed": mcnemar_power(n, *rates) if n else None,
+                        "terrains_for_80pct_power": runs_for_power(*rates) if n else None})
+    return out
