@@ -96,8 +96,10 @@ def figure(result: RoughnessStudy, path_stem: Path) -> list[str]:
 
     rec = result.record()
     fig, ax = plt.subplots(figsize=(6.0, 4.0))
+    n = len(rec["curves"])
     for k, (controller, curve) in enumerate(rec["curves"].items()):
-        x = [100 * p["heights_m"][1] + 0.08 * (k - 0.5) for p in curve]
+        # side by side about the level's height, so the intervals do not hide each other
+        x = [100 * p["heights_m"][1] + 0.08 * (k - (n - 1) / 2) for p in curve]
         y = [100 * p["failure_rate"] for p in curve]
         lo = [y_i - 100 * p["ci95"][0] for y_i, p in zip(y, curve)]
         hi = [100 * p["ci95"][1] - y_i for y_i, p in zip(y, curve)]
