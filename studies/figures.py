@@ -123,7 +123,8 @@ def _appendix_h(h_dir: Path, quick: bool, jobs: int) -> None:
     run = done.run
     save_both(appendix_h.fig_h8(
         run.trajectory, run.terrain, MabelParams().symmetric(),
-        f"{H8_TERRAIN} (H.4), rw+outer+re on the detailed model: {done.outcome}"),
+        f"{H8_TERRAIN} (H.4), rw+outer+re on the detailed model: {done.outcome} "
+        f"({done.summary['steps']} steps)"),
         h_dir / "fig_h8")
     for low, high in H_RANGES:
         tag = f"{100 * low:g}-{100 * high:g}cm"
