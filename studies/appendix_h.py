@@ -84,7 +84,7 @@ def failure_figure(summary: dict, controllers, title: str = ""):
     plt = _plt()
     controllers = list(controllers)
     n = len(controllers)
-    fig = plt.figure(figsize=(WIDTH, 2.9 + 0.0 * n))
+    fig = plt.figure(figsize=(WIDTH, 2.9))
     grid = fig.add_gridspec(1, 1 + n, width_ratios=[1.6] + [1.0] * n, wspace=0.35)
     ax = fig.add_subplot(grid[0])
     rate, err_lo, err_hi = _rates(summary, controllers)
@@ -98,9 +98,9 @@ def failure_figure(summary: dict, controllers, title: str = ""):
     ax.errorbar(x, rate, yerr=[err_lo, err_hi], fmt="none", ecolor="k", capsize=4, lw=1,
                 label="Wilson 95 %")
     runs = [summary["controllers"][c]["counts"]["runs"] for c in controllers]
-    for xi, r, c in zip(x, rate, controllers):
+    for xi, r, hi, c in zip(x, rate, err_hi, controllers):
         fails = summary["controllers"][c]["counts"]["failures"]
-        ax.text(xi, r + err_hi[list(controllers).index(c)] + 1.0, f"{r:.1f} %\n({fails})",
+        ax.text(xi, r + hi + 1.0, f"{r:.1f} %\n({fails})",
                 ha="center", va="bottom", fontsize=7)
     ax.set_xticks(x, controllers, fontsize=8, rotation=25, ha="right")
     ax.set_ylabel("failure rate (%)")

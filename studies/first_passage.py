@@ -57,7 +57,7 @@ def rough_steps(toes: list[float], first_riser: float, last_riser: float, fell: 
     last step begun with the stance toe before ``last_riser``."""
     k0 = next((k for k in range(len(toes) - 1) if toes[k + 1] > first_riser), None)
     if fell:
-        return max(1, len(toes) - (k0 if k0 is not None else len(toes) - 1))
+        return len(toes) - k0 if k0 is not None else 1  # the fatal step counted
     if k0 is None:
         return 0
     end = next((k for k in range(len(toes)) if toes[k] > last_riser), len(toes))
@@ -88,7 +88,7 @@ def walk_long(walk: int, terrain_seed: int, controller: str, model: str, heights
     while True:
         ctrl = make_controller(controller, gait, model=model, sensing=sensing, **extra)
         traj = simulate(sim_model, ctrl, start, terrain=ground, steps=steps,
-                        options=SimOptions().refined(model, 1))
+                        options=SimOptions())
         toes = stance_toes(traj, sim_model.params)
         fell = traj.outcome != Outcome.COMPLETED
         if fell or toes[-1] > last or steps >= MAX_WALK_STEPS:
