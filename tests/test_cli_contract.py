@@ -519,6 +519,8 @@ def _interrupt(args: list[str], cwd: Path, ready: str, timeout: float = 120.0):
         err += chunk or b""
         time.sleep(0.05)
     assert proc.poll() is None, err.decode()
+    # interrupted at work, not at whatever it did when the wait ran out
+    assert ready.encode() in err, f"{ready!r} never appeared on stderr: {err.decode()}"
     os.set_blocking(proc.stderr.fileno(), True)
     proc.send_signal(signal.SIGINT)
     out, rest = proc.communicate(timeout=60)
@@ -531,8 +533,8 @@ INTERRUPTS = [
     ("gait", ["robustwalk.gait", "--optimize", "--out", "{d}/g.json"], "newton 0"),
     ("tradeoff", ["studies.tradeoff", "--points", "1000", "--out", "{d}/to", "--json",
                   "{d}/t.json"], "gamma_min(nu)"),
-    ("figures", ["studies.figures", "--out", "{d}/figs", "--json", "{d}/f.json"],
-     "[figures] fig_h5"),
+    ("figures", ["studies.figures", "--quick", "--out", "{d}/figs", "--json", "{d}/f.json"],
+     "[figures] appendix_h"),
     ("random_terrain", ["studies.random_terrain", "--runs", "1000", "--out", "{d}/rt", "--json",
                         "{d}/rt.json"], "0/1000"),
 ]
@@ -551,8 +553,10 @@ def test_ctrl_c_is_one_line_exit_130_and_leaves_no_partial_file(name, args, read
     left = [p.relative_to(tmp_path) for p in tmp_path.rglob("*") if p.is_file()]
     partial = [p for p in left if p.name.startswith(".") or p.suffix == ".part"]
     assert partial == []
-    if name != "figures":  # figures keeps the figures it finished before the interrupt
+    if name != "figures":
         assert left == [], left
+    else:  # figures keeps the group it finished before the interrupt
+        assert {"fig_h5.png", "fig_h6.pdf"} <= {p.name for p in left}, left
 
 
 # --------------------------------------------------------------------------------------------
