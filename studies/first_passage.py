@@ -65,8 +65,9 @@ def rough_steps(toes: list[float], first_riser: float, last_riser: float, fell: 
 
 
 def walk_long(walk: int, terrain_seed: int, controller: str, model: str, heights, risers: int,
-              gain=None, sensing: str = "exact") -> dict:
-    """One first-passage walk (module docstring): its record."""
+              gain=None, sensing: str = "exact", refine: int = 1) -> dict:
+    """One first-passage walk (module docstring): its record. ``refine`` divides the
+    integration step (``SimOptions.refined``: the verdict walked again finer)."""
     from robustwalk import layout as L
     from robustwalk.controllers.registry import OUTER_LOOP_CONTROLLERS, make_controller
     from robustwalk.gait import load_gait
@@ -88,7 +89,7 @@ def walk_long(walk: int, terrain_seed: int, controller: str, model: str, heights
     while True:
         ctrl = make_controller(controller, gait, model=model, sensing=sensing, **extra)
         traj = simulate(sim_model, ctrl, start, terrain=ground, steps=steps,
-                        options=SimOptions())
+                        options=SimOptions().refined(model, refine))
         toes = stance_toes(traj, sim_model.params)
         fell = traj.outcome != Outcome.COMPLETED
         if fell or toes[-1] > last or steps >= MAX_WALK_STEPS:
@@ -138,7 +139,7 @@ def summarise(records: list[dict], controllers: list[str]) -> dict:
 def run_study(runs: int, seed: int, controllers: list[str], model: str = "detailed",
               heights=DEFAULT_HEIGHTS, risers: int = DEFAULT_RISERS, jobs: int = 1,
               backend_name: str = "loky", scheduler: str | None = None, gain=None,
-              progress: bool = True, sensing: str = "exact") -> dict:
+              progress: bool = True, sensing: str = "exact", refine: int = 1) -> dict:
     """Every (terrain, controller) walked (module docstring); the summary: per controller the
     MFPT with its interval, the falls by cause, the halves check; and every walk's record in
     walk order (``walks``), whatever the backend, the workers or the order of completion."""
@@ -152,7 +153,7 @@ def run_study(runs: int, seed: int, controllers: list[str], model: str = "detail
     tasks = [(i, seed + i, c) for i in range(runs) for c in controllers]
     with backend(backend_name, scheduler, jobs) as n_jobs:
         results = Parallel(n_jobs=n_jobs, return_as="generator_unordered")(
-            delayed(walk_long)(i, s, c, model, heights, risers, gain, sensing)
+            delayed(walk_long)(i, s, c, model, heights, risers, gain, sensing, refine)
             for i, s, c in tasks)
         done = {}
         with tqdm(total=len(tasks), desc="first passage", unit="walk", file=sys.stderr,
@@ -161,7 +162,7 @@ def run_study(runs: int, seed: int, controllers: list[str], model: str = "detail
                 done[(r["walk"], r["controller"])] = r
                 bar.update(1)
     records = [done[(i, c)] for i, _s, c in tasks]
-    return {"model": model, "sensing": sensing, "runs": runs, "seed": seed, "risers": risers,
+    return {"model": model, "sensing": sensing, "refine": int(refine), "runs": runs, "seed": seed, "risers": risers,
             "heights_m": list(heights), "controllers": summarise(records, controllers),
             "counted": "steps on rough ground: from the first landing beyond the first riser "
                        "to the fall, or to the last step begun before the last riser",
@@ -194,7 +195,8 @@ def format_table(summary: dict) -> str:
     h = summary["heights_m"]
     lines.append(f"{summary['model']} model; {summary['runs']} terrains of {summary['risers']} "
                  f"risers of {100 * h[0]:g}-{100 * h[1]:g} cm from random:{summary['seed']}; "
-                 f"wall {summary['timing']['wall_s']:.0f} s")
+                 + (f"step / {summary['refine']}; " if summary.get("refine", 1) > 1 else "")
+                 + f"wall {summary['timing']['wall_s']:.0f} s")
     return "\n".join(lines)
 
 
@@ -215,6 +217,9 @@ def build_parser():
     ap.add_argument("--controllers", default="rw,rw+outer,rw+outer+re",
                     help=f"comma-separated, each one of {', '.join(ALL_CONTROLLERS)}")
     add_walk_arguments(ap)
+    ap.add_argument("--refine", type=number(int, 1, 64), default=1, metavar="N",
+                    help="divide the integration step by N (the study's verdicts walked again "
+                         "finer, as studies.recheck does with 16)")
     ap.add_argument("--out", default=None, metavar="DIR", type=output_dir,
                     help="directory for summary.json and walks.csv, created if missing")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
@@ -239,7 +244,8 @@ def body(args) -> int:
     try:
         summary = run_study(args.runs, args.seed, controllers, args.model, heights,
                             args.risers, args.jobs, args.backend, args.scheduler, args.gain,
-                            progress=not args.no_progress, sensing=args.sensing)
+                            progress=not args.no_progress, sensing=args.sensing,
+                            refine=args.refine)
     except BackendError as exc:
         raise UsageError(str(exc)) from None
     if args.out:

@@ -65,3 +65,19 @@ def test_bad_input_exits_2_with_one_line(argv, message, capsys):
     assert fp.main(argv + ["--no-progress"]) == 2
     err = capsys.readouterr().err
     assert message in err and len(err.strip().splitlines()) == 1
+
+
+def test_refine_walks_the_same_terrains_at_a_finer_step_and_says_so(capsys):
+    args = ["--runs", "2", "--risers", "4", "--model", "design", "--controllers", "rw",
+            "--no-progress", "--json", "-"]
+    runs = []
+    for refine in ("1", "4"):
+        assert fp.main(args + ["--refine", refine]) == 0
+        runs.append(json.loads(capsys.readouterr().out))
+    coarse, fine = runs
+    assert (coarse["refine"], fine["refine"]) == (1, 4)
+    # the same terrains, and on these short ones the same verdicts and counted steps
+    assert [w["terrain"] for w in coarse["walks"]] == [w["terrain"] for w in fine["walks"]]
+    assert ([(w["fell"], w["rough_steps"]) for w in coarse["walks"]]
+            == [(w["fell"], w["rough_steps"]) for w in fine["walks"]])
+    assert "step / 4" in fp.format_table(fine) and "step /" not in fp.format_table(coarse)
