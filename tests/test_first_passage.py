@@ -39,14 +39,21 @@ def test_long_terrains_have_their_risers_and_a_replayable_spec():
             parse_terrain(bad)
 
 
-@pytest.mark.slow  # two loky workers start and load the compiled kernels
-def test_a_tiny_study_is_the_same_on_two_workers(tmp_path, capsys):
-    args = ["--runs", "2", "--risers", "4", "--model", "design", "--controllers", "rw,baseline",
+def _tiny_studies(capsys, controllers: str, option: str, values) -> list[dict]:
+    """The summaries of two design-model walks on 4 risers per controller, once per value of
+    ``option``."""
+    args = ["--runs", "2", "--risers", "4", "--model", "design", "--controllers", controllers,
             "--no-progress", "--json", "-"]
     runs = []
-    for jobs in ("1", "2"):
-        assert fp.main(args + ["--jobs", jobs]) == 0
+    for value in values:
+        assert fp.main(args + [option, value]) == 0
         runs.append(json.loads(capsys.readouterr().out))
+    return runs
+
+
+@pytest.mark.slow  # two loky workers start and load the compiled kernels
+def test_a_tiny_study_is_the_same_on_two_workers(tmp_path, capsys):
+    runs = _tiny_studies(capsys, "rw,baseline", "--jobs", ("1", "2"))
     one, two = ({k: v for k, v in r.items() if k != "timing"} for r in runs)
     assert one == two
     for c, e in one["controllers"].items():
@@ -68,13 +75,7 @@ def test_bad_input_exits_2_with_one_line(argv, message, capsys):
 
 
 def test_refine_walks_the_same_terrains_at_a_finer_step_and_says_so(capsys):
-    args = ["--runs", "2", "--risers", "4", "--model", "design", "--controllers", "rw",
-            "--no-progress", "--json", "-"]
-    runs = []
-    for refine in ("1", "4"):
-        assert fp.main(args + ["--refine", refine]) == 0
-        runs.append(json.loads(capsys.readouterr().out))
-    coarse, fine = runs
+    coarse, fine = _tiny_studies(capsys, "rw", "--refine", ("1", "4"))
     assert (coarse["refine"], fine["refine"]) == (1, 4)
     # the same terrains, and on these short ones the same verdicts and counted steps
     assert [w["terrain"] for w in coarse["walks"]] == [w["terrain"] for w in fine["walks"]]
