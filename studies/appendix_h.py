@@ -26,10 +26,23 @@ def _plt():
     return plt
 
 
+def elevated_steps(traj) -> set[int]:
+    """The steps (indices of ``traj.step``) in which the controller's mode became RE."""
+    t = np.asarray(traj.t)
+    steps = set()
+    for e in traj.mode_changes:
+        if e["mode"] == "RE" and t.size:
+            i = min(int(np.searchsorted(t, float(e["t"]))), t.size - 1)
+            steps.add(int(traj.step[i]))
+    return steps
+
+
 def fig_h8(traj, terrain, params, title: str = ""):
     """Fig. H.8 with the robot on it: the terrain's profile, the hip's path and each step's
     swing-toe path and stance-toe position, against x (m); the heights in cm, so the 1.5-6.5 cm
-    risers can be seen (the vertical scale is stretched, the axes say by how much)."""
+    risers can be seen (the vertical scale is stretched, the axes say by how much). A step in
+    which the controller entered RE (App. F's rapid elevation) has its swing-toe path in its
+    own colour: the tall arc is the reflex, not the gait."""
     from robustwalk import layout as L
     from robustwalk.plotting import swing_toe_paths, terrain_outline
     from robustwalk.simulator.analysis import stance_toe_x
@@ -45,13 +58,16 @@ def fig_h8(traj, terrain, params, title: str = ""):
     for a in (ax_top, ax):
         a.plot(gx, 100 * gy, color="0.3", lw=1.4, label="ground")
     ax_top.plot(hip[:, 0], 100 * hip[:, 1], color="k", lw=1.0, label="hip")
-    first = True
-    for path in swing_toe_paths(traj, P):
-        ax.plot(path[:, 0], 100 * path[:, 1], color="tab:red", lw=0.7,
-                label="swing toe" if first else None)
-        first = False
-    starts = [int(np.flatnonzero(traj.step == k)[0]) for k in range(int(traj.step.max()) + 1)
-              if np.any(traj.step == k)]
+    elevated = elevated_steps(traj)
+    labelled = set()
+    walked = [k for k in range(int(traj.step.max()) + 1) if np.any(traj.step == k)]
+    for k, path in zip(walked, swing_toe_paths(traj, P)):  # one path per step walked
+        label = "swing toe, rapid elevation" if k in elevated else "swing toe"
+        ax.plot(path[:, 0], 100 * path[:, 1], lw=0.7 if k not in elevated else 1.0,
+                color="tab:purple" if k in elevated else "tab:red",
+                label=None if label in labelled else label)
+        labelled.add(label)
+    starts = [int(np.flatnonzero(traj.step == k)[0]) for k in walked]
     toes = np.array([[stance_toe_x(traj, i, packs), terrain.height(stance_toe_x(traj, i, packs))]
                      for i in starts])
     if toes.size:

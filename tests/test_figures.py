@@ -152,3 +152,23 @@ def test_fig_h6_h7_robot_gain_units_styles_and_integer_runs(tmp_path, monkeypatc
     assert widths[0] > widths[1]  # u1 drawn under a thinner dashed u2: both visible
     assert all(float(t).is_integer() for t in h7.axes[0].get_xticks())
     assert (tmp_path / "fig_h7.pdf").is_file() and (tmp_path / "fig_h6.png").is_file()
+
+
+def test_fig_h8_draws_a_rapid_elevation_in_its_own_colour(rough_walk):
+    import dataclasses
+
+    from robustwalk.params import MabelParams
+
+    traj = rough_walk.run.trajectory
+    k = 2
+    t_mid = float(np.mean(traj.t[traj.step == k]))
+    marked = dataclasses.replace(traj, events=traj.events + [
+        {"t": t_mid, "kind": "mode", "mode": "RE"}])
+    assert A.elevated_steps(traj) == set() and A.elevated_steps(marked) == {k}
+    fig = A.fig_h8(marked, rough_walk.run.terrain, MabelParams().symmetric(), "tiny")
+    legend = [t.get_text() for t in fig.axes[1].get_legend().get_texts()]
+    assert legend == ["ground", "swing toe", "swing toe, rapid elevation",
+                      "stance toe at each step's start"]
+    purple = [ln for ln in fig.axes[1].get_lines() if ln.get_color() == "tab:purple"]
+    assert len(purple) == 1
+    assert len(purple[0].get_xdata()) == int(np.sum(traj.step == k))  # step k's path
