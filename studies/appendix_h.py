@@ -78,7 +78,7 @@ def fig_h8(traj, terrain, params, title: str = ""):
     ax.set_xlabel("x (m)")
     ax_top.legend(loc="lower left", bbox_to_anchor=(0.0, 1.0), fontsize=7, ncol=2,
                   frameon=False, borderaxespad=0.1)
-    ax.legend(loc="upper left", bbox_to_anchor=(0.0, -0.22), fontsize=7, ncol=3, frameon=False,
+    ax.legend(loc="upper left", bbox_to_anchor=(0.0, -0.22), fontsize=7, ncol=4, frameon=False,
               borderaxespad=0.1)
     ax.set_xlim(x0, x1)
     fig.suptitle(title or "an H.4 terrain and a walk over it", fontsize=9, y=1.0)
