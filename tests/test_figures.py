@@ -172,3 +172,33 @@ def test_fig_h8_draws_a_rapid_elevation_in_its_own_colour(rough_walk):
     purple = [ln for ln in fig.axes[1].get_lines() if ln.get_color() == "tab:purple"]
     assert len(purple) == 1
     assert len(purple[0].get_xdata()) == int(np.sum(traj.step == k))  # step k's path
+
+
+def test_attenuation_figure_bands_units_and_integer_steps():
+    from studies import attenuation
+
+    def run(seq, controller, y, outcome="completed"):
+        return {"sequence": seq, "controller": controller, "outcome": outcome,
+                "section_missed": False, "ratio": float(np.linalg.norm(y)) / 0.1, "y": y}
+
+    y = np.array([[0.0, 1.0, 2.0], [1.0, 2.0, 3.0], [2.0, 3.0, 4.0]])
+    runs = [run(i, "rw", list(y[i])) for i in range(3)]
+    runs += [run(0, "rw+outer", [0.5, 0.5]), run(1, "rw+outer", [0.0], "fell")]
+    k, med, lo, hi, have = attenuation.y_band(runs[:3])
+    assert list(k) == [0, 1, 2] and np.allclose(med, [1.0, 2.0, 3.0])
+    assert np.allclose(lo, [0.2, 1.2, 2.2]) and np.allclose(hi, [1.8, 2.8, 3.8])
+    assert list(have) == [3, 3, 3]
+    # a shorter run counts where it has steps
+    assert list(attenuation.y_band([runs[0], runs[3]])[4]) == [2, 2, 1]
+    result = {"controllers": {"rw": {}, "rw+outer": {}}, "runs": runs, "gamma_min": 29.8,
+              "model": "design", "steps": 3, "lambda": 0.05}
+    fig = attenuation.attenuation_figure(result)
+    left, right = fig.axes
+    assert "((rad/s)/m)" in left.get_ylabel() and "(rad/s)" in right.get_ylabel()
+    assert [t.get_text() for t in right.get_legend().get_texts()] == [
+        "rw: median, 10-90 % of 3 runs", "rw+outer: median, 10-90 % of 1 run"]
+    assert "rw+outer: fell" in [t.get_text() for t in left.get_legend().get_texts()]
+    fig.canvas.draw()
+    for ax in (left, right):
+        ticks = [t for t in ax.get_xticks() if ax.get_xlim()[0] <= t <= ax.get_xlim()[1]]
+        assert ticks and all(float(t).is_integer() for t in ticks)
