@@ -434,6 +434,9 @@ def falls_figure(rows: list[dict], analysis: dict, title: str = ""):
         ax_a.set_xlabel("ground-height change of the fall step (cm; < 0 drop, > 0 rise)")
         ax_a.set_ylabel("failures")
         ax_a.yaxis.get_major_locator().set_params(integer=True)
+        # headroom for the legend over the tallest bar (one row per cause, and the title)
+        ax_a.set_ylim(0.0, max(float(bottom.max()) if bottom.size else 0.0, 1.0)
+                      * (1.25 + 0.12 * len(causes)))
         summary = f"{analysis['failures']} of {analysis['runs']} runs failed"
         if causes:
             ax_a.legend(loc="upper right", frameon=False, title=summary, title_fontsize=6.5)
@@ -469,17 +472,20 @@ def falls_figure(rows: list[dict], analysis: dict, title: str = ""):
         counts = np.arange(0, min(top, 5) + 1)
         width = 0.8 / len(groups)
         shades = ("0.82", "0.62", "0.42", "black")  # black: not a cause's colour
+        tallest = 0.0
         for j, ((label, _), v) in enumerate(zip(groups, values)):
             v = np.minimum(np.array(v, int), counts[-1])
             share = [100.0 * np.mean(v == c) if v.size else 0.0 for c in counts]
+            tallest = max([tallest] + share)
             ax_c.bar(counts + (j - (len(groups) - 1) / 2) * width, share, width=width,
                      color=shades[j], label=f"{label} ({v.size})", linewidth=0)
+        ax_c.set_ylim(0.0, 1.4 * max(tallest, 1.0))  # headroom: the legend never hides a bar
         ax_c.set_xticks(counts)
         ax_c.set_xticklabels([str(c) for c in counts[:-1]] + [f"{counts[-1]}+"
                              if top > counts[-1] else str(counts[-1])])
         ax_c.set_xlabel("lift-offs of the new stance toe in the 100 ms after touchdown")
         ax_c.set_ylabel("landings (%)")
-        ax_c.legend(loc="upper right", frameon=False)
+        ax_c.legend(loc="upper center", frameon=False, ncol=2)
         ax_c.set_title("(c) touchdown bounces", loc="left")
         if title:
             fig.suptitle(title, fontsize=7.5, y=0.985)
