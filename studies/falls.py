@@ -391,6 +391,15 @@ def _bin_positions(changes_m) -> np.ndarray:
     return np.where(cm < 0.0, -np.floor(-cm) - 1.0, np.where(cm > 0.0, np.floor(cm) + 1.0, 0.0))
 
 
+def _room_for_legend(ax, tallest: float, gap: float = 0.04) -> None:
+    """Raise ``ax``'s upper y-limit until its legend (placed in axes coordinates, so it stays
+    where it is) sits above bars up to ``tallest``: the legend never hides a bar."""
+    ax.figure.canvas.draw()
+    box = ax.get_legend().get_window_extent().transformed(ax.transAxes.inverted())
+    bottom = max(box.y0 - gap, 0.2)  # the share of the axes' height under the legend
+    ax.set_ylim(0.0, max(tallest, 1e-9) / bottom)
+
+
 def falls_figure(rows: list[dict], analysis: dict, title: str = ""):
     """The fall figure (a matplotlib Figure; the caller saves and closes it), one column wide:
     (a) failures per cause against the fall step's ground-height change, in 1 cm bins;
@@ -434,12 +443,10 @@ def falls_figure(rows: list[dict], analysis: dict, title: str = ""):
         ax_a.set_xlabel("ground-height change of the fall step (cm; < 0 drop, > 0 rise)")
         ax_a.set_ylabel("failures")
         ax_a.yaxis.get_major_locator().set_params(integer=True)
-        # headroom for the legend over the tallest bar (one row per cause, and the title)
-        ax_a.set_ylim(0.0, max(float(bottom.max()) if bottom.size else 0.0, 1.0)
-                      * (1.25 + 0.12 * len(causes)))
         summary = f"{analysis['failures']} of {analysis['runs']} runs failed"
         if causes:
             ax_a.legend(loc="upper right", frameon=False, title=summary, title_fontsize=6.5)
+            _room_for_legend(ax_a, float(bottom.max()))
         else:  # nothing failed: no bars to label
             ax_a.text(0.98, 0.95, summary, transform=ax_a.transAxes, ha="right", va="top",
                       fontsize=6.5)
@@ -479,13 +486,13 @@ def falls_figure(rows: list[dict], analysis: dict, title: str = ""):
             tallest = max([tallest] + share)
             ax_c.bar(counts + (j - (len(groups) - 1) / 2) * width, share, width=width,
                      color=shades[j], label=f"{label} ({v.size})", linewidth=0)
-        ax_c.set_ylim(0.0, 1.4 * max(tallest, 1.0))  # headroom: the legend never hides a bar
         ax_c.set_xticks(counts)
         ax_c.set_xticklabels([str(c) for c in counts[:-1]] + [f"{counts[-1]}+"
                              if top > counts[-1] else str(counts[-1])])
         ax_c.set_xlabel("lift-offs of the new stance toe in the 100 ms after touchdown")
         ax_c.set_ylabel("landings (%)")
         ax_c.legend(loc="upper center", frameon=False, ncol=2)
+        _room_for_legend(ax_c, tallest)
         ax_c.set_title("(c) touchdown bounces", loc="left")
         if title:
             fig.suptitle(title, fontsize=7.5, y=0.985)

@@ -149,6 +149,8 @@ HAND_MADE = [
 
 def _record(seed, outcome, cause, changes, speeds, liftoffs, version=study.PROTOCOL_VERSION,
             gait="a" * 16):
+    # copies: a test that edits a record must not edit HAND_MADE for the tests after it
+    changes, speeds, liftoffs = list(changes), list(speeds), list(liftoffs)
     n = len(changes)
     lengths, sums = step_record.same_sign_runs(changes)
     per_step = {
@@ -292,3 +294,16 @@ def test_bad_input_exits_2_with_one_line(tmp_path, capsys):
                     "one value per step")
     _one_line_error(*_run([str(old), "--json", str(tmp_path / "no" / "x.json")], capsys),
                     "does not exist")
+
+
+def test_the_figure_legends_hide_no_bar(hand_made_study):
+    runs, _ = falls.load_runs(hand_made_study, "detailed", "rw")
+    fig = falls.falls_figure(falls.step_rows(runs), falls.analyse(runs), "hand-made")
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    ax_a, _, ax_c = fig.axes
+    for ax in (ax_a, ax_c):
+        box = ax.get_legend().get_window_extent(renderer)
+        bars = [p for p in ax.patches if p.get_height() > 0]
+        assert bars
+        assert not any(box.overlaps(p.get_window_extent(renderer)) for p in bars)
