@@ -49,6 +49,15 @@ def terrain_outline(terrain, x0: float, x1: float) -> tuple[np.ndarray, np.ndarr
 #: the hip travel (m) between two stick figures of a walk strip: closer ones overlap (the
 #: figure is about 0.3 m wide at mid-stance)
 STICK_SPACING = 0.3
+#: line styles of the outer loop's inputs u_1, u_2, ... in one panel: the rows of K may be
+#: equal, so the later inputs are drawn thinner and dashed on top of the earlier ones and
+#: every input shows
+INPUT_STYLES = (dict(lw=2.2, ls="-"), dict(lw=1.0, ls="--"), dict(lw=0.8, ls=":"))
+
+
+def input_style(i: int) -> dict:
+    """The line style of input ``i`` (0-based) of :data:`INPUT_STYLES`."""
+    return dict(INPUT_STYLES[min(i, len(INPUT_STYLES) - 1)])
 
 
 def stick_samples(hip_x: np.ndarray, spacing: float = STICK_SPACING,

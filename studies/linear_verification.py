@@ -108,11 +108,10 @@ def write_figures(res: dict, out: Path, gamma_unit: str | None = None) -> list[s
     ax1.set_ylabel(r"$\|y\|_2 / \|w\|_2$ up to step k" + unit, fontsize=8)
     ax1.legend(fontsize=8)
     u_deg = np.degrees(a["u_cl"][0])
-    # the inputs may be equal (equal rows of K): the later ones dashed and thinner, on top
-    styles = [dict(lw=2.2, ls="-"), dict(lw=1.0, ls="--"), dict(lw=0.8, ls=":")]
-    for i in range(u_deg.shape[1]):
-        ax2.step(k, u_deg[:, i], where="post", label=fr"$u_{i + 1}$",
-                 **styles[min(i, len(styles) - 1)])
+    from robustwalk.plotting import input_style
+
+    for i in range(u_deg.shape[1]):  # equal rows of K: plotting.INPUT_STYLES shows both
+        ax2.step(k, u_deg[:, i], where="post", label=fr"$u_{i + 1}$", **input_style(i))
     for s in (1, -1):
         ax2.axhline(s * res["nu_deg"], color="k", ls="--", label=r"$\pm\nu$" if s > 0 else None)
     ax2.set_ylabel("u (deg)")

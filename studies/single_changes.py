@@ -164,6 +164,8 @@ def figure(responses: list[Response], design: dict):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from robustwalk.plotting import input_style
+
     outputs = (design.get("variant") or {"outputs": ["eta"]})["outputs"]
     rows = len(outputs) + 1
     fig, axes = plt.subplots(rows, len(responses), figsize=(2.6 * len(responses), 2.2 * rows),
@@ -182,9 +184,14 @@ def figure(responses: list[Response], design: dict):
             if i == 0:
                 ax.set_title(f"{100 * r.change_m:+g} cm ({r.outcome})", fontsize=9)
         ax = axes[-1, j]
-        for col, mark in ((0, "alpha1"), (1, "alpha2")):
-            ax.plot(r.k, np.degrees(r.robot_u[:, col]), "o-", ms=3, label=f"robot {mark}")
-            ax.plot(r.k, np.degrees(r.linear_u[:, col]), "s--", ms=3, label=f"linear {mark}")
+        # robot and linear loop by colour and marker, the inputs by line (the rows of K may be
+        # equal: u_2 thinner and dashed on top of u_1, plotting.INPUT_STYLES)
+        for col in range(r.robot_u.shape[1]):
+            for source, u, colour, marker in (("robot", r.robot_u, "tab:blue", "o"),
+                                              ("linear", r.linear_u, "tab:orange", "s")):
+                ax.plot(r.k, np.degrees(u[:, col]), color=colour, marker=marker,
+                        ms=3 if col == 0 else 2, label=f"{source} $u_{col + 1}$",
+                        **input_style(col))
         ax.set_xlabel("section k")
         if j == 0:
             ax.set_ylabel("u (deg)")

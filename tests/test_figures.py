@@ -202,3 +202,28 @@ def test_attenuation_figure_bands_units_and_integer_steps():
     for ax in (left, right):
         ticks = [t for t in ax.get_xticks() if ax.get_xlim()[0] <= t <= ax.get_xlim()[1]]
         assert ticks and all(float(t).is_integer() for t in ticks)
+
+
+def test_single_changes_figure_shows_both_inputs_when_they_are_equal():
+    from studies import single_changes
+
+    k = list(range(4))
+    u = np.radians(np.column_stack([[0.0, 1.0, 0.5, 0.2]] * 2))  # equal rows of K: u1 = u2
+    y = np.array([[0.0], [0.3], [0.1], [0.0]])
+    responses = [single_changes.Response(h, k, u, y, 0.9 * u, 0.8 * y, 1.2 * y, "completed")
+                 for h in (-0.03, 0.03)]
+    fig = single_changes.figure(responses, {"variant": None})
+    axes = np.array(fig.axes).reshape(2, 2)
+    assert axes[0, 0].get_ylabel() == "y: eta (rad/s)" and axes[1, 0].get_ylabel() == "u (deg)"
+    for ax in axes[1]:
+        lines = ax.get_lines()
+        assert len(lines) == 4 and len({(ln.get_color(), ln.get_linestyle()) for ln in lines}) == 4
+        by_label = {ln.get_label(): ln for ln in lines}
+        for source in ("robot", "linear"):
+            first, second = by_label[f"{source} $u_1$"], by_label[f"{source} $u_2$"]
+            # u2 lies on u1 here: it is drawn later, thinner and dashed, so both show
+            assert lines.index(second) > lines.index(first)
+            assert second.get_linewidth() < first.get_linewidth()
+            assert second.get_linestyle() == "--" and first.get_linestyle() == "-"
+    assert [t.get_text() for t in axes[1, 0].get_legend().get_texts()] == [
+        "robot $u_1$", "linear $u_1$", "robot $u_2$", "linear $u_2$"]
