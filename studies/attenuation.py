@@ -49,7 +49,8 @@ with ``--gain``, gamma_min of the design for comparison.
 
 Files in ``--out DIR``: ``attenuation.json`` (everything, per run with w, eta, y, toes and
 risers), ``runs.csv`` (one row per run), ``attenuation.png``/``.pdf`` (ratio per run with
-gamma_min, and y(k)'s median with its 10-90 % band per controller). Results do not depend on ``--jobs``.
+gamma_min, and y(k)'s median with its 10-90 % band per controller). Results do not depend on
+``--jobs``.
 """
 from __future__ import annotations
 

@@ -397,7 +397,7 @@ def _room_for_legend(ax, tallest: float, gap: float = 0.04) -> None:
     ax.figure.canvas.draw()
     box = ax.get_legend().get_window_extent().transformed(ax.transAxes.inverted())
     bottom = max(box.y0 - gap, 0.2)  # the share of the axes' height under the legend
-    ax.set_ylim(0.0, max(tallest, 1e-9) / bottom)
+    ax.set_ylim(0.0, max(tallest, 1.0) / bottom)  # at least one count or per cent high
 
 
 def falls_figure(rows: list[dict], analysis: dict, title: str = ""):

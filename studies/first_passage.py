@@ -163,7 +163,8 @@ def run_study(runs: int, seed: int, controllers: list[str], model: str = "detail
                 bar.update(1)
     records = [done[(i, c)] for i, _s, c in tasks]
     return {"model": model, "sensing": sensing, "refine": int(refine), "runs": runs,
-            "seed": seed, "risers": risers, "heights_m": list(heights), "controllers": summarise(records, controllers),
+            "seed": seed, "risers": risers, "heights_m": list(heights),
+            "controllers": summarise(records, controllers),
             "counted": "steps on rough ground: from the first landing beyond the first riser "
                        "to the fall, or to the last step begun before the last riser",
             "interval": "Clopper-Pearson 95 % on the per-step failure probability, inverted",
