@@ -28,8 +28,9 @@ Files named for a thesis figure carry its number (``fig_h5`` ... ``fig_h10``):
   study of ``studies.random_terrain --seed 9000`` stored in ``falls/study``.
 
 ``--quick`` uses 5 trade-off points, 50 disturbance runs, short walks (still past the riser),
-one course, two single changes, 2 random terrains per study and 2 attenuation sequences (for
-tests). ``--jobs`` walks the studies in parallel.
+one course, two single changes, 1 random terrain per App. H study and roughness level, 2 for
+the fall analysis, and 2 attenuation sequences (for tests: every figure drawn, from the least
+data that draws it). ``--jobs`` walks the studies in parallel.
 """
 
 from __future__ import annotations
@@ -54,7 +55,7 @@ WALKS = (
 H_CONTROLLERS = ("rw", "rw+outer", "rw+outer+re")
 H_RANGES = ((0.015, 0.05), (0.02, 0.065))
 #: the App. H study: terrains, quick terrains, seed of the first; Fig. H.8's terrain
-H_STUDY = (150, 2, 9000)
+H_STUDY = (150, 1, 9000)
 H8_TERRAIN = "random:9000"
 #: the course of ``--quick`` (one riser: a short walk)
 QUICK_COURSES = "stepup12_5"
@@ -160,7 +161,7 @@ def _roughness(r_dir: Path, quick: bool, jobs: int) -> None:
     from studies import roughness
 
     levels = roughness.DEFAULT_LEVELS[:2] if quick else roughness.DEFAULT_LEVELS
-    result = roughness.study(levels, 2 if quick else roughness.DEFAULT_RUNS,
+    result = roughness.study(levels, 1 if quick else roughness.DEFAULT_RUNS,
                              roughness.DEFAULT_SEED, H_CONTROLLERS, "detailed", r_dir, jobs=jobs,
                              progress=False)
     write_json(r_dir / "roughness.json", result.record())
