@@ -399,7 +399,13 @@ def _check_walk(report, _tmp):
 
 def _check_bench(report, _tmp):
     assert report["design_model"]["realtime_factor"] > 0 and report["lmi_solve_ms"] > 0
+    assert report["detailed_model"]["realtime_factor"] > 0
     assert report["rollout_ms"] > 0 and "rollout_ms_note" in report
+    # a second interpreter finds every kernel in the cache the first run filled
+    assert report["warm_start_s"] > 0 and report["warm_start"]["compiled_in_last"] == 0
+    profile = report["detailed_model"]["profile"]
+    assert profile["us_per_rhs"] > 0 and profile["rhs_per_simulated_s"] >= 4 * 8 * 1000
+    assert 0.0 <= profile["outside_compiled_loop_share"] <= 1.0
 
 
 def _check_random_terrain(report, tmp_path):

@@ -1,7 +1,6 @@
 """Contracts of the hybrid simulator: identical compiled and Python paths, precise events,
 failures reported instead of raised, and the benchmark command."""
 
-import json
 import subprocess
 import sys
 
@@ -90,21 +89,8 @@ def test_zero_order_hold_torques_are_constant_within_a_period():
 
 
 @pytest.mark.slow  # the whole bench, quick: fresh interpreters, a counted Python-path walk
-def test_bench_cli_json_fields(tmp_path):
-    out = tmp_path / "bench.json"
-    r = subprocess.run([sys.executable, "-m", "robustwalk.bench", "--quick", "--json", str(out)],
-                       capture_output=True, text=True, timeout=900)
-    assert r.returncode == 0, r.stderr
-    data = json.loads(out.read_text())
-    assert data["design_model"]["realtime_factor"] > 0
-    assert data["detailed_model"]["realtime_factor"] > 0
-    assert data["lmi_solve_ms"] > 0
-    assert "rollout_ms" in data
-    # a second interpreter finds every kernel in the cache the first run filled
-    assert data["warm_start_s"] > 0 and data["warm_start"]["compiled_in_last"] == 0
-    profile = data["detailed_model"]["profile"]
-    assert profile["us_per_rhs"] > 0 and profile["rhs_per_simulated_s"] >= 4 * 8 * 1000
-    assert 0.0 <= profile["outside_compiled_loop_share"] <= 1.0
+def test_bench_cli_refuses_an_unknown_option_in_one_line():
+    # its JSON fields: the CLI contract's run of ``bench --quick`` (tests/test_cli_contract.py)
     r = subprocess.run([sys.executable, "-m", "robustwalk.bench", "--nonsense"],
                        capture_output=True, text=True)
     assert r.returncode == 2 and r.stderr.count("\n") == 1
