@@ -212,15 +212,21 @@ def test_the_stored_theta_re_evaluates_to_the_stored_figures(gait, t1, stored):
 
 
 @pytest.mark.slow
-def test_re_running_the_optimisation_from_the_stored_start_reproduces_the_stored_theta(gait, t1,
-                                                                                       stored):
+def test_re_running_the_optimisation_from_the_stored_start_regenerates_the_stored_optimum(
+        gait, t1, stored):
+    """Held to what it must satisfy on any machine, not to its iterate
+    (``reflexes.theta_search``, "Regeneration on another machine"): COBYLA stops by its
+    trust-region rule, the kept point is feasible with every margin >= 0, and its J is within
+    REGENERATED_J_RTOL of the stored optimum's."""
+    from robustwalk.reflexes.theta_search import REGENERATED_J_RTOL
+
     run = next(r for r in stored["runs"] if r["start"] == stored["start"])
     r = R.optimize(gait, ThetaRC.from_dict(run["start_theta"]), t1,
                    maxfev=stored["maxfev_per_start"])
-    assert r["feasible"] == stored["feasible"]
-    np.testing.assert_allclose(r["theta"].vector(), stored["theta_vector"], rtol=1e-6, atol=1e-6)
+    assert r["converged"] and r["feasible"] == stored["feasible"] is True
     rep = R.report(gait, r["theta"], t1)
-    assert rep["J_deg"] == pytest.approx(stored["objective"]["J_deg"], abs=1e-6)
+    assert rep["feasible"] and all(c["margin"] >= 0.0 for c in rep["constraints"])
+    assert rep["J_deg"] == pytest.approx(stored["objective"]["J_deg"], rel=REGENERATED_J_RTOL)
 
 
 def test_the_command_checks_the_stored_theta_and_refuses_a_bad_budget(capsys, stored):

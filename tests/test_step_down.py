@@ -218,16 +218,26 @@ def test_the_stored_theta_re_evaluates_to_the_stored_figures(gait, stored_drop, 
 
 
 @pytest.mark.slow
-def test_re_running_the_optimisation_from_the_stored_start_reproduces_the_stored_result(
+def test_re_running_the_optimisation_from_the_stored_start_heads_for_the_stored_result(
         gait, stored_drop, stored):
+    """Held to what a budget-stopped search guarantees on any machine, not to its iterate
+    (``reflexes.theta_search``, "Regeneration on another machine"): from the stored start,
+    with the stored budget, COBYLA spends the budget and keeps a point better than the start
+    whose J is within REGENERATED_J_RTOL of the stored optimum's, and which is feasible or
+    near the infeasible stationary point that most last-bit-perturbed re-runs end at."""
+    from robustwalk.reflexes.theta_search import REGENERATED_J_RTOL, REGENERATED_MARGIN_FLOOR
+
     run = next(r for r in stored["runs"] if r["start"] == stored["start"])
-    r = S.optimize(gait, ThetaSD.from_dict(run["start_theta"]), maxfev=stored["maxfev_per_start"],
-                   d=stored_drop)
-    assert r["feasible"] == stored["feasible"]
+    start = ThetaSD.from_dict(run["start_theta"])
+    r = S.optimize(gait, start, maxfev=stored["maxfev_per_start"], d=stored_drop)
+    assert not r["converged"] and r["evaluations"] == stored["maxfev_per_start"]
     rep = S.report(gait, r["theta"], stored_drop)
-    assert rep["J_deg"] == pytest.approx(stored["objective"]["J_deg"], abs=1e-6)
-    for got, want in zip(rep["constraints"], stored["constraints"]):
-        assert got["margin"] == pytest.approx(want["margin"], rel=1e-6, abs=1e-6)
+    assert rep["J_deg"] == pytest.approx(stored["objective"]["J_deg"], rel=REGENERATED_J_RTOL)
+    least = S.scaled_margins(rep["figures"]).min()
+    assert least >= REGENERATED_MARGIN_FLOOR
+    assert least > S.scaled_margins(S.report(gait, start, stored_drop)["figures"]).min()
+    if rep["feasible"]:
+        assert all(c["margin"] >= 0.0 for c in rep["constraints"])
 
 
 def test_the_command_checks_the_stored_theta_and_refuses_a_bad_budget(capsys, stored):

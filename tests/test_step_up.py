@@ -140,7 +140,15 @@ def test_rw_trips_on_the_riser_before_t1(gait):
 
 @pytest.mark.slow
 def test_the_stored_optimum_is_regenerated(gait, stored):
-    """The design re-run (both starts, the stored budget) keeps the stored Theta^SU."""
+    """The design re-run (both starts, the stored budget), held to what it must satisfy on any
+    machine, not to its iterate (``reflexes.theta_search``, "Regeneration on another
+    machine"): both runs stop by COBYLA's trust-region rule, the kept Theta^SU is feasible with
+    every margin >= 0, and its J is within REGENERATED_J_RTOL of the stored optimum's (the two
+    starts converge 0.02 % apart, and which one is kept moves between machines)."""
+    from robustwalk.reflexes.theta_search import REGENERATED_J_RTOL
+
     rec = G.design(gait, maxfev=stored["maxfev_per_start"])
-    np.testing.assert_allclose(rec["theta_vector"], stored["theta_vector"], rtol=1e-6, atol=1e-6)
-    assert rec["objective"]["J_deg"] == pytest.approx(stored["objective"]["J_deg"], rel=1e-6)
+    assert all(run["converged"] for run in rec["runs"])
+    assert rec["feasible"] and all(c["margin"] >= 0.0 for c in rec["constraints"])
+    assert rec["objective"]["J_deg"] == pytest.approx(stored["objective"]["J_deg"],
+                                                     rel=REGENERATED_J_RTOL)

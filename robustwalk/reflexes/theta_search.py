@@ -8,6 +8,20 @@ scaled margins (>= 0 when met) and, (5.7) being a shock absorber, k_vc >= 0 and 
 (COBYLA asks for the objective and the constraints at the same point; both read one memo), and
 the result is the best feasible point evaluated, else the least infeasible one with
 k_vc, k_vd >= 0 (largest smallest margin; ties keep the earliest, the start).
+
+**Regeneration on another machine.** The objective is a sampled walk, so COBYLA's path turns
+on the last bits of the arithmetic: a re-run on another CPU, or with other library versions,
+ends at another iterate even when it stops by the trust-region rule. What a re-run is held to
+(the tests, and ``--check``) is what it must satisfy, never the iterate: the stopping rule it
+met (:attr:`ThetaSearch.converged`), feasibility, every margin, and the objective within
+:data:`REGENERATED_J_RTOL` of the stored one. Measured by re-running each stored design from
+its start scaled by 1 + 1e-13 z (z standard normal; the size of a last-bit difference):
+Theta^SU's two starts converge to J = 0.72772 and 0.72787 deg, and which of the two is kept
+moves between machines (0.02 %); Theta^RC converges within 0.4 % of the stored J (4.659-4.676 deg against 4.676). Theta^SD
+does not converge in its budget (300 evaluations, COBYLA's own exit), and 11 of 12 such
+re-runs found no feasible point, ending near an infeasible stationary point (J 5.7535 deg,
+smallest scaled margin -0.165): its stored optimum is one path's find, not a reproducible
+result (docs/controllers.md, "The reflex designs' rule").
 """
 
 from __future__ import annotations
@@ -20,6 +34,12 @@ import numpy as np
 
 #: COBYLA's stopping tolerance on the (scaled) trust region
 TOL = 1e-4
+#: a re-run's objective against the stored one: 1 % of J (module docstring: the measured
+#: spread of converged re-runs whose arithmetic differs in the last bit is 0.02-0.4 %)
+REGENERATED_J_RTOL = 0.01
+#: the smallest scaled margin a budget-stopped re-run may end on (module docstring: Theta^SD's
+#: re-runs end feasible or near the infeasible stationary point at -0.165)
+REGENERATED_MARGIN_FLOOR = -0.2
 
 
 @dataclass(frozen=True)
@@ -33,12 +53,13 @@ class ThetaSearch:
     n_feasible: int  # of which feasible
     seconds: float  # s, wall time of the search
     evaluated: tuple  # the figures of every point walked, in order
+    converged: bool = False  # COBYLA stopped by its trust-region rule (not by the budget)
 
     def result(self, **extra) -> dict:
         """The design modules' result dict (``extra`` entries before the wall time)."""
         return {"theta": self.theta, "figures": self.figures, "feasible": self.feasible,
-                "evaluations": self.evaluations, "n_feasible": self.n_feasible, **extra,
-                "seconds": self.seconds}
+                "evaluations": self.evaluations, "n_feasible": self.n_feasible,
+                "converged": self.converged, **extra, "seconds": self.seconds}
 
 
 def cobyla_search(start, figures_of: Callable[[object], dict],
@@ -65,9 +86,9 @@ def cobyla_search(start, figures_of: Callable[[object], dict],
         return memo[key]
 
     t = time.perf_counter()
-    minimize(lambda xi: ev(xi)[1]["J_rad"], np.zeros(len(v0)), method="COBYLA",
-             constraints=[{"type": "ineq", "fun": lambda xi: ev(xi)[2]}],
-             options={"maxiter": maxfev, "rhobeg": 1.0, "tol": TOL})
+    res = minimize(lambda xi: ev(xi)[1]["J_rad"], np.zeros(len(v0)), method="COBYLA",
+                   constraints=[{"type": "ineq", "fun": lambda xi: ev(xi)[2]}],
+                   options={"maxiter": maxfev, "rhobeg": 1.0, "tol": TOL})
     elapsed = time.perf_counter() - t
     feas = [k for k in order if memo[k][2].min() >= 0.0]
     if feas:
@@ -76,8 +97,9 @@ def cobyla_search(start, figures_of: Callable[[object], dict],
         physical = [k for k in order if memo[k][2][-2:].min() >= 0.0]
         key = max(physical, key=lambda k: memo[k][2].min())
     th, fig, _ = memo[key]
+    # success: the trust radius reached TOL; a spent budget is no success (every scipy COBYLA)
     return ThetaSearch(th, fig, bool(feas), len(order), len(feas), elapsed,
-                       tuple(memo[k][1] for k in order))
+                       tuple(memo[k][1] for k in order), converged=bool(res.success))
 
 
 # --- the frame of a design: starts, margins, report, the stored result ------------------------
