@@ -8,7 +8,7 @@ import pytest
 
 from robustwalk import layout as L
 from robustwalk.controllers.interface import Sensors
-from robustwalk.controllers import make_controller
+from robustwalk.controllers.registry import make_controller
 from robustwalk.controllers.baseline import Baseline
 from robustwalk.controllers.regular import RegularWalking
 from robustwalk.controllers import outputs as O
@@ -261,10 +261,11 @@ def test_rw_clamped_is_rw_with_the_outputs_held_at_s_1(gait, model):
 def test_rw_clamped_walks_rws_walk_while_s_stays_below_1():
     """On the design model's flat orbit s never passes 1, so the two walk the same walk bit
     for bit; down a 5 cm drop the step lasts past s = 1 and they part."""
-    from robustwalk.walking import walk
+    from robustwalk.walkspec import walk
 
-    a, b = walk("design", "rw", "flat", 4).trajectory, walk("design", "rw-clamped", "flat", 4).trajectory
+    a = walk(model="design", controller="rw", terrain="flat", steps=4).trajectory
+    b = walk(model="design", controller="rw-clamped", terrain="flat", steps=4).trajectory
     assert np.array_equal(a.u, b.u) and np.array_equal(a.q, b.q)
-    a = walk("design", "rw", "step:-0.05", 4).trajectory
-    b = walk("design", "rw-clamped", "step:-0.05", 4).trajectory
+    a = walk(model="design", controller="rw", terrain="step:-0.05", steps=4).trajectory
+    b = walk(model="design", controller="rw-clamped", terrain="step:-0.05", steps=4).trajectory
     assert not (a.u.shape == b.u.shape and np.array_equal(a.u, b.u))

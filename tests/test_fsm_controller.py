@@ -10,9 +10,10 @@ import pytest
 
 from robustwalk import layout as L
 from robustwalk.controllers import fsm_logic as FL
-from robustwalk.controllers import make_controller
+from robustwalk.controllers.registry import make_controller
 from robustwalk.controllers import outputs as O
-from robustwalk.controllers.elevation import ROW_MLS_SW, elevation
+from robustwalk.controllers.elevation import elevation
+from robustwalk.controllers.outputs import ROW_MLS_SW
 from robustwalk.controllers.fsm import FsmWalking, StepNumbers
 from robustwalk.controllers.regular import GAMMA_VC_DETAILED, RegularWalking
 from robustwalk.controllers.step_down import THETA_THESIS, StepDown
@@ -213,10 +214,10 @@ def test_q_early_follows_the_gait(gait):
 def test_the_7cm_bump_is_met_by_su_then_sd_on_the_detailed_model(gait):
     """Sec. 7.4.1's bump (``course:bump7``): the machine, told nothing, walks SU on the bump
     (the landing 7 cm up, (7.5)) and SD off it ((7.4)), then RW; the walk completes."""
-    from robustwalk.walking import walk
+    from robustwalk.walkspec import walk
 
-    done = walk("detailed", "fsm", "course:bump7", 10)
-    r, traj, ctrl = done.summary, done.trajectory, done.run.controller
+    done = walk(model="detailed", controller="fsm", terrain="course:bump7", steps=10)
+    r = done.summary
     assert r["outcome"] == "completed"
     impacts = [e for e in r["fsm_transitions"] if e["event"] == "impact"]
     su = [e for e in impacts if e["target"] == "SU"]
@@ -298,10 +299,10 @@ def test_sd_is_scheduled_and_raised_for_its_drop_then_the_transition(gait, start
 def test_the_blind_20cm_step_down_walks_sd_then_the_transition(gait):
     """``course:stepdown20`` on the detailed model: the landing 20.32 cm down switches SD in
     ((7.4), the estimate within 5 mm), the next step is the transition, then RW."""
-    from robustwalk.walking import walk
+    from robustwalk.walkspec import walk
 
-    done = walk("detailed", "fsm", "course:stepdown20", 9)
-    r, traj, ctrl = done.summary, done.trajectory, done.run.controller
+    done = walk(model="detailed", controller="fsm", terrain="course:stepdown20", steps=9)
+    r = done.summary
     sd = [e for e in r["fsm_transitions"] if e["event"] == "impact" and e["target"] == "SD"]
     assert len(sd) == 1 and sd[0]["height_change"] == pytest.approx(-0.2032, abs=0.005)
     k = sd[0]["step"]
@@ -315,9 +316,10 @@ def test_an_early_contact_is_confirmed_before_re_and_a_graze_keeps_the_mode(gait
     on a riser corner): every early contact is decided confirm_time after it, RE only where
     the leg lagged by block_lag; with confirm_time = 0 the same contact is RE at once (the
     thesis's (6.15))."""
-    from robustwalk.walking import simulate_walk
+    from robustwalk.walkspec import WalkSpec, run_walk
 
-    run = simulate_walk("detailed", "fsm", "random:105:0.02:0.065", 11)
+    run = run_walk(WalkSpec(model="detailed", controller="fsm", terrain="random:105:0.02:0.065",
+                            steps=11))
     th = run.controller.thresholds
     decided = [t for t in run.controller.transitions if "lag" in t]
     assert any(t["guard"] == FL.GRAZE for t in decided)

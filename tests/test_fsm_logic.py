@@ -334,7 +334,7 @@ def test_imports_nothing_but_numpy_and_the_allowed():
             mods |= {a.name for a in node.names}
         elif isinstance(node, ast.ImportFrom):
             mods.add(node.module)
-    allowed = {"__future__", "math", "dataclasses", "typing", "numpy",
+    allowed = {"__future__", "enum", "math", "dataclasses", "typing", "numpy",
                "robustwalk.controllers.outer_section", "robustwalk.params"}
     assert mods <= allowed, mods - allowed
 

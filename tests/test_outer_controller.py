@@ -8,9 +8,10 @@ import pytest
 
 from poincare.rollouts import section_reading, _walked_height_changes
 from robustwalk.bezier import N_COEFF
-from robustwalk.controllers import make_controller, outer
+from robustwalk.controllers import outer_design
+from robustwalk.controllers.registry import make_controller
 from robustwalk.controllers import outputs as O
-from robustwalk.controllers.outer import OuterLoopWalking, parse_design
+from robustwalk.controllers.outer import OuterLoop, parse_design
 from robustwalk.controllers.outer_section import section_state
 from robustwalk.kinematics import height_change_estimate
 from robustwalk.controllers.update_law import ROWS, control_coefficients
@@ -66,7 +67,7 @@ def test_zero_gain_walks_bit_identically_to_rw(gait, x_star, model):
     ref = _walk(gait, model, rw, 3)
     c = make_controller("rw+outer", gait, model=model,
                         gain=_design(np.zeros((2, 15)), x_star(model, 0.15)))
-    assert isinstance(c, OuterLoopWalking) and c.mode == "RW"
+    assert isinstance(c, OuterLoop) and c.mode == "RW"
     assert c.params[O.K_SNAP_DELAY] == 0.15 and c.detailed_mods == (model == "detailed")
     tr = _walk(gait, model, c, 3)
     assert ref.outcome == tr.outcome == "completed" and tr.steps == 3
@@ -260,11 +261,11 @@ def test_walk_cli_bad_gain_files_exit_2_with_one_line(capsys, tmp_path):
 
 
 def test_missing_default_design_says_how_to_make_it(capsys, monkeypatch, tmp_path, gait):
-    monkeypatch.setattr(outer, "DEFAULT_DESIGN", tmp_path / "absent.json")
+    monkeypatch.setattr(outer_design, "DEFAULT_DESIGN", tmp_path / "absent.json")
     code, out, err = _cli(["--controller", "rw+outer"], capsys)
     assert code == 2 and out == "" and len(err.strip().splitlines()) == 1
     assert "python -m robustwalk.design --nu 5.14 --out robustwalk/data/outer_design.json" in err
-    with pytest.raises(FileNotFoundError, match="python -m robustwalk.design"):
+    with pytest.raises(outer_design.DesignFileError, match="python -m robustwalk.design"):
         make_controller("rw+outer", gait)
     with pytest.raises(ValueError, match="takes no gain"):
         make_controller("rw", gait, gain={"K": [[0.0]]})

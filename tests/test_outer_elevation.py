@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from robustwalk.controllers import fsm_logic as FL
-from robustwalk.controllers import make_controller
+from robustwalk.controllers.registry import make_controller
 from robustwalk.controllers.outer_elevation import NOT_WALKED, WALKED_MODES, restricted
 from robustwalk.gait import load_gait
 from robustwalk.gait.start import detailed_start
@@ -94,10 +94,9 @@ def test_a_trailing_shin_is_walked_as_rw_outer_walks_it(gait):
 
 
 def test_the_thesis_reading_is_selectable(gait):
-    from robustwalk.controllers.outer_elevation import OuterLoopElevation
-    from robustwalk.controllers.outer import load_design
+    from robustwalk.controllers.outer_elevation import outer_loop_elevation
 
     th = FL.Thresholds.for_gait(gait.theta_plus, gait.theta_minus)
-    ctrl = OuterLoopElevation(gait, load_design(None), thresholds=th)
+    ctrl = outer_loop_elevation(gait, None, thresholds=th)
     assert ctrl.thresholds.trailing_shin is False
     assert make_controller("rw+outer+re", gait, model="detailed").thresholds.trailing_shin

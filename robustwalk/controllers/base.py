@@ -7,9 +7,9 @@ import numpy as np
 
 from robustwalk import layout as L
 from robustwalk.bezier import N_COEFF, phase, theta_of
-from robustwalk.controllers.interface import CompiledController, Sensors
+from robustwalk.controllers.interface import SENSING, CompiledController, Sensing, Sensors
 from robustwalk.controllers import outputs as O
-from robustwalk.controllers.fsm_logic import S_EARLY  # (3.18)'s s_early: its one home
+from robustwalk.controllers.fsm_logic import S_EARLY, Mode  # (3.18)'s s_early: its one home
 from robustwalk.controllers.model import model_block
 from robustwalk.params import MabelParams
 
@@ -64,7 +64,7 @@ class VirtualConstraintController(CompiledController):
 
     kernel = O.vc_kernel
     kind = 0
-    mode = "RW"
+    mode = Mode.RW
 
     def __init__(self, gait, *, law: str | None = None, sensing: str = "exact",
                  gamma_vc: float = 1.0, u_max: float = U_MAX, ct_omega: float = CT_OMEGA,
@@ -73,8 +73,9 @@ class VirtualConstraintController(CompiledController):
         law = law if law is not None else getattr(gait, "law", "ct")
         if law not in ("ct", "pd"):
             raise ValueError(f"law must be 'ct' or 'pd', not {law!r}")
-        if sensing not in ("exact", "realistic"):
-            raise ValueError(f"sensing must be 'exact' or 'realistic', not {sensing!r}")
+        if sensing not in SENSING:
+            raise ValueError(f"sensing must be one of {', '.join(SENSING)}, not {sensing!r}")
+        sensing = Sensing(sensing)
         self.gait = gait
         self.law = law
         self.sensing = sensing
@@ -82,7 +83,7 @@ class VirtualConstraintController(CompiledController):
         p = np.zeros(O.PARAMS_SIZE)
         p[O.K_KIND] = self.kind
         p[O.K_LAW] = 0.0 if law == "ct" else 1.0
-        p[O.K_SENSING] = 0.0 if sensing == "exact" else 1.0
+        p[O.K_SENSING] = 0.0 if sensing == Sensing.EXACT else 1.0
         p[O.K_THP] = gait.theta_plus
         p[O.K_THM] = gait.theta_minus
         p[O.K_S_EXTEND] = s_extend

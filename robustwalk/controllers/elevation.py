@@ -70,7 +70,6 @@ import numpy as np
 
 from robustwalk.bezier import N_COEFF, bezier, bezier_d
 from robustwalk.params import Transmission
-from robustwalk.controllers.outputs import ROW_MLS_SW
 
 #: (F.1): the leg is shortened by 0.15 m (the leg length is 2 l cos(q_LS), 2 l = 1 m)
 SHORTEN = 0.15
@@ -132,7 +131,8 @@ def shortened_leg_shape(chi: float, shorten: float = SHORTEN) -> float:
     return math.acos(arg)
 
 
-def elevated_motor_target(chi: float, gamma: float = GAMMA_LS_MLS, shorten: float = SHORTEN) -> float:
+def elevated_motor_target(chi: float, gamma: float = GAMMA_LS_MLS,
+                          shorten: float = SHORTEN) -> float:
     """(F.2): ``chi'_qmLS = gamma_LS->mLS chi'`` (motor rad)."""
     return gamma * shortened_leg_shape(chi, shorten)
 

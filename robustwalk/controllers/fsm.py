@@ -50,16 +50,17 @@ guard read); ``walk --json`` prints it as ``fsm_transitions``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 
 import numpy as np
 
 from robustwalk import layout as L
-from robustwalk.bezier import N_COEFF, phase, theta_of
-from robustwalk.controllers.interface import Sensors
+from robustwalk.bezier import phase, theta_of
+from robustwalk.controllers.interface import Capability, Sensing, Sensors
 from robustwalk.controllers import fsm_logic as FL
+from robustwalk.controllers.fsm_logic import Mode
 from robustwalk.controllers import outputs as O
-from robustwalk.controllers.elevation import ROW_MLS_SW, elevation
+from robustwalk.controllers.elevation import elevation
+from robustwalk.controllers.outputs import ROW_MLS_SW
 from robustwalk.controllers.regular import RegularWalking
 from robustwalk.kinematics import height_change_estimate, swing_shin_front, toe_offsets
 from robustwalk.controllers.step_up import THETA_SU_THESIS, StepUp
@@ -70,7 +71,7 @@ from robustwalk.controllers.step_numbers import StepNumbers, load_step_numbers
 #: the modes whose numbers are loaded at an impact (``fsm_logic.STEP_MODES``)
 STEP_MODES = FL.STEP_MODES
 #: the recorded mode of Sec. 5.3 (C)'s transition step (the machine's state is RW)
-TRANSITION_MODE = "SD->RW"
+TRANSITION_MODE = Mode.SD_TO_RW
 #: the drop (m) Theta^SD was designed for: the optimum is for H = -0.20 m (Sec. 5.2.3)
 SD_DESIGN_DROP = 0.20
 #: the rise (m) Theta^SU and the (6.4) swing rows were designed for (Sec. 6.1)
@@ -89,11 +90,29 @@ def reflex_thetas(thetas: str = DEFAULT_THETAS) -> dict:
     from robustwalk.controllers import recovery, step_down, step_up
 
     if thetas == "optimised":
-        return {"SD": step_down.load_theta(), "SU": step_up.load_theta(),
-                "RC": recovery.load_theta()}
+        return {Mode.SD: step_down.load_theta(), Mode.SU: step_up.load_theta(),
+                Mode.RC: recovery.load_theta()}
     if thetas == "thesis":
-        return {"SD": THETA_THESIS, "SU": THETA_SU_THESIS, "RC": recovery.THETA_RC_THESIS}
+        return {Mode.SD: THETA_THESIS, Mode.SU: THETA_SU_THESIS, Mode.RC: recovery.THETA_RC_THESIS}
     raise ValueError(f"unknown thetas {thetas!r}: expected one of {', '.join(THETA_SETS)}")
+
+
+#: the guard logged for a decision of the machine that a restricted machine does not walk
+NOT_WALKED = "not walked"
+
+
+def restricted(state: FL.FsmState, arc: FL.Arc, current: FL.FsmState, modes,
+               why: str | None = None) -> tuple[FL.FsmState, FL.Arc]:
+    """The machine's decision (``state``, ``arc``) taken from ``current`` as a machine that
+    walks only ``modes`` takes it: a target outside them is RW after an impact and the current
+    mode after a contact, the arc's guard saying so, with ``why`` (default: the modes walked)
+    (pure)."""
+    if state.mode in modes:
+        return state, arc
+    note = f"{arc.guard}; {NOT_WALKED} ({why or 'walked: ' + ', '.join(modes)})"
+    if arc.kind == "impact":
+        return FL.FsmState(Mode.RW), FL.Arc(arc.source, arc.kind, note, Mode.RW)
+    return current, FL.Arc(arc.source, arc.kind, note, current.mode)
 
 
 def default_step_controllers(gait, thetas: str = DEFAULT_THETAS, **kw) -> dict[str, RegularWalking]:
@@ -103,13 +122,15 @@ def default_step_controllers(gait, thetas: str = DEFAULT_THETAS, **kw) -> dict[s
     from robustwalk.controllers.recovery import Recovery
 
     th = reflex_thetas(thetas)
-    return {"RW": RegularWalking(gait, **kw), "SD": StepDown(gait, th["SD"], **kw),
-            "SU": StepUp(gait, th["SU"], **kw), "RC": Recovery(gait, th["RC"], **kw)}
+    return {Mode.RW: RegularWalking(gait, **kw), Mode.SD: StepDown(gait, th[Mode.SD], **kw),
+            Mode.SU: StepUp(gait, th[Mode.SU], **kw), Mode.RC: Recovery(gait, th[Mode.RC], **kw)}
 
 
 class FsmWalking(RegularWalking):
     """The controller of Ch. VII: RW, SD, SU and the trip reflexes RE, RL, RC of Fig. 6.7,
-    switched by the surfaces of Fig. 7.2 (``controllers.fsm_logic``).
+    switched by the surfaces of Fig. 7.2 (``controllers.fsm_logic``). ``walked_modes``: the
+    modes walked (default every one; e.g. ("RW", "RE") for App. H.5's rapid elevation alone),
+    ``walked_why`` what the log says of a decision not walked.
 
     ``thresholds``: a ``fsm_logic.Thresholds`` (default ``Thresholds.for_gait``: the module's
     constants, with q_early computed for this gait's theta+/-). ``step_controllers``: a dict mode ->
@@ -122,12 +143,20 @@ class FsmWalking(RegularWalking):
     estimates use (default the measured robot's). ``thetas``: the reflexes' parameter set of
     the default step controllers (:data:`THETA_SETS`). Other options are rw's."""
 
+    capabilities = frozenset({Capability.STEP_UPDATE, Capability.FSM})
+
     def __init__(self, gait, *, thresholds: FL.Thresholds | None = None,
                  step_controllers: dict | None = None, robot_params=None,
                  transition: bool = True, sd_schedule: bool = True,
                  sd_design_drop: float = SD_DESIGN_DROP, thetas: str = DEFAULT_THETAS,
-                 su_schedule: bool = True, su_design_rise: float = SU_DESIGN_RISE, **kw):
+                 su_schedule: bool = True, su_design_rise: float = SU_DESIGN_RISE,
+                 walked_modes=None, walked_why: str | None = None, **kw):
         super().__init__(gait, **kw)
+        if walked_modes is not None and not {Mode.RW} <= set(walked_modes) <= set(FL.MODES):
+            raise ValueError(f"walked_modes must include RW and be of {', '.join(FL.MODES)}, "
+                             f"not {walked_modes!r}")
+        self.walked_modes = None if walked_modes is None else tuple(walked_modes)
+        self.walked_why = walked_why
         if thresholds is None:
             thresholds = FL.Thresholds.for_gait(gait.theta_plus, gait.theta_minus)
         self.thresholds = thresholds
@@ -142,7 +171,7 @@ class FsmWalking(RegularWalking):
         if missing:
             raise ValueError(f"step_controllers lacks {', '.join(sorted(missing))}")
         self.numbers = {m: StepNumbers.of(ctrls[m]) for m in STEP_MODES}
-        sd = ctrls["SD"]
+        sd = ctrls[Mode.SD]
         # with a StepDown as SD the machine knows its Theta^SD: (B), (C) and the schedule
         self.theta_sd = sd.theta if isinstance(sd, StepDown) else None
         self.theta_rw = ThetaSD.of_gait(gait)
@@ -163,13 +192,13 @@ class FsmWalking(RegularWalking):
         self._landing = None  # (s, q_abs, toe_x) of the last touchdown reading
         self._pending = None  # an early contact being confirmed (fsm_logic choice (i))
         self._toe_x0 = 0.0  # toe_x at the step's first reading (fsm_logic, choice (g))
-        self._step_mode = "RW"  # the mode the current step began in
+        self._step_mode = Mode.RW  # the mode the current step began in
 
     # -- what the encoders say ---------------------------------------------------------------
     def measured_dq(self, sensors: Sensors) -> np.ndarray:
         """The rates the machine reads: exact, or the law's numerical rates of the encoders
         (``outputs.sense``'s filter, as of the last sample)."""
-        if self.sensing == "exact":
+        if self.sensing == Sensing.EXACT:
             return np.asarray(sensors.dq, float)
         return np.array(self.state[O.S_DQF:O.S_DQF + L.N_DETAILED], float)
 
@@ -177,7 +206,7 @@ class FsmWalking(RegularWalking):
         """The angles the machine reads: exact, or quantised to the encoders' resolutions
         (``sensing="realistic"``, the same rounding as ``outputs.sense``)."""
         q = np.asarray(sensors.q, float)
-        if self.sensing == "exact":
+        if self.sensing == Sensing.EXACT:
             return q
         res = self.params[O.K_RES:O.K_RES + L.N_DETAILED]
         out = q.copy()
@@ -225,7 +254,7 @@ class FsmWalking(RegularWalking):
         SU's (its Theta^SU and its (6.4) swing rows alike). Ours, as the step-down schedule:
         Theta^SU and (6.4) are designed for one rise, 10 cm (Sec. 6.1)."""
         w = self._schedule_share(rise, self.su_design_rise)
-        rw, su = self.numbers["RW"], self.numbers["SU"]
+        rw, su = self.numbers[Mode.RW], self.numbers[Mode.SU]
         if w >= 1.0:
             return su
 
@@ -243,19 +272,19 @@ class FsmWalking(RegularWalking):
         after a landing more than Delta H below the tread left, an SD or transition step's
         swing row is raised for that drop (Sec. 5.3 (B)). The SD step walks the Theta^SD of
         :meth:`_load` (``_theta_walked``), and the transition is built on it."""
-        if mode == "SU" and self.su_schedule:
+        if mode == Mode.SU and self.su_schedule:
             return self.scheduled_su_numbers(height_change)
-        if self.theta_sd is None or mode not in ("SD", TRANSITION_MODE):
+        if self.theta_sd is None or mode not in (Mode.SD, TRANSITION_MODE):
             return self.numbers[mode]
         drop = drop_of(height_change, self.thresholds.delta_h)
-        theta = (self._theta_walked if mode == "SD"
+        theta = (self._theta_walked if mode == Mode.SD
                  else transition_theta(self.gait, self._theta_walked))
-        return sd_numbers(self.numbers["RW"], StepParams(mode, theta, drop))
+        return sd_numbers(self.numbers[Mode.RW], StepParams(mode, theta, drop))
 
     def _load(self, mode: str, height_change: float = 0.0) -> None:
         """Load the numbers of the step that begins (before ``start_of_step``); an SD step
         first schedules its Theta^SD on the drop."""
-        if mode == "SD" and self.theta_sd is not None:
+        if mode == Mode.SD and self.theta_sd is not None:
             self._theta_walked = self.scheduled_theta_sd(
                 drop_of(height_change, self.thresholds.delta_h))
         load_step_numbers(self, self.step_numbers(mode, height_change))
@@ -273,9 +302,11 @@ class FsmWalking(RegularWalking):
 
     def walked(self, state: FL.FsmState, arc: FL.Arc) -> tuple[FL.FsmState, FL.Arc]:
         """The state the controller walks for the machine's decision (``state``, ``arc``):
-        the whole machine of Fig. 7.2 walks every mode (a subclass with fewer reflexes maps the
-        others away, ``controllers.outer_elevation``)."""
-        return state, arc
+        the whole machine of Fig. 7.2 walks every mode; with ``walked_modes`` the others are
+        mapped away (:func:`restricted`)."""
+        if self.walked_modes is None:
+            return state, arc
+        return restricted(state, arc, self.fsm, self.walked_modes, self.walked_why)
 
     def _enter(self, state: FL.FsmState) -> None:
         self.fsm = state
@@ -303,8 +334,8 @@ class FsmWalking(RegularWalking):
         self._pending = None
         self.wake_time = None
         self._toe_x0 = self.guard_values(sensors)[2]
-        self._step_mode = "RW"
-        self._load("RW")
+        self._step_mode = Mode.RW
+        self._load(Mode.RW)
         super().reset(sensors)
 
     def on_event(self, sensors: Sensors, kind: str) -> None:
@@ -342,7 +373,7 @@ class FsmWalking(RegularWalking):
     def _apply(self, sensors: Sensors, state: FL.FsmState, s: float) -> None:
         entering = state.mode != self.fsm.mode
         self._enter(state)
-        if entering and state.mode == "RE":
+        if entering and state.mode == Mode.RE:
             self._rapid_elevation(sensors, s)
 
     def _confirm(self, sensors: Sensors) -> None:
@@ -379,8 +410,8 @@ class FsmWalking(RegularWalking):
         state, arc = self.machine_step(self.fsm, FL.Impact(h, s, q_abs, toe_x))
         self._log(sensors, "impact", arc, height_change=h, s=s, q_abs=q_abs, toe_x=toe_x)
         self._enter(state)
-        began_in_sd = self._step_mode == "SD"  # an SD step, a trip in it or not
-        if began_in_sd and state.mode == "RW" and self.transition:
+        began_in_sd = self._step_mode == Mode.SD  # an SD step, a trip in it or not
+        if began_in_sd and state.mode == Mode.RW and self.transition:
             self.mode = TRANSITION_MODE  # Sec. 5.3 (C): the machine is in RW
             self._load(TRANSITION_MODE, h)
         else:

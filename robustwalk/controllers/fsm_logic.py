@@ -54,116 +54,52 @@ With ``G := s >= s_early and q_abs >= q_early`` (the landing gate, :func:`landin
 The whole arc set is :data:`ARCS` (52 arcs; docs/controllers.md tabulates them): for each of
 the four step modes (36), the four impact arcs (7.3), (7.4), (7.5) and early impact, the shin
 trips (6.5) and (6.15), the toe's early trip (6.15) and its landing (3.18), which keeps the
-mode, and a trailing shin's closure (choice (j)), which keeps it too; a shin's and a toe's graze from RW, SU and RC (6; choice (i), :func:`confirm_trip`),
-which keep it too; RE's five impact arcs and RL's one; the two contact arcs of each reflex mode, which keep
+mode, and a trailing shin's closure (choice (j)), which keeps it too; a shin's and a toe's graze
+from RW, SU and RC (6; choice (i), :func:`confirm_trip`),
+which keep it too; RE's five impact arcs and RL's one; the two contact arcs of each reflex mode,
+which keep
 it.
 
 Choices where the thesis is silent or ambiguous (Ch. VIII (b): hand-tuned thresholds)
 -------------------------------------------------------------------------------------
-(a) The landing gate. (7.3)-(7.5) test ``s >= s_early`` alone, (6.15) calls a toe contact with
-    ``q_abs < q_early`` an early trip even when ``s >= s_early``, and (6.16) tests both: the
-    sets overlap. We take (6.15) at its word: in a step mode a touchdown is a landing (the legs
-    may swap, :func:`accepts_touchdown`, the (3.18) test of ``Controller.allow_relabel``) only
-    with G, so the step modes' impact surfaces read G; a late touchdown with the leg held back
-    is an early trip (as in Sec. 7.4.4's experiment: a trip at the end of a step, RE, then RC).
-    In RE a touchdown lands on s >= s_early alone (choice (h)); in RL every touchdown is the
-    landing (the thesis lowers the foot until it touches down). Reading the toe by s alone in
-    every mode was tried: it makes H.4's slightly short touchdowns landings, but it leaves
-    Sec. 7.4.4's sequence (RE at the end of a step, then RC) unreachable, which a test
-    replays; those touchdowns are kept out of RE by the choice of q_early instead ((e)).
-(b) An impact without G ("early impact", ours; in RE: s < s_early). The detailed model and
-    the robot refuse such a touchdown (a) and never report it; the design model's rigid impact
-    cannot be refused. The legs have swapped, so RE is moot; the new step is RC, the controller
-    "rejecting the tripping disturbance of the previous step" -- an early contact is a trip by
-    (6.15).
-(c) Contacts while RE or RL runs are absorbed: Fig. 6.7 has no arc between RE and RL, and the
-    reflex already running ends at the impact. The trip's toe position (t_0 of (6.16)) is the
-    first trip's.
-(d) ``s_early = 0.66`` (:data:`S_EARLY`, also the controllers' (3.18) gate, one value for the
-    one symbol). On the stored gait the swing toe peaks at s = 0.556 (7.4 cm) and is 6.6 cm up
-    and descending at s = 0.66; it is 5 cm (Delta H) up at s = 0.75. So every contact with
-    s >= s_early happens on the descending branch, where lowering (RL) continues what the gait
-    does anyway; and a plain landing on a rise between Delta H and 6.6 cm passes the gate and
-    reaches SU by (7.5) (with s_early past 0.75 no landing above Delta H would, and (7.5)
-    would be reachable only through RE). 0.66 lies between the two bounds; it also closes the
-    gait's clearance window s in [0.35, 0.65] (``gait.constraints``).
-(e) ``q_early`` (:func:`q_early_for` the gait; 3.2231 rad = 184.7 deg for the stored one):
-    (6.5) asks the swing leg to be "advanced sufficiently to yield the next step starting
-    with a value of s close to 0". The
-    next step's theta is pi - q_abs (the swing leg becomes the stance leg, (5.5)), so its first
-    s is ``(pi - q_abs - theta+) / (theta- - theta+)``; we ask it to be at most
-    :data:`S_NEXT_MAX` = 0.31: ``q_early = pi - theta+ - 0.31 (theta- - theta+)``
-    (:func:`q_early_for`). The value is read off rw's own landings on rough ground, the
-    "iterative simulation study" Ch. VIII (b) proposes for the thresholds: on the H.4
-    training terrains ``random:100``-``199`` (detailed model, 25 steps each, 2487 landings,
-    ``python -m studies.landings``) rw's landings have q_abs >= 3.2409 rad; 0.31 puts q_early
-    1.0 deg below the lowest, so no landing rw makes there is an early trip. The first
-    choice, 0.25 (q_early = 3.2468, from the gait's own retraction to 3.2847 rad past s = 1
-    with a 2.2 deg margin), called 4 of those landings early trips, and on ``random:9120``
-    such a landing (0.002 rad short, after a 4.9 cm drop) led to RE, RC and a fall where rw
-    walks. Along the stored orbit q_abs passes q_early before s = 0.56 (the toe's apex), so on
-    the undisturbed gait s >= s_early is the binding test and q_early bites when the swing leg
-    lags its schedule at s_early -- a leg held back by an obstacle.
-(g) A swing-toe closure is an event only once the swing toe has left its footprint: the step
-    must be older than :data:`DOUBLE_SUPPORT_TIME` = 50 ms and the toe must have moved forward
-    more than :data:`LIFT_TRAVEL` = 5 cm since the step began (:func:`toe_contact_counts`).
-    At the start of every step the swing toe stands where the double support left it (about
-    20 ms on the robot, Sec. 5.3), and on the detailed model's compliant ground it lifts and
-    touches down again there: on flat ground 25-35 ms into the step and 1.2-2.2 cm forward
-    (every other step); after the longer steps that follow a drop 32-38 ms in and 7-15 cm
-    forward (the toe drags as it lifts). Read by (6.15) such a closure is an "early trip" at
-    s < 0.1; it is the end of the double support, not a contact with anything new. Each bound
-    alone lets one kind of re-touch through. The real toe contacts measured early in a step
-    are a trailing toe scuffing a platform's top after a 20-25 cm drop, 50-72 ms in and
-    12-36 cm forward: they count (RE). Shin closures are
-    not filtered: the shin switch faces forward and is open in double support.
-(h) RE's landing. An RE step lands on s >= s_early alone ((3.18) as printed), and its impact
-    reads (6.16) without its q_abs term: on the tread it left, a stuck toe (|advance| <
-    c_fail) -> RC, a toe that moved on -> RW, whatever q_abs; onto a higher or lower tread
-    (7.5)/(7.4). Why not G: measured on the detailed model (12.5 cm riser at x = 0.98 m), a
-    failed elevation leaves the toe at the riser's foot with the leg held back, q_abs = 3.14
-    rad at s = 0.97, below q_early; with G the machine refuses that landing, and the robot
-    stands on the foot it calls the swing foot while the unloaded stance leg swings back: it
-    fell. Sending held-back landings that moved on to RC as well was measured worse on H.4
-    terrain (random:9048, 9120): RC's swing leg is lifted for a 10 cm obstacle and its knee
-    lands bent ((6.14)), and it fell where RW walks.
-(i) A graze from a block. (6.15) acts on the switch alone; a switch also closes when the
-    swing shin brushes a riser's corner or the toe scuffs a tread and the leg goes on, and on
-    H.4 ground most early closures are of that kind (the trailing leg leaving the tread
-    behind a riser, a toe scuffing a top), where RE's elevation, built for a foot blocked by
-    an obstacle ahead, changes the rest of the step for nothing and the landing that follows
-    slips. So an early contact is confirmed before RE: :data:`CONFIRM_TIME` = 3 ms after it,
-    from the encoders alone, the swing leg angle is compared with its extrapolation at the
-    contact's rate (``q_LA_sw(t0) + (t - t0) dq_LA_sw(t0)``); a lag of :data:`BLOCK_LAG` =
-    2 mrad or more (the leg held back) is a block and RE starts then, with App. F's elevation
-    from the phase reached; less is a graze and the mode is kept (:func:`confirm_trip`). Not in
-    SD (:data:`CONFIRMED_MODES`): there the swing foot leaves a platform above the stance foot
-    and a closure is the toe dragging on the top it must clear, which holds the leg angle back
-    no more than a graze does; left alone it lost the blind 15 and 18 cm drops (measured), and
-    the thesis's own run has an RE inside a step-down (Sec. 7.4.3). The values are read off rw walking H.4 training ground (``random:100``-``199``, 2-6.5 cm, the
-    detailed model): 3 ms after an early shin closure the lag is a median 5.2 mrad (10 % below
-    2.0) where the shin takes a blocking impulse (1 N s, ``SimOptions.trip_impulse``) within
-    30 ms and 0.9 mrad (90 % below 2.8) where it does not; after a toe closure it is a median
-    1.0 mrad.
-(j) A trailing shin (``Thresholds.trailing_shin``; off by default, on in ``rw+outer+re``).
-    On rough ground most early shin closures happen at the very start of a step (s = 0-0.1)
-    with the swing toe 0.2-0.5 m behind the stance toe: the trailing shin meeting the top edge
-    of the riser the robot has just stepped up. App. F's elevation is made to "place the swing
-    foot on top of the obstacle"; that obstacle's top is the tread the stance foot already
-    stands on, and the foot lands beyond it anyway. With ``trailing_shin`` a shin closure
-    without G whose whole swing shin is behind the stance toe (both its ends,
-    ``kinematics.swing_shin_front`` < 0, from the encoders) keeps the mode (arc
-    :data:`TRAILING_SHIN`), as rw does, which pushes through such a block. A toe behind the
-    stance toe is still a trip (SD's trailing toe on the platform it leaves needs RE,
-    choice (i)). Measured on training ground (``random:1000``-``1199`` at 2-6.5 cm, the
-    detailed model): rw+outer+re falls on 42 of 200 terrains with the thesis's reading and 37
-    with (j); the fsm on 52 and 54. So it is on for rw+outer+re and off for the fsm, whose
-    verification (the courses, the blind steps, H.4) is of the thesis's reading.
-(f) ``c_fail = 2 cm`` (:data:`C_FAIL`, "c_fail ~ 0"): more than the few millimetres a toe
-    pressed against a riser moves (toe compliance, the ground's 0.6 mm penetration, the
-    estimate's error), less than the swing toe's travel over the last 10 % of a step on the
-    stored gait (1.7 cm from s = 0.915, 18 cm from s_early). A successful elevation onto the
-    obstacle lands with h > Delta H and never reaches this test.
+The rules, each tested in ``tests/test_fsm_logic.py``; what each was measured on, and what was
+tried first, is docs/controllers.md ("The finite-state machine", "The fsm controller"):
+
+(a) The landing gate. (6.15) is taken at its word: in a step mode a touchdown is a landing
+    (the legs may swap, :func:`accepts_touchdown`, the (3.18) test of
+    ``Controller.allow_relabel``) only with G, so the step modes' impact surfaces read G; a
+    late touchdown with the leg held back is an early trip (Sec. 7.4.4: RE, then RC). In RE a
+    touchdown lands on s >= s_early alone ((h)); in RL every touchdown is the landing.
+(b) An impact without G ("early impact", ours; in RE: s < s_early), which only the design
+    model's rigid impact can produce: the new step is RC.
+(c) Contacts while RE or RL runs are absorbed (Fig. 6.7 has no arc between them); the trip's
+    toe position (t_0 of (6.16)) is the first trip's.
+(d) ``s_early`` (:data:`S_EARLY`, also the controllers' (3.18) gate: one value for the one
+    symbol) lies between the swing toe's apex on the stored gait and the phase at which the
+    descending toe is Delta H up, so every contact with s >= s_early is on the descending
+    branch and a plain landing on a rise just above Delta H reaches SU by (7.5).
+(e) ``q_early`` (:func:`q_early_for` the gait): (6.5)'s "advanced sufficiently to yield the
+    next step starting with a value of s close to 0" with the next step's first s at most
+    :data:`S_NEXT_MAX`: ``q_early = pi - theta+ - S_NEXT_MAX (theta- - theta+)``, read off
+    rw's own landings on H.4 training ground (``python -m studies.landings``).
+(f) ``c_fail`` (:data:`C_FAIL`, "c_fail ~ 0"): more than a toe pressed against a riser moves,
+    less than the swing toe's travel over the last tenth of a step.
+(g) A swing-toe closure is an event only off its footprint: the step older than
+    :data:`DOUBLE_SUPPORT_TIME` and the toe more than :data:`LIFT_TRAVEL` forward of where it
+    began (:func:`toe_contact_counts`); the re-touch at the end of the double support on the
+    compliant ground is no trip. Shin closures are not filtered.
+(h) RE's landing is on s >= s_early alone ((3.18) as printed), and its impact reads (6.16)
+    without its q_abs term: on the tread it left a stuck toe (|advance| < c_fail) -> RC, a toe
+    that moved on -> RW; onto a higher or lower tread (7.5)/(7.4).
+(i) A graze from a block: an early contact in RW, SU or RC (:data:`CONFIRMED_MODES`) is
+    confirmed :data:`CONFIRM_TIME` later from the encoders; a lag of the swing leg angle behind
+    its extrapolation at the contact's rate of :data:`BLOCK_LAG` or more is a block (RE from
+    the phase reached), less a graze (the mode kept, :func:`confirm_trip`). In SD the contacts
+    act at once (the toe dragging on the platform it leaves).
+(j) A trailing shin (``Thresholds.trailing_shin``; off by default, on in ``rw+outer+re``): a
+    shin closure without G whose whole swing shin is behind the stance toe
+    (``kinematics.swing_shin_front`` < 0) is the shin on the riser just climbed and keeps the
+    mode (arc :data:`TRAILING_SHIN`); a toe behind the stance toe is still a trip.
 
 Why a frozen state and a pure function: the controller keeps one :class:`FsmState` and
 replaces it at each event; the logic has no hidden memory, so a walk's event log replays to
@@ -176,18 +112,33 @@ with synthetic events alone. The controller's hooks map onto it: ``on_event(sens
 
 from __future__ import annotations
 
+import enum
 import math
 from dataclasses import dataclass
 from typing import Iterable, NamedTuple
 
+
+class Mode(enum.StrEnum):
+    """The modes of the machine (Figs. 6.7, 7.2), as the simulator records them per step."""
+
+    RW = "RW"  # regular walking (7.1)
+    SD = "SD"  # step-down (Sec. 5.2)
+    SU = "SU"  # step-up (Sec. 6.1)
+    RE = "RE"  # rapid elevation (Sec. 6.2.2, App. F)
+    RL = "RL"  # rapid lowering (Sec. 6.2.1)
+    RC = "RC"  # the recovery step (Sec. 6.2.1)
+    SD_TO_RW = "SD->RW"  # recorded only: Sec. 5.3 (C)'s transition step; the machine is in RW
+
+
 #: every mode the machine can be in (what the simulator records per step)
-MODES = ("RW", "SD", "SU", "RE", "RL", "RC")
+MODES = (Mode.RW, Mode.SD, Mode.SU, Mode.RE, Mode.RL, Mode.RC)
 #: modes that begin at an impact and last the step
-STEP_MODES = ("RW", "SD", "SU", "RC")
+STEP_MODES = (Mode.RW, Mode.SD, Mode.SU, Mode.RC)
 #: modes that begin at a trip inside a step and end at its impact (Fig. 6.7)
-REFLEX_MODES = ("RE", "RL")
+REFLEX_MODES = (Mode.RE, Mode.RL)
 #: the phase of (7.2), W = {RW, SD, SU, TR}, of each mode (TR is refined by Fig. 6.7)
-PHASE_OF_MODE = {"RW": "RW", "SD": "SD", "SU": "SU", "RE": "TR", "RL": "TR", "RC": "TR"}
+PHASE_OF_MODE = {Mode.RW: "RW", Mode.SD: "SD", Mode.SU: "SU", Mode.RE: "TR", Mode.RL: "TR",
+                 Mode.RC: "TR"}
 #: the event kinds
 EVENTS = ("impact", "toe", "shin")
 
@@ -210,7 +161,7 @@ DOUBLE_SUPPORT_TIME = 0.05
 CONFIRM_TIME = 0.003
 BLOCK_LAG = 0.002
 #: the step modes whose early contacts are confirmed; choice (i)
-CONFIRMED_MODES = ("RW", "SU", "RC")
+CONFIRMED_MODES = (Mode.RW, Mode.SU, Mode.RC)
 
 
 def q_early_for(theta_plus: float, theta_minus: float, s_next_max: float = S_NEXT_MAX) -> float:
@@ -319,7 +270,7 @@ class FsmState:
     """The machine's state: the ``mode`` and, in a reflex mode, the swing toe's horizontal
     position at the trip, ``trip_toe_x`` (t_0 of (6.16)); None otherwise."""
 
-    mode: str = "RW"
+    mode: str = Mode.RW
     trip_toe_x: float | None = None
 
     def __post_init__(self):
@@ -366,15 +317,17 @@ TRAILING_SHIN = "trailing shin (ours, (j)): the whole swing shin behind the stan
 def _arcs() -> frozenset[Arc]:
     arcs = set()
     for m in STEP_MODES:
-        arcs |= {Arc(m, "impact", RW_73, "RW"), Arc(m, "impact", SD_74, "SD"),
-                 Arc(m, "impact", SU_75, "SU"), Arc(m, "impact", EARLY_IMPACT, "RC"),
-                 Arc(m, "shin", LATE_TRIP_65, "RL"), Arc(m, "shin", EARLY_TRIP_615, "RE"),
-                 Arc(m, "toe", EARLY_TRIP_615, "RE"), Arc(m, "toe", LANDING_318, m),
+        arcs |= {Arc(m, "impact", RW_73, Mode.RW), Arc(m, "impact", SD_74, Mode.SD),
+                 Arc(m, "impact", SU_75, Mode.SU), Arc(m, "impact", EARLY_IMPACT, Mode.RC),
+                 Arc(m, "shin", LATE_TRIP_65, Mode.RL), Arc(m, "shin", EARLY_TRIP_615, Mode.RE),
+                 Arc(m, "toe", EARLY_TRIP_615, Mode.RE), Arc(m, "toe", LANDING_318, m),
                  Arc(m, "shin", TRAILING_SHIN, m)}
     arcs |= {Arc(m, sw, GRAZE, m) for m in CONFIRMED_MODES for sw in ("shin", "toe")}
-    arcs |= {Arc("RE", "impact", RE_RC_616, "RC"), Arc("RE", "impact", RW_73_NOT_616, "RW"),
-             Arc("RE", "impact", SD_74, "SD"), Arc("RE", "impact", SU_75, "SU"),
-             Arc("RE", "impact", RE_EARLY_IMPACT, "RC"), Arc("RL", "impact", RL_IMPACT, "RC")}
+    arcs |= {Arc(Mode.RE, "impact", RE_RC_616, Mode.RC), Arc(Mode.RE, "impact", RW_73_NOT_616,
+                                                             Mode.RW),
+             Arc(Mode.RE, "impact", SD_74, Mode.SD), Arc(Mode.RE, "impact", SU_75, Mode.SU),
+             Arc(Mode.RE, "impact", RE_EARLY_IMPACT, Mode.RC), Arc(Mode.RL, "impact", RL_IMPACT,
+                                                                   Mode.RC)}
     for m in REFLEX_MODES:
         arcs |= {Arc(m, "toe", ABSORBED, m), Arc(m, "shin", ABSORBED, m)}
     return frozenset(arcs)
@@ -405,31 +358,31 @@ def accepts_touchdown(state: FsmState, s: float, q_abs: float,
     the step? In RL always (the lowered foot's touchdown is the landing); in RE with
     s >= s_early, (3.18) as printed (choice (h)); otherwise only with the landing gate G (a
     touchdown without it is an early trip, (6.15))."""
-    if state.mode == "RL":
+    if state.mode == Mode.RL:
         return True
-    if state.mode == "RE":
+    if state.mode == Mode.RE:
         return s >= th.s_early
     return landing_gate(s, q_abs, th)
 
 
 def _impact_arc(mode: str, ev: Impact, trip_toe_x, th: Thresholds) -> Arc:
-    if mode == "RL":
-        return Arc("RL", "impact", RL_IMPACT, "RC")
-    if mode == "RE":
+    if mode == Mode.RL:
+        return Arc(Mode.RL, "impact", RL_IMPACT, Mode.RC)
+    if mode == Mode.RE:
         if ev.s < th.s_early:
-            return Arc("RE", "impact", RE_EARLY_IMPACT, "RC")
+            return Arc(Mode.RE, "impact", RE_EARLY_IMPACT, Mode.RC)
     elif not landing_gate(ev.s, ev.q_abs, th):
-        return Arc(mode, "impact", EARLY_IMPACT, "RC")
+        return Arc(mode, "impact", EARLY_IMPACT, Mode.RC)
     h = ev.height_change
     if h > th.delta_h:
-        return Arc(mode, "impact", SU_75, "SU")
+        return Arc(mode, "impact", SU_75, Mode.SU)
     if h < -th.delta_h:
-        return Arc(mode, "impact", SD_74, "SD")
-    if mode == "RE":  # |h| <= dH: stuck at the riser, or over a thin obstacle?
+        return Arc(mode, "impact", SD_74, Mode.SD)
+    if mode == Mode.RE:  # |h| <= dH: stuck at the riser, or over a thin obstacle?
         if abs(ev.toe_x - trip_toe_x) < th.c_fail:
-            return Arc("RE", "impact", RE_RC_616, "RC")
-        return Arc("RE", "impact", RW_73_NOT_616, "RW")
-    return Arc(mode, "impact", RW_73, "RW")
+            return Arc(Mode.RE, "impact", RE_RC_616, Mode.RC)
+        return Arc(Mode.RE, "impact", RW_73_NOT_616, Mode.RW)
+    return Arc(mode, "impact", RW_73, Mode.RW)
 
 
 def _contact_arc(mode: str, ev: Contact, th: Thresholds) -> Arc:
@@ -437,11 +390,11 @@ def _contact_arc(mode: str, ev: Contact, th: Thresholds) -> Arc:
         return Arc(mode, ev.switch, ABSORBED, mode)
     if landing_gate(ev.s, ev.q_abs, th):
         if ev.switch == "shin":
-            return Arc(mode, "shin", LATE_TRIP_65, "RL")
+            return Arc(mode, "shin", LATE_TRIP_65, Mode.RL)
         return Arc(mode, "toe", LANDING_318, mode)
     if ev.switch == "shin" and th.trailing_shin and ev.shin_front < 0.0:
         return Arc(mode, "shin", TRAILING_SHIN, mode)
-    return Arc(mode, ev.switch, EARLY_TRIP_615, "RE")
+    return Arc(mode, ev.switch, EARLY_TRIP_615, Mode.RE)
 
 
 def step(state: FsmState, event: Contact | Impact,

@@ -17,10 +17,9 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+import enum
 
 import numpy as np
-
-from robustwalk import layout as L
 
 
 @dataclass
@@ -37,11 +36,39 @@ class Sensors:
     step_time: float  # time since the current step began (s)
 
 
+class Sensing(enum.StrEnum):
+    """What the controllers read (``controllers.base``): exact readings, or the robot's
+    quantised encoders with numerically differentiated rates."""
+
+    EXACT = "exact"
+    REALISTIC = "realistic"
+
+
+#: the sensing modes' names, as every command's ``--sensing`` takes them
+SENSING = tuple(s.value for s in Sensing)
+
+
+class Capability(enum.StrEnum):
+    """What a controller declares it can do beyond the simulator's interface (its
+    :attr:`Controller.capabilities`); a wrapper or a walk record asks these, never ``hasattr``."""
+
+    #: takes a step-to-step update u(k) (App. H.2.2): ``set_update``, ``update_policy`` (called
+    #: at each step's start) and the compiled law's section snapshot (``outputs.K_SNAP_DELAY``)
+    STEP_UPDATE = "step_update"
+    #: a finite-state machine: ``transitions`` (the arcs taken), ``thetas`` (its reflexes' set)
+    FSM = "fsm"
+    #: an outer loop (App. H): ``delay``, ``applied`` (u in force per step), ``log`` (sections)
+    OUTER_LOOP = "outer_loop"
+
+
 class Controller(ABC):
     """Base class of controllers: explicit state, stepped by the simulator.
 
     Subclasses implement :meth:`torques`; the hooks have safe defaults.
     """
+
+    #: what it can do beyond this interface (:class:`Capability`)
+    capabilities: frozenset = frozenset()
 
     #: the finite-state-machine mode ("RW", "SD", ...): recorded at the start of each step, and
     #: every change of it (after any hook) as a "mode" event
@@ -88,15 +115,20 @@ class CompiledController(Controller):
     updated in place: integrators, filters). ``switches`` is a float64 array
     [toe_st, toe_sw, shin_st, shin_sw]. The Python hooks (``reset``, ``on_step``,
     ``on_event``, ``allow_relabel``) still run at events, and may change ``params``
-    (event-based updates, App. H). :meth:`torques` calls the same kernel, so both paths give the same torques.
+    (event-based updates, App. H). :meth:`torques` calls the same kernel, so both paths give the
+    same torques.
     """
 
     kernel = None  # set by subclasses: a numba function, see above
     params: np.ndarray
     state: np.ndarray
 
+    def law_kernel(self):
+        """The numba function of the per-sample law (a wrapper answers its inner's)."""
+        return type(self).kernel
+
     def torques(self, sensors: Sensors) -> np.ndarray:
         sw = np.array([sensors.toe_switch[0], sensors.toe_switch[1],
                        sensors.shin_switch[0], sensors.shin_switch[1]], dtype=float)
-        return type(self).kernel(sensors.t, sensors.step_time, sensors.q, sensors.dq, sw,
+        return self.law_kernel()(sensors.t, sensors.step_time, sensors.q, sensors.dq, sw,
                                  self.params, self.state)

@@ -1,10 +1,22 @@
-"""The event-based outer loop of App. H on rw: ``rw+outer``, u(k) = sat_nu(K xi(k)).
+"""The event-based outer loop of App. H, u(k) = sat_nu(K xi(k)): :class:`OuterLoop`, a
+wrapper over any inner controller that takes a step-to-step update (``rw+outer`` is it over
+rw, ``rw+outer+re`` over the fsm restricted to RW and RE; ``controllers.registry``).
+
+**Composition.** The outer loop owns the design, the section's bookkeeping and the update law;
+the inner controller owns the torques, the hooks and the numbers of each step. The wrapper is
+the controller the simulator steps: every hook and the compiled law are the inner's, and the
+inner calls the wrapper back at each step's start through its ``update_policy`` (the inner
+declares ``Capability.STEP_UPDATE``). So the outer loop walks exactly what the inner walks, plus
+u(k); with K = 0 it walks the inner bit for bit. An inner that is a finite-state machine is
+updated in every step, whatever its mode (u(k) is added to the step's own coefficients); which
+steps a loop over the whole machine should act in is that loop's choice (its own rule, e.g.
+``update_modes``), not the wrapper's.
 
 **Timing** (the protocol the map was identified with, ``poincare.rollouts``, "Causality at a
 delayed section"). The Poincare section of step k is the controller's own reading ``delay`` s
 into step k: the first 1 ms sample with ``step_time >= delay - 1e-9``, snapshotted by the
 compiled law (``outputs.vc_kernel``, ``K_SNAP_DELAY``). At the start of step k+1 (the impact
-or relabelling) :meth:`OuterLoopWalking.start_of_step`, through ``update_policy``, builds
+or relabelling) the inner's ``start_of_step`` calls :meth:`OuterLoop._policy`, which builds
 
     xi(k) = (x+(k) - x+*, v(k), d(k))      (H.11), 15 numbers,
 
@@ -15,7 +27,8 @@ at that landing (``kinematics.height_change_estimate``); it then sets
     u(k) = clip(K T xi(k), -nu, nu)        ((H.15), T the design's projection, identity if none)
 
 with ``RegularWalking.set_update`` for the whole of step k+1. The first step of a walk (no
-section yet; with delay 0 too) and a step that follows one shorter than ``delay`` (no section taken) get u = 0.
+section yet; with delay 0 too) and a step that follows one shorter than ``delay`` (no section taken)
+get u = 0.
 d of the walk's first step is 0 (the walk starts on level ground, no landing began it). With
 ``delay = 0`` the section is the reading at the step's start and u(k) acts in step k itself, as
 in the thesis and in the rollouts' delay-0 protocol.
@@ -34,142 +47,28 @@ their rates, optional ``landing``: bool}. :func:`parse_design` checks them.
 
 from __future__ import annotations
 
-import json
-import math
-from pathlib import Path
 
 import numpy as np
 
 from robustwalk.controllers import outputs as O
+from robustwalk.controllers.interface import Capability, CompiledController
 from robustwalk.controllers.regular import RegularWalking
-from robustwalk.controllers.outer_section import N_SECTION, N_STATE, section_state
+from robustwalk.controllers.outer_section import section_state
 from robustwalk.kinematics import height_change_estimate
 from robustwalk.controllers.update_law import N_INPUTS
 from robustwalk.params import MabelParams
 
-#: the package's default design file (made by ``python -m robustwalk.design``), and its map
-#: (``<stem>.map.json``, the file ``python -m lmi --system`` and ``studies.tradeoff`` read)
-DEFAULT_DESIGN = Path(__file__).resolve().parents[1] / "data" / "outer_design.json"
-DEFAULT_MAP = DEFAULT_DESIGN.with_name("outer_design.map.json")
-#: how to make them
-MAKE_DESIGN = "python -m robustwalk.design --nu 5.14 --out robustwalk/data/outer_design.json"
+from robustwalk.controllers.outer_design import (  # noqa: F401 (re-exported)
+    DEFAULT_DESIGN, DEFAULT_MAP, MAKE_DESIGN, DesignFileError, OuterDesign, load_design,
+    parse_design, shipped_design, shipped_map)
 
 
-def shipped_design() -> Path | None:
-    """The robot's shipped design JSON, None until it is generated."""
-    return DEFAULT_DESIGN if DEFAULT_DESIGN.is_file() else None
-
-
-def shipped_map() -> Path | None:
-    """The robot's shipped map, None until it is generated."""
-    return DEFAULT_MAP if DEFAULT_MAP.is_file() else None
-
-
-def _matrix(value, key: str, shape_text: str) -> np.ndarray:
-    try:
-        a = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"design key {key!r} must be a numeric {shape_text}") from None
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"design key {key!r} must be finite")
-    return a
-
-
-def _inputs(design: dict) -> list[int]:
-    inputs = design.get("inputs")
-    if inputs is None:
-        return list(range(N_INPUTS))
-    if (not isinstance(inputs, list) or not inputs
-            or any(not isinstance(i, int) or isinstance(i, bool) for i in inputs)
-            or inputs != sorted(set(inputs)) or inputs[0] < 0 or inputs[-1] >= N_INPUTS):
-        raise ValueError(f"design key 'inputs' must list distinct input indices in "
-                         f"0..{N_INPUTS - 1} in order, not {inputs!r}")
-    return inputs
-
-
-def parse_design(design: dict) -> dict:
-    """Check a design dict; returns {"K" (len(inputs), r + landing), "T" (r, 15), "nu" (rad,
-    scalar or (2,)), "delay" (s), "x_star" (12,), "inputs", "landing"}. A missing or
-    mis-shaped field raises ValueError naming it."""
-    if not isinstance(design, dict):
-        raise ValueError("the design must be a JSON object")
-    if "K" not in design:
-        raise ValueError("design key 'K' is missing")
-    inputs = _inputs(design)
-    sec = design.get("section")
-    landing = isinstance(sec, dict) and sec.get("landing", False)
-    if not isinstance(landing, bool):
-        raise ValueError("design key 'section.landing' must be true or false")
-    K = _matrix(design["K"], "K", f"{len(inputs)} x r matrix")
-    if K.ndim != 2 or K.shape[0] != len(inputs) or K.shape[1] < 1 + landing:
-        raise ValueError(f"design key 'K' must be {len(inputs)} x r (one row per input), "
-                         f"not {K.shape}")
-    r = K.shape[1] - landing
-    if design.get("projection") is not None:
-        T = _matrix(design["projection"], "projection", f"r x {N_STATE} matrix")
-        if T.shape != (r, N_STATE):
-            raise ValueError(f"design key 'projection' must be {r} x {N_STATE} (K is "
-                             f"{K.shape[0]} x {K.shape[1]}), not {T.shape}")
-    else:
-        if r != N_STATE:
-            raise ValueError(f"design key 'K' must be {len(inputs)} x {N_STATE + landing} "
-                             f"without a 'projection', not {K.shape}")
-        T = np.eye(N_STATE)
-    if "nu_rad" in design:
-        nu = _matrix(design["nu_rad"], "nu_rad", "number or 2 numbers (rad)")
-        key = "nu_rad"
-    elif "nu_deg" in design:
-        nu = np.radians(_matrix(design["nu_deg"], "nu_deg", "number or 2 numbers (deg)"))
-        key = "nu_deg"
-    else:
-        raise ValueError("design key 'nu_rad' (or 'nu_deg') is missing")
-    if nu.shape not in ((), (N_INPUTS,)) or np.any(nu <= 0.0):
-        raise ValueError(f"design key {key!r} must be one positive number or {N_INPUTS}")
-    if not isinstance(sec, dict):
-        raise ValueError("design key 'section' ({'delay': s, 'x_star': [12 numbers]}) is missing")
-    if "delay" not in sec:
-        raise ValueError("design key 'section.delay' is missing")
-    delay = _matrix(sec["delay"], "section.delay", "number (s)")
-    if delay.shape != () or float(delay) < 0.0:
-        raise ValueError("design key 'section.delay' must be one number >= 0 (s)")
-    if landing and float(delay) == 0.0:
-        raise ValueError("design key 'section.landing' needs a delayed section (delay > 0)")
-    if "x_star" not in sec:
-        raise ValueError("design key 'section.x_star' is missing")
-    raw = sec["x_star"]
-    # one x+* for both legs, or one per physical stance leg (the detailed model's orbit is
-    # period two: the measured robot's legs differ, Table 4.2)
-    per_leg = raw if isinstance(raw, dict) else {"left": raw, "right": raw}
-    x_star = {}
-    for leg in ("left", "right"):
-        if leg not in per_leg:
-            raise ValueError(f"design key 'section.x_star.{leg}' is missing")
-        x = _matrix(per_leg[leg], "section.x_star", f"list of {N_SECTION} numbers")
-        if x.shape != (N_SECTION,):
-            raise ValueError(f"design key 'section.x_star' must have {N_SECTION} numbers per "
-                             f"leg, not shape {x.shape}")
-        x_star[leg] = x
-    return {"K": K, "T": T, "nu": nu, "delay": float(delay), "x_star": x_star,
-            "inputs": inputs, "landing": landing}
-
-
-def load_design(gain=None) -> dict:
-    """A design dict from ``gain``: a dict (returned as is), a path to the design JSON, or None
-    for the package's default file (an error that says how to make it if absent)."""
-    if isinstance(gain, dict):
-        return gain
-    path = Path(gain) if gain is not None else DEFAULT_DESIGN
-    if not path.is_file():
-        if gain is None:
-            raise FileNotFoundError(f"no outer-loop design at {DEFAULT_DESIGN}: make it with "
-                                    f"`{MAKE_DESIGN}`, or give a gain file (--gain FILE)")
-        raise FileNotFoundError(f"gain file not found: {path}")
-    with open(path) as fh:
-        return json.load(fh)
-
-
-class OuterLoopWalking(RegularWalking):
-    """rw with the event-based update u(k) = sat_nu(K T xi(k)) (module docstring).
+class OuterLoop(CompiledController):
+    """The outer loop (module docstring) around ``inner``, a controller that declares
+    ``Capability.STEP_UPDATE``. ``design``: an ``OuterDesign``, its record or a path (None: the
+    shipped design). ``robot``: the ``MabelParams`` the landing's height estimate uses (default
+    the measured robot's). ``update_modes``: the step modes u(k) acts in (None: every step); in
+    a step of another mode u = 0 is in force, and it is v of the next section.
 
     Explicit state: :attr:`last_u` (the update in force this step, v of the next section),
     :attr:`last_d` (the height-change estimate of the landing that began this step),
@@ -177,18 +76,73 @@ class OuterLoopWalking(RegularWalking):
     :attr:`applied` (the update in force in each step begun, index = step).
     """
 
-    mode = "RW"
-
-    def __init__(self, gait, design, **kw):
-        super().__init__(gait, **kw)
-        d = parse_design(design)
-        self.K, self.projection, self.nu = d["K"], d["T"], d["nu"]
-        self.delay, self.x_star = d["delay"], d["x_star"]
-        self.inputs, self.landing = d["inputs"], d["landing"]
-        self.robot = kw.get("params") if kw.get("params") is not None else MabelParams()
-        self.params[O.K_SNAP_DELAY] = self.delay if self.delay > 0.0 else O.SNAP_OFF
-        self.update_policy = self._policy
+    def __init__(self, inner, design=None, *, robot: MabelParams | None = None,
+                 update_modes=None):
+        if Capability.STEP_UPDATE not in inner.capabilities:
+            raise ValueError(f"{type(inner).__name__} takes no step-to-step update: the outer "
+                             f"loop cannot wrap it")
+        self.inner = inner
+        d = load_design(design)
+        self.design = d
+        self.K, self.projection, self.nu = d.K, d.T, d.nu
+        self.delay, self.x_star = d.delay, d.x_star
+        self.inputs, self.landing = d.inputs, d.landing
+        self.robot = robot if robot is not None else MabelParams()
+        self.update_modes = None if update_modes is None else frozenset(update_modes)
+        inner.params[O.K_SNAP_DELAY] = self.delay if self.delay > 0.0 else O.SNAP_OFF
+        inner.update_policy = self._policy
         self._clear()
+
+    # -- the simulator's interface: the inner's ----------------------------------------------
+    @property
+    def capabilities(self) -> frozenset:
+        return self.inner.capabilities | {Capability.OUTER_LOOP}
+
+    @property
+    def params(self) -> np.ndarray:
+        return self.inner.params
+
+    @property
+    def state(self) -> np.ndarray:
+        return self.inner.state
+
+    @property
+    def mode(self) -> str:
+        return self.inner.mode
+
+    @mode.setter
+    def mode(self, value: str) -> None:
+        self.inner.mode = value
+
+    @property
+    def wake_time(self):
+        return self.inner.wake_time
+
+    @wake_time.setter
+    def wake_time(self, value) -> None:
+        self.inner.wake_time = value
+
+    def law_kernel(self):
+        return self.inner.law_kernel()
+
+    def torques(self, sensors):
+        return self.inner.torques(sensors)
+
+    def allow_relabel(self, sensors) -> bool:
+        return self.inner.allow_relabel(sensors)
+
+    def on_step(self, sensors) -> None:
+        self.inner.on_step(sensors)
+
+    def on_event(self, sensors, kind: str) -> None:
+        self.inner.on_event(sensors, kind)
+
+    def __getattr__(self, name: str):
+        # read-only views of the inner (gait, law, alpha, transitions, ...); the interface
+        # above is explicit, so nothing the simulator calls is found this way
+        if name == "inner":
+            raise AttributeError(name)
+        return getattr(self.inner, name)
 
     def _clear(self) -> None:
         self.last_u = np.zeros(N_INPUTS)
@@ -222,16 +176,26 @@ class OuterLoopWalking(RegularWalking):
 
     def reset(self, sensors) -> None:
         self._clear()
-        super().reset(sensors)
+        self.inner.reset(sensors)
 
     def _d_estimate(self, sensors) -> float:
         if sensors.step == 0:
             return 0.0  # the walk's first step: no landing began it
         return height_change_estimate(sensors.q, self.robot, sensors.stance)
 
-    def _policy(self, sensors) -> np.ndarray:
-        """``update_policy``: called by ``RegularWalking.start_of_step`` at every step's start
-        (after the relabelling, before the detailed-model modifications)."""
+    def _policy(self, sensors) -> np.ndarray | None:
+        """The inner's ``update_policy``: called by ``RegularWalking.start_of_step`` at every
+        step's start (after the relabelling and the step's numbers, before the detailed-model
+        modifications); None in a step whose mode is not in :attr:`update_modes`."""
+        u = self._decide(sensors)
+        if self.update_modes is not None and self.inner.mode not in self.update_modes:
+            u = None
+        self.last_u = np.zeros(N_INPUTS) if u is None else u
+        self.applied.append(self.last_u)
+        return u
+
+    def _decide(self, sensors) -> np.ndarray:
+        """u(k) for the step that begins (module docstring), the section logged."""
         step = int(sensors.step)
         if self.delay == 0.0:
             # the section is this very reading; u(k) acts in step k (none in the first step)
@@ -257,10 +221,15 @@ class OuterLoopWalking(RegularWalking):
             else:
                 u = np.zeros(N_INPUTS)  # no section read in the step before (or no step before)
             self.state[O.S_SNAP_TAKEN] = 0.0  # the new step's section is still to come
-        self.last_u, self.last_d = u, d
-        self.applied.append(u)
+        self.last_d = d
         return u
 
 
-__all__ = ["OuterLoopWalking", "parse_design", "load_design", "DEFAULT_DESIGN", "DEFAULT_MAP",
-           "MAKE_DESIGN", "shipped_design", "shipped_map"]
+def outer_loop_rw(gait, design=None, **kw) -> OuterLoop:
+    """``rw+outer``: the outer loop around rw (``RegularWalking(gait, **kw)``)."""
+    return OuterLoop(RegularWalking(gait, **kw), design, robot=kw.get("params"))
+
+
+__all__ = ["OuterLoop", "outer_loop_rw", "OuterDesign", "DesignFileError", "parse_design",
+           "load_design", "DEFAULT_DESIGN", "DEFAULT_MAP", "MAKE_DESIGN", "shipped_design",
+           "shipped_map"]

@@ -1,7 +1,8 @@
 """Virtual-constraint outputs (5.1)-(5.5) and the compiled control law shared by the
 ``baseline`` and ``rw`` controllers.
 
-What the controller sees is the :class:`~robustwalk.controllers.interface.Sensors` reading (relabelled
+What the controller sees is the :class:`~robustwalk.controllers.interface.Sensors` reading
+(relabelled
 detailed coordinates (3.27), stance first). From it the design coordinates (3.1) are read
 directly, ``q_s = (q_LA_st, q_mLS_st, q_Bsp_st, q_LA_sw, q_mLS_sw, q_T)``: every one is an
 encoder of Sec. 2.3.
@@ -266,7 +267,8 @@ def vc_kernel(t, step_time, q, dq, switches, params, state):
         e = np.zeros(N_OUT)
         for i in range(N_OUT):
             state[S_IY + i] += y[i] * params[K_DT] if step_time > 0.0 else 0.0
-            e[i] = params[K_KP + i] * y[i] + params[K_KD + i] * dy[i] + params[K_KI + i] * state[S_IY + i]
+            e[i] = (params[K_KP + i] * y[i] + params[K_KD + i] * dy[i]
+                    + params[K_KI + i] * state[S_IY + i])
         if not rw:
             u[0] = ff[0] - e[0]
         u[1] = ff[1] + e[3] / g

@@ -33,7 +33,7 @@ on the detailed model). With Theta^RC equal to rw's values (:meth:`ThetaRC.of_ga
 step is the business of whoever switches it in (the FSM, or a test harness).
 
 The optimised Theta^RC lives in package data ``robustwalk/data/recovery.json``, made by
-``python -m robustwalk.gait.recovery_design --write``; :func:`load_theta` reads it.
+``python -m robustwalk.reflexes.optimise_recovery --write``; :func:`load_theta` reads it.
 """
 
 from __future__ import annotations
@@ -45,10 +45,12 @@ from pathlib import Path
 import numpy as np
 
 from robustwalk.controllers import outputs as O
-from robustwalk.controllers.elevation import GAMMA_LS_MLS, ROW_MLS_SW, elevation
+from robustwalk.controllers.elevation import GAMMA_LS_MLS, elevation
+from robustwalk.controllers.outputs import ROW_MLS_SW
 from robustwalk.controllers.regular import RegularWalking
 from robustwalk.controllers.step_up import ROW_LA_SW
 from robustwalk.controllers.torso_theta import TORSO_ROW, TorsoTheta
+from robustwalk.controllers.fsm_logic import Mode
 
 #: the coefficients of the torso row that Theta^RC redesigns (6.6): all but the last
 ALPHA_T_INDEX = (0, 1, 2, 3, 4)
@@ -58,7 +60,7 @@ Q_LS_SW_T2B_BAND = (math.radians(20.0), math.radians(26.0))
 Q_LS_LANDING = 0.5 * (Q_LS_SW_T2B_BAND[0] + Q_LS_SW_T2B_BAND[1])
 #: package data: the optimised Theta^RC and its figures (``robustwalk.reflexes.theta_rc``)
 RECOVERY_PATH = Path(__file__).resolve().parents[1] / "data" / "recovery.json"
-MAKE_RECOVERY = "python -m robustwalk.gait.recovery_design --write"
+MAKE_RECOVERY = "python -m robustwalk.reflexes.optimise_recovery --write"
 
 
 @dataclass(frozen=True)
@@ -85,7 +87,7 @@ class Recovery(RegularWalking):
     ``theta`` defaults to the stored optimum (:func:`load_theta`). On the detailed model pass
     ``gamma_vc`` (App. E (E.1)) and ``detailed_mods`` as for rw."""
 
-    mode = "RC"
+    mode = Mode.RC
 
     def __init__(self, gait, theta: ThetaRC | None = None, *, swing_rows: bool = True, **kw):
         super().__init__(gait, **kw)

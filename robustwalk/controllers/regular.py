@@ -21,11 +21,12 @@ import math
 import numpy as np
 
 from robustwalk import layout as L
-from robustwalk.controllers.interface import Sensors
+from robustwalk.controllers.interface import Capability, Sensors
 from robustwalk.controllers import outputs as O
 from robustwalk.controllers.base import VirtualConstraintController
 from robustwalk.controllers.update_law import ROWS, control_coefficients
 from robustwalk.params import Transmission
+from robustwalk.controllers.fsm_logic import Mode
 
 #: alpha_vc^RW of (7.1): N m/rad, N m s/rad at the motor, rad at the motor
 ALPHA_VC_RW = (1.8, 0.1297, 2.7)
@@ -44,9 +45,11 @@ class RegularWalking(VirtualConstraintController):
     """Three outputs and the virtual compliance (5.7), (7.1)."""
 
     kind = 1
-    mode = "RW"
+    mode = Mode.RW
+    capabilities = frozenset({Capability.STEP_UPDATE})
 
-    def __init__(self, gait, *, detailed_mods: bool = False, scuff_threshold: float = math.radians(10.0),
+    def __init__(self, gait, *, detailed_mods: bool = False,
+                 scuff_threshold: float = math.radians(10.0),
                  scuff_gain: float = SCUFF_GAIN, knee_nominal: float = math.radians(60.0),
                  soften_gain: float = 2.0, **kw):
         kw.setdefault("s_extend", S_EXTEND_RW)
@@ -63,7 +66,9 @@ class RegularWalking(VirtualConstraintController):
 
     # -- the step-to-step update (App. H.2.2) --------------------------------------------------
     update = None  # u(k) for the current step (rad, (H.7)), None: none
-    update_policy = None  # callable(sensors) -> u(k) at each step's start (the outer loop)
+    #: callable(sensors) -> u(k) at each step's start (the outer loop), or None for a step it
+    #: does not act in
+    update_policy = None
 
     def set_update(self, u) -> None:
         """Add the control polynomials (H.4)-(H.6) of u = [alpha^1, alpha^2] (rad) to the
@@ -74,7 +79,9 @@ class RegularWalking(VirtualConstraintController):
     def start_of_step(self, sensors: Sensors) -> None:
         self.update = None
         if self.update_policy is not None:
-            self.set_update(self.update_policy(sensors))
+            u = self.update_policy(sensors)
+            if u is not None:
+                self.set_update(u)
         self.params[O.K_KVC] = self.k_vc_nominal
         if not self.detailed_mods:
             return

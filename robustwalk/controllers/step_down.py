@@ -24,10 +24,12 @@ height is increased according to the platform height calculated at impact" (here
 :func:`raised_swing_row`) and (C) "a one-step transition phase ... between the step-down and
 baseline controller" (here :func:`transition_theta`, :class:`StepDownTransition`, mode
 "SD->RW"). :func:`step_down_params` and :func:`transition_params` give what a switch loads
-for each step (:func:`sd_numbers`, loaded by ``step_numbers.load_step_numbers``); :class:`BlindStepDown` is the blind harness that uses them.
+for each step (:func:`sd_numbers`, loaded by ``step_numbers.load_step_numbers``);
+:class:`BlindStepDown` is the blind harness that uses them.
 
 The optimised Theta^SD lives in package data ``robustwalk/data/step_down.json``, made by
-``python -m robustwalk.gait.step_down_design --write`` (the optimisation (5.9)-(5.14) on the design
+``python -m robustwalk.reflexes.optimise_step_down --write`` (the optimisation (5.9)-(5.14) on the
+design
 model, ``robustwalk.reflexes.theta_sd``); :func:`load_theta` reads it.
 """
 
@@ -40,9 +42,9 @@ import numpy as np
 
 from robustwalk.bezier import N_COEFF
 from robustwalk.controllers.interface import Sensors
-from robustwalk.controllers import outputs as O
-from robustwalk.controllers.elevation import GAMMA_LS_MLS, ROW_MLS_SW, shortened_leg_shape
-from robustwalk.controllers.fsm_logic import DELTA_H
+from robustwalk.controllers.elevation import GAMMA_LS_MLS, shortened_leg_shape
+from robustwalk.controllers.outputs import ROW_MLS_SW
+from robustwalk.controllers.fsm_logic import DELTA_H, Mode
 from robustwalk.controllers.regular import RegularWalking
 from robustwalk.kinematics import height_change_estimate
 from robustwalk.controllers.step_numbers import StepNumbers, load_step_numbers
@@ -52,7 +54,7 @@ from robustwalk.controllers.torso_theta import TORSO_ROW, TorsoTheta
 ALPHA_T_INDEX = (1, 2, 3, 4)
 #: package data: the optimised Theta^SD and its figures (``robustwalk.reflexes.theta_sd``)
 STEP_DOWN_PATH = Path(__file__).resolve().parents[1] / "data" / "step_down.json"
-MAKE_STEP_DOWN = "python -m robustwalk.gait.step_down_design --write"
+MAKE_STEP_DOWN = "python -m robustwalk.reflexes.optimise_step_down --write"
 
 
 @dataclass(frozen=True)
@@ -125,7 +127,7 @@ def drop_of(height: float, delta_h: float = DELTA_H) -> float:
 def step_down_params(theta_sd: ThetaSD, height: float, delta_h: float = DELTA_H) -> StepParams:
     """The SD step (t1 to t2) after a landing estimated ``height`` (m) below: Theta^SD (5.8) and
     (B)'s raise for that drop."""
-    return StepParams("SD", theta_sd, drop_of(height, delta_h))
+    return StepParams(Mode.SD, theta_sd, drop_of(height, delta_h))
 
 
 def transition_params(gait, theta_sd: ThetaSD, height: float,
@@ -133,7 +135,7 @@ def transition_params(gait, theta_sd: ThetaSD, height: float,
     """The transition step after SD ((C)): :func:`transition_theta`; ``height`` is the estimate
     at the impact that ended the SD step, so (B) raises the swing row only if that landing
     dropped again (on a flat lower tread it is rw's row)."""
-    return StepParams("SD->RW", transition_theta(gait, theta_sd), drop_of(height, delta_h))
+    return StepParams(Mode.SD_TO_RW, transition_theta(gait, theta_sd), drop_of(height, delta_h))
 
 
 def sd_numbers(base: StepNumbers, p: StepParams) -> StepNumbers:
@@ -155,12 +157,12 @@ class StepDown(RegularWalking):
     raises the swing leg-shape row by (B) (:func:`raised_swing_row`; default 0, Sec. 5.2.2's
     rw row)."""
 
-    mode = "SD"
+    mode = Mode.SD
 
     def __init__(self, gait, theta: ThetaSD | None = None, *, drop: float = 0.0, **kw):
         super().__init__(gait, **kw)
         self.theta = theta if theta is not None else load_theta()
-        p = StepParams("SD", self.theta, float(drop))
+        p = StepParams(Mode.SD, self.theta, float(drop))
         load_step_numbers(self, sd_numbers(StepNumbers.of(self), p), p.mode)
 
 
@@ -168,7 +170,7 @@ class StepDownTransition(RegularWalking):
     """The transition step SD -> RW ((C) of Sec. 5.3, :func:`transition_params`), mode
     "SD->RW"; ``height`` (m) is the estimate at the impact that began it."""
 
-    mode = "SD->RW"
+    mode = Mode.SD_TO_RW
 
     def __init__(self, gait, theta_sd: ThetaSD | None = None, *, height: float = 0.0,
                  delta_h: float = DELTA_H, **kw):
@@ -190,7 +192,7 @@ class BlindStepDown(RegularWalking):
 
     def __init__(self, gait, theta: ThetaSD | None = None, *, delta_h: float = DELTA_H,
                  raise_swing: bool = True, transition: bool = True, robot_params=None, **kw):
-        self.mode = "RW"
+        self.mode = Mode.RW
         self.estimates = []
         self.delta_h = delta_h
         self.raise_swing = raise_swing
@@ -207,10 +209,10 @@ class BlindStepDown(RegularWalking):
         values (written as they are, so the walk is rw's bit for bit)."""
         if step > 0 and h < -self.delta_h:
             p = step_down_params(self.theta_sd, h, self.delta_h)
-        elif self.transition and self.mode == "SD":
+        elif self.transition and self.mode == Mode.SD:
             p = transition_params(self.gait, self.theta_sd, h, self.delta_h)
         else:
-            return StepParams("RW", self.theta_rw, 0.0)
+            return StepParams(Mode.RW, self.theta_rw, 0.0)
         return p if self.raise_swing else StepParams(p.mode, p.theta, 0.0)
 
     def start_of_step(self, sensors: Sensors) -> None:

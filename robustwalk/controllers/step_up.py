@@ -58,10 +58,12 @@ from robustwalk.controllers.outputs import ROW_LA_SW, ROW_MLS_SW
 from robustwalk.controllers.regular import ALPHA_VC_RW, RegularWalking
 from robustwalk.controllers.step_numbers import StepNumbers, load_step_numbers
 from robustwalk.controllers.torso_theta import COMPLIANCE_NAMES, COMPLIANCE_UNITS
+from robustwalk.controllers.fsm_logic import Mode
 
 #: Sec. 6.1: the step-up controller is switched in at an impact higher than Delta H (m)
 DELTA_H = 0.05
-#: the stored optimum on our design model (``python -m robustwalk.gait.step_up_design --write``)
+#: the stored optimum on our design model (``python -m robustwalk.reflexes.optimise_step_up
+#: --write``)
 STEP_UP_PATH = Path(__file__).resolve().parents[1] / "data" / "step_up.json"
 
 #: (6.4), thesis's gait: swing leg angle (rad) and swing leg-shape motor (motor rad)
@@ -147,7 +149,7 @@ class StepUp(RegularWalking):
     """SU (Sec. 6.1): rw with the virtual compliance ``theta`` (6.1) and, with
     ``swing_modification``, our (6.4) swing-leg rows, at every step it walks."""
 
-    mode = "SU"
+    mode = Mode.SU
 
     def __init__(self, gait, theta: ThetaSU | None = None, *, swing_modification: bool = True,
                  **kw):
@@ -168,7 +170,7 @@ class StepUpApproach(RegularWalking):
     """rw with the swing leg-shape row of :func:`approach_swing_row` at every step: the step
     [t0, t1] of Fig. 6.1 onto a tread up to 10 cm higher."""
 
-    mode = "RW"
+    mode = Mode.RW
 
     def __init__(self, gait, **kw):
         super().__init__(gait, **kw)
