@@ -1,7 +1,9 @@
-"""``python -m robustwalk.walk``: one walk of a controller on a model and a terrain, a shell over
-:func:`robustwalk.walking.walk` (where the JSON fields are documented).
+"""``python -m robustwalk.walk``, the walk command: one walk of a controller on a model and a
+terrain, a shell over the walk library :mod:`robustwalk.walkspec` (``WalkSpec`` and ``walk``,
+where the JSON fields are documented).
 
-    python -m robustwalk.walk --model design|detailed --controller baseline|rw|fsm|rw+outer --terrain T
+    python -m robustwalk.walk --model design|detailed --controller baseline|rw|fsm|rw+outer
+    --terrain T
         --steps N [--gain FILE] [--sensing exact|realistic] [--law ct|pd] [--gait FILE]
         [--dt SECONDS] [--thetas optimised|thesis] [--json [FILE]] [--plot FILE ...]
 """
@@ -10,12 +12,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from robustwalk.cli import (UsageError, add_json_argument, emit_json, make_parser, number,
-                            output_file, positive_float, run_cli, save_figure)
+from robustwalk.cli import (add_gain_argument, UsageError, add_json_argument, emit_json,
+                            make_parser, number, output_file, positive_float, run_cli, save_figure)
 from robustwalk.controllers.fsm import THETA_SETS
 from robustwalk.controllers.registry import ALL_CONTROLLERS, OUTER_LOOP_CONTROLLERS
-from robustwalk.models import MODELS
-from robustwalk.walking import MAX_STEPS, GainFileError, load_gain, load_outer_gain, walk
+from robustwalk.gait import load_gait
+from robustwalk.walkspec import WALK_COMMAND_MAX_STEPS as MAX_STEPS
+from robustwalk.walkspec import WalkSpec, walk
 
 
 def _terrain_help() -> str:
@@ -39,10 +42,7 @@ def main(argv=None) -> int:
                         type=number(int, 1, MAX_STEPS,
                                     why="every 1 ms sample is recorded, about 150 kB a step"),
                         help=f"number of steps, 1 to {MAX_STEPS}")
-    parser.add_argument("--gain", metavar="FILE", default=None,
-                        help="outer-loop design JSON (K, projection, nu_rad or nu_deg, section."
-                             "delay, section.x_star), for rw+outer; default "
-                             "robustwalk/data/outer_design.json")
+    add_gain_argument(parser, "that the outer-loop controllers walk")
     parser.add_argument("--sensing", default="exact",
                         help="exact or realistic (quantised encoders, numerical rates)")
     parser.add_argument("--law", default=None,
@@ -56,7 +56,8 @@ def main(argv=None) -> int:
                         help="figure of the walk (.png, .pdf or .svg); may be repeated")
     parser.add_argument("--dt", type=positive_float, default=None, metavar="SECONDS",
                         help="integration step, a whole fraction of the 1 ms sample period "
-                             "(default 1e-3 design, 1.25e-4 detailed); to check a verdict, divide it")
+                             "(default 1e-3 design, 1.25e-4 detailed); to check a verdict, divide "
+                             "it")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     parser.add_argument("--thetas", default=None, choices=THETA_SETS,
                         help="fsm: the reflexes' Theta^SD, Theta^SU, Theta^RC: our design "
@@ -64,49 +65,27 @@ def main(argv=None) -> int:
                              "(5.15), (6.3), (6.10)")
 
     def body(args) -> int:
-        from robustwalk.gait import GaitFileError, load_gait
         from robustwalk.jitcache import announce_compilation
-        from robustwalk.simulator import SimOptions
-        from robustwalk.terrain import parse_terrain
 
-        if args.model not in MODELS:
-            raise UsageError(f"unknown model {args.model!r}: expected design or detailed")
-        if args.controller not in ALL_CONTROLLERS:
-            raise UsageError(f"unknown controller {args.controller!r}: expected one of "
-                             f"{', '.join(ALL_CONTROLLERS)}")
-        if args.sensing not in ("exact", "realistic"):
-            raise UsageError(f"unknown sensing {args.sensing!r}: expected exact or realistic")
-        if args.law not in (None, "ct", "pd"):
-            raise UsageError(f"unknown law {args.law!r}: expected ct or pd")
         if args.thetas is not None and args.controller != "fsm":
             raise UsageError(f"--thetas goes with --controller fsm, not {args.controller}")
+        if args.gain is not None and args.controller not in OUTER_LOOP_CONTROLLERS:
+            raise UsageError(f"gain not supported by controller {args.controller}: --gain goes "
+                             f"with {', '.join(OUTER_LOOP_CONTROLLERS)}")
         plots = args.plot or []
         for plot in plots:
             if Path(plot).suffix.lower() not in (".png", ".pdf", ".svg"):
                 raise UsageError(f"--plot needs a .png, .pdf or .svg file name, not {plot!r}")
         try:
-            load_gait(args.gait)
-        except GaitFileError as exc:
-            raise UsageError(str(exc)) from None
-        try:
-            parse_terrain(args.terrain)
-        except ValueError as exc:
-            raise UsageError(str(exc)) from None
-        gain = None
-        try:
-            if args.gain is not None:
-                load_gain(args.gain)
-                if args.controller not in OUTER_LOOP_CONTROLLERS:
-                    raise UsageError(f"gain not supported by controller {args.controller}")
-            if args.controller in OUTER_LOOP_CONTROLLERS:
-                gain = load_outer_gain(args.gain)
-            SimOptions().with_step(args.model, args.dt)
-        except (GainFileError, ValueError) as exc:
+            spec = WalkSpec(model=args.model, controller=args.controller, terrain=args.terrain,
+                            steps=args.steps, sensing=args.sensing, law=args.law, gait=args.gait,
+                            gain=args.gain, thetas=args.thetas, dt=args.dt)
+            if args.gait is not None:
+                load_gait(args.gait)  # a file that is not a gait: one line, before any walk
+        except ValueError as exc:  # DesignFileError and GaitFileError are ValueErrors
             raise UsageError(str(exc)) from None
         announce_compilation()
-        done = walk(args.model, args.controller, args.terrain, args.steps, args.sensing,
-                    args.law, args.gait, progress=not args.no_progress, dt=args.dt, gain=gain,
-                    thetas=args.thetas)
+        done = walk(spec, progress=not args.no_progress)
         result = done.summary
         if plots:
             import matplotlib.pyplot as plt

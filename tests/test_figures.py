@@ -1,7 +1,6 @@
 """The App. H figures and the walk figures, each drawn from tiny inputs: the files exist, every
 axis says its unit, every line has a legend entry, counted axes have integer ticks."""
 
-import math
 
 import matplotlib
 
@@ -55,9 +54,9 @@ def test_fig_h9_h10_bars_intervals_and_pies(tmp_path):
 
 @pytest.fixture(scope="module")
 def rough_walk():
-    from robustwalk.walking import walk
+    from robustwalk.walkspec import walk
 
-    return walk("detailed", "rw", "random:9000", 4)
+    return walk(model="detailed", controller="rw", terrain="random:9000", steps=4)
 
 
 def test_fig_h8_terrain_hip_and_toes(rough_walk, tmp_path):
@@ -131,13 +130,14 @@ def test_fig_h5_says_gamma_units(tmp_path):
 def test_fig_h6_h7_robot_gain_units_styles_and_integer_runs(tmp_path, monkeypatch):
     import matplotlib.pyplot as plt
 
+    from lmi.record import load_linear_design
     from robustwalk.controllers.outer import shipped_design
     from studies import linear_verification as LV
     from studies.tradeoff import gamma_unit_of
 
     design = shipped_design()
-    g = LV.load_gain(str(design))
-    res = LV.run_study(g, 3, 12, 0)
+    g = load_linear_design(str(design))
+    res = LV.run_study(g, runs=3, steps=12, seed=0)
     unit = gamma_unit_of(design)
     assert unit == "(rad/s)/m"
     made = []
@@ -175,7 +175,7 @@ def test_fig_h8_draws_a_rapid_elevation_in_its_own_colour(rough_walk):
 
 
 def test_attenuation_figure_bands_units_and_integer_steps():
-    from studies import attenuation
+    from studies import attenuation, attenuation_figure
 
     def run(seq, controller, y, outcome="completed"):
         return {"sequence": seq, "controller": controller, "outcome": outcome,
@@ -184,12 +184,12 @@ def test_attenuation_figure_bands_units_and_integer_steps():
     y = np.array([[0.0, 1.0, 2.0], [1.0, 2.0, 3.0], [2.0, 3.0, 4.0]])
     runs = [run(i, "rw", list(y[i])) for i in range(3)]
     runs += [run(0, "rw+outer", [0.5, 0.5]), run(1, "rw+outer", [0.0], "fell")]
-    k, med, lo, hi, have = attenuation.y_band(runs[:3])
+    k, med, lo, hi, have = attenuation_figure.y_band(runs[:3])
     assert list(k) == [0, 1, 2] and np.allclose(med, [1.0, 2.0, 3.0])
     assert np.allclose(lo, [0.2, 1.2, 2.2]) and np.allclose(hi, [1.8, 2.8, 3.8])
     assert list(have) == [3, 3, 3]
     # a shorter run counts where it has steps
-    assert list(attenuation.y_band([runs[0], runs[3]])[4]) == [2, 2, 1]
+    assert list(attenuation_figure.y_band([runs[0], runs[3]])[4]) == [2, 2, 1]
     result = {"controllers": {"rw": {}, "rw+outer": {}}, "runs": runs, "gamma_min": 29.8,
               "model": "design", "steps": 3, "lambda": 0.05}
     fig = attenuation.attenuation_figure(result)

@@ -15,7 +15,7 @@ from robustwalk.gait.robustness import height_change_walk
 from robustwalk.models import design as D
 from robustwalk.simulator import DesignModel, DesignState, SimOptions, simulate
 from robustwalk.terrain import flat, from_profile, step
-from robustwalk.walking import walk
+from robustwalk.walkspec import walk
 
 #: the swing leg blocked by the ground (the design model's trips)
 TRIP_ENDS = ("scuff", "premature_touchdown", "riser_contact")
@@ -123,7 +123,7 @@ def test_walks_onto_another_level_end_honestly(terrain):
     """Through the change: completed, or a physical end -- the stance toe unloaded or the
     friction limit on the new level, or a real riser contact (the toe at the face, below its
     top) -- never a trip over the tread the swing toe left."""
-    done = walk("design", "rw", terrain, 10)
+    done = walk(model="design", controller="rw", terrain=terrain, steps=10)
     result, tr, ground = done.summary, done.trajectory, done.run.terrain
     ends = _terminal(tr)
     if result["outcome"] == "completed":

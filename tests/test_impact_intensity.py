@@ -1,5 +1,5 @@
-"""Impact intensity I_F (``robustwalk.impact``, Fig. 5.4): the integral on known force records,
-and on a flat walk of the detailed model against the momentum the landing arrests."""
+"""Impact intensity I_F (``robustwalk.impact_intensity``, Fig. 5.4): the integral on known force
+records, and on a flat walk of the detailed model against the momentum the landing arrests."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from robustwalk import impact as I
+from robustwalk import impact_intensity as I
 import studies.per_step as per_step
 
 H = 1e-3  # the 1 ms record
@@ -62,9 +62,10 @@ def _python_path_walk(model, steps):
     """``walk`` on the simulator's Python path (SimOptions.compiled False: the same run,
     without compiling the sample loop for the controller's kernel, about 15 s a process)."""
     from robustwalk.simulator import SimOptions
-    from robustwalk.walking import walk
+    from robustwalk.walkspec import walk
 
-    done = walk(model, "rw", "flat", steps, options=SimOptions(compiled=False))
+    done = walk(model=model, controller="rw", terrain="flat", steps=steps,
+                options=SimOptions(compiled=False))
     result, traj = done.summary, done.trajectory
     assert result["outcome"] == "completed"
     return result, traj
@@ -134,7 +135,6 @@ def test_walk_json_has_one_intensity_per_landing_design_model():
 def test_random_terrain_per_step_record_carries_it(flat_walk):
     from robustwalk.params import MabelParams
     from robustwalk.terrain import flat
-    from studies import random_terrain as study
 
     result, traj = flat_walk
     rec = per_step.step_records(traj, flat(), MabelParams(), traj.steps, len(traj.t) - 1)

@@ -50,7 +50,7 @@ def test_json_to_file_and_plot(capsys, tmp_path):
     (["--controller", "nope"], "unknown controller"),
     (["--model", "toy"], "unknown model"),
     (["--sensing", "magic"], "unknown sensing"),
-    (["--gain", "/nonexistent/gain.json"], "not found"),
+    (["--controller", "rw+outer", "--gain", "/nonexistent/gain.json"], "not found"),
     (["--plot", "walk.txt"], "--plot"),
     (["--bogus"], "unrecognized"),
 ])
@@ -62,19 +62,22 @@ def test_bad_input_exits_2_with_one_line(capsys, args, needle):
     assert len(lines) == 1 and needle in lines[0]
 
 
-def test_gain_file_validated_then_refused(capsys, tmp_path):
-    bad = tmp_path / "bad.json"
-    bad.write_text("{not json")
-    code, _, err = _run(["--gain", str(bad), "--no-progress"], capsys)
-    assert code == 2 and "malformed" in err
-    nok = tmp_path / "nok.json"
-    nok.write_text(json.dumps({"A": [[1]]}))
-    code, _, err = _run(["--gain", str(nok), "--no-progress"], capsys)
-    assert code == 2 and "no K" in err
+def test_a_gain_is_refused_by_a_controller_without_an_outer_loop_and_read_once_by_one(
+        capsys, tmp_path):
+    """--gain goes with the outer-loop controllers only; for them the one reader of the design
+    file (``controllers.outer_design.OuterDesign``) says what is wrong, in one line."""
     ok = tmp_path / "ok.json"
     ok.write_text(json.dumps({"K": [[0.1, 0.2]]}))
     code, _, err = _run(["--gain", str(ok), "--no-progress"], capsys)
     assert code == 2 and "gain not supported by controller rw" in err
+    bad = tmp_path / "bad.json"
+    bad.write_text("{not json")
+    code, _, err = _run(["--controller", "rw+outer", "--gain", str(bad), "--no-progress"], capsys)
+    assert code == 2 and "malformed" in err and err.count("\n") == 1
+    nok = tmp_path / "nok.json"
+    nok.write_text(json.dumps({"A": [[1]]}))
+    code, _, err = _run(["--controller", "rw+outer", "--gain", str(nok), "--no-progress"], capsys)
+    assert code == 2 and "'K' is missing" in err and err.count("\n") == 1
 
 
 def test_terrain_profile_file(capsys, tmp_path):
