@@ -4,7 +4,8 @@ One sample of either model is always the same sequence: read the sensors, ask th
 for torques, record, integrate one period with the torques held, then *detect* what happened
 during the period. Detection is a bit set (``HAND_*``): something Python must decide about.
 The compiled stretches (:func:`design_samples`, :func:`detailed_samples`) run samples for a
-:class:`~robustwalk.controllers.interface.CompiledController` until a detection, the end of the stretch or
+:class:`~robustwalk.controllers.interface.CompiledController` until a detection, the end of the
+stretch or
 a full record buffer; the Python path of :mod:`robustwalk.simulator` runs one sample at a time
 through the *same* period-and-detect functions (:func:`design_period`, :func:`detailed_period`),
 so the two paths integrate, record and detect identically, and everything they hand back is
@@ -78,7 +79,8 @@ def is_step(swing_x, stance_x, swing_x0, step_time, stance_flight, limits):
     time, the swing toe has travelled forward at least the minimum swing travel since the step
     began, and the stance toe is still a stance toe: on the ground, or off it (for
     ``stance_flight`` seconds) no longer than the maximum stance flight, a bounce of the
-    compliant ground, so that support passes from one toe to the other. (3.18)'s own ``s >= s_early`` is the controller's
+    compliant ground, so that support passes from one toe to the other. (3.18)'s own ``s >=
+    s_early`` is the controller's
     ``allow_relabel``."""
     return (swing_x > stance_x and step_time >= limits[LIM_MIN_STEP_TIME]
             and swing_x - swing_x0 >= limits[LIM_MIN_SWING_TRAVEL]
@@ -237,7 +239,8 @@ def detailed_period(x, out, u_rel, stance_right, P, xs, hs, ex, ey, h, n_sub, t_
     become a step when the stance toe later moves behind it).
 
     Detections: a touchdown; a shin switch closing; the shins' contact impulse in the step
-    (the force at each period's end times the period) reaching the trip impulse; the swing toe down after a landing that
+    (the force at each period's end times the period) reaching the trip impulse; the swing toe down
+    after a landing that
     satisfied the step rule; the slip test of (3.24)-(3.26) -- the stance toe has slid more
     than the slip distance on the ground (since the step began, or since it last landed if it
     left the ground in the step) and its bristle deflection d is saturated,

@@ -23,7 +23,8 @@ estimate the robot's 13 N s came from.
 
 **The momentum window, ours** (``window_Ns``; detailed model, compliant ground
 (3.22)-(3.26)): what the compliant leg and ground deliver, which may be less or more than the
-rigid estimate. The landing toe strikes, bounces and rings. Measured on flat ground with rw (docs/model.md, "Impact intensity"): a first pulse of
+rigid estimate. The landing toe strikes, bounces and rings. Measured on flat ground with rw
+(docs/model.md, "Impact intensity"): a first pulse of
 about 4.3 kN for 11-12 ms (the old stance toe unloads in its first 6-7 ms), 20 ms with both toes
 in the air, a second pulse (2.9 kN, 12 ms), a third (2 kN, 14 ms), and from about 65 ms on the
 toe stays down, its force ringing about the weight at the leg spring's ~60 Hz. I_F is
@@ -31,7 +32,8 @@ toe stays down, its force ringing about the weight at the leg spring's ~60 Hz. I
     I_F = integral over [t_td, t_td + W] of (F_land(t) - max(W_g - F_other(t), 0)) dt,
     W = ``IMPACT_WINDOW`` = 0.1 s,
 
-(``window_Ns``) with F_land the landing toe's vertical ground force, F_other the other toe's, t_td the
+(``window_Ns``) with F_land the landing toe's vertical ground force, F_other the other toe's, t_td
+the
 touchdown that began the step (the last one located before the relabelling, as
 ``studies.random_terrain.touchdown_contact`` reads it) and W_g the robot's weight on the hip's
 vertical coordinate (links plus the boom's share: the constant G of the hip-y row of (3.15),
@@ -179,7 +181,6 @@ def rigid_estimate(q_hat, dq_hat, stance: str, params=None) -> float:
     from robustwalk import layout as L
     from robustwalk.kinematics import toe_position
     from robustwalk.models import design as D
-    from robustwalk.models import detailed as Dm
     from robustwalk.params import MabelParams
 
     P = L.pack(params if params is not None else MabelParams(), first=stance)
@@ -200,8 +201,10 @@ def landing_intensities(traj, params=None, window: float = IMPACT_WINDOW) -> lis
     weight the other toe leaves uncarried, the module docstring; None if the run ended inside
     the window), ``peak_N`` (detailed model; None on the design model's rigid impact) and
     ``gross_Ns`` (the window's integral of F_land itself, weight support included)."""
+    from robustwalk.models import ModelName
+
     out = []
-    if traj.model == "design":
+    if traj.model == ModelName.DESIGN:
         impacts = traj.events_of("impact")
         for k in range(1, traj.steps + 1):
             ev = impacts[k - 1] if k - 1 < len(impacts) else None

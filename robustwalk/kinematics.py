@@ -35,7 +35,8 @@ from robustwalk import layout as L
 from robustwalk._linalg import matvec
 
 # Absolute link angles, as rows of a constant matrix applied to the detailed coordinates.
-ANGLE_TORSO, ANGLE_THIGH_0, ANGLE_SHIN_0, ANGLE_CSP_0, ANGLE_THIGH_1, ANGLE_SHIN_1, ANGLE_CSP_1 = range(7)
+(ANGLE_TORSO, ANGLE_THIGH_0, ANGLE_SHIN_0, ANGLE_CSP_0,
+ ANGLE_THIGH_1, ANGLE_SHIN_1, ANGLE_CSP_1) = range(7)
 N_ANGLES = 7
 
 
@@ -177,7 +178,8 @@ def _toe_chain(q, P, leg):
 def toe(q, dq, P, leg):
     """Toe position, Jacobian and J-dot q-dot of leg 0 or 1 in the detailed coordinates.
 
-    The same point as ``detailed_point(q, dq, P, leg, 2, 0, l_shin)``, written out because the contact
+    The same point as ``detailed_point(q, dq, P, leg, 2, 0, l_shin)``, written out because the
+    contact
     model needs it for both toes at every evaluation: toe = hip + l_th u(phi_th) + l_sh u(phi_sh)
     with phi_th = q_T + q_LA + q_LS, phi_sh = q_T + q_LA - q_LS; du/dphi = (-cos, -sin) and
     d^2u/dphi^2 = -u."""
@@ -324,7 +326,8 @@ def _relative_points(q: np.ndarray, params, stance: str):
 def toe_offsets(q: np.ndarray, params=None, stance: str = "left") -> tuple[float, float]:
     """The swing toe's position relative to the stance toe, (dx, dy) in m (x forward, y up),
     from a relabelled reading (3.27) by forward kinematics of the encoders alone
-    (:func:`toe`'s chain, written for one reading; the hip cancels). ``params`` a :class:`~robustwalk.params.MabelParams`
+    (:func:`toe`'s chain, written for one reading; the hip cancels). ``params`` a
+    :class:`~robustwalk.params.MabelParams`
     (default the measured robot's) and ``stance`` the physical stance leg, for the thigh and
     shin lengths. The finite-state machine reads the advance of the swing toe ((6.16)) from
     dx; :func:`height_change_estimate` is -dy at the first reading of a step."""
@@ -352,7 +355,8 @@ def height_change_estimate(q: np.ndarray, params=None, stance: str = "left") -> 
     Measured against the terrain (flat, +/-5 cm steps): on the detailed model within 0.5 mm
     (the toes' penetration of the compliant ground); on the design model 3.4-4.1 mm too high
     on every step, its impact setting the old stance leg's spring at rest, which draws that toe
-    about 4 mm into its tread (docs/outer_loop.md, "Walking with it"). The finite-state machine and the blind step-down
+    about 4 mm into its tread (docs/outer_loop.md, "Walking with it"). The finite-state machine and
+    the blind step-down
     read it (``controllers.fsm``, ``controllers.step_down``).
     """
     return -toe_offsets(q, params, stance)[1]

@@ -102,7 +102,8 @@ def pack(params: MabelParams, first: str = "left") -> np.ndarray:
     P[G_KD_B], P[G_K_VD1], P[G_K_D1], P[G_K_VD2] = (hs.spring_damping, hs.stop_damping,
                                                     hs.stop_cubic_stiffness, hs.stop_sqrt_damping)
     tr = params.transmission
-    P[G_GAMMA_LS_MLS], P[G_GAMMA_LA_MLA], P[G_GAMMA_LS_BSP] = tr.ls_to_mls, tr.la_to_mla, tr.ls_to_bsp
+    P[G_GAMMA_LS_MLS], P[G_GAMMA_LA_MLA] = tr.ls_to_mls, tr.la_to_mla
+    P[G_GAMMA_LS_BSP] = tr.ls_to_bsp
     g = params.ground
     P[G_LAMBDA_A:G_ALPHA2 + 1] = (g.damping_linear, g.damping_sqrt, g.exponent, g.stiffness,
                                   g.bristle_stiffness, g.bristle_damping, g.static_coefficient,

@@ -35,24 +35,9 @@ from pathlib import Path
 import numba
 import numpy as np
 
-__all__ = [
-    "COURSES",
-    "Terrain",
-    "flat",
-    "from_profile",
-    "height_at",
-    "load_profile",
-    "parse_terrain",
-    "penetration",
-    "random_terrain",
-    "random_spec",
-    "parse_height_range",
-    "H4_HEIGHTS",
-    "H4_RISERS",
-    "read_json_file",
-    "segment_index",
-    "step",
-]
+__all__ = ["COURSES", "Terrain", "flat", "from_profile", "height_at", "load_profile",
+           "parse_terrain", "penetration", "random_terrain", "random_spec", "parse_height_range",
+           "H4_HEIGHTS", "H4_RISERS", "read_json_file", "segment_index", "step"]
 
 #: Where the first riser of ``step:H`` and of every course stands (m): "about 1 m ahead".
 FIRST_RISER_X = 1.0
@@ -396,7 +381,8 @@ def random_terrain(
     if not 0.0 <= h_min <= h_max:
         raise ValueError(f"step_height_range must satisfy 0 <= min <= max, got {step_height_range}")
     if not 0.0 < l_min <= l_max:
-        raise ValueError(f"tread_length_range must satisfy 0 < min <= max, got {tread_length_range}")
+        raise ValueError(f"tread_length_range must satisfy 0 < min <= max, "
+                         f"got {tread_length_range}")
 
     signs = np.where(rng.random(n_steps) < 0.5, -1.0, 1.0)
     magnitudes = rng.uniform(h_min, h_max, n_steps)
@@ -409,52 +395,11 @@ def random_terrain(
     return Terrain(x_starts, heights)
 
 
-# ---------------------------------------------------------------------------------------------
-# The thesis's blind courses (Chs. V-VII), first riser at x = 1.0, run-in at height 0.
-# ---------------------------------------------------------------------------------------------
-
-
-def _course(*segments: tuple[float, float]) -> list[dict]:
-    return [{"x": x, "h": h} for x, h in segments]
-
-
+#: The thesis's blind courses (Chs. V-VII), first riser at x = 1.0, run-in at height 0: their
+#: profiles, with the source and our choices of each, are ``robustwalk/data/courses.json``.
 COURSES: dict[str, list[dict]] = {
-    # Sec. 5.3: stepping off the 8 inch (20.32 cm) platform.
-    "stepdown20": _course((0.0, 0.0), (1.0, -0.2032)),
-    # Sec. 6.3: ascent of a platform up to 12.5 cm high; the platform top is taken as endless.
-    "stepup12_5": _course((0.0, 0.0), (1.0, 0.125)),
-    # Sec. 7.4.1: a 7 cm bump; its length is not given, 0.5 m is our choice.
-    "bump7": _course((0.0, 0.0), (1.0, 0.07), (1.5, 0.0)),
-    # Secs. 6.3 and 7.4.2: a 10.5 cm platform 1.9 m long (three steps on top), up and down.
-    "platform10_5": _course((0.0, 0.0), (1.0, 0.105), (2.9, 0.0)),
-    # Sec. 7.4.3: stair-steps of 10.5 cm and 8 cm up, two steps on top, one 18.5 cm step down.
-    # Lengths are not given: 0.5 m first tread (one footfall), 1.2 m top (two steps), our
-    # choice.  The intermediate stair-step on the far side, which the robot stepped over, is
-    # left out so that the descent is the single 18.5 cm drop.
-    "two_up_one_down": _course((0.0, 0.0), (1.0, 0.105), (1.5, 0.185), (2.7, 0.0)),
-    # Sec. 7.4.4: 10.5 cm step up, one regular step on top, step down; the platform length is
-    # not given, 0.8 m (landing plus one step) is our choice.
-    "up_walk_down": _course((0.0, 0.0), (1.0, 0.105), (1.8, 0.0)),
-    # Secs. 6.2-6.3, Figs. 6.8-6.10: step-ups met by a late trip (6.5), an early trip (6.15),
-    # and the latest early trip (Fig. 6.10's failed elevation is its scenario; whether the
-    # elevation fails is measured, not placed). The kind of trip is set by where the riser
-    # stands relative to the swing leg, so each riser is placed by ``studies.courses.
-    # place_riser``, which looks only at rw on flat ground (detailed model, stored start): the
-    # swing leg of step 2 (its toe crosses x = 1 m) first meets the riser's top corner, with
-    # the shin in every case, at s = 0.80 (late: s_early + 0.14, q_abs - q_early = 0.116 rad),
-    # s = 0.52 (early: s_early - 0.14) or s = 0.62 (latest early: s_early - 0.04), to 1 mm.
-    # A riser at x = 1.0 is met at s = 0.665 (10 cm) / 0.660 (12.5 cm): on the boundary
-    # s_early = 0.66, which is why these courses do not stand at 1.0. Platform tops endless.
-    "stepup10_late": _course((0.0, 0.0), (1.104, 0.10)),
-    "stepup10_early": _course((0.0, 0.0), (0.856, 0.10)),
-    "stepup12_5_late": _course((0.0, 0.0), (1.106, 0.125)),
-    "stepup12_5_early": _course((0.0, 0.0), (0.865, 0.125)),
-    "stepup10_failed_elevation": _course((0.0, 0.0), (0.957, 0.10)),
-    # Fig. 7.5: two unknown stair-steps; the thesis gives no sizes. Ours: two 10 cm rises, the
-    # first placed as stepup10_early (Fig. 7.5 meets it with an early trip, RE -> SU), a tread
-    # of 0.40 m (the gait's 0.389 m step, one footfall), the top endless.
-    "two_stairs": _course((0.0, 0.0), (0.856, 0.10), (1.256, 0.20)),
-}
+    name: course["profile"] for name, course in json.loads(
+        (Path(__file__).resolve().parent / "data" / "courses.json").read_text())["courses"].items()}
 
 
 #: App. H.4's riser heights (m): "heights and depths from 1.5 cm to 5 cm"
@@ -498,7 +443,8 @@ def parse_terrain(spec: str) -> Terrain:
     drawn from [HMIN, HMAX] m: the same seed gives the same treads and signs at any range),
     ``random:SEED:HMIN:HMAX:RISERS`` (RISERS risers instead of H.4's 12: long rough ground for
     first-passage walks; its first 12 risers are not those of ``random:SEED:HMIN:HMAX``, the
-    generator drawing each kind of number in one block) or the path of a JSON profile file.  Bad strings raise ``ValueError`` with a one-line
+    generator drawing each kind of number in one block) or the path of a JSON profile file.  Bad
+    strings raise ``ValueError`` with a one-line
     message."""
     if not isinstance(spec, str):
         raise ValueError(_UNKNOWN_TERRAIN.format(spec=spec))

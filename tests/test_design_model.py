@@ -14,7 +14,7 @@ import pytest
 from scipy.optimize import fsolve
 
 from robustwalk import layout as L
-from robustwalk.models import design
+from robustwalk.models import design, impact_map
 from robustwalk.params import MabelParams
 
 GAMMA_LS_MLS, GAMMA_LA_MLA, GAMMA_LS_BSP = 31.42, -23.53, 5.18
@@ -67,7 +67,8 @@ def test_reduced_mass_matrix_is_hessian_of_pinned_kinetic_energy(ref, P, seed):
     assert np.allclose(Ms, Ms.T, atol=1e-12)
     assert np.linalg.eigvalsh(Ms).min() > 0.0
     assert np.allclose(Ms, Ms_ref, rtol=1e-10, atol=1e-11 * np.abs(Ms_ref).max())
-    assert 0.5 * dqs @ Ms @ dqs == pytest.approx(ref.design_kinetic_energy(qs, dqs, anchor), rel=1e-11)
+    assert 0.5 * dqs @ Ms @ dqs == pytest.approx(ref.design_kinetic_energy(qs, dqs, anchor),
+                                                 rel=1e-11)
     _, _, _, G_e, Jphi0, _, _ = design._stance_system(qs, np.zeros(6), P, chart.T, chart.A, chart.c,
                                                       chart.R, anchor)
     assert np.allclose(Jphi0.T @ G_e, ref.design_gravity(qs, anchor), rtol=1e-10, atol=1e-9)
@@ -123,7 +124,7 @@ def impact_case():
     chart = design.DesignChart(Pv)
     anchor = np.array([0.2, 0.05])
     x = walking_state()
-    x_plus, toe, chart_plus, info = design.impact_map(x, chart, anchor)
+    x_plus, toe, chart_plus, info = impact_map.impact_map(x, chart, anchor)
     return dict(P=Pv, chart=chart, anchor=anchor, x=x, x_plus=x_plus, toe=toe,
                 chart_plus=chart_plus, info=info)
 
@@ -150,7 +151,8 @@ def test_impact_stops_the_new_stance_toe(ref, impact_case):
     T = c["chart"].T
     qe, dqe_plus = c["info"]["extended_pre"], c["info"]["extended_velocity_post"]
     eps = 1e-6
-    v_new = (ref.toe(T @ (qe + eps * dqe_plus), 1) - ref.toe(T @ (qe - eps * dqe_plus), 1)) / (2 * eps)
+    v_new = (ref.toe(T @ (qe + eps * dqe_plus), 1) - ref.toe(T @ (qe - eps * dqe_plus),
+                                                             1)) / (2 * eps)
     assert np.abs(v_new).max() < 1e-8
     v_old = ref.velocities(lambda z: ref.toe(z, 0), T @ qe, T @ dqe_plus)
     assert np.allclose(v_old, c["info"]["old_stance_toe_velocity"], atol=1e-12)
@@ -185,7 +187,8 @@ def test_relabelled_state_continues_the_post_impact_motion(impact_case):
     leg in stance now: K_B = 111.7)."""
     c = impact_case
     xp, chart_p = c["x_plus"], c["chart_plus"]
-    qe2, dqe2, _, _ = design.extended_state(xp[:6], xp[6:], chart_p.P, chart_p.A, chart_p.c, c["toe"])
+    qe2, dqe2, _, _ = design.extended_state(xp[:6], xp[6:], chart_p.P, chart_p.A, chart_p.c,
+                                            c["toe"])
     qe, dqe_plus = c["info"]["extended_pre"], c["info"]["extended_velocity_post"]
     assert np.allclose(qe2[6:], qe[6:], atol=1e-12)
     assert np.allclose(dqe2[6:], dqe_plus[6:], atol=1e-12)
@@ -322,7 +325,8 @@ def test_static_balance_on_one_leg_matches_4_20(ref, params, side, q_ls_deg):
     (4.20) within 5 % and from above (bounded by the legs' mass share, 13 %), and the exact
     relation to 1e-6. The relative terms are differentiated by hand here:
       thigh  y - y_hip = r_x sin(a) + r_y cos(a), a = phi + q_LS: d/dq_LS = r_x cos a - r_y sin a
-      shin   0.5 cos(a) + r_x sin(b) + r_y cos(b), b = phi - q_LS: -0.5 sin a - r_x cos b + r_y sin b
+      shin   0.5 cos(a) + r_x sin(b) + r_y cos(b), b = phi - q_LS: -0.5 sin a - r_x cos b + r_y sin
+      b
       C_Spr  r_x sin(c) + r_y cos(c), c = q_T + pi + 2 q_LS:          2 (r_x cos c - r_y sin c)
       C_Shin r_x sin(b) + r_y cos(b):                                  -r_x cos b + r_y sin b
     """
@@ -336,7 +340,8 @@ def test_static_balance_on_one_leg_matches_4_20(ref, params, side, q_ls_deg):
 
     # the package agrees this is a static equilibrium, and gives the toe load
     G = ref.design_gravity(qs)
-    u = np.array([G[L.S_MLS_ST], G[L.S_LA_ST] / GAMMA_LA_MLA, G[L.S_MLS_SW], G[L.S_LA_SW] / GAMMA_LA_MLA])
+    u = np.array([G[L.S_MLS_ST], G[L.S_LA_ST] / GAMMA_LA_MLA, G[L.S_MLS_SW],
+                  G[L.S_LA_SW] / GAMMA_LA_MLA])
     x = np.concatenate([qs, np.zeros(6)])
     anchor = np.zeros(2)
     dx, F = design.stance_dynamics(x, u, P, chart.T, chart.A, chart.c, chart.R, anchor, False)

@@ -8,6 +8,7 @@ import pytest
 from robustwalk import bench, layout as L, simulator as S
 from robustwalk.kinematics import toe_position
 from robustwalk.models import detailed as Dm
+from robustwalk.models import ground_contact as GC
 from robustwalk.models.rigid_body import mass_matrix_and_bias, potential_energy
 from robustwalk.params import MabelParams
 from robustwalk.terrain import flat
@@ -202,7 +203,7 @@ def test_toe_on_riser_face_is_pushed_back():
     q[L.HIP_X] += 0.5 + 0.002 - toe[0]  # toe 2 mm into the face at x = 0.5
     q[L.HIP_Y] += 0.05 - toe[1]  # halfway up the 10 cm riser
     x[L.N_DETAILED:] = 0.0
-    f, _, fn, _ = Dm.toe_contact(q, np.zeros(L.N_DETAILED), 0.0, P, xs, hs, 0)
+    f, _, fn, _ = GC.toe_contact(q, np.zeros(L.N_DETAILED), 0.0, P, xs, hs, 0)
     assert fn > 0 and f[0] < 0 and abs(f[1]) <= abs(f[0])
 
 
@@ -234,7 +235,7 @@ def test_shin_front_meets_corners_ahead_of_the_toe_only():
         assert leading == (kind == "toe leading")
         for frac in (0.3, 0.7, 0.98):
             c = _shin_point(q, P, 0, frac, -0.003)
-            gen, fn = Dm.shin_contact(q, dq, P, np.array([c[0]]), np.array([c[1]]), 0)
+            gen, fn = GC.shin_contact(q, dq, P, np.array([c[0]]), np.array([c[1]]), 0)
             if kind == "knee leading":
                 assert c[0] > toe_position(q, P, 0)[0]
                 # pushed back: a forward shift of the hip does negative work against it
@@ -289,9 +290,13 @@ def test_contact_rate_is_the_lugre_damping_on_the_toes_effective_mass():
     g = params.ground
     fn = g.stiffness * depth ** g.exponent
     tangential = (g.bristle_damping + g.viscous_coefficient) * fn * (J @ inv_mass @ J.T)[0, 0]
-    normal = np.sqrt(g.exponent * g.stiffness * depth ** (g.exponent - 1) * (J @ inv_mass @ J.T)[1, 1])
-    normal += depth ** g.exponent * (g.damping_linear + g.damping_sqrt / (2 * np.sqrt(Dm.MIN_SQRT_RATE))) \
+    normal = np.sqrt(g.exponent * g.stiffness * depth ** (g.exponent - 1) * (J @ inv_mass @ J.T)[1,
+                                                                                                 1])
+    normal += (
+        depth**g.exponent
+        * (g.damping_linear + g.damping_sqrt / (2 * np.sqrt(Dm.MIN_SQRT_RATE)))
         * (J @ inv_mass @ J.T)[1, 1]
+    )
     assert Dm.contact_rate(x, P, xs, hs) == pytest.approx(max(tangential, normal), rel=1e-6)
     # pressed ten times deeper (several kN): the default step is divided
     x[L.HIP_Y] -= 9 * depth
@@ -309,12 +314,12 @@ def test_the_in_place_toe_contact_adds_exactly_the_jacobian_transpose_force(leg,
         q = rng.normal(scale=0.3, size=L.N_DETAILED)
         dq = rng.normal(size=L.N_DETAILED)
         q[L.HIP_Y] -= toe_position(q, P, leg)[1] + 0.002  # 2 mm into the ground
-        f, dd, fn, J = Dm.toe_contact(q, dq, 1e-4, P, xs, hs, leg)
+        f, dd, fn, J = GC.toe_contact(q, dq, 1e-4, P, xs, hs, leg)
         assert fn > 0.0
         gam = rng.normal(size=L.N_DETAILED)
         want = gam.copy()
         for j in range(L.N_DETAILED):
             want[j] += J[0, j] * f[0] + J[1, j] * f[1]
-        fx, fy, dd2 = Dm._add_toe_contact(q, dq, 1e-4, P, xs, hs, leg, gam)
+        fx, fy, dd2 = GC._add_toe_contact(q, dq, 1e-4, P, xs, hs, leg, gam)
         assert (fx, fy, dd2) == (f[0], f[1], dd)
         np.testing.assert_array_equal(gam, want)

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from robustwalk import layout as L
+from robustwalk.kinematics import ANGLE_MATRIX, ANGLE_OFFSET
 from robustwalk.models import _generated as G
 from robustwalk.models import rigid_body as rb
 from robustwalk.models.design import DesignChart, N_EXT
@@ -85,7 +86,7 @@ def test_detailed_closed_form_equals_generic_assembly(name, P):
     rng = np.random.default_rng(1000 + IDS.index(name))
     for _ in range(25):
         q, dq = _detailed_point(rng)
-        M0, h0 = rb.mass_matrix_and_bias_in(q, dq, P, rb.ANGLE_MATRIX, rb.ANGLE_OFFSET,
+        M0, h0 = rb.mass_matrix_and_bias_in(q, dq, P, ANGLE_MATRIX, ANGLE_OFFSET,
                                             rb.DETAILED_ROTORS, L.HIP_X, L.HIP_Y)
         M1, h1 = G.detailed_mass_matrix_and_bias(q, dq, P)
         assert _close(M1, M0)

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from robustwalk import layout as L
-from robustwalk.controllers import make_controller
+from robustwalk.controllers.registry import make_controller
 from robustwalk.gait import load_gait
 from robustwalk.gait.start import detailed_start
 from robustwalk.models import detailed as Dm

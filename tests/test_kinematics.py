@@ -48,7 +48,8 @@ def test_toe_is_hip_plus_cos_qls_along_the_leg_angle(P, seed):
         la, ls = q[b + L.LA], q[b + L.LS]
         expected = hip + math.cos(ls) * unit(q[L.TORSO] + la)
         assert np.allclose(kin.toe_position(q, P, k), expected, atol=1e-14)
-        assert np.linalg.norm(kin.toe_position(q, P, k) - hip) == pytest.approx(math.cos(ls), abs=1e-14)
+        assert np.linalg.norm(kin.toe_position(q, P, k) - hip) == pytest.approx(math.cos(ls),
+                                                                                abs=1e-14)
         assert kin.virtual_leg_length(ls, 0.5, 0.5) == pytest.approx(math.cos(ls), abs=1e-14)
 
 

@@ -123,7 +123,8 @@ def test_table_4_4_motor_constants_and_corrected_values(cli_rows):
             a_rot * TABLE_4_4["J_rotor_man"][i], rel=1e-12)
         assert _value(cli_rows, f"K_T_{motor}") == pytest.approx(
             a_tq * TABLE_4_4["K_T_man"][i], rel=1e-12)
-        assert _value(cli_rows, f"J_lumped_{motor}") == pytest.approx(J_EXP3[motor] / a_tq, rel=1e-12)
+        assert _value(cli_rows, f"J_lumped_{motor}") == pytest.approx(J_EXP3[motor] / a_tq,
+                                                                      rel=1e-12)
     # the corrected rotor inertias quoted in Sec. 4.4.2: leg-shape within 7% of the
     # manufacturer's, leg-angle about 25% less
     assert _value(cli_rows, "J_rotor_mLS_L") == pytest.approx(8.177e-4, rel=1e-3)
@@ -204,7 +205,8 @@ def test_json_to_file(tmp_path):
 def test_robot_mass_and_boom():
     p = MabelParams()
     assert p.robot_mass == pytest.approx(57.66, abs=5e-3)
-    assert p.robot_mass == pytest.approx(40.8953 + 2 * (1.8987 + 1.6987 + 3.2818 + 1.5007), rel=1e-12)
+    assert p.robot_mass == pytest.approx(40.8953 + 2 * (1.8987 + 1.6987 + 3.2818 + 1.5007),
+                                         rel=1e-12)
     # with the boom, the "65 kg" of Fig. 2.1
     assert p.robot_mass + 7.2575 == pytest.approx(65.0, abs=0.1)
     assert p.boom.equivalent_hip_mass == pytest.approx(20.4951 / 2.25**2, rel=1e-12)

@@ -1,5 +1,5 @@
 """The rule the reflex designs walk [t1, t2] by (``robustwalk.reflexes.surface``): the landing
-spring free at t1's impact (``models.design.impact_spring_free``), the step on S^H alone, and
+spring free at t1's impact (``models.impact_map.impact_spring_free``), the step on S^H alone, and
 (5.11)-(5.12) asked where the reflex could meet them."""
 
 import json
@@ -15,6 +15,7 @@ from robustwalk.controllers.regular import RegularWalking
 from robustwalk.gait import load_gait
 from robustwalk.gait.section import design_model
 from robustwalk.models import design as D
+from robustwalk.models import impact_map as IM
 from robustwalk.models._generated import detailed_mass_matrix_and_bias
 from robustwalk.kinematics import ANGLE_MATRIX, point_in
 from robustwalk.reflexes import surface
@@ -48,7 +49,7 @@ def pre_impact(gait):
 def _nine(x, chart, anchor):
     """M_9, J_sw (9 coordinates) and the pre-impact rates, as impact_spring_free builds them."""
     qe, dqe, _, _ = D.extended_state(x[:6], x[6:], chart.P, chart.A, chart.c, anchor)
-    T9 = D._embedding_spring_free(chart.P, chart.T)
+    T9 = IM._embedding_spring_free(chart.P, chart.T)
     q9, dq9 = np.r_[qe, 0.0], np.r_[dqe, 0.0]
     M13, _ = detailed_mass_matrix_and_bias(T9 @ q9, np.zeros(13), chart.P)
     _, J, _ = point_in(q9, dq9, chart.P, np.ascontiguousarray(ANGLE_MATRIX @ T9), chart.c,
@@ -60,7 +61,7 @@ def _nine(x, chart, anchor):
 def test_the_free_spring_impact_balances_momentum_and_stops_the_toe(pre_impact):
     """(3.11) in 9 coordinates: M_9 (dq+ - dq-) = J' dF, J dq+ = 0, the spring opening."""
     x, chart, anchor = pre_impact
-    _, dqe_plus, rate, impulse, _ = D.impact_spring_free(x, chart, anchor)
+    _, dqe_plus, rate, impulse, _ = IM.impact_spring_free(x, chart, anchor)
     M9, J, dq9 = _nine(x, chart, anchor)
     dq9_plus = np.r_[dqe_plus, rate]
     np.testing.assert_allclose(M9 @ (dq9_plus - dq9), J.T @ impulse, atol=1e-9)
@@ -74,16 +75,16 @@ def test_the_locked_impact_dissipates_more_and_spins_the_motor(pre_impact):
     spring pulley, not through a rigid cable into the leg-shape motor."""
     x, chart, anchor = pre_impact
     M9, _, dq9 = _nine(x, chart, anchor)
-    _, free, rate, _, _ = D.impact_spring_free(x, chart, anchor)
+    _, free, rate, _, _ = IM.impact_spring_free(x, chart, anchor)
     _, locked, _, _ = D.impact(x, chart.P, chart.T, chart.A, chart.c, chart.R, anchor)
     ke = [0.5 * v @ M9 @ v for v in (dq9, np.r_[free, rate], np.r_[locked, 0.0])]
     assert ke[0] > ke[1] > ke[2]
     # the landing leg is the swing leg before relabelling: its leg-shape motor
     assert abs(free[L.S_MLS_SW]) < 0.2 * abs(locked[L.S_MLS_SW])
-    x_plus, _, _, info = D.impact_map(x, chart, anchor, "free")
+    x_plus, _, _, info = IM.impact_map(x, chart, anchor, "free")
     assert x_plus[6 + L.S_BSP_ST] == info["landing_spring_rate"] == rate
     with pytest.raises(ValueError, match="landing_spring"):
-        D.impact_map(x, chart, anchor, "stiff")
+        IM.impact_map(x, chart, anchor, "stiff")
 
 
 def test_the_reflex_walks_use_the_free_spring_and_read_forces_themselves(gait, drop):

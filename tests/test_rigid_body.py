@@ -92,7 +92,8 @@ def test_potential_energy_and_gravity_vector(ref, P, seed):
                      / (2 * eps) for d in np.eye(L.N_DETAILED)])
     assert np.allclose(G, G_fd, rtol=1e-7, atol=1e-6)
     # Total weight on the hip's vertical coordinate: (57.66 + m_boom r_c / R) g.
-    assert G[L.HIP_Y] == pytest.approx(9.81 * (ref.ROBOT_MASS + 7.2575 * 1.48494153 / 2.25), rel=1e-12)
+    assert G[L.HIP_Y] == pytest.approx(9.81 * (ref.ROBOT_MASS + 7.2575 * 1.48494153 / 2.25),
+                                       rel=1e-12)
     assert G[L.HIP_X] == 0.0
 
 

@@ -11,7 +11,7 @@ import pytest
 from robustwalk import _fastloop as F
 from robustwalk import bench, layout as L, simulator as S
 from robustwalk.controllers.interface import Controller
-from robustwalk.controllers import make_controller
+from robustwalk.controllers.registry import make_controller
 from robustwalk.controllers.regular import RegularWalking
 from robustwalk.gait import load_gait
 from robustwalk.gait.start import detailed_start

@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from robustwalk import bench, layout as L, simulator as S
+from robustwalk import bench, simulator as S
 from robustwalk.controllers.interface import Controller
 from robustwalk.models import design as D
 from robustwalk.terrain import flat, step

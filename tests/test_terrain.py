@@ -1,4 +1,6 @@
-"""Tests of robustwalk.terrain: heights, risers, contact penetration, parsing, App. H.4 generator."""
+"""Tests of robustwalk.terrain: heights, risers, contact penetration, parsing, the App. H.4
+generator."""
+
 import json
 import re
 import math
@@ -245,8 +247,11 @@ def test_parse_every_form(ground, tmp_path):
 @pytest.mark.parametrize(
     "spec, message",
     [
-        ("xyz", "unknown terrain 'xyz': expected flat, step:H, course:NAME, "
-                "random:SEED[:HMIN:HMAX] or a JSON profile path"),
+        (
+            "xyz",
+            "unknown terrain 'xyz': expected flat, step:H, course:NAME, "
+            "random:SEED[:HMIN:HMAX] or a JSON profile path",
+        ),
         ("", "unknown terrain ''"),
         ("step:abc", "step:H needs H as a finite number"),
         ("step:", "step:H needs H as a finite number"),

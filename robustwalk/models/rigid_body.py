@@ -36,8 +36,8 @@ import numpy as np
 
 from robustwalk import layout as L
 from robustwalk._linalg import matvec
-from robustwalk.kinematics import (ANGLE_CSP_0, ANGLE_CSP_1, ANGLE_MATRIX, ANGLE_OFFSET,
-                                   ANGLE_SHIN_0, ANGLE_SHIN_1, ANGLE_THIGH_0, ANGLE_THIGH_1,
+from robustwalk.kinematics import (ANGLE_CSP_0, ANGLE_CSP_1, ANGLE_SHIN_0, ANGLE_SHIN_1,
+                                   ANGLE_THIGH_0, ANGLE_THIGH_1,
                                    ANGLE_TORSO, body_coms, point_into)
 from robustwalk.models._generated import detailed_mass_matrix_and_bias
 
@@ -99,13 +99,17 @@ def mass_matrix_and_bias_in(q, dq, P, A, c, R, ix, iy):
         k_th = ANGLE_THIGH_0 if leg == 0 else ANGLE_THIGH_1
         k_sh = ANGLE_SHIN_0 if leg == 0 else ANGLE_SHIN_1
         k_csp = ANGLE_CSP_0 if leg == 0 else ANGLE_CSP_1
-        point_into(q, phi, omega, P, A, ix, iy, leg, 1, P[off + L.L_TH + 1], P[off + L.L_TH + 2], pb, Jb, Jdb)
+        point_into(q, phi, omega, P, A, ix, iy, leg, 1, P[off + L.L_TH + 1], P[off + L.L_TH + 2],
+                   pb, Jb, Jdb)
         _add_body(M, h, P[off + L.L_TH], P[off + L.L_TH + 3], A, k_th, Jb, Jdb, g, nz)
-        point_into(q, phi, omega, P, A, ix, iy, leg, 2, P[off + L.L_SH + 1], P[off + L.L_SH + 2], pb, Jb, Jdb)
+        point_into(q, phi, omega, P, A, ix, iy, leg, 2, P[off + L.L_SH + 1], P[off + L.L_SH + 2],
+                   pb, Jb, Jdb)
         _add_body(M, h, P[off + L.L_SH], P[off + L.L_SH + 3], A, k_sh, Jb, Jdb, g, nz)
-        point_into(q, phi, omega, P, A, ix, iy, leg, 3, P[off + L.L_CSP + 1], P[off + L.L_CSP + 2], pb, Jb, Jdb)
+        point_into(q, phi, omega, P, A, ix, iy, leg, 3, P[off + L.L_CSP + 1], P[off + L.L_CSP + 2],
+                   pb, Jb, Jdb)
         _add_body(M, h, P[off + L.L_CSP], P[off + L.L_CSP + 3], A, k_csp, Jb, Jdb, g, nz)
-        point_into(q, phi, omega, P, A, ix, iy, leg, 4, P[off + L.L_CSH + 1], P[off + L.L_CSH + 2], pb, Jb, Jdb)
+        point_into(q, phi, omega, P, A, ix, iy, leg, 4, P[off + L.L_CSH + 1], P[off + L.L_CSH + 2],
+                   pb, Jb, Jdb)
         _add_body(M, h, P[off + L.L_CSH], P[off + L.L_CSH + 3], A, k_sh, Jb, Jdb, g, nz)
         for i, idx in enumerate((L.L_J_MLA, L.L_J_MLS, L.L_J_BSP)):
             J_rot = P[off + idx]

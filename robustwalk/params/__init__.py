@@ -86,7 +86,8 @@ class Motor:
 
     @property
     def lumped_inertia(self) -> float:
-        """Rotor plus all pulleys and cables of the path, seen at the motor: J_exp,3 / alpha_torque (4.5)."""
+        """Rotor plus all pulleys and cables of the path, seen at the motor:
+        J_exp,3 / alpha_torque (4.5)."""
         return self.lumped_inertia_experiments[2] / self.alpha_torque
 
 
@@ -174,7 +175,8 @@ class Encoders:
     joint: float = 2.0 * 3.141592653589793 / 2048  # motors, pulleys, knee: 0.1758 deg/count
     thigh: float = 2.0 * 3.141592653589793 / 40550.4  # 2048 x 19.8: 0.008878 deg/count
     torso: float = 2.0 * 3.141592653589793 / 6144  # 2048 x 3: 0.05859 deg/count
-    boom_pitch: float = 2.0 * 3.141592653589793 / 36044.8  # 2048 x 17.6: 0.009988 deg/count (text: 0.09988)
+    # 2048 x 17.6: 0.009988 deg/count (the text: 0.09988)
+    boom_pitch: float = 2.0 * 3.141592653589793 / 36044.8
     tower: float = 2.0 * 3.141592653589793 / 295948  # 40000 x 7.3987: 0.001216 deg/count
 
 
@@ -367,7 +369,8 @@ def parameter_table(params: MabelParams | None = None) -> list[Parameter]:
     add("encoder_thigh", e.thigh, "rad/count", "Sec. 2.3 (2048 x 19.8)")
     add("encoder_torso", e.torso, "rad/count", "Sec. 2.3 (2048 x 3)")
     add("encoder_boom_pitch", e.boom_pitch, "rad/count",
-        "Sec. 2.3 (2048 x 17.6 = 36044.8 counts/rev; the text misprints 0.09988 for 0.009988 deg/count)")
+        "Sec. 2.3 (2048 x 17.6 = 36044.8 counts/rev; the text misprints 0.09988 for 0.009988 "
+        "deg/count)")
     add("encoder_tower", e.tower, "rad/count", "Sec. 2.3 (40000 x 7.3987)")
     add("sample_period", p.sample_period, "s", "Sec. 2.4")
     add("gravity", p.gravity, "m/s^2", "standard gravity (assumed)")

@@ -16,7 +16,8 @@ model's own events; the driver (:mod:`robustwalk.simulator.driver`) calls it thr
 interface.
 Every sample is: read the sensors, ask the controller, record, integrate one period with the
 torques held, detect (``robustwalk._fastloop``: the same compiled period-and-detect functions
-serve the compiled stretches of a :class:`~robustwalk.controllers.interface.CompiledController` and the
+serve the compiled stretches of a :class:`~robustwalk.controllers.interface.CompiledController` and
+the
 Python path, so both give the same run); what was detected is decided in Python, in this
 order: numerical state; (design model) stance-toe force at the period's start; swing-toe
 touchdown; shin contact; the end of the step; slip; fall.

@@ -15,6 +15,7 @@ from robustwalk import _fastloop as F
 from robustwalk import layout as L
 from robustwalk.controllers.interface import Sensors
 from robustwalk.models import design as D
+from robustwalk.models import impact_map as IM
 from robustwalk.models import detailed as Dm
 from robustwalk.simulator.handles import DesignModel, DesignState, DetailedModel, DetailedState
 from robustwalk.simulator.options import SimOptions
@@ -157,7 +158,7 @@ class DesignAdapter(ModelAdapter):
         c = self.chart
         if record:
             rec.reserve(min(k_stop - k, 200_000))
-        design_samples, _ = F.stretches_for(type(controller).kernel)
+        design_samples, _ = F.stretches_for(controller.law_kernel())
         reason, self.x, k, n_rec, u, Fst, code, elapsed, flags = design_samples(
             controller.params, controller.state, self.x, self.anchor,
             c.P, c.T, c.A, c.c, c.R, self.xs, self.hs, self.takeoff, k, k_stop, step_start,
@@ -188,7 +189,7 @@ class DesignAdapter(ModelAdapter):
     def impact(self, t_event) -> tuple[dict, bool]:
         """(3.11): the rigid impact and relabelling; the event record and whether it is valid
         (positive vertical impulse, the old stance toe lifting off)."""
-        self.x, self.anchor, self.chart, info = D.impact_map(self.x, self.chart, self.anchor,
+        self.x, self.anchor, self.chart, info = IM.impact_map(self.x, self.chart, self.anchor,
                                                              self.landing_spring)
         self.anchor[1] = self.terrain.height(self.anchor[0])  # on the surface, not 1e-13 m off it
         self.stance = "right" if self.stance == "left" else "left"
@@ -313,7 +314,7 @@ class DetailedAdapter(ModelAdapter):
     def compiled_stretch(self, controller, k, k_stop, step, step_start, rec, record):
         if record:
             rec.reserve(min(k_stop - k, 200_000))
-        _, detailed_samples = F.stretches_for(type(controller).kernel)
+        _, detailed_samples = F.stretches_for(controller.law_kernel())
         reason, self.x, self.out, k, n_rec, touchdown, flags = detailed_samples(
             controller.params, controller.state, self.x, self.out,
             self.stance == "right", self.P, self.xs, self.hs, self.ex, self.ey, k, k_stop,
@@ -388,3 +389,16 @@ def model_limits(model, opts: SimOptions) -> np.ndarray:
     lim[F.LIM_TRIP_IMPULSE] = opts.trip_impulse
     lim[F.LIM_MIN_NORMAL] = opts.min_normal_force
     return lim
+
+
+#: the driver's view of each model: the adapter that steps it
+ADAPTERS = {DesignModel: DesignAdapter, DetailedModel: DetailedAdapter}
+
+
+def adapter_for(model, state, terrain: Terrain, opts: SimOptions) -> ModelAdapter:
+    """The adapter of ``model`` (a :class:`DesignModel` or :class:`DetailedModel`) from
+    ``state``."""
+    kind = ADAPTERS.get(type(model))
+    if kind is None:
+        raise TypeError(f"unknown model {model!r}: expected a DesignModel or a DetailedModel")
+    return kind(model, state, terrain, opts)

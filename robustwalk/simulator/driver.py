@@ -11,7 +11,7 @@ import numpy as np
 from robustwalk import _fastloop as F
 from robustwalk import layout as L
 from robustwalk.controllers.interface import CompiledController, Controller, Sensors
-from robustwalk.simulator.adapters import Detection, Handled
+from robustwalk.simulator.adapters import Detection, Handled, adapter_for
 from robustwalk.simulator.options import SimOptions
 from robustwalk.simulator.outcomes import Outcome, failure_cause
 from robustwalk.simulator.trajectory import Recorder, Trajectory
@@ -45,9 +45,7 @@ def simulate(model, controller: Controller, state, *, terrain: Terrain | None = 
     if not (math.isfinite(after_last_step) and after_last_step >= 0.0):
         raise ValueError(f"after_last_step must be a finite number >= 0, not {after_last_step!r}")
     terrain = terrain if terrain is not None else flat()
-    if not callable(getattr(model, "adapter", None)):
-        raise TypeError(f"unknown model {model!r}: expected a DesignModel or a DetailedModel")
-    adapter = model.adapter(state, terrain, options)
+    adapter = adapter_for(model, state, terrain, options)  # TypeError for an unknown model
     return _Run(model.name, adapter, controller, terrain, steps, duration, options,
                 progress, after_last_step).run()
 

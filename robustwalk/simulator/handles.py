@@ -9,10 +9,8 @@ import numpy as np
 
 from robustwalk import layout as L
 from robustwalk.models import design as D
-from robustwalk.models import detailed as Dm
+from robustwalk.models import impact_map as IM
 from robustwalk.params import MabelParams
-from robustwalk.simulator.options import SimOptions
-from robustwalk.terrain import Terrain
 
 
 class DesignModel:
@@ -22,17 +20,11 @@ class DesignModel:
 
     def __init__(self, params: MabelParams | None = None, landing_spring: str = "locked"):
         self.params = params if params is not None else MabelParams().symmetric()
-        if landing_spring not in D.LANDING_SPRINGS:
+        if landing_spring not in IM.LANDING_SPRINGS:
             raise ValueError(f"unknown landing_spring {landing_spring!r}: expected one of "
-                             f"{', '.join(D.LANDING_SPRINGS)}")
-        #: the landing leg's spring through every impact (``models.design.LANDING_SPRINGS``)
+                             f"{', '.join(IM.LANDING_SPRINGS)}")
+        #: the landing leg's spring through every impact (``models.impact_map.LANDING_SPRINGS``)
         self.landing_spring = landing_spring
-
-    def adapter(self, state: "DesignState", terrain: Terrain, opts: SimOptions):
-        """The driver's view of this model (:class:`robustwalk.simulator.adapters.ModelAdapter`)."""
-        from robustwalk.simulator.adapters import DesignAdapter
-
-        return DesignAdapter(self, state, terrain, opts)
 
     def chart(self, stance: str) -> D.DesignChart:
         return D.DesignChart(L.pack(self.params, first=stance))
@@ -46,12 +38,6 @@ class DetailedModel:
     def __init__(self, params: MabelParams | None = None):
         self.params = params if params is not None else MabelParams()
         self.P = L.pack(self.params, first="left")
-
-    def adapter(self, state: "DetailedState", terrain: Terrain, opts: SimOptions):
-        """The driver's view of this model (:class:`robustwalk.simulator.adapters.ModelAdapter`)."""
-        from robustwalk.simulator.adapters import DetailedAdapter
-
-        return DetailedAdapter(self, state, terrain, opts)
 
 
 @dataclass

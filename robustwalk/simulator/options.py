@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from robustwalk.params import SAMPLE_PERIOD
+from robustwalk.models import ModelName
 
 #: the most integration steps per sample period (``with_step``): finer is hours per walk
 MAX_SUBSTEPS = 4096
@@ -49,7 +50,7 @@ class SimOptions:
 
     def substeps(self, model: str) -> int:
         """Integration steps per sample period on ``model`` ("design" or "detailed")."""
-        return self.design_substeps if model == "design" else self.detailed_substeps
+        return self.design_substeps if model == ModelName.DESIGN else self.detailed_substeps
 
     def integration_step(self, model: str) -> float:
         """The integration step (s) on ``model``."""
@@ -76,5 +77,5 @@ class SimOptions:
         return self._with_substeps(model, n)
 
     def _with_substeps(self, model: str, n: int) -> "SimOptions":
-        field_name = "design_substeps" if model == "design" else "detailed_substeps"
+        field_name = "design_substeps" if model == ModelName.DESIGN else "detailed_substeps"
         return dataclasses.replace(self, **{field_name: n})

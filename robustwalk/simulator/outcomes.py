@@ -56,6 +56,14 @@ class FailureCause(enum.StrEnum):
 FAILURES = tuple(c.value for c in FailureCause)
 #: the causes App. H.4 splits failures into (Figs. H.8-H.10); the rest are ``other`` there
 THESIS_CAUSES = (FailureCause.FALLING_BACK, FailureCause.TRIPPING, FailureCause.SLIPPING)
+#: the four-way split the studies tabulate: App. H.4's three, and every other cause as other
+SUMMARY_CAUSES = (*THESIS_CAUSES, FailureCause.OTHER)
+
+
+def summary_cause(cause) -> FailureCause:
+    """The cause of :data:`SUMMARY_CAUSES` a failure cause is tabulated under."""
+    cause = FailureCause(cause)
+    return cause if cause in THESIS_CAUSES else FailureCause.OTHER
 
 
 #: events that end a run (they carry ``"terminal": True``)

@@ -103,7 +103,8 @@ class Recorder:
         self.step = np.zeros(size, np.int32)
 
     def _grow(self):
-        old = {k: getattr(self, k) for k in ("t", "q", "dq", "u", "stance", "grf", "switches", "step")}
+        old = {k: getattr(self, k) for k in ("t", "q", "dq", "u", "stance", "grf", "switches",
+                                             "step")}
         self._alloc(2 * len(self.t))
         for k, v in old.items():
             getattr(self, k)[: len(v)] = v
