@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from robustwalk.controllers import elevation as E
+from robustwalk.controllers.outputs import ROW_MLS_SW
 
 GAIT_FILE = Path(__file__).resolve().parents[1] / "robustwalk" / "data" / "gait.json"
 G = 31.42  # gamma_LS->mLS, (2.4)
@@ -81,7 +82,8 @@ def test_value_at_s0_is_the_shortened_leg_target(row, s0, which):
     assert not e.fixed_c and e.early == (s0 <= 0.5)
     # a measured chi other than the nominal one
     e2 = E.elevation(a, s0, chi=chi + 0.05)
-    assert float(e2.alpha_tilde @ bern(s0)) == pytest.approx(G * math.acos(math.cos(chi + 0.05) - 0.15),
+    want = G * math.acos(math.cos(chi + 0.05) - 0.15)
+    assert float(e2.alpha_tilde @ bern(s0)) == pytest.approx(want,
                                                              abs=1e-12 * max(1.0, abs(e2.c)))
 
 
@@ -91,7 +93,8 @@ def test_the_leg_is_15_cm_shorter_at_s0(row, s0):
     constraint is 0.15 m shorter than under the original (swing spring at rest)."""
     e = E.elevation(row, s0)
     length = lambda q_mls: 2 * 0.5 * math.cos(q_mls / G)  # noqa: E731
-    assert length(row @ bern(s0)) - length(e.alpha_tilde @ bern(s0)) == pytest.approx(0.15, abs=1e-12)
+    assert length(row @ bern(s0)) - length(e.alpha_tilde @ bern(s0)) == pytest.approx(0.15,
+                                                                                      abs=1e-12)
 
 
 @pytest.mark.parametrize("s0", [0.0, 0.05, 0.12, 0.15, 0.3, 0.5, 0.51, 0.66, 0.9])
@@ -214,7 +217,7 @@ def test_other_bad_inputs_are_refused(row):
 def test_row_index_is_the_swing_leg_shape_output():
     from robustwalk.controllers.outputs import OUTPUT_NAMES
 
-    assert OUTPUT_NAMES[E.ROW_MLS_SW] == "q_mLS_sw"
+    assert OUTPUT_NAMES[ROW_MLS_SW] == "q_mLS_sw"
 
 
 def test_evaluator_matches_the_kernel_basis(row):
@@ -260,7 +263,7 @@ def elevated_toe_heights(gait, tr, s0):
     s = np.array([phase(theta_of(q[L.LA], q[L.TORSO]), gait.theta_plus, gait.theta_minus)[0]
                   for q in tr.q])
     k0 = int(np.searchsorted(s, s0))
-    e = E.elevation(gait.alpha[E.ROW_MLS_SW], s[k0])
+    e = E.elevation(gait.alpha[ROW_MLS_SW], s[k0])
     knee, toe0 = kin.knee(tr.q[k0], P, 1), kin.toe_position(tr.q[k0], P, 1)
     w = (0.10 - toe0[1]) / (knee[1] - toe0[1])
     x_corner = toe0[0] + w * (knee[0] - toe0[0])

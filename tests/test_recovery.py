@@ -16,7 +16,6 @@ from robustwalk.controllers.recovery import (ALPHA_T_INDEX, Q_LS_LANDING, RECOVE
                                              THETA_RC_THESIS, Recovery, ThetaRC, load_theta,
                                              rc_swing_rows)
 from robustwalk.controllers.regular import RegularWalking
-from robustwalk.gait import load_gait
 from robustwalk.reflexes import theta_rc as R
 from robustwalk.gait.section import design_model, one_step
 from robustwalk.kinematics import toe_position
@@ -221,7 +220,7 @@ def test_re_running_the_optimisation_from_the_stored_start_regenerates_the_store
     from robustwalk.reflexes.theta_search import REGENERATED_J_RTOL
 
     run = next(r for r in stored["runs"] if r["start"] == stored["start"])
-    r = R.optimize(gait, ThetaRC.from_dict(run["start_theta"]), t1,
+    r = R.optimise_from(gait, ThetaRC.from_dict(run["start_theta"]), t1,
                    maxfev=stored["maxfev_per_start"])
     assert r["converged"] and r["feasible"] == stored["feasible"] is True
     rep = R.report(gait, r["theta"], t1)
@@ -230,7 +229,7 @@ def test_re_running_the_optimisation_from_the_stored_start_regenerates_the_store
 
 
 def test_the_command_checks_the_stored_theta_and_refuses_a_bad_budget(capsys, stored):
-    from robustwalk.gait.recovery_design import main
+    from robustwalk.reflexes.optimise_recovery import main
 
     assert main(["--check", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)

@@ -2,14 +2,14 @@
 optimisation (``robustwalk.reflexes.theta_sd``, package data ``robustwalk/data/step_down.json``)."""
 
 import json
-import math
 
 import numpy as np
 import pytest
 
 from robustwalk.controllers import outputs as O
 from robustwalk.controllers.regular import RegularWalking
-from robustwalk.controllers.elevation import GAMMA_LS_MLS, ROW_MLS_SW
+from robustwalk.controllers.elevation import GAMMA_LS_MLS
+from robustwalk.controllers.outputs import ROW_MLS_SW
 from robustwalk.controllers.step_down import (ALPHA_T_INDEX, RAISE_INDEX, STEP_DOWN_PATH,
                                               THETA_THESIS, BlindStepDown, StepDown,
                                               StepDownTransition, ThetaSD, load_theta,
@@ -158,7 +158,7 @@ def _reading(gait):
 def test_on_the_detailed_model_on_flat_ground_the_blind_switch_is_rw_bit_for_bit(gait):
     """No drop below -Delta H is seen on flat ground: BlindStepDown (with (B) and (C)) walks
     rw's torques and states exactly, step by step."""
-    from robustwalk.controllers import make_controller
+    from robustwalk.controllers.registry import make_controller
     from robustwalk.controllers.regular import GAMMA_VC_DETAILED
     from robustwalk.gait.start import detailed_start
     from robustwalk.simulator import DetailedModel
@@ -229,7 +229,7 @@ def test_re_running_the_optimisation_from_the_stored_start_heads_for_the_stored_
 
     run = next(r for r in stored["runs"] if r["start"] == stored["start"])
     start = ThetaSD.from_dict(run["start_theta"])
-    r = S.optimize(gait, start, maxfev=stored["maxfev_per_start"], d=stored_drop)
+    r = S.optimise_from(gait, start, maxfev=stored["maxfev_per_start"], d=stored_drop)
     assert not r["converged"] and r["evaluations"] == stored["maxfev_per_start"]
     rep = S.report(gait, r["theta"], stored_drop)
     assert rep["J_deg"] == pytest.approx(stored["objective"]["J_deg"], rel=REGENERATED_J_RTOL)
@@ -241,11 +241,12 @@ def test_re_running_the_optimisation_from_the_stored_start_heads_for_the_stored_
 
 
 def test_the_command_checks_the_stored_theta_and_refuses_a_bad_budget(capsys, stored):
-    from robustwalk.gait.step_down_design import main
+    from robustwalk.reflexes.optimise_step_down import main
 
     assert main(["--check", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert out["feasible"] == stored["feasible"] and out["protocol"] == stored["settings"]["protocol"]
+    assert out["feasible"] == stored["feasible"]
+    assert out["protocol"] == stored["settings"]["protocol"]
     assert main(["--write", "--maxfev", "1"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "maxfev" in err

@@ -1,5 +1,5 @@
 """The step-up controller SU (Sec. 6.1) and its stored design-model optimum
-(``robustwalk/data/step_up.json``, ``python -m robustwalk.gait.step_up_design --write``)."""
+(``robustwalk/data/step_up.json``, ``python -m robustwalk.reflexes.optimise_step_up --write``)."""
 
 import json
 import math
@@ -38,7 +38,8 @@ def _reading(x, step=0):
     for i in range(6):
         q[L.DESIGN_FROM_DETAILED[i]] = x[i]
         dq[L.DESIGN_FROM_DETAILED[i]] = x[6 + i]
-    return Sensors(t=0.0, q=q, dq=dq, toe_switch=(True, False), shin_switch=(False, False), stance="left",
+    return Sensors(t=0.0, q=q, dq=dq, toe_switch=(True, False), shin_switch=(False, False),
+                   stance="left",
                    step=step, step_time=0.0)
 
 
@@ -147,7 +148,7 @@ def test_the_stored_optimum_is_regenerated(gait, stored):
     starts converge 0.02 % apart, and which one is kept moves between machines)."""
     from robustwalk.reflexes.theta_search import REGENERATED_J_RTOL
 
-    rec = G.design(gait, maxfev=stored["maxfev_per_start"])
+    rec = G.optimise(gait, maxfev=stored["maxfev_per_start"])
     assert all(run["converged"] for run in rec["runs"])
     assert rec["feasible"] and all(c["margin"] >= 0.0 for c in rec["constraints"])
     assert rec["objective"]["J_deg"] == pytest.approx(stored["objective"]["J_deg"],

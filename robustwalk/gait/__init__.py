@@ -16,8 +16,8 @@
 
 The reflexes' parameters, optimised on the design model with the gait's section and
 :mod:`~robustwalk.gait.robustness`, are :mod:`robustwalk.reflexes`; their commands keep their
-places here (``robustwalk.gait.step_up_design``, ``robustwalk.gait.step_down_design``,
-``robustwalk.gait.recovery_design``).
+places here (``robustwalk.reflexes.optimise_step_up``, ``robustwalk.reflexes.optimise_step_down``,
+``robustwalk.reflexes.optimise_recovery``).
 
 Only the record is imported here, so that the rollouts can use the section and the map
 without the optimiser.

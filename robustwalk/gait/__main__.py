@@ -2,7 +2,7 @@
 default the stored one, package data ``robustwalk/data/gait.json``);
 ``python -m robustwalk.gait --optimize --out FILE | --overwrite-packaged`` regenerates it
 (``robustwalk.gait``). The reflexes' Thetas have their own commands:
-``robustwalk.gait.step_down_design``, ``step_up_design`` and ``recovery_design``."""
+``robustwalk.reflexes.optimise_step_down``, ``optimise_step_up`` and ``optimise_recovery``."""
 
 from __future__ import annotations
 
@@ -80,7 +80,10 @@ def main(argv=None) -> int:
         else:
             for k in SUMMARY:
                 print(f"{k:24s} {result[k]:.6g}")
-            print("eigenvalue moduli       ", " ".join(f"{m:.4f}" for m in result["eigenvalue_moduli"]))
+            print(
+                "eigenvalue moduli       ",
+                " ".join(f"{m:.4f}" for m in result["eigenvalue_moduli"]),
+            )
         return 0
 
     return run_cli(parser, body, argv)

@@ -28,6 +28,7 @@ from robustwalk.gait.section import (OUTPUT_ROWS, StepFailed, compatible, design
                                      fixed_point, map_jacobian, poincare, section_of,
                                      state_from_section)
 from robustwalk.simulator import DesignState, SimOptions, simulate
+from robustwalk.simulator.outcomes import Outcome
 
 #: the free coefficients (row, k) of alpha
 FREE = [(r, k) for r in OUTPUT_ROWS for k in range(2, N_COEFF)]
@@ -58,7 +59,7 @@ def settle(gait: Gait, x: np.ndarray, steps: int = 40) -> np.ndarray:
     """Walk ``steps`` steps with fixed coefficients; the last post-impact state."""
     tr = simulate(design_model(), RegularWalking(gait), DesignState(x), steps=steps,
                   options=SimOptions(record=False))
-    if tr.outcome != "completed":
+    if tr.outcome != Outcome.COMPLETED:
         raise StepFailed(f"hand gait fell: {tr.failure}")
     return tr.final_state.x
 
@@ -85,7 +86,8 @@ def finalize(gait: Gait, z: np.ndarray, resid_newton: float) -> Gait:
     g.figures["limits"] = C.limits()
     g.figures["cost_definitions"] = {
         "energy_per_length": "int sum_j u_j^2 dt / step_length (N^2 m^2 s/m), the optimised cost",
-        "cost_of_transport": "int sum_j |u_j dq_mj| dt / (m_robot g step_length), m_robot = 57.66 kg"}
+        "cost_of_transport": "int sum_j |u_j dq_mj| dt / (m_robot g step_length), m_robot = 57.66 "
+                             "kg"}
     return g
 
 

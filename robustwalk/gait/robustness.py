@@ -66,7 +66,8 @@ class HeightChangeWalk:
     failure_kind: str | None  # the terminal event that ended the walk
     failure_step: int | None  # the step it ended (0: the step onto the new level)
     failure_step_time: float | None  # s into that step
-    change_step: int | None  # the first step walked on the new level (1: x_plus's step landed on it)
+    # the first step walked on the new level (1: x_plus's step landed on it)
+    change_step: int | None
     steps: list[StepFigures] = field(default_factory=list)
 
     @property
@@ -196,7 +197,7 @@ def robustness_figures(gait: Gait, x_plus: np.ndarray) -> dict:
     walks = [height_change_walk(gait, x_plus, h, ROBUSTNESS_STEPS) for h in ROBUSTNESS_HEIGHTS]
     worst = 0.0
     for w in walks:
-        if w.outcome != "completed":
+        if w.outcome != Outcome.COMPLETED:
             worst = FELL_FRICTION
         else:
             worst = max(worst, max(s.max_friction_ratio for s in w.steps))

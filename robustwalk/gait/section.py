@@ -36,6 +36,7 @@ from robustwalk.bezier import start_coefficients, theta_of, theta_rate_of
 from robustwalk.controllers.regular import RegularWalking
 from robustwalk.gait.record import Gait
 from robustwalk.simulator import DesignModel, DesignState, SimOptions, simulate
+from robustwalk.simulator.outcomes import Outcome
 
 SECTION = np.array([0, 1, 3, 4, 5, 6, 7, 9, 10, 11])  # indices of z in x (12)
 SECTION_NAMES = ("q_LA_st", "q_mLS_st", "q_LA_sw", "q_mLS_sw", "q_T",
@@ -99,7 +100,7 @@ def one_step(gait: Gait, x_plus: np.ndarray, record: bool = False, controller=No
 def poincare(gait: Gait, z: np.ndarray, record: bool = False):
     """P(z): the next post-impact section point, and the step's trajectory."""
     tr = one_step(gait, state_from_section(z), record=record)
-    if tr.outcome != "completed" or tr.steps < 1:
+    if tr.outcome != Outcome.COMPLETED or tr.steps < 1:
         raise StepFailed(tr.failure or "no impact")
     return section_of(tr.final_state.x), tr
 

@@ -15,11 +15,12 @@ from robustwalk import layout as L
 from robustwalk.controllers.regular import RegularWalking
 from robustwalk.gait.record import Gait
 from robustwalk.gait.section import StepFailed, design_model
-from robustwalk.models import design as D
+from robustwalk.models import ModelName, design as D
 from robustwalk.params import SAMPLE_PERIOD
 from robustwalk.simulator import (DesignState, DetailedState, SimOptions,
                                   design_to_detailed_state, simulate)
 from robustwalk.terrain import Terrain, flat
+from robustwalk.simulator.outcomes import Outcome
 
 
 def design_start(gait: Gait, terrain: Terrain | None = None) -> DesignState:
@@ -49,7 +50,7 @@ def detailed_start(gait: Gait, terrain: Terrain | None = None, lift: float = 1.0
             break
         tr = simulate(model, ctrl, state, terrain=ground, duration=SAMPLE_PERIOD,
                       options=SimOptions(record=False))
-        if tr.outcome != "completed" or tr.steps:
+        if tr.outcome != Outcome.COMPLETED or tr.steps:
             raise StepFailed("could not lift the swing toe")
         state = tr.final_state
         t += SAMPLE_PERIOD
@@ -64,8 +65,8 @@ def model_and_start(model: str, gait: Gait, terrain: Terrain | None = None):
     or (DetailedModel(), :func:`detailed_start`'s state)."""
     from robustwalk.simulator import DesignModel, DetailedModel
 
-    if model == "design":
+    if model == ModelName.DESIGN:
         return DesignModel(), design_start(gait, terrain)
-    if model == "detailed":
+    if model == ModelName.DETAILED:
         return DetailedModel(), detailed_start(gait, terrain)[0]
     raise ValueError(f"model must be 'design' or 'detailed', not {model!r}")

@@ -1,9 +1,10 @@
-"""``python -m robustwalk.gait.recovery_design --write [--maxfev N]`` re-runs the recovery
+"""``python -m robustwalk.reflexes.optimise_recovery --write [--maxfev N]`` re-runs the recovery
 controller's protocol (the late-trip scan on the detailed model) and re-optimises Theta^RC on the
 design model (Sec. 6.2.1, ``robustwalk.reflexes.theta_rc``), replacing package data
 ``robustwalk/data/recovery.json``; ``--check`` re-evaluates the stored Theta^RC from the stored
 riser position ((5.9)-(5.14), (6.7)-(6.14)). Either prints a summary, or the whole result with
-``--json [FILE]``. The command's frame is the step-down one's (``robustwalk.cli.run_theta_design``)."""
+``--json [FILE]``. The command's frame is the step-down one's
+(``robustwalk.reflexes.command.run_optimisation``)."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ import json
 
 from robustwalk.controllers.recovery import RECOVERY_PATH, load_theta
 from robustwalk.reflexes import theta_rc as R
-from robustwalk.cli import run_theta_design, stored, theta_design_parser
+from robustwalk.reflexes.command import optimisation_parser, run_optimisation, stored
 
 #: COBYLA needs the 8 variables plus one evaluations to start
 MIN_MAXFEV = 10
@@ -24,7 +25,7 @@ def stored_riser_x() -> float:
 
 
 def write(gait, args) -> dict:
-    return R.design(gait, args.maxfev)
+    return R.optimise(gait, args.maxfev)
 
 
 def check(gait, args) -> dict:
@@ -36,12 +37,12 @@ def check(gait, args) -> dict:
 
 
 def main(argv=None) -> int:
-    parser = theta_design_parser(
-        "python -m robustwalk.gait.recovery_design",
+    parser = optimisation_parser(
+        "python -m robustwalk.reflexes.optimise_recovery",
         "the recovery controller's Theta^RC (Sec. 6.2.1)", "Theta^RC",
         "scan for the late trip, optimise from rw's values and from (6.10), replace the "
         "package data", R.MAXFEV, MIN_MAXFEV, "a few ms")
-    return run_theta_design(parser, argv, RECOVERY_PATH, write, check)
+    return run_optimisation(parser, argv, RECOVERY_PATH, write, check)
 
 
 if __name__ == "__main__":

@@ -1,15 +1,18 @@
-"""``python -m robustwalk.gait.step_down_design --write [--maxfev N]`` re-optimises the step-down
-controller's Theta^SD on the design model (Sec. 5.2.3, ``robustwalk.reflexes.theta_sd``) and
-replaces package data ``robustwalk/data/step_down.json``; ``--check`` re-evaluates the stored
-Theta^SD ((5.9)-(5.14)). Either prints a summary, or the whole result with ``--json [FILE]``.
+"""``python -m robustwalk.reflexes.optimise_step_down --write [--maxfev N]`` re-optimises the
+step-down controller's Theta^SD on the design model (Sec. 5.2.3,
+``robustwalk.reflexes.theta_sd``) and replaces package data ``robustwalk/data/step_down.json``;
+``--check`` re-evaluates the stored Theta^SD ((5.9)-(5.14)). Either prints a summary, or the
+whole result with ``--json [FILE]``.
 
 The command's frame (``--write``/``--check``/``--maxfev``/``--json``, the summary) is
-:func:`robustwalk.cli.theta_design_parser` and :func:`robustwalk.cli.run_theta_design`, which the
-recovery controller's command (``gait.recovery_design``) uses too."""
+:func:`robustwalk.reflexes.command.optimisation_parser` and
+:func:`robustwalk.reflexes.command.run_optimisation`, which the recovery controller's command
+(``reflexes.optimise_recovery``) uses too."""
 
 from __future__ import annotations
 
-from robustwalk.cli import UsageError, run_theta_design, stored, theta_design_parser
+from robustwalk.cli import UsageError
+from robustwalk.reflexes.command import optimisation_parser, run_optimisation, stored
 from robustwalk.controllers.step_down import STEP_DOWN_PATH, load_theta
 from robustwalk.reflexes import theta_sd as S
 
@@ -26,7 +29,7 @@ def stored_protocol() -> str:
 
 
 def write(gait, args) -> dict:
-    return S.design(gait, args.maxfev, protocol=args.protocol or "design")
+    return S.optimise(gait, args.maxfev, protocol=args.protocol or "design")
 
 
 def check(gait, args) -> dict:
@@ -41,8 +44,8 @@ def check(gait, args) -> dict:
 
 
 def main(argv=None) -> int:
-    parser = theta_design_parser(
-        "python -m robustwalk.gait.step_down_design",
+    parser = optimisation_parser(
+        "python -m robustwalk.reflexes.optimise_step_down",
         "the step-down controller's Theta^SD (Sec. 5.2.3)", "Theta^SD",
         "optimise from rw's values and from (5.15), replace the package data", S.MAXFEV,
         MIN_MAXFEV, "about 1 ms")
@@ -51,7 +54,7 @@ def main(argv=None) -> int:
                              "(design, Fig. 5.5; default) or the detailed model's landing "
                              "mapped by (3.28) and (3.11) (detailed, as Sec. 6.2.1); --check "
                              "uses the stored file's")
-    return run_theta_design(parser, argv, STEP_DOWN_PATH, write, check)
+    return run_optimisation(parser, argv, STEP_DOWN_PATH, write, check)
 
 
 if __name__ == "__main__":

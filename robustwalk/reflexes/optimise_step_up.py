@@ -1,13 +1,13 @@
-"""``python -m robustwalk.gait.step_up_design --write [--maxfev N]`` re-optimises the step-up
+"""``python -m robustwalk.reflexes.optimise_step_up --write [--maxfev N]`` re-optimises the step-up
 controller's Theta^SU on the design model (Sec. 6.1, ``robustwalk.reflexes.theta_su``) and
 replaces package data ``robustwalk/data/step_up.json``; ``--check`` re-evaluates the stored
 Theta^SU ((5.9)-(5.14), (6.2)). Either prints a summary, or the whole result with
 ``--json [FILE]``. The command's frame is the step-down one's
-(``robustwalk.cli.run_theta_design``)."""
+(``robustwalk.reflexes.command.run_optimisation``)."""
 
 from __future__ import annotations
 
-from robustwalk.cli import run_theta_design, stored, theta_design_parser
+from robustwalk.reflexes.command import optimisation_parser, run_optimisation, stored
 from robustwalk.controllers.step_up import STEP_UP_PATH, load_theta
 from robustwalk.reflexes import theta_su as SU
 
@@ -16,7 +16,7 @@ MIN_MAXFEV = 5
 
 
 def write(gait, args) -> dict:
-    return SU.design(gait, args.maxfev)
+    return SU.optimise(gait, args.maxfev)
 
 
 def check(gait, args) -> dict:
@@ -27,12 +27,12 @@ def check(gait, args) -> dict:
 
 
 def main(argv=None) -> int:
-    parser = theta_design_parser(
-        "python -m robustwalk.gait.step_up_design",
+    parser = optimisation_parser(
+        "python -m robustwalk.reflexes.optimise_step_up",
         "the step-up controller's Theta^SU (Sec. 6.1)", "Theta^SU",
         "optimise from rw's values and from (6.3), replace the package data", SU.MAXFEV,
         MIN_MAXFEV, "a few ms")
-    return run_theta_design(parser, argv, STEP_UP_PATH, write, check)
+    return run_optimisation(parser, argv, STEP_UP_PATH, write, check)
 
 
 if __name__ == "__main__":

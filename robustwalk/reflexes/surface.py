@@ -9,7 +9,7 @@ Secs. 5.2.3, 6.1 and 6.2.1 leave to us, stated once here.
    drop (the swing toe starts above it), the upper tread or the obstacle's top after a rise
    (the swing toe starts below it and is judged against it once it has risen above it,
    ``simulator.DesignState.swing_below_surface``).
-2. **The landing spring free at t1's impact** (``models.design.impact_spring_free``). With
+2. **The landing spring free at t1's impact** (``models.impact_map.impact_spring_free``). With
    the spring held at rest through (3.11) the impulse of a 20 cm drop reaches the leg-shape
    motor through a rigid cable and spins it to 140-170 rad/s, and the stance phase pays that
    back as a pulling F_n for 5-6 ms, whatever Theta is; free, the spring takes the impulse
@@ -43,6 +43,7 @@ import numpy as np
 
 from robustwalk.controllers.base import U_MAX  # N m, every motor's saturation
 from robustwalk.models import design as D
+from robustwalk.models import impact_map as IM
 from robustwalk.simulator import DesignModel, DesignState, SimOptions, simulate
 from robustwalk.terrain import flat
 
@@ -68,7 +69,7 @@ def landing(x_minus: np.ndarray, stance: str, anchor: np.ndarray, height: float)
     Returns (the post-impact :class:`DesignState`, the impact's diagnostics)."""
     model = reflex_model()
     chart = model.chart(stance)
-    x_plus, toe, _, info = D.impact_map(np.asarray(x_minus, float), chart,
+    x_plus, toe, _, info = IM.impact_map(np.asarray(x_minus, float), chart,
                                         np.asarray(anchor, float), LANDING_SPRING)
     new_anchor = np.array([float(toe[0]), float(height)])
     return DesignState(x_plus, new_anchor, "right" if stance == "left" else "left"), info

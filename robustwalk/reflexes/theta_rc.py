@@ -1,7 +1,7 @@
 """The recovery controller's optimisation on the design model, Sec. 6.2.1, (6.6)-(6.14) with
 the objective and constraints (5.9)-(5.14) of Sec. 5.2.3.
 
-``python -m robustwalk.gait.recovery_design --write`` regenerates package data
+``python -m robustwalk.reflexes.optimise_recovery --write`` regenerates package data
 ``robustwalk/data/recovery.json``; ``--check`` re-evaluates the stored Theta^RC.
 
 Protocol (Fig. 6.5).
@@ -78,7 +78,7 @@ from robustwalk.gait.start import detailed_start
 from robustwalk.reflexes import surface
 from robustwalk.reflexes.theta_sd import step_constraints, step_figures
 from robustwalk.reflexes.theta_search import (STARTS, cobyla_search, constraint_report,
-                                          design_from_starts, margins_of, scaled_margins_of,
+                                          optimise_from_starts, margins_of, scaled_margins_of,
                                           start_of)
 from robustwalk.kinematics import toe_position
 from robustwalk.simulator import DesignState, DetailedModel, SimOptions, simulate
@@ -328,7 +328,7 @@ def start_theta(gait: Gait, name: str) -> ThetaRC:
     return start_of(gait, name, THETA_RC_THESIS)
 
 
-def optimize(gait: Gait, start: ThetaRC, t1: T1, maxfev: int = MAXFEV) -> dict:
+def optimise_from(gait: Gait, start: ThetaRC, t1: T1, maxfev: int = MAXFEV) -> dict:
     """COBYLA on (5.9)-(5.14), (6.7)-(6.14) from ``start`` (``reflexes.theta_search``: variables
     scaled by :data:`RHOBEG_SCALE`, rhobeg = 1; k_vc, k_vd >= 0). The best feasible point
     evaluated, else the least infeasible (largest smallest scaled margin; ties keep the
@@ -375,17 +375,17 @@ def protocol(gait: Gait, riser_x: float | None = None) -> tuple[T1, list | None]
     return t1_state(trip_walk(gait, riser_x)), rows
 
 
-def design(gait: Gait | None = None, maxfev: int = MAXFEV, starts=STARTS) -> dict:
+def optimise(gait: Gait | None = None, maxfev: int = MAXFEV, starts=STARTS) -> dict:
     """The scan, every start optimised, and the best result, as stored."""
     gait = gait if gait is not None else load_gait()
     t1, rows = protocol(gait)
-    kept, runs = design_from_starts(gait, starts, THETA_RC_THESIS,
-                                    lambda th0: optimize(gait, th0, t1, maxfev),
-                                    lambda th: evaluate(gait, th, t1)[0], CONSTRAINTS, maxfev)
+    kept, runs = optimise_from_starts(gait, starts, THETA_RC_THESIS,
+                                      lambda th0: optimise_from(gait, th0, t1, maxfev),
+                                      lambda th: evaluate(gait, th, t1)[0], CONSTRAINTS, maxfev)
     rw_fig, _ = evaluate(gait, None, t1, controller=RegularWalking)
     return {"description": "Theta^RC (6.6) of the recovery controller, optimised on the design "
                            "model, Sec. 6.2.1 (robustwalk.reflexes.theta_rc)",
-            "command": "python -m robustwalk.gait.recovery_design --write",
+            "command": "python -m robustwalk.reflexes.optimise_recovery --write",
             "settings": settings(), **kept,
             "hand_tuning": hand_tuning_report(kept["figures"]),
             "rw_report": {"figures": rw_fig, "margins": margins(rw_fig)}, **runs,

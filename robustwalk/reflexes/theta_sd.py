@@ -1,7 +1,7 @@
 """The step-down controller's optimisation on the design model, Sec. 5.2.3, (5.9)-(5.14).
 
-``python -m robustwalk.gait.step_down_design --write`` (the command,
-``gait.step_down_design``) regenerates package data ``robustwalk/data/step_down.json``;
+``python -m robustwalk.reflexes.optimise_step_down --write`` (the command,
+``reflexes.optimise_step_down``) regenerates package data ``robustwalk/data/step_down.json``;
 ``--check`` re-evaluates the stored Theta^SD.
 
 Protocol (Fig. 5.5). The robot is at the rw gait's fixed point (post-impact, t0) on the
@@ -54,12 +54,13 @@ from robustwalk.gait.record import Gait, load_gait
 from robustwalk.gait.robustness import midway_riser
 from robustwalk.gait.section import design_model
 from robustwalk.reflexes.theta_search import (STARTS, cobyla_search, constraint_report,
-                                          design_from_starts, margins_of, scaled_margins_of,
+                                          optimise_from_starts, margins_of, scaled_margins_of,
                                           start_of)
 from robustwalk.models import design as D
 from robustwalk.reflexes import surface
 from robustwalk.simulator import DesignState, SimOptions, simulate
 from robustwalk.terrain import step
+from robustwalk.simulator.outcomes import Outcome
 
 # --- the settings of Sec. 5.2.3 -----------------------------------------------------------------
 H = -0.20  # m, the step-down
@@ -135,7 +136,7 @@ def drop(gait: Gait, height: float = H) -> Drop:
     ground = step(height, at=riser)
     tr = simulate(model, RegularWalking(gait), DesignState(x_plus, np.zeros(2)), terrain=ground,
                   steps=1, options=APPROACH_OPTIONS)
-    if tr.outcome != "completed" or float(tr.final_state.anchor[1]) != height:
+    if tr.outcome != Outcome.COMPLETED or float(tr.final_state.anchor[1]) != height:
         raise RuntimeError(f"rw did not reach the lower tread: {tr.outcome} {tr.failure}")
     return Drop(ground, riser, tr.final_state, float(tr.t[-1]), tr, height=height)
 
@@ -149,8 +150,8 @@ def detailed_drop(gait: Gait, height: float = H, steps_before: int = 3) -> Drop:
     .to_design``: cable stretch, the spring pulley's rate and the ground's deflection dropped,
     the stance toe pinned where it is), and the impact of the reflex rule
     (``reflexes.surface.landing``) maps it to the post-impact state on the lower tread. Why the
-    impact map and not a later reading: the compliant landing has no instant at which it is
-    over (the toe bounces for about 65 ms, ``robustwalk.impact``), while the design model's
+    impact map and not a later reading: the compliant landing has no instant at which it is over
+    (the toe bounces for about 65 ms, ``robustwalk.impact_intensity``), while the design model's
     SD step must start from a post-impact state with the new stance toe pinned."""
     from robustwalk.controllers.registry import make_controller
     from robustwalk.kinematics import height_change_estimate
@@ -252,7 +253,7 @@ def start_theta(gait: Gait, name: str) -> ThetaSD:
     return start_of(gait, name, THETA_THESIS)
 
 
-def optimize(gait: Gait, start: ThetaSD, maxfev: int = MAXFEV, d: Drop | None = None) -> dict:
+def optimise_from(gait: Gait, start: ThetaSD, maxfev: int = MAXFEV, d: Drop | None = None) -> dict:
     """COBYLA on (5.9)-(5.14) from ``start`` (``reflexes.theta_search``: variables scaled by
     :data:`RHOBEG_SCALE`, so rhobeg = 1; k_vc, k_vd >= 0, a shock absorber). The best feasible
     point evaluated, else the least infeasible (largest smallest scaled margin; ties keep the
@@ -270,18 +271,18 @@ def report(gait: Gait, theta: ThetaSD, d: Drop | None = None) -> dict:
     return constraint_report(evaluate(gait, theta, d)[0], CONSTRAINTS)
 
 
-def design(gait: Gait | None = None, maxfev: int = MAXFEV, starts=STARTS,
+def optimise(gait: Gait | None = None, maxfev: int = MAXFEV, starts=STARTS,
            protocol: str = "design") -> dict:
     """Every start optimised from x_s(t1) by ``protocol``; the best result, with each start's,
     as stored."""
     gait = gait if gait is not None else load_gait()
     d = make_drop(gait, protocol)
-    kept, runs = design_from_starts(gait, starts, THETA_THESIS,
-                                    lambda th0: optimize(gait, th0, maxfev, d),
-                                    lambda th: evaluate(gait, th, d)[0], CONSTRAINTS, maxfev)
+    kept, runs = optimise_from_starts(gait, starts, THETA_THESIS,
+                                      lambda th0: optimise_from(gait, th0, maxfev, d),
+                                      lambda th: evaluate(gait, th, d)[0], CONSTRAINTS, maxfev)
     return {"description": "Theta^SD (5.8) of the step-down controller, optimised on the design "
                            "model, Sec. 5.2.3 (robustwalk.reflexes.theta_sd)",
-            "command": "python -m robustwalk.gait.step_down_design --write",
+            "command": "python -m robustwalk.reflexes.optimise_step_down --write",
             "settings": {**settings(), "protocol": protocol},
             **kept, **runs,
             "t1": {"time": d.t1, "state": d.t1_state.x.tolist(),

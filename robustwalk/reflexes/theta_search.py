@@ -14,14 +14,9 @@ on the last bits of the arithmetic: a re-run on another CPU, or with other libra
 ends at another iterate even when it stops by the trust-region rule. What a re-run is held to
 (the tests, and ``--check``) is what it must satisfy, never the iterate: the stopping rule it
 met (:attr:`ThetaSearch.converged`), feasibility, every margin, and the objective within
-:data:`REGENERATED_J_RTOL` of the stored one. Measured by re-running each stored design from
-its start scaled by 1 + 1e-13 z (z standard normal; the size of a last-bit difference):
-Theta^SU's two starts converge to J = 0.72772 and 0.72787 deg, and which of the two is kept
-moves between machines (0.02 %); Theta^RC converges within 0.4 % of the stored J (4.659-4.676 deg against 4.676). Theta^SD
-does not converge in its budget (300 evaluations, COBYLA's own exit), and 11 of 12 such
-re-runs found no feasible point, ending near an infeasible stationary point (J 5.7535 deg,
-smallest scaled margin -0.165): its stored optimum is one path's find, not a reproducible
-result (docs/controllers.md, "The reflex designs' rule").
+:data:`REGENERATED_J_RTOL` of the stored one. The spread of re-runs whose arithmetic differs
+in the last bit, measured for each stored design (and Theta^SD's budget-stopped search, which
+is not reproducible), is in docs/controllers.md ("Regenerated on another machine").
 """
 
 from __future__ import annotations
@@ -34,11 +29,11 @@ import numpy as np
 
 #: COBYLA's stopping tolerance on the (scaled) trust region
 TOL = 1e-4
-#: a re-run's objective against the stored one: 1 % of J (module docstring: the measured
-#: spread of converged re-runs whose arithmetic differs in the last bit is 0.02-0.4 %)
+#: a re-run's objective against the stored one: 1 % of J, above the spread of converged
+#: re-runs whose arithmetic differs in the last bit (docs/controllers.md)
 REGENERATED_J_RTOL = 0.01
-#: the smallest scaled margin a budget-stopped re-run may end on (module docstring: Theta^SD's
-#: re-runs end feasible or near the infeasible stationary point at -0.165)
+#: the smallest scaled margin a budget-stopped re-run may end on: Theta^SD's re-runs end
+#: feasible or near an infeasible stationary point above it (docs/controllers.md)
 REGENERATED_MARGIN_FLOOR = -0.2
 
 
@@ -138,9 +133,9 @@ def constraint_report(fig: dict, constraints) -> dict:
             "feasible": all(v >= 0.0 for v in m.values())}
 
 
-def design_from_starts(gait, starts, thesis, optimize: Callable, figures_of: Callable,
+def optimise_from_starts(gait, starts, thesis, optimise_one: Callable, figures_of: Callable,
                        constraints, maxfev: int) -> tuple[dict, dict]:
-    """Each start of ``starts`` (:func:`start_of`) optimised by ``optimize(Theta_0)`` (a result
+    """Each start of ``starts`` (:func:`start_of`) optimised by ``optimise_one(Theta_0)`` (a result
     dict, :meth:`ThetaSearch.result`) and the best run kept: a feasible one with the lowest J,
     else the one with the largest smallest scaled margin, each re-walked (``figures_of``) from
     its stored dict; ties keep the first, the rw start. Returns the stored file's entries of
@@ -150,7 +145,7 @@ def design_from_starts(gait, starts, thesis, optimize: Callable, figures_of: Cal
     runs = []
     for name in starts:
         th0 = start_of(gait, name, thesis)
-        r = optimize(th0)
+        r = optimise_one(th0)
         runs.append({"start": name, "start_theta": th0.to_dict(),
                      "start_report": constraint_report(figures_of(th0), constraints),
                      "theta": r["theta"].to_dict(), "J_deg": r["figures"]["torso_p2p_deg"],
@@ -178,6 +173,6 @@ def stored_theta(theta, start: str, rep: dict) -> dict:
 
 
 def stored_runs(runs: list, maxfev: int) -> dict:
-    """The stored file's entries of the runs (:func:`design_from_starts`)."""
+    """The stored file's entries of the runs (:func:`optimise_from_starts`)."""
     return {"evaluations": sum(r["evaluations"] for r in runs), "maxfev_per_start": maxfev,
             "runs": runs}

@@ -1,7 +1,7 @@
 """The step-up controller's optimisation on the design model (Sec. 6.1, (6.1)-(6.2) with the
 objective and constraints (5.9)-(5.14) of Sec. 5.2.3).
 
-``python -m robustwalk.gait.step_up_design --write`` regenerates package data
+``python -m robustwalk.reflexes.optimise_step_up --write`` regenerates package data
 ``robustwalk/data/step_up.json``; ``--check`` re-evaluates the stored Theta^SU.
 
 Protocol (Fig. 6.1). The robot starts at t0 on rw's periodic orbit (the gait's fixed point,
@@ -41,10 +41,11 @@ from robustwalk.gait.robustness import midway_riser
 from robustwalk.reflexes import surface
 from robustwalk.reflexes.theta_sd import APPROACH_OPTIONS, step_constraints, step_figures
 from robustwalk.reflexes.theta_search import (STARTS, cobyla_search, constraint_report,
-                                              design_from_starts, margins_of,
+                                              optimise_from_starts, margins_of,
                                               scaled_margins_of)
 from robustwalk.simulator import DesignState, simulate
 from robustwalk.terrain import step
+from robustwalk.simulator.outcomes import Outcome
 
 #: Sec. 6.1's settings
 HEIGHT = 0.10  # m, H
@@ -54,7 +55,7 @@ MIN_NORMAL = 200.0  # N, C of (5.12)
 MU_S = 0.5  # (5.11)
 QLS_END_MAX = math.radians(5.0)  # rad, (6.2)
 #: the command that regenerates the stored optimum
-COMMAND = "python -m robustwalk.gait.step_up_design --write"
+COMMAND = "python -m robustwalk.reflexes.optimise_step_up --write"
 
 #: (name, equation, margin of the figures, unit COBYLA sees)
 CONSTRAINTS = step_constraints(MU_S, MIN_NORMAL, DELTA, GAMMA_QT) + (
@@ -96,7 +97,7 @@ def approach(gait: Gait, height: float = HEIGHT, *, modified: bool = True) -> Ap
     ctrl = StepUpApproach(gait) if modified else RegularWalking(gait)
     tr = simulate(model, ctrl, DesignState(x_plus, np.zeros(2)), terrain=step(height, at=riser),
                   steps=1, options=APPROACH_OPTIONS)
-    on_tread = tr.outcome == "completed" and float(tr.final_state.anchor[1]) == height
+    on_tread = tr.outcome == Outcome.COMPLETED and float(tr.final_state.anchor[1]) == height
     return Approach(tr, riser, float(height), tr.final_state if on_tread else None)
 
 
@@ -130,7 +131,7 @@ def scaled_margins(fig: dict) -> np.ndarray:
     return scaled_margins_of(fig, CONSTRAINTS)
 
 
-def optimize(gait: Gait, start: ThetaSU, a: Approach, maxfev: int = MAXFEV) -> dict:
+def optimise_from(gait: Gait, start: ThetaSU, a: Approach, maxfev: int = MAXFEV) -> dict:
     """COBYLA on (5.9)-(5.14), (6.2) from ``start`` (``reflexes.theta_search``)."""
     return cobyla_search(start, lambda th: evaluate(gait, th, a)[0], scaled_margins,
                          RHOBEG_SCALE, maxfev).result()
@@ -154,15 +155,15 @@ def settings() -> dict:
             "u_max_N_m": surface.U_MAX}
 
 
-def design(gait: Gait | None = None, maxfev: int = MAXFEV, starts=STARTS) -> dict:
+def optimise(gait: Gait | None = None, maxfev: int = MAXFEV, starts=STARTS) -> dict:
     """Every start optimised from x_s(t1); the best result, with each start's, as stored."""
     gait = gait if gait is not None else load_gait()
     a = approach(gait)
     if a.t1 is None:
         raise RuntimeError(f"the approach did not land on the tread: {a.failure_kind}")
-    kept, runs = design_from_starts(gait, starts, THETA_SU_THESIS,
-                                    lambda th0: optimize(gait, th0, a, maxfev),
-                                    lambda th: evaluate(gait, th, a)[0], CONSTRAINTS, maxfev)
+    kept, runs = optimise_from_starts(gait, starts, THETA_SU_THESIS,
+                                      lambda th0: optimise_from(gait, th0, a, maxfev),
+                                      lambda th: evaluate(gait, th, a)[0], CONSTRAINTS, maxfev)
     rw_fig, _ = evaluate(gait, None, a)
     return {"description": "Theta^SU (6.1) of the step-up controller, optimised on the design "
                            "model for H = 0.10 m, Sec. 6.1 (robustwalk.reflexes.theta_su)",
