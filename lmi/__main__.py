@@ -32,7 +32,8 @@ def build_parser():
                                 why="u are angles: beyond half a turn the saturation never acts"),
                     help=f"saturation level of each input, in degrees, in (0, {NU_MAX_DEG:g}]")
     ap.add_argument("--lambda", dest="lam", type=positive_float, default=None,
-                    metavar="M", help="w uniform in [-M, M]; sigma_w = M/sqrt(3) (overrides the file)")
+                    metavar="M", help="w uniform in [-M, M]; sigma_w = M/sqrt(3) (overrides the "
+                                      "file)")
     add_solver_arguments(ap)
     add_json_argument(ap)
     return ap
@@ -58,9 +59,11 @@ def body(args) -> int:
     emit_json(rec, args.json)
     if args.json != "-":
         v = rec["verification"]
-        print(f"nu = {args.nu:g} deg: gamma_min = {rec['gamma_min']:.6g}, N = "
-              f"{[round(x, 6) for x in rec['qlc']['N']]}, status {rec['solver']['status']}, "
-              f"{rec['solver']['time_s']:.2f} s, verification {'passed' if v['passed'] else 'FAILED'}")
+        print(
+            f"nu = {args.nu:g} deg: gamma_min = {rec['gamma_min']:.6g}, N = "
+            f"{[round(x, 6) for x in rec['qlc']['N']]}, status {rec['solver']['status']}, "
+            f"{rec['solver']['time_s']:.2f} s, verification {'passed' if v['passed'] else 'FAILED'}"
+        )
     try:
         require_verified(rec, args.nu)
     except VerificationFailed as exc:

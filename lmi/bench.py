@@ -7,7 +7,7 @@ import time
 
 import numpy as np
 
-from .status import SolverStatus
+from .status import Solver, SolverStatus
 from .synthesis import compiled_problem, design, solve_h1
 from .system import LinearMap
 
@@ -22,11 +22,11 @@ def random_stable_map(n: int, m: int = 2, seed: int = 0, radius: float = 0.9) ->
 
 
 def bench_solve(n_states: int = 24, seed: int = 0, nu_deg: float = 5.14, repeats: int = 3,
-                system: LinearMap | None = None, solver: str = "IPM") -> dict:
+                system: LinearMap | None = None, solver: str = Solver.IPM) -> dict:
     """Cold design (two passes) then warm solves (one pass in the basis of the cold
-    solution) with ``solver``: "IPM" (what :func:`lmi.synthesis.solve_h1` does: the
+    solution) with ``solver``: "ipm" (what :func:`lmi.synthesis.solve_h1` does: the
     structured interior-point method, falling back to Clarabel when it cannot certify
-    the optimum) or "CLARABEL" (the cvxpy reference, alone). ``ms`` is the
+    the optimum) or "clarabel" (the cvxpy reference, alone). ``ms`` is the
     median warm wall time in milliseconds, ``ms_min`` the fastest."""
     sys_ = system if system is not None else random_stable_map(n_states, seed=seed)
     _lam, sigma_w = sys_.disturbance_level()
@@ -38,7 +38,7 @@ def bench_solve(n_states: int = 24, seed: int = 0, nu_deg: float = 5.14, repeats
     warm, iters = [], []
     for _ in range(repeats):
         t0 = time.perf_counter()
-        if solver == "IPM":          # what a sweep point does: IPM, Clarabel if it fails
+        if solver == Solver.IPM:     # what a sweep point does: IPM, Clarabel if it fails
             raw, _passes = solve_h1(sys_, nu, sigma_w, basis=cold.basis)
         else:
             raw = prob.solve(sys_, nu / sigma_w, cold.basis, solver=solver)

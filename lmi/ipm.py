@@ -219,7 +219,8 @@ class OneBlasThread:
             try:
                 import ctypes
                 with open("/proc/self/maps") as fh:
-                    paths = {ln.split()[-1] for ln in fh if "openblas" in ln.lower() and ".so" in ln}
+                    paths = {ln.split()[-1] for ln in fh if "openblas" in ln.lower()
+                             and ".so" in ln}
                 for path in sorted(paths):
                     lib = ctypes.CDLL(path)
                     for name in cls._NAMES:

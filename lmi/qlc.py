@@ -77,7 +77,8 @@ def quasilinear_gains_for_loop(A, B, Bw, Kt, nu: float, sigma_w: float) -> QLCSo
     Acl = A + B @ Kt
     rho = max(abs(np.linalg.eigvals(Acl)))
     if rho >= 1.0:
-        raise ValueError(f"quasilinear loop A + B N K is not Schur stable (spectral radius {rho:.6g})")
+        raise ValueError(f"quasilinear loop A + B N K is not Schur stable (spectral radius "
+                         f"{rho:.6g})")
     P = lyapunov(Acl, Bw)
     s = np.sqrt(np.maximum(np.einsum("ij,jk,ik->i", Kt, P, Kt), 0.0))
     N = np.ones(len(s))
@@ -89,7 +90,8 @@ def quasilinear_gains_for_loop(A, B, Bw, Kt, nu: float, sigma_w: float) -> QLCSo
         exists &= N[i] > 0.0
     if not exists:
         return QLCSolution(N, np.full_like(Kt, np.nan), P, np.full(len(s), np.inf), np.inf, False,
-                           "condition s_i^2 < 2 nu^2/(pi sigma_w^2) fails: only N = 0 solves (H.20)")
+                           "condition s_i^2 < 2 nu^2/(pi sigma_w^2) fails: "
+                           "only N = 0 solves (H.20)")
     K = Kt / N[:, None]
     sol = QLCSolution(N, K, P, sigma_w * s / N, 0.0, True)
     sol.residual = fixed_point_residual(A, B, Bw, K, N, nu, sigma_w)

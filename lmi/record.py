@@ -1,11 +1,15 @@
 """The design JSON (SPEC's `design` fields) built from a Theorem H.1 result."""
 from __future__ import annotations
 
+import json
 import math
+from pathlib import Path
+
+import numpy as np
 
 from .jsonable import to_jsonable
 from .synthesis import H1Design
-from .system import LinearMap
+from .system import LinearMap, MapFileError, from_dict
 
 
 class VerificationFailed(ValueError):
@@ -64,3 +68,35 @@ def require_verified(rec: dict, nu_deg: float) -> None:
     v = rec["verification"]
     if not v["passed"]:
         raise VerificationFailed(nu_deg, [c for c in v["checks"] if not v[c]])
+
+
+def load_linear_design(path: str) -> dict:
+    """Theorem H.1's view of a design JSON (``python -m lmi``'s or ``robustwalk.design``'s):
+    the linear map, K, nu and gamma_min, validated; MapFileError with one line. (The robot's
+    controller reads the same file as ``robustwalk.controllers.outer_design.OuterDesign``.)
+    Returns {"sys" (LinearMap), "K", "nu" (rad), "nu_deg", "gamma" (gamma_min), "lambda"}."""
+    try:
+        obj = json.loads(Path(path).read_text())
+    except FileNotFoundError:
+        raise MapFileError(f"gain file not found: {path}") from None
+    except json.JSONDecodeError as exc:
+        raise MapFileError(f"malformed JSON in {path}: {exc.msg} at line {exc.lineno}") from None
+    except OSError as exc:
+        raise MapFileError(f"cannot read {path}: {exc.strerror}") from None
+    sys_ = from_dict(obj if isinstance(obj, dict) else None)
+    for key in ("K", "nu_deg", "gamma_min"):
+        if key not in obj:
+            raise MapFileError(f"the gain file lacks '{key}'")
+    try:
+        K = np.asarray(obj["K"], float).reshape(sys_.m, sys_.n)
+    except (TypeError, ValueError):
+        raise MapFileError(f"'K' must be {sys_.m}x{sys_.n}") from None
+    if not np.all(np.isfinite(K)):
+        raise MapFileError("'K' has non-finite entries")
+    nu_deg, gamma = obj["nu_deg"], obj["gamma_min"]
+    for name, val in (("nu_deg", nu_deg), ("gamma_min", gamma)):
+        if not (isinstance(val, (int, float)) and math.isfinite(val) and val > 0):
+            raise MapFileError(f"'{name}' must be a positive number, got {val!r}")
+    lam, _sw = sys_.disturbance_level()
+    return {"sys": sys_, "K": K, "nu": math.radians(nu_deg), "nu_deg": float(nu_deg),
+            "gamma": float(gamma), "lambda": lam}

@@ -26,7 +26,8 @@ def simulate_saturated(A, B, Bw, C, K, nu: float, w: np.ndarray, xi0=None, D=Non
     n, m, p = A.shape[0], B.shape[1], C.shape[0]
     D = np.zeros((p, m)) if D is None else np.asarray(D, float)
     E = np.zeros((p, Bw.shape[1])) if E is None else np.asarray(E, float)
-    xi = np.zeros((runs, n)) if xi0 is None else np.broadcast_to(np.asarray(xi0, float), (runs, n)).copy()
+    xi = np.zeros((runs, n)) if xi0 is None else np.broadcast_to(np.asarray(xi0, float), (runs,
+                                                                                          n)).copy()
     y = np.empty((runs, steps, p))
     u = np.zeros((runs, steps, m))
     for k in range(steps):

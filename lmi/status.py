@@ -10,10 +10,26 @@ from __future__ import annotations
 
 import enum
 
-#: the solvers a user can choose (``--solver``): our structured IPM (falling back to Clarabel,
-#: then SCS, when it cannot certify an optimum), or cvxpy's statement of the problem solved by
-#: Clarabel (falling back to SCS) or by SCS alone
-SOLVERS = ("ipm", "clarabel", "scs")
+class Solver(enum.StrEnum):
+    """The solvers of Theorem H.1, one spelling everywhere (``--solver``, the design JSON's
+    ``solver.name``): our structured IPM (falling back to Clarabel, then SCS, when it cannot
+    certify an optimum), or cvxpy's statement of the problem solved by Clarabel (falling back
+    to SCS) or by SCS alone."""
+
+    IPM = "ipm"
+    CLARABEL = "clarabel"
+    SCS = "scs"
+
+    @property
+    def cvxpy_name(self) -> str:
+        """cvxpy's name of the solver (``problem.solve(solver=...)``); the IPM is ours."""
+        if self is Solver.IPM:
+            raise ValueError("the structured IPM is not a cvxpy solver")
+        return self.value.upper()
+
+
+#: the solvers a user can choose (``--solver``)
+SOLVERS = tuple(s.value for s in Solver)
 
 
 class SolverStatus(enum.StrEnum):

@@ -56,7 +56,7 @@ import scipy.linalg as sla
 
 from .ipm import OneBlasThread, StructuredSDP, ipm_solve
 from .qlc import quasilinear_gains_for_loop
-from .status import CERTIFIED, SOLVERS, SolverStatus
+from .status import CERTIFIED, SOLVERS, Solver, SolverStatus
 from .system import LinearMap
 
 MARGIN = 1e-6            # strictness margin of every LMI, in scaled units
@@ -64,8 +64,6 @@ LOOSE = {"tol_gap_abs": 1e-4, "tol_gap_rel": 1e-4, "tol_feas": 1e-6}
 IPM_TOL = 1e-8           # residuals and relative gap of an 'optimal' structured IPM solve
                          # (Clarabel's default optimality tolerances); it aims at 1e-9
 IPM_LOOSE = 1e-5         # the same for the first (rough-basis) pass
-#: cvxpy's name of each solver
-_CVXPY_NAME = {"clarabel": "CLARABEL", "scs": "SCS"}
 #: SCS's options: its defaults (1e-4) are far looser than the optimum the design needs
 SCS_OPTIONS = {"eps_abs": 1e-9, "eps_rel": 1e-9, "max_iters": 200_000}
 
@@ -166,7 +164,7 @@ class TheoremH1:
         """Theorem H.1's LMIs at a fixed g, minimising sum_i t_i with
         [t_i, L_i; L_i^T, Pbar] >= 0, i.e. t_i >= Kt_i Pbar Kt_i^T, the bound (H.21) puts on
         the variance entering saturation i: the least effort that still guarantees gamma."""
-        self.problem  # the data parameters
+        _ = self.problem  # builds the data parameters
         n, m = self.shape[0], self.shape[1]
         self.g_fixed = cp.Parameter((1, 1), name="g_fixed", nonneg=True)
         self.Pbar_e = cp.Variable((n, n), symmetric=True, name="Pbar_e")
@@ -179,18 +177,18 @@ class TheoremH1:
         self._gentlest = cp.Problem(cp.Minimize(cp.sum(t)), cons)
 
     def solve_gentlest(self, sys: LinearMap, rho: float, basis: Basis, g: float,
-                       solver: str = "CLARABEL") -> RawSolution:
+                       solver: Solver = Solver.CLARABEL) -> RawSolution:
         """The least-effort certificate at gamma^2 = ``g`` (unscaled), by cvxpy + ``solver``."""
         if getattr(self, "_gentlest", None) is None:
             self._build_gentlest()
         self.set_data(sys, rho, basis)
         self.g_fixed.value = np.full((1, 1), g / basis.r ** 2)
-        kw = {"direct_solve_method": "faer"} if solver == "CLARABEL" else dict(SCS_OPTIONS)
+        kw = {"direct_solve_method": "faer"} if solver == Solver.CLARABEL else dict(SCS_OPTIONS)
         t0 = time.perf_counter()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             try:
-                self._gentlest.solve(solver=solver, warm_start=False, **kw)
+                self._gentlest.solve(solver=Solver(solver).cvxpy_name, warm_start=False, **kw)
             except cp.error.SolverError as exc:
                 return RawSolution(SolverStatus.SOLVER_ERROR, math.nan, None, None,
                                    time.perf_counter() - t0, 0, solver, basis, detail=str(exc))
@@ -219,16 +217,16 @@ class TheoremH1:
                 rho * sys.D / r, sys.E / r)
 
     def set_data(self, sys: LinearMap, rho: float, basis: Basis) -> None:
-        self.problem            # builds the cvxpy problem if needed
+        _ = self.problem  # builds the cvxpy problem if needed
         (self.As.value, self.Bs.value, self.Bws.value, self.Cs.value, self.Ds.value,
          self.Es.value) = self.scaled_data(sys, rho, basis)
 
-    def solve(self, sys: LinearMap, rho: float, basis: Basis, solver: str = "IPM",
+    def solve(self, sys: LinearMap, rho: float, basis: Basis, solver: Solver = Solver.IPM,
               **opts) -> RawSolution:
-        if solver == "IPM":
+        if solver == Solver.IPM:
             return self._solve_ipm(sys, rho, basis, **opts)
         self.set_data(sys, rho, basis)
-        kw = {"direct_solve_method": "faer"} if solver == "CLARABEL" else {}
+        kw = {"direct_solve_method": "faer"} if solver == Solver.CLARABEL else {}
         kw.update(opts)
         # no warm start: cvxpy would update the previous solve's solver in place (Clarabel
         # keeps the old data's equilibration; SCS starts from the old iterate), and a solve's
@@ -239,7 +237,7 @@ class TheoremH1:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")      # the status is checked below, not warned about
             try:
-                self.problem.solve(solver=solver, **kw)
+                self.problem.solve(solver=Solver(solver).cvxpy_name, **kw)
             except cp.error.SolverError as exc:
                 return RawSolution(SolverStatus.SOLVER_ERROR, math.nan, None, None,
                                    time.perf_counter() - t0, 0, solver, basis, detail=str(exc))
@@ -249,7 +247,7 @@ class TheoremH1:
         if not status.solved:
             return RawSolution(status, math.nan, None, None, elapsed,
                                stats.num_iters or 0, solver, basis)
-        T, r = basis.T, basis.r
+        r = basis.r
         Pb_s = 0.5 * (self.Pbar.value + self.Pbar.value.T)
         return RawSolution(status, float(self.g.value[0, 0]) * r * r, Pb_s, self.L.value.copy(),
                            elapsed, stats.num_iters or 0, solver, basis)
@@ -262,7 +260,7 @@ class TheoremH1:
             status, x, iters = ipm_solve(self.sdp, tol)
         elapsed = time.perf_counter() - t0
         if x is None or not np.all(np.isfinite(x)):
-            return RawSolution(status, math.nan, None, None, elapsed, iters, "IPM", basis)
+            return RawSolution(status, math.nan, None, None, elapsed, iters, Solver.IPM, basis)
         X = self.sdp.unpack(x)
         r = basis.r
         if status != SolverStatus.OPTIMAL:
@@ -271,10 +269,10 @@ class TheoremH1:
             lmin = min(sla.eigvalsh(a + C, driver="evr", subset_by_index=[0, 0])[0]
                        for a, (_t, C) in zip(self.sdp.op(x), self.sdp.blocks))
             if not lmin >= -1e-6:
-                return RawSolution(status, math.nan, None, None, elapsed, iters, "IPM", basis)
+                return RawSolution(status, math.nan, None, None, elapsed, iters, Solver.IPM, basis)
         return RawSolution(status,
                            float(X["g"][0, 0]) * r * r, X["P"].copy(), X["L"].copy(),
-                           elapsed, iters, "IPM", basis)
+                           elapsed, iters, Solver.IPM, basis)
 
 
 _PROBLEMS: dict[tuple, TheoremH1] = {}
@@ -330,12 +328,12 @@ def unscale(raw: RawSolution, rho: float) -> tuple[np.ndarray, np.ndarray, np.nd
 
 def _first_pass_options(name: str) -> dict:
     """A rough-basis pass only has to find a basis: loose tolerances."""
-    return {"IPM": {"tol": IPM_LOOSE}, "CLARABEL": LOOSE,
-            "SCS": {**SCS_OPTIONS, "eps_abs": 1e-6, "eps_rel": 1e-6}}[name]
+    return {Solver.IPM: {"tol": IPM_LOOSE}, Solver.CLARABEL: LOOSE,
+            Solver.SCS: {**SCS_OPTIONS, "eps_abs": 1e-6, "eps_rel": 1e-6}}[Solver(name)]
 
 
 def _final_pass_options(name: str) -> dict:
-    return SCS_OPTIONS if name == "SCS" else {}
+    return SCS_OPTIONS if name == Solver.SCS else {}
 
 
 def solve_h1(sys: LinearMap, nu: float, sigma_w: float, basis: Basis | None = None,
@@ -356,7 +354,8 @@ def solve_h1(sys: LinearMap, nu: float, sigma_w: float, basis: Basis | None = No
         raise ValueError(f"nu must be positive, got {nu}")
     if solver not in SOLVERS:
         raise ValueError(f"unknown solver {solver!r}: expected one of {', '.join(SOLVERS)}")
-    chain = {"ipm": ("IPM", "CLARABEL"), "clarabel": ("CLARABEL",), "scs": ("SCS",)}[solver]
+    chain = {Solver.IPM: (Solver.IPM, Solver.CLARABEL), Solver.CLARABEL: (Solver.CLARABEL,),
+             Solver.SCS: (Solver.SCS,)}[Solver(solver)]
     prob = compiled_problem(sys.n, sys.m, sys.q, sys.p)
     rho = nu / sigma_w
     passes: list[RawSolution] = []
@@ -385,8 +384,8 @@ def solve_h1(sys: LinearMap, nu: float, sigma_w: float, basis: Basis | None = No
             if raw.Pbar is None:
                 break
             basis = basis_from(raw)      # stalled or inaccurate on a feasible point: re-scale
-    if allow_scs and "SCS" not in chain and raw.status not in CERTIFIED:
-        scs = run("SCS", basis, SCS_OPTIONS)
+    if allow_scs and Solver.SCS not in chain and raw.status not in CERTIFIED:
+        scs = run(Solver.SCS, basis, SCS_OPTIONS)
         if scs.status == SolverStatus.OPTIMAL:
             return scs, passes
     raise SynthesisError(nu, raw.status)

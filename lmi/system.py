@@ -117,7 +117,8 @@ def from_dict(obj: dict) -> LinearMap:
     lam = obj.get("lambda")
     sigma_w = obj.get("sigma_w")
     for name, val in (("lambda", lam), ("sigma_w", sigma_w)):
-        if val is not None and not (isinstance(val, (int, float)) and math.isfinite(val) and val > 0):
+        if val is not None and not (isinstance(val, (int, float)) and math.isfinite(val)
+                                    and val > 0):
             raise MapFileError(f"'{name}' must be a positive finite number, got {val!r}")
     labels = obj.get("state_labels")
     if labels is not None and (not isinstance(labels, list) or len(labels) != n

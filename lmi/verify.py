@@ -22,7 +22,8 @@ from scipy.special import erf
 
 
 def _arr(x, shape=None):
-    a = np.atleast_2d(np.asarray(x, dtype=float)) if shape is None else np.asarray(x, float).reshape(shape)
+    a = np.atleast_2d(np.asarray(x, dtype=float)) if shape is None else np.asarray(x,
+                                                                                   float).reshape(shape)
     return a
 
 
@@ -121,8 +122,9 @@ def _min_eig_scaled(M):
 def verify_design(d: dict, qlc_tol: float = 1e-8, hinf_rtol: float = 1e-7,
                   n_grid: int = 4096) -> dict:
     """Check a design dict (the design JSON's fields) and return a report with 'passed'."""
-    A = _arr(d["A"]); B = _arr(d["B"]); n, m = B.shape
-    Bw = _arr(d["Bw"]).reshape(n, -1); C = _arr(d["C"]).reshape(-1, n)
+    A, B = _arr(d["A"]), _arr(d["B"])
+    n, m = B.shape
+    Bw, C = _arr(d["Bw"]).reshape(n, -1), _arr(d["C"]).reshape(-1, n)
     p, q = C.shape[0], Bw.shape[1]
     D = _arr(d["D"]).reshape(p, m) if d.get("D") is not None else np.zeros((p, m))
     E = _arr(d["E"]).reshape(p, q) if d.get("E") is not None else np.zeros((p, q))

@@ -15,31 +15,32 @@ from __future__ import annotations
 
 import numpy as np
 
-from poincare.rollouts import (DEFAULT_DELAY, START_SCALES, section_reading, start_state,
+from poincare.rollouts import (DESIGN_DELAY, START_SCALES, section_reading, start_state,
                                stored_gait)
 from robustwalk.controllers.registry import make_controller
-from robustwalk.models import MODELS
+from robustwalk.models import ModelName, MODELS
 from robustwalk.controllers.outer_section import eta_of
 from robustwalk.simulator import DesignModel, DetailedModel, simulate
 from robustwalk.terrain import flat
+from robustwalk.simulator.outcomes import Outcome
 
 
-def section_etas(model: str, offset, steps: int = 16, delay: float = DEFAULT_DELAY) -> np.ndarray:
+def section_etas(model: str, offset, steps: int = 16, delay: float = DESIGN_DELAY) -> np.ndarray:
     """eta at the section of steps 1..steps of an rw walk on flat ground from the fixed point
     plus ``offset`` (design coordinates)."""
     if model not in MODELS:
         raise ValueError(f"model must be one of {', '.join(MODELS)}, not {model!r}")
-    sim = DetailedModel() if model == "detailed" else DesignModel()
+    sim = DetailedModel() if model == ModelName.DETAILED else DesignModel()
     ctrl = make_controller("rw", stored_gait(), model=model)
     tr = simulate(sim, ctrl, start_state(model, offset), terrain=flat(), steps=steps,
                   after_last_step=delay)
-    if tr.outcome != "completed":
+    if tr.outcome != Outcome.COMPLETED:
         raise RuntimeError(f"the flat walk from the perturbed start fell ({tr.failure})")
     return np.array([eta_of(*section_reading(tr, k, delay)) for k in range(1, steps + 1)])
 
 
 def dominant_eigenvalue(model: str = "detailed", *, walks: int = 4, steps: int = 16,
-                        size: float = 2.0, seed: int = 0, delay: float = DEFAULT_DELAY) -> dict:
+                        size: float = 2.0, seed: int = 0, delay: float = DESIGN_DELAY) -> dict:
     """lambda from the two-step decay of eta over ``walks`` flat walks from starts perturbed
     uniformly in +/- size * START_SCALES (see the module docstring); with each walk's own
     estimate, to show the spread."""

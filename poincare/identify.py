@@ -4,7 +4,7 @@
 and reports what the design JSON says about the fit:
 
 * held-out R^2 of eta(k+1) and of every state on the training set's held-out rows
-  (the rollouts' own range, d, w in +/- ``rollouts.DEFAULT_LAMBDA``);
+  (the rollouts' own range, d, w in +/- ``rollouts.ROLLOUT_LAMBDA``);
 * the same on a second, independent set of rollouts over the design's W = [-lambda, lambda]
   (``validation``): the map is a linearisation, and this says how far from linear the robot
   is over the disturbances the LMIs are told about;
@@ -24,7 +24,7 @@ import numpy as np
 
 from poincare.decay import dominant_eigenvalue
 from poincare.regression import FittedMap, evaluate, excited_subspace, fit
-from poincare.rollouts import (DEFAULT_DELAY, DEFAULT_LAMBDA, DEFAULT_PERTURBATION,
+from poincare.rollouts import (DEFAULT_PERTURBATION, DESIGN_DELAY, DESIGN_LAMBDA, ROLLOUT_LAMBDA,
                                DEFAULT_U_BOX, N_STATE, START_SCALES, Dataset, collect,
                                rollout_cache_dir)
 
@@ -87,20 +87,23 @@ class Identified:
 
 
 def identify(n: int = DEFAULT_ROLLOUTS, seed: int = 0, *, model: str = "detailed",
-             lam_design: float = 0.05, n_jobs: int = -1, cache_dir=None, progress: bool = True,
+             design_lambda: float = DESIGN_LAMBDA, n_jobs: int = -1, cache_dir=None,
+             progress: bool = True,
              excited_tol: float | None = DESIGN_EXCITED_TOL, validate: bool = True,
-             decay_check: bool = True, delay: float = DEFAULT_DELAY, outputs=("eta",),
-             weights=(1.0,), lam: float = DEFAULT_LAMBDA,
+             decay_check: bool = True, delay: float = DESIGN_DELAY, outputs=("eta",),
+             weights=(1.0,), rollout_lambda: float = ROLLOUT_LAMBDA,
              u_box: float = DEFAULT_U_BOX) -> Identified:
     """Collect ``n`` rollouts (cached) at the section ``delay`` and fit (H.12) to them, with
     the output rows ``outputs`` (``regression.fit``), on the excited subspace (``excited_tol``;
-    None: the full 15 states); with ``validate``, a second set over W = [-lam_design,
-    lam_design] measures the map's error there; with ``decay_check``, the flat-walk decay gives
-    the dominant eigenvalue without a fit. ``lam`` and ``u_box`` are the rollouts' ranges of
+    None: the full 15 states); with ``validate``, a second set over the design's W =
+    [-design_lambda, design_lambda] measures the map's error there; with ``decay_check``, the
+    flat-walk decay gives the dominant eigenvalue without a fit. ``rollout_lambda`` and
+    ``u_box`` are the rollouts' ranges of
     d, w (m) and u, v (rad)."""
     speed = "speed" in outputs  # the rollouts walk the step u acts in to its end
     data = collect(n, seed, model=model, n_jobs=n_jobs, cache_dir=cache_dir, progress=progress,
-                   label="rollouts: fit", delay=delay, lam=lam, u_box=u_box, speed=speed)
+                   label="rollouts: fit", delay=delay, rollout_lambda=rollout_lambda,
+                   u_box=u_box, speed=speed)
     projection = None
     if excited_tol is not None:
         projection, _ = excited_subspace(np.vstack([data.xi_k, data.xi_next]), excited_tol)
@@ -109,7 +112,7 @@ def identify(n: int = DEFAULT_ROLLOUTS, seed: int = 0, *, model: str = "detailed
     report = {"rollouts": {"count": n, "seed": seed, "model": model, "walked": len(data.xi_k),
                            "fell": data.n_fell,
                            "fell_by_cause": {k: v for k, v in data.fell.items() if v},
-                           "cache_key": data.key, "lambda": float(lam),
+                           "cache_key": data.key, "lambda": float(rollout_lambda),
                            "u_box": float(u_box), "perturbation": DEFAULT_PERTURBATION,
                            "start_scales": START_SCALES.tolist()},
               "section": {"delay": float(delay),
@@ -119,10 +122,10 @@ def identify(n: int = DEFAULT_ROLLOUTS, seed: int = 0, *, model: str = "detailed
               "excited_tol": excited_tol}
     if validate:
         n_val = max(8, int(round(VALIDATION_FRACTION * n)))
-        val = collect(n_val, seed + 1, model=model, lam=lam_design, n_jobs=n_jobs,
+        val = collect(n_val, seed + 1, model=model, rollout_lambda=design_lambda, n_jobs=n_jobs,
                       cache_dir=cache_dir, progress=progress, label="rollouts: validation",
                       delay=delay, u_box=u_box, speed=speed)
-        report["validation_over_W"] = {"lambda": lam_design, "seed": seed + 1,
+        report["validation_over_W"] = {"lambda": design_lambda, "seed": seed + 1,
                                        "fell": val.n_fell, **evaluate(fitted, val)}
     if decay_check:
         decay = _cached_decay(model, data.key, cache_dir, progress)

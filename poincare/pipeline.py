@@ -1,6 +1,8 @@
 """The outer loop on the robot, end to end (App. H.2.3-H.3): rollouts -> regression ->
-Theorem H.1 -> the verified gain. ``python -m robustwalk.design`` is a shell over
-:func:`design_outer_loop`; a notebook calls it directly.
+Theorem H.1 -> the verified gain: :func:`design_outer_loop`, or its two halves
+:func:`fit_robot_map` (rollouts and regression) and :func:`design_on_map` (Theorem H.1 and the
+verification), which ``python -m robustwalk.design`` calls in turn (writing the map between
+them); a notebook calls either.
 
 The steps: :func:`poincare.identify.identify` (the two-step rollouts, cached on disk, and the
 least-squares map (H.12)-(H.14), fitted on the excited subspace unless ``excited_tol`` is 0),
@@ -13,8 +15,9 @@ eigenvalues beside the map's), ``rollouts`` (count, seed, model, walked, fell by
 key, whether the cache was hit, wall time), ``section`` (delay, x+*), ``projection`` (for a
 reduced map: z = T xi) and ``map_file``.
 
-``lam`` is the W of the design (sigma_w = lam/sqrt(3)); the rollouts draw their d, w from the
-protocol's own W (:mod:`poincare.rollouts`). The data, and so the design, do not depend on the
+``design_lambda`` is the W of the design (sigma_w = design_lambda/sqrt(3),
+``rollouts.DESIGN_LAMBDA``); the rollouts draw their d, w from their own range
+(``rollouts.ROLLOUT_LAMBDA``). The data, and so the design, do not depend on the
 backend or the number of workers (:mod:`poincare.parallel`).
 """
 from __future__ import annotations
@@ -35,11 +38,10 @@ from poincare import identify as identification
 from poincare.identify import DEFAULT_ROLLOUTS, DESIGN_EXCITED_TOL, Identified
 from poincare.parallel import BackendError, backend
 from poincare.regression import STATE_LABELS, compare_dominant, system_record
-from poincare.rollouts import DEFAULT_DELAY, rollout_cache_dir
+from poincare.rollouts import DESIGN_DELAY, DESIGN_LAMBDA, rollout_cache_dir
 from poincare.variants import DEFAULT_VARIANT, Variant, design_matrices
+from robustwalk.gait import GaitFileError, load_gait
 
-#: the W of the design, m (App. H.2.1: steps of up to 5 cm)
-DEFAULT_LAMBDA = 0.05
 GAIT_NOTE = ("gait: the design model's Poincare map at its fixed point (robustwalk.gait "
              "--check, 10 section coordinates); its state is not the regressed map's, but the "
              "dominant mode should be shared")
@@ -66,15 +68,14 @@ def fit_record(report: dict) -> dict:
     fit.update({k: v for k, v in report.items() if k not in ("rollouts", "x_star", "section",
                                                              "r2_holdout")})
     try:
-        from robustwalk.gait import load_gait
-
         gait_ev = load_gait().figures["eigenvalues"]
-        fit["gait_eigenvalues"] = gait_ev
-        fit["dominant_vs_gait"] = compare_dominant(report["eigenvalues"], gait_ev)
-        fit["gait_note"] = GAIT_NOTE
-    except Exception as exc:  # the comparison is a report, never a reason to fail the design
+    except (GaitFileError, KeyError) as exc:  # a report, never a reason to fail the design
         fit["gait_eigenvalues"] = None
         fit["gait_note"] = f"the stored gait's eigenvalues could not be read: {exc}"
+        return fit
+    fit["gait_eigenvalues"] = gait_ev
+    fit["dominant_vs_gait"] = compare_dominant(report["eigenvalues"], gait_ev)
+    fit["gait_note"] = GAIT_NOTE
     return fit
 
 
@@ -84,7 +85,7 @@ def section_record(report: dict) -> dict:
     from robustwalk.controllers.outer_section import SECTION_NAMES
 
     section = dict(report.get("section") or {})
-    section.setdefault("delay", DEFAULT_DELAY)
+    section.setdefault("delay", DESIGN_DELAY)
     section.setdefault("x_star", report.get("x_star"))
     # x+*: the readings, then their rates (per stance leg when the report gives two)
     section.setdefault("names", list(SECTION_NAMES) + [f"d{n}" for n in SECTION_NAMES])
@@ -94,11 +95,12 @@ def section_record(report: dict) -> dict:
 @dataclass(frozen=True)
 class RobotMap:
     """The regressed map of the robot: ``record`` as the file ``python -m lmi --system`` reads
-    it, ``identified`` the rollouts and the fit, ``lam`` the design's W, ``cache_hit`` whether
+    it, ``identified`` the rollouts and the fit, ``design_lambda`` the design's W (m),
+    ``cache_hit`` whether
     every rollout came from the cache, ``rollouts`` what the design record says of them."""
     record: dict
     identified: Identified
-    lam: float
+    design_lambda: float
     cache_hit: bool
     wall_s: float
     rollouts: dict
@@ -128,7 +130,7 @@ class OuterLoopDesign:
 
 
 def fit_robot_map(*, model: str = "detailed", rollouts: int = DEFAULT_ROLLOUTS,
-                  lam: float = DEFAULT_LAMBDA, excited_tol: float = DESIGN_EXCITED_TOL,
+                  design_lambda: float = DESIGN_LAMBDA, excited_tol: float = DESIGN_EXCITED_TOL,
                   seed: int = 0, jobs: int = -1, backend_name: str = "loky",
                   scheduler: str | None = None, cache: str | Path | None = None,
                   progress: bool = True, variant: Variant = DEFAULT_VARIANT) -> RobotMap:
@@ -145,10 +147,11 @@ def fit_robot_map(*, model: str = "detailed", rollouts: int = DEFAULT_ROLLOUTS,
                 np.errstate(divide="ignore", invalid="ignore"):
             ident = identification.identify(rollouts, seed, model=model, n_jobs=n_jobs,
                                             cache_dir=cache_dir, progress=progress,
-                                            excited_tol=tol, lam_design=lam,
+                                            excited_tol=tol, design_lambda=design_lambda,
                                             delay=variant.delay, outputs=variant.outputs,
                                             weights=variant.weights,
-                                            lam=variant.rollout_lambda, u_box=variant.u_box)
+                                            rollout_lambda=variant.rollout_lambda,
+                                            u_box=variant.u_box)
     except BackendError:
         raise
     except ValueError as exc:  # the fit: too few rollouts walked to split or fit
@@ -166,9 +169,9 @@ def fit_robot_map(*, model: str = "detailed", rollouts: int = DEFAULT_ROLLOUTS,
     ro = {**ident.report["rollouts"], "cache_hit": cache_hit,
           "cache_dir": str(cache_dir).replace(str(Path.home()), "~", 1),
           "wall_s": wall, "backend": backend_name, "jobs": jobs, "scheduler": scheduler}
-    record = system_record(f, lam=lam, matrices=design_matrices(f, variant))
+    record = system_record(f, design_lambda=design_lambda, matrices=design_matrices(f, variant))
     record["variant"] = variant.record()
-    return RobotMap(record, ident, lam, cache_hit, wall, ro, variant)
+    return RobotMap(record, ident, design_lambda, cache_hit, wall, ro, variant)
 
 
 def design_on_map(robot_map: RobotMap, nu_deg: float, *, solver: str = "ipm",
@@ -178,7 +181,7 @@ def design_on_map(robot_map: RobotMap, nu_deg: float, *, solver: str = "ipm",
     :func:`design_outer_loop`'s. Raises :class:`lmi.synthesis.SynthesisError`."""
     # the map as lmi reads it from its file (a JSON round trip leaves the floats unchanged)
     sys_ = from_dict(json.loads(json.dumps(robot_map.record)))
-    lam, sigma_w = sys_.disturbance_level(robot_map.lam)
+    lam, sigma_w = sys_.disturbance_level(robot_map.design_lambda)
     h1 = synthesis.design(sys_, math.radians(nu_deg), sigma_w, solver=solver,
                           allow_scs=allow_scs, gamma_factor=gamma_factor)
     rec = design_record(sys_, h1, lam, map_file)
@@ -206,7 +209,7 @@ def design_on_map(robot_map: RobotMap, nu_deg: float, *, solver: str = "ipm",
 
 
 def design_outer_loop(nu_deg: float, *, model: str = "detailed",
-                      rollouts: int = DEFAULT_ROLLOUTS, lam: float = DEFAULT_LAMBDA,
+                      rollouts: int = DEFAULT_ROLLOUTS, design_lambda: float = DESIGN_LAMBDA,
                       excited_tol: float = DESIGN_EXCITED_TOL, seed: int = 0,
                       jobs: int = -1, backend_name: str = "loky", scheduler: str | None = None,
                       cache: str | Path | None = None, solver: str = "ipm",
@@ -225,8 +228,8 @@ def design_outer_loop(nu_deg: float, *, model: str = "detailed",
         The robot model the rollouts walk.
     rollouts : int
         Two-step rollouts of the fit (at least :data:`poincare.identify.MIN_ROLLOUTS`).
-    lam : float
-        W = [-lam, lam] of the design, m; sigma_w = lam/sqrt(3).
+    design_lambda : float
+        W = [-design_lambda, design_lambda] of the design, m; sigma_w = design_lambda/sqrt(3).
     excited_tol : float
         Fit the map on the directions whose singular value is at least this fraction of the
         largest; 0 fits the full 15-state map.
@@ -266,7 +269,8 @@ def design_outer_loop(nu_deg: float, *, model: str = "detailed",
     lmi.synthesis.SynthesisError
         Theorem H.1 infeasible or in numerical trouble.
     """
-    robot_map = fit_robot_map(model=model, rollouts=rollouts, lam=lam, excited_tol=excited_tol,
+    robot_map = fit_robot_map(model=model, rollouts=rollouts, design_lambda=design_lambda,
+                              excited_tol=excited_tol,
                               seed=seed, jobs=jobs, backend_name=backend_name,
                               scheduler=scheduler, cache=cache, progress=progress,
                               variant=variant)

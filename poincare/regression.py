@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from poincare.rollouts import N_STATE, SECTION_NAMES, Dataset
+from poincare.rollouts import DESIGN_LAMBDA, N_STATE, SECTION_NAMES, Dataset
 
 #: relative cut of the scaled regressor's singular values in the pseudoinverse (numpy's
 #: ``rcond`` of ``pinv``): below it a direction counts as not excited
@@ -245,15 +245,17 @@ def compare_dominant(eigenvalues, reference, count: int = 3) -> dict:
             "dominant_relative_difference": float(abs(ours[0] - theirs[0]) / theirs[0])}
 
 
-def system_record(fitted: FittedMap, *, lam: float = 0.05, matrices: dict | None = None) -> dict:
+def system_record(fitted: FittedMap, *, design_lambda: float = DESIGN_LAMBDA,
+                  matrices: dict | None = None) -> dict:
     """The map (H.12) as the file ``python -m lmi --system`` reads it: A, B, Bw, C, D, E,
-    lambda (W = [-lam, lam], m), the state labels, and the fit's report under ``fit`` (not
-    read by lmi). ``matrices`` (A, B, Bw, C, D, E, state_labels) replaces the fitted ones: the
-    map a variant is designed on (``poincare.variants.design_matrices``)."""
+    lambda (the design's W = [-design_lambda, design_lambda], m), the state labels, and the
+    fit's report under ``fit`` (not read by lmi). ``matrices`` (A, B, Bw, C, D, E,
+    state_labels) replaces the fitted ones: the map a variant is designed on
+    (``poincare.variants.design_matrices``)."""
     mats = matrices or {"A": fitted.A, "B": fitted.B, "Bw": fitted.Bw, "C": fitted.C,
                         "D": fitted.D, "E": fitted.E, "state_labels": fitted.state_labels}
     obj = {k: np.asarray(mats[k]).tolist() for k in ("A", "B", "Bw", "C", "D", "E")}
-    obj.update({"lambda": float(lam), "state_labels": list(mats["state_labels"]),
+    obj.update({"lambda": float(design_lambda), "state_labels": list(mats["state_labels"]),
                 "fit": fitted.summary()})
     if fitted.projection is not None:
         obj["projection"] = fitted.projection.tolist()

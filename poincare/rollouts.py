@@ -44,8 +44,9 @@ the update v; delay > 0: with a random earlier update u(k-2)) onto a tread d hig
 update u(k); delay > 0: v, and u(k) from the third step's start to its section) onto a tread
 w(k) higher gives x+(k+1) and y(k) = eta(k+1). u, v (and u(k-2)) are uniform in the box
 |alpha_i| <= ``u_box`` (rad), d and w uniform in [-lambda, lambda] with the rollouts' own lambda
-(:data:`DEFAULT_LAMBDA`), and the start is the gait's fixed point perturbed in
-+/- ``perturbation`` * :data:`START_SCALES` (design coordinates, mapped by (3.28)). Risers stand half a nominal step length
+(:data:`ROLLOUT_LAMBDA`), and the start is the gait's fixed point perturbed in
++/- ``perturbation`` * :data:`START_SCALES` (design coordinates, mapped by (3.28)). Risers stand
+half a nominal step length
 ahead of each step's nominal stance toe (as ``gait.robustness.height_change_walk``), so every
 landing is on the tread meant for it; d and w are recorded as walked, from the touchdown's toe
 positions. The updates are applied through ``RegularWalking.update_policy``, indexed by the
@@ -63,7 +64,6 @@ import dataclasses
 import functools
 import hashlib
 import json
-import math
 import os
 import sys
 from dataclasses import dataclass, field
@@ -81,15 +81,17 @@ from robustwalk.gait.section import StepFailed
 from robustwalk.gait.start import design_start, detailed_start
 from robustwalk.simulator import FAILURES, DesignModel, DetailedModel, simulate
 from robustwalk.terrain import from_profile
-from robustwalk.models import MODELS
+from robustwalk.models import ModelName, MODELS
+from robustwalk.simulator.outcomes import Outcome
 
 #: where the rollouts are cached unless told otherwise (this environment variable, then the
 #: ``rollouts`` directory of ``robustwalk.cache.cache_root()``: ~/.cache/robustwalk/rollouts)
 CACHE_ENV = "ROBUSTWALK_ROLLOUT_CACHE"
-#: the default section delay (s): held-out R^2 of eta(k+1) rises with the delay (0.43, 0.76,
-#: 0.87, 0.92 at 0, 0.1, 0.15, 0.2 s, docs/outer_loop.md); 0.2 s lost 3 of 400 sections to a
-#: step that ended first, 0.15 s none
-DEFAULT_DELAY = 0.15
+#: the section of the outer-loop design (s into the step), one owner for every layer (the
+#: rollouts', the variants' and the studies' sections default to it): held-out R^2 of eta(k+1)
+#: rises with the delay (docs/outer_loop.md), and of the variants walked paired with rw on
+#: training terrains the one with the section 0.2 s in failed least ("Variants")
+DESIGN_DELAY = 0.2
 #: the default u box (rad): |alpha_i| <= this
 DEFAULT_U_BOX = 0.05
 #: the rollouts' height range (m): d, w uniform in [-this, this]. Not the design's W (0.05 m):
@@ -97,7 +99,10 @@ DEFAULT_U_BOX = 0.05
 #: +/-5 cm explains at most 0.89-0.90 of its variance at any section (design model too),
 #: over +/-2 cm 0.97-0.99 (docs/outer_loop.md); the map is a linearisation, so it is fitted
 #: where it is linear, and its error over W is reported beside it
-DEFAULT_LAMBDA = 0.02
+ROLLOUT_LAMBDA = 0.02
+#: the design's W = [-this, this] (m, App. H.2.1): the ground-height change per step the
+#: H-infinity design is told about (sigma_w = this / sqrt(3)); not the rollouts' range above
+DESIGN_LAMBDA = 0.05
 #: the half-widths of the start's perturbation, in the design coordinates (3.1) of the
 #: gait's fixed point (q_LA_st, q_mLS_st, q_Bsp_st, q_LA_sw, q_mLS_sw, q_T, then rates):
 #: 0.01 rad on links, 0.3 motor rad (0.0095 rad of leg shape) on the leg-shape motors, 0.1
@@ -178,9 +183,9 @@ def start_state(model: str, offset=None):
     if offset is not None and np.any(offset):
         gait = dataclasses.replace(
             gait, fixed_point=(np.asarray(gait.fixed_point, float) + offset).tolist())
-    elif model == "detailed":
+    elif model == ModelName.DETAILED:
         return _detailed_start()
-    return design_start(gait) if model == "design" else detailed_start(gait)[0]
+    return design_start(gait) if model == ModelName.DESIGN else detailed_start(gait)[0]
 
 
 def rollout_terrain(d: float, w: float):
@@ -209,7 +214,7 @@ def _walked_height_changes(tr, terrain) -> list[float]:
     last touchdown before each relabelling (detailed model) or from the impacts' new stance
     toes (design model, whose first stance toe is at x = 0)."""
     out = []
-    if tr.model == "design":
+    if tr.model == ModelName.DESIGN:
         toes = [0.0] + [e["anchor"][0] for e in tr.events_of("impact")]
         return [float(terrain.height(b) - terrain.height(a)) for a, b in zip(toes, toes[1:])]
     landings = tr.events_of("touchdown")
@@ -230,7 +235,7 @@ def step_updates(v, u, earlier, delay: float) -> tuple:
     return (np.zeros(2) if earlier is None else np.asarray(earlier, float), v, u)
 
 
-def simulate_rollout(v, d, u, w, *, model: str = "detailed", delay: float = DEFAULT_DELAY,
+def simulate_rollout(v, d, u, w, *, model: str = "detailed", delay: float = DESIGN_DELAY,
                      earlier=None, offset=None, speed: bool = False):
     """Walk one rollout with the given draws (``earlier``: u(k-2), used when delay > 0,
     default 0; ``offset``: the start's perturbation, :func:`start_state`; ``speed``: walk the
@@ -238,7 +243,7 @@ def simulate_rollout(v, d, u, w, *, model: str = "detailed", delay: float = DEFA
     gait = stored_gait()
     if model not in MODELS:
         raise ValueError(f"model must be one of {', '.join(MODELS)}, not {model!r}")
-    sim_model = DetailedModel() if model == "detailed" else DesignModel()
+    sim_model = DetailedModel() if model == ModelName.DETAILED else DesignModel()
     state = start_state(model, offset)
     terrain = rollout_terrain(d, w)
     ctrl = make_controller("rw", gait, model=model)
@@ -269,19 +274,20 @@ def step_speed(tr, k: int) -> float | None:
     return float((np.interp(t1, tr.t, hip_x) - np.interp(t0, tr.t, hip_x)) / (t1 - t0))
 
 
-def rollout(seed, *, model: str = "detailed", lam: float = DEFAULT_LAMBDA,
-            u_box: float = DEFAULT_U_BOX, delay: float = DEFAULT_DELAY,
+def rollout(seed, *, model: str = "detailed", rollout_lambda: float = ROLLOUT_LAMBDA,
+            u_box: float = DEFAULT_U_BOX, delay: float = DESIGN_DELAY,
             perturbation: float = DEFAULT_PERTURBATION, speed: bool = False) -> Rollout:
     """One rollout from ``seed`` (a ``SeedSequence`` or an int): v, u (and, with delay > 0,
-    u(k-2), see :func:`step_updates`) uniform in the u box, d, w uniform in [-lam, lam], the
+    u(k-2), see :func:`step_updates`) uniform in the u box, d, w uniform in
+    [-rollout_lambda, rollout_lambda], the
     start perturbed uniformly in +/- perturbation * START_SCALES. With ``speed`` (or at delay
     0) the speed of the step u(k) acts in is recorded."""
     ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
     rng = np.random.default_rng(ss)
     v = rng.uniform(-u_box, u_box, 2)
-    d = float(rng.uniform(-lam, lam))
+    d = float(rng.uniform(-rollout_lambda, rollout_lambda))
     u = rng.uniform(-u_box, u_box, 2)
-    w = float(rng.uniform(-lam, lam))
+    w = float(rng.uniform(-rollout_lambda, rollout_lambda))
     # drawn last, so that the other draws do not depend on the delay
     earlier = rng.uniform(-u_box, u_box, 2)
     offset = perturbation * START_SCALES * rng.uniform(-1.0, 1.0, N_SECTION)
@@ -291,7 +297,7 @@ def rollout(seed, *, model: str = "detailed", lam: float = DEFAULT_LAMBDA,
     except StepFailed:
         return Rollout(v, d, u, w, None, None, None, START_FAILED)
     first, second = section_reading(tr, 1, delay), section_reading(tr, 2, delay)
-    if tr.outcome != "completed" or first is None or second is None:
+    if tr.outcome != Outcome.COMPLETED or first is None or second is None:
         # (completed without a section reading: a third step began within the delay)
         return Rollout(v, d, u, w, None, None, None, tr.failure or SECTION_MISSED)
     walked = _walked_height_changes(tr, terrain)
@@ -320,24 +326,26 @@ def nominal_sections(model: str, delay: float) -> tuple:
     each leg has its own x+*; on the design model the two agree."""
     if model not in MODELS:
         raise ValueError(f"model must be one of {', '.join(MODELS)}, not {model!r}")
-    sim = DetailedModel() if model == "detailed" else DesignModel()
+    sim = DetailedModel() if model == ModelName.DETAILED else DesignModel()
     ctrl = make_controller("rw", stored_gait(), model=model)
-    tr = simulate(sim, ctrl, start_state(model, None), terrain=from_profile([{"x": -10.0, "h": 0.0}]),
+    tr = simulate(sim, ctrl, start_state(model, None), terrain=from_profile([{"x": -10.0,
+                                                                              "h": 0.0}]),
                   steps=NOMINAL_STEPS, after_last_step=delay)
     out = [None, None]
     for k in (NOMINAL_STEPS - 1, NOMINAL_STEPS):
         reading = section_reading(tr, k, delay)
-        if tr.outcome != "completed" or reading is None:
+        if tr.outcome != Outcome.COMPLETED or reading is None:
             raise RuntimeError(f"the nominal flat walk fell ({tr.failure})")
         out[_stance_at(tr, k, delay)] = tuple(section_state(*reading))
     return tuple(out)
 
 
-def cache_key(n: int, seed: int, *, model: str, lam: float, u_box: float, delay: float,
-              perturbation: float = DEFAULT_PERTURBATION, speed: bool = False) -> str:
+def cache_key(n: int, seed: int, *, model: str, rollout_lambda: float, u_box: float,
+              delay: float, perturbation: float = DEFAULT_PERTURBATION, speed: bool = False) -> str:
     """sha256 of everything that changes the data: the model, the gait file, the controller's
     parameters, lambda, the u box, the section delay, the start's perturbation (multiplier and
-    scales), whether the step speeds are walked for, the count, the seed, and the code that simulates them: ``robustwalk.cache.source_hash``
+    scales), whether the step speeds are walked for, the count, the seed, and the code that
+    simulates them: ``robustwalk.cache.source_hash``
     of this module, i.e. its source and that of every module of ours it imports, transitively
     (the simulator, the models, the controllers, the gait's start), so an edit to any of them
     invalidates the cached rollouts and an edit elsewhere does not."""
@@ -346,7 +354,8 @@ def cache_key(n: int, seed: int, *, model: str, lam: float, u_box: float, delay:
                   for k, v in vars(ctrl).items()
                   if isinstance(v, (int, float, str, bool, np.ndarray)) and not k.startswith("_")}
     blob = json.dumps({"model": model, "gait": hashlib.sha256(GAIT_PATH.read_bytes()).hexdigest(),
-                       "controller": controller, "lambda": float(lam), "u_box": float(u_box),
+                       "controller": controller, "lambda": float(rollout_lambda),
+                       "u_box": float(u_box),
                        "delay": float(delay), "perturbation": float(perturbation),
                        "start_scales": START_SCALES.tolist(), "n": int(n), "seed": int(seed),
                        "code": source_hash(__name__),
@@ -395,14 +404,16 @@ def _assemble(rollouts: list[Rollout], x_star: np.ndarray, key: str) -> Dataset:
                    fallen=fallen, key=key)
 
 
-def collect(n: int, seed: int, *, model: str = "detailed", lam: float = DEFAULT_LAMBDA,
-            u_box: float = DEFAULT_U_BOX, delay: float = DEFAULT_DELAY,
+def collect(n: int, seed: int, *, model: str = "detailed",
+            rollout_lambda: float = ROLLOUT_LAMBDA,
+            u_box: float = DEFAULT_U_BOX, delay: float = DESIGN_DELAY,
             perturbation: float = DEFAULT_PERTURBATION, n_jobs: int = -1, cache_dir=None,
             progress: bool = True, label: str = "rollouts", speed: bool = False) -> Dataset:
     """n rollouts (H.8)-(H.9), rollout i seeded by ``SeedSequence(seed).spawn(n)[i]`` (so the
     data do not depend on ``n_jobs``), run through joblib; those that fell are counted in
     ``fell`` and left out. Cached on disk under :func:`cache_key` (``cache_dir``, else
-    $ROBUSTWALK_ROLLOUT_CACHE, else ~/.cache/robustwalk/rollouts, :func:`rollout_cache_dir`): a second call with the same
+    $ROBUSTWALK_ROLLOUT_CACHE, else ~/.cache/robustwalk/rollouts, :func:`rollout_cache_dir`): a
+    second call with the same
     arguments simulates nothing. With ``progress``, a line on stderr says what is about to run
     and about how long it takes (:func:`estimate_seconds`), then a bar labelled ``label``.
     ``speed``: walk the step u(k) acts in to its end and record its speed (:func:`rollout`)."""
@@ -410,9 +421,10 @@ def collect(n: int, seed: int, *, model: str = "detailed", lam: float = DEFAULT_
         raise ValueError(f"model must be one of {', '.join(MODELS)}, not {model!r}")
     if not (isinstance(n, int) and n > 0):
         raise ValueError(f"n must be a positive integer, not {n!r}")
-    if not (lam >= 0.0 and u_box >= 0.0 and delay >= 0.0 and perturbation >= 0.0):
-        raise ValueError("lam, u_box, delay and perturbation must be >= 0")
-    key = cache_key(n, seed, model=model, lam=lam, u_box=u_box, delay=delay,
+    if not (rollout_lambda >= 0.0 and u_box >= 0.0 and delay >= 0.0 and perturbation >= 0.0):
+        raise ValueError("rollout_lambda, u_box, delay and perturbation must be >= 0")
+    key = cache_key(n, seed, model=model, rollout_lambda=rollout_lambda, u_box=u_box,
+                    delay=delay,
                     perturbation=perturbation, speed=speed)
     path = rollout_cache_dir(cache_dir) / f"{key}.npz"
     if path.exists():
@@ -429,12 +441,13 @@ def collect(n: int, seed: int, *, model: str = "detailed", lam: float = DEFAULT_
     if progress:
         workers = effective_n_jobs(n_jobs)
         tqdm.write(f"{label}: {n} two-step rollouts of the {model} model on {workers} "
-                   f"worker{'s' if workers != 1 else ''}, about {estimate_seconds(n, model, workers):.0f} s "
+                   f"worker{'s' if workers != 1 else ''}, about "
+                   f"{estimate_seconds(n, model, workers):.0f} s "
                    f"(cached in {path.parent} for the next run)", file=sys.stderr)
     seeds = np.random.SeedSequence(seed).spawn(n)
     # ordered results: rollout i is row i whatever finished first
     results = Parallel(n_jobs=n_jobs, return_as="generator")(
-        delayed(rollout)(s, model=model, lam=lam, u_box=u_box, delay=delay,
+        delayed(rollout)(s, model=model, rollout_lambda=rollout_lambda, u_box=u_box, delay=delay,
                          perturbation=perturbation, speed=speed) for s in seeds)
     rollouts = list(tqdm(results, total=n, desc=label, disable=not progress))
     data = _assemble(rollouts, x_star, key)

@@ -36,7 +36,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from poincare.regression import OUTPUTS, FittedMap
-from poincare.rollouts import DEFAULT_DELAY, DEFAULT_LAMBDA, DEFAULT_U_BOX
+from poincare.rollouts import DEFAULT_U_BOX, DESIGN_DELAY, ROLLOUT_LAMBDA
 
 #: eta's rad/s per m/s of step speed in the ``speed`` row, chosen so the two rows weigh alike:
 #: on the detailed model a 5 cm drop moves eta at the next section by about 0.66 rad/s
@@ -50,12 +50,12 @@ SPEED_WEIGHT = 2.0
 class Variant:
     """The section, the regulated outputs, the inputs moved and the information used."""
 
-    delay: float = DEFAULT_DELAY
+    delay: float = DESIGN_DELAY
     outputs: tuple = ("eta",)
     weights: tuple = (1.0,)
     inputs: tuple = (0, 1)
     landing: bool = False
-    rollout_lambda: float = DEFAULT_LAMBDA
+    rollout_lambda: float = ROLLOUT_LAMBDA
     u_box: float = DEFAULT_U_BOX
 
     def __post_init__(self):
@@ -82,16 +82,12 @@ class Variant:
         return out
 
 
-#: the thesis's choices at the rollouts' default section (the design shipped before the
-#: variants: it made the robot fall more than rw, docs/outer_loop.md "Variants")
-ETA = Variant()
-#: the section of the shipped design (s): of the variants walked paired with rw on training
-#: terrains (docs/outer_loop.md), the landing's estimate read at the decision with the section
-#: 0.2 s into the step failed least at nu = 5.14 deg (30 against rw's 47 of 200 terrains at
-#: 1.95-6.5 cm risers); the held-out R^2(eta) there is 0.975 and no rollout step ended first
-DESIGN_DELAY = 0.2
-#: what ``python -m robustwalk.design`` designs by default
-DEFAULT_VARIANT = Variant(delay=DESIGN_DELAY, landing=True)
+#: the thesis's choices with the section 0.15 s in (the design shipped before the variants: it
+#: made the robot fall more than rw, docs/outer_loop.md "Variants")
+ETA = Variant(delay=0.15)
+#: what ``python -m robustwalk.design`` designs by default: the section ``DESIGN_DELAY`` in,
+#: the landing's estimate read at the decision (docs/outer_loop.md "Variants")
+DEFAULT_VARIANT = Variant(landing=True)
 
 
 def parse_outputs(text: str, speed_weight: float = SPEED_WEIGHT) -> tuple[tuple, tuple]:

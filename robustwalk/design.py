@@ -1,6 +1,7 @@
 """``python -m robustwalk.design --nu DEG``: rollouts -> regression -> Theorem H.1 -> the
-outer loop's gain (App. H.2.3-H.3), a shell over :func:`poincare.pipeline.design_outer_loop`
-(what it does, and the fields of the design JSON, are documented there).
+outer loop's gain (App. H.2.3-H.3), a shell over :func:`poincare.pipeline.fit_robot_map` and
+:func:`poincare.pipeline.design_on_map` (the two halves of ``design_outer_loop``; what they do,
+and the fields of the design JSON, are documented there).
 
 Outputs: the design JSON (``--out``) and the map beside it as ``<stem>.map.json`` (the file
 ``python -m lmi --system`` reads), both written atomically. nu is read in degrees (u are rad).
@@ -14,9 +15,10 @@ import sys
 from pathlib import Path
 
 
-from robustwalk.cli import (CommandFailed, UsageError, add_json_argument, add_solver_arguments,
-                            as_type, cache_directory, check_output_file, emit_json, make_parser,
-                            number, output_file, positive_float, run_cli, write_json)
+from robustwalk.cli import (emit_report, CommandFailed, UsageError, add_json_argument,
+                            add_solver_arguments, as_type, cache_directory, check_output_file,
+                            make_parser, number, output_file, positive_float, run_cli,
+                            write_json)
 from robustwalk.models import MODELS
 
 #: the largest --nu (deg), as python -m lmi: u are angles
@@ -75,7 +77,7 @@ def variant_of(args):
 def build_parser():
     from poincare.identify import DEFAULT_ROLLOUTS, DESIGN_EXCITED_TOL, MIN_ROLLOUTS
     from poincare.parallel import add_backend_arguments
-    from poincare.pipeline import DEFAULT_LAMBDA
+    from poincare.rollouts import DESIGN_LAMBDA
     from poincare.variants import DEFAULT_VARIANT, SPEED_WEIGHT
 
     ap = make_parser("python -m robustwalk.design",
@@ -94,7 +96,7 @@ def build_parser():
                                               why="the fewest whose training rows can fit the "
                                                   "map; each is a simulation"),
                     default=DEFAULT_ROLLOUTS, metavar="N", help="two-step rollouts")
-    ap.add_argument("--lambda", dest="lam", type=positive_float, default=DEFAULT_LAMBDA,
+    ap.add_argument("--lambda", dest="lam", type=positive_float, default=DESIGN_LAMBDA,
                     metavar="M", help="W = [-M, M] of the design (m); sigma_w = M/sqrt(3)")
     ap.add_argument("--excited-tol", type=number(float, 0.0, 1.0), default=DESIGN_EXCITED_TOL,
                     metavar="TOL", help="fit the map on the directions whose singular value "
@@ -165,7 +167,7 @@ def body(args) -> int:
         announce_compilation()  # the kernels compile here, once, before the workers start
     try:
         robot_map = fit_robot_map(
-            model=args.model, rollouts=args.rollouts, lam=args.lam,
+            model=args.model, rollouts=args.rollouts, design_lambda=args.lam,
             excited_tol=args.excited_tol, seed=args.seed, jobs=args.jobs,
             backend_name=args.backend, scheduler=args.scheduler, cache=args.cache,
             progress=not args.no_progress, variant=variant)
@@ -182,21 +184,7 @@ def body(args) -> int:
         raise CommandFailed(f"{exc} (the map is in {map_path})") from None
     rec = result.record
     write_json(out, rec)
-    emit_json(rec, args.json)
-    v = rec["verification"]
-    if args.json != "-":
-        ro = rec["rollouts"]
-        fell = ", ".join(f"{c} {k}" for c, k in ro["fell_by_cause"].items() if k) or "none"
-        r2 = rec["fit"]["r2_holdout"]
-        n_states = len(rec["A"])
-        print(f"nu = {args.nu:g} deg: gamma_min = {rec['gamma_min']:.6g}, N = "
-              f"{[round(x, 6) for x in rec['qlc']['N']]}, K {len(rec['K'])}x{len(rec['K'][0])}"
-              f" ({n_states} states{', reduced' if rec['projection'] is not None else ''})\n"
-              f"fit: R^2 eta (held out) = {f'{r2:.3f}' if _finite(r2) else 'n/a'}, "
-              f"spectral radius of A {rec['fit']['spectral_radius']:.3g}\n"
-              f"rollouts ({ro['model']}): {ro['walked']} of {ro['count']} walked, fell: {fell}; "
-              f"{'cached' if robot_map.cache_hit else 'simulated'}, {robot_map.wall_s:.1f} s\n"
-              f"verification {'passed' if v['passed'] else 'FAILED'}; wrote {out} and {map_path}")
+    emit_report(rec, args.json, lambda _: design_summary(rec, out, map_path))
     try:
         require_verified(rec, args.nu)
     except VerificationFailed as exc:
@@ -206,6 +194,61 @@ def body(args) -> int:
 
 def _finite(x) -> bool:
     return isinstance(x, (int, float)) and math.isfinite(x)
+
+
+#: what each of the verification's checks (``lmi.verify``) establishes, in words
+CHECK_WORDS = {
+    "schur_stable": "A + B N K Schur stable (spectral radius {spectral_radius:.3g})",
+    "N_in_0_1": "every N_i in (0, 1]",
+    "qlc_fixed_point": "N the quasilinear fixed point (H.20)",
+    "hinf_le_gamma": "||T_wy||_inf = {hinf_sweep:.4g} <= gamma by a frequency sweep",
+    "hinf_python_control_le_gamma": "the same by python-control ({hinf_python_control_method})",
+    "lmi_positive": "the LMIs (H.24)-(H.25) positive definite at the solution",
+    "gain_consistent": "K recovered from the LMI variables",
+}
+
+
+def design_summary(rec: dict, out: Path, map_path: Path) -> str:
+    """The lines the command prints: gamma_min with its unit, N and K in words and numbers, the
+    fit, the rollouts (counts and wall time, cached or simulated now), what the verification
+    checked, and where the files went (pure; ``rec`` is the design JSON)."""
+    from poincare.regression import GAMMA_UNIT
+
+    ro, fit, v = rec["rollouts"], rec["fit"], rec["verification"]
+    unit = GAMMA_UNIT if "variant" in rec else "units of y per unit of w"
+    K = [[float(x) for x in row] for row in rec["K"]]
+    n_in, n_z = len(K), len(K[0]) if K else 0
+    labels = rec.get("state_labels") or []
+    landing = bool(labels) and labels[-1].startswith("w")
+    reduced = rec.get("projection") is not None
+    states = (f"{n_z - landing} {'reduced directions z = T xi' if reduced else 'states xi'} "
+              f"(H.11){' and the landing estimate w' if landing else ''}")
+    fell = ", ".join(f"{c} {k}" for c, k in ro["fell_by_cause"].items() if k) or "none"
+    r2 = fit["r2_holdout"]
+    checks = "; ".join(words.format(**v) for c, words in CHECK_WORDS.items()
+                       if c in v.get("checks", ()) and v.get(c, True))
+    y = " + ".join(rec.get("variant", {}).get("outputs", ["y"]))
+    failed = [c for c in v.get("checks", ()) if not v.get(c, True)]
+    kmax = max((abs(x) for row in K for x in row), default=0.0)
+    return "\n".join([
+        f"outer-loop design at nu = {rec['nu_deg']:g} deg (the saturation of each input, "
+        f"App. H):",
+        f"  gamma_min = {rec['gamma_min']:.4g} {unit}: the guaranteed L2 gain from the landing "
+        f"height change w (m) to the regulated output y = {y}",
+        f"  N = [{', '.join(f'{x:.4f}' for x in rec['qlc']['N'])}]: the quasilinear gains (H.20), "
+        f"the share of each input's linear command that passes the saturation",
+        f"  K: {n_in} inputs (alpha^1, alpha^2) x {n_z} columns ({states}), "
+        f"largest |K_ij| {kmax:.3g}; every entry in {out}, field \"K\"",
+        f"  fit: held-out R^2 of eta {f'{r2:.3f}' if _finite(r2) else 'n/a'} "
+        f"({fit['n_holdout']} rollouts), spectral radius of A {fit['spectral_radius']:.3g}",
+        f"  rollouts: {ro['count']} two-step {ro['model']}-model walks, {ro['walked']} walked, "
+        f"fell: {fell}; {'read from the cache' if ro['cache_hit'] else 'simulated now'}, "
+        f"wall time {ro['wall_s']:.1f} s",
+        f"  verification {'passed' if v['passed'] else 'FAILED (' + ', '.join(failed) + ')'}: "
+        f"{checks}",
+        f"  wrote {out} (the design: walk --controller rw+outer --gain {out.name}) and "
+        f"{map_path} (the map: python -m lmi --system {map_path.name})",
+    ])
 
 
 def main(argv: list[str] | None = None) -> int:

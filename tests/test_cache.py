@@ -72,7 +72,7 @@ def test_the_real_closures_hold_what_the_kernels_and_rollouts_run():
 def test_the_rollout_key_is_keyed_by_the_simulating_code(monkeypatch):
     from poincare import rollouts
 
-    kw = dict(model="design", lam=0.02, u_box=0.05, delay=0.15)
+    kw = dict(model="design", rollout_lambda=0.02, u_box=0.05, delay=0.15)
     key = rollouts.cache_key(10, 0, **kw)
     assert rollouts.cache_key(10, 0, **kw) == key
     real = cache.source_hash

@@ -28,7 +28,9 @@ def test_decay_estimate_is_exact_on_a_geometric_sequence():
     real = P.section_etas
     P.section_etas = lambda *a, **kw: eta
     try:
-        assert P.dominant_eigenvalue("design", walks=2)["eigenvalue"] == pytest.approx(0.7, abs=1e-12)
+        assert P.dominant_eigenvalue("design", walks=2)["eigenvalue"] == pytest.approx(
+            0.7, abs=1e-12
+        )
     finally:
         P.section_etas = real
 

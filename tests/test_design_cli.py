@@ -123,7 +123,9 @@ def test_a_second_design_reuses_the_cache_and_simulates_nothing(first, tmp_path,
     out = tmp_path / "again.json"
     assert design_command.main(ARGS + ["--cache", str(first["cache"]), "--out", str(out)]) == 0
     text = capsys.readouterr().out
-    assert "cached" in text and "verification passed" in text and "gamma_min" in text
+    assert "read from the cache" in text and "verification passed: A + B N K Schur" in text
+    assert "gamma_min = " in text and "(rad/s)/m" in text and "wall time" in text
+    assert "field \"K\"" in text and "N = [" in text
     rec = json.loads(out.read_text())
     assert rec["rollouts"]["cache_hit"] is True
     assert rec["rollouts"]["cache_key"] == first["record"]["rollouts"]["cache_key"]
@@ -351,6 +353,6 @@ def test_the_solver_option_reaches_theorem_h1(first, tmp_path, capsys):
     capsys.readouterr()
     assert code == 0
     rec = json.loads(out.read_text())
-    assert rec["solver"]["name"] == "CLARABEL" and rec["verification"]["passed"]
+    assert rec["solver"]["name"] == "clarabel" and rec["verification"]["passed"]
     assert rec["gamma_min"] == pytest.approx(first["record"]["gamma_min"], rel=1e-5)
     assert rec["A"] == first["record"]["A"]  # the same map

@@ -61,8 +61,10 @@ def test_cli_bad_input_exits_2(tmp_path):
     bad = tmp_path / "bad.json"
     bad.write_text("{not json")
     shapes = tmp_path / "shapes.json"
-    shapes.write_text(json.dumps({"A": [[1, 0], [0, 1]], "B": [[1]], "Bw": [[1], [1]], "C": [[1, 1]]}))
-    for args in (["lmi", "--nu", "-1"], ["lmi", "--nu", "abc"], ["lmi", "--system", str(bad), "--nu", "5"],
+    shapes.write_text(json.dumps({"A": [[1, 0], [0, 1]], "B": [[1]], "Bw": [[1], [1]], "C": [[1,
+                                                                                              1]]}))
+    for args in (["lmi", "--nu", "-1"], ["lmi", "--nu", "abc"], ["lmi", "--system", str(bad),
+                                                                 "--nu", "5"],
                  ["lmi", "--system", str(tmp_path / "missing.json"), "--nu", "5"],
                  ["lmi", "--system", str(shapes), "--nu", "5"],
                  ["studies.tradeoff", "--system", str(bad)],
@@ -96,7 +98,8 @@ def test_design_then_studies_end_to_end(tmp_path):
     """A small map through all three commands: design JSON, Fig. H.5, Figs. H.6-H.7."""
     rng = np.random.default_rng(8)
     n = 5
-    A = rng.normal(size=(n, n)); A *= 0.95 / max(abs(np.linalg.eigvals(A)))
+    A = rng.normal(size=(n, n))
+    A *= 0.95 / max(abs(np.linalg.eigvals(A)))
     sysf = tmp_path / "small.json"
     sysf.write_text(json.dumps({"A": A.tolist(), "B": rng.normal(size=(n, 2)).tolist(),
                                 "Bw": rng.normal(size=(n, 1)).tolist(),
@@ -109,12 +112,12 @@ def test_design_then_studies_end_to_end(tmp_path):
         assert key in d
     assert d["fit"]["r2_holdout"] is None and len(d["qlc"]["N"]) == 2
     assert d["solver"]["status"] == "optimal" and d["verification"]["passed"]
-    assert d["solver"]["name"] == "IPM"
+    assert d["solver"]["name"] == "ipm"
     r = run("lmi", "--system", str(sysf), "--nu", "5.14", "--solver", "clarabel", "--no-scs",
             "--json")
     assert r.returncode == 0, r.stderr
     c = json.loads(r.stdout)
-    assert c["solver"]["name"] == "CLARABEL" and c["verification"]["passed"]
+    assert c["solver"]["name"] == "clarabel" and c["verification"]["passed"]
     assert c["gamma_min"] == pytest.approx(d["gamma_min"], rel=1e-5)
     r = run("lmi", "--nu", "5.14", "--solver", "gurobi")
     assert r.returncode == 2 and "invalid choice" in r.stderr

@@ -20,7 +20,8 @@ def test_erf_root_threshold_and_equation():
 def test_loop_first_and_gain_first_agree():
     rng = np.random.default_rng(5)
     n, m = 5, 2
-    A = rng.normal(size=(n, n)); A *= 0.8 / max(abs(np.linalg.eigvals(A)))
+    A = rng.normal(size=(n, n))
+    A *= 0.8 / max(abs(np.linalg.eigvals(A)))
     B, Bw = rng.normal(size=(n, m)), rng.normal(size=(n, 1))
     Kt = 0.1 * rng.normal(size=(m, n))
     nu, sigma_w = 0.2, 0.1
@@ -57,7 +58,8 @@ def test_hinf_sweep_first_order_and_second_opinion():
 
 def test_kronecker_lyapunov():
     rng = np.random.default_rng(1)
-    A = rng.normal(size=(4, 4)); A *= 0.9 / max(abs(np.linalg.eigvals(A)))
+    A = rng.normal(size=(4, 4))
+    A *= 0.9 / max(abs(np.linalg.eigvals(A)))
     Bw = rng.normal(size=(4, 2))
     P = lyapunov_kron(A, Bw)
     np.testing.assert_allclose(A @ P @ A.T - P + Bw @ Bw.T, 0, atol=1e-12)
@@ -88,9 +90,9 @@ def test_verification_catches_bad_designs():
 
 def test_saturated_simulation_matches_direct_loop():
     rng = np.random.default_rng(2)
-    A = np.array([[0.9, 0.2], [-0.1, 0.7]]); B = np.array([[1.0], [0.5]])
-    Bw = np.array([[1.0], [0.0]]); C = np.array([[1.0, -1.0]]); D = np.array([[0.3]])
-    K = np.array([[-0.8, 0.4]]); nu = 0.05
+    A, B = np.array([[0.9, 0.2], [-0.1, 0.7]]), np.array([[1.0], [0.5]])
+    Bw, C, D = np.array([[1.0], [0.0]]), np.array([[1.0, -1.0]]), np.array([[0.3]])
+    K, nu = np.array([[-0.8, 0.4]]), 0.05
     w = rng.uniform(-0.1, 0.1, size=(3, 40, 1))
     y, u = simulate_saturated(A, B, Bw, C, K, nu, w, D=D)
     for r in range(3):

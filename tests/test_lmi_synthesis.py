@@ -182,13 +182,13 @@ def test_structured_ipm_matches_clarabel(seed):
     sys_ = _random_map(10, 2, 1, 1, seed=seed)
     prob = compiled_problem(10, 2, 1, 1)
     rho = math.radians(5.0) / 0.05
-    first = prob.solve(sys_, rho, rough_basis(sys_), solver="CLARABEL",
+    first = prob.solve(sys_, rho, rough_basis(sys_), solver="clarabel",
                        tol_gap_abs=1e-4, tol_gap_rel=1e-4, tol_feas=1e-6)
     basis = basis_from(first)
     ipm = prob.solve(sys_, rho, basis)
-    ref = prob.solve(sys_, rho, basis, solver="CLARABEL")
+    ref = prob.solve(sys_, rho, basis, solver="clarabel")
     assert ipm.status == ref.status == "optimal"
-    assert ipm.solver == "IPM"
+    assert ipm.solver == "ipm"
     assert ipm.g == pytest.approx(ref.g, rel=1e-5)
     sdp = prob.sdp
     x = np.concatenate([ipm.Pbar[np.triu_indices(10)], ipm.L.reshape(-1, order="F"),
@@ -202,11 +202,11 @@ def test_ipm_failure_falls_back_to_clarabel(monkeypatch):
     sys_ = random_stable_map(6, seed=11)
     _lam, sigma_w = sys_.disturbance_level()
     ref = design(sys_, math.radians(3.0), sigma_w)
-    assert ref.solver == "IPM"
+    assert ref.solver == "ipm"
     monkeypatch.setattr(syn, "ipm_solve",
                         lambda sdp, tol, **kw: (SolverStatus.STALLED, None, 0))
     res, ver = _design_and_verify(sys_, math.radians(3.0), sigma_w)
-    assert res.solver == "CLARABEL" and res.status == "optimal" and ver["passed"]
+    assert res.solver == "clarabel" and res.status == "optimal" and ver["passed"]
     assert res.gamma_sq == pytest.approx(ref.gamma_sq, rel=1e-6)
 
 
@@ -223,7 +223,7 @@ def test_thirty_state_designs_pass_verification(kind, seed):
     assert ver["hinf_sweep"] <= res.gamma_min * (1 + 1e-7)
 
 
-@pytest.mark.parametrize("solver, name", [("clarabel", "CLARABEL"), ("scs", "SCS")])
+@pytest.mark.parametrize("solver, name", [("clarabel", "clarabel"), ("scs", "scs")])
 def test_every_solver_solves_the_same_theorem(solver, name):
     """The cvxpy statement of Theorem H.1, solved by Clarabel or by SCS alone, gives the
     structured IPM's optimum (to the solvers' tolerances) and a gain that passes the same
@@ -235,7 +235,7 @@ def test_every_solver_solves_the_same_theorem(solver, name):
     nu = math.radians(4.0)
     ipm = design(sys_, nu, sigma_w)
     other = design(sys_, nu, sigma_w, solver=solver, allow_scs=False)
-    assert ipm.solver == "IPM" and other.solver == name
+    assert ipm.solver == "ipm" and other.solver == name
     assert other.status == SolverStatus.OPTIMAL and other.status.solved
     assert other.gamma_min == pytest.approx(ipm.gamma_min, rel=1e-5)
     rec = design_record(sys_, other, lam)

@@ -112,7 +112,7 @@ def test_written_json_loads_with_lmi(tmp_path):
     rng = np.random.default_rng(4)
     f = R.fit(_dataset(*_stable_map(rng)), seed=0)
     path = tmp_path / "map.json"
-    path.write_text(json.dumps(R.system_record(f, lam=0.05)))
+    path.write_text(json.dumps(R.system_record(f, design_lambda=0.05)))
     m = lmi_system.load_system(path)
     assert m.A.shape == (N_STATE, N_STATE) and m.B.shape == (N_STATE, 2)
     assert m.Bw.shape == (N_STATE, 1) and m.C.shape == (1, N_STATE)

@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 from poincare import rollouts as R
-from robustwalk import layout as L
 from robustwalk.params import SAMPLE_PERIOD
 
 
@@ -55,15 +54,17 @@ def test_cache_returns_the_data_without_simulating(tmp_path, monkeypatch):
     _assert_same(first, second)
     assert second.key == first.key
     # anything that changes the data changes the key
-    assert R.cache_key(4, 5, model="design", lam=0.05, u_box=0.05, delay=0.1) != R.cache_key(
-        4, 5, model="design", lam=0.04, u_box=0.05, delay=0.1)
-    assert R.cache_key(4, 5, model="design", lam=0.05, u_box=0.05, delay=0.1) != R.cache_key(
-        4, 5, model="detailed", lam=0.05, u_box=0.05, delay=0.1)
+    def key(**kw):
+        return R.cache_key(4, 5, **{"model": "design", "rollout_lambda": 0.05, "u_box": 0.05,
+                                    "delay": 0.1, **kw})
+
+    assert key() != key(rollout_lambda=0.04)
+    assert key() != key(model="detailed")
 
 
 def test_fallen_rollouts_are_counted_not_returned(tmp_path):
     # 15 cm rises and drops: beyond what rw walks on the design model
-    data = _collect(6, 2, tmp_path, lam=0.15)
+    data = _collect(6, 2, tmp_path, rollout_lambda=0.15)
     assert data.n_fell > 0
     assert len(data.xi_k) + data.n_fell == 6
     fallen = [i for i, _ in data.fallen]
@@ -71,7 +72,7 @@ def test_fallen_rollouts_are_counted_not_returned(tmp_path):
     for i, cause in data.fallen:
         assert cause in R.FAILURES
         assert R.rollout(np.random.SeedSequence(2).spawn(6)[i], model="design",
-                         lam=0.15).failure == cause
+                         rollout_lambda=0.15).failure == cause
     assert set(data.fell) >= set(R.FAILURES)
     assert np.all(np.isfinite(data.xi_next)) and np.all(np.isfinite(data.eta_next))
 
@@ -82,7 +83,7 @@ def test_eta_is_dtheta_plus_half_dq_T_of_the_section_reading():
     # theta = pi - q_LA_st - q_T (5.5): dtheta = -dq_LA_st - dq_T
     dtheta = -s.dq[0] - s.dq[10]
     assert R.eta_of(s.q, s.dq) == pytest.approx(dtheta + 0.5 * s.dq[10], abs=1e-12)
-    r = R.rollout(0, model="design", lam=0.0, u_box=0.0, delay=0.0, perturbation=0.0)
+    r = R.rollout(0, model="design", rollout_lambda=0.0, u_box=0.0, delay=0.0, perturbation=0.0)
     assert r.eta_next == pytest.approx(dtheta + 0.5 * s.dq[10], abs=1e-12)
 
 
@@ -122,8 +123,8 @@ def test_speed_u_is_the_mean_hip_speed_of_the_step_u_acts_in(delay):
                                                                       delay=delay, speed=True)
     assert (r.speed_u is None) == (delay > 0.0) and r_speed.speed_u is not None
     np.testing.assert_array_equal(r.x_next, r_speed.x_next)
-    assert R.cache_key(5, 0, model="design", lam=0.02, u_box=0.05, delay=delay) != \
-        R.cache_key(5, 0, model="design", lam=0.02, u_box=0.05, delay=delay, speed=True)
+    assert R.cache_key(5, 0, model="design", rollout_lambda=0.02, u_box=0.05, delay=delay) != \
+        R.cache_key(5, 0, model="design", rollout_lambda=0.02, u_box=0.05, delay=delay, speed=True)
 
 
 def test_design_model_nominal_rollout_maps_near_itself():
@@ -132,7 +133,8 @@ def test_design_model_nominal_rollout_maps_near_itself():
     few mrad of x+*, the orbit's reading after 20 flat steps, and both legs' x+* agree (the
     design model is symmetric)."""
     for delay in (0.0, 0.1):
-        r = R.rollout(0, model="design", lam=0.0, u_box=0.0, delay=delay, perturbation=0.0)
+        r = R.rollout(0, model="design", rollout_lambda=0.0, u_box=0.0, delay=delay,
+                      perturbation=0.0)
         x_star = np.array(R.nominal_sections("design", delay))
         assert r.stances == (1, 0)
         np.testing.assert_allclose(x_star[0], x_star[1], atol=0.01)
@@ -158,7 +160,7 @@ def test_detailed_model_orbit_is_period_two_and_each_leg_has_its_x_star():
     orbit mapped by (3.28)) are within the transient of their leg's x+*."""
     x_star = np.array(R.nominal_sections("detailed", 0.15))
     assert abs(x_star[0, 4] - x_star[1, 4]) > 0.1 and abs(x_star[0, 10] - x_star[1, 10]) > 1.0
-    r = R.rollout(0, model="detailed", lam=0.0, u_box=0.0, delay=0.15, perturbation=0.0)
+    r = R.rollout(0, model="detailed", rollout_lambda=0.0, u_box=0.0, delay=0.15, perturbation=0.0)
     assert r.failure is None and r.stances == (1, 0)
     for x, ref in ((r.x_plus, x_star[1]), (r.x_next, x_star[0])):
         dx = x - ref
@@ -170,7 +172,7 @@ def test_detailed_model_orbit_is_period_two_and_each_leg_has_its_x_star():
 
 
 def test_walked_height_changes_are_the_drawn_ones():
-    r = R.rollout(3, model="design", lam=0.02, u_box=0.02)
+    r = R.rollout(3, model="design", rollout_lambda=0.02, u_box=0.02)
     assert r.failure is None
     rng = np.random.default_rng(np.random.SeedSequence(3))
     v = rng.uniform(-0.02, 0.02, 2)
