@@ -7,12 +7,15 @@ from __future__ import annotations
 
 import numpy as np
 
-#: Figs. H.9-H.10's causes (App. H.4) and the rest, with one colour each
-CAUSES = ("falling_back", "tripping", "slipping", "other")
-CAUSE_LABELS = {"falling_back": "falling back", "tripping": "tripping", "slipping": "slipping",
-                "other": "other (stall, forward fall)"}
-CAUSE_COLOURS = {"falling_back": "tab:blue", "tripping": "tab:orange", "slipping": "tab:green",
-                 "other": "0.6"}
+from robustwalk.controllers.fsm_logic import Mode
+from robustwalk.simulator.outcomes import SUMMARY_CAUSES, FailureCause
+from studies import style
+
+#: Figs. H.9-H.10's causes (App. H.4) and the rest as other, labelled and coloured by the one
+#: study style (``studies.style``)
+CAUSES = SUMMARY_CAUSES
+CAUSE_LABELS = {**style.CAUSE_LABELS, FailureCause.OTHER: "other (stall, forward fall)"}
+CAUSE_COLOURS = style.CAUSE_COLOURS
 #: a paper column's width (in)
 WIDTH = 6.5
 
@@ -31,7 +34,7 @@ def elevated_steps(traj) -> set[int]:
     t = np.asarray(traj.t)
     steps = set()
     for e in traj.mode_changes:
-        if e["mode"] == "RE" and t.size:
+        if e["mode"] == Mode.RE and t.size:
             i = min(int(np.searchsorted(t, float(e["t"]))), t.size - 1)
             steps.add(int(traj.step[i]))
     return steps

@@ -20,7 +20,8 @@ a riser.
 *Risers follow the actual landings.* Placed at the *nominal* toes ((k + 1/2) L), the risers
 do not stay between the toes: on the detailed model the toes drift from the nominal ones by
 2 mm a step on flat ground and by -65 to +77 cm over 20 disturbed steps (50 sequences, the
-robot lengthens its steps going down), and the nominal placement had landings within 0.5 mm of a riser. Riser
+robot lengthens its steps going down), and the nominal placement had landings within 0.5 mm of a
+riser. Riser
 k is therefore placed half a nominal step length ahead of the stance toe at which step k
 actually began, to within ``RISER_TOLERANCE`` (1 cm), by a fixed-point iteration
 (:func:`walk_sequence`): simulate with the risers planned from the nominal toes, re-plan them
@@ -29,7 +30,8 @@ its plan (3.6 simulations a run on average, at most 9, on the detailed model). W
 landing is on its own tread, away from a riser, the walk hardly depends on where exactly the
 risers stand (measured: two versions of the iteration, which left the risers at different
 places within the tolerance, gave the same ratio to the last digit on 31 of 50 detailed-model
-walks and within 0.7 % on the others), so the final walk is the walk of the sequence w. Every controller walks the same sequences w, with the risers at
+walks and within 0.7 % on the others), so the final walk is the walk of the sequence w. Every
+controller walks the same sequences w, with the risers at
 the same place *relative to its own landings*. The closest any landing toe came to any riser
 is reported (``clearance_min_m``), with the same figure for the nominal placement (the first
 simulation, ``clearance_nominal_placement_m``).
@@ -54,26 +56,25 @@ gamma_min, and y(k)'s median with its 10-90 % band per controller). Results do n
 """
 from __future__ import annotations
 
-import csv
 import hashlib
-import io
-import json
-import math
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-from robustwalk.cli import (CommandFailed, UsageError, add_json_argument, emit_json, make_output_dir, make_parser,
-                     number, output_dir, positive_float, run_cli, save_figure, write_json,
-                     write_text)
-from robustwalk.models import MODELS
+from robustwalk.cli import (emit_report, add_gain_argument, CommandFailed, UsageError,
+                            add_json_argument, make_output_dir, make_parser, number,
+                            output_dir, run_cli, save_figure, write_json, write_text)
+from robustwalk.models import ModelName, MODELS
 from robustwalk.simulator.outcomes import Outcome
+from poincare import rollouts
+from studies import storage
+from studies.attenuation_figure import attenuation_figure
 
-#: the disturbance of App. H.2.1, the W the design is told about (m): not the rollouts' own
-#: fitting range (poincare.rollouts.DEFAULT_LAMBDA, 2 cm), over which the map is linear
-DESIGN_LAMBDA = 0.05
+#: the disturbance of App. H.2.1, the W the design is told about (m; its one owner,
+#: ``poincare.rollouts``): not the rollouts' own fitting range (2 cm), where the map is linear
+DESIGN_LAMBDA = rollouts.DESIGN_LAMBDA
 #: most sequences and steps: every 1 ms sample of a walk is held in memory while it is judged
 MAX_SEQUENCES = 100_000
 MAX_STEPS = 200
@@ -92,10 +93,10 @@ CSV_FIELDS = ("sequence", "controller", "model", "outcome", "cause", "steps",
 # Disturbances and terrain
 # --------------------------------------------------------------------------------------------
 
-def draw_sequences(seed: int, n: int, steps: int, lam: float) -> list[np.ndarray]:
-    """w of sequence i: ``steps`` draws uniform in [-lam, lam] from
+def draw_sequences(seed: int, n: int, steps: int, w_bound: float) -> list[np.ndarray]:
+    """w of sequence i: ``steps`` draws uniform in [-w_bound, w_bound] from
     ``SeedSequence(seed).spawn(n)[i]`` (so sequence i does not depend on n or on --jobs)."""
-    return [np.random.default_rng(ss).uniform(-lam, lam, steps)
+    return [np.random.default_rng(ss).uniform(-w_bound, w_bound, steps)
             for ss in np.random.SeedSequence(seed).spawn(n)]
 
 
@@ -120,7 +121,7 @@ def stance_toes(tr) -> np.ndarray:
     """x of the stance toe at the start of each step begun (index 0: the start, x = 0): the
     design model's impact anchors; the detailed model's landing toe of the last touchdown
     before each relabelling."""
-    if tr.model == "design":
+    if tr.model == ModelName.DESIGN:
         return np.array([0.0] + [float(e["anchor"][0]) for e in tr.events_of("impact")])
     landings = tr.events_of("touchdown")
     toes = [0.0]
@@ -141,22 +142,15 @@ def clearance(toes, terrain) -> float | None:
 # One walk
 # --------------------------------------------------------------------------------------------
 
-def _controller(name: str, gait, model: str, gain):
-    from robustwalk.controllers.registry import make_controller
-
-    kw = {"gain": gain} if gain is not None and "outer" in name else {}
-    return make_controller(name, gait, model=model, **kw)
-
-
 def _simulate(controller: str, model: str, terrain, steps: int, delay: float, gain):
-    from robustwalk.gait import load_gait
-    from robustwalk.gait.start import model_and_start
-    from robustwalk.simulator import simulate
+    """The walk of one sequence (``WalkSpec``), walked ``delay`` past its last step's start so
+    that the last section is read."""
+    from robustwalk.controllers.registry import takes_gain
+    from robustwalk.walkspec import WalkSpec, run_walk
 
-    gait = load_gait()
-    sim_model, start = model_and_start(model, gait, terrain)
-    ctrl = _controller(controller, gait, model, gain)
-    return simulate(sim_model, ctrl, start, terrain=terrain, steps=steps, after_last_step=delay)
+    spec = WalkSpec(model=model, controller=controller, terrain=terrain, steps=steps,
+                    gain=gain if takes_gain(controller) else None, after_last_step=delay)
+    return run_walk(spec).trajectory
 
 
 def section_etas(tr, delay: float) -> list[float]:
@@ -249,7 +243,7 @@ def flat_reference(controller: str, model: str, steps: int, delay: float, gain=N
 
     tr = _simulate(controller, model, flat(), steps, delay, gain)
     etas = section_etas(tr, delay)
-    if tr.outcome != "completed" or len(etas) < steps:
+    if tr.outcome != Outcome.COMPLETED or len(etas) < steps:
         raise FlatWalkFailed(f"{controller} does not walk {steps} steps on flat ground "
                              f"({tr.failure or 'a step shorter than the section delay'})")
     return {"controller": controller, "eta": etas}
@@ -296,7 +290,7 @@ def summarise(records: list[dict], controllers: list[str], gamma: float | None) 
         ratios = np.array([r["ratio"] for r in done if r["ratio"] is not None], float)
         causes = {}
         for r in mine:
-            if r["outcome"] != "completed":
+            if r["outcome"] != Outcome.COMPLETED:
                 causes[r["cause"]] = causes.get(r["cause"], 0) + 1
         entry = {"runs": len(mine), "completed": len(completed),
                  "falls": len(mine) - len(completed),
@@ -328,7 +322,7 @@ def summarise(records: list[dict], controllers: list[str], gamma: float | None) 
     return out
 
 
-def run_study(sequences: int, steps: int, lam: float, seed: int, controllers: list[str],
+def run_study(sequences: int, *, steps: int, w_bound: float, seed: int, controllers: list[str],
               model: str, delay: float, gain: dict | None = None, jobs: int = 1,
               progress: bool = True) -> dict:
     from joblib import Parallel, delayed
@@ -338,7 +332,7 @@ def run_study(sequences: int, steps: int, lam: float, seed: int, controllers: li
 
     t0 = time.perf_counter()
     step_length = float(load_gait().figures["step_length"])
-    ws = draw_sequences(seed, sequences, steps, lam)
+    ws = draw_sequences(seed, sequences, steps, w_bound)
     try:
         flats = Parallel(n_jobs=jobs)(delayed(flat_reference)(c, model, steps, delay, gain)
                                       for c in controllers)
@@ -354,7 +348,7 @@ def run_study(sequences: int, steps: int, lam: float, seed: int, controllers: li
         records.append(run_record(i, c, model, walk, eta_star[c]))
     gamma = None if gain is None else gain.get("gamma_min")
     return {
-        "model": model, "sequences": sequences, "steps": steps, "lambda": lam, "seed": seed,
+        "model": model, "sequences": sequences, "steps": steps, "lambda": w_bound, "seed": seed,
         "delay": delay, "controllers": summarise(records, controllers, gamma),
         "gamma_min": gamma, "gain_nu_deg": None if gain is None else gain.get("nu_deg"),
         "step_length_m": step_length, "riser_tolerance_m": RISER_TOLERANCE,
@@ -367,80 +361,7 @@ def run_study(sequences: int, steps: int, lam: float, seed: int, controllers: li
 
 
 def runs_csv(records: list[dict]) -> str:
-    buf = io.StringIO()
-    writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(CSV_FIELDS)
-    for r in records:
-        writer.writerow(["" if r[f] is None else (repr(r[f]) if isinstance(r[f], float) else r[f])
-                         for f in CSV_FIELDS])
-    return buf.getvalue()
-
-
-def y_band(runs: list[dict], low: float = 10.0, high: float = 90.0):
-    """Per step k: the median and the ``low``-``high`` percentiles of y(k) over ``runs`` (each
-    with its list ``y``; a run with fewer steps counts where it has them); (k, median, lo, hi,
-    how many runs at k)."""
-    n = max((len(r["y"]) for r in runs), default=0)
-    table = np.full((len(runs), n), np.nan)
-    for i, r in enumerate(runs):
-        table[i, :len(r["y"])] = np.asarray(r["y"], float)
-    have = np.sum(np.isfinite(table), axis=0)
-    cols = [table[np.isfinite(table[:, k]), k] for k in range(n)]
-    med = np.array([np.median(c) for c in cols])
-    lo = np.array([np.percentile(c, low) for c in cols])
-    hi = np.array([np.percentile(c, high) for c in cols])
-    return np.arange(n), med, lo, hi, have
-
-
-def attenuation_figure(result: dict):
-    """Left: ||y||_2/||w||_2 of each run per controller (falls marked at the axis), gamma_min
-    dashed; right: y(k) of the completed runs per controller, median with its 10-90 % band
-    (one line per run would be a thicket at 50 runs)."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from matplotlib.ticker import MaxNLocator
-
-    from poincare.regression import GAMMA_UNIT
-
-    names = list(result["controllers"])
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 3.8))
-    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    for j, name in enumerate(names):
-        mine = [r for r in result["runs"] if r["controller"] == name]
-        c = colours[j % len(colours)]
-        ok = [(r["sequence"], r["ratio"]) for r in mine
-              if r["outcome"] == Outcome.COMPLETED and not r["section_missed"]
-              and r["ratio"] is not None]
-        if ok:
-            ax1.plot(*zip(*ok), ".", ms=5, color=c, label=f"{name}")
-        fell = [r["sequence"] for r in mine if r["outcome"] != "completed"]
-        if fell:
-            ax1.plot(fell, [0.0] * len(fell), "x", color=c, label=f"{name}: fell")
-        done = [r for r in mine if r["outcome"] == Outcome.COMPLETED and not r["section_missed"]]
-        if done:
-            k, med, lo, hi, _ = y_band(done)
-            ax2.fill_between(k, lo, hi, color=c, alpha=0.2, lw=0)
-            ax2.plot(k, med, color=c, lw=1.4, marker=".", ms=4,
-                     label=f"{name}: median, 10-90 % of {len(done)} run"
-                           + ("s" if len(done) != 1 else ""))
-    if result.get("gamma_min") is not None:
-        ax1.axhline(result["gamma_min"], color="k", ls="--", label=r"$\gamma_{min}$")
-    ax1.set_ylim(bottom=0.0)
-    ax1.set_xlabel("sequence")
-    ax1.set_ylabel(fr"$\|y\|_2 / \|w\|_2$ ({GAMMA_UNIT})")
-    ax1.set_title(f"{result['model']} model, {result['steps']} steps, "
-                  fr"$\lambda$ = {100 * result['lambda']:g} cm", fontsize=9)
-    ax1.legend(fontsize=7)
-    ax2.axhline(0.0, color="k", lw=0.5)
-    ax2.set_xlabel("step k")
-    ax2.set_ylabel(r"$y(k) = \eta(k+1) - \eta^*$ (rad/s)")
-    ax2.set_title("y(k) of the completed runs", fontsize=9)
-    ax2.legend(fontsize=7)
-    for ax in (ax1, ax2):  # sequences and steps are counted
-        ax.xaxis.set_major_locator(MaxNLocator(integer=True, steps=[1, 2, 5, 10]))
-    fig.tight_layout()
-    return fig
+    return storage.runs_csv(records, CSV_FIELDS)
 
 
 def write_outputs(result: dict, out: Path) -> list[str]:
@@ -462,7 +383,8 @@ def format_table(result: dict) -> str:
     gamma = result["gamma_min"]
     lines = [f"{'controller':<14}{'runs':>6}{'falls':>7}  {'by cause':<28}{'ratio runs':>11}"
              f"{'median':>9}"
-             f"{'max':>9}{'q95':>9}{'mean y':>9}" + (f"{'< gamma':>9}" if gamma is not None else "")]
+             f"{'max':>9}{'q95':>9}{'mean y':>9}" + (f"{'< gamma':>9}" if gamma is not None
+                                                     else "")]
     for name, e in result["controllers"].items():
         causes = ", ".join(f"{c} {k}" for c, k in e["falls_by_cause"].items()) or "-"
         fmt = (lambda v: f"{v:>9.3f}" if v is not None else f"{'n/a':>9}")
@@ -474,8 +396,8 @@ def format_table(result: dict) -> str:
     t = result["timing"]
     clear = [e["clearance_min_m"] for e in result["controllers"].values()
              if e["clearance_min_m"] is not None]
-    lines.append(f"ratio ||y||_2/||w||_2 ((rad/s)/m) over the completed runs with a section "
-                 f"reading at every step (ratio runs), mean y the median of their means (rad/s); "
+    lines.append("ratio ||y||_2/||w||_2 ((rad/s)/m) over the completed runs with a section "
+                 "reading at every step (ratio runs), mean y the median of their means (rad/s); "
                  + (f"gamma_min {gamma:.4g}; " if gamma is not None else "")
                  + (f"closest landing to a riser {100 * min(clear):.1f} cm; " if clear else "")
                  + f"{result['model']} model; wall {t['wall_s']:.0f} s")
@@ -487,8 +409,7 @@ def format_table(result: dict) -> str:
 # --------------------------------------------------------------------------------------------
 
 def build_parser():
-    from poincare.rollouts import DEFAULT_DELAY
-    from robustwalk.controllers import ALL_CONTROLLERS as CONTROLLERS
+    from robustwalk.controllers.registry import ALL_CONTROLLERS as CONTROLLERS
 
     ap = make_parser("python -m studies.attenuation", __doc__.split("\n\n")[0],
                      exit_codes={3: "a controller does not walk on flat ground (no eta*)"},
@@ -507,13 +428,13 @@ def build_parser():
                     default=0, help="seed of the SeedSequence the sequences are spawned from")
     ap.add_argument("--controllers", default="rw",
                     help=f"comma-separated, each one of {', '.join(CONTROLLERS)}")
-    ap.add_argument("--gain", metavar="FILE", default=None,
-                    help="outer-loop design (JSON with K, gamma_min): passed to the outer-loop "
-                         "controllers; its gamma_min is drawn and compared")
+    add_gain_argument(ap, "that the outer-loop controllers walk; its gamma_min is drawn and "
+                          "compared")
     ap.add_argument("--model", choices=MODELS, default="detailed", help="the robot model")
     ap.add_argument("--delay", type=number(float, 0.0, 0.3, why="seconds into the step"),
-                    default=DEFAULT_DELAY, metavar="S",
-                    help="section reading this long after each step starts (s)")
+                    default=None, metavar="S",
+                    help="section reading this long after each step starts (s); default the "
+                         "design's own section (its file's section.delay)")
     ap.add_argument("--jobs", type=number(int, 1, 256, why="joblib worker processes"),
                     default=1, help="parallel walks (joblib)")
     ap.add_argument("--out", default="results/attenuation", metavar="DIR", type=output_dir,
@@ -524,9 +445,9 @@ def build_parser():
 
 
 def body(args) -> int:
-    from studies.random_terrain import parse_controllers
+    from studies.options import parse_controllers
     from robustwalk.jitcache import announce_compilation
-    from robustwalk.walking import GainFileError, load_gain
+    from robustwalk.controllers.outer_design import DesignFileError, OuterDesign
 
     from robustwalk.controllers.registry import OUTER_LOOP_CONTROLLERS
     from robustwalk.controllers.outer import DEFAULT_DESIGN
@@ -536,24 +457,25 @@ def body(args) -> int:
         # the outer loop walks the shipped design: compare against its gamma_min
         args.gain = str(DEFAULT_DESIGN)
     try:
-        gain = load_gain(args.gain) if args.gain is not None else None
-    except GainFileError as exc:
+        design = OuterDesign.load(args.gain) if args.gain is not None else None
+        gain = design.record if design is not None else None
+        if design is not None:
+            _ = design.gamma_min  # a positive number, if there is one
+    except DesignFileError as exc:
         raise UsageError(str(exc)) from None
-    if gain is not None and "gamma_min" in gain:
-        g = gain["gamma_min"]
-        if not (isinstance(g, (int, float)) and math.isfinite(g) and g > 0):
-            raise UsageError(f"gain file {args.gain}: gamma_min must be a positive number")
+    # y(k) is read at the design's own section unless told otherwise: one owner of the delay
+    delay = args.delay if args.delay is not None else (
+        design.delay if design is not None else rollouts.DESIGN_DELAY)
     announce_compilation()
-    result = run_study(args.sequences, args.steps, args.lam, args.seed, controllers,
-                       args.model, args.delay, gain, jobs=args.jobs,
+    result = run_study(args.sequences, steps=args.steps, w_bound=args.lam, seed=args.seed,
+                       controllers=controllers, model=args.model, delay=delay, gain=gain,
+                       jobs=args.jobs,
                        progress=not args.no_progress)
     result["gain_file"] = args.gain
     result["files"] = write_outputs(result, Path(args.out))
     report = {k: v for k, v in result.items() if k != "runs"}
     report["out"] = args.out
-    emit_json(report, args.json)
-    if args.json != "-":
-        print(format_table(result))
+    emit_report(report, args.json, lambda _: format_table(result))
     return 0
 
 

@@ -4,7 +4,8 @@ of its step modes' numbers; the measurements behind the fsm controller's choices
 and Theta^SU (``robustwalk.controllers.fsm``, docs/controllers.md "The fsm controller").
 
 Drops are ``step:-H`` (the riser at x = 1 m); rises of each height stand at each riser
-position. ``--sd``/``--su``/``--rc`` pick the stored optimum (the default, as the fsm's) or the thesis's
+position. ``--sd``/``--su``/``--rc`` pick the stored optimum (the default, as the fsm's) or the
+thesis's
 Theta (5.15)/(6.3)/(6.10),
 ``--no-schedule`` walks Theta^SD unscheduled, and ``--factor F`` divides the integration step
 by F (the check that a verdict holds at a finer step). Per walk: outcome, cause, steps, the
@@ -20,6 +21,8 @@ import numpy as np
 
 from robustwalk.cli import (UsageError, add_json_argument, emit_report, make_parser, number,
                             positive_int, run_cli)
+from robustwalk.controllers.fsm_logic import Mode
+from robustwalk.simulator.outcomes import Outcome
 
 KINDS = ("drops", "rises")
 THETAS = ("stored", "thesis")
@@ -53,22 +56,21 @@ def machine(gait, choice: Choice):
     kw = dict(law="pd", gamma_vc=GAMMA_VC_DETAILED, detailed_mods=True)
     sets = {"stored": F.reflex_thetas("optimised"), "thesis": F.reflex_thetas("thesis")}
     ctrls = F.default_step_controllers(gait, **kw)
-    ctrls["SD"] = StepDown(gait, sets[choice.sd]["SD"], **kw)
-    ctrls["SU"] = StepUp(gait, sets[choice.su]["SU"], **kw)
-    ctrls["RC"] = Recovery(gait, sets[choice.rc]["RC"], **kw)
+    ctrls[Mode.SD] = StepDown(gait, sets[choice.sd][Mode.SD], **kw)
+    ctrls[Mode.SU] = StepUp(gait, sets[choice.su][Mode.SU], **kw)
+    ctrls[Mode.RC] = Recovery(gait, sets[choice.rc][Mode.RC], **kw)
     return F.FsmWalking(gait, step_controllers=ctrls, sd_schedule=choice.schedule, **kw)
 
 
 def walk(terrain, label: str, steps: int, factor: int, choice: Choice) -> dict:
     """One blind walk of the machine on ``terrain`` (a :class:`robustwalk.terrain.Terrain`)."""
-    from robustwalk.gait import load_gait
-    from robustwalk.gait.start import detailed_start
-    from robustwalk.simulator import DetailedModel, SimOptions, simulate
+    from robustwalk.walkspec import WalkSpec, run_walk
 
-    gait = load_gait()
-    start, _ = detailed_start(gait, terrain)
-    tr = simulate(DetailedModel(), machine(gait, choice), start, terrain=terrain, steps=steps,
-                  options=SimOptions().refined("detailed", factor))
+    def fsm_with_choice(gait, **_kw):  # the detailed model's law and modifications, fixed
+        return machine(gait, choice)
+
+    tr = run_walk(WalkSpec(model="detailed", controller=fsm_with_choice, terrain=terrain,
+                           steps=steps, refine=factor)).trajectory
     p2p = tr.torso_p2p_deg()
     return {"terrain": label, "outcome": tr.outcome, "failure": tr.failure, "steps": tr.steps,
             "mode_sequence": tr.mode_sequence,
@@ -89,7 +91,7 @@ def terrains(kind: str, heights, risers) -> list[tuple[float, float | None, str,
             for h in heights for x in xs]
 
 
-def study(kind: str, heights=None, risers=DEFAULT_RISERS, choice: Choice = Choice(),
+def study(kind: str, *, heights=None, risers=DEFAULT_RISERS, choice: Choice = Choice(),
           steps: int | None = None, factor: int = 1, jobs: int = 1,
           progress: bool = True) -> dict:
     """Every walk of ``kind`` (module docstring): the walks, and per height how many
@@ -107,7 +109,8 @@ def study(kind: str, heights=None, risers=DEFAULT_RISERS, choice: Choice = Choic
                       desc=kind, file=sys.stderr, disable=not progress))
     for (h, x, _, _), w in zip(todo, walks):
         w.update({"height_m": h, "riser_x_m": x})
-    completed = {f"{h:g}": sum(w["outcome"] == "completed" for w in walks if w["height_m"] == h)
+    completed = {f"{h:g}": sum(w["outcome"] == Outcome.COMPLETED for w in walks
+                               if w["height_m"] == h)
                  for h in heights}
     return {"kind": kind, "sd": choice.sd, "su": choice.su, "rc": choice.rc,
             "schedule": choice.schedule,
@@ -179,9 +182,10 @@ def main(argv: list[str] | None = None) -> int:
         heights = _heights(args.heights) if args.heights is not None else None
         risers = _risers(args.risers)
         announce_compilation()
-        result = study(args.kind, heights, risers,
-                       Choice(args.sd, args.su, args.rc, not args.no_schedule), args.steps,
-                       args.factor, args.jobs, not args.no_progress)
+        result = study(args.kind, heights=heights, risers=risers,
+                       choice=Choice(args.sd, args.su, args.rc, not args.no_schedule),
+                       steps=args.steps, factor=args.factor, jobs=args.jobs,
+                       progress=not args.no_progress)
         emit_report(result, args.json, format_result)
         return 0
 

@@ -21,7 +21,7 @@ import time
 
 import numpy as np
 
-from robustwalk.cli import UsageError, add_json_argument, emit_json, make_parser, number, run_cli
+from robustwalk.cli import emit_report, UsageError, add_json_argument, make_parser, number, run_cli
 
 #: flat ground, step-downs 2-20 cm and step-ups 2-12 cm, each about 1 m ahead
 TERRAINS = ("flat", "step:-0.02", "step:-0.04", "step:-0.06", "step:-0.08", "step:-0.10",
@@ -36,20 +36,13 @@ RATE_TOL = 0.1  # rad/s (m/s): post-impact rates
 
 def walk_at(terrain: str, factor: int, steps: int = STEPS) -> dict:
     """One rw walk on the detailed model with the integration step divided by ``factor``."""
-    from robustwalk.controllers.registry import make_controller
-    from robustwalk.gait import load_gait
-    from robustwalk.gait.start import detailed_start
-    from robustwalk.simulator import DetailedModel, SimOptions, simulate
-    from robustwalk.terrain import parse_terrain
+    from robustwalk.walkspec import WalkSpec, run_walk
 
-    gait = load_gait()
-    ground = parse_terrain(terrain)
-    ctrl = make_controller("rw", gait, model="detailed")
-    start, _ = detailed_start(gait, ground)
-    base = SimOptions()
-    options = base.refined("detailed", factor)
+    spec = WalkSpec(model="detailed", controller="rw", terrain=terrain, steps=steps,
+                    refine=factor)
+    options = spec.sim_options()
     t0 = time.perf_counter()
-    traj = simulate(DetailedModel(), ctrl, start, terrain=ground, steps=steps, options=options)
+    traj = run_walk(spec).trajectory
     wall = time.perf_counter() - t0
     post = []
     for t_step in traj.step_start_times[1:1 + POST_IMPACT_STEPS]:
@@ -66,7 +59,8 @@ def walk_at(terrain: str, factor: int, steps: int = STEPS) -> dict:
 def _compare(runs: list[dict]) -> dict:
     """Agreement of one terrain's runs (ordered by factor): verdicts and post-impact states."""
     default, finest = runs[0], runs[-1]
-    agree = all((r["outcome"], r["failure"]) == (default["outcome"], default["failure"]) for r in runs)
+    agree = all((r["outcome"], r["failure"]) == (default["outcome"], default["failure"])
+                for r in runs)
     n = min(len(default["post_impact"]), len(finest["post_impact"]))
     dq_pos = dq_rate = 0.0
     dt_step = 0.0
@@ -93,7 +87,8 @@ def convergence(terrains=TERRAINS, factors=FACTORS, steps: int = STEPS, jobs: in
 
     tasks = [(t, f) for t in terrains for f in factors]
     t0 = time.perf_counter()
-    gen = Parallel(n_jobs=jobs, return_as="generator")(delayed(walk_at)(t, f, steps) for t, f in tasks)
+    gen = Parallel(n_jobs=jobs, return_as="generator")(
+        delayed(walk_at)(t, f, steps) for t, f in tasks)
     if progress:
         from tqdm import tqdm
 
@@ -114,13 +109,16 @@ def convergence(terrains=TERRAINS, factors=FACTORS, steps: int = STEPS, jobs: in
 def format_table(result: dict) -> str:
     """The table a person reads: one line per terrain."""
     factors = [str(f) for f in result["factors"]]
-    head = f"{'terrain':<12}" + "".join(f"{'h/' + f:>22}" for f in factors) + "  agree  dpos    drate"
+    head = f"{'terrain':<12}" + "".join(f"{'h/' + f:>22}"
+                                        for f in factors) + "  agree  dpos    drate"
     lines = [head]
     for r in result["terrains"]:
-        cells = "".join(f"{(r['failure'][f] or r['outcome'][f])[:12] + ' %.3f' % r['distance'][f]:>22}"
-                        for f in factors)
+        verdicts = [(r["failure"][f] or r["outcome"][f])[:12] + " %.3f" % r["distance"][f]
+                    for f in factors]
+        cells = "".join(f"{v:>22}" for v in verdicts)
         lines.append(f"{r['terrain']:<12}{cells}  {'yes' if r['agree'] else 'NO ':<5}"
-                     f"  {r['post_impact_max_position_diff']:.1e}  {r['post_impact_max_rate_diff']:.1e}")
+                     f"  {r['post_impact_max_position_diff']:.1e}  "
+                     f"{r['post_impact_max_rate_diff']:.1e}")
     lines.append(f"all verdicts agree: {result['all_agree']}; post-impact states within "
                  f"{result['position_tol']} / {result['rate_tol']}: {result['all_states_agree']}; "
                  f"wall {result['wall_s']:.0f} s")
@@ -133,7 +131,8 @@ def _factor(text: str) -> int:
     except ValueError:
         raise UsageError(f"--factors: not an integer: {text!r}") from None
     if not 1 <= value <= 64:
-        raise UsageError(f"--factors: each must be 1-64 (a finer step is hours per walk), got {value}")
+        raise UsageError(f"--factors: each must be 1-64 (a finer step is hours per walk), got "
+                         f"{value}")
     return value
 
 
@@ -161,9 +160,7 @@ def main(argv=None) -> int:
         if not factors or factors[0] != 1:
             raise UsageError("--factors must start with 1 (the default step)")
         result = convergence(terrains, factors, args.steps, args.jobs)
-        emit_json(result, args.json)
-        if args.json != "-":
-            print(format_table(result))
+        emit_report(result, args.json, lambda _: format_table(result))
         return 0
 
     return run_cli(ap, body, argv)

@@ -23,7 +23,7 @@ samples later than ``IMPACT_WINDOW`` (0.1 s) after the step began (the landing's
 leave the new stance toe airborne for a few ms on flat ground too, are left out: they are the
 impact intensity's business), and ``stance_unloaded_s``, the time in those samples with the
 stance toe's F_n <= 1 N; and per drop riser, the impact intensity of the landing that first
-put the stance toe on the lower tread (N s, Fig. 5.4, ``robustwalk.impact``): I_F by the
+put the stance toe on the lower tread (N s, Fig. 5.4, ``robustwalk.impact_intensity``): I_F by the
 thesis's definition (``impact_after_step_down_Ns``, the rigid impact map at the reading before
 the touchdown) and our momentum window (``impact_after_step_down_window_Ns``). The
 flat-ground walk of the same controller gives the reference values (``flat_reference``).
@@ -45,20 +45,17 @@ import io
 import math
 import sys
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 
-from robustwalk.cli import (UsageError, add_json_argument, emit_json, make_output_dir, make_parser,
-                     number, output_dir, positive_float, run_cli, save_figure, write_json,
-                     write_text)
-from robustwalk.controllers.fsm_logic import S_EARLY
-from robustwalk.simulator import compress_modes as compress
+from robustwalk.cli import (emit_report, UsageError, add_json_argument, make_output_dir,
+                            make_parser, number, output_dir, positive_float, run_cli, save_figure,
+                            write_json, write_text)
 from robustwalk.models import MODELS
 from robustwalk.simulator.analysis import (settled_stance_force, stance_toes, swing_toe_reach,
                                            unloaded_time)
 from robustwalk.simulator.outcomes import FailureCause, Outcome
+from studies.course_placement import PLACEMENT
 
 SENSING = ("exact", "realistic")
 #: steps after the last riser that complete a course (at least 5 walked past the last obstacle)
@@ -81,176 +78,6 @@ CSV_FIELDS = ("course", "outcome", "failure", "steps", "steps_after_last_obstacl
 
 
 # --------------------------------------------------------------------------------------------
-# Where a riser is met: the placement of the trip courses
-# --------------------------------------------------------------------------------------------
-
-@dataclass(frozen=True)
-class Placement:
-    """How the trip courses' risers are placed (:func:`place_riser`).
-
-    rw walks flat ground on the detailed model from the stored start; the swing leg of step
-    ``crossing_step`` (its swing toe goes from 0.39 m to 1.17 m, across x = 1 m) is recorded
-    and a riser of height h is put where that leg first meets it (:func:`first_meeting`) at
-    the target phase, to ``resolution``. Up to the meeting a blind walk on the course is this
-    flat walk, so the placement is what the robot meets. The targets keep 0.14 in s (5-6 cm
-    of riser position) from s_early = 0.66 either way; the latest early trip keeps 0.04
-    (1.6 cm), more than the 1 mm by which the crossing steps of the flat walk differ."""
-
-    crossing_step: int = 2  # the step whose swing toe crosses x = 1 m (stance toe at 0.78 m)
-    s_early: float = S_EARLY  # the trips' boundary, fsm_logic's (3.18), (6.5), (6.15)
-    margin: float = 0.14  # in s, of the early and the late trip from s_early
-    latest_early_margin: float = 0.04  # in s, of the latest early trip below s_early
-    resolution: float = 0.001  # m, the riser positions of the table
-    model: str = "detailed"
-    controller: str = "rw"
-
-    @property
-    def early_phase(self) -> float:
-        """s of an early trip, 0.52: inside App. F's s0 > 0.5 branch."""
-        return self.s_early - self.margin
-
-    @property
-    def late_phase(self) -> float:
-        """s of a late trip, 0.80 (where q_abs - q_early = 0.116 rad)."""
-        return self.s_early + self.margin
-
-    @property
-    def latest_early_phase(self) -> float:
-        """s of the latest early trip, 0.62."""
-        return self.s_early - self.latest_early_margin
-
-
-PLACEMENT = Placement()
-#: the trip courses of ``terrain.COURSES`` and how each is placed: (riser height m, phase name)
-TRIP_COURSES = {
-    "stepup10_late": (0.10, "late_phase"),
-    "stepup10_early": (0.10, "early_phase"),
-    "stepup12_5_late": (0.125, "late_phase"),
-    "stepup12_5_early": (0.125, "early_phase"),
-    "stepup10_failed_elevation": (0.10, "latest_early_phase"),
-    "two_stairs": (0.10, "early_phase"),
-}
-
-
-@dataclass(frozen=True)
-class SwingPath:
-    """The swing leg of one step at every 1 ms sample: phase s (5.4), q_abs = q_LA_sw + q_T
-    (rad, (6.5)), swing toe and knee (m, world frame): the shin's front is knee to toe."""
-
-    s: np.ndarray
-    q_abs: np.ndarray
-    toe: np.ndarray  # (n, 2)
-    knee: np.ndarray  # (n, 2)
-    stance_toe_x: float
-
-
-def swing_path(traj, step: int, theta_plus: float, theta_minus: float, params=None) -> SwingPath:
-    """The :class:`SwingPath` of step ``step`` of a trajectory (relabelled coordinates (3.27):
-    leg block 1 is the swing leg)."""
-    from robustwalk import layout as L
-    from robustwalk.bezier import phase_series, theta_of
-    from robustwalk.kinematics import knee, toe_position
-    from robustwalk.params import MabelParams
-
-    params = params if params is not None else MabelParams()
-    packs = (L.pack(params, first="left"), L.pack(params, first="right"))
-    sel = np.flatnonzero(traj.step == step)
-    if sel.size == 0:
-        raise ValueError(f"the trajectory has no samples of step {step}")
-    q = traj.q[sel]
-    s = phase_series(theta_of(q[:, L.LA], q[:, L.TORSO]), theta_plus, theta_minus)
-    toe = np.array([toe_position(np.ascontiguousarray(qi), packs[int(c)], 1)
-                    for qi, c in zip(q, traj.stance[sel])])
-    kn = np.array([knee(np.ascontiguousarray(qi), packs[int(c)], 1)
-                   for qi, c in zip(q, traj.stance[sel])])
-    st = toe_position(np.ascontiguousarray(q[0]), packs[int(traj.stance[sel[0]])], 0)
-    return SwingPath(np.asarray(s), q[:, L.LEG_BLOCK + L.LA] + q[:, L.TORSO], toe, kn,
-                     float(st[0]))
-
-
-def first_meeting(path: SwingPath, riser_x: float, height: float) -> tuple[int, str] | None:
-    """The first sample at which the swing leg meets a rise of ``height`` (m, above the
-    ground it walks on) at ``riser_x``, and with what: "toe" (the toe inside the step: it
-    presses on the riser's face and closes the toe switch, Fig. 2.8b) or "shin" (the corner
-    behind the shin's front, knee to toe, with the corner ahead of the toe: the shin switch,
-    Fig. 2.8a, as ``models.detailed.shin_contact``). None if the leg never meets it."""
-    for i, ((tx, ty), (kx, ky)) in enumerate(zip(path.toe, path.knee)):
-        if tx >= riser_x and ty < height:
-            return i, "toe"
-        if tx < riser_x < kx:
-            y_front = ty + (riser_x - tx) / (kx - tx) * (ky - ty)  # the shin at x = riser_x
-            if y_front < height:
-                return i, "shin"
-    return None
-
-
-def meeting_phase(path: SwingPath, riser_x: float, height: float) -> float | None:
-    hit = first_meeting(path, riser_x, height)
-    return None if hit is None else float(path.s[hit[0]])
-
-
-def place_riser(path: SwingPath, height: float, phase: float,
-                resolution: float = PLACEMENT.resolution) -> float:
-    """The riser position (m, on a ``resolution`` grid) at which the swing leg of ``path``
-    first meets a rise of ``height`` at the phase nearest to ``phase``. The meeting phase grows
-    with the riser's distance, so bisection between the stance toe and the landing toe."""
-    lo = math.ceil(path.stance_toe_x / resolution)
-    hi = math.floor(float(path.toe[-1, 0]) / resolution)
-
-    def phase_at(k):
-        got = meeting_phase(path, k * resolution, height)
-        return math.inf if got is None else got
-
-    if phase_at(lo) >= phase or phase_at(hi) < phase:
-        raise ValueError(f"no riser of {height:g} m is met at s = {phase:g} in this step")
-    while hi - lo > 1:  # phase_at(lo) < phase <= phase_at(hi)
-        mid = (lo + hi) // 2
-        if phase_at(mid) < phase:
-            lo = mid
-        else:
-            hi = mid
-    best = lo if abs(phase_at(lo) - phase) <= abs(phase_at(hi) - phase) else hi
-    return round(best * resolution, 6)
-
-
-def placement_walk(placement: Placement = PLACEMENT):
-    """rw on flat ground from the stored start, to the end of the crossing step: (trajectory,
-    gait)."""
-    from robustwalk.controllers.registry import make_controller
-    from robustwalk.gait import load_gait
-    from robustwalk.gait.start import detailed_start
-    from robustwalk.simulator import DetailedModel, simulate
-    from robustwalk.terrain import flat
-
-    gait = load_gait()
-    ctrl = make_controller(placement.controller, gait, model=placement.model)
-    traj = simulate(DetailedModel(), ctrl, detailed_start(gait, flat())[0], terrain=flat(),
-                    steps=placement.crossing_step + 1)
-    return traj, gait
-
-
-def placement_table(placement: Placement = PLACEMENT) -> dict:
-    """For each trip course: its height, target phase and the riser position the procedure
-    gives, with the meeting's phase, q_abs - q_early, the part met and the clearance ahead of
-    the previous landing (m)."""
-    from robustwalk.controllers.fsm_logic import q_early_for
-
-    traj, gait = placement_walk(placement)
-    q_early = q_early_for(gait.theta_plus, gait.theta_minus)
-    path = swing_path(traj, placement.crossing_step, gait.theta_plus, gait.theta_minus)
-    out = {}
-    for name, (height, which) in TRIP_COURSES.items():
-        target = getattr(placement, which)
-        x = place_riser(path, height, target, placement.resolution)
-        i, part = first_meeting(path, x, height)
-        out[name] = {"height_m": height, "target": which, "target_phase": target,
-                     "riser_x_m": x, "phase": float(path.s[i]),
-                     "q_abs_minus_q_early_rad": float(path.q_abs[i] - q_early), "part": part,
-                     "ahead_of_stance_toe_m": x - path.stance_toe_x}
-    return out
-
-
-# --------------------------------------------------------------------------------------------
 # One course
 # --------------------------------------------------------------------------------------------
 
@@ -269,8 +96,8 @@ def event_step(reach, first_riser_x: float, ahead: float = EVENT_REACH) -> int:
 
 def step_down_impacts(traj, ground, toes, params) -> list[dict]:
     """For each drop riser: the landing that first put the stance toe beyond it (the step
-    after the step-down) and its impact intensity (``robustwalk.impact``)."""
-    from robustwalk.impact import landing_intensities
+    after the step-down) and its impact intensity (``robustwalk.impact_intensity``)."""
+    from robustwalk.impact_intensity import landing_intensities
 
     landings = {r["step"]: r for r in landing_intensities(traj, params)}
     out = []
@@ -289,19 +116,20 @@ def step_down_impacts(traj, ground, toes, params) -> list[dict]:
 
 def _simulate(terrain_spec: str, controller: str, model: str, sensing: str, dt, steps: int,
               thetas: str | None = None):
-    from robustwalk.walking import simulate_walk
+    from robustwalk.walkspec import WalkSpec, run_walk
 
-    run = simulate_walk(model, controller, terrain_spec, steps, sensing, dt=dt, thetas=thetas)
+    run = run_walk(WalkSpec(model=model, controller=controller, terrain=terrain_spec, steps=steps,
+                            sensing=sensing, dt=dt, thetas=thetas))
     return run.trajectory, run.terrain, run.gait, run.model.params
 
 
-def walk_course(name: str, controller: str, model: str = "detailed", sensing: str = "exact",
+def walk_course(name: str, *, controller: str, model: str = "detailed", sensing: str = "exact",
                 dt: float | None = None, steps_after: int = STEPS_AFTER,
                 figure_dir: Path | None = None, thetas: str | None = None) -> dict:
     """Walk course ``name`` and judge it (module docstring); with ``figure_dir``, its figure
     is written there as ``<name>.png`` and ``.pdf``. ``thetas``: the fsm's reflex parameters
     (``controllers.fsm.THETA_SETS``; default the stored optima)."""
-    from robustwalk.impact import IMPACT_WINDOW
+    from robustwalk.impact_intensity import IMPACT_WINDOW
     from robustwalk.terrain import parse_terrain
     from studies.random_terrain import STEP_LENGTH_LOWER
 
@@ -359,7 +187,7 @@ def walk_course(name: str, controller: str, model: str = "detailed", sensing: st
 def flat_reference(controller: str, model: str, sensing: str, dt,
                    steps: int = FLAT_REFERENCE_STEPS, thetas: str | None = None) -> dict:
     """The same measurements on flat ground (steps 1..steps-1: the start's step left out)."""
-    from robustwalk.impact import IMPACT_WINDOW, landing_intensities, summary
+    from robustwalk.impact_intensity import IMPACT_WINDOW, landing_intensities, summary
 
     traj, _, _, params = _simulate("flat", controller, model, sensing, dt, steps, thetas)
     walked = traj.steps_walked
@@ -404,7 +232,7 @@ def protocol(controller: str, model: str, sensing: str, dt, steps_after: int,
              thetas: str | None = None) -> dict:
     from dataclasses import asdict
 
-    from robustwalk.impact import IMPACT_WINDOW
+    from robustwalk.impact_intensity import IMPACT_WINDOW
     from robustwalk.simulator import SimOptions
     from studies.random_terrain import gait_digest
 
@@ -421,7 +249,8 @@ def protocol(controller: str, model: str, sensing: str, dt, steps_after: int,
             "torso_p2p_deg": "largest per-step torso peak-to-peak from the event step on",
             "min_stance_force_N": f"smallest stance-toe F_n from the event step on, each "
                                   f"step's samples {IMPACT_WINDOW:g} s after its start on",
-            "impact": "I_F by the thesis's definition (robustwalk.impact, intensity_Ns) and "
+            "impact": "I_F by the thesis's definition (robustwalk.impact_intensity, intensity_Ns) "
+                      "and "
                       "our momentum window (window_Ns) of the landing that first put the "
                       "stance toe beyond each drop riser",
             "gait_sha256": gait_digest(),
@@ -430,7 +259,7 @@ def protocol(controller: str, model: str, sensing: str, dt, steps_after: int,
                              ("early_phase", "late_phase", "latest_early_phase")}}}
 
 
-def run_study(courses: list[str], controller: str, model: str, sensing: str, dt,
+def run_study(courses: list[str], *, controller: str, model: str, sensing: str, dt,
               steps_after: int, jobs: int = 1, out: Path | None = None,
               progress: bool = True, thetas: str | None = None) -> dict:
     from joblib import Parallel, delayed
@@ -438,8 +267,9 @@ def run_study(courses: list[str], controller: str, model: str, sensing: str, dt,
 
     t0 = time.perf_counter()
     figure_dir = None if out is None else Path(out)
-    tasks = [delayed(walk_course)(c, controller, model, sensing, dt, steps_after, figure_dir,
-                                  thetas) for c in courses]
+    tasks = [delayed(walk_course)(c, controller=controller, model=model, sensing=sensing, dt=dt,
+                                  steps_after=steps_after, figure_dir=figure_dir, thetas=thetas)
+             for c in courses]
     tasks.append(delayed(flat_reference)(controller, model, sensing, dt, thetas=thetas))
     records, flat = {}, None
     results = Parallel(n_jobs=jobs, return_as="generator_unordered")(tasks)
@@ -510,7 +340,7 @@ def write_outputs(result: dict, out: Path) -> list[str]:
 def parse_courses(text: str | None) -> list[str]:
     """``--courses``: distinct names of ``terrain.COURSES``, comma-separated (default all)."""
     from robustwalk.terrain import COURSES
-    from studies.random_terrain import parse_names
+    from studies.options import parse_names
 
     if text is None:
         return list(COURSES)
@@ -568,14 +398,12 @@ def body(args) -> int:
         raise UsageError(str(exc)) from None
     announce_compilation()
     out = None if args.out is None else Path(args.out)
-    result = run_study(courses, args.controller, args.model, args.sensing, args.dt,
-                       args.steps_after, jobs=args.jobs, out=out, progress=not args.no_progress,
-                       thetas=args.thetas)
+    result = run_study(courses, controller=args.controller, model=args.model,
+                       sensing=args.sensing, dt=args.dt, steps_after=args.steps_after,
+                       jobs=args.jobs, out=out, progress=not args.no_progress, thetas=args.thetas)
     if out is not None:
         write_outputs(result, out)
-    emit_json(result, args.json)
-    if args.json != "-":
-        print(format_table(result))
+    emit_report(result, args.json, lambda _: format_table(result))
     return 0
 
 

@@ -31,8 +31,6 @@ running the study again walks them again); it refuses runs of more than one gait
 from __future__ import annotations
 
 import argparse
-import csv
-import io
 import json
 import math
 import sys
@@ -41,17 +39,20 @@ from pathlib import Path
 import numpy as np
 
 from robustwalk.cli import (UsageError, add_json_argument, emit_json, make_output_dir, make_parser,
-                     output_dir, run_cli, save_figure, write_text)
+                            output_dir, run_cli, save_figure, write_text)
 from robustwalk.terrain import H4_HEIGHTS, random_spec
 from studies.per_step import ADDED_PER_STEP, PER_STEP_DECIMALS
-from studies.random_terrain import MODELS, PROTOCOL_VERSION, run_path
-from robustwalk.simulator.outcomes import Outcome
+from robustwalk.models import MODELS
+from studies.random_terrain import PROTOCOL_VERSION
+from studies.falls_figure import falls_figure
+from studies.storage import run_path, runs_csv
+from robustwalk.simulator.outcomes import FailureCause, Outcome
 
 #: the signs of a ground-height change, as the tables name them
 SIGNS = ("drop", "flat", "rise")
 #: failure causes in the order the tables and the figure give them (the simulator's, H.4's
 #: three first)
-CAUSES = ("falling_back", "tripping", "slipping", "stalled", "numerical", "other")
+CAUSES = tuple(FailureCause)
 #: what the state columns of a step are, for the tables (column, label, unit factor, unit)
 STATE_COLUMNS = (
     ("hip_speed_mps", "hip speed, mean over the step", 1.0, "m/s"),
@@ -64,11 +65,6 @@ TOUCHDOWN_COLUMNS = (
     ("td_airborne_s", "airborne time in those 100 ms", 1000.0, "ms"),
     ("td_peak_force_n", "peak normal force in those 100 ms", 1.0, "N"),
 )
-#: a few distinct colours, one per cause (colour-blind safe: Okabe-Ito)
-CAUSE_COLOURS = {"falling_back": "#0072B2", "tripping": "#D55E00", "slipping": "#009E73",
-                 "stalled": "#CC79A7", "numerical": "#000000", "other": "#E69F00"}
-CAUSE_LABELS = {"falling_back": "falling back", "tripping": "tripping", "slipping": "slipping",
-                "stalled": "stalled", "numerical": "numerical", "other": "other"}
 STEP_CSV_FIELDS = ("terrain_seed", "cause", "kind", *PER_STEP_DECIMALS, "previous_change_m",
                    "streak_sign", "streak_length", "streak_change_m", "ahead_change_m",
                    "ahead_distance_m")
@@ -156,7 +152,7 @@ def step_rows(runs: list[dict]) -> list[dict]:
             row = {c: steps[c][i] if c in steps else None for c in PER_STEP_DECIMALS}
             row["terrain_seed"] = run["terrain_seed"]
             row["cause"] = run["cause"]
-            fell = run["outcome"] != "completed" and i == n - 1
+            fell = run["outcome"] != Outcome.COMPLETED and i == n - 1
             row["kind"] = "fall" if fell else "start" if steps["step"][i] == 0 else "survived"
             row["previous_change_m"] = steps["height_change_m"][i - 1] if i else None
             if row["same_sign_run"]:  # a flat step stays in the streak it is in
@@ -371,133 +367,7 @@ def format_report(a: dict) -> str:
 
 
 def steps_csv(rows: list[dict]) -> str:
-    buf = io.StringIO()
-    writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(STEP_CSV_FIELDS)
-    for r in rows:
-        writer.writerow(["" if r[f] is None else (repr(r[f]) if isinstance(r[f], float) else r[f])
-                         for f in STEP_CSV_FIELDS])
-    return buf.getvalue()
-
-
-#: the figure's width: one column of a two-column paper (in)
-COLUMN_WIDTH_IN = 3.4
-
-
-def _bin_positions(changes_m) -> np.ndarray:
-    """Panel (a)'s x of each height change: the flat bar at 0, a drop in (-k-1, -k] cm at
-    -k-1, a rise in [k, k+1) cm at k+1 (a gap either side of flat)."""
-    cm = 100.0 * np.asarray(changes_m, float)
-    return np.where(cm < 0.0, -np.floor(-cm) - 1.0, np.where(cm > 0.0, np.floor(cm) + 1.0, 0.0))
-
-
-def _room_for_legend(ax, tallest: float, gap: float = 0.04) -> None:
-    """Raise ``ax``'s upper y-limit until its legend (placed in axes coordinates, so it stays
-    where it is) sits above bars up to ``tallest``: the legend never hides a bar."""
-    ax.figure.canvas.draw()
-    box = ax.get_legend().get_window_extent().transformed(ax.transAxes.inverted())
-    bottom = max(box.y0 - gap, 0.2)  # the share of the axes' height under the legend
-    ax.set_ylim(0.0, max(tallest, 1.0) / bottom)  # at least one count or per cent high
-
-
-def falls_figure(rows: list[dict], analysis: dict, title: str = ""):
-    """The fall figure (a matplotlib Figure; the caller saves and closes it), one column wide:
-    (a) failures per cause against the fall step's ground-height change, in 1 cm bins;
-    (b) the hip speed at each step's start against the summed height change of the same-sign
-    streak the step is in, survived steps grey, fall steps coloured by cause;
-    (c) the new stance toe's lift-offs in the 100 ms after touchdown, the share of landings
-    with each count, on survived steps (flat, drop, rise) and on fall steps."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    falls = [r for r in rows if r["kind"] == "fall"]
-    survived = [r for r in rows if r["kind"] == "survived"]
-    causes = [c for c, n in analysis["causes"].items() if n]
-    with plt.rc_context({"font.size": 7.5, "axes.titlesize": 7.5, "axes.labelsize": 7.5,
-                         "legend.fontsize": 6.5, "xtick.labelsize": 7, "ytick.labelsize": 7,
-                         "axes.spines.top": False, "axes.spines.right": False}):
-        fig, (ax_a, ax_b, ax_c) = plt.subplots(3, 1, figsize=(COLUMN_WIDTH_IN, 7.4),
-                                               gridspec_kw={"hspace": 0.62})
-        # (a) failures against the fall step's height change
-        positions = _bin_positions([f["height_change_m"] for f in falls])
-        lo = min(-5.0, float(positions.min()) if positions.size else 0.0)
-        hi = max(5.0, float(positions.max()) if positions.size else 0.0)
-        bars = np.arange(lo, hi + 1.0)
-        bottom = np.zeros(bars.size)
-        for cause in causes:
-            pos = positions[[f["cause"] == cause for f in falls]]
-            counts = np.array([np.sum(pos == b) for b in bars], float)
-            ax_a.bar(bars, counts, bottom=bottom, width=0.8, color=CAUSE_COLOURS.get(cause, "0.5"),
-                     label=f"{CAUSE_LABELS.get(cause, cause)} ({int(counts.sum())})",
-                     edgecolor="white", linewidth=0.4)
-            bottom += counts
-        # ticks at the bins' outer edges (cm), and "flat" under the flat bar
-        ticks = [b - 0.5 for b in bars if b < 0] + [0.0] + [b + 0.5 for b in bars if b > 0]
-        labels = ([f"\u2212{int(-b)}" for b in bars if b < 0] + ["flat"]
-                  + [f"{int(b)}" for b in bars if b > 0])
-        ax_a.set_xticks(ticks)
-        ax_a.set_xticklabels(labels)
-        ax_a.set_xlim(lo - 0.7, hi + 0.7)
-        ax_a.set_xlabel("ground-height change of the fall step (cm; < 0 drop, > 0 rise)")
-        ax_a.set_ylabel("failures")
-        ax_a.yaxis.get_major_locator().set_params(integer=True)
-        summary = f"{analysis['failures']} of {analysis['runs']} runs failed"
-        if causes:
-            ax_a.legend(loc="upper right", frameon=False, title=summary, title_fontsize=6.5)
-            _room_for_legend(ax_a, float(bottom.max()))
-        else:  # nothing failed: no bars to label
-            ax_a.text(0.98, 0.95, summary, transform=ax_a.transAxes, ha="right", va="top",
-                      fontsize=6.5)
-        ax_a.set_title("(a) where the runs fail", loc="left")
-        # (b) speed against the height accumulated by the streak of same-sign terrain steps
-        x = [100.0 * r["streak_change_m"] for r in survived]
-        y = [r["hip_rate_start_mps"] for r in survived]
-        ax_b.scatter(x, y, s=3, color="0.7", linewidths=0, label=f"survived ({len(survived)})",
-                     zorder=1)
-        for cause in causes:
-            mine = [f for f in falls if f["cause"] == cause]
-            ax_b.scatter([100.0 * f["streak_change_m"] for f in mine],
-                         [f["hip_rate_start_mps"] for f in mine], s=9, marker="o",
-                         color=CAUSE_COLOURS.get(cause, "0.3"), edgecolors="white",
-                         linewidths=0.3, label=f"fall step, {CAUSE_LABELS.get(cause, cause)} "
-                         f"({len(mine)})", zorder=2)
-        ax_b.axvline(0.0, color="0.5", linewidth=0.5, zorder=0)
-        ax_b.set_xlabel("height change summed over the streak of same-sign\n"
-                        "terrain steps the step is in (cm; < 0 drops)")
-        ax_b.set_ylabel("hip speed at the step start (m/s)")
-        ax_b.legend(loc="upper right", frameon=False, markerscale=1.6, handletextpad=0.2)
-        ax_b.set_title("(b) speed at each step", loc="left")
-        # (c) lift-offs of the new stance toe after touchdown
-        groups = [("survived, flat", [r for r in survived if r["height_change_m"] == 0.0]),
-                  ("survived, drop", [r for r in survived if r["height_change_m"] < 0.0]),
-                  ("survived, rise", [r for r in survived if r["height_change_m"] > 0.0]),
-                  ("fall step", falls)]
-        values = [[r["td_liftoffs"] for r in g if r["td_liftoffs"] is not None] for _, g in groups]
-        top = max([max(v) for v in values if v] + [1])
-        counts = np.arange(0, min(top, 5) + 1)
-        width = 0.8 / len(groups)
-        shades = ("0.82", "0.62", "0.42", "black")  # black: not a cause's colour
-        tallest = 0.0
-        for j, ((label, _), v) in enumerate(zip(groups, values)):
-            v = np.minimum(np.array(v, int), counts[-1])
-            share = [100.0 * np.mean(v == c) if v.size else 0.0 for c in counts]
-            tallest = max([tallest] + share)
-            ax_c.bar(counts + (j - (len(groups) - 1) / 2) * width, share, width=width,
-                     color=shades[j], label=f"{label} ({v.size})", linewidth=0)
-        ax_c.set_xticks(counts)
-        ax_c.set_xticklabels([str(c) for c in counts[:-1]] + [f"{counts[-1]}+"
-                             if top > counts[-1] else str(counts[-1])])
-        ax_c.set_xlabel("lift-offs of the new stance toe in the 100 ms after touchdown")
-        ax_c.set_ylabel("landings (%)")
-        ax_c.legend(loc="upper center", frameon=False, ncol=2)
-        _room_for_legend(ax_c, tallest)
-        ax_c.set_title("(c) touchdown bounces", loc="left")
-        if title:
-            fig.suptitle(title, fontsize=7.5, y=0.985)
-        fig.subplots_adjust(top=0.93 if title else 0.97)
-    return fig
+    return runs_csv(rows, STEP_CSV_FIELDS)
 
 
 def write_outputs(rows: list[dict], analysis: dict, out: Path, title: str = "") -> list[str]:
@@ -531,7 +401,7 @@ def study_dir(text: str) -> str:
 
 
 def build_parser():
-    from robustwalk.controllers import ALL_CONTROLLERS as CONTROLLERS
+    from robustwalk.controllers.registry import ALL_CONTROLLERS as CONTROLLERS
 
     ap = make_parser("python -m studies.falls", __doc__.split("\n\n")[0],
                      epilog="\n\n".join(__doc__.split("\n\n")[2:]))

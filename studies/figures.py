@@ -36,12 +36,13 @@ data that draws it). ``--jobs`` walks the studies in parallel.
 from __future__ import annotations
 
 import contextlib
-import math
 import sys
 from pathlib import Path
 
 from robustwalk.cli import (add_json_argument, emit_json, make_output_dir, make_parser, number,
                             output_dir, run_cli, save_figure, write_json)
+from robustwalk.controllers.interface import Sensing
+from robustwalk.models import ModelName
 
 #: (file stem, model, terrain, steps, quick steps); the quick walks still pass the riser at
 #: x = 1 m (the stored gait's step is 0.39 m)
@@ -93,20 +94,21 @@ def _outer_loop(ol: Path, quick: bool) -> None:
     design in the saturated linear loop."""
     from lmi.system import load_system_and_disturbance
     from robustwalk.controllers.outer import shipped_design, shipped_map
+    from lmi.record import load_linear_design
+    from robustwalk.controllers.outer_design import MAKE_DESIGN
     from studies import linear_verification, tradeoff
 
     design, robot_map = shipped_design(), shipped_map()
     if design is None or robot_map is None:
-        raise RuntimeError("no shipped design and map: python -m robustwalk.design --nu 5.14 "
-                           "--out robustwalk/data/outer_design.json makes them")
+        raise RuntimeError(f"no shipped design and map: {MAKE_DESIGN} makes them")
     unit = tradeoff.gamma_unit_of(robot_map)
     sys_, lam, sigma_w = load_system_and_disturbance(str(robot_map))
     sweep = tradeoff.sweep(sys_, lam, sigma_w, 5 if quick else 30, progress=False)
     sweep["system_file"] = str(robot_map)
     sweep["files"] = tradeoff.write_outputs(sweep, ol, unit, stem="fig_h5")
     write_json(ol / "fig_h5.json", sweep)
-    res = linear_verification.run_study(linear_verification.load_gain(str(design)),
-                                        50 if quick else 500, 100, 0)
+    res = linear_verification.run_study(load_linear_design(str(design)),
+                                        runs=50 if quick else 500, steps=100, seed=0)
     res["gain_file"] = str(design)
     res["files"] = linear_verification.write_figures(res, ol, unit)
     res.pop("_arrays")
@@ -116,11 +118,12 @@ def _outer_loop(ol: Path, quick: bool) -> None:
 def _appendix_h(h_dir: Path, quick: bool, jobs: int) -> None:
     """Fig. H.8 from a walk, Figs. H.9-H.10 from the three controllers' study at each range."""
     from robustwalk.params import MabelParams
-    from robustwalk.walking import walk
+    from robustwalk.walkspec import walk
     from studies import appendix_h, random_terrain
 
     runs, quick_runs, seed = H_STUDY
-    done = walk("detailed", "rw+outer+re", H8_TERRAIN, 8 if quick else 32)
+    done = walk(model="detailed", controller="rw+outer+re", terrain=H8_TERRAIN,
+                steps=8 if quick else 32)
     run = done.run
     save_both(appendix_h.fig_h8(
         run.trajectory, run.terrain, MabelParams().symmetric(),
@@ -130,8 +133,9 @@ def _appendix_h(h_dir: Path, quick: bool, jobs: int) -> None:
     for low, high in H_RANGES:
         tag = f"{100 * low:g}-{100 * high:g}cm"
         study = make_output_dir(h_dir / f"study_{tag}")
-        result = random_terrain.run_study(quick_runs if quick else runs, seed,
-                                          list(H_CONTROLLERS), "detailed", study, jobs=jobs,
+        result = random_terrain.run_study(quick_runs if quick else runs, seed=seed,
+                                          controllers=list(H_CONTROLLERS),
+                                          model=ModelName.DETAILED, out=study, jobs=jobs,
                                           progress=False, heights=(low, high))
         write_json(h_dir / f"study_{tag}.json", {**result.summary, "out": str(study)})
         where = f"risers {100 * low:g}-{100 * high:g} cm"
@@ -144,16 +148,16 @@ def _appendix_h(h_dir: Path, quick: bool, jobs: int) -> None:
 
 
 def _attenuation(a_dir: Path, quick: bool, jobs: int) -> None:
-    from poincare.rollouts import DEFAULT_DELAY
-    from robustwalk.controllers.outer import DEFAULT_DESIGN
-    from robustwalk.walking import load_gain
+    from robustwalk.controllers.outer_design import OuterDesign
     from studies import attenuation
 
-    gain = load_gain(str(DEFAULT_DESIGN))
-    result = attenuation.run_study(2 if quick else 50, 6 if quick else 20,
-                                   attenuation.DESIGN_LAMBDA, 0, ["rw", "rw+outer"], "detailed",
-                                   DEFAULT_DELAY, gain, jobs=jobs, progress=False)
-    result["gain_file"] = str(DEFAULT_DESIGN)
+    design = OuterDesign.load()
+    gain = design.record
+    result = attenuation.run_study(2 if quick else 50, steps=6 if quick else 20,
+                                   w_bound=attenuation.DESIGN_LAMBDA, seed=0,
+                                   controllers=["rw", "rw+outer"], model=ModelName.DETAILED,
+                                   delay=design.delay, gain=gain, jobs=jobs, progress=False)
+    result["gain_file"] = design.source
     attenuation.write_outputs(result, a_dir)
 
 
@@ -161,9 +165,9 @@ def _roughness(r_dir: Path, quick: bool, jobs: int) -> None:
     from studies import roughness
 
     levels = roughness.DEFAULT_LEVELS[:2] if quick else roughness.DEFAULT_LEVELS
-    result = roughness.study(levels, 1 if quick else roughness.DEFAULT_RUNS,
-                             roughness.DEFAULT_SEED, H_CONTROLLERS, "detailed", r_dir, jobs=jobs,
-                             progress=False)
+    result = roughness.study(levels, runs=1 if quick else roughness.DEFAULT_RUNS,
+                             seed=roughness.DEFAULT_SEED, controllers=H_CONTROLLERS,
+                             model=ModelName.DETAILED, out=r_dir, jobs=jobs, progress=False)
     write_json(r_dir / "roughness.json", result.record())
     roughness.figure(result, r_dir / "roughness")
 
@@ -171,9 +175,9 @@ def _roughness(r_dir: Path, quick: bool, jobs: int) -> None:
 def _walk(walks: Path, stem: str, model: str, terrain: str, steps: int) -> None:
     import matplotlib.pyplot as plt
 
-    from robustwalk.walking import walk
+    from robustwalk.walkspec import walk
 
-    done = walk(model, "rw", terrain, steps)
+    done = walk(model=model, controller="rw", terrain=terrain, steps=steps)
     r = done.summary
     fig = done.figure(title=f"{model} model, rw, {terrain}: {r['outcome']} ({r['steps']} steps)")
     for suffix in ("png", "pdf"):
@@ -186,8 +190,10 @@ def _courses(course_dir: Path, quick: bool, jobs: int) -> None:
     from studies import courses
 
     names = courses.parse_courses(QUICK_COURSES if quick else None)
-    result = courses.run_study(names, courses.DEFAULT_CONTROLLER, "detailed", "exact", None,
-                               courses.STEPS_AFTER, jobs=jobs, out=course_dir, progress=False)
+    result = courses.run_study(names, controller=courses.DEFAULT_CONTROLLER,
+                               model=ModelName.DETAILED, sensing=Sensing.EXACT, dt=None,
+                               steps_after=courses.STEPS_AFTER, jobs=jobs, out=course_dir,
+                               progress=False)
     courses.write_outputs(result, course_dir)
     write_json(course_dir / "courses.json", result)
 
@@ -197,8 +203,9 @@ def _falls(fall_dir: Path, quick: bool, jobs: int) -> None:
 
     runs, quick_runs, seed, controller = FALLS_STUDY
     study = make_output_dir(fall_dir / "study")
-    done = random_terrain.run_study(quick_runs if quick else runs, seed, [controller],
-                                    "detailed", study, jobs=jobs, progress=False)
+    done = random_terrain.run_study(quick_runs if quick else runs, seed=seed,
+                                    controllers=[controller], model=ModelName.DETAILED,
+                                    out=study, jobs=jobs, progress=False)
     write_json(fall_dir / "study.json", {**done.summary, "out": str(study)})
     stored, older = falls.load_runs(study, "detailed", controller)
     analysis = falls.analyse(stored)
@@ -213,12 +220,12 @@ def _falls(fall_dir: Path, quick: bool, jobs: int) -> None:
 def _single_changes(sc_dir: Path, quick: bool) -> None:
     import matplotlib.pyplot as plt
 
-    from robustwalk.controllers.outer import load_design
+    from robustwalk.controllers.outer_design import OuterDesign
     from studies import single_changes
 
-    design = load_design(None)
+    design = OuterDesign.load().record
     changes = (-0.05, 0.03) if quick else single_changes.DEFAULT_CHANGES
-    record, responses = single_changes.study(design, changes, steps=8 if quick else
+    record, responses = single_changes.study(design, changes=changes, steps=8 if quick else
                                              single_changes.DEFAULT_STEPS)
     fig = single_changes.figure(responses, design)
     for suffix in ("png", "pdf"):

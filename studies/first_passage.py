@@ -29,9 +29,8 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 
-from robustwalk.cli import (UsageError, add_json_argument, emit_json, make_output_dir,
+from robustwalk.cli import (emit_report, UsageError, add_json_argument, make_output_dir,
                             make_parser, number, output_dir, run_cli, write_json, write_text)
 from robustwalk.terrain import random_spec
 from studies.statistics import first_passage, wilson_interval
@@ -64,32 +63,26 @@ def rough_steps(toes: list[float], first_riser: float, last_riser: float, fell: 
     return max(0, end - k0)
 
 
-def walk_long(walk: int, terrain_seed: int, controller: str, model: str, heights, risers: int,
+def walk_long(walk: int, *, terrain_seed: int, controller: str, model: str, heights, risers: int,
               gain=None, sensing: str = "exact", refine: int = 1) -> dict:
     """One first-passage walk (module docstring): its record. ``refine`` divides the
     integration step (``SimOptions.refined``: the verdict walked again finer)."""
     from robustwalk import layout as L
-    from robustwalk.controllers.registry import OUTER_LOOP_CONTROLLERS, make_controller
-    from robustwalk.gait import load_gait
-    from robustwalk.gait.start import model_and_start
-    from robustwalk.simulator import SimOptions, simulate
+    from robustwalk.controllers.registry import takes_gain
     from robustwalk.simulator.analysis import stance_toes
     from robustwalk.simulator.outcomes import Outcome
-    from robustwalk.terrain import parse_terrain
+    from robustwalk.walkspec import WalkSpec, run_walk
 
     t0 = time.perf_counter()
     spec = random_spec(terrain_seed, heights, risers)
-    ground = parse_terrain(spec)
-    gait = load_gait()
-    sim_model, start = model_and_start(model, gait, ground)
-    x = ground.risers()[0]
+    walk_spec = WalkSpec(model=model, controller=controller, terrain=spec, sensing=sensing,
+                         gain=gain if takes_gain(controller) else None, refine=refine)
+    x = walk_spec.ground().risers()[0]
     first, last = float(x[0]), float(x[-1])
     steps = math.ceil(last / STEP_LENGTH_LOWER) + 3
-    extra = {"gain": gain} if gain is not None and controller in OUTER_LOOP_CONTROLLERS else {}
     while True:
-        ctrl = make_controller(controller, gait, model=model, sensing=sensing, **extra)
-        traj = simulate(sim_model, ctrl, start, terrain=ground, steps=steps,
-                        options=SimOptions().refined(model, refine))
+        walked = run_walk(walk_spec.replace(steps=steps))
+        traj, sim_model = walked.trajectory, walked.model
         toes = stance_toes(traj, sim_model.params)
         fell = traj.outcome != Outcome.COMPLETED
         if fell or toes[-1] > last or steps >= MAX_WALK_STEPS:
@@ -136,7 +129,7 @@ def summarise(records: list[dict], controllers: list[str]) -> dict:
     return out
 
 
-def run_study(runs: int, seed: int, controllers: list[str], model: str = "detailed",
+def run_study(runs: int, *, seed: int, controllers: list[str], model: str = "detailed",
               heights=DEFAULT_HEIGHTS, risers: int = DEFAULT_RISERS, jobs: int = 1,
               backend_name: str = "loky", scheduler: str | None = None, gain=None,
               progress: bool = True, sensing: str = "exact", refine: int = 1) -> dict:
@@ -153,7 +146,8 @@ def run_study(runs: int, seed: int, controllers: list[str], model: str = "detail
     tasks = [(i, seed + i, c) for i in range(runs) for c in controllers]
     with backend(backend_name, scheduler, jobs) as n_jobs:
         results = Parallel(n_jobs=n_jobs, return_as="generator_unordered")(
-            delayed(walk_long)(i, s, c, model, heights, risers, gain, sensing, refine)
+            delayed(walk_long)(i, terrain_seed=s, controller=c, model=model, heights=heights,
+                               risers=risers, gain=gain, sensing=sensing, refine=refine)
             for i, s, c in tasks)
         done = {}
         with tqdm(total=len(tasks), desc="first passage", unit="walk", file=sys.stderr,
@@ -202,8 +196,8 @@ def format_table(summary: dict) -> str:
 
 
 def build_parser():
-    from robustwalk.controllers import ALL_CONTROLLERS
-    from studies.random_terrain import add_walk_arguments, height_range
+    from robustwalk.controllers.registry import ALL_CONTROLLERS
+    from studies.options import add_walk_arguments, height_range
 
     ap = make_parser("python -m studies.first_passage", __doc__.split("\n\n")[0],
                      epilog="\n\n".join(__doc__.split("\n\n")[2:]))
@@ -231,7 +225,7 @@ def build_parser():
 def body(args) -> int:
     from poincare.parallel import BackendError, check_backend
     from robustwalk.jitcache import announce_compilation
-    from studies.random_terrain import check_gain, parse_controllers
+    from studies.options import check_gain, parse_controllers
 
     controllers = parse_controllers(args.controllers)
     heights = args.heights
@@ -243,8 +237,9 @@ def body(args) -> int:
         check_gain(args.gain)
     announce_compilation()
     try:
-        summary = run_study(args.runs, args.seed, controllers, args.model, heights,
-                            args.risers, args.jobs, args.backend, args.scheduler, args.gain,
+        summary = run_study(args.runs, seed=args.seed, controllers=controllers, model=args.model,
+                            heights=heights, risers=args.risers, jobs=args.jobs,
+                            backend_name=args.backend, scheduler=args.scheduler, gain=args.gain,
                             progress=not args.no_progress, sensing=args.sensing,
                             refine=args.refine)
     except BackendError as exc:
@@ -254,9 +249,7 @@ def body(args) -> int:
         make_output_dir(out)
         write_json(out / "summary.json", summary)
         write_text(out / "walks.csv", walks_csv(summary["walks"]))
-    emit_json(summary, args.json)
-    if args.json != "-":
-        print(format_table(summary))
+    emit_report(summary, args.json, lambda _: format_table(summary))
     return 0
 
 

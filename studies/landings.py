@@ -20,6 +20,7 @@ import numpy as np
 
 from robustwalk.cli import (add_json_argument, emit_report, make_parser, number, positive_int,
                             run_cli)
+from robustwalk.simulator.outcomes import Outcome
 
 #: the training terrains (App. H.4's generator; the study's seeds start at 9000)
 DEFAULT_SEED, DEFAULT_RUNS = 100, 100
@@ -40,15 +41,16 @@ class Landings:
 def landing_angles(seed: int, steps: int) -> tuple[int, str, list[float]]:
     """rw on ``random:seed``: (seed, outcome, q_abs at each landing that began a step)."""
     from robustwalk import layout as L
-    from robustwalk.walking import simulate_walk
+    from robustwalk.walkspec import WalkSpec, run_walk
 
-    tr = simulate_walk("detailed", "rw", f"random:{seed}", steps).trajectory
+    tr = run_walk(WalkSpec(model="detailed", controller="rw", terrain=f"random:{seed}",
+                           steps=steps)).trajectory
     q_abs = [float(np.asarray(r.q)[L.LA] + np.asarray(r.q)[L.TORSO])
              for r in tr.step_start_readings[1:]]
     return seed, str(tr.outcome), q_abs
 
 
-def study(seed: int = DEFAULT_SEED, runs: int = DEFAULT_RUNS, steps: int = DEFAULT_STEPS,
+def study(seed: int = DEFAULT_SEED, *, runs: int = DEFAULT_RUNS, steps: int = DEFAULT_STEPS,
           jobs: int = 1, progress: bool = True) -> Landings:
     """rw's landings on ``runs`` H.4 terrains from ``seed`` (module docstring).
 
@@ -82,7 +84,7 @@ def study(seed: int = DEFAULT_SEED, runs: int = DEFAULT_RUNS, steps: int = DEFAU
                "below_q_early": int((q < q_early).sum()),
                "s_next_max_1deg_below_lowest": ((math.pi - (q.min() - MARGIN) - thp)
                                                 / (thm - thp)) if q.size else None,
-               "falls": [s for s, outcome, _ in walks if outcome != "completed"]}
+               "falls": [s for s, outcome, _ in walks if outcome != Outcome.COMPLETED]}
     return Landings(walks, summary)
 
 
@@ -114,7 +116,8 @@ def main(argv: list[str] | None = None) -> int:
         from robustwalk.jitcache import announce_compilation
 
         announce_compilation()
-        done = study(args.seed, args.runs, args.steps, args.jobs, not args.no_progress)
+        done = study(args.seed, runs=args.runs, steps=args.steps, jobs=args.jobs,
+                     progress=not args.no_progress)
         emit_report({**done.summary, "walks": done.per_walk}, args.json, format_summary)
         return 0
 

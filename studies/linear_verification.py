@@ -3,7 +3,8 @@
 ``python -m studies.linear_verification [--gain FILE] [--runs 500] [--steps 100]
 [--seed 0] [--json [FILE]] [--out DIR]``. FILE is a design JSON (``python -m lmi``
 or ``robustwalk.design``); without --gain, the robot's shipped design
-``robustwalk/data/outer_design.json`` (exit 2 until it is generated). Each run draws w(k) uniform in [-lambda, lambda] from a
+``robustwalk/data/outer_design.json`` (exit 2 until it is generated). Each run draws w(k) uniform in
+[-lambda, lambda] from a
 SeedSequence child of --seed, starts at xi = 0, and compares ||y||_2/||w||_2 (H.16)
 of the saturated closed loop and of the open loop (u = 0) with gamma_min. Figures:
 fig_h6 (one run: running ratio against gamma; u(k) in deg against +/- nu) and
@@ -11,19 +12,19 @@ fig_h7 (ratios of all runs).
 """
 from __future__ import annotations
 
-import math
 import sys
 from pathlib import Path
 
 import numpy as np
 
-from robustwalk.cli import (UsageError, add_json_argument, emit_json, make_output_dir, make_parser,
-                     number, output_dir, positive_float, run_cli, save_figure)
+from robustwalk.cli import (add_gain_argument, UsageError, add_json_argument, emit_json,
+                            make_output_dir, make_parser, number, output_dir, positive_float,
+                            run_cli, save_figure)
 from lmi.simulate import l2_ratios, running_l2_ratio, simulate_saturated, uniform_disturbances
-from lmi.system import MapFileError, from_dict
+from lmi.record import load_linear_design
+from lmi.system import MapFileError
 from robustwalk.controllers.outer import MAKE_DESIGN, shipped_design
 
-import json
 
 MAX_RUNS = 1_000_000
 MAX_STEPS = 100_000
@@ -38,36 +39,7 @@ def sequence_bytes(g: dict, runs: int, steps: int) -> int:
     return 8 * runs * steps * (sys_.q + 2 * sys_.p + 2 * sys_.m)
 
 
-def load_gain(path: str) -> dict:
-    """The design JSON, validated: matrices, K shape, nu_deg, gamma_min, lambda."""
-    try:
-        obj = json.loads(Path(path).read_text())
-    except FileNotFoundError:
-        raise MapFileError(f"gain file not found: {path}") from None
-    except json.JSONDecodeError as exc:
-        raise MapFileError(f"malformed JSON in {path}: {exc.msg} at line {exc.lineno}") from None
-    except OSError as exc:
-        raise MapFileError(f"cannot read {path}: {exc.strerror}") from None
-    sys_ = from_dict(obj if isinstance(obj, dict) else None)
-    for key in ("K", "nu_deg", "gamma_min"):
-        if key not in obj:
-            raise MapFileError(f"the gain file lacks '{key}'")
-    try:
-        K = np.asarray(obj["K"], float).reshape(sys_.m, sys_.n)
-    except (TypeError, ValueError):
-        raise MapFileError(f"'K' must be {sys_.m}x{sys_.n}") from None
-    if not np.all(np.isfinite(K)):
-        raise MapFileError("'K' has non-finite entries")
-    nu_deg, gamma = obj["nu_deg"], obj["gamma_min"]
-    for name, val in (("nu_deg", nu_deg), ("gamma_min", gamma)):
-        if not (isinstance(val, (int, float)) and math.isfinite(val) and val > 0):
-            raise MapFileError(f"'{name}' must be a positive number, got {val!r}")
-    lam, _sw = sys_.disturbance_level()
-    return {"sys": sys_, "K": K, "nu": math.radians(nu_deg), "nu_deg": float(nu_deg),
-            "gamma": float(gamma), "lambda": lam}
-
-
-def run_study(g: dict, runs: int, steps: int, seed: int, lam: float | None = None) -> dict:
+def run_study(g: dict, *, runs: int, steps: int, seed: int, lam: float | None = None) -> dict:
     sys_ = g["sys"]
     lam = g["lambda"] if lam is None else lam
     rng = np.random.default_rng(np.random.SeedSequence(seed))
@@ -147,8 +119,7 @@ def build_parser():
                      epilog=f"Every sequence is kept for the figures: runs x steps x (q + 2 p + "
                             f"2 m) x 8 bytes (56 bytes a run-step on the example map) must stay "
                             f"below {MAX_BYTES // 2**20} MiB.")
-    ap.add_argument("--gain", default=None, metavar="FILE",
-                    help="design JSON (default: the robot's robustwalk/data/outer_design.json)")
+    add_gain_argument(ap, "or python -m lmi's, whose saturated linear loop is run")
     ap.add_argument("--runs", type=number(int, 1, MAX_RUNS, why="memory"), default=500,
                     help=f"random disturbance sequences, 1 to {MAX_RUNS:,}")
     ap.add_argument("--steps", type=number(int, 1, MAX_STEPS, why="memory"), default=100,
@@ -173,7 +144,7 @@ def body(args) -> int:
                              " writes it)")
         args.gain = str(shipped)
     try:
-        g = load_gain(args.gain)
+        g = load_linear_design(args.gain)
     except MapFileError as exc:
         raise UsageError(str(exc)) from None
     need = sequence_bytes(g, args.runs, args.steps)
@@ -181,7 +152,7 @@ def body(args) -> int:
         raise UsageError(f"--runs {args.runs} x --steps {args.steps} would keep "
                          f"{need / 2**30:.3g} GiB of sequences in memory; at most "
                          f"{MAX_BYTES // 2**20} MiB")
-    res = run_study(g, args.runs, args.steps, args.seed, args.lam)
+    res = run_study(g, runs=args.runs, steps=args.steps, seed=args.seed, lam=args.lam)
     from studies.tradeoff import gamma_unit_of
 
     res["files"] = write_figures(res, Path(args.out), gamma_unit_of(args.gain))
@@ -189,7 +160,8 @@ def body(args) -> int:
     res.pop("_arrays")
     emit_json(res, args.json)
     if args.json != "-":
-        print(f"gamma = {res['gamma']:.5g}; closed loop max ratio {res['max_ratio_closed_loop']:.5g} "
+        print(f"gamma = {res['gamma']:.5g}; closed loop max ratio "
+              f"{res['max_ratio_closed_loop']:.5g} "
               f"({100 * res['fraction_closed_below_gamma']:.1f}% below gamma); open loop ratio "
               f"{res['min_ratio_open_loop']:.5g}..{res['max_ratio_open_loop']:.5g} "
               f"({100 * res['fraction_open_above_gamma']:.1f}% above gamma); "

@@ -9,6 +9,7 @@ import numpy as np
 
 from robustwalk.params import SAMPLE_PERIOD
 from robustwalk.simulator.analysis import first_sample, stance_toe_x
+from robustwalk.models import ModelName
 
 #: the window after a landing in which the new stance toe's lift-offs are counted (s): a quarter
 #: of the gait's 0.41 s period, and the simulator's shortest step (``SimOptions.min_step_time``),
@@ -62,7 +63,7 @@ def touchdown_contact(traj, k: int, last_sample: int,
     bounce shorter than a sample may fall between two samples and go unseen. None on the design
     model, whose stance toe is pinned by its rigid impact (3.11), and for a step that began
     without a located touchdown."""
-    if traj.model != "detailed" or k < 1:
+    if traj.model != ModelName.DETAILED or k < 1:
         return None
     t_start = traj.step_start_times[k]
     landings = [e["t"] for e in traj.events if e["kind"] == "touchdown" and e["t"] <= t_start]
@@ -86,20 +87,20 @@ def touchdown_contact(traj, k: int, last_sample: int,
 
 def step_records(traj, ground, params, last_step: int, end_sample: int) -> dict:
     """The run's per-step record, one value per step 0..``last_step`` in each column of
-    :data:`PER_STEP_DECIMALS`: the step's start time; the new stance toe's x at the start;
-    the ground-height change the step made (the height under the new stance toe minus that
-    under the previous one; 0 for step 0, the stored start on the run-in); the same-sign row
-    ending at it (:func:`same_sign_runs`); the hip's mean speed over the step (to the end of
-    the run for its last step); the hip rate, torso angle q_T and its rate at the start (the
-    controller's reading; a forward lean is q_T < 0); and the touchdown contact of the landing
-    that began it (:func:`touchdown_contact`) and its impact intensity (N s,
-    ``robustwalk.impact``): ``td_impact_ns`` I_F by the thesis's definition (the rigid impact
-    map at the reading before the touchdown; on the design model the rigid impact's own
-    impulse), ``td_impact_window_ns`` ours (the landing toe's vertical impulse beyond the
-    weight the other toe leaves uncarried over the 0.1 s after the touchdown, None if the run
+    :data:`PER_STEP_DECIMALS`: the step's start time; the new stance toe's x at the start; the
+    ground-height change the step made (the height under the new stance toe minus that under the
+    previous one; 0 for step 0, the stored start on the run-in); the same-sign row ending at it
+    (:func:`same_sign_runs`); the hip's mean speed over the step (to the end of the run for its last
+    step); the hip rate, torso angle q_T and its rate at the start (the controller's reading; a
+    forward lean is q_T < 0); and the touchdown contact of the landing that began it
+    (:func:`touchdown_contact`) and its impact intensity (N s, ``robustwalk.impact_intensity``):
+    ``td_impact_ns`` I_F by the thesis's definition (the rigid impact map at the reading before the
+    touchdown; on the design model the rigid impact's own impulse), ``td_impact_window_ns`` ours
+    (the landing toe's vertical impulse beyond the weight the other toe leaves uncarried over the
+    0.1 s after the touchdown, None if the run
     ended inside it)."""
     from robustwalk import layout as L
-    from robustwalk.impact import landing_intensities
+    from robustwalk.impact_intensity import landing_intensities
 
     packs = {"left": L.pack(params, first="left"), "right": L.pack(params, first="right")}
     hip_x = traj.q[:, L.HIP_X]

@@ -32,10 +32,7 @@ both fail on, says nothing about which controller is better.
 """
 from __future__ import annotations
 
-import csv
 import hashlib
-import io
-import json
 import math
 import sys
 import time
@@ -44,15 +41,19 @@ from pathlib import Path
 
 import numpy as np
 
-from robustwalk.cli import (UsageError, add_json_argument, emit_json, make_output_dir, make_parser,
-                     number, output_dir, run_cli, write_json, write_text)
-from robustwalk.params import SAMPLE_PERIOD
-from robustwalk.models import MODELS
-from robustwalk.simulator.analysis import first_sample, stance_toe_x
-from robustwalk.terrain import H4_HEIGHTS, parse_height_range, random_spec
+from robustwalk.cli import (emit_report, UsageError, add_json_argument,
+                            make_output_dir, make_parser, number, output_dir, run_cli,
+                            write_json, write_text)
+from robustwalk.simulator.analysis import stance_toe_x
+from robustwalk.terrain import H4_HEIGHTS, random_spec
 from studies.per_step import ADDED_PER_STEP, PER_STEP_DECIMALS, step_records  # noqa: F401
 from studies.statistics import paired, wilson_interval  # noqa: F401  (paired: the study API)
-from robustwalk.simulator.outcomes import FailureCause, Outcome
+# summary.json's causes: ``other`` there counts the simulator's other, stalled and numerical
+# (each also reported on its own, so none is hidden)
+from robustwalk.simulator.outcomes import SUMMARY_CAUSES, FailureCause, Outcome, summary_cause
+from studies import storage
+from studies.options import add_walk_arguments, check_gain, height_range, parse_controllers
+from studies.storage import run_path, store_run
 
 #: the most terrains a study walks: 150 is the thesis's study; every walk is minutes of CPU
 MAX_RUNS = 10_000
@@ -68,9 +69,6 @@ STEP_LENGTH_LOWER = 0.30
 #: the longest walk a run is given (steps) before it is judged ``stalled``: at 0.1 m a step
 #: the robot would have covered 20 m
 MAX_WALK_STEPS = 200
-#: causes reported in summary.json; ``other`` there counts the simulator's ``other``,
-#: ``stalled`` and ``numerical`` (each also reported on its own, so none is hidden)
-SUMMARY_CAUSES = ("falling_back", "tripping", "slipping", "other")
 #: a change of the completion rule or of the record's fields changes this, and stored runs of
 #: the old protocol are walked again (2: every run keeps its per-step record, ``per_step``; 3:
 #: its ``td_impact_ns`` is I_F by the thesis's definition, ``td_impact_window_ns`` ours)
@@ -151,7 +149,7 @@ def judge(traj, ground, params) -> dict:
             "end_sample": len(traj.t) - 1}
 
 
-def walk_run(run: int, terrain_seed: int, controller: str, model: str,
+def walk_run(run: int, *, terrain_seed: int, controller: str, model: str,
              heights=H4_HEIGHTS, gain=None, refine: int = 1, sensing: str = "exact") -> dict:
     """Walk terrain ``random:terrain_seed`` (riser ``heights``, m) with ``controller`` on
     ``model`` (an outer-loop controller on the design file ``gain``, default the shipped one)
@@ -159,28 +157,21 @@ def walk_run(run: int, terrain_seed: int, controller: str, model: str,
     walk's wall time). ``refine`` divides the integration step (``SimOptions.refined``;
     ``studies.recheck`` walks a verdict again that way); ``sensing`` exact or realistic
     (quantised encoders, numerical rates: ``controllers.base``)."""
-    from robustwalk.simulator import SimOptions
-    from robustwalk.controllers.registry import OUTER_LOOP_CONTROLLERS
     from robustwalk import layout as L
-    from robustwalk.controllers.registry import make_controller
-    from robustwalk.gait import load_gait
-    from robustwalk.gait.start import model_and_start
-    from robustwalk.simulator import simulate
-    from robustwalk.terrain import parse_terrain
+    from robustwalk.controllers.registry import takes_gain
+    from robustwalk.walkspec import WalkSpec, run_walk
 
     t0 = time.perf_counter()
     spec = random_spec(terrain_seed, heights)
-    ground = parse_terrain(spec)
-    gait = load_gait()
-    sim_model, start = model_and_start(model, gait, ground)
+    walk_spec = WalkSpec(model=model, controller=controller, terrain=spec, sensing=sensing,
+                         gain=gain if takes_gain(controller) else None, refine=refine)
+    ground = walk_spec.ground()
     x, h_low, h_high = ground.risers()
     changes = np.diff(ground.heights)[np.diff(ground.heights) != 0.0]
     steps = math.ceil(float(x[-1]) / STEP_LENGTH_LOWER) + FLAT_STEPS  # the robot starts at x = 0
     while True:
-        extra = {"gain": gain} if gain is not None and controller in OUTER_LOOP_CONTROLLERS else {}
-        ctrl = make_controller(controller, gait, model=model, sensing=sensing, **extra)
-        traj = simulate(sim_model, ctrl, start, terrain=ground, steps=steps,
-                        options=SimOptions().refined(model, refine))
+        walked = run_walk(walk_spec.replace(steps=steps))
+        traj, sim_model = walked.trajectory, walked.model
         verdict = judge(traj, ground, sim_model.params)
         if verdict is not None:
             break
@@ -243,38 +234,13 @@ def walk_run(run: int, terrain_seed: int, controller: str, model: str,
 # Stored runs and the tables rebuilt from them
 # --------------------------------------------------------------------------------------------
 
-def run_path(out: Path, model: str, controller: str, terrain_seed: int) -> Path:
-    return out / "runs" / model / controller / f"{terrain_seed}.json"
-
-
 def load_run(path: Path, expected_protocol: dict) -> dict | None:
-    """A stored run, or None if it is missing, unreadable, of another protocol or lacks a
-    field of the record (then it is walked again)."""
-    try:
-        record = json.loads(path.read_text())
-    except (OSError, ValueError):
-        return None
-    if not isinstance(record, dict) or record.get("protocol") != expected_protocol:
-        return None
-    if any(field not in record for field in (*CSV_FIELDS, "wall_s", "per_step")):
-        return None
-    return record
-
-
-def store_run(out: Path, record: dict) -> None:
-    path = run_path(out, record["model"], record["controller"], record["terrain_seed"])
-    make_output_dir(path.parent)
-    write_json(path, record)
+    """A stored run of this study (``studies.storage.load_run`` with its fields)."""
+    return storage.load_run(path, expected_protocol, (*CSV_FIELDS, "wall_s", "per_step"))
 
 
 def runs_csv(records: list[dict]) -> str:
-    buf = io.StringIO()
-    writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(CSV_FIELDS)
-    for r in records:
-        writer.writerow(["" if r[f] is None else (repr(r[f]) if isinstance(r[f], float) else r[f])
-                         for f in CSV_FIELDS])
-    return buf.getvalue()
+    return storage.runs_csv(records, CSV_FIELDS)
 
 
 def summarise(records: list[dict], controllers: list[str]) -> dict:
@@ -286,11 +252,11 @@ def summarise(records: list[dict], controllers: list[str]) -> dict:
         n = len(mine)
         counts = {"runs": n, "completed": sum(r["outcome"] == Outcome.COMPLETED for r in mine)}
         counts["failures"] = n - counts["completed"]
-        for cause in ("falling_back", "tripping", "slipping", "stalled", "numerical", "other"):
+        for cause in FailureCause:
             counts[cause] = sum(r["cause"] == cause for r in mine)
-        grouped = {"falling_back": counts["falling_back"], "tripping": counts["tripping"],
-                   "slipping": counts["slipping"],
-                   "other": counts["other"] + counts["stalled"] + counts["numerical"]}
+        grouped = {c: 0 for c in SUMMARY_CAUSES}
+        for cause in FailureCause:
+            grouped[summary_cause(cause)] += counts[cause]
         entry = {"failure_rate": counts["failures"] / n if n else None}
         entry.update({c: (grouped[c] / n if n else None) for c in SUMMARY_CAUSES})
         entry["stalled"] = counts["stalled"] / n if n else None
@@ -337,7 +303,7 @@ class TerrainStudy:
         return self.summary.get("paired", [])
 
 
-def run_study(runs: int, seed: int, controllers: list[str], model: str, out: Path,
+def run_study(runs: int, *, seed: int, controllers: list[str], model: str, out: Path,
               jobs: int = 1, progress: bool = True, heights=H4_HEIGHTS,
               gain=None, backend_name: str = "loky",
               scheduler: str | None = None, sensing: str = "exact") -> TerrainStudy:
@@ -386,7 +352,7 @@ def run_study(runs: int, seed: int, controllers: list[str], model: str, out: Pat
     protocols = {c: protocol(model, c, heights, gain, sensing) for c in controllers}
     tasks = [(i, s, c) for i, s in enumerate(seeds) for c in controllers]
     stored = {}
-    for i, s, c in tasks:
+    for _i, s, c in tasks:
         record = load_run(run_path(out, model, c, s), protocols[c])
         if record is not None:
             stored[(s, c)] = record
@@ -397,7 +363,8 @@ def run_study(runs: int, seed: int, controllers: list[str], model: str, out: Pat
 
         with backend(backend_name, scheduler, jobs) as n_jobs:
             results = Parallel(n_jobs=n_jobs, return_as="generator_unordered")(
-                delayed(walk_run)(i, s, c, model, heights, gain, 1, sensing)
+                delayed(walk_run)(i, terrain_seed=s, controller=c, model=model,
+                                  heights=heights, gain=gain, sensing=sensing)
                 for i, s, c in todo)
             with tqdm(total=len(tasks), initial=len(tasks) - len(todo), desc="random terrain",
                       unit="walk", file=sys.stderr, disable=not progress) as bar:
@@ -463,67 +430,8 @@ def format_table(summary: dict) -> str:
     return "\n".join(lines)
 
 
-def parse_names(text: str, option: str, noun: str, known) -> list[str]:
-    """A command-line list ``option`` (e.g. ``--controllers``): distinct names of ``known``,
-    comma-separated (UsageError otherwise; ``noun`` names one in the message)."""
-    names = [c.strip() for c in text.split(",")]
-    if any(not c for c in names):
-        raise UsageError(f"{option}: a comma-separated list of names, got {text!r}")
-    for c in names:
-        if c not in known:
-            raise UsageError(f"{option}: unknown {noun} {c!r}: expected one of "
-                             f"{', '.join(known)}")
-    if len(set(names)) != len(names):
-        raise UsageError(f"{option}: each {noun} once, got {text!r}")
-    return names
-
-
-def parse_controllers(text: str) -> list[str]:
-    """``--controllers``: distinct known names, comma-separated (UsageError otherwise)."""
-    from robustwalk.controllers import ALL_CONTROLLERS as CONTROLLERS
-
-    return parse_names(text, "--controllers", "controller", CONTROLLERS)
-
-
-def height_range(text: str) -> tuple[float, float]:
-    """argparse type of ``--heights HMIN:HMAX``."""
-    import argparse
-
-    try:
-        return parse_height_range(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
-
-
-def check_gain(path: str) -> None:
-    """A --gain that is not a readable design file is a usage error, before any walk."""
-    from robustwalk.controllers.outer import load_design, parse_design
-
-    try:
-        parse_design(load_design(path))
-    except (OSError, ValueError) as exc:  # json's decode error is a ValueError
-        raise UsageError(f"--gain: {exc}") from None
-
-
-def add_walk_arguments(ap) -> None:
-    """How a study walks, the same on every study of many walks: --model, --sensing, --gain,
-    --jobs, --backend and --scheduler."""
-    from poincare.parallel import add_backend_arguments
-
-    ap.add_argument("--model", choices=MODELS, default="detailed", help="the robot model")
-    ap.add_argument("--sensing", choices=("exact", "realistic"), default="exact",
-                    help="the controllers' readings: exact, or quantised encoders and "
-                         "numerical rates")
-    ap.add_argument("--gain", default=None, metavar="FILE",
-                    help="the design JSON the outer-loop controllers walk (default: the shipped "
-                         "design)")
-    ap.add_argument("--jobs", type=number(int, 1, 256, why="joblib worker processes"),
-                    default=1, help="parallel walks (joblib workers; dask: the LocalCluster's)")
-    add_backend_arguments(ap, "the walks")
-
-
 def build_parser():
-    from robustwalk.controllers import ALL_CONTROLLERS as CONTROLLERS
+    from robustwalk.controllers.registry import ALL_CONTROLLERS as CONTROLLERS
 
     ap = make_parser("python -m studies.random_terrain", __doc__.split("\n\n")[0],
                      epilog="\n\n".join(__doc__.split("\n\n")[2:]))
@@ -562,16 +470,15 @@ def body(args) -> int:
         raise UsageError(str(exc)) from None
     announce_compilation()
     try:
-        done = run_study(args.runs, args.seed, controllers, args.model, Path(args.out),
+        done = run_study(args.runs, seed=args.seed, controllers=controllers, model=args.model,
+                         out=Path(args.out),
                          jobs=args.jobs, progress=not args.no_progress,
                          heights=args.heights or H4_HEIGHTS, gain=args.gain,
                          backend_name=args.backend, scheduler=args.scheduler,
                          sensing=args.sensing)
     except BackendError as exc:
         raise UsageError(str(exc)) from None
-    emit_json({**done.summary, "out": args.out}, args.json)
-    if args.json != "-":
-        print(format_table(done.summary))
+    emit_report({**done.summary, "out": args.out}, args.json, lambda _: format_table(done.summary))
     return 0
 
 

@@ -19,8 +19,9 @@ import json
 import sys
 from pathlib import Path
 
-from robustwalk.cli import (UsageError, add_json_argument, emit_report, make_parser, number,
-                            run_cli)
+from robustwalk.cli import (add_gain_argument, UsageError, add_json_argument, emit_report,
+                            make_parser, number, run_cli)
+from robustwalk.simulator.outcomes import Outcome
 
 #: the default division of the integration step (App. H.4's verdicts, SPEC's rule)
 DEFAULT_FACTOR = 16
@@ -28,7 +29,7 @@ DEFAULT_FACTOR = 16
 
 def _runs(directory: Path, summary: dict) -> dict:
     """(controller, seed) -> the stored record, for the study's controllers and seeds."""
-    from studies.random_terrain import run_path
+    from studies.storage import run_path
 
     out = {}
     for controller in summary["controllers"]:
@@ -42,7 +43,7 @@ def _runs(directory: Path, summary: dict) -> dict:
 def to_check(summary: dict, runs: dict, falls: bool = False) -> list[tuple]:
     """(controller, seed) of every walk on a discordant terrain of any pair (and, with
     ``falls``, of every fall), in the study's order."""
-    fell = {key: r["outcome"] != "completed" for key, r in runs.items()}
+    fell = {key: r["outcome"] != Outcome.COMPLETED for key, r in runs.items()}
     controllers = list(summary["controllers"])
     seeds = set()
     for i, a in enumerate(controllers):
@@ -88,8 +89,9 @@ def recheck(directory, factor: int = DEFAULT_FACTOR, gain=None, jobs: int = 1,
             raise ValueError(f"the stored {c} runs were walked with design {stored}, not the "
                              f"given one ({digest}): give their --gain")
     sensing = summary.get("sensing", "exact")
-    tasks = [delayed(walk_run)(0, s, c, summary["model"], heights,
-                               gain if c in OUTER_LOOP_CONTROLLERS else None, factor, sensing)
+    tasks = [delayed(walk_run)(0, terrain_seed=s, controller=c, model=summary["model"],
+                               heights=heights, gain=gain if c in OUTER_LOOP_CONTROLLERS else None,
+                               refine=factor, sensing=sensing)
              for c, s in keys]
     results = list(tqdm(Parallel(n_jobs=jobs, return_as="generator")(tasks), total=len(tasks),
                         desc=f"recheck at step / {factor}", file=sys.stderr,
@@ -132,8 +134,7 @@ def build_parser():
     ap.add_argument("directory", metavar="DIR", help="a studies.random_terrain --out directory")
     ap.add_argument("--factor", type=number(int, 2, 64, why="each factor multiplies the cost"),
                     default=DEFAULT_FACTOR, help="divide the integration step by this")
-    ap.add_argument("--gain", default=None, metavar="FILE",
-                    help="the design the outer-loop runs were walked with (default: shipped)")
+    add_gain_argument(ap, "that the study's outer-loop runs were walked with")
     ap.add_argument("--falls", action="store_true", help="also every other fall")
     ap.add_argument("--controllers", default=None, metavar="A,B",
                     help="only these of the study's controllers (default: all)")

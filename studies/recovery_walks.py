@@ -1,4 +1,5 @@
-"""``python -m studies.recovery_walks``: the late-trip walks of docs/controllers.md ("Recovery controller (Sec. 6.2.1)"): on the
+"""``python -m studies.recovery_walks``: the late-trip walks of docs/controllers.md ("Recovery
+controller (Sec. 6.2.1)"): on the
 detailed model rw walks into a 10 cm riser and trips late (``robustwalk.reflexes.theta_rc``'s
 protocol); then either rw throughout, or RC (``controllers.recovery.Recovery``, the stored
 Theta^RC) for the one step after t1 and rw again, switched in by :class:`RecoveryAtStep`, a
@@ -66,7 +67,7 @@ def walk(gait, riser_x: float, rc: bool, factor: int) -> dict:
             "torso_p2p_deg": [round(v, 3) for v in tr.torso_p2p_deg()], "after_t1": after}
 
 
-def study(factor: int = 1, band: bool = False) -> dict:
+def study(factor: int = 1, *, band: bool = False) -> dict:
     """rw, and RC for the step after t1, at the stored protocol's riser (or, with ``band``,
     at every riser of the stored scan's late-trip band)."""
     gait = load_gait()
@@ -104,7 +105,7 @@ def main(argv: list[str] | None = None) -> int:
         from robustwalk.jitcache import announce_compilation
 
         announce_compilation()
-        result = study(args.factor, args.band)
+        result = study(args.factor, band=args.band)
         emit_report(result, args.json, format_walks)
         return 0
 

@@ -54,7 +54,7 @@ def level_dir(out: Path, level) -> Path:
     return Path(out) / f"level_{level[0]:g}_{level[1]:g}"
 
 
-def study(levels, runs: int = DEFAULT_RUNS, seed: int = DEFAULT_SEED,
+def study(levels, *, runs: int = DEFAULT_RUNS, seed: int = DEFAULT_SEED,
           controllers=("rw", "rw+outer"), model: str = "detailed",
           out: Path = Path("results/roughness"), jobs: int = 1,
           progress: bool = True) -> RoughnessStudy:
@@ -81,8 +81,9 @@ def study(levels, runs: int = DEFAULT_RUNS, seed: int = DEFAULT_SEED,
     from studies.random_terrain import run_study
 
     levels = [tuple(float(h) for h in level) for level in levels]
-    done = [run_study(runs, seed, list(controllers), model, level_dir(out, level), jobs=jobs,
-                      progress=progress, heights=level) for level in levels]
+    done = [run_study(runs, seed=seed, controllers=list(controllers), model=model,
+                      out=level_dir(out, level), jobs=jobs, progress=progress, heights=level)
+            for level in levels]
     return RoughnessStudy(levels, done)
 
 
@@ -147,7 +148,7 @@ def _levels(text: str) -> list[tuple[float, float]]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from robustwalk.controllers import ALL_CONTROLLERS
+    from robustwalk.controllers.registry import ALL_CONTROLLERS
 
     parser = make_parser("python -m studies.roughness",
                          "Failure rate against roughness: the same H.4 seeds at several "
@@ -170,14 +171,14 @@ def main(argv: list[str] | None = None) -> int:
 
     def body(args) -> int:
         from robustwalk.jitcache import announce_compilation
-        from studies.random_terrain import parse_controllers
+        from studies.options import parse_controllers
 
         levels = _levels(args.levels)
         controllers = parse_controllers(args.controllers)
         announce_compilation()
         out = make_output_dir(args.out)
-        result = study(levels, args.runs, args.seed, controllers, args.model, out, args.jobs,
-                       not args.no_progress)
+        result = study(levels, runs=args.runs, seed=args.seed, controllers=controllers,
+                       model=args.model, out=out, jobs=args.jobs, progress=not args.no_progress)
         record = result.record()
         record["files"] = figure(result, out / "roughness")
         write_json(out / "roughness.json", record)

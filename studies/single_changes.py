@@ -23,8 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from robustwalk.cli import (add_json_argument, emit_report, make_output_dir, make_parser,
-                            output_dir, run_cli, save_figure)
+from robustwalk.cli import (add_gain_argument, add_json_argument, emit_report, make_output_dir,
+                            make_parser, output_dir, run_cli, save_figure)
 
 #: the changes walked by default (m): 2, 3 and 5 cm, down and up
 DEFAULT_CHANGES = (-0.05, -0.03, -0.02, 0.02, 0.03, 0.05)
@@ -63,17 +63,11 @@ class Response:
 
 
 def _walk(design: dict, change: float, model: str, steps: int):
-    from robustwalk.controllers.registry import make_controller
-    from robustwalk.gait import load_gait
-    from robustwalk.gait.start import model_and_start
-    from robustwalk.simulator import simulate
-    from robustwalk.terrain import parse_terrain
+    from robustwalk.walkspec import WalkSpec, run_walk
 
-    gait = load_gait()
-    ground = parse_terrain(f"step:{change:+g}")
-    sim_model, start = model_and_start(model, gait, ground)
-    ctrl = make_controller("rw+outer", gait, model=model, gain=design)
-    return simulate(sim_model, ctrl, start, terrain=ground, steps=steps), ctrl
+    run = run_walk(WalkSpec(model=model, controller="rw+outer", terrain=f"step:{change:+g}",
+                            steps=steps, gain=design))
+    return run.trajectory, run.controller
 
 
 def _robot_outputs(tr, ctrl, design: dict) -> tuple[list, np.ndarray, np.ndarray]:
@@ -206,13 +200,14 @@ def summary_text(record: dict) -> str:
              f"{'rms dy':>10} {'rms du (deg)':>13}"]
     for r in record["changes"]:
         lines.append(f"{100 * r['change_m']:+7g}cm {r['outcome']:>10} "
-                     f"{max(r['peak_abs_y']['robot']):16.3f} {max(r['peak_abs_y']['linear']):10.3f} "
+                     f"{max(r['peak_abs_y']['robot']):16.3f} "
+                     f"{max(r['peak_abs_y']['linear']):10.3f} "
                      f"{max(r['rms_y_difference']):10.3f} "
                      f"{np.degrees(r['rms_u_difference_rad']):13.3f}")
     return "\n".join(lines)
 
 
-def study(design: dict, changes=DEFAULT_CHANGES, *, model: str = "detailed",
+def study(design: dict, *, changes=DEFAULT_CHANGES, model: str = "detailed",
           steps: int = DEFAULT_STEPS, open_loop: bool = True) -> tuple[dict, list[Response]]:
     """Every change of ``changes``; returns (record, responses)."""
     responses = [single_change(design, h, model=model, steps=steps, open_loop=open_loop)
@@ -237,8 +232,7 @@ def build_parser():
     from robustwalk.models import MODELS
 
     ap = make_parser("python -m studies.single_changes", __doc__.split("\n\n")[0])
-    ap.add_argument("--gain", default=None, metavar="FILE",
-                    help="the design JSON (default: the shipped design)")
+    add_gain_argument(ap, "walked on the robot and on its own linear map")
     ap.add_argument("--changes", type=_changes, default=DEFAULT_CHANGES, metavar="H,H,...",
                     help="ground changes (m), e.g. -0.05,0.03")
     ap.add_argument("--model", choices=MODELS, default="detailed", help="the robot model")
@@ -251,14 +245,13 @@ def build_parser():
 
 def body(args) -> int:
     from robustwalk.cli import UsageError, write_json
-    from robustwalk.controllers.outer import load_design, parse_design
+    from robustwalk.controllers.outer_design import DesignFileError, OuterDesign
 
     try:
-        design = load_design(args.gain)
-        parse_design(design)
-    except (OSError, ValueError) as exc:
+        design = OuterDesign.load(args.gain).record
+    except DesignFileError as exc:
         raise UsageError(f"--gain: {exc}") from None
-    record, responses = study(design, args.changes, model=args.model,
+    record, responses = study(design, changes=args.changes, model=args.model,
                               open_loop=not args.no_open_loop)
     if args.out is not None:
         out = make_output_dir(args.out)

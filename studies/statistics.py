@@ -2,6 +2,7 @@
 controller's rate, the exact McNemar test of two controllers walked on the same terrains (and
 every pair of a study's, :func:`paired`) with its power, and the mean first-passage time."""
 from __future__ import annotations
+from robustwalk.simulator.outcomes import Outcome
 
 import math
 
@@ -144,7 +145,8 @@ def paired(records: list[dict], controllers: list[str]) -> list[dict]:
     discordance rates were the observed ones (:func:`mcnemar_power`), with the terrains that
     would give it 80 %
     (:func:`runs_for_power`; None for equal rates)."""
-    fell = {(r["controller"], r["terrain_seed"]): r["outcome"] != "completed" for r in records}
+    fell = {(r["controller"], r["terrain_seed"]): r["outcome"] != Outcome.COMPLETED
+            for r in records}
     out = []
     for i, a in enumerate(controllers):
         for b in controllers[i + 1:]:

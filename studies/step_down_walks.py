@@ -1,14 +1,14 @@
-"""``python -m studies.step_down_walks``: the blind step-down walks of docs/controllers.md ("Step-down controller (Sec. 5.2)") on the
-detailed model: rw, and rw with SD switched in blind (``controllers.step_down.BlindStepDown``)
-with (5.15) or the stored Theta^SD, with and without Sec. 5.3's (B) swing raise and (C)
-transition step. Per walk: the verdict, the mode sequence, the steps walked after the drop,
-and of the step after the drop (the SD step) its torso peak-to-peak and the impact intensity
-(``robustwalk.impact``, Fig. 5.4) of the landing that began it (on the lower tread, t1) and of
-the one that ended it (t2); per step after the drop its mode, duration, torso peak-to-peak,
-min F_n, max |F_t/F_n| over the samples with F_n > 1 N, the fraction with F_n <= 1 N, peak
-|dq_T|, and how far the swing toe slid along the platform (behind the riser, its toe switch
-closed: the scuff of (B)) and its normal-force impulse there from 10 ms into the step on (the
-old stance toe's own unloading excluded).
+"""``python -m studies.step_down_walks``: the blind step-down walks of docs/controllers.md
+("Step-down controller (Sec. 5.2)") on the
+detailed model: rw, and rw with SD switched in blind (``controllers.step_down.BlindStepDown``) with
+(5.15) or the stored Theta^SD, with and without Sec. 5.3's (B) swing raise and (C) transition step.
+Per walk: the verdict, the mode sequence, the steps walked after the drop, and of the step after the
+drop (the SD step) its torso peak-to-peak and the impact intensity (``robustwalk.impact_intensity``,
+Fig. 5.4) of the landing that began it (on the lower tread, t1) and of the one that ended it (t2);
+per step after the drop its mode, duration, torso peak-to-peak, min F_n, max |F_t/F_n| over the
+samples with F_n > 1 N, the fraction with F_n <= 1 N, peak |dq_T|, and how far the swing toe slid
+along the platform (behind the riser, its toe switch closed: the scuff of (B)) and its normal-force
+impulse there from 10 ms into the step on (the old stance toe's own unloading excluded).
 
 ``--h4 SEED COUNT`` instead walks the App. H.4 terrains ``random:SEED`` .. ``random:SEED+COUNT-1``
 with rw and with BlindStepDown (stored Theta^SD, (B), (C)) and reports, per terrain, whether SD
@@ -34,11 +34,13 @@ from robustwalk.kinematics import height_change_estimate
 from robustwalk.controllers.step_down import THETA_THESIS, BlindStepDown, load_theta
 from robustwalk.gait import load_gait
 from robustwalk.gait.start import detailed_start
-from robustwalk.impact import landing_intensities
+from robustwalk.impact_intensity import landing_intensities
 from robustwalk.kinematics import toe_position
 from robustwalk.params import SAMPLE_PERIOD, MabelParams
 from robustwalk.simulator import DetailedModel, SimOptions, simulate
 from robustwalk.terrain import parse_terrain
+from robustwalk.walkspec import WalkSpec, run_walk
+from robustwalk.controllers.fsm_logic import Mode
 
 #: name -> (Theta^SD, (B), (C)); "rw" is rw alone
 CONTROLLERS = {
@@ -64,13 +66,13 @@ def controller(name: str, gait, sensing: str = "exact"):
 
 
 def walk(name: str, terrain: str, factor: int, steps: int = 10, sensing: str = "exact") -> dict:
-    gait = load_gait()
-    ter = parse_terrain(terrain)
-    riser_x = float(ter.risers()[0][0])
-    ctrl = controller(name, gait, sensing)
-    det, _ = detailed_start(gait, ter)
-    opts = SimOptions().refined("detailed", factor)
-    tr = simulate(DetailedModel(), ctrl, det, terrain=ter, steps=steps, options=opts)
+    def blind_step_down(gait, *, sensing, **_kw):  # the detailed model's law, fixed
+        return controller(name, gait, sensing)
+
+    spec = WalkSpec(model="detailed", controller=blind_step_down, terrain=terrain, steps=steps,
+                    sensing=sensing, refine=factor)
+    riser_x = float(spec.ground().risers()[0][0])
+    tr = run_walk(spec).trajectory
     n = len(tr.t) - 1
     # the step the landing on the lower tread began (the blind estimate, as BlindStepDown's)
     drop_step = next((k for k, r in enumerate(tr.step_start_readings)
@@ -129,8 +131,8 @@ def h4_pair(terrain: str, factor: int, steps: int) -> dict:
                              steps=steps, options=opts))
     a, b = runs
     same = a.u.shape == b.u.shape and bool(np.array_equal(a.u, b.u) and np.array_equal(a.q, b.q))
-    return {"terrain": terrain, "factor": factor, "sd_steps": [k for k, m in
-                                                              enumerate(b.step_modes) if m == "SD"],
+    sd_steps = [k for k, m in enumerate(b.step_modes) if m == Mode.SD]
+    return {"terrain": terrain, "factor": factor, "sd_steps": sd_steps,
             "bit_for_bit": same, "rw": [a.outcome, a.failure, a.steps],
             "blind_step_down": [b.outcome, b.failure, b.steps]}
 
@@ -145,7 +147,7 @@ def _list(text: str, option: str, kind=str) -> list:
     return values
 
 
-def study(terrains, controllers, factors, steps: int = 10, sensing: str = "exact") -> dict:
+def study(terrains, *, controllers, factors, steps: int = 10, sensing: str = "exact") -> dict:
     """Every (terrain, controller, factor) walk (:func:`walk`)."""
     return {"walks": [walk(c, t, f, steps, sensing) for t in terrains for c in controllers
                       for f in factors]}
@@ -213,7 +215,8 @@ def main(argv: list[str] | None = None) -> int:
                                  f"{args.h4!r}") from None
         announce_compilation()
         result = (h4_study(h4[0], h4[1], factors, args.steps) if h4 is not None
-                  else study(terrains, controllers, factors, args.steps, args.sensing))
+                  else study(terrains, controllers=controllers, factors=factors, steps=args.steps,
+                        sensing=args.sensing))
         emit_report(result, args.json, format_result)
         return 0
 

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 import time
 
@@ -26,11 +25,10 @@ from robustwalk.controllers.step_up import (DELTA_H, StepUp, StepUpApproach, Swi
                                             load_theta)
 from robustwalk.gait import load_gait
 from robustwalk.reflexes import theta_su as G
-from robustwalk.gait.start import detailed_start
 from robustwalk.kinematics import toe_position
 from robustwalk.params import MabelParams
-from robustwalk.simulator import DetailedModel, SimOptions, simulate
 from robustwalk.terrain import step
+from robustwalk.walkspec import WalkSpec, run_walk
 
 P_SYM = L.pack(MabelParams().symmetric())
 HEIGHTS = (0.10, 0.125)
@@ -67,18 +65,20 @@ class SwitchOnRise(SwitchAtStep):
 
 def detailed_walk(height: float, factor: int = 1, *, su: bool = True, approach: bool = False,
                   steps: int = STEPS, at: float | None = None) -> dict:
-    gait = load_gait()
     ground = step(height) if at is None else step(height, at=at)
-    kw = dict(law="pd", gamma_vc=GAMMA_VC_DETAILED, detailed_mods=True)
-    rw = RegularWalking(gait, **kw)
-    then = StepUp(gait, load_theta(), **kw) if su else RegularWalking(gait, **kw)
-    appr = StepUpApproach(gait, **kw) if approach else None
     x_r = float(ground.risers()[0][0])
-    ctrl = SwitchOnRise(rw, then, appr, x_r)
-    start, _ = detailed_start(gait, ground)
-    opts = SimOptions().refined("detailed", factor)
+
+    def switch_on_rise(gait, **_kw):  # the detailed model's law and modifications, fixed
+        kw = dict(law="pd", gamma_vc=GAMMA_VC_DETAILED, detailed_mods=True)
+        rw = RegularWalking(gait, **kw)
+        then = StepUp(gait, load_theta(), **kw) if su else RegularWalking(gait, **kw)
+        appr = StepUpApproach(gait, **kw) if approach else None
+        return SwitchOnRise(rw, then, appr, x_r)
+
     t0 = time.perf_counter()
-    tr = simulate(DetailedModel(), ctrl, start, terrain=ground, steps=steps, options=opts)
+    run = run_walk(WalkSpec(model="detailed", controller=switch_on_rise, terrain=ground,
+                            steps=steps, refine=factor))
+    tr, ctrl = run.trajectory, run.controller
     terminal = next((e for e in tr.events if e.get("terminal")), None)
     starts = [(float(toe_position(np.asarray(r.q, float), P_SYM, 0)[0]),
                float(toe_position(np.asarray(r.q, float), P_SYM, 0)[1]))
@@ -113,7 +113,8 @@ def design_comparison() -> dict:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m studies.step_up", description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m studies.step_up",
+                                 description=__doc__.split("\n")[0])
     ap.add_argument("--json", nargs="?", const="-", default=None, metavar="FILE")
     args = ap.parse_args(argv)
     out = {"design": design_comparison(), "detailed": []}
@@ -129,6 +130,7 @@ def main(argv=None) -> int:
         print(text)
     else:
         import os
+
         tmp = f"{args.json}.tmp{os.getpid()}"
         with open(tmp, "w") as f:  # never a half-written output: a temporary name, renamed
             f.write(text)

@@ -23,9 +23,9 @@ import numpy as np
 from joblib import Parallel, delayed
 from tqdm import tqdm
 
-from robustwalk.cli import (CommandFailed, UsageError, add_json_argument, add_solver_arguments, emit_json, make_output_dir,
-                     make_parser, number, output_dir, positive_float, positive_int, run_cli,
-                     save_figure, write_text)
+from robustwalk.cli import (CommandFailed, UsageError, add_json_argument, add_solver_arguments,
+                            emit_json, make_output_dir, make_parser, number, output_dir,
+                            positive_float, positive_int, run_cli, save_figure, write_text)
 from lmi.record import design_record
 from lmi.synthesis import Basis, SynthesisError, design
 from lmi.system import LinearMap, MapFileError, example_system_path, load_system_and_disturbance
@@ -79,7 +79,8 @@ def sweep(sys_: LinearMap, lam: float, sigma_w: float, points: int = 30, jobs: i
             "all_optimal": ok and all(p["status"] == "optimal" for p in out),
             "all_verified": ok and all(p["verified"] for p in out),
             "non_increasing": non_increasing,
-            "solve_time_median_s": float(np.median([p["solve_time_s"] for p in out if "solve_time_s" in p]))
+            "solve_time_median_s": float(np.median([p["solve_time_s"] for p in out
+                                                    if "solve_time_s" in p]))
             if ok else None}
 
 
@@ -113,7 +114,8 @@ def write_outputs(result: dict, out: Path, gamma_unit: str | None = None,
     w = csv.writer(buf)
     w.writerow(["nu_deg", "gamma_min", "status", "verified", "solve_time_s"])
     for p in result["points"]:
-        w.writerow([p["nu_deg"], p["gamma_min"], p["status"], p.get("verified"), p.get("solve_time_s")])
+        w.writerow([p["nu_deg"], p["gamma_min"], p["status"], p.get("verified"),
+                    p.get("solve_time_s")])
     write_text(out / "tradeoff.csv", buf.getvalue())
     files.append(str(out / "tradeoff.csv"))
     return files

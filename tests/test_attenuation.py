@@ -12,7 +12,6 @@ import csv
 import io
 import json
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -183,10 +182,13 @@ def test_the_files_and_the_json_report(runs):
 
 
 def test_a_gain_file_brings_its_gamma(tmp_path, capsys):
-    """--gain: gamma_min is reported and compared (rw ignores the gain: it has no outer
-    loop)."""
+    """--gain: the design file is read by its one reader (``OuterDesign``) and its gamma_min
+    is reported and compared (rw ignores the gain: it has no outer loop)."""
+    from robustwalk.controllers.outer_design import OuterDesign
+
+    record = {**OuterDesign.load().record, "gamma_min": 3.3, "nu_deg": 5.14}
     gain = tmp_path / "gain.json"
-    gain.write_text(json.dumps({"K": [[0.0] * 3] * 2, "gamma_min": 3.3, "nu_deg": 5.14}))
+    gain.write_text(json.dumps(record))
     code, out, err = _run(["--sequences", "1", "--steps", "2", "--model", "design",
                            "--no-progress", "--gain", str(gain), "--out", str(tmp_path / "o"),
                            "--json"], capsys)

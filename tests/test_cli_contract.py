@@ -25,9 +25,9 @@ import lmi.example as lmi_example
 import robustwalk.bench as bench_command
 import robustwalk.design as design_command
 import robustwalk.gait.__main__ as gait_command
-import robustwalk.gait.recovery_design as recovery_command
-import robustwalk.gait.step_down_design as step_down_command
-import robustwalk.gait.step_up_design as step_up_command
+import robustwalk.reflexes.optimise_recovery as recovery_command
+import robustwalk.reflexes.optimise_step_down as step_down_command
+import robustwalk.reflexes.optimise_step_up as step_up_command
 import robustwalk.params.__main__ as params_command
 import robustwalk.walk as walk_command
 import studies.attenuation as attenuation_command
@@ -68,7 +68,8 @@ COMMANDS = {
     "tradeoff": (tradeoff_command.main, ["--points", "2"]),
     "linear_verification": (lv_command.main, ["--runs", "20"]),
     "figures": (figures_command.main, ["--quick"]),
-    "convergence": (convergence_command.main, ["--terrains", "flat", "--factors", "1", "--steps", "1"]),
+    "convergence": (convergence_command.main, ["--terrains", "flat", "--factors", "1", "--steps",
+                                               "1"]),
     "random_terrain": (random_terrain_command.main, ["--runs", "1", "--model", "design",
                                                      "--no-progress"]),
     "falls": (falls_command.main, ["--model", "design"]),  # and a study's directory
@@ -300,7 +301,8 @@ BOUNDS = [
     ("walk", ["--steps", "100000"], "<= 1000"),
     ("walk", ["--thetas", "thesis"], "--thetas goes with --controller fsm"),
     ("walk", ["--controller", "fsm", "--thetas", "best"], "invalid choice: 'best'"),
-    ("courses", ["--controller", "rw", "--thetas", "thesis"], "--thetas goes with --controller fsm"),
+    ("courses", ["--controller", "rw", "--thetas", "thesis"],
+     "--thetas goes with --controller fsm"),
     ("step_up_design", ["--maxfev", "2"], "maxfev"),
     ("random_terrain", ["--runs", "100000"], "<= 10000"),
     ("random_terrain", ["--heights", "0.05:0.02"], "need 0 <= HMIN <= HMAX <= 0.5 m"),
@@ -368,7 +370,8 @@ def test_every_help_lists_the_exit_codes_and_the_defaults(capsys):
     for name, text in helps.items():
         assert "exit codes:" in text and "130 interrupted" in text, name
     assert "3 Theorem H.1 infeasible" in helps["lmi"]
-    assert "--points POINTS log-spaced" in helps["tradeoff"] and "(default: 30)" in helps["tradeoff"]
+    assert "--points POINTS log-spaced" in helps["tradeoff"]
+    assert "(default: 30)" in helps["tradeoff"]
     assert "default: the map file's lambda" in helps["tradeoff"]
     for default in ("(default: 500)", "(default: 100)", "(default: 0)",
                     "(default: results/linear_verification)"):
@@ -468,7 +471,8 @@ def _check_recovery_walks(report, _tmp):
 
 CHECKS = {"attenuation": _check_attenuation, "landings": _check_landings,
           "blind_steps": _check_blind_steps, "step_down_walks": _check_step_down_walks,
-          "recovery_walks": _check_recovery_walks, "roughness": _check_roughness, "figures": _check_figures, "walk": _check_walk, "bench": _check_bench,
+          "recovery_walks": _check_recovery_walks, "roughness": _check_roughness,
+          "figures": _check_figures, "walk": _check_walk, "bench": _check_bench,
           "random_terrain": _check_random_terrain, "falls": _check_falls}
 
 
@@ -604,7 +608,8 @@ def test_ctrl_c_while_a_command_is_still_importing_is_one_line_exit_130(package,
     as_main = ("import importlib.machinery, os, signal, sys, time; "
                "sys.modules['__main__'].__spec__ = importlib.machinery.ModuleSpec('{name}', None); "
                f"import {layer}; ")
-    code = as_main.format(name=f"{package}.cmd") + "os.kill(os.getpid(), signal.SIGINT); time.sleep(30)"
+    code = (as_main.format(name=f"{package}.cmd")
+            + "os.kill(os.getpid(), signal.SIGINT); time.sleep(30)")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, timeout=60, cwd=ROOT)
     assert done.returncode == 130
     assert done.stderr.decode().strip().splitlines() == [f"python -m {package}.cmd: interrupted"]

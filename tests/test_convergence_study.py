@@ -11,8 +11,9 @@ from studies import convergence
 def test_reduced_convergence_study_agrees(capsys):
     """A step-up that trips and a step-down that completes: the same verdict, distance within
     1 cm and post-impact states within the study's tolerances at the default step and half of it."""
-    code = convergence.main(["--terrains", "step:0.10,step:-0.10", "--factors", "1,2", "--steps", "6",
-                             "--json"])
+    code = convergence.main(
+        ["--terrains", "step:0.10,step:-0.10", "--factors", "1,2", "--steps", "6", "--json"]
+    )
     assert code == 0
     out = json.loads(capsys.readouterr().out)
     assert out["all_agree"] and out["all_states_agree"]

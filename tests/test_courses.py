@@ -6,16 +6,16 @@ files, the figure)."""
 from __future__ import annotations
 
 import json
-from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
+import studies.course_placement as P
 import studies.courses as study
 from robustwalk.controllers.fsm_logic import S_EARLY, q_early_for
 from robustwalk.gait import load_gait
-from robustwalk.simulator import mode_sequence_of
+from robustwalk.simulator import compress_modes, mode_sequence_of
 from robustwalk.terrain import COURSES, from_profile
 
 #: q_early of the stored gait (``fsm_logic.q_early_for``)
@@ -38,34 +38,34 @@ def _straight_swing(n=101, knee_ahead=0.2):
     s = np.linspace(0.0, 1.0, n)
     toe = np.column_stack((0.5 * s, np.full(n, 0.05)))
     knee = toe + np.array([knee_ahead, 0.45])
-    return study.SwingPath(s, np.zeros(n), toe, knee, stance_toe_x=0.0)
+    return P.SwingPath(s, np.zeros(n), toe, knee, stance_toe_x=0.0)
 
 
 def test_a_corner_above_the_toe_is_met_by_the_shin_one_below_by_the_toe():
     path = _straight_swing()  # toe samples 5 mm apart
     # a 10 cm corner at x = 0.3: the shin's front at x = 0.3 is below 10 cm once the toe is
     # within 0.2 * 0.05 / 0.45 = 2.2 cm behind it
-    i, part = study.first_meeting(path, 0.3, 0.10)
+    i, part = P.first_meeting(path, 0.3, 0.10)
     behind = 0.2 * 0.05 / 0.45
     assert part == "shin"
     assert 0.3 - behind < path.toe[i, 0] <= 0.3 - behind + 0.005 + 1e-9
     # a shin leaning forward (knee behind the toe) cannot meet a corner ahead: the toe runs
     # into the face, at the first sample at or past it
     lean = _straight_swing(knee_ahead=-0.05)
-    i, part = study.first_meeting(lean, 0.3, 0.10)
+    i, part = P.first_meeting(lean, 0.3, 0.10)
     assert part == "toe" and path.toe[i, 0] == pytest.approx(0.3)
-    assert study.first_meeting(lean, 0.3, 0.03) is None  # a rise below the toe's path
-    assert study.first_meeting(path, 0.6, 0.10) is None  # beyond the landing: never met
+    assert P.first_meeting(lean, 0.3, 0.03) is None  # a rise below the toe's path
+    assert P.first_meeting(path, 0.6, 0.10) is None  # beyond the landing: never met
 
 
 def test_place_riser_meets_at_the_target_phase_and_moves_it_monotonically():
     path = _straight_swing(1001)
-    xs = [study.place_riser(path, 0.10, s) for s in (0.3, 0.5, 0.7)]
+    xs = [P.place_riser(path, 0.10, s) for s in (0.3, 0.5, 0.7)]
     assert xs == sorted(xs)
     for x, target in zip(xs, (0.3, 0.5, 0.7)):
-        assert study.meeting_phase(path, x, 0.10) == pytest.approx(target, abs=0.003)
+        assert P.meeting_phase(path, x, 0.10) == pytest.approx(target, abs=0.003)
     with pytest.raises(ValueError):
-        study.place_riser(path, 0.10, 1.5)
+        P.place_riser(path, 0.10, 1.5)
 
 
 # --------------------------------------------------------------------------------------------
@@ -93,7 +93,7 @@ def test_mode_sequence_compresses_the_mode_events():
                            mode_changes=[{"mode": "RE"}, {"mode": "RE"}, {"mode": "SU"},
                                          {"mode": "RW"}])
     assert mode_sequence_of(traj.step_modes, traj.mode_changes) == ["RW", "RE", "SU", "RW"]
-    assert study.compress(["RW", "RW", "RE", "RC", "RC", "SU"]) == ["RW", "RE", "RC", "SU"]
+    assert compress_modes(["RW", "RW", "RE", "RC", "RC", "SU"]) == ["RW", "RE", "RC", "SU"]
 
 
 # --------------------------------------------------------------------------------------------
@@ -102,7 +102,7 @@ def test_mode_sequence_compresses_the_mode_events():
 
 @pytest.fixture(scope="module")
 def placement():
-    return study.placement_table()
+    return P.placement_table()
 
 
 def test_trip_courses_stand_where_rw_flat_walk_meets_them_in_the_phase_window(placement):
@@ -125,7 +125,7 @@ def test_trip_courses_stand_where_rw_flat_walk_meets_them_in_the_phase_window(pl
     assert np.diff(stairs.heights).tolist() == pytest.approx([0.10, 0.10])
 
 
-@pytest.mark.parametrize("name", list(study.TRIP_COURSES))
+@pytest.mark.parametrize("name", list(P.TRIP_COURSES))
 def test_on_the_course_rw_meets_the_riser_in_the_placed_phase(name, placement):
     """Walked on the course itself, rw's swing leg closes its first switch at the riser (shin
     or toe) at the phase the procedure placed (measured: equal to 1e-3; 0.005 is 2 mm of toe
@@ -141,7 +141,7 @@ def test_on_the_course_rw_meets_the_riser_in_the_placed_phase(name, placement):
     i = int(np.searchsorted(traj.t, first["t"]))
     s = phase(theta_of(traj.q[i, L.LA], traj.q[i, L.TORSO]), gait.theta_plus,
               gait.theta_minus)[0]
-    assert traj.step[i] == study.PLACEMENT.crossing_step
+    assert traj.step[i] == P.PLACEMENT.crossing_step
     assert s == pytest.approx(row["phase"], abs=0.005)
 
 
@@ -206,7 +206,7 @@ def test_a_short_course_writes_json_csv_and_its_figure(tmp_path, capsys):
 
 
 def test_bump7_with_rw_completes_five_steps_after_the_bump():
-    r = study.walk_course("bump7", "rw")
+    r = study.walk_course("bump7", controller="rw")
     assert r["outcome"] == "completed" and r["failure"] is None
     assert r["steps_after_last_obstacle"] >= study.STEPS_AFTER
     assert r["step_down_impacts"][0]["intensity_Ns"] is not None
@@ -216,7 +216,7 @@ def test_fsm_meets_the_early_trip_course_with_rapid_elevation_then_step_up():
     """The early-trip course is what its placement says to the FSM too: it trips early, RE
     lifts the foot onto the 10 cm top and SU takes the next step (Fig. 6.9), and the course
     completes (measured at h and h/16 alike, docs/studies.md)."""
-    r = study.walk_course("stepup10_early", "fsm")
+    r = study.walk_course("stepup10_early", controller="fsm")
     assert r["mode_sequence"][:3] == ["RW", "RE", "SU"]
     assert r["outcome"] == "completed"
     assert r["steps_after_last_obstacle"] >= study.STEPS_AFTER

@@ -93,7 +93,7 @@ def test_touchdown_bounces_are_counted_on_the_landing_toe():
 @pytest.fixture(scope="module")
 def step_down_walk():
     """rw on the detailed model over a blind 3 cm step-down 1 m ahead, 5 steps."""
-    from robustwalk.controllers import make_controller
+    from robustwalk.controllers.registry import make_controller
     from robustwalk.gait import load_gait
     from robustwalk.gait.start import detailed_start
     from robustwalk.simulator import DetailedModel, simulate

@@ -1,7 +1,6 @@
 """The stored gait: a verified periodic orbit of the design model under ``rw``."""
 
 import json
-import math
 
 import numpy as np
 import pytest

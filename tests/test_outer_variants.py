@@ -8,7 +8,7 @@ import pytest
 from poincare.regression import FittedMap, fit
 from poincare.rollouts import N_STATE, Dataset, section_reading
 from poincare.variants import Variant, design_matrices, parse_outputs
-from robustwalk.controllers import make_controller
+from robustwalk.controllers.registry import make_controller
 from robustwalk.controllers.outer import parse_design
 from robustwalk.controllers.outer_section import section_state
 from robustwalk.gait import load_gait

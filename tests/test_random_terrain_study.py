@@ -107,7 +107,7 @@ def test_a_run_completes_at_the_fifth_step_onto_the_flat():
     """On flat floor, judged against a terrain whose only riser is at x = 1 m: the run
     completes at the step whose start is the fifth with the stance toe beyond 1 m (the design
     model's stance-toe anchor, read independently of the study's kinematics)."""
-    from robustwalk.controllers import make_controller
+    from robustwalk.controllers.registry import make_controller
     from robustwalk.gait import load_gait
     from robustwalk.gait.start import design_start
     from robustwalk.simulator import DesignModel
@@ -139,7 +139,7 @@ def one_millimetre_drop(monkeypatch):
 
 
 def test_a_completed_walk_is_recorded_at_its_fifth_flat_step(one_millimetre_drop):
-    record = study.walk_run(0, 0, "rw", "design")
+    record = study.walk_run(0, terrain_seed=0, controller="rw", model="design")
     assert record["outcome"] == "completed" and record["cause"] is None
     assert record["steps_requested"] == math.ceil(1.0 / study.STEP_LENGTH_LOWER) + 5
     # 0.39 m steps from x = 0: the toe is beyond 1 m from the third step start on
@@ -151,11 +151,11 @@ def test_a_completed_walk_is_recorded_at_its_fifth_flat_step(one_millimetre_drop
 
 def test_a_walk_too_short_to_complete_is_given_more_steps(one_millimetre_drop, monkeypatch):
     monkeypatch.setattr(study, "STEP_LENGTH_LOWER", 2.0)  # 1 + 5 = 6 steps: one too few
-    record = study.walk_run(0, 0, "rw", "design")
+    record = study.walk_run(0, terrain_seed=0, controller="rw", model="design")
     assert record["outcome"] == "completed" and record["steps"] == 7
     assert record["steps_requested"] == 12
     monkeypatch.setattr(study, "MAX_WALK_STEPS", 6)  # and if it may not walk longer: stalled
-    record = study.walk_run(0, 0, "rw", "design")
+    record = study.walk_run(0, terrain_seed=0, controller="rw", model="design")
     assert (record["outcome"], record["cause"], record["steps"]) == ("fell", "stalled", 6)
 
 
@@ -462,8 +462,8 @@ def test_a_height_range_is_part_of_the_protocol_and_the_terrains(tmp_path):
     from robustwalk.terrain import H4_HEIGHTS
 
     out = tmp_path / "study"
-    rough = study.run_study(1, 9000, ["rw"], "design", out, progress=False,
-                            heights=(0.02, 0.065))
+    rough = study.run_study(1, seed=9000, controllers=["rw"], model="design", out=out,
+                            progress=False, heights=(0.02, 0.065))
     assert rough.summary["terrains"] == ["random:9000:0.02:0.065"]
     assert rough.summary["heights_m"] == [0.02, 0.065]
     record = json.loads(study.run_path(out, "design", "rw", 9000).read_text())
@@ -471,5 +471,6 @@ def test_a_height_range_is_part_of_the_protocol_and_the_terrains(tmp_path):
     assert "heights_m" not in study.protocol("design", "rw", H4_HEIGHTS)
     assert study.load_run(study.run_path(out, "design", "rw", 9000),
                           study.protocol("design", "rw")) is None  # another range: walk again
-    h4 = study.run_study(1, 9000, ["rw"], "design", out, progress=False)
+    h4 = study.run_study(1, seed=9000, controllers=["rw"], model="design", out=out,
+                         progress=False)
     assert h4.summary["terrains"] == ["random:9000"] and h4.summary["timing"]["walked_now"] == 1

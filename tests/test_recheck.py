@@ -24,7 +24,8 @@ def test_the_discordant_terrains_of_every_pair_are_checked_for_every_controller(
 
 def test_recheck_walks_the_study_again_and_recounts(tmp_path):
     out = tmp_path / "study"
-    random_terrain.run_study(2, 5, ["rw", "rw-clamped"], "design", out, progress=False)
+    random_terrain.run_study(2, seed=5, controllers=["rw", "rw-clamped"], model="design", out=out,
+                             progress=False)
     report = recheck(out, factor=2, falls=True, progress=False)
     summary = json.loads((out / "summary.json").read_text())
     falls = sum(r["counts"]["failures"] for r in summary["controllers"].values())

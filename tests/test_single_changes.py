@@ -53,7 +53,7 @@ def test_zero_gain_robot_walk_has_no_update_and_measures_eta():
     """Design model, K = 0: the robot's u is zero at every section, the linear loop's too, and
     the -3 cm landing shows in the measured eta."""
     from poincare.rollouts import section_reading
-    from robustwalk.controllers import make_controller
+    from robustwalk.controllers.registry import make_controller
     from robustwalk.controllers.outer_section import section_state
     from robustwalk.gait import load_gait
     from robustwalk.gait.start import design_start

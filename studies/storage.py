@@ -1,0 +1,48 @@
+"""Where a study's walks are kept, one home: one JSON record per walk under
+``DIR/runs/MODEL/CONTROLLER/SEED.json`` (a rerun walks only what is missing or was stored under
+another protocol) and the CSV table rebuilt from the records (``runs.csv``)."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from pathlib import Path
+
+from robustwalk.cli import make_output_dir, write_json
+
+
+def run_path(out: Path, model: str, controller: str, terrain_seed: int) -> Path:
+    return out / "runs" / model / controller / f"{terrain_seed}.json"
+
+
+def load_run(path: Path, expected_protocol: dict, fields) -> dict | None:
+    """A stored run, or None if it is missing, unreadable, of another protocol or lacks one
+    of ``fields`` (then it is walked again)."""
+    try:
+        record = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    if not isinstance(record, dict) or record.get("protocol") != expected_protocol:
+        return None
+    if any(field not in record for field in fields):
+        return None
+    return record
+
+
+def store_run(out: Path, record: dict) -> None:
+    path = run_path(out, record["model"], record["controller"], record["terrain_seed"])
+    make_output_dir(path.parent)
+    write_json(path, record)
+
+
+def runs_csv(records: list[dict], fields) -> str:
+    """The table of ``records``, one row each, columns ``fields`` (None empty, floats by repr:
+    every digit, so the table is the records)."""
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(fields)
+    for r in records:
+        writer.writerow(["" if r[f] is None else (repr(r[f]) if isinstance(r[f], float) else r[f])
+                         for f in fields])
+    return buf.getvalue()
