@@ -37,10 +37,14 @@ ROOT = Path(__file__).resolve().parents[1]
 OURS = ("robustwalk", "poincare", "lmi", "studies")
 ROBUSTWALK_COMMANDS = {"robustwalk.bench", "robustwalk.design", "robustwalk.walk",
                        "robustwalk.gait.__main__", "robustwalk.params.__main__",
-                       "robustwalk.gait.step_down_design", "robustwalk.gait.step_up_design",
-                       "robustwalk.gait.recovery_design"}
+                       "robustwalk.reflexes.optimise_step_down",
+                       "robustwalk.reflexes.optimise_step_up",
+                       "robustwalk.reflexes.optimise_recovery"}
 LMI_COMMANDS = {"lmi.__main__", "lmi.example"}
-CLI_LAYER = {"lmi.cli", "robustwalk.cli"}
+#: the command-line layer: argument types, exit codes, atomic writes, JSON; the reflex
+#: optimisations' frame; the studies' shared options and their stored runs (written atomically)
+CLI_LAYER = {"lmi.cli", "robustwalk.cli", "robustwalk.reflexes.command", "studies.options",
+             "studies.storage"}
 
 
 def _module_files() -> dict[str, Path]:
@@ -137,10 +141,13 @@ def test_the_command_lists_are_the_source():
     assert {m for m in _in("robustwalk") if _is_command(m)} == ROBUSTWALK_COMMANDS
     assert {m for m in _in("lmi") if _is_command(m)} == LMI_COMMANDS
     assert not [m for m in _in("poincare") if _is_command(m)]
-    # the studies' shared library (the rest of the package is commands): the per-step
-    # record, the statistics, the App. H result figures
-    assert [m for m in _in("studies") if m != "studies" and not _is_command(m)] == \
-        ["studies.appendix_h", "studies.per_step", "studies.statistics"]
+    # the studies' shared library (the rest of the package is commands and their command-line
+    # layer): the per-step record, the statistics, the riser placement, the figure style and
+    # the figures of App. H, the attenuation and the falls
+    assert [m for m in _in("studies") if m != "studies" and not _is_command(m)
+            and m not in CLI_LAYER] == \
+        ["studies.appendix_h", "studies.attenuation_figure", "studies.course_placement",
+         "studies.falls_figure", "studies.per_step", "studies.statistics", "studies.style"]
 
 
 def _libraries() -> list[str]:
@@ -171,10 +178,11 @@ def test_the_scanner_sees_imports_of_every_form():
     assert {"robustwalk.layout", "robustwalk.gait.section", "robustwalk.gait",
             "robustwalk.controllers.outputs", "lmi.cli", "lmi"} <= got
     assert "numpy" not in got
-    assert _violations(["robustwalk.controllers.base"], ["robustwalk.gait"],
-                       deps=lambda m: got) == ["robustwalk.controllers.base imports robustwalk.gait",
-                                               "robustwalk.controllers.base imports "
-                                               "robustwalk.gait.section"]
+    found = _violations(["robustwalk.controllers.base"], ["robustwalk.gait"],
+                        deps=lambda m: got)
+    assert found == ["robustwalk.controllers.base imports robustwalk.gait",
+                     "robustwalk.controllers.base imports "
+                     "robustwalk.gait.section"]
 
 
 def test_lmi_imports_only_lmi():
@@ -218,11 +226,80 @@ def test_poincare_can_use_the_section_without_the_optimiser():
 #: modules written by a generator (``scripts/generate_dynamics.py``), not by hand
 GENERATED = {"robustwalk.models._generated"}
 #: the longest a hand-written module may be: one topic, readable in one sitting
-MAX_MODULE_LINES = 600
+MAX_MODULE_LINES = 500
 
 
-def test_no_hand_written_module_is_over_600_lines():
+def test_no_hand_written_module_is_over_500_lines():
     long = {m: n for m, p in MODULES.items() if m not in GENERATED
             and (n := len(p.read_text().splitlines())) > MAX_MODULE_LINES}
     assert long == {}
     assert GENERATED <= set(MODULES)
+
+
+def _import_cycles(graph: dict | None = None) -> list[list[str]]:
+    """The circles of the import graph (strongly connected components of more than one
+    module). An edge from a module to a package that contains it is left out: importing a
+    sibling runs the package's ``__init__``, which is already being imported, so it is no
+    circle; every other import, lazy ones included, counts. ``graph``: module -> the modules
+    it imports (default: ours, read from the source)."""
+    import sys
+
+    if graph is None:
+        graph = {m: set(direct_imports(m)) for m in MODULES}
+    graph = {m: {d for d in deps if not _under(m, d)} for m, deps in graph.items()}
+    index, low, stack, on, cycles = {}, {}, [], set(), []
+    counter = [0]
+    limit = sys.getrecursionlimit()
+    sys.setrecursionlimit(max(limit, 10 * len(graph)))
+
+    def visit(v):
+        index[v] = low[v] = counter[0]
+        counter[0] += 1
+        stack.append(v)
+        on.add(v)
+        for w in graph[v]:
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                cycles.append(sorted(comp))
+
+    try:
+        for v in graph:
+            if v not in index:
+                visit(v)
+    finally:
+        sys.setrecursionlimit(limit)
+    return cycles
+
+
+def test_no_module_imports_a_module_that_imports_it_back():
+    assert _import_cycles() == []
+
+
+def test_the_cycle_finder_finds_a_circle_and_ignores_a_package_facade():
+    # a.handles imports a.adapters, which imports a.handles back (a lazy import counts too)
+    mutual = {"a": set(), "a.handles": {"a", "a.adapters"}, "a.adapters": {"a", "a.handles"}}
+    assert _import_cycles(mutual) == [["a.adapters", "a.handles"]]
+    # the package's __init__ importing its submodules, which import their package: no circle
+    facade = {"a": {"a.handles", "a.adapters"}, "a.handles": {"a"}, "a.adapters": {"a"}}
+    assert _import_cycles(facade) == []
+
+
+def test_the_layers_below_the_reflexes_never_import_them():
+    """The gait (its optimiser, section and start) sits below the reflex optimisations, which
+    walk it; the package's ``__init__`` of the controllers and its command-line facade
+    import no controller."""
+    assert _violations(_in("robustwalk.gait"), ["robustwalk.reflexes"]) == []
+    assert direct_imports("robustwalk.controllers") <= {"robustwalk"}
+    assert "robustwalk.gait" not in direct_imports("robustwalk.cli")
