@@ -246,8 +246,8 @@ def design_summary(rec: dict, out: Path, map_path: Path) -> str:
         f"wall time {ro['wall_s']:.1f} s",
         f"  verification {'passed' if v['passed'] else 'FAILED (' + ', '.join(failed) + ')'}: "
         f"{checks}",
-        f"  wrote {out} (the design: walk --controller rw+outer --gain {out.name}) and "
-        f"{map_path} (the map: python -m lmi --system {map_path.name})",
+        f"  wrote {out} (the design: walk --controller rw+outer --gain {out}) and "
+        f"{map_path} (the map: python -m lmi --system {map_path})",
     ])
 
 
