@@ -298,6 +298,7 @@ def test_the_shipped_design_is_theorem_h1_on_the_shipped_map_and_verified():
     """robustwalk/data/outer_design.json is `design --nu 5.14`'s output: its gain is Theorem
     H.1's on the map beside it (re-solved here), it passes the package's own verification,
     the fit meets held-out R^2(eta) >= 0.95, and rw+outer reads it."""
+    from lmi.record import design_record
     from lmi.synthesis import design
     from lmi.system import load_system_and_disturbance
     from lmi.verify import verify_design
@@ -307,8 +308,10 @@ def test_the_shipped_design_is_theorem_h1_on_the_shipped_map_and_verified():
     sys_, lam, sigma_w = load_system_and_disturbance(DEFAULT_MAP, None)
     assert lam == 0.05 and rec["nu_deg"] == pytest.approx(5.14)
     again = design(sys_, rec["nu_rad"], sigma_w)
+    # a re-solve is held to its objective and its own verification, not to its iterate: at
+    # gamma_min the certificate, and so K, need not be unique
     assert again.gamma_min == pytest.approx(rec["gamma_min"], rel=1e-5)
-    np.testing.assert_allclose(again.K, rec["K"], rtol=1e-3, atol=1e-6)
+    assert verify_design(design_record(sys_, again, lam))["passed"]
     assert verify_design(rec)["passed"]
     assert rec["fit"]["r2_holdout"] >= 0.95 and rec["rollouts"]["model"] == "detailed"
     assert parse_design(rec)["K"].shape == (2, len(rec["A"]))
