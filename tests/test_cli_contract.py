@@ -598,6 +598,10 @@ def test_the_first_compilation_of_our_code_is_announced_once():
     assert not jitcache._first_compilation(numba.njit(lambda x: x))  # not ours
 
 
+def _default_sigint():
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 @pytest.mark.parametrize("package, layer", [("robustwalk", "robustwalk.cli"), ("lmi", "lmi.cli"),
                                             ("studies", "robustwalk.cli")])
 def test_ctrl_c_while_a_command_is_still_importing_is_one_line_exit_130(package, layer):
@@ -610,12 +614,15 @@ def test_ctrl_c_while_a_command_is_still_importing_is_one_line_exit_130(package,
                f"import {layer}; ")
     code = (as_main.format(name=f"{package}.cmd")
             + "os.kill(os.getpid(), signal.SIGINT); time.sleep(30)")
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, timeout=60, cwd=ROOT)
+    # a child of a shell's background job (nohup, `&`) starts with SIGINT ignored, and then
+    # neither Python nor the layer installs a handler (as they should not): start it at default
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, timeout=60, cwd=ROOT,
+                          preexec_fn=_default_sigint)
     assert done.returncode == 130
     assert done.stderr.decode().strip().splitlines() == [f"python -m {package}.cmd: interrupted"]
     keeps = "print(signal.getsignal(signal.SIGINT) is signal.default_int_handler)"
     for program in (f"import signal, {layer}; {keeps}",
                     as_main.format(name="pytest.__main__") + keeps):
         plain = subprocess.run([sys.executable, "-c", program], capture_output=True, timeout=60,
-                               cwd=ROOT)
+                               cwd=ROOT, preexec_fn=_default_sigint)
         assert plain.stdout.decode().strip() == "True"
