@@ -224,13 +224,16 @@ def test_re_running_the_optimisation_from_the_stored_start_heads_for_the_stored_
     (``reflexes.theta_search``, "Regeneration on another machine"): from the stored start,
     with the stored budget, COBYLA spends the budget and keeps a point better than the start
     whose J is within REGENERATED_J_RTOL of the stored optimum's, and which is feasible or
-    near the infeasible stationary point that most last-bit-perturbed re-runs end at."""
+    near the infeasible stationary point that most last-bit-perturbed re-runs end at. It never
+    converges from this start: it spends the budget, or (another BLAS kernel) its trust radius
+    reaches TOL at that infeasible point."""
     from robustwalk.reflexes.theta_search import REGENERATED_J_RTOL, REGENERATED_MARGIN_FLOOR
 
     run = next(r for r in stored["runs"] if r["start"] == stored["start"])
     start = ThetaSD.from_dict(run["start_theta"])
     r = S.optimise_from(gait, start, maxfev=stored["maxfev_per_start"], d=stored_drop)
-    assert not r["converged"] and r["evaluations"] == stored["maxfev_per_start"]
+    assert not r["converged"] and r["evaluations"] <= stored["maxfev_per_start"]
+    assert r["budget_spent"] or not r["feasible"]
     rep = S.report(gait, r["theta"], stored_drop)
     assert rep["J_deg"] == pytest.approx(stored["objective"]["J_deg"], rel=REGENERATED_J_RTOL)
     least = S.scaled_margins(rep["figures"]).min()

@@ -48,13 +48,15 @@ class ThetaSearch:
     n_feasible: int  # of which feasible
     seconds: float  # s, wall time of the search
     evaluated: tuple  # the figures of every point walked, in order
-    converged: bool = False  # COBYLA stopped by its trust-region rule (not by the budget)
+    converged: bool = False  # COBYLA stopped by its trust-region rule at a feasible point
+    budget_spent: bool = False  # COBYLA stopped by the budget (maxfev function calls)
 
     def result(self, **extra) -> dict:
         """The design modules' result dict (``extra`` entries before the wall time)."""
         return {"theta": self.theta, "figures": self.figures, "feasible": self.feasible,
                 "evaluations": self.evaluations, "n_feasible": self.n_feasible,
-                "converged": self.converged, **extra, "seconds": self.seconds}
+                "converged": self.converged, "budget_spent": self.budget_spent, **extra,
+                "seconds": self.seconds}
 
 
 def cobyla_search(start, figures_of: Callable[[object], dict],
@@ -92,9 +94,11 @@ def cobyla_search(start, figures_of: Callable[[object], dict],
         physical = [k for k in order if memo[k][2][-2:].min() >= 0.0]
         key = max(physical, key=lambda k: memo[k][2].min())
     th, fig, _ = memo[key]
-    # success: the trust radius reached TOL; a spent budget is no success (every scipy COBYLA)
+    # success: the trust radius reached TOL at a feasible point; a spent budget is no success,
+    # nor is a trust radius that reaches TOL at an infeasible point (every scipy COBYLA)
     return ThetaSearch(th, fig, bool(feas), len(order), len(feas), elapsed,
-                       tuple(memo[k][1] for k in order), converged=bool(res.success))
+                       tuple(memo[k][1] for k in order), converged=bool(res.success),
+                       budget_spent=int(res.nfev) >= maxfev)
 
 
 # --- the frame of a design: starts, margins, report, the stored result ------------------------
