@@ -45,6 +45,9 @@ G_LAMBDA_A, G_LAMBDA_B, G_N, G_K_GROUND = 14, 15, 16, 17
 G_SIGMA0, G_SIGMA1, G_ALPHA0, G_ALPHA2 = 18, 19, 20, 21
 G_USE_PRELOAD = 22
 G_STOP_PUSHES_ONLY = 23
+#: the detailed model's integrator (``INTEGRATOR_*``), set per walk from ``SimOptions``
+G_INTEGRATOR = 24
+INTEGRATOR_RK4, INTEGRATOR_ETDRK4 = 0.0, 1.0
 GLOBAL_SIZE = 32
 
 # --- leg block of P ------------------------------------------------------------------------------

@@ -120,7 +120,7 @@ def test_standing_weight_on_toes():
 def test_halving_the_step_changes_positions_little():
     """0.5 s of the rocking stance: positions with the default step and half of it agree to 1e-4."""
     model, state, ctrl = _standing()
-    n_sub = S.SimOptions().detailed_substeps
+    n_sub = S.SimOptions().substeps("detailed")
     a = S.simulate(model, ctrl, state, duration=0.5)
     b = S.simulate(model, ctrl, state, duration=0.5,
                    options=S.SimOptions(detailed_substeps=2 * n_sub))
@@ -300,7 +300,7 @@ def test_contact_rate_is_the_lugre_damping_on_the_toes_effective_mass():
     assert Dm.contact_rate(x, P, xs, hs) == pytest.approx(max(tangential, normal), rel=1e-6)
     # pressed ten times deeper (several kN): the default step is divided
     x[L.HIP_Y] -= 9 * depth
-    h = S.SimOptions().sample_period / S.SimOptions().detailed_substeps
+    h = S.SimOptions().sample_period / S.SimOptions().substeps("detailed")
     assert Dm.contact_rate(x, P, xs, hs) * h > Dm.CONTACT_RATE_STEP
 
 

@@ -17,7 +17,7 @@ from robustwalk.models import forces
 from robustwalk.params import MabelParams
 from robustwalk.simulator import DetailedModel, SimOptions, simulate
 
-DEFAULT_STEP = SimOptions().sample_period / SimOptions().detailed_substeps
+DEFAULT_STEP = SimOptions().sample_period / SimOptions().substeps("detailed")
 SWING_BSP = L.LEG_BLOCK + L.BSP  # the right leg swings in the first step
 N = L.N_DETAILED
 

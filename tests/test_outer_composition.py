@@ -113,7 +113,7 @@ def test_a_walk_spec_checks_every_field_once():
         WalkSpec(terrain="bumpy")
     spec = WalkSpec(model="detailed", controller="rw+outer", refine=4)
     assert isinstance(spec.gain, OuterDesign)  # the design read once, when the spec is made
-    assert spec.sim_options().detailed_substeps == 4 * WalkSpec().options.detailed_substeps
+    assert spec.sim_options().substeps("detailed") == 4 * WalkSpec().options.substeps("detailed")
 
 
 def test_walk_spec_runs_the_walk_it_describes(gait):

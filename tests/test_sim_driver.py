@@ -259,7 +259,7 @@ def test_slip_needs_the_stance_toe_sliding_with_saturated_bristles(det_start):
         y[2 * N] = d  # the left (stance) toe's bristles
         track = np.array([toe_x - 0.05, toe_x, 0.0, 0.0])  # the step began 5 cm away
         u = np.zeros(4)
-        n_sub = opts.detailed_substeps
+        n_sub = opts.substeps("detailed")
         *_, flags = F.detailed_period(y, out, u, False, model.P, xs, hs, empty, empty,
                                       opts.sample_period / n_sub, n_sub, 1e-3, 0.0, track,
                                       limits)

@@ -298,7 +298,7 @@ def test_the_blind_20cm_verdict_is_the_same_at_a_sixteenth_of_the_integration_st
         c = BlindStepDown(gait, THETA_THESIS, law="pd", gamma_vc=GAMMA_VC_DETAILED,
                           detailed_mods=True)
         start, _ = detailed_start(gait, ground)
-        opts = SimOptions(detailed_substeps=SimOptions().detailed_substeps * factor)
+        opts = SimOptions(detailed_substeps=SimOptions().substeps("detailed") * factor)
         runs.append(simulate(DetailedModel(), c, start, terrain=ground, steps=9, options=opts))
     a, b = runs
     assert a.outcome == b.outcome == "completed" and a.step_modes == b.step_modes

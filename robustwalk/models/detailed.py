@@ -24,115 +24,14 @@ import numpy as np
 from robustwalk import layout as L
 from robustwalk._linalg import cholesky, cholesky_solve
 from robustwalk.kinematics import toe, toe_motion, toe_position, toe_xy
-from robustwalk.models.ground_contact import _add_toe_contact, ground_force, shin_contact
-from robustwalk.models.forces import (add_cable_forces, add_motor_and_friction,
-                                      spring_torque_soft, stop_engaged, stop_entry_time,
-                                      stop_has_dampers, stop_relax, stop_torque)
+from robustwalk.models.ground_contact import ground_force
+from robustwalk.models.forces import (stop_engaged, stop_entry_time,
+                                      stop_has_dampers, stop_relax)
 from robustwalk.models.rigid_body import mass_matrix_and_bias
+from robustwalk.models.exponential_step import contact_mask, etdrk4, frozen_damping_holds
+from robustwalk.models.detailed_dynamics import (  # noqa: F401  (the model's API)
+    N_STATE, NOT_HELD, _held_rates, _rates, contact_outputs, dynamics, equations_of_motion)
 from robustwalk.terrain import height_at, penetration
-
-N_STATE = 2 * L.N_DETAILED + 2
-@nb.njit(cache=True)
-def equations_of_motion(x, u, P, xs, hs, ex, ey, soft):
-    """The pieces of (3.15)-(3.16), ``M ddq = rhs``: M, rhs, the bristle rates (3.25) and the
-    contact outputs [Fx_L, Fy_L, Fx_R, Fy_R, shin_L, shin_R] (world-frame toe forces, then the
-    shin contact force sizes). ``soft`` leaves out the hard stop's dampers."""
-    n = L.N_DETAILED
-    q = x[:n]
-    dq = x[n:2 * n]
-    M, h = mass_matrix_and_bias(q, dq, P)
-    gam = np.zeros(n)
-    add_motor_and_friction(dq, u, P, gam)
-    out = np.zeros(6)
-    dd = np.zeros(2)
-    for leg in range(2):
-        base = L.LEG_BLOCK * leg
-        add_cable_forces(q, dq, P, leg, gam)
-        qb, dqb = q[base + L.BSP], dq[base + L.BSP]
-        tau = spring_torque_soft(qb, dqb, P, leg)
-        if not soft:
-            tau += stop_torque(qb, dqb, P)
-        gam[base + L.BSP] += tau
-        fx, fy, dd[leg] = _add_toe_contact(q, dq, x[2 * n + leg], P, xs, hs, leg, gam)
-        out[2 * leg] = fx
-        out[2 * leg + 1] = fy
-        if ex.shape[0] > 0:
-            gs, fs = shin_contact(q, dq, P, ex, ey, leg)
-            gam += gs
-            out[4 + leg] = fs
-    for j in range(n):  # the right-hand side gam - h, in gam's own array
-        gam[j] -= h[j]
-    return M, gam, dd, out
-
-
-@nb.njit(cache=True)
-def _held_rates(acc, Lf, held_rows):
-    """Accelerations with the pulleys in ``held_rows`` (-1: unused slot) held at their rates:
-    ``acc - M^-1 E lam`` with ``E' (acc - M^-1 E lam) = 0``. ``lam`` is the stop's reaction that
-    holds them (Gauss's principle), returned in the slots' order."""
-    n = acc.shape[0]
-    lam = np.zeros(2)
-    if held_rows[0] < 0 and held_rows[1] < 0:
-        return acc, lam
-    k = 0
-    cols = np.zeros((2, n))
-    rows = np.zeros(2, np.int64)
-    for r in held_rows:
-        if r >= 0:
-            e = np.zeros(n)
-            e[r] = 1.0
-            cols[k] = cholesky_solve(Lf, e)
-            rows[k] = r
-            k += 1
-    if k == 0:
-        return acc, lam
-    if k == 1:
-        lam[0] = acc[rows[0]] / cols[0, rows[0]]
-    else:
-        s11, s12 = cols[0, rows[0]], cols[1, rows[0]]
-        s21, s22 = cols[0, rows[1]], cols[1, rows[1]]
-        det = s11 * s22 - s12 * s21
-        lam[0] = (s22 * acc[rows[0]] - s12 * acc[rows[1]]) / det
-        lam[1] = (s11 * acc[rows[1]] - s21 * acc[rows[0]]) / det
-    out = acc.copy()
-    for j in range(k):
-        for i in range(n):
-            out[i] -= cols[j, i] * lam[j]
-    # a pair of slots used in order: lam[j] belongs to the j-th used slot
-    res = np.zeros(2)
-    j = 0
-    for slot in range(2):
-        if held_rows[slot] >= 0:
-            res[slot] = lam[j]
-            j += 1
-    return out, res
-
-
-@nb.njit(cache=True)
-def _rates(x, u, P, xs, hs, ex, ey, soft, held_rows, Lf_known):
-    """dx/dt with the pulley rates in ``held_rows`` held, the contact outputs and the stop's
-    reaction that holds them. ``Lf_known``: M's Cholesky factor at these positions if known
-    (else an empty array)."""
-    n = L.N_DETAILED
-    M, rhs, dd, out = equations_of_motion(x, u, P, xs, hs, ex, ey, soft)
-    Lf = Lf_known if Lf_known.shape[0] > 0 else cholesky(M)
-    acc, lam = _held_rates(cholesky_solve(Lf, rhs), Lf, held_rows)
-    dx = np.empty(N_STATE)
-    dx[:n] = x[n:2 * n]
-    dx[n:2 * n] = acc
-    dx[2 * n] = dd[0]
-    dx[2 * n + 1] = dd[1]
-    return dx, out, lam
-
-
-NOT_HELD = np.array([-1, -1], np.int64)
-
-
-@nb.njit(cache=True)
-def dynamics(x, u, P, xs, hs, ex, ey, soft):
-    """dx/dt of (3.15)-(3.16) and the contact outputs (see :func:`equations_of_motion`)."""
-    dx, out, _ = _rates(x, u, P, xs, hs, ex, ey, soft, NOT_HELD, np.zeros((0, 0)))
-    return dx, out
 
 
 @nb.njit(cache=True)
@@ -251,8 +150,10 @@ MIN_SQRT_RATE = 1.0e-3  # m/s: below it the sqrt damping's slope is taken at thi
 
 
 @nb.njit(cache=True)
-def _contact_rate(x, P, xs, hs, G):
-    """:func:`contact_rate` with the toes' mobility ``G`` (:func:`contact_mobility`) given."""
+def _contact_rate(x, P, xs, hs, G, with_damping):
+    """:func:`contact_rate` with the toes' mobility ``G`` (:func:`contact_mobility`) given;
+    without the LuGre damping's rate if not ``with_damping`` (an exponential step takes it
+    exactly)."""
     n = L.N_DETAILED
     q = x[:n]
     dq = x[n:2 * n]
@@ -271,7 +172,9 @@ def _contact_rate(x, P, xs, hs, G):
         inv_t = tx * tx * gxx + 2.0 * tx * ty * gxy + ty * ty * gyy
         inv_n = nx * nx * gxx + 2.0 * nx * ny * gxy + ny * ny * gyy
         vt = vx * tx + vy * ty
-        tangential = damping * fn * inv_t + abs(vt) * P[L.G_SIGMA0] / P[L.G_ALPHA0]
+        tangential = abs(vt) * P[L.G_SIGMA0] / P[L.G_ALPHA0]
+        if with_damping:
+            tangential += damping * fn * inv_t
         zn = depth ** expo
         stiffness = expo * depth ** (expo - 1.0) * (P[L.G_K_GROUND] + P[L.G_LAMBDA_A] * dz)
         slope = zn * (P[L.G_LAMBDA_A] + P[L.G_LAMBDA_B] / (2.0 * math.sqrt(max(abs(dz),
@@ -291,7 +194,7 @@ def contact_rate(x, P, xs, hs):
     1e4 1/s; a light toe with its spring pulley free can be faster."""
     n = L.N_DETAILED
     M, _ = mass_matrix_and_bias(x[:n], x[n:2 * n], P)
-    return _contact_rate(x, P, xs, hs, contact_mobility(x, P, cholesky(M)))
+    return _contact_rate(x, P, xs, hs, contact_mobility(x, P, cholesky(M)), True)
 
 
 @nb.njit(cache=True)
@@ -303,12 +206,13 @@ def _analyse(x, u, P, xs, hs, ex, ey, held):
     Lf = cholesky(M)
     acc = cholesky_solve(Lf, rhs)
     engaged, forcing = _stop_forcing(x, acc, Lf, P, held)
-    return _contact_rate(x, P, xs, hs, contact_mobility(x, P, Lf)), engaged, forcing, Lf
+    return _contact_rate(x, P, xs, hs, contact_mobility(x, P, Lf), True), engaged, forcing, Lf
 
 
 @nb.njit(cache=True)
-def _balanced_step(x, u, P, xs, hs, ex, ey, h, held, engaged, forcing, Lf):
-    """One step of h from x (analysed by :func:`_analyse`): RK4 where no stop is engaged,
+def _balanced_step(x, u, P, xs, hs, ex, ey, h, held, engaged, forcing, Lf, exponential):
+    """One step of h from x (analysed by :func:`_analyse`), by RK4 or, if ``exponential``, by
+    ETDRK4 (``models.exponential_step``; "RK4" below is either): RK4 where no stop is engaged,
     else the splitting of docs/model.md: the stop relaxes each engaged pulley's rate under the
     force on it (h/2), the rest moves with those rates held (RK4, h; the held rates' reaction
     is the stop's force), the stop relaxes them under the new force (h/2). Also returns M's
@@ -316,13 +220,19 @@ def _balanced_step(x, u, P, xs, hs, ex, ey, h, held, engaged, forcing, Lf):
     zero without an engaged stop): what the next step starts from."""
     rows = np.array([-1, -1], np.int64)
     if not (engaged[0] or engaged[1]):
-        y, _ = _rk4(x, u, P, xs, hs, ex, ey, h, rows, Lf)
+        if exponential:
+            y, _ = etdrk4(x, u, P, xs, hs, ex, ey, h, rows, Lf)
+        else:
+            y, _ = _rk4(x, u, P, xs, hs, ex, ey, h, rows, Lf)
         return y, np.zeros((0, 0)), np.zeros(2)
     for leg in range(2):
         if engaged[leg]:
             rows[leg] = L.LEG_BLOCK * leg + L.BSP
     y, Lf_start = _stop_half_step(x, engaged, forcing, held, P, 0.5 * h, Lf)
-    y, forcing_end = _rk4(y, u, P, xs, hs, ex, ey, h, rows, Lf_start)
+    if exponential:
+        y, forcing_end = etdrk4(y, u, P, xs, hs, ex, ey, h, rows, Lf_start)
+    else:
+        y, forcing_end = _rk4(y, u, P, xs, hs, ex, ey, h, rows, Lf_start)
     y, Lf_end = _stop_half_step(y, engaged, forcing_end, held, P, 0.5 * h, np.zeros((0, 0)))
     return y, Lf_end, forcing_end
 
@@ -332,15 +242,22 @@ def _balanced_step(x, u, P, xs, hs, ex, ey, h, held, engaged, forcing, Lf):
 # that loses 63 % in the step), and an oscillation's amplitude by 0.14 % per step.
 CONTACT_RATE_STEP = 1.0
 MAX_CONTACT_REFINEMENT = 64
+#: s: the exponential integrator's step where its frozen operator does not hold
+#: (``exponential_step.frozen_damping_holds``): RK4 at the reference integrator's default step
+FALLBACK_STEP = 1.25e-4
+#: rad/s (m/s): a larger change of a rate in one exponential step is divergence, not motion
+#: (motor rates reach ~1000 rad/s and change by < 100 in 1 ms even when a leg bounces)
+DIVERGED_RATE_CHANGE = 500.0
 
 
 @nb.njit(cache=True)
-def _step_once(x, u, P, xs, hs, ex, ey, h, engaged, forcing, Lf):
+def _step_once(x, u, P, xs, hs, ex, ey, h, engaged, forcing, Lf, exponential):
     """One step of h with a pulley that reaches its stop inside the step stopped there: the
     step is split at that instant, so the stop acts from the moment of contact. Also returns
     what the next step may start from (:func:`_balanced_step`; empty after a split)."""
     n = L.N_DETAILED
-    y, Lf_end, forcing_end = _balanced_step(x, u, P, xs, hs, ex, ey, h, -1, engaged, forcing, Lf)
+    y, Lf_end, forcing_end = _balanced_step(x, u, P, xs, hs, ex, ey, h, -1, engaged, forcing, Lf,
+                                            exponential)
     if stop_has_dampers(P):
         t_hit = h
         hit = -1
@@ -351,9 +268,11 @@ def _step_once(x, u, P, xs, hs, ex, ey, h, engaged, forcing, Lf):
                 if t < t_hit:
                     t_hit, hit = t, leg
         if hit >= 0:
-            y, _, _ = _balanced_step(x, u, P, xs, hs, ex, ey, t_hit, -1, engaged, forcing, Lf)
+            y, _, _ = _balanced_step(x, u, P, xs, hs, ex, ey, t_hit, -1, engaged, forcing, Lf,
+                                     exponential)
             _, eng2, forcing2, Lf2 = _analyse(y, u, P, xs, hs, ex, ey, hit)
-            y, _, _ = _balanced_step(y, u, P, xs, hs, ex, ey, h - t_hit, hit, eng2, forcing2, Lf2)
+            y, _, _ = _balanced_step(y, u, P, xs, hs, ex, ey, h - t_hit, hit, eng2, forcing2, Lf2,
+                                     exponential)
             Lf_end = np.zeros((0, 0))
     _relax_bristles(y, P, xs, hs)
     return y, Lf_end, forcing_end
@@ -381,41 +300,89 @@ def _carried_analysis(x, P, engaged, forcing, Lf):
 @nb.njit(cache=True)
 def _step_from(x, u, P, xs, hs, ex, ey, h, engaged, forcing, Lf, G):
     """One integration step of h (docs/model.md, "Integration"), starting from a carried
-    analysis if it is valid (:func:`_carried_analysis`), else from a fresh one; h is divided
-    into as many equal parts as the contacts' fastest rate needs (``CONTACT_RATE_STEP``),
+    analysis if it is valid (:func:`_carried_analysis`), else from a fresh one. By RK4, or by
+    ETDRK4 if P's integrator is it and its frozen operator describes the step (else RK4 in
+    steps of at most ``FALLBACK_STEP``). h is divided
+    into as many equal parts as the contacts' fastest rate needs (``CONTACT_RATE_STEP``; an
+    exponential step leaves out the LuGre damping it takes exactly),
     judged with the toes' mobility ``G`` of the period (:func:`contact_mobility`: the
     effective masses change little in 1 ms, the contact forces a lot). Returns the state and
     what the next step may start from."""
     if not _carried_analysis(x, P, engaged, forcing, Lf):
         _, engaged, forcing, Lf = _analyse(x, u, P, xs, hs, ex, ey, -1)
-    rate = _contact_rate(x, P, xs, hs, G)
+    if P[L.G_INTEGRATOR] == L.INTEGRATOR_ETDRK4:
+        if frozen_damping_holds(x, P, xs, hs, ex, ey, h):
+            y, engaged_end, forcing_end, Lf_end = _substeps(x, u, P, xs, hs, ex, ey, h, engaged,
+                                                            forcing, Lf, G, True)
+            # a contact that begins, ends or slides within the step is not what the operator
+            # frozen at its start described: the step is taken again by the fallback
+            if (frozen_damping_holds(y, P, xs, hs, ex, ey, h)
+                    and contact_mask(y, P, xs, hs) == contact_mask(x, P, xs, hs)
+                    and not _diverged(x, y)):
+                return y, engaged_end, forcing_end, Lf_end
+        # the fallback: RK4 as the reference takes it, in pieces of at most FALLBACK_STEP each
+        # divided by the contact-rate rule at its own start
+        pieces = int(math.ceil(h / FALLBACK_STEP - 1e-9))
+        if pieces > 1:
+            for _ in range(pieces):
+                if not _carried_analysis(x, P, engaged, forcing, Lf):
+                    _, engaged, forcing, Lf = _analyse(x, u, P, xs, hs, ex, ey, -1)
+                x, engaged, forcing, Lf = _substeps(x, u, P, xs, hs, ex, ey, h / pieces,
+                                                    engaged, forcing, Lf, G, False)
+            return x, engaged, forcing, Lf
+    return _substeps(x, u, P, xs, hs, ex, ey, h, engaged, forcing, Lf, G, False)
+
+
+@nb.njit(cache=True)
+def _diverged(x, y):
+    """Whether a step from x to y changed some rate by more than ``DIVERGED_RATE_CHANGE``: no
+    physical step of 1 ms does (a leg in the air with its spring pulley on the stop, stepped
+    whole, can), so it is taken again by the fallback."""
+    n = L.N_DETAILED
+    for j in range(n, 2 * n):
+        if not abs(y[j] - x[j]) <= DIVERGED_RATE_CHANGE:
+            return True
+    return False
+
+
+@nb.njit(cache=True)
+def _substeps(x, u, P, xs, hs, ex, ey, h, engaged, forcing, Lf, G, exponential):
+    """:func:`_step_from`'s step of h by one method, exponential or RK4, divided by the
+    contact-rate rule."""
+    rate = _contact_rate(x, P, xs, hs, G, not exponential)
     m = int(math.ceil(rate * h / CONTACT_RATE_STEP))
     if m <= 1:
-        y, Lf_end, forcing_end = _step_once(x, u, P, xs, hs, ex, ey, h, engaged, forcing, Lf)
+        y, Lf_end, forcing_end = _step_once(x, u, P, xs, hs, ex, ey, h, engaged, forcing, Lf,
+                                            exponential)
         return y, engaged, forcing_end, Lf_end
     m = min(m, MAX_CONTACT_REFINEMENT)
-    y, Lf_end, forcing_end = _step_once(x, u, P, xs, hs, ex, ey, h / m, engaged, forcing, Lf)
+    y, Lf_end, forcing_end = _step_once(x, u, P, xs, hs, ex, ey, h / m, engaged, forcing, Lf,
+                                        exponential)
     for _ in range(m - 1):
         if _carried_analysis(y, P, engaged, forcing_end, Lf_end):
             forcing, Lf = forcing_end, Lf_end
         else:
             _, engaged, forcing, Lf = _analyse(y, u, P, xs, hs, ex, ey, -1)
-        y, Lf_end, forcing_end = _step_once(y, u, P, xs, hs, ex, ey, h / m, engaged, forcing, Lf)
+        y, Lf_end, forcing_end = _step_once(y, u, P, xs, hs, ex, ey, h / m, engaged, forcing, Lf,
+                                            exponential)
     return y, engaged, forcing_end, Lf_end
 
 
 @nb.njit(cache=True)
 def _period_mobility(x, P):
+    """The toes' mobility at x and M's Cholesky factor there (the first step's, too)."""
     n = L.N_DETAILED
     M, _ = mass_matrix_and_bias(x[:n], x[n:2 * n], P)
-    return contact_mobility(x, P, cholesky(M))
+    Lf = cholesky(M)
+    return contact_mobility(x, P, Lf), Lf
 
 
 @nb.njit(cache=True)
 def step(x, u, P, xs, hs, ex, ey, h):
     """One integration step of h from x alone (a fresh analysis): see :func:`_step_from`."""
-    y, _, _, _ = _step_from(x, u, P, xs, hs, ex, ey, h, np.zeros(2, np.bool_), np.zeros(2),
-                            np.zeros((0, 0)), _period_mobility(x, P))
+    G, Lf = _period_mobility(x, P)
+    y, _, _, _ = _step_from(x, u, P, xs, hs, ex, ey, h, np.zeros(2, np.bool_), np.zeros(2), Lf,
+                            G)
     return y
 
 
@@ -450,8 +417,7 @@ def advance(x, u, P, xs, hs, ex, ey, h, n_sub, watch_leg):
     elapsed = 0.0
     engaged = np.zeros(2, np.bool_)
     forcing = np.zeros(2)
-    Lf = np.zeros((0, 0))
-    G = _period_mobility(x, P)
+    G, Lf = _period_mobility(x, P)  # Lf: what the first step carries (M's factor at x)
     for _ in range(n_sub):
         x_new, engaged, forcing, Lf = _step_from(x, u, P, xs, hs, ex, ey, h, engaged, forcing, Lf,
                                                  G)
@@ -474,11 +440,17 @@ def advance(x, u, P, xs, hs, ex, ey, h, n_sub, watch_leg):
                 if hi - lo < 1e-10:
                     break
             touchdown = elapsed + hi
+            if P[L.G_INTEGRATOR] == L.INTEGRATOR_ETDRK4 and hi < h:
+                # the contact force is not smooth at the landing and one long exponential step
+                # would straddle it: the step is divided there (what the next step carries
+                # from the undivided one no longer describes the state)
+                x_new = step(step(x, u, P, xs, hs, ex, ey, hi), u, P, xs, hs, ex, ey, h - hi)
+                engaged = np.zeros(2, np.bool_)
+                forcing = np.zeros(2)
+                Lf = np.zeros((0, 0))
         x = x_new
         elapsed += h
-    # the contact outputs at the end: they are the equations' own, no solve needed
-    _, _, _, out = equations_of_motion(x, u, P, xs, hs, ex, ey, True)
-    return x, out, touchdown, True
+    return x, contact_outputs(x, P, xs, hs, ex, ey), touchdown, True
 
 
 @nb.njit(cache=True)

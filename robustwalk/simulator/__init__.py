@@ -68,12 +68,13 @@ between the models) and :mod:`~robustwalk.simulator.driver` (the loop).
 from robustwalk.simulator.driver import simulate
 from robustwalk.simulator.handles import (DesignModel, DesignState, DetailedModel, DetailedState,
                                           design_to_detailed_state)
-from robustwalk.simulator.options import SimOptions
+from robustwalk.simulator.options import INTEGRATORS, Integrator, SimOptions
 from robustwalk.simulator.outcomes import (FAILURES, TERMINAL_EVENTS, TRIP_EVIDENCE,
                                            FailureCause, Outcome, failure_cause)
 from robustwalk.simulator.trajectory import Trajectory, compress_modes, mode_sequence_of
 
-__all__ = ["simulate", "SimOptions", "DesignModel", "DetailedModel", "DesignState",
+__all__ = ["simulate", "SimOptions", "Integrator", "INTEGRATORS", "DesignModel",
+           "DetailedModel", "DesignState",
            "DetailedState", "design_to_detailed_state", "Trajectory", "Outcome", "FailureCause",
            "FAILURES", "TERMINAL_EVENTS", "TRIP_EVIDENCE", "failure_cause", "compress_modes",
            "mode_sequence_of"]

@@ -246,7 +246,9 @@ class DetailedAdapter(ModelAdapter):
     def __init__(self, model: DetailedModel, state: DetailedState, terrain: Terrain,
                  opts: SimOptions):
         limits = model_limits(model, opts)
-        self.P = model.P
+        # a copy: the walk's integrator is written into it, the model stays as it was made
+        self.P = model.P.copy()
+        self.P[L.G_INTEGRATOR] = opts.integrator_code
         self.x = np.array(state.x, float)
         self.stance = state.stance
         self.xs, self.hs = terrain.as_arrays()
@@ -254,7 +256,7 @@ class DetailedAdapter(ModelAdapter):
         self.ex = np.ascontiguousarray(edges[:, 0]) if len(edges) else np.zeros(0)
         self.ey = np.ascontiguousarray(edges[:, 1]) if len(edges) else np.zeros(0)
         self.T = opts.sample_period
-        self.n_sub = opts.detailed_substeps
+        self.n_sub = opts.substeps("detailed")
         self.limits = limits
         _, self.out = Dm.dynamics(self.x, np.zeros(4), self.P, self.xs, self.hs, self.ex,
                                   self.ey, True)

@@ -4,15 +4,33 @@ measurements behind them)."""
 from __future__ import annotations
 
 import dataclasses
+import enum
 from dataclasses import dataclass
 
 import numpy as np
 
-from robustwalk.params import SAMPLE_PERIOD
+from robustwalk import layout as L
 from robustwalk.models import ModelName
+from robustwalk.params import SAMPLE_PERIOD
 
 #: the most integration steps per sample period (``with_step``): finer is hours per walk
 MAX_SUBSTEPS = 4096
+
+
+class Integrator(enum.StrEnum):
+    """The detailed model's integrators (docs/model.md, "Integration"), as ``walk
+    --integrator`` and every stored protocol spell them."""
+
+    RK4 = "rk4"  # classical RK4 on the contact-rate rule: the reference
+    ETDRK4 = "etdrk4"  # exponential RK4, the toes' LuGre damping exact (models.exponential_step)
+
+
+#: the detailed model's integrators by name
+INTEGRATORS = tuple(i.value for i in Integrator)
+#: each integrator's steps per sample period unless set (0.125 ms and 1 ms)
+DEFAULT_DETAILED_SUBSTEPS = {Integrator.RK4: 8, Integrator.ETDRK4: 1}
+#: the P code of each (``layout.G_INTEGRATOR``)
+INTEGRATOR_CODES = {Integrator.RK4: L.INTEGRATOR_RK4, Integrator.ETDRK4: L.INTEGRATOR_ETDRK4}
 
 
 @dataclass(frozen=True)
@@ -21,7 +39,9 @@ class SimOptions:
 
     sample_period: float = SAMPLE_PERIOD  # s, Sec. 2.4
     design_substeps: int = 1  # RK4 steps per sample, design model
-    detailed_substeps: int = 8  # RK4 steps per sample, detailed model (0.125 ms, see above)
+    detailed_integrator: str = Integrator.RK4  # the detailed model's (Integrator)
+    detailed_substeps: int | None = None  # its steps per sample (None: the integrator's
+    #                                        DEFAULT_DETAILED_SUBSTEPS)
     friction_limit: float = 1.0  # design model: |F_t / F_n| beyond this is a slip
     min_normal_force: float = 0.0  # N, design model: a stance-toe F_n at or below it ends the
     #                               walk unloaded (-inf: a reflex design reads F_n itself)
@@ -43,6 +63,31 @@ class SimOptions:
     record: bool = True
     compiled: bool = True  # run CompiledController kernels in the compiled sample loop
 
+    def __post_init__(self):
+        if self.detailed_integrator not in INTEGRATORS:
+            raise ValueError(f"unknown integrator {self.detailed_integrator!r}: expected one of "
+                             f"{', '.join(INTEGRATORS)}")
+        object.__setattr__(self, "detailed_integrator", Integrator(self.detailed_integrator))
+
+    @property
+    def integrator_code(self) -> float:
+        """The detailed model's integrator as P codes it (``layout.G_INTEGRATOR``)."""
+        return INTEGRATOR_CODES[self.detailed_integrator]
+
+    def with_integrator(self, integrator: str | None) -> "SimOptions":
+        """These options with the detailed model's integrator (None keeps it) at its own
+        default step."""
+        if integrator is None:
+            return self
+        return dataclasses.replace(self, detailed_integrator=integrator, detailed_substeps=None)
+
+    def integration(self, model: str) -> dict:
+        """How ``model`` is integrated, as a stored protocol records it."""
+        if model == ModelName.DESIGN:
+            return {"integrator": "rk4", "step_s": self.integration_step(model)}
+        return {"integrator": str(self.detailed_integrator),
+                "step_s": self.integration_step(model)}
+
     @property
     def stall_time(self) -> float:
         """Longest step (s) before a run that asked for steps ends ``stalled``."""
@@ -50,7 +95,11 @@ class SimOptions:
 
     def substeps(self, model: str) -> int:
         """Integration steps per sample period on ``model`` ("design" or "detailed")."""
-        return self.design_substeps if model == ModelName.DESIGN else self.detailed_substeps
+        if model == ModelName.DESIGN:
+            return self.design_substeps
+        if self.detailed_substeps is None:
+            return DEFAULT_DETAILED_SUBSTEPS[self.detailed_integrator]
+        return self.detailed_substeps
 
     def integration_step(self, model: str) -> float:
         """The integration step (s) on ``model``."""
