@@ -17,6 +17,7 @@ from robustwalk.cli import (add_gain_argument, UsageError, add_json_argument, em
 from robustwalk.controllers.fsm import THETA_SETS
 from robustwalk.controllers.registry import ALL_CONTROLLERS, OUTER_LOOP_CONTROLLERS
 from robustwalk.gait import load_gait
+from robustwalk.simulator.options import INTEGRATORS, SimOptions
 from robustwalk.walkspec import WALK_COMMAND_MAX_STEPS as MAX_STEPS
 from robustwalk.walkspec import WalkSpec, walk
 
@@ -56,8 +57,12 @@ def main(argv=None) -> int:
                         help="figure of the walk (.png, .pdf or .svg); may be repeated")
     parser.add_argument("--dt", type=positive_float, default=None, metavar="SECONDS",
                         help="integration step, a whole fraction of the 1 ms sample period "
-                             "(default 1e-3 design, 1.25e-4 detailed); to check a verdict, divide "
-                             "it")
+                             "(default 1e-3 design; detailed: the integrator's, rk4 1.25e-4, "
+                             "etdrk4 1e-3); to check a verdict, divide it")
+    parser.add_argument("--integrator", default=None, choices=INTEGRATORS,
+                        help="the detailed model's integrator (default "
+                             f"{SimOptions().detailed_integrator}; rk4 is the reference), at "
+                             "its own default step unless --dt is given")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     parser.add_argument("--thetas", default=None, choices=THETA_SETS,
                         help="fsm: the reflexes' Theta^SD, Theta^SU, Theta^RC: our design "
@@ -79,7 +84,8 @@ def main(argv=None) -> int:
         try:
             spec = WalkSpec(model=args.model, controller=args.controller, terrain=args.terrain,
                             steps=args.steps, sensing=args.sensing, law=args.law, gait=args.gait,
-                            gain=args.gain, thetas=args.thetas, dt=args.dt)
+                            gain=args.gain, thetas=args.thetas, dt=args.dt,
+                            integrator=args.integrator)
             if args.gait is not None:
                 load_gait(args.gait)  # a file that is not a gait: one line, before any walk
         except ValueError as exc:  # DesignFileError and GaitFileError are ValueErrors

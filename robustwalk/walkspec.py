@@ -63,6 +63,7 @@ from robustwalk.impact_intensity import IMPACT_WINDOW, landing_intensities
 from robustwalk.layout import DESIGN_NAMES
 from robustwalk.models import MODELS, ModelName
 from robustwalk.simulator import SimOptions, Trajectory, simulate
+from robustwalk.simulator.options import INTEGRATORS, Integrator
 from robustwalk import terrain as terrains
 from robustwalk.terrain import Terrain
 
@@ -99,6 +100,8 @@ class WalkSpec:
         stored optima).
     controller_options: further options of the controller (reflex parameters, thresholds:
         the builder's keyword arguments).
+    integrator: the detailed model's integrator (``simulator.INTEGRATORS``; None: the
+        simulator's default), at its own default step unless ``dt`` or ``refine`` say.
     dt: the integration step (s), a whole fraction of the 1 ms sample period; None: the
         simulator's default (``SimOptions``).
     refine: the default integration step divided by this (the one way a verdict is checked
@@ -117,6 +120,7 @@ class WalkSpec:
     gain: object = None
     thetas: str | None = None
     controller_options: object = field(default_factory=dict)
+    integrator: str | None = None
     dt: float | None = None
     refine: int = 1
     after_last_step: float = 0.0
@@ -161,6 +165,11 @@ class WalkSpec:
         put("controller_options", MappingProxyType(dict(self.controller_options)))
         if not isinstance(self.options, SimOptions):
             raise ValueError("options must be a SimOptions")
+        if self.integrator is not None:
+            if self.integrator not in INTEGRATORS:
+                raise ValueError(f"unknown integrator {self.integrator!r}: expected one of "
+                                 f"{', '.join(INTEGRATORS)}")
+            put("integrator", Integrator(self.integrator))
         if self.dt is not None and self.refine != 1:
             raise ValueError("give dt or refine, not both")
         if not (isinstance(self.after_last_step, (int, float)) and self.after_last_step >= 0):
@@ -173,8 +182,10 @@ class WalkSpec:
         return dataclasses.replace(self, **changes)
 
     def sim_options(self) -> SimOptions:
-        """The simulator's settings of this walk: ``options`` with ``refine`` and ``dt``."""
-        return self.options.refined(self.model, self.refine).with_step(self.model, self.dt)
+        """The simulator's settings of this walk: ``options`` with ``integrator``, ``refine``
+        and ``dt``."""
+        return (self.options.with_integrator(self.integrator).refined(self.model, self.refine)
+                .with_step(self.model, self.dt))
 
     def ground(self) -> Terrain:
         if isinstance(self.terrain, Terrain):
@@ -318,7 +329,8 @@ def walk_summary(run: WalkRun, spec: WalkSpec) -> dict:
         "model": model, "controller": controller, "terrain": spec.terrain_name,
         "sensing": spec.sensing,
         "law": ctrl.law,
-        "dt": dt, "outcome": traj.outcome, "failure": traj.failure, "steps": traj.steps,
+        "dt": dt, **spec.sim_options().integration(model),
+        "outcome": traj.outcome, "failure": traj.failure, "steps": traj.steps,
         "distance": traj.distance, "mean_speed": traj.mean_speed,
         "modes": list(traj.step_modes[:walked]),
         "torso_p2p_deg": traj.torso_p2p_deg()[:walked],

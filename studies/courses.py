@@ -241,7 +241,8 @@ def protocol(controller: str, model: str, sensing: str, dt, steps_after: int,
 
     return {"controller": controller, "model": model, "sensing": sensing,
             "thetas": (thetas or DEFAULT_THETAS) if controller == "fsm" else None,
-            "integration_step_s": opts.integration_step(model), "steps_after": steps_after,
+            "integration_step_s": opts.integration_step(model),
+            "integrator": opts.integration(model)["integrator"], "steps_after": steps_after,
             "completion": f"not fallen and {steps_after} completed steps begun with the "
                           "stance toe beyond the last riser",
             "event_step": f"the first step whose swing toe comes within {EVENT_REACH:g} m of "

@@ -64,9 +64,11 @@ def rough_steps(toes: list[float], first_riser: float, last_riser: float, fell: 
 
 
 def walk_long(walk: int, *, terrain_seed: int, controller: str, model: str, heights, risers: int,
-              gain=None, sensing: str = "exact", refine: int = 1) -> dict:
+              gain=None, sensing: str = "exact", refine: int = 1,
+              integrator: str | None = None) -> dict:
     """One first-passage walk (module docstring): its record. ``refine`` divides the
-    integration step (``SimOptions.refined``: the verdict walked again finer)."""
+    integration step (``SimOptions.refined``: the verdict walked again finer); ``integrator``
+    is the detailed model's (None: the default)."""
     from robustwalk import layout as L
     from robustwalk.controllers.registry import takes_gain
     from robustwalk.simulator.analysis import stance_toes
@@ -76,7 +78,8 @@ def walk_long(walk: int, *, terrain_seed: int, controller: str, model: str, heig
     t0 = time.perf_counter()
     spec = random_spec(terrain_seed, heights, risers)
     walk_spec = WalkSpec(model=model, controller=controller, terrain=spec, sensing=sensing,
-                         gain=gain if takes_gain(controller) else None, refine=refine)
+                         gain=gain if takes_gain(controller) else None, refine=refine,
+                         integrator=integrator)
     x = walk_spec.ground().risers()[0]
     first, last = float(x[0]), float(x[-1])
     steps = math.ceil(last / STEP_LENGTH_LOWER) + 3
@@ -132,7 +135,8 @@ def summarise(records: list[dict], controllers: list[str]) -> dict:
 def run_study(runs: int, *, seed: int, controllers: list[str], model: str = "detailed",
               heights=DEFAULT_HEIGHTS, risers: int = DEFAULT_RISERS, jobs: int = 1,
               backend_name: str = "loky", scheduler: str | None = None, gain=None,
-              progress: bool = True, sensing: str = "exact", refine: int = 1) -> dict:
+              progress: bool = True, sensing: str = "exact", refine: int = 1,
+              integrator: str | None = None) -> dict:
     """Every (terrain, controller) walked (module docstring); the summary: per controller the
     MFPT with its interval, the falls by cause, the halves check; and every walk's record in
     walk order (``walks``), whatever the backend, the workers or the order of completion."""
@@ -147,7 +151,8 @@ def run_study(runs: int, *, seed: int, controllers: list[str], model: str = "det
     with backend(backend_name, scheduler, jobs) as n_jobs:
         results = Parallel(n_jobs=n_jobs, return_as="generator_unordered")(
             delayed(walk_long)(i, terrain_seed=s, controller=c, model=model, heights=heights,
-                               risers=risers, gain=gain, sensing=sensing, refine=refine)
+                               risers=risers, gain=gain, sensing=sensing, refine=refine,
+                               integrator=integrator)
             for i, s, c in tasks)
         done = {}
         with tqdm(total=len(tasks), desc="first passage", unit="walk", file=sys.stderr,
@@ -156,7 +161,11 @@ def run_study(runs: int, *, seed: int, controllers: list[str], model: str = "det
                 done[(r["walk"], r["controller"])] = r
                 bar.update(1)
     records = [done[(i, c)] for i, _s, c in tasks]
-    return {"model": model, "sensing": sensing, "refine": int(refine), "runs": runs,
+    from robustwalk.simulator import SimOptions
+
+    return {"model": model, "sensing": sensing, "refine": int(refine),
+            "integration": SimOptions().with_integrator(integrator).refined(model, refine)
+                           .integration(model), "runs": runs,
             "seed": seed, "risers": risers, "heights_m": list(heights),
             "controllers": summarise(records, controllers),
             "counted": "steps on rough ground: from the first landing beyond the first riser "
@@ -241,7 +250,7 @@ def body(args) -> int:
                             heights=heights, risers=args.risers, jobs=args.jobs,
                             backend_name=args.backend, scheduler=args.scheduler, gain=args.gain,
                             progress=not args.no_progress, sensing=args.sensing,
-                            refine=args.refine)
+                            refine=args.refine, integrator=args.integrator)
     except BackendError as exc:
         raise UsageError(str(exc)) from None
     if args.out:

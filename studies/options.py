@@ -1,13 +1,14 @@
 """The command-line options every study of many walks shares, one home: how a study walks
-(``--model``, ``--sensing``, ``--gain``, ``--jobs``, ``--backend``, ``--scheduler``), its
-lists of names (``--controllers``) and riser-height ranges (``--heights``). Imported by the
-study commands only."""
+(``--model``, ``--integrator``, ``--sensing``, ``--gain``, ``--jobs``, ``--backend``,
+``--scheduler``), its lists of names (``--controllers``) and riser-height ranges
+(``--heights``). Imported by the study commands only."""
 
 from __future__ import annotations
 
 from robustwalk.cli import UsageError, add_gain_argument, number
 from robustwalk.controllers.interface import SENSING
 from robustwalk.models import MODELS
+from robustwalk.simulator.options import INTEGRATORS
 from robustwalk.terrain import parse_height_range
 
 
@@ -54,11 +55,14 @@ def check_gain(path: str) -> None:
 
 
 def add_walk_arguments(ap) -> None:
-    """How a study walks, the same on every study of many walks: --model, --sensing, --gain,
-    --jobs, --backend and --scheduler."""
+    """How a study walks, the same on every study of many walks: --model, --integrator,
+    --sensing, --gain, --jobs, --backend and --scheduler."""
     from poincare.parallel import add_backend_arguments
 
     ap.add_argument("--model", choices=MODELS, default="detailed", help="the robot model")
+    ap.add_argument("--integrator", choices=INTEGRATORS, default=None,
+                    help="the detailed model's integrator (default: the simulator's; a "
+                         "directory holds one kind)")
     ap.add_argument("--sensing", choices=SENSING, default="exact",
                     help="the controllers' readings: exact, or quantised encoders and "
                          "numerical rates")

@@ -135,3 +135,19 @@ def step_records(traj, ground, params, last_step: int, end_sample: int) -> dict:
     cols["same_sign_run"], cols["same_sign_change_m"] = same_sign_runs(cols["height_change_m"])
     return {name: [v if v is None or digits is None else round(v, digits) for v in cols[name]]
             for name, digits in PER_STEP_DECIMALS.items()}
+
+
+#: steps whose post-impact state a run's record keeps (``post_impact_states``)
+POST_IMPACT_STEPS = 3
+
+
+def post_impact_states(traj, steps: int = POST_IMPACT_STEPS) -> list[dict]:
+    """The state at the first sample of each of steps 1..``steps`` (after the impact that
+    started it, relabelled): ``{"t", "q", "dq"}`` each, for comparing two integrations."""
+    out = []
+    for t_step in traj.step_start_times[1:1 + steps]:
+        i = int(np.searchsorted(traj.t, t_step - 1e-9))
+        if i < len(traj.t):
+            out.append({"t": float(traj.t[i]), "q": traj.q[i].tolist(),
+                        "dq": traj.dq[i].tolist()})
+    return out

@@ -32,7 +32,6 @@ both fail on, says nothing about which controller is better.
 """
 from __future__ import annotations
 
-import hashlib
 import math
 import sys
 import time
@@ -47,6 +46,8 @@ from robustwalk.cli import (emit_report, UsageError, add_json_argument,
 from robustwalk.simulator.analysis import stance_toe_x
 from robustwalk.terrain import H4_HEIGHTS, random_spec
 from studies.per_step import ADDED_PER_STEP, PER_STEP_DECIMALS, step_records  # noqa: F401
+from studies.per_step import post_impact_states
+from studies.storage import design_digest, gait_digest  # noqa: F401  (the study API)
 from studies.statistics import paired, wilson_interval  # noqa: F401  (paired: the study API)
 # summary.json's causes: ``other`` there counts the simulator's other, stalled and numerical
 # (each also reported on its own, so none is hidden)
@@ -89,29 +90,21 @@ def terrain_seeds(seed: int, runs: int) -> list[int]:
     return [seed + i for i in range(runs)]
 
 
-def gait_digest() -> str:
-    from robustwalk.gait import GAIT_PATH
-
-    return hashlib.sha256(Path(GAIT_PATH).read_bytes()).hexdigest()[:16]
-
-
-def design_digest(gain=None) -> str:
-    """The first 16 hex digits of the sha256 of a design file (default: the shipped one)."""
-    from robustwalk.controllers.outer import DEFAULT_DESIGN
-
-    return hashlib.sha256(Path(gain or DEFAULT_DESIGN).read_bytes()).hexdigest()[:16]
-
-
 def protocol(model: str, controller: str, heights=H4_HEIGHTS, gain=None,
-             sensing: str = "exact") -> dict:
+             sensing: str = "exact", integrator: str | None = None,
+             dt: float | None = None) -> dict:
     """What a stored run was made under; a run stored under another protocol is redone. An
     outer-loop controller walks a design file (``gain``, default the shipped one), so its
     digest is part of the protocol; a riser-height range other than H.4's is too (so a
-    directory holds one range), and so is realistic sensing."""
+    directory holds one range), and so are realistic sensing and the integration (integrator
+    and step: a directory holds one kind)."""
+    from robustwalk.simulator import SimOptions
     from robustwalk.controllers.registry import OUTER_LOOP_CONTROLLERS
 
     out = {"version": PROTOCOL_VERSION, "model": model, "controller": controller,
-           "gait_sha256": gait_digest(), "flat_steps": FLAT_STEPS}
+           "gait_sha256": gait_digest(), "flat_steps": FLAT_STEPS,
+           "integration": SimOptions().with_integrator(integrator).with_step(model, dt)
+                          .integration(model)}
     if controller in OUTER_LOOP_CONTROLLERS:
         out["design_sha256"] = design_digest(gain)
     if tuple(heights) != H4_HEIGHTS:
@@ -150,13 +143,17 @@ def judge(traj, ground, params) -> dict:
 
 
 def walk_run(run: int, *, terrain_seed: int, controller: str, model: str,
-             heights=H4_HEIGHTS, gain=None, refine: int = 1, sensing: str = "exact") -> dict:
+             heights=H4_HEIGHTS, gain=None, refine: int = 1, sensing: str = "exact",
+             dt: float | None = None, options=None, integrator: str | None = None) -> dict:
     """Walk terrain ``random:terrain_seed`` (riser ``heights``, m) with ``controller`` on
     ``model`` (an outer-loop controller on the design file ``gain``, default the shipped one)
     and return the run's record (the row of runs.csv and what summary.json counts, plus the
     walk's wall time). ``refine`` divides the integration step (``SimOptions.refined``;
     ``studies.recheck`` walks a verdict again that way); ``sensing`` exact or realistic
-    (quantised encoders, numerical rates: ``controllers.base``)."""
+    (quantised encoders, numerical rates: ``controllers.base``); ``integrator`` the detailed
+    model's integrator, ``dt`` the integration step and ``options`` the simulator's settings
+    (``WalkSpec``'s; ``studies.integrator_agreement`` walks one terrain with two integrators
+    that way)."""
     from robustwalk import layout as L
     from robustwalk.controllers.registry import takes_gain
     from robustwalk.walkspec import WalkSpec, run_walk
@@ -164,7 +161,9 @@ def walk_run(run: int, *, terrain_seed: int, controller: str, model: str,
     t0 = time.perf_counter()
     spec = random_spec(terrain_seed, heights)
     walk_spec = WalkSpec(model=model, controller=controller, terrain=spec, sensing=sensing,
-                         gain=gain if takes_gain(controller) else None, refine=refine)
+                         gain=gain if takes_gain(controller) else None, refine=refine, dt=dt,
+                         integrator=integrator,
+                         **({} if options is None else {"options": options}))
     ground = walk_spec.ground()
     x, h_low, h_high = ground.risers()
     changes = np.diff(ground.heights)[np.diff(ground.heights) != 0.0]
@@ -223,9 +222,12 @@ def walk_run(run: int, *, terrain_seed: int, controller: str, model: str,
     # the steps of the run: for a fall up to the one it ended in, for a completed run up to
     # the last before the step at whose start it completed
     record["per_step"] = step_records(traj, ground, sim_model.params, k_end, end)
+    record["post_impact"] = post_impact_states(traj)
     record["steps_requested"] = steps
-    record["protocol"] = protocol(model, controller, heights, gain, sensing)
+    record["sim_time_s"] = t_end
+    record["protocol"] = protocol(model, controller, heights, gain, sensing, integrator, dt)
     record["refine"] = int(refine)
+    record["dt"] = dt
     record["wall_s"] = time.perf_counter() - t0
     return record
 
@@ -306,7 +308,8 @@ class TerrainStudy:
 def run_study(runs: int, *, seed: int, controllers: list[str], model: str, out: Path,
               jobs: int = 1, progress: bool = True, heights=H4_HEIGHTS,
               gain=None, backend_name: str = "loky",
-              scheduler: str | None = None, sensing: str = "exact") -> TerrainStudy:
+              scheduler: str | None = None, sensing: str = "exact",
+              integrator: str | None = None) -> TerrainStudy:
     """The App. H.4 study: walk every (terrain, controller) not stored yet in ``out``, store
     each as it ends, then rebuild runs.csv and summary.json from the stored runs.
 
@@ -337,6 +340,9 @@ def run_study(runs: int, *, seed: int, controllers: list[str], model: str, out: 
         cluster, ray); the results do not depend on it.
     sensing : {"exact", "realistic"}
         The controllers' readings (a directory holds one kind: it is in the protocol).
+    integrator : str, optional
+        The detailed model's integrator (``simulator.INTEGRATORS``; None: the default), at its
+        default step (in the protocol too).
 
     Returns
     -------
@@ -349,7 +355,7 @@ def run_study(runs: int, *, seed: int, controllers: list[str], model: str, out: 
     seeds = terrain_seeds(seed, runs)
     heights = tuple(float(h) for h in heights)
     gain = None if gain is None else str(gain)
-    protocols = {c: protocol(model, c, heights, gain, sensing) for c in controllers}
+    protocols = {c: protocol(model, c, heights, gain, sensing, integrator) for c in controllers}
     tasks = [(i, s, c) for i, s in enumerate(seeds) for c in controllers]
     stored = {}
     for _i, s, c in tasks:
@@ -364,7 +370,8 @@ def run_study(runs: int, *, seed: int, controllers: list[str], model: str, out: 
         with backend(backend_name, scheduler, jobs) as n_jobs:
             results = Parallel(n_jobs=n_jobs, return_as="generator_unordered")(
                 delayed(walk_run)(i, terrain_seed=s, controller=c, model=model,
-                                  heights=heights, gain=gain, sensing=sensing)
+                                  heights=heights, gain=gain, sensing=sensing,
+                                  integrator=integrator)
                 for i, s, c in todo)
             with tqdm(total=len(tasks), initial=len(tasks) - len(todo), desc="random terrain",
                       unit="walk", file=sys.stderr, disable=not progress) as bar:
@@ -475,7 +482,7 @@ def body(args) -> int:
                          jobs=args.jobs, progress=not args.no_progress,
                          heights=args.heights or H4_HEIGHTS, gain=args.gain,
                          backend_name=args.backend, scheduler=args.scheduler,
-                         sensing=args.sensing)
+                         sensing=args.sensing, integrator=args.integrator)
     except BackendError as exc:
         raise UsageError(str(exc)) from None
     emit_report({**done.summary, "out": args.out}, args.json, lambda _: format_table(done.summary))

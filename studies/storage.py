@@ -5,6 +5,7 @@ another protocol) and the CSV table rebuilt from the records (``runs.csv``)."""
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
 import json
 from pathlib import Path
@@ -46,3 +47,17 @@ def runs_csv(records: list[dict], fields) -> str:
         writer.writerow(["" if r[f] is None else (repr(r[f]) if isinstance(r[f], float) else r[f])
                          for f in fields])
     return buf.getvalue()
+
+
+def gait_digest() -> str:
+    """The first 16 hex digits of the sha256 of the stored gait (a stored run's protocol)."""
+    from robustwalk.gait import GAIT_PATH
+
+    return hashlib.sha256(Path(GAIT_PATH).read_bytes()).hexdigest()[:16]
+
+
+def design_digest(gain=None) -> str:
+    """The first 16 hex digits of the sha256 of a design file (default: the shipped one)."""
+    from robustwalk.controllers.outer import DEFAULT_DESIGN
+
+    return hashlib.sha256(Path(gain or DEFAULT_DESIGN).read_bytes()).hexdigest()[:16]
