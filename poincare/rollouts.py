@@ -236,10 +236,14 @@ def step_updates(v, u, earlier, delay: float) -> tuple:
 
 
 def simulate_rollout(v, d, u, w, *, model: str = "detailed", delay: float = DESIGN_DELAY,
-                     earlier=None, offset=None, speed: bool = False):
+                     earlier=None, offset=None, speed: bool = False,
+                     integrator: str | None = None):
     """Walk one rollout with the given draws (``earlier``: u(k-2), used when delay > 0,
     default 0; ``offset``: the start's perturbation, :func:`start_state`; ``speed``: walk the
-    step u(k) acts in to its end); returns (trajectory, terrain)."""
+    step u(k) acts in to its end; ``integrator``: the detailed model's, None the default);
+    returns (trajectory, terrain)."""
+    from robustwalk.simulator import SimOptions
+
     gait = stored_gait()
     if model not in MODELS:
         raise ValueError(f"model must be one of {', '.join(MODELS)}, not {model!r}")
@@ -248,13 +252,15 @@ def simulate_rollout(v, d, u, w, *, model: str = "detailed", delay: float = DESI
     terrain = rollout_terrain(d, w)
     ctrl = make_controller("rw", gait, model=model)
     updates = step_updates(v, u, earlier, delay)
+    options = SimOptions().with_integrator(integrator)
     # step-indexed, set at each step's start and held (App. H.2.2)
     ctrl.update_policy = lambda sensors: updates[min(sensors.step, 2)]
     if delay > 0.0 and speed:
         # the step u(k) acts in, step 2, walked to its end for its speed
-        tr = simulate(sim_model, ctrl, state, terrain=terrain, steps=3)
+        tr = simulate(sim_model, ctrl, state, terrain=terrain, steps=3, options=options)
     else:
-        tr = simulate(sim_model, ctrl, state, terrain=terrain, steps=2, after_last_step=delay)
+        tr = simulate(sim_model, ctrl, state, terrain=terrain, steps=2, after_last_step=delay,
+                      options=options)
     return tr, terrain
 
 
@@ -276,12 +282,14 @@ def step_speed(tr, k: int) -> float | None:
 
 def rollout(seed, *, model: str = "detailed", rollout_lambda: float = ROLLOUT_LAMBDA,
             u_box: float = DEFAULT_U_BOX, delay: float = DESIGN_DELAY,
-            perturbation: float = DEFAULT_PERTURBATION, speed: bool = False) -> Rollout:
+            perturbation: float = DEFAULT_PERTURBATION, speed: bool = False,
+            integrator: str | None = None) -> Rollout:
     """One rollout from ``seed`` (a ``SeedSequence`` or an int): v, u (and, with delay > 0,
     u(k-2), see :func:`step_updates`) uniform in the u box, d, w uniform in
     [-rollout_lambda, rollout_lambda], the
     start perturbed uniformly in +/- perturbation * START_SCALES. With ``speed`` (or at delay
-    0) the speed of the step u(k) acts in is recorded."""
+    0) the speed of the step u(k) acts in is recorded. ``integrator``: the detailed model's
+    (None: the simulator's default; the bench times the reference this way)."""
     ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
     rng = np.random.default_rng(ss)
     v = rng.uniform(-u_box, u_box, 2)
@@ -293,7 +301,7 @@ def rollout(seed, *, model: str = "detailed", rollout_lambda: float = ROLLOUT_LA
     offset = perturbation * START_SCALES * rng.uniform(-1.0, 1.0, N_SECTION)
     try:
         tr, terrain = simulate_rollout(v, d, u, w, model=model, delay=delay, earlier=earlier,
-                                       offset=offset, speed=speed)
+                                       offset=offset, speed=speed, integrator=integrator)
     except StepFailed:
         return Rollout(v, d, u, w, None, None, None, START_FAILED)
     first, second = section_reading(tr, 1, delay), section_reading(tr, 2, delay)

@@ -18,7 +18,7 @@ from robustwalk import layout as L
 from robustwalk.cli import add_json_argument, emit_json, make_parser, run_cli
 from robustwalk.controllers.interface import CompiledController
 from robustwalk.models import design as D
-from robustwalk.models import detailed as Dm
+from robustwalk.profiling import best_of, detailed_profile, make_fresh  # noqa: F401
 from robustwalk.simulator import (DesignModel, DesignState, DetailedModel, DetailedState,
                                   SimOptions, simulate)
 
@@ -28,8 +28,8 @@ ROLLOUT_NOTE = ("median wall time of one two-step rollout (poincare.rollouts.rol
 
 #: SPEC's targets ("Targets"), printed beside each figure
 TARGETS = {"design_model.realtime_factor": {"must": 50, "goal": 200},
-           "detailed_model.realtime_factor": {"must": 12, "goal": 20},
-           "rollout_ms": {"must": 120, "goal": 40},
+           "detailed_model.realtime_factor": {"must": 40, "goal": 100},
+           "rollout_ms": {"must": 40, "goal": 15},
            "lmi_solve_ms": {"must": 200, "goal": 50},
            "warm_start_s": {"must": 3, "goal": 1}}
 
@@ -148,36 +148,25 @@ def detailed_walking():
     return DetailedModel(), state, make_controller("rw", gait, model="detailed")
 
 
-def _best_of(fn, repeats):
-    best = None
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        out = fn()
-        wall = time.perf_counter() - t0
-        if best is None or wall < best[0]:
-            best = (wall, out)
-    return best
-
-
 def realtime_factor(model, state, controller, duration, options=SimOptions(), repeats=3):
     """Simulated seconds per wall-clock second, and the run it timed."""
     simulate(model, controller, state, duration=duration, options=options)  # compile everything
-    wall, traj = _best_of(lambda: simulate(model, controller, state, duration=duration,
+    wall, traj = best_of(lambda: simulate(model, controller, state, duration=duration,
                                            options=options), repeats)
     return traj.duration / wall, traj
 
 
-def rollout_ms(model: str, repeats: int = 5) -> dict:
+def rollout_ms(model: str, repeats: int = 5, integrator: str | None = None) -> dict:
     """Median wall time (ms) of one two-step rollout of the outer loop (App. H.2.3) on
     ``model``, in this process (one core), after one untimed rollout that compiles and builds
-    the gait's start."""
+    the gait's start; ``integrator``: the detailed model's (None: the default)."""
     from poincare.rollouts import rollout
 
-    rollout(0, model=model)
+    rollout(0, model=model, integrator=integrator)
     walls, fell = [], 0
     for i in range(1, repeats + 1):
         t0 = time.perf_counter()
-        r = rollout(i, model=model)
+        r = rollout(i, model=model, integrator=integrator)
         walls.append(time.perf_counter() - t0)
         fell += r.failure is not None
     return {"ms": 1e3 * float(np.median(walls)), "repeats": repeats, "fell": fell}
@@ -243,104 +232,37 @@ def warm_start_seconds(repeats: int = 3) -> dict:
             "note": WARM_START_NOTE}
 
 
-@nb.njit(cache=True)
-def _repeat_rhs(x, u, P, xs, hs, ex, ey, n):
-    """n evaluations of the detailed model's right-hand side (3.15)-(3.16) at x."""
-    acc = 0.0
-    for _ in range(n):
-        dx, _ = Dm.dynamics(x, u, P, xs, hs, ex, ey, True)
-        acc += dx[0]
-    return acc
+#: the integrator the detailed model's figures are also measured with, for their ratio
+REFERENCE_INTEGRATOR = "rk4"
 
 
-def detailed_profile(duration: float = 1.0, repeats: int = 3) -> dict:
-    """Where the detailed model's time goes, walking flat ground under rw from the stored
-    gait's start: microseconds per right-hand side (``models.detailed.dynamics``, timed in a
-    compiled loop at the start state), right-hand sides per simulated second (counted on the
-    same walk run through the models' Python sources with only the right-hand side compiled,
-    so every evaluation the integrator makes is seen: RK stages, analyses, touchdown
-    bisection, contact refinement), and the share of wall time outside the compiled sample
-    loop (the simulator's Python: events, relabelling, recording, controller hooks)."""
-    from numba.core.registry import CPUDispatcher
+def study_wall_s(runs: int = 150, seed: int = 9000, jobs: int = 2,
+                 integrator: str | None = None) -> dict:
+    """Wall time (s) of ``python -m studies.random_terrain`` (rw, detailed model, H.4 terrains
+    ``random:seed``..) as a whole process, walked fresh into a temporary directory."""
+    import json
+    import subprocess
+    import sys
+    import tempfile
+    from pathlib import Path
 
-    from robustwalk import _fastloop as F
-    from robustwalk.models import detailed as Dm_
-
-    model, state, ctrl = detailed_walking()
-    xs, hs = np.array([-1e9]), np.array([0.0])
-    ex = ey = np.zeros(0)
-    u = np.zeros(4)
-    n = 2000
-    _repeat_rhs(state.x, u, model.P, xs, hs, ex, ey, 1)
-    wall, _ = _best_of(lambda: _repeat_rhs(state.x, u, model.P, xs, hs, ex, ey, n), repeats)
-    us_per_rhs = 1e6 * wall / n
-
-    # count: the models' and the sample loop's period functions run as Python
-    count = [0]
-    compiled_eom = Dm_.equations_of_motion
-
-    def counting_eom(*args):
-        count[0] += 1
-        return compiled_eom(*args)
-
-    swapped = {}
-    for module in (Dm_, F):
-        for name, value in list(vars(module).items()):
-            if isinstance(value, CPUDispatcher) and name != "equations_of_motion":
-                swapped[(module, name)] = value
-    try:
-        for (module, name), value in swapped.items():
-            setattr(module, name, value.py_func)
-        Dm_.equations_of_motion = counting_eom
-        counted = simulate(model, make_fresh(ctrl), state, duration=duration,
-                           options=SimOptions(compiled=False))
-    finally:
-        for (module, name), value in swapped.items():
-            setattr(module, name, value)
-        Dm_.equations_of_motion = compiled_eom
-    rhs_per_s = count[0] / counted.duration
-
-    # share outside the compiled stretches, timed around each stretch call
-    inside = [0.0]
-    real = F.stretches_for
-
-    def timed(fn):
-        def call(*args):
-            t0 = time.perf_counter()
-            try:
-                return fn(*args)
-            finally:
-                inside[0] += time.perf_counter() - t0
-        return call
-
-    def timed_stretches(kernel):
-        return tuple(timed(fn) for fn in real(kernel))
-
-    simulate(model, make_fresh(ctrl), state, duration=duration)  # compiled / loaded
-    F.stretches_for = timed_stretches
-    try:
+    with tempfile.TemporaryDirectory() as tmp:
+        cmd = [sys.executable, "-m", "studies.random_terrain", "--runs", str(runs), "--seed",
+               str(seed), "--controllers", "rw", "--jobs", str(jobs), "--out", tmp,
+               "--no-progress", "--json", str(Path(tmp) / "summary.json")]
         t0 = time.perf_counter()
-        walked = simulate(model, make_fresh(ctrl), state, duration=2 * duration)
-        total = time.perf_counter() - t0
-    finally:
-        F.stretches_for = real
-    return {"us_per_rhs": us_per_rhs, "rhs_per_simulated_s": rhs_per_s,
-            "rhs_share_of_wall": us_per_rhs * 1e-6 * rhs_per_s * walked.duration / total,
-            "outside_compiled_loop_share": 1.0 - inside[0] / total,
-            "realtime_factor": walked.duration / total,
-            "counted_on_s": counted.duration, "counted_outcome": counted.outcome,
-            "note": " ".join(detailed_profile.__doc__.split("\n\n")[0].split())}
+        subprocess.run(cmd + (["--integrator", integrator] if integrator else []), check=True,
+                       capture_output=True)
+        wall = time.perf_counter() - t0
+        summary = json.loads((Path(tmp) / "summary.json").read_text())
+    return {"s": wall, "runs": runs, "seed": seed, "jobs": jobs,
+            "failure_rate": summary["controllers"]["rw"]["failure_rate"],
+            **SimOptions().with_integrator(integrator).integration("detailed")}
 
 
-def make_fresh(controller):
-    """A copy of ``controller`` in its initial state (a controller keeps state between
-    samples; each timed walk starts from the same one)."""
-    import copy
-
-    return copy.deepcopy(controller)
-
-
-def run_bench(quick: bool = False) -> dict:
+def run_bench(quick: bool = False, study: bool = False) -> dict:
+    """Every figure of the bench; with ``study``, also the 150-terrain study's wall time on 2
+    workers with each integrator (minutes)."""
     repeats = 1 if quick else 3
     dm, ds, dc = design_walking()
     rt_design, tr_design = realtime_factor(dm, ds, dc, duration=2.0 if quick else 5.0,
@@ -348,6 +270,15 @@ def run_bench(quick: bool = False) -> dict:
     mm, ms, mc = detailed_walking()
     rt_detailed, tr_detailed = realtime_factor(mm, ms, mc, duration=1.0 if quick else 2.0,
                                                repeats=repeats)
+    from robustwalk.simulator import INTEGRATORS
+
+    # every integrator of the detailed model, each at its own default step, in turn
+    by_integrator = {}
+    for name in INTEGRATORS:
+        opts = SimOptions().with_integrator(name)
+        rt, _ = realtime_factor(mm, ms, mc, duration=1.0 if quick else 2.0, repeats=repeats,
+                                options=opts)
+        by_integrator[name] = {"realtime_factor": rt, **opts.integration("detailed")}
     from lmi.bench import bench_solve
     from lmi.system import example_system_path, load_system
 
@@ -357,9 +288,22 @@ def run_bench(quick: bool = False) -> dict:
     lmi_info["system"] = "lmi/data/example_system.json (24 states)"
     lmi_ms = lmi_info["ms"]
     rollout_detailed = rollout_ms("detailed", repeats=3 if quick else 7)
+    for name, entry in by_integrator.items():
+        entry["rollout_ms"] = rollout_ms("detailed", repeats=3 if quick else 7,
+                                         integrator=name)["ms"]
     rollout_design = rollout_ms("design", repeats=3 if quick else 7)
     warm = warm_start_seconds(repeats=2 if quick else 3)
-    profile = detailed_profile(duration=0.2 if quick else 1.0)
+    profiles = {}
+    for name, entry in by_integrator.items():
+        pr = profiles[name] = detailed_profile(detailed_walking(), duration=0.2 if quick else 1.0,
+                                               options=SimOptions().with_integrator(name))
+        entry.update(evaluations_per_simulated_s=pr["rhs_per_simulated_s"],
+                     us_per_evaluation=pr["us_per_rhs"],
+                     outside_compiled_loop_share=pr["outside_compiled_loop_share"])
+    ref = by_integrator[REFERENCE_INTEGRATOR]
+    for entry in by_integrator.values():
+        entry["realtime_ratio_to_reference"] = entry["realtime_factor"] / ref["realtime_factor"]
+        entry["rollout_ratio_to_reference"] = entry["rollout_ms"] / ref["rollout_ms"]
     result = {
         "design_model": {"realtime_factor": rt_design,
                          "motion": "walking on flat ground, rw controller, stored gait",
@@ -368,7 +312,11 @@ def run_bench(quick: bool = False) -> dict:
         "detailed_model": {"realtime_factor": rt_detailed,
                            "motion": "walking on flat ground, rw controller, stored gait",
                            "simulated_s": tr_detailed.duration, "outcome": tr_detailed.outcome,
-                           "failure": tr_detailed.failure, "profile": profile},
+                           "failure": tr_detailed.failure,
+                           "profile": profiles[SimOptions().detailed_integrator],
+                           **SimOptions().integration("detailed"),
+                           "integrators": by_integrator,
+                           "reference_integrator": REFERENCE_INTEGRATOR},
         "rollout_ms": rollout_detailed["ms"],
         "rollout_ms_note": ROLLOUT_NOTE,
         "rollout": {"detailed": rollout_detailed, "design": rollout_design},
@@ -378,6 +326,9 @@ def run_bench(quick: bool = False) -> dict:
         "warm_start": warm,
         "targets": TARGETS,
     }
+    if study:
+        result["study_150_wall"] = {"default": study_wall_s(),
+                                    "reference": study_wall_s(integrator=REFERENCE_INTEGRATOR)}
     return result
 
 
@@ -386,12 +337,15 @@ def main(argv=None) -> int:
                          epilog=f"rollout_ms: {ROLLOUT_NOTE}, detailed model.")
     add_json_argument(parser)
     parser.add_argument("--quick", action="store_true", help="one repeat, shorter runs")
+    parser.add_argument("--study", action="store_true",
+                        help="also the 150-terrain study's wall time on 2 workers, with the "
+                             "default and the reference integrator (minutes)")
 
     def body(args) -> int:
         from robustwalk.jitcache import announce_compilation
 
         announce_compilation()
-        result = run_bench(quick=args.quick)
+        result = run_bench(quick=args.quick, study=args.study)
         if args.json is not None:
             emit_json(result, args.json)
         else:
@@ -400,6 +354,14 @@ def main(argv=None) -> int:
                 t = result["targets"][f"{key}.realtime_factor"]
                 print(f"{key:15s} {r['realtime_factor']:8.1f}x real time "
                       f"(must {t['must']}x, goal {t['goal']}x)  [{r['motion']}: {r['outcome']}]")
+            d = result["detailed_model"]
+            for name, r in d["integrators"].items():
+                print(f"  {name} at {r['step_s'] * 1e3:g} ms: {r['realtime_factor']:.1f}x real "
+                      f"time, {r['evaluations_per_simulated_s']:,.0f} evaluations per simulated "
+                      f"s, {r['us_per_evaluation']:.2f} us each, rollout {r['rollout_ms']:.1f} "
+                      f"ms; to {d['reference_integrator']}: realtime x"
+                      f"{r['realtime_ratio_to_reference']:.2f}, rollout x"
+                      f"{r['rollout_ratio_to_reference']:.2f}")
             t = result["targets"]["rollout_ms"]
             print(f"{'rollout_ms':15s} {result['rollout_ms']:8.1f} ms "
                   f"(must <= {t['must']} ms, goal <= {t['goal']} ms)  [detailed model; design "
@@ -411,6 +373,10 @@ def main(argv=None) -> int:
             print(f"{'warm_start_s':15s} {result['warm_start_s']:8.2f} s  "
                   f"(must <= {t['must']} s, goal <= {t['goal']} s)  "
                   f"[{result['warm_start']['compiled_in_last']} kernels compiled]")
+            if "study_150_wall" in result:
+                for name, r in result["study_150_wall"].items():
+                    print(f"  150-terrain study, {r['jobs']} workers, {name} ({r['integrator']}): "
+                          f"{r['s']:.0f} s wall, rw fails {100 * r['failure_rate']:.1f} %")
         return 0
 
     return run_cli(parser, body, argv)

@@ -36,6 +36,7 @@ import studies.convergence as convergence_command
 import studies.courses as courses_command
 import studies.falls as falls_command
 import studies.figures as figures_command
+import studies.integrator_agreement as agreement_command
 import studies.landings as landings_command
 import studies.linear_verification as lv_command
 import studies.random_terrain as random_terrain_command
@@ -86,6 +87,9 @@ COMMANDS = {
                                            "--model", "design", "--controllers", "rw,rw-clamped",
                                            "--no-progress"]),
     "recheck": (recheck_command.main, ["--factor", "2", "--falls", "--no-progress"]),
+    "integrator_agreement": (agreement_command.main, ["--set", "h4", "--runs", "1",
+                                                      "--stored-reference-only",
+                                                      "--no-progress"]),  # and --out
     "single_changes": (single_changes_command.main, ["--changes=0.02", "--model", "design",
                                                      "--no-open-loop"]),
 }
@@ -127,6 +131,8 @@ def _argv(name: str, inputs, extra: list[str]) -> tuple:
     if name == "design":
         base = base + ["--out", str(inputs.design / "d.json"), "--cache",
                        str(inputs.design / "cache")]
+    if name == "integrator_agreement":
+        base = base + ["--out", str(inputs.design / "agreement")]
     return main, base + extra
 
 
@@ -299,6 +305,8 @@ BOUNDS = [
     ("recheck", ["--controllers", "rw+outer+re"], "the study has no rw+outer+re"),
     ("walk", ["--terrain", "step:1e9"], "at most 0.5 m"),
     ("walk", ["--steps", "100000"], "<= 1000"),
+    ("walk", ["--integrator", "euler"], "invalid choice: 'euler'"),
+    ("integrator_agreement", ["--integrators", "euler"], "unknown integrator 'euler'"),
     ("walk", ["--thetas", "thesis"], "--thetas goes with --controller fsm"),
     ("walk", ["--controller", "fsm", "--thetas", "best"], "invalid choice: 'best'"),
     ("courses", ["--controller", "rw", "--thetas", "thesis"],
@@ -409,6 +417,12 @@ def _check_bench(report, _tmp):
     profile = report["detailed_model"]["profile"]
     assert profile["us_per_rhs"] > 0 and profile["rhs_per_simulated_s"] >= 4 * 8 * 1000
     assert 0.0 <= profile["outside_compiled_loop_share"] <= 1.0
+    # every integrator at its own step; the exponential one evaluates far fewer right-hand sides
+    by = report["detailed_model"]["integrators"]
+    assert set(by) == {"rk4", "etdrk4"} and by["rk4"]["realtime_ratio_to_reference"] == 1.0
+    assert by["rk4"]["evaluations_per_simulated_s"] >= 4 * 8 * 1000
+    assert by["etdrk4"]["evaluations_per_simulated_s"] < 0.5 * by["rk4"][
+        "evaluations_per_simulated_s"]
 
 
 def _check_random_terrain(report, tmp_path):
