@@ -327,8 +327,7 @@ def run_bench(quick: bool = False, study: bool = False) -> dict:
         "targets": TARGETS,
     }
     if study:
-        result["study_150_wall"] = {"default": study_wall_s(),
-                                    "reference": study_wall_s(integrator=REFERENCE_INTEGRATOR)}
+        result["study_150_wall"] = {name: study_wall_s(integrator=name) for name in INTEGRATORS}
     return result
 
 
