@@ -105,11 +105,14 @@ def _standing():
     return model, state, ctrl
 
 
-def test_standing_weight_on_toes():
-    """Standing still, the toes carry the weight of robot and boom share, (3.23)."""
+@pytest.mark.parametrize("integrator", S.INTEGRATORS)
+def test_standing_weight_on_toes(integrator):
+    """Standing still, the toes carry the weight of robot and boom share, (3.23), with either
+    integrator at its own step."""
     model, state, ctrl = _standing()
     ctrl.params[bench.PD_ROCK_AMPLITUDE] = 0.0
-    tr = S.simulate(model, ctrl, state, duration=2.0)
+    tr = S.simulate(model, ctrl, state, duration=2.0,
+                    options=S.SimOptions(detailed_integrator=integrator))
     assert tr.outcome == "completed"
     p = model.params
     weight = (p.robot_mass + p.boom.equivalent_hip_weight_mass) * p.gravity

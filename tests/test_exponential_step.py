@@ -1,7 +1,7 @@
 """The exponential integrator of the detailed model (``models.exponential_step``): its linear
 part against a dense matrix exponential, its stages against RK4, and the physics the model's
-tests hold RK4 to (energy in flight, the hard stop's creep, the weight on the toes) at its own
-1 ms step."""
+tests hold RK4 to (energy in flight, the hard stop's creep; the weight on the toes is
+``test_detailed_model``'s, for both integrators) at its own 1 ms step."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from robustwalk import bench, layout as L, simulator as S
+from robustwalk import layout as L, simulator as S
 from robustwalk.controllers.registry import make_controller
 from robustwalk.gait import load_gait
 from robustwalk.gait.start import detailed_start
@@ -81,7 +81,7 @@ def test_the_linear_part_is_the_exact_exponential_of_the_toes_damping(stance):
         out = np.zeros_like(z)
         E.apply_function(z, 1.0, E.PHI1, tau, op, out, 1.0)
         assert np.allclose(out[N:2 * N], phi1, rtol=1e-9, atol=1e-12)
-        assert np.array_equal(out[:N], z[:N])  # positions: phi_1(0) = 1
+        assert np.array_equal(out[:N], z[:N])  # positions: 0 + 1.0 * z, exact in IEEE
 
 
 def test_without_contacts_the_step_is_rk4(stance):
@@ -147,20 +147,6 @@ def test_hard_stop_creep_at_the_exponential_step():
     assert np.max(np.abs(x[others] - ref[-1, others])) < 1e-5
 
 
-def test_standing_weight_on_toes_with_the_exponential_integrator():
-    """Standing still on the compliant ground, the toes carry the weight of robot and boom
-    share (3.23), integrated by the exponential integrator at 1 ms."""
-    model, state, ctrl = bench.detailed_standing()
-    ctrl.params[bench.PD_ROCK_AMPLITUDE] = 0.0
-    tr = S.simulate(model, ctrl, state, duration=2.0,
-                    options=S.SimOptions(detailed_integrator="etdrk4"))
-    assert tr.outcome == "completed"
-    p = model.params
-    weight = (p.robot_mass + p.boom.equivalent_hip_weight_mass) * p.gravity
-    fn = tr.grf[-1000:-1, 1] + tr.grf[-1000:-1, 3]
-    assert abs(fn.mean() - weight) < 0.01 * weight
-
-
 def test_the_integrator_is_the_walks_not_the_models():
     """The walk writes its integrator into its own copy of P: the model's P is untouched, and a
     walk with the reference integrator after one with the exponential one is the reference's."""
@@ -171,6 +157,7 @@ def test_the_integrator_is_the_walks_not_the_models():
     etd = run_walk(spec.replace(integrator="etdrk4"))
     again = run_walk(spec.replace(integrator="rk4"))
     assert etd.model.P[L.G_INTEGRATOR] == L.INTEGRATOR_RK4
+    # the same walk twice in one process: bit-identical unless the integrator leaked
     assert np.array_equal(first.trajectory.q, again.trajectory.q)
     assert not np.array_equal(first.trajectory.q[-1], etd.trajectory.q[-1])
 

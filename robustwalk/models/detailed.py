@@ -28,7 +28,7 @@ from robustwalk.models.ground_contact import ground_force
 from robustwalk.models.forces import (stop_engaged, stop_entry_time,
                                       stop_has_dampers, stop_relax)
 from robustwalk.models.rigid_body import mass_matrix_and_bias
-from robustwalk.models.exponential_step import contact_mask, etdrk4, frozen_damping_holds
+from robustwalk.models.exponential_step import etdrk4, frozen_damping_holds
 from robustwalk.models.detailed_dynamics import (  # noqa: F401  (the model's API)
     N_STATE, NOT_HELD, _held_rates, _rates, contact_outputs, dynamics, equations_of_motion)
 from robustwalk.terrain import height_at, penetration
@@ -311,14 +311,14 @@ def _step_from(x, u, P, xs, hs, ex, ey, h, engaged, forcing, Lf, G):
     if not _carried_analysis(x, P, engaged, forcing, Lf):
         _, engaged, forcing, Lf = _analyse(x, u, P, xs, hs, ex, ey, -1)
     if P[L.G_INTEGRATOR] == L.INTEGRATOR_ETDRK4:
-        if frozen_damping_holds(x, P, xs, hs, ex, ey, h):
+        holds, mask = frozen_damping_holds(x, P, xs, hs, ex, ey, h)
+        if holds:
             y, engaged_end, forcing_end, Lf_end = _substeps(x, u, P, xs, hs, ex, ey, h, engaged,
                                                             forcing, Lf, G, True)
             # a contact that begins, ends or slides within the step is not what the operator
             # frozen at its start described: the step is taken again by the fallback
-            if (frozen_damping_holds(y, P, xs, hs, ex, ey, h)
-                    and contact_mask(y, P, xs, hs) == contact_mask(x, P, xs, hs)
-                    and not _diverged(x, y)):
+            holds_end, mask_end = frozen_damping_holds(y, P, xs, hs, ex, ey, h)
+            if holds_end and mask_end == mask and not _diverged(x, y):
                 return y, engaged_end, forcing_end, Lf_end
         # the fallback: RK4 as the reference takes it, in pieces of at most FALLBACK_STEP each
         # divided by the contact-rate rule at its own start

@@ -58,45 +58,37 @@ _TAYLOR_BELOW = 0.5
 
 @nb.njit(cache=True)
 def frozen_damping_holds(x, P, xs, hs, ex, ey, h):
-    """Whether the damping operator frozen at x describes a step of h (module docstring):
-    no toe's F_n changes by more than FORCE_CHANGE of itself over h at its present penetration
-    rate, no toe in contact has bristles past SATURATED_FRACTION of alpha_h0 / sigma_h0, and no
-    shin presses on a riser corner."""
+    """Whether the damping operator frozen at x describes a step of h (module docstring), and
+    which toes are in the ground (bit 0 the left, bit 1 the right): it holds if no toe's F_n
+    changes by more than FORCE_CHANGE of itself over h at its present penetration rate, no toe
+    in contact has bristles past SATURATED_FRACTION of alpha_h0 / sigma_h0, and no shin presses
+    on a riser corner."""
     n = L.N_DETAILED
     q = x[:n]
     dq = x[n:2 * n]
     saturation = P[L.G_ALPHA0] / P[L.G_SIGMA0]
+    holds = True
+    mask = 0
     for leg in range(2):
         px, py, vx, vy, _, _, _, _ = toe_motion(q, dq, P, leg)
         depth, nx, ny = penetration(xs, hs, px, py)
         if depth <= 0.0:
             continue
+        mask |= 1 << leg
         if abs(x[2 * n + leg]) > SATURATED_FRACTION * saturation:
-            return False
+            holds = False
+            continue
         rate = -(vx * nx + vy * ny)
         fn = ground_force(depth, rate, P)
         fn_next = ground_force(max(depth + rate * h, 0.0), rate, P)
         if abs(fn_next - fn) > FORCE_CHANGE * max(fn, FORCE_FLOOR):
-            return False
-    if ex.shape[0] > 0:
+            holds = False
+    if holds and ex.shape[0] > 0:
         for leg in range(2):
             _, force = shin_contact(q, dq, P, ex, ey, leg)
             if force > 0.0:
-                return False
-    return True
-
-
-@nb.njit(cache=True)
-def contact_mask(x, P, xs, hs):
-    """Which toes are in the ground: bit 0 the left, bit 1 the right."""
-    n = L.N_DETAILED
-    mask = 0
-    for leg in range(2):
-        px, py, _, _, _, _, _, _ = toe_motion(x[:n], x[n:2 * n], P, leg)
-        depth, _, _ = penetration(xs, hs, px, py)
-        if depth > 0.0:
-            mask |= 1 << leg
-    return mask
+                holds = False
+    return holds, mask
 
 
 @nb.njit(cache=True)
@@ -222,15 +214,10 @@ def _g(which, ph):
 
 
 @nb.njit(cache=True)
-def apply_function(z, f0, which, tau, op, out, scale):
-    """out += scale f(tau L) z for the function ``which`` with f(0) = ``f0`` and the operator
-    ``op`` of :func:`damping_operator`: f0 z - tau W' R diag(g(-tau s)) R' A z_v."""
+def _modal(z, op):
+    """The modal coordinates R' A z_v of the rates of z (k used entries)."""
     k, A, W, R, s = op
     n = L.N_DETAILED
-    for i in range(z.shape[0]):
-        out[i] += scale * f0 * z[i]
-    if k == 0:
-        return
     y = np.zeros(2)
     for i in range(k):
         for j in range(n):
@@ -240,36 +227,44 @@ def apply_function(z, f0, which, tau, op, out, scale):
         acc = 0.0
         for i in range(k):
             acc += R[i, m] * y[i]
-        t[m] = acc * _g(which, phi_functions(-tau * s[m]))
+        t[m] = acc
+    return t
+
+
+@nb.njit(cache=True)
+def _add_lifted(t, op, out, factor):
+    """out_v += factor W' R t: modal coordinates back onto the rates."""
+    k, A, W, R, s = op
+    n = L.N_DETAILED
     for i in range(k):
         acc = 0.0
         for m in range(k):
             acc += R[i, m] * t[m]
         for j in range(n):
-            out[n + j] -= scale * tau * W[i, j] * acc
+            out[n + j] += factor * W[i, j] * acc
+
+
+@nb.njit(cache=True)
+def apply_function(z, f0, which, tau, op, out, scale):
+    """out += scale f(tau L) z for the function ``which`` with f(0) = ``f0`` and the operator
+    ``op`` of :func:`damping_operator`: f0 z - tau W' R diag(g(-tau s)) R' A z_v."""
+    k, A, W, R, s = op
+    for i in range(z.shape[0]):
+        out[i] += scale * f0 * z[i]
+    if k == 0:
+        return
+    t = _modal(z, op)
+    for m in range(k):
+        t[m] = t[m] * _g(which, phi_functions(-tau * s[m]))
+    _add_lifted(t, op, out, -(scale * tau))
 
 
 @nb.njit(cache=True)
 def _nonlinear(z, u, P, xs, hs, ex, ey, held_rows, Lf_known, op):
     """N(z) = F(z) - L z (L z = -W' R R' A z_v) and the stop's reaction of F (``_rates``)."""
-    k, A, W, R, s = op
-    n = L.N_DETAILED
     F, _, lam = _rates(z, u, P, xs, hs, ex, ey, True, held_rows, Lf_known)
-    if k > 0:
-        y = np.zeros(2)
-        for i in range(k):
-            for j in range(n):
-                y[i] += A[i, j] * z[n + j]
-        t = np.zeros(2)
-        for m in range(k):
-            for i in range(k):
-                t[m] += R[i, m] * y[i]
-        for i in range(k):
-            acc = 0.0
-            for m in range(k):
-                acc += R[i, m] * t[m]
-            for j in range(n):
-                F[n + j] += W[i, j] * acc
+    if op[0] > 0:
+        _add_lifted(_modal(z, op), op, F, 1.0)
     return F, lam
 
 
