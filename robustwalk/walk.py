@@ -5,7 +5,7 @@ where the JSON fields are documented).
     python -m robustwalk.walk --model design|detailed --controller baseline|rw|fsm|rw+outer
     --terrain T
         --steps N [--gain FILE] [--sensing exact|realistic] [--law ct|pd] [--gait FILE]
-        [--dt SECONDS] [--thetas optimised|thesis] [--json [FILE]] [--plot FILE ...]
+        [--dt SECONDS] [--thetas detailed|design|thesis] [--json [FILE]] [--plot FILE ...]
 """
 
 from __future__ import annotations
@@ -65,9 +65,10 @@ def main(argv=None) -> int:
                              "its own default step unless --dt is given")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     parser.add_argument("--thetas", default=None, choices=THETA_SETS,
-                        help="fsm: the reflexes' Theta^SD, Theta^SU, Theta^RC: our design "
-                             "model's optima (optimised, the default) or the thesis's printed "
-                             "(5.15), (6.3), (6.10)")
+                        help="fsm: the reflexes' Theta^SD, Theta^SU, Theta^RC: chosen on the "
+                             "detailed model over scenario sets (detailed, the default), on the "
+                             "design model's one scenario each (design), or the thesis's "
+                             "printed (5.15), (6.3), (6.10) (thesis)")
 
     def body(args) -> int:
         from robustwalk.jitcache import announce_compilation

@@ -4,12 +4,14 @@ of its step modes' numbers; the measurements behind the fsm controller's choices
 and Theta^SU (``robustwalk.controllers.fsm``, docs/controllers.md "The fsm controller").
 
 Drops are ``step:-H`` (the riser at x = 1 m); rises of each height stand at each riser
-position. ``--sd``/``--su``/``--rc`` pick the stored optimum (the default, as the fsm's) or the
-thesis's
-Theta (5.15)/(6.3)/(6.10),
-``--no-schedule`` walks Theta^SD unscheduled, and ``--factor F`` divides the integration step
-by F (the check that a verdict holds at a finer step). Per walk: outcome, cause, steps, the
-mode sequence and the torso's largest peak-to-peak from the fourth step on.
+position. ``--thetas detailed|design|thesis`` picks the set of the three Thetas
+(``controllers.fsm.THETA_SETS``: the detailed protocol's optima, the default as the fsm's; the
+design protocol's; the thesis's (5.15)/(6.3)/(6.10)), and ``--sd``/``--su``/``--rc`` one
+reflex's from another set, each scheduled as its own set schedules it
+(``fsm.SCHEDULE_FULL``); ``--no-schedule`` walks Theta^SD unscheduled, and ``--factor F``
+divides the integration step by F (the check that a verdict holds at a finer step). Per walk:
+outcome, cause, steps, the mode sequence and the torso's largest peak-to-peak from the fourth
+step on.
 """
 
 from __future__ import annotations
@@ -21,11 +23,11 @@ import numpy as np
 
 from robustwalk.cli import (UsageError, add_json_argument, emit_report, make_parser, number,
                             positive_int, run_cli)
+from robustwalk.controllers.fsm import DEFAULT_THETAS, THETA_SETS as THETAS
 from robustwalk.controllers.fsm_logic import Mode
 from robustwalk.simulator.outcomes import Outcome
 
 KINDS = ("drops", "rises")
-THETAS = ("stored", "thesis")
 #: the drops (m) and rises (m) walked by default, and the riser positions of the rises (m)
 DEFAULT_DROPS = (0.06, 0.07, 0.10, 0.15, 0.18, 0.2032, 0.22, 0.25, 0.30, 0.35, 0.40)
 DEFAULT_RISES = (0.10, 0.125)
@@ -39,9 +41,9 @@ TORSO_FROM_STEP = 3
 @dataclass(frozen=True)
 class Choice:
     """The step modes' numbers the machine walks with."""
-    sd: str = "stored"
-    su: str = "stored"
-    rc: str = "stored"
+    sd: str = DEFAULT_THETAS
+    su: str = DEFAULT_THETAS
+    rc: str = DEFAULT_THETAS
     schedule: bool = True
 
 
@@ -49,17 +51,19 @@ def machine(gait, choice: Choice):
     """The fsm controller (detailed model) with the chosen Theta^SD, Theta^SU and Theta^RC."""
     from robustwalk.controllers import fsm as F
     from robustwalk.controllers.recovery import Recovery
-    from robustwalk.controllers.regular import GAMMA_VC_DETAILED
+    from robustwalk.controllers.regular import GAMMA_VC_DETAILED, RegularWalking
     from robustwalk.controllers.step_down import StepDown
     from robustwalk.controllers.step_up import StepUp
 
     kw = dict(law="pd", gamma_vc=GAMMA_VC_DETAILED, detailed_mods=True)
-    sets = {"stored": F.reflex_thetas("optimised"), "thesis": F.reflex_thetas("thesis")}
-    ctrls = F.default_step_controllers(gait, **kw)
-    ctrls[Mode.SD] = StepDown(gait, sets[choice.sd][Mode.SD], **kw)
-    ctrls[Mode.SU] = StepUp(gait, sets[choice.su][Mode.SU], **kw)
-    ctrls[Mode.RC] = Recovery(gait, sets[choice.rc][Mode.RC], **kw)
-    return F.FsmWalking(gait, step_controllers=ctrls, sd_schedule=choice.schedule, **kw)
+    sets = {name: F.reflex_thetas(name) for name in {choice.sd, choice.su, choice.rc}}
+    ctrls = {Mode.RW: RegularWalking(gait, **kw),
+             Mode.SD: StepDown(gait, sets[choice.sd][Mode.SD], **kw),
+             Mode.SU: StepUp(gait, sets[choice.su][Mode.SU], **kw),
+             Mode.RC: Recovery(gait, sets[choice.rc][Mode.RC], **kw)}
+    return F.FsmWalking(gait, step_controllers=ctrls, sd_schedule=choice.schedule,
+                        sd_design_drop=F.SCHEDULE_FULL[choice.sd][Mode.SD],
+                        su_design_rise=F.SCHEDULE_FULL[choice.su][Mode.SU], **kw)
 
 
 def walk(terrain, label: str, steps: int, factor: int, choice: Choice) -> dict:
@@ -79,19 +83,21 @@ def walk(terrain, label: str, steps: int, factor: int, choice: Choice) -> dict:
 
 def terrains(kind: str, heights, risers) -> list[tuple[float, float | None, str, object]]:
     """(height, riser x or None, label, terrain) of every walk: a drop of each height at
-    x = 1 m, or a rise of each height at each riser position."""
+    x = 1 m (``risers`` None) or at each riser position, or a rise of each height at each riser
+    position."""
     from robustwalk.terrain import from_profile, parse_terrain
 
-    if kind == "drops":
+    if kind == "drops" and risers is None:
         return [(h, None, f"step:{-h:g}", parse_terrain(f"step:{-h}")) for h in heights]
-    lo, hi, dx = risers
+    lo, hi, dx = risers if risers is not None else DEFAULT_RISERS
     xs = np.round(np.arange(lo, hi + 0.5 * dx, dx), 4)
-    return [(h, float(x), f"rise {h:g} m at {x:g} m",
-             from_profile([{"x": 0.0, "h": 0.0}, {"x": float(x), "h": h}]))
+    sign, word = (-1.0, "drop") if kind == "drops" else (1.0, "rise")
+    return [(h, float(x), f"{word} {h:g} m at {x:g} m",
+             from_profile([{"x": 0.0, "h": 0.0}, {"x": float(x), "h": sign * h}]))
             for h in heights for x in xs]
 
 
-def study(kind: str, *, heights=None, risers=DEFAULT_RISERS, choice: Choice = Choice(),
+def study(kind: str, *, heights=None, risers=None, choice: Choice = Choice(),
           steps: int | None = None, factor: int = 1, jobs: int = 1,
           progress: bool = True) -> dict:
     """Every walk of ``kind`` (module docstring): the walks, and per height how many
@@ -162,11 +168,15 @@ def main(argv: list[str] | None = None) -> int:
                         help="heights (m); default: drops "
                              f"{','.join(f'{h:g}' for h in DEFAULT_DROPS)}, rises "
                              f"{','.join(f'{h:g}' for h in DEFAULT_RISES)}")
-    parser.add_argument("--risers", default=":".join(f"{v:g}" for v in DEFAULT_RISERS),
-                        metavar="FIRST:LAST:STEP", help="riser positions of the rises (m)")
-    parser.add_argument("--sd", choices=THETAS, default="stored", help="Theta^SD of SD")
-    parser.add_argument("--su", choices=THETAS, default="stored", help="Theta^SU of SU")
-    parser.add_argument("--rc", choices=THETAS, default="stored", help="Theta^RC of RC")
+    parser.add_argument("--risers", default=None, metavar="FIRST:LAST:STEP",
+                        help="riser positions (m); default: rises at "
+                             f"{':'.join(f'{v:g}' for v in DEFAULT_RISERS)}, drops at x = 1 m "
+                             "only")
+    parser.add_argument("--thetas", choices=THETAS, default=DEFAULT_THETAS,
+                        help="the set of the three Thetas (default %(default)s)")
+    parser.add_argument("--sd", choices=THETAS, default=None, help="Theta^SD's set (--thetas)")
+    parser.add_argument("--su", choices=THETAS, default=None, help="Theta^SU's set (--thetas)")
+    parser.add_argument("--rc", choices=THETAS, default=None, help="Theta^RC's set (--thetas)")
     parser.add_argument("--no-schedule", action="store_true", help="Theta^SD unscheduled")
     parser.add_argument("--steps", type=number(int, 1, 200), default=None,
                         help="steps per walk (default: 12 drops, 10 rises)")
@@ -180,10 +190,12 @@ def main(argv: list[str] | None = None) -> int:
         from robustwalk.jitcache import announce_compilation
 
         heights = _heights(args.heights) if args.heights is not None else None
-        risers = _risers(args.risers)
+        risers = _risers(args.risers) if args.risers is not None else (
+            DEFAULT_RISERS if args.kind == "rises" else None)
         announce_compilation()
         result = study(args.kind, heights=heights, risers=risers,
-                       choice=Choice(args.sd, args.su, args.rc, not args.no_schedule),
+                       choice=Choice(args.sd or args.thetas, args.su or args.thetas,
+                                     args.rc or args.thetas, not args.no_schedule),
                        steps=args.steps, factor=args.factor, jobs=args.jobs,
                        progress=not args.no_progress)
         emit_report(result, args.json, format_result)

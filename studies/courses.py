@@ -2,7 +2,7 @@
 
 ``python -m studies.courses [--courses a,b,...] [--controller C] [--model detailed|design]
 [--sensing exact|realistic] [--dt SECONDS] [--steps-after N] [--jobs J] [--out DIR]
-[--thetas optimised|thesis] [--json [FILE]] [--no-progress]``.
+[--thetas detailed|design|thesis] [--json [FILE]] [--no-progress]``.
 
 Protocol. Each course (``robustwalk.terrain.COURSES``, ``--terrain course:NAME``) is walked
 blind by the controller from the stored gait's start (stance toe at x = 0 on the run-in, as
@@ -376,8 +376,9 @@ def build_parser():
                          "(PNG and PDF), created if missing")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     ap.add_argument("--thetas", choices=THETA_SETS, default=None,
-                    help="fsm: the reflexes' parameters, our optima (optimised, the default) "
-                         "or the thesis's printed ones (thesis)")
+                    help="fsm: the reflexes' parameters: the detailed protocol's optima "
+                         "(detailed, the default), the design protocol's (design) or the "
+                         "thesis's printed ones (thesis)")
     add_json_argument(ap)
     return ap
 

@@ -47,7 +47,7 @@ from robustwalk.simulator.analysis import stance_toe_x
 from robustwalk.terrain import H4_HEIGHTS, random_spec
 from studies.per_step import ADDED_PER_STEP, PER_STEP_DECIMALS, step_records  # noqa: F401
 from studies.per_step import post_impact_states
-from studies.storage import design_digest, gait_digest  # noqa: F401  (the study API)
+from studies.storage import design_digest, gait_digest, reflex_digest  # noqa: F401  (the study API)
 from studies.statistics import paired, wilson_interval  # noqa: F401  (paired: the study API)
 # summary.json's causes: ``other`` there counts the simulator's other, stalled and numerical
 # (each also reported on its own, so none is hidden)
@@ -97,9 +97,9 @@ def protocol(model: str, controller: str, heights=H4_HEIGHTS, gain=None,
     outer-loop controller walks a design file (``gain``, default the shipped one), so its
     digest is part of the protocol; a riser-height range other than H.4's is too (so a
     directory holds one range), and so are realistic sensing and the integration (integrator
-    and step: a directory holds one kind)."""
+    and step: a directory holds one kind); the fsm's reflex parameters are too."""
     from robustwalk.simulator import SimOptions
-    from robustwalk.controllers.registry import OUTER_LOOP_CONTROLLERS
+    from robustwalk.controllers.registry import OUTER_LOOP_CONTROLLERS, REGISTRY
 
     out = {"version": PROTOCOL_VERSION, "model": model, "controller": controller,
            "gait_sha256": gait_digest(), "flat_steps": FLAT_STEPS,
@@ -107,6 +107,8 @@ def protocol(model: str, controller: str, heights=H4_HEIGHTS, gain=None,
                           .integration(model)}
     if controller in OUTER_LOOP_CONTROLLERS:
         out["design_sha256"] = design_digest(gain)
+    if REGISTRY[controller].takes_thetas:
+        out["reflexes_sha256"] = reflex_digest()
     if tuple(heights) != H4_HEIGHTS:
         out["heights_m"] = [float(h) for h in heights]
     if sensing != "exact":

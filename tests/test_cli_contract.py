@@ -312,6 +312,8 @@ BOUNDS = [
     ("courses", ["--controller", "rw", "--thetas", "thesis"],
      "--thetas goes with --controller fsm"),
     ("optimise_step_up", ["--maxfev", "2"], "maxfev"),
+    ("optimise_recovery", ["--protocol", "detailed-landing"], "invalid choice"),
+    ("optimise_step_down", ["--protocol", "detailed-landing"], "--check reads the design file"),
     ("random_terrain", ["--runs", "100000"], "<= 10000"),
     ("random_terrain", ["--heights", "0.05:0.02"], "need 0 <= HMIN <= HMAX <= 0.5 m"),
     ("random_terrain", ["--heights", "0.02"], "expected HMIN:HMAX in metres"),

@@ -239,16 +239,27 @@ def test_make_controller_knows_fsm(gait):
     assert c.params[O.K_GVC] == GAMMA_VC_DETAILED
     d = make_controller("fsm", gait, model="design")
     assert not d.detailed_mods and d.params[O.K_GVC] == 1.0
-    # the reflexes' parameters: the stored optima by default, the printed ones on request
-    assert THETA_SETS == ("optimised", "thesis") and c.thetas == "optimised"
-    assert reflex_thetas("optimised") == {"SD": step_down.load_theta(),
-                                          "SU": step_up.load_theta(),
-                                          "RC": recovery.load_theta()}
+    # the reflexes' parameters: the detailed protocol's optima by default, the design
+    # protocol's and the printed ones on request
+    assert THETA_SETS == ("detailed", "design", "thesis") and c.thetas == "detailed"
+    assert reflex_thetas("detailed") == {
+        "SD": step_down.load_theta(step_down.STEP_DOWN_DETAILED_PATH),
+        "SU": step_up.load_theta(step_up.STEP_UP_DETAILED_PATH),
+        "RC": recovery.load_theta(recovery.RECOVERY_DETAILED_PATH)}
+    assert reflex_thetas("design") == {"SD": step_down.load_theta(),
+                                       "SU": step_up.load_theta(),
+                                       "RC": recovery.load_theta()}
     assert reflex_thetas("thesis") == {"SD": THETA_THESIS, "SU": THETA_SU_THESIS,
                                        "RC": recovery.THETA_RC_THESIS}
-    for thetas, want in (("optimised", reflex_thetas()), ("thesis", reflex_thetas("thesis"))):
+    from robustwalk.controllers.fsm import SCHEDULE_FULL
+
+    for thetas in ("detailed", "design", "thesis"):
+        want = reflex_thetas(thetas)
         f = make_controller("fsm", gait, model="detailed", thetas=thetas)
         assert f.theta_sd == want["SD"]
+        # each set is scheduled from the height it was designed for
+        assert (f.sd_design_drop, f.su_design_rise) == (SCHEDULE_FULL[thetas]["SD"],
+                                                       SCHEDULE_FULL[thetas]["SU"])
         su, rc = want["SU"], want["RC"]
         assert (f.numbers["SU"].k_vc, f.numbers["SU"].k_vd, f.numbers["SU"].q_mls_vr) == \
             su.as_tuple()
@@ -268,9 +279,12 @@ def test_sd_is_scheduled_and_raised_for_its_drop_then_the_transition(gait, start
     from robustwalk.controllers.step_down import (ThetaSD, raised_swing_row,
                                                   transition_theta)
 
-    fsm = FsmWalking(gait, step_controllers=tagged_controllers(gait))
+    fsm = FsmWalking(gait, step_controllers=tagged_controllers(gait),
+                     sd_design_drop=SD_DESIGN_DROP)
     fsm.reset(start_reading)
     sd, rw = fsm.numbers["SD"], fsm.numbers["RW"]
+    # without sd_design_drop, the schedule of the default set (the detailed one's 10 cm)
+    assert FsmWalking(gait, step_controllers=tagged_controllers(gait)).sd_design_drop == 0.10
     rw_theta = ThetaSD.of_gait(gait)
     assert fsm.scheduled_theta_sd(FL.DELTA_H) == rw_theta
     assert fsm.scheduled_theta_sd(SD_DESIGN_DROP) == THETA_THESIS
@@ -365,7 +379,8 @@ def test_su_is_scheduled_on_the_rise(gait, start_reading):
     (10 cm) on, linear between; off with su_schedule=False."""
     from robustwalk.controllers.fsm import SU_DESIGN_RISE
 
-    fsm = FsmWalking(gait, step_controllers=tagged_controllers(gait))
+    fsm = FsmWalking(gait, step_controllers=tagged_controllers(gait),
+                     su_design_rise=SU_DESIGN_RISE)
     rw, su = fsm.numbers["RW"], fsm.numbers["SU"]
     assert fsm.step_numbers("SU", SU_DESIGN_RISE) is su
     low = fsm.step_numbers("SU", FL.DELTA_H)

@@ -180,7 +180,7 @@ def test_from_the_detailed_models_landing_the_sd_step_is_walked_too(gait):
     """The protocol with x_s(t1) from the detailed model ((3.28) and the reflex rule's impact,
     as Sec. 6.2.1): the new stance toe on the lower tread, the spring free at the impact
     (a positive deflection rate), the SD step walked on S^H to its impact."""
-    d = S.make_drop(gait, "detailed")
+    d = S.make_drop(gait, "detailed-landing")
     assert d.t1_state.anchor[1] == -0.20 and d.height == -0.20
     assert d.t1_state.x[6 + 2] > 0.0  # q_Bsp_st's rate (layout.S_BSP_ST)
     fig, tr = S.evaluate(gait, ThetaSD.of_gait(gait), d)

@@ -16,8 +16,9 @@ and each mode onto the numbers the compiled law reads:
   (6.4) swing rows).
 * ``RC`` (Sec. 6.2.1): :class:`~robustwalk.controllers.recovery.Recovery`'s (Theta^RC (6.6)).
 
-Theta^SD, Theta^SU and Theta^RC are our design model's stored optima by default, the thesis's
-printed ones with ``thetas="thesis"`` (:data:`THETA_SETS`, :func:`reflex_thetas`).
+Theta^SD, Theta^SU and Theta^RC are by default the detailed protocol's optima (chosen on the
+detailed model over scenario sets), the design protocol's with ``thetas="design"``, the
+thesis's printed ones with ``thetas="thesis"`` (:data:`THETA_SETS`, :func:`reflex_thetas`).
 * ``RE`` (Sec. 6.2.2, App. F): from the trip on, the swing leg-shape row is App. F's
   (``controllers.elevation.elevation``: (F.1)-(F.4) at the trip's phase s0 and the measured
   swing leg shape chi), the rest of the step mode's numbers kept.
@@ -72,24 +73,39 @@ from robustwalk.controllers.step_numbers import StepNumbers, load_step_numbers
 STEP_MODES = FL.STEP_MODES
 #: the recorded mode of Sec. 5.3 (C)'s transition step (the machine's state is RW)
 TRANSITION_MODE = Mode.SD_TO_RW
-#: the drop (m) Theta^SD was designed for: the optimum is for H = -0.20 m (Sec. 5.2.3)
+#: the drop (m) the design protocol's Theta^SD was designed for (Sec. 5.2.3)
 SD_DESIGN_DROP = 0.20
-#: the rise (m) Theta^SU and the (6.4) swing rows were designed for (Sec. 6.1)
+#: the rise (m) the design protocol's Theta^SU and the (6.4) swing rows were designed for
 SU_DESIGN_RISE = 0.10
-#: the reflexes' parameters the machine walks: "optimised", the stored optima of our design
-#: model (``robustwalk/data/step_down.json``, ``step_up.json``, ``recovery.json``, made by
-#: ``reflexes.theta_sd``, ``theta_su``, ``theta_rc`` on S^H alone, ``reflexes.surface``), or
-#: "thesis", the printed (5.15), (6.3), (6.10) (the thesis's own model and gait), for
-#: comparison
-THETA_SETS = ("optimised", "thesis")
-DEFAULT_THETAS = "optimised"
+#: the reflexes' parameters the machine walks (``walk --thetas``):
+#:
+#: * "detailed" (the default): the optima of the detailed protocol, each Theta chosen on the
+#:   detailed model over a scenario set (``robustwalk/data/*.detailed.json``, made by
+#:   ``reflexes.detailed_protocol``);
+#: * "design": the design protocol's optima, one scenario each on the design model
+#:   (``robustwalk/data/step_down.json``, ``step_up.json``, ``recovery.json``, made by
+#:   ``reflexes.theta_sd``, ``theta_su``, ``theta_rc`` on S^H alone, ``reflexes.surface``);
+#: * "thesis": the printed (5.15), (6.3), (6.10) (the thesis's own model and gait).
+THETA_SETS = ("detailed", "design", "thesis")
+DEFAULT_THETAS = "detailed"
+#: per set, the height change (m) from which the schedules walk the whole Theta^SD and SU's
+#: numbers (:meth:`FsmWalking.scheduled_theta_sd`): the design protocol's one scenario, or
+#: the smallest height of the detailed protocol's set (``reflexes.detailed_protocol``:
+#: drops of 10-25 cm, rises of 8-12.5 cm), below which it was not designed
+SCHEDULE_FULL = {"detailed": {Mode.SD: 0.10, Mode.SU: 0.08},
+                 "design": {Mode.SD: SD_DESIGN_DROP, Mode.SU: SU_DESIGN_RISE},
+                 "thesis": {Mode.SD: SD_DESIGN_DROP, Mode.SU: SU_DESIGN_RISE}}
 
 
 def reflex_thetas(thetas: str = DEFAULT_THETAS) -> dict:
     """Theta^SD, Theta^SU and Theta^RC of the set ``thetas`` (:data:`THETA_SETS`), by mode."""
     from robustwalk.controllers import recovery, step_down, step_up
 
-    if thetas == "optimised":
+    if thetas == "detailed":
+        return {Mode.SD: step_down.load_theta(step_down.STEP_DOWN_DETAILED_PATH),
+                Mode.SU: step_up.load_theta(step_up.STEP_UP_DETAILED_PATH),
+                Mode.RC: recovery.load_theta(recovery.RECOVERY_DETAILED_PATH)}
+    if thetas == "design":
         return {Mode.SD: step_down.load_theta(), Mode.SU: step_up.load_theta(),
                 Mode.RC: recovery.load_theta()}
     if thetas == "thesis":
@@ -138,7 +154,9 @@ class FsmWalking(RegularWalking):
     controller's options); only their numbers (:class:`StepNumbers`) are used. With a
     ``StepDown`` as "SD" the SD step is raised for its drop ((B)) and, with ``transition``,
     followed by the transition step ((C)) built on the Theta^SD walked. With ``sd_schedule``
-    that Theta^SD is scheduled on the estimated drop (:meth:`scheduled_theta_sd`).
+    that Theta^SD is scheduled on the estimated drop (:meth:`scheduled_theta_sd`), in full from
+    ``sd_design_drop`` (SU's from ``su_design_rise``; default: the heights of the set
+    ``thetas``, :data:`SCHEDULE_FULL`).
     ``robot_params``: the ``MabelParams`` of the thigh and shin lengths the kinematic
     estimates use (default the measured robot's). ``thetas``: the reflexes' parameter set of
     the default step controllers (:data:`THETA_SETS`). Other options are rw's."""
@@ -148,8 +166,8 @@ class FsmWalking(RegularWalking):
     def __init__(self, gait, *, thresholds: FL.Thresholds | None = None,
                  step_controllers: dict | None = None, robot_params=None,
                  transition: bool = True, sd_schedule: bool = True,
-                 sd_design_drop: float = SD_DESIGN_DROP, thetas: str = DEFAULT_THETAS,
-                 su_schedule: bool = True, su_design_rise: float = SU_DESIGN_RISE,
+                 sd_design_drop: float | None = None, thetas: str = DEFAULT_THETAS,
+                 su_schedule: bool = True, su_design_rise: float | None = None,
                  walked_modes=None, walked_why: str | None = None, **kw):
         super().__init__(gait, **kw)
         if walked_modes is not None and not {Mode.RW} <= set(walked_modes) <= set(FL.MODES):
@@ -178,10 +196,11 @@ class FsmWalking(RegularWalking):
         self.transition = bool(transition) and self.theta_sd is not None
         self.sd_schedule = bool(sd_schedule)
         self.su_schedule = bool(su_schedule)
-        self.su_design_rise = float(su_design_rise)
+        full = SCHEDULE_FULL[thetas] if thetas in SCHEDULE_FULL else SCHEDULE_FULL["design"]
+        self.su_design_rise = float(full[Mode.SU] if su_design_rise is None else su_design_rise)
         if self.su_design_rise <= self.thresholds.delta_h:
             raise ValueError("su_design_rise must exceed Delta H")
-        self.sd_design_drop = float(sd_design_drop)
+        self.sd_design_drop = float(full[Mode.SD] if sd_design_drop is None else sd_design_drop)
         if self.sd_design_drop <= self.thresholds.delta_h:
             raise ValueError("sd_design_drop must exceed Delta H")
         self._theta_walked = self.theta_sd  # the Theta^SD of the last SD step

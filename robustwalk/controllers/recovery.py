@@ -61,6 +61,9 @@ Q_LS_LANDING = 0.5 * (Q_LS_SW_T2B_BAND[0] + Q_LS_SW_T2B_BAND[1])
 #: package data: the optimised Theta^RC and its figures (``robustwalk.reflexes.theta_rc``)
 RECOVERY_PATH = Path(__file__).resolve().parents[1] / "data" / "recovery.json"
 MAKE_RECOVERY = "python -m robustwalk.reflexes.optimise_recovery --write"
+#: package data: Theta^RC optimised on the detailed model over a scenario set
+#: (``robustwalk.reflexes.detailed_protocol``)
+RECOVERY_DETAILED_PATH = RECOVERY_PATH.with_name("recovery.detailed.json")
 
 
 @dataclass(frozen=True)

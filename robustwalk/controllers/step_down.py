@@ -55,6 +55,9 @@ ALPHA_T_INDEX = (1, 2, 3, 4)
 #: package data: the optimised Theta^SD and its figures (``robustwalk.reflexes.theta_sd``)
 STEP_DOWN_PATH = Path(__file__).resolve().parents[1] / "data" / "step_down.json"
 MAKE_STEP_DOWN = "python -m robustwalk.reflexes.optimise_step_down --write"
+#: package data: Theta^SD optimised on the detailed model over a scenario set
+#: (``robustwalk.reflexes.detailed_protocol``)
+STEP_DOWN_DETAILED_PATH = STEP_DOWN_PATH.with_name("step_down.detailed.json")
 
 
 @dataclass(frozen=True)

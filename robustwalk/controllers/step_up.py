@@ -65,6 +65,9 @@ DELTA_H = 0.05
 #: the stored optimum on our design model (``python -m robustwalk.reflexes.optimise_step_up
 #: --write``)
 STEP_UP_PATH = Path(__file__).resolve().parents[1] / "data" / "step_up.json"
+#: package data: Theta^SU optimised on the detailed model over a scenario set
+#: (``robustwalk.reflexes.detailed_protocol``)
+STEP_UP_DETAILED_PATH = STEP_UP_PATH.with_name("step_up.detailed.json")
 
 #: (6.4), thesis's gait: swing leg angle (rad) and swing leg-shape motor (motor rad)
 ALPHA_LA_SW_THESIS = (2.9894, 2.4625, 3.2327, 3.2277, 3.5248, 3.4748)

@@ -12,7 +12,9 @@ import json
 
 from robustwalk.controllers.recovery import RECOVERY_PATH, load_theta
 from robustwalk.reflexes import theta_rc as R
-from robustwalk.reflexes.command import optimisation_parser, run_optimisation, stored
+from robustwalk.controllers.fsm_logic import Mode
+from robustwalk.reflexes.command import (add_protocol_argument, optimisation_parser,
+                                         run_optimisation, stored)
 
 #: COBYLA needs the 8 variables plus one evaluations to start
 MIN_MAXFEV = 10
@@ -42,7 +44,8 @@ def main(argv=None) -> int:
         "the recovery controller's Theta^RC (Sec. 6.2.1)", "Theta^RC",
         "scan for the late trip, optimise from rw's values and from (6.10), replace the "
         "package data", R.MAXFEV, MIN_MAXFEV, "a few ms")
-    return run_optimisation(parser, argv, RECOVERY_PATH, write, check)
+    add_protocol_argument(parser)
+    return run_optimisation(parser, argv, RECOVERY_PATH, write, check, Mode.RC)
 
 
 if __name__ == "__main__":

@@ -12,7 +12,9 @@ The command's frame (``--write``/``--check``/``--maxfev``/``--json``, the summar
 from __future__ import annotations
 
 from robustwalk.cli import UsageError
-from robustwalk.reflexes.command import optimisation_parser, run_optimisation, stored
+from robustwalk.controllers.fsm_logic import Mode
+from robustwalk.reflexes.command import (add_protocol_argument, optimisation_parser,
+                                         run_optimisation, stored)
 from robustwalk.controllers.step_down import STEP_DOWN_PATH, load_theta
 from robustwalk.reflexes import theta_sd as S
 
@@ -35,7 +37,8 @@ def write(gait, args) -> dict:
 def check(gait, args) -> dict:
     theta = stored(load_theta)
     if args.protocol is not None:
-        raise UsageError("--protocol is for --write; --check uses the stored file's")
+        raise UsageError("--check reads the design file's protocol from it; --protocol "
+                         "detailed checks the detailed file")
     protocol = stored_protocol()
     result = S.report(gait, theta, S.make_drop(gait, protocol))
     result["theta"] = theta.to_dict()
@@ -49,12 +52,11 @@ def main(argv=None) -> int:
         "the step-down controller's Theta^SD (Sec. 5.2.3)", "Theta^SD",
         "optimise from rw's values and from (5.15), replace the package data", S.MAXFEV,
         MIN_MAXFEV, "about 1 ms")
-    parser.add_argument("--protocol", choices=S.PROTOCOLS, default=None,
-                        help="--write: where x_s(t1) comes from: rw on the design model "
-                             "(design, Fig. 5.5; default) or the detailed model's landing "
-                             "mapped by (3.28) and (3.11) (detailed, as Sec. 6.2.1); --check "
-                             "uses the stored file's")
-    return run_optimisation(parser, argv, STEP_DOWN_PATH, write, check)
+    add_protocol_argument(parser, S.PROTOCOLS,
+                          "; detailed-landing: the design model's step from the detailed "
+                          "model's landing mapped by (3.28) and (3.11) (as Sec. 6.2.1); "
+                          "--check of the design file uses the protocol stored in it")
+    return run_optimisation(parser, argv, STEP_DOWN_PATH, write, check, Mode.SD)
 
 
 if __name__ == "__main__":

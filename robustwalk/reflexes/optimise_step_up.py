@@ -7,7 +7,9 @@ Theta^SU ((5.9)-(5.14), (6.2)). Either prints a summary, or the whole result wit
 
 from __future__ import annotations
 
-from robustwalk.reflexes.command import optimisation_parser, run_optimisation, stored
+from robustwalk.controllers.fsm_logic import Mode
+from robustwalk.reflexes.command import (add_protocol_argument, optimisation_parser,
+                                         run_optimisation, stored)
 from robustwalk.controllers.step_up import STEP_UP_PATH, load_theta
 from robustwalk.reflexes import theta_su as SU
 
@@ -32,7 +34,8 @@ def main(argv=None) -> int:
         "the step-up controller's Theta^SU (Sec. 6.1)", "Theta^SU",
         "optimise from rw's values and from (6.3), replace the package data", SU.MAXFEV,
         MIN_MAXFEV, "a few ms")
-    return run_optimisation(parser, argv, STEP_UP_PATH, write, check)
+    add_protocol_argument(parser)
+    return run_optimisation(parser, argv, STEP_UP_PATH, write, check, Mode.SU)
 
 
 if __name__ == "__main__":

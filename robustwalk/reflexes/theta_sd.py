@@ -13,8 +13,10 @@ by the reflex designs' rule (``reflexes.surface``): on S^H alone (the lower trea
 platform to scuff), the landing spring free at t1's impact, (5.11)-(5.12) read after the
 post-impact transient. rw takes over after t2 (the measured walks).
 
-``--protocol detailed`` (:func:`detailed_drop`) takes x_s(t1) from the detailed model's rw
-landing instead, as Sec. 6.2.1 does for RC.
+``--protocol detailed-landing`` (:func:`detailed_drop`) takes x_s(t1) from the detailed model's
+rw landing instead, as Sec. 6.2.1 does for RC (the step itself still on the design model);
+``--protocol detailed`` walks the whole design on the detailed model over a scenario set
+(``reflexes.detailed_protocol``).
 
 Objective (5.9): J = max q_T - min q_T over the samples of [t1, t2] (rad; reported in deg).
 Constraints, each a margin >= 0 when met (SI units; COBYLA sees margin / unit):
@@ -110,8 +112,8 @@ def surface_settings() -> dict:
 
 
 #: where x_s(t1) comes from: "design" (rw on the design model from the fixed point, Fig. 5.5)
-#: or "detailed" (:func:`detailed_drop`)
-PROTOCOLS = ("design", "detailed")
+#: or "detailed-landing" (:func:`detailed_drop`)
+PROTOCOLS = ("design", "detailed-landing")
 
 
 @dataclass
@@ -176,7 +178,7 @@ def detailed_drop(gait: Gait, height: float = H, steps_before: int = 3) -> Drop:
     q, dq = np.ascontiguousarray(tr.q[i]), np.ascontiguousarray(tr.dq[i])
     anchor = np.asarray(toe_position(q, surface.reflex_model().chart(stance).P, 0), float)
     st, _ = surface.landing(L.to_design(q, dq), stance, anchor, height)
-    return Drop(ground, FIRST_RISER_X, st, float(tr.t[i]), tr, protocol="detailed",
+    return Drop(ground, FIRST_RISER_X, st, float(tr.t[i]), tr, protocol="detailed-landing",
                 height=height)
 
 
@@ -184,7 +186,7 @@ def make_drop(gait: Gait, protocol: str = "design", height: float = H) -> Drop:
     """x_s(t1) by ``protocol`` (:data:`PROTOCOLS`)."""
     if protocol == "design":
         return drop(gait, height)
-    if protocol == "detailed":
+    if protocol == "detailed-landing":
         return detailed_drop(gait, height)
     raise ValueError(f"unknown protocol {protocol!r}: expected one of {', '.join(PROTOCOLS)}")
 
