@@ -63,6 +63,7 @@ def machine(gait, choice: Choice):
              Mode.RC: Recovery(gait, sets[choice.rc][Mode.RC], **kw)}
     return F.FsmWalking(gait, step_controllers=ctrls, sd_schedule=choice.schedule,
                         sd_design_drop=F.SCHEDULE_FULL[choice.sd][Mode.SD],
+                        sd_schedule_from=F.SCHEDULE_FROM[choice.sd],
                         su_design_rise=F.SCHEDULE_FULL[choice.su][Mode.SU], **kw)
 
 

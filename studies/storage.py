@@ -67,10 +67,12 @@ def reflex_digest() -> str:
     """The first 16 hex digits of the sha256 of the fsm's default reflex parameters (the
     Thetas of ``controllers.fsm.DEFAULT_THETAS`` and the schedules' heights): a stored fsm
     run's protocol, so a run walked with other Thetas is redone."""
-    from robustwalk.controllers.fsm import DEFAULT_THETAS, SCHEDULE_FULL, reflex_thetas
+    from robustwalk.controllers.fsm import (DEFAULT_THETAS, SCHEDULE_FROM, SCHEDULE_FULL,
+                                            reflex_thetas)
 
     th = reflex_thetas(DEFAULT_THETAS)
     text = json.dumps({"set": DEFAULT_THETAS, "schedule": SCHEDULE_FULL[DEFAULT_THETAS],
+                       "sd_schedule_from": SCHEDULE_FROM[DEFAULT_THETAS],
                        "thetas": {m: t.vector().tolist() for m, t in th.items()}},
                       sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:16]

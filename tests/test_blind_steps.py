@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from robustwalk.controllers.fsm import SCHEDULE_FULL, reflex_thetas
+from robustwalk.controllers.fsm import SCHEDULE_FROM, SCHEDULE_FULL, reflex_thetas
 from robustwalk.gait import load_gait
 from studies import blind_steps as B
 
@@ -34,3 +34,4 @@ def test_machine_walks_each_set_with_its_own_schedule(gait, sd, su, rc):
     assert m.numbers["RC"].k_vc == reflex_thetas(rc)["RC"].k_vc
     assert (m.sd_design_drop, m.su_design_rise) == (SCHEDULE_FULL[sd]["SD"],
                                                    SCHEDULE_FULL[su]["SU"])
+    assert m.sd_schedule_from == SCHEDULE_FROM[sd]

@@ -306,6 +306,13 @@ def test_sd_is_scheduled_and_raised_for_its_drop_then_the_transition(gait, start
     np.testing.assert_array_equal(fsm.alpha_nominal, rw.alpha)
     fixed = FsmWalking(gait, step_controllers=tagged_controllers(gait), sd_schedule=False)
     assert fixed.scheduled_theta_sd(0.06) == THETA_THESIS
+    # below sd_schedule_from, rw's values; from it on the same share as without the floor
+    floor = FsmWalking(gait, step_controllers=tagged_controllers(gait),
+                       sd_design_drop=SD_DESIGN_DROP, sd_schedule_from=0.08)
+    assert floor.scheduled_theta_sd(math.nextafter(0.08, 0.0)) == rw_theta
+    assert floor.scheduled_theta_sd(0.08) == fsm.scheduled_theta_sd(0.08) != rw_theta
+    with pytest.raises(ValueError, match="sd_schedule_from"):
+        FsmWalking(gait, step_controllers=tagged_controllers(gait), sd_schedule_from=0.04)
     with pytest.raises(ValueError, match="sd_design_drop"):
         FsmWalking(gait, step_controllers=tagged_controllers(gait), sd_design_drop=0.05)
 

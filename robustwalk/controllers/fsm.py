@@ -95,6 +95,13 @@ DEFAULT_THETAS = "detailed"
 SCHEDULE_FULL = {"detailed": {Mode.SD: 0.10, Mode.SU: 0.08},
                  "design": {Mode.SD: SD_DESIGN_DROP, Mode.SU: SU_DESIGN_RISE},
                  "thesis": {Mode.SD: SD_DESIGN_DROP, Mode.SU: SU_DESIGN_RISE}}
+#: per set, the smallest estimated drop (m) whose SD step walks (a share of) Theta^SD; below
+#: it the SD step walks rw's values (raised by (B), the transition (C) after it). Delta H for
+#: the design and thesis sets; 8 cm for the detailed set, 2 cm below its smallest scenario:
+#: its Theta^SD, designed for 10-25 cm drops, walked at a 20-30 % share on the 5-6.5 cm drops
+#: of rough ground made the machine fall on 44 of the 100 training terrains at 2-6.5 cm
+#: (``random:100``-``199``), 37 from 6.5 cm or 8 cm on (rw 29)
+SCHEDULE_FROM = {"detailed": 0.08, "design": FL.DELTA_H, "thesis": FL.DELTA_H}
 
 
 def reflex_thetas(thetas: str = DEFAULT_THETAS) -> dict:
@@ -167,6 +174,7 @@ class FsmWalking(RegularWalking):
                  step_controllers: dict | None = None, robot_params=None,
                  transition: bool = True, sd_schedule: bool = True,
                  sd_design_drop: float | None = None, thetas: str = DEFAULT_THETAS,
+                 sd_schedule_from: float | None = None,
                  su_schedule: bool = True, su_design_rise: float | None = None,
                  walked_modes=None, walked_why: str | None = None, **kw):
         super().__init__(gait, **kw)
@@ -203,6 +211,10 @@ class FsmWalking(RegularWalking):
         self.sd_design_drop = float(full[Mode.SD] if sd_design_drop is None else sd_design_drop)
         if self.sd_design_drop <= self.thresholds.delta_h:
             raise ValueError("sd_design_drop must exceed Delta H")
+        self.sd_schedule_from = float(SCHEDULE_FROM[thetas] if sd_schedule_from is None
+                                      else sd_schedule_from)
+        if not self.thresholds.delta_h <= self.sd_schedule_from < self.sd_design_drop:
+            raise ValueError("sd_schedule_from must be in [Delta H, sd_design_drop)")
         self._theta_walked = self.theta_sd  # the Theta^SD of the last SD step
         self.fsm = FL.FsmState()
         self.mode = self.fsm.mode
@@ -253,6 +265,8 @@ class FsmWalking(RegularWalking):
         walks (docs/controllers.md, "The fsm controller")."""
         if not self.sd_schedule:
             return self.theta_sd
+        if drop < self.sd_schedule_from:
+            return self.theta_rw
         w = self._schedule_share(drop, self.sd_design_drop)
         if w >= 1.0:
             return self.theta_sd

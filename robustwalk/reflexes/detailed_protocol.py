@@ -268,6 +268,7 @@ def scenario_machine(gait, reflex: str, theta, base: dict, sensing: str = "exact
     full = F.SCHEDULE_FULL["detailed"]
     return make_controller("fsm", gait, model="detailed", sensing=sensing,
                            step_controllers=ctrls, sd_design_drop=full[Mode.SD],
+                           sd_schedule_from=F.SCHEDULE_FROM["detailed"],
                            su_design_rise=full[Mode.SU])
 
 
