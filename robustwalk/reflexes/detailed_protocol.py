@@ -66,7 +66,7 @@ The settings (mu_s, C, delta, gamma) are each reflex's thesis values (Secs. 5.2.
 **Objective and constraints over the set.** The objective is the mean J over the scenarios:
 the machine meets each of them, and a worst-case J would be decided by one scenario and be
 non-smooth where two trade places; the constraints are the worst case, each scenario's margin
-a constraint of its own for COBYLA (``theta_search.cobyla_search``), and the stored report
+a constraint of its own for COBYLA (``reflexes.detailed_search``), and the stored report
 gives each constraint's smallest margin over the set and every scenario's margins.
 """
 
