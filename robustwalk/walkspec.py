@@ -97,7 +97,7 @@ class WalkSpec:
     gain: the outer-loop design of an outer-loop controller: an ``OuterDesign``, its record or
         its file (None: the shipped design); read and checked here, once.
     thetas: the fsm's reflex parameter set (``controllers.fsm.THETA_SETS``; None: the
-        stored optima).
+        default, the detailed protocol's optima).
     controller_options: further options of the controller (reflex parameters, thresholds:
         the builder's keyword arguments).
     integrator: the detailed model's integrator (``simulator.INTEGRATORS``; None: the
