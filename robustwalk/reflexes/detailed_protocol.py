@@ -234,19 +234,29 @@ def design_of(reflex: str) -> ReflexDesign:
 ORDER = (Mode.SD, Mode.SU, Mode.RC)
 
 
+def paths() -> dict:
+    """Mode -> the detailed optimum's package data path."""
+    from robustwalk.controllers import recovery, step_down, step_up
+
+    return {Mode.SD: step_down.STEP_DOWN_DETAILED_PATH, Mode.SU: step_up.STEP_UP_DETAILED_PATH,
+            Mode.RC: recovery.RECOVERY_DETAILED_PATH}
+
+
+def load_theta(reflex: str, path=None):
+    """``reflex``'s stored Theta: the design protocol's, or the file ``path``."""
+    from robustwalk.controllers import recovery, step_down, step_up
+
+    return {Mode.SD: step_down, Mode.SU: step_up, Mode.RC: recovery}[reflex].load_theta(path)
+
+
 def base_thetas() -> dict:
     """The Thetas the other modes walk in a design's scenario walks: each reflex's detailed
     optimum where it is stored, else its design-protocol optimum (``which`` says which)."""
-    from robustwalk.controllers import recovery, step_down, step_up
-
     out, which = {}, {}
-    for mode, mod, det in ((Mode.SD, step_down, step_down.STEP_DOWN_DETAILED_PATH),
-                           (Mode.SU, step_up, step_up.STEP_UP_DETAILED_PATH),
-                           (Mode.RC, recovery, recovery.RECOVERY_DETAILED_PATH)):
-        if Path(det).is_file():
-            out[mode], which[mode] = mod.load_theta(det), "detailed"
-        else:
-            out[mode], which[mode] = mod.load_theta(), "design"
+    for mode, path in paths().items():
+        detailed = Path(path).is_file()
+        out[mode] = load_theta(mode, path if detailed else None)
+        which[mode] = "detailed" if detailed else "design"
     return {"thetas": out, "which": which}
 
 

@@ -25,8 +25,9 @@ import numpy as np
 
 from robustwalk.controllers.fsm_logic import Mode
 from robustwalk.reflexes.detailed_protocol import (ORDER, Scenario, base_thetas, design_of,
-                                                   scaled_set_margins, select_scenarios,
-                                                   set_constraints, set_figures, settings)
+                                                   load_theta, paths, scaled_set_margins,
+                                                   select_scenarios, set_constraints,
+                                                   set_figures, settings)
 
 #: default COBYLA evaluations per start (an evaluation walks the whole set, about 1-2 s on
 #: two cores)
@@ -45,14 +46,6 @@ SAMPLE_SEED = 31
 #: a regenerated walk's figures against the stored ones (``--check``): the objective within
 #: 2 % and every scenario's verdict the same (another CPU's walk differs in the last digits)
 CHECK_J_RTOL = 0.02
-
-
-def paths() -> dict:
-    """Mode -> the detailed optimum's package data path."""
-    from robustwalk.controllers import recovery, step_down, step_up
-
-    return {Mode.SD: step_down.STEP_DOWN_DETAILED_PATH, Mode.SU: step_up.STEP_UP_DETAILED_PATH,
-            Mode.RC: recovery.RECOVERY_DETAILED_PATH}
 
 
 def commands() -> dict:
@@ -84,14 +77,12 @@ def rank_key(fig: dict, scaled) -> tuple:
     return (0, fig["completed"], float(m.min()))
 
 
-def _start(gait, reflex: str, name: str, base: dict):
-    cls = design_of(reflex).theta_class()
+def _start(gait, reflex: str, name: str):
+    """The start ``name``: the design protocol's optimum, or rw's values."""
     if name == "design":
-        from robustwalk.controllers import recovery, step_down, step_up
-
-        return {Mode.SD: step_down, Mode.SU: step_up, Mode.RC: recovery}[reflex].load_theta()
+        return load_theta(reflex)
     if name == "rw":
-        return cls.of_gait(gait)
+        return design_of(reflex).theta_class().of_gait(gait)
     raise ValueError(f"unknown start {name!r}: expected one of {', '.join(STARTS)}")
 
 
@@ -124,7 +115,7 @@ def optimise(gait=None, reflex: str = Mode.SD, maxfev: int = MAXFEV, starts=STAR
         scaled = scaled_set_margins(reflex)
         sampled = None
         if "sampled" in starts:
-            pts = sample_points(_start(gait, reflex, "design", base), design.rhobeg_scale,
+            pts = sample_points(_start(gait, reflex, "design"), design.rhobeg_scale,
                                 samples)
             figs = [figures_of(th) for th in pts]
             i = max(range(len(pts)), key=lambda j: rank_key(figs[j], scaled))  # first of equals
@@ -135,7 +126,7 @@ def optimise(gait=None, reflex: str = Mode.SD, maxfev: int = MAXFEV, starts=STAR
                        "feasible": int(sum(rank_key(f, scaled)[0] for f in figs))}
         runs = []
         for name in starts:
-            th0 = pts[i] if name == "sampled" else _start(gait, reflex, name, base)
+            th0 = pts[i] if name == "sampled" else _start(gait, reflex, name)
             found = cobyla_search(th0, figures_of, scaled, np.array(design.rhobeg_scale), maxfev)
             runs.append((name, th0, found))
     rows = set_constraints(reflex)
@@ -180,13 +171,9 @@ def stored_base(stored: dict) -> dict:
     out = {}
     for mode in ORDER:
         cls = design_of(mode).theta_class()
-        d = stored["theta"] if mode == stored_reflex(stored) else stored["other_thetas"][mode]
+        d = stored["theta"] if mode == stored["reflex"] else stored["other_thetas"][mode]
         out[mode] = cls.from_dict(d)
     return out
-
-
-def stored_reflex(stored: dict) -> str:
-    return Mode(stored["reflex"])
 
 
 def check(gait=None, reflex: str = Mode.SD, jobs: int = 2, factor: int = 1) -> dict:
