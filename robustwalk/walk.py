@@ -2,7 +2,7 @@
 terrain, a shell over the walk library :mod:`robustwalk.walkspec` (``WalkSpec`` and ``walk``,
 where the JSON fields are documented).
 
-    python -m robustwalk.walk --model design|detailed --controller baseline|rw|fsm|rw+outer
+    python -m robustwalk.walk --model design|detailed --controller baseline|rw|fsm|rw+outer|...
     --terrain T
         --steps N [--gain FILE] [--sensing exact|realistic] [--law ct|pd] [--gait FILE]
         [--dt SECONDS] [--thetas detailed|design|thesis] [--json [FILE]] [--plot FILE ...]
@@ -15,7 +15,7 @@ from pathlib import Path
 from robustwalk.cli import (add_gain_argument, UsageError, add_json_argument, emit_json,
                             make_parser, number, output_file, positive_float, run_cli, save_figure)
 from robustwalk.controllers.fsm import THETA_SETS
-from robustwalk.controllers.registry import ALL_CONTROLLERS, OUTER_LOOP_CONTROLLERS
+from robustwalk.controllers.registry import ALL_CONTROLLERS, OUTER_LOOP_CONTROLLERS, REGISTRY
 from robustwalk.gait import load_gait
 from robustwalk.simulator.options import INTEGRATORS, SimOptions
 from robustwalk.walkspec import WALK_COMMAND_MAX_STEPS as MAX_STEPS
@@ -65,16 +65,19 @@ def main(argv=None) -> int:
                              "its own default step unless --dt is given")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     parser.add_argument("--thetas", default=None, choices=THETA_SETS,
-                        help="fsm: the reflexes' Theta^SD, Theta^SU, Theta^RC: chosen on the "
-                             "detailed model over scenario sets (detailed, the default), on the "
+                        help="fsm, rw+outer+fsm: the reflexes' Theta^SD, Theta^SU, Theta^RC: "
+                             "chosen on the detailed model over scenario sets (detailed, the "
+                             "default), on the "
                              "design model's one scenario each (design), or the thesis's "
                              "printed (5.15), (6.3), (6.10) (thesis)")
 
     def body(args) -> int:
         from robustwalk.jitcache import announce_compilation
 
-        if args.thetas is not None and args.controller != "fsm":
-            raise UsageError(f"--thetas goes with --controller fsm, not {args.controller}")
+        if args.thetas is not None and not REGISTRY[args.controller].takes_thetas:
+            with_thetas = ", ".join(n for n, k in REGISTRY.items() if k.takes_thetas)
+            raise UsageError(f"--thetas goes with --controller {with_thetas}, not "
+                             f"{args.controller}")
         if args.gain is not None and args.controller not in OUTER_LOOP_CONTROLLERS:
             raise UsageError(f"gain not supported by controller {args.controller}: --gain goes "
                              f"with {', '.join(OUTER_LOOP_CONTROLLERS)}")

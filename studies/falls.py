@@ -14,7 +14,8 @@ state the robot met it:
   before it; the streak of same-sign terrain steps the robot was in (e.g. the third drop in
   a row; a second step on one tread stays in its streak); the riser ahead of the fall step's
   stance toe (within one step: the one its swing leg had to cross); and, per sign and per
-  streak, falls per step taken (a hazard);
+  streak, falls per step taken (a hazard) and the hip's speed over the survived steps (what
+  a run of drops builds up);
 * the state: the hip's mean speed over the step, and the hip rate, torso angle q_T (a forward
   lean is q_T < 0) and its rate at the step's start, at the fall step, at the step before it
   and at the survived steps (median and quartiles);
@@ -278,6 +279,9 @@ def analyse(runs: list[dict]) -> dict:
     where["falls_per_step_by_streak"] = {
         k: sum(1 for f in falls if _streak_key(f) == k) / where["steps_by_streak"][k]
         for k in keys}
+    # the speed a streak builds up: the hip's mean speed over each survived step, by streak
+    where["speed_by_streak"] = {k: describe([r["hip_speed_mps"] for r in survived
+                                             if _streak_key(r) == k]) for k in keys}
     touchdown_groups = {"fall": falls, "survived": survived}
     for s in SIGNS:
         touchdown_groups[f"survived_{s}"] = [r for r in survived
@@ -329,6 +333,9 @@ def format_report(a: dict) -> str:
         if w["previous_then_fall"][p][s]))
     lines.append("streak of same-sign terrain steps at the fall: " + ", ".join(
         f"{k} {n} of {w['steps_by_streak'].get(k, 0)}" for k, n in w["streak_at_fall"].items()))
+    lines.append("hip speed over survived steps by streak (m/s, median): " + ", ".join(
+        f"{k} {d['median']:.2f} (n={d['n']})" for k, d in w["speed_by_streak"].items()
+        if d["n"]))
     lines.append("riser ahead within one step (%.2f m): " % a["step_length_m"] + ", ".join(
         f"{k} {n}" for k, n in w["riser_ahead"].items()))
     lines.append("")

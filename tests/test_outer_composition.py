@@ -91,9 +91,11 @@ def test_update_modes_keep_u_out_of_the_other_modes_steps(gait):
 
 
 def test_the_registry_is_a_table_of_builders():
-    assert set(REGISTRY) == {"baseline", "rw", "rw-clamped", "fsm", "rw+outer", "rw+outer+re"}
-    assert [n for n, k in REGISTRY.items() if k.takes_gain] == ["rw+outer", "rw+outer+re"]
-    assert [n for n, k in REGISTRY.items() if k.takes_thetas] == ["fsm"]
+    assert set(REGISTRY) == {"baseline", "rw", "rw-clamped", "fsm", "rw+outer", "rw+outer+re",
+                             "rw+outer+fsm"}
+    assert [n for n, k in REGISTRY.items() if k.takes_gain] == ["rw+outer", "rw+outer+re",
+                                                                "rw+outer+fsm"]
+    assert [n for n, k in REGISTRY.items() if k.takes_thetas] == ["fsm", "rw+outer+fsm"]
 
 
 def test_a_walk_spec_checks_every_field_once():

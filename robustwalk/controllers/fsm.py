@@ -138,6 +138,18 @@ def restricted(state: FL.FsmState, arc: FL.Arc, current: FL.FsmState, modes,
     return current, FL.Arc(arc.source, arc.kind, note, current.mode)
 
 
+def gated(state: FL.FsmState, arc: FL.Arc, height_change: float,
+          reflex_from: dict) -> tuple[FL.FsmState, FL.Arc]:
+    """An impact's decision (``state``, ``arc``) with SD and SU entered only past the heights
+    ``reflex_from`` (mode -> m, e.g. {"SD": 0.08}): a smaller change begins an RW step, the
+    guard saying so (pure)."""
+    floor = reflex_from.get(state.mode)
+    if arc.kind != "impact" or floor is None or abs(height_change) >= floor:
+        return state, arc
+    note = f"{arc.guard}; |h| < {floor:g} m: {NOT_WALKED} (reflex_from)"
+    return FL.FsmState(Mode.RW), FL.Arc(arc.source, arc.kind, note, Mode.RW)
+
+
 def default_step_controllers(gait, thetas: str = DEFAULT_THETAS, **kw) -> dict[str, RegularWalking]:
     """The four step modes' controllers on ``gait`` with the options ``kw`` (law, sensing,
     gamma_vc, detailed_mods, ...): rw; SD, SU and RC with the Thetas of the set ``thetas``
@@ -166,7 +178,9 @@ class FsmWalking(RegularWalking):
     ``thetas``, :data:`SCHEDULE_FULL`).
     ``robot_params``: the ``MabelParams`` of the thigh and shin lengths the kinematic
     estimates use (default the measured robot's). ``thetas``: the reflexes' parameter set of
-    the default step controllers (:data:`THETA_SETS`). Other options are rw's."""
+    the default step controllers (:data:`THETA_SETS`). ``reflex_from``: mode -> height (m),
+    SD and SU entered only on a change at least that large (:func:`gated`; default: from
+    Delta H, as Fig. 7.2). Other options are rw's."""
 
     capabilities = frozenset({Capability.STEP_UPDATE, Capability.FSM})
 
@@ -176,8 +190,12 @@ class FsmWalking(RegularWalking):
                  sd_design_drop: float | None = None, thetas: str = DEFAULT_THETAS,
                  sd_schedule_from: float | None = None,
                  su_schedule: bool = True, su_design_rise: float | None = None,
-                 walked_modes=None, walked_why: str | None = None, **kw):
+                 walked_modes=None, walked_why: str | None = None,
+                 reflex_from: dict | None = None, **kw):
         super().__init__(gait, **kw)
+        self.reflex_from = {} if reflex_from is None else dict(reflex_from)
+        if not set(self.reflex_from) <= {Mode.SD, Mode.SU}:
+            raise ValueError(f"reflex_from takes SD and SU, not {sorted(self.reflex_from)}")
         if walked_modes is not None and not {Mode.RW} <= set(walked_modes) <= set(FL.MODES):
             raise ValueError(f"walked_modes must include RW and be of {', '.join(FL.MODES)}, "
                              f"not {walked_modes!r}")
@@ -441,6 +459,8 @@ class FsmWalking(RegularWalking):
         self._pending = None  # an early contact not yet confirmed when the step ended
         self.wake_time = None
         state, arc = self.machine_step(self.fsm, FL.Impact(h, s, q_abs, toe_x))
+        if self.reflex_from:
+            state, arc = gated(state, arc, h, self.reflex_from)
         self._log(sensors, "impact", arc, height_change=h, s=s, q_abs=q_abs, toe_x=toe_x)
         self._enter(state)
         began_in_sd = self._step_mode == Mode.SD  # an SD step, a trip in it or not

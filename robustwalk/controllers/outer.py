@@ -68,7 +68,12 @@ class OuterLoop(CompiledController):
     ``Capability.STEP_UPDATE``. ``design``: an ``OuterDesign``, its record or a path (None: the
     shipped design). ``robot``: the ``MabelParams`` the landing's height estimate uses (default
     the measured robot's). ``update_modes``: the step modes u(k) acts in (None: every step); in
-    a step of another mode u = 0 is in force, and it is v of the next section.
+    a step of another mode u = 0 is in force, and it is v of the next section. ``skip_after``:
+    the step modes whose section is not used (None: none); in the step that follows one of
+    them u = 0 is in force (the section was read on another gait than the one x+* is of).
+    ``nu_after``: mode -> factor; a step whose inner ended in that mode (e.g. "RE", a rapid
+    elevation) is followed by one whose saturation is nu times the factor (H.5's remedy,
+    "increase nu after a rapid elevation").
 
     Explicit state: :attr:`last_u` (the update in force this step, v of the next section),
     :attr:`last_d` (the height-change estimate of the landing that began this step),
@@ -77,7 +82,7 @@ class OuterLoop(CompiledController):
     """
 
     def __init__(self, inner, design=None, *, robot: MabelParams | None = None,
-                 update_modes=None):
+                 update_modes=None, skip_after=None, nu_after=None):
         if Capability.STEP_UPDATE not in inner.capabilities:
             raise ValueError(f"{type(inner).__name__} takes no step-to-step update: the outer "
                              f"loop cannot wrap it")
@@ -89,6 +94,10 @@ class OuterLoop(CompiledController):
         self.inputs, self.landing = d.inputs, d.landing
         self.robot = robot if robot is not None else MabelParams()
         self.update_modes = None if update_modes is None else frozenset(update_modes)
+        self.skip_after = frozenset() if skip_after is None else frozenset(skip_after)
+        self.nu_after = {} if nu_after is None else {m: float(f) for m, f in nu_after.items()}
+        if any(not f > 0.0 for f in self.nu_after.values()):
+            raise ValueError("nu_after's factors must be positive")
         inner.params[O.K_SNAP_DELAY] = self.delay if self.delay > 0.0 else O.SNAP_OFF
         inner.update_policy = self._policy
         self._clear()
@@ -132,6 +141,7 @@ class OuterLoop(CompiledController):
         return self.inner.allow_relabel(sensors)
 
     def on_step(self, sensors) -> None:
+        self._end_mode = self.inner.mode  # before the inner's machine takes the impact
         self.inner.on_step(sensors)
 
     def on_event(self, sensors, kind: str) -> None:
@@ -149,6 +159,9 @@ class OuterLoop(CompiledController):
         self.last_d = 0.0
         self.log: list[dict] = []
         self.applied: list[np.ndarray] = []
+        self._step_mode = None  # the mode the current step began in (None: before the walk)
+        self._end_mode = None  # the mode the inner was in when the last step ended
+        self._nu_scale = 1.0  # the saturation's factor for the decision being taken
 
     def outer_law(self, xi, w=None) -> np.ndarray:
         """u = clip(K T xi, -nu, nu) (rad), or clip(K [T xi; w], -nu, nu) with the landing's
@@ -157,7 +170,7 @@ class OuterLoop(CompiledController):
         if self.landing:
             z = np.append(z, float(w))
         u = np.zeros(N_INPUTS)
-        nu = np.broadcast_to(self.nu, (N_INPUTS,))[self.inputs]
+        nu = self._nu_scale * np.broadcast_to(self.nu, (N_INPUTS,))[self.inputs]
         u[self.inputs] = np.clip(self.K @ z, -nu, nu)
         return u
 
@@ -187,9 +200,14 @@ class OuterLoop(CompiledController):
         """The inner's ``update_policy``: called by ``RegularWalking.start_of_step`` at every
         step's start (after the relabelling and the step's numbers, before the detailed-model
         modifications); None in a step whose mode is not in :attr:`update_modes`."""
+        self._nu_scale = self.nu_after.get(self._end_mode, 1.0)
         u = self._decide(sensors)
+        self._nu_scale = 1.0
         if self.update_modes is not None and self.inner.mode not in self.update_modes:
             u = None
+        if self._step_mode in self.skip_after:
+            u = None
+        self._step_mode = self.inner.mode
         self.last_u = np.zeros(N_INPUTS) if u is None else u
         self.applied.append(self.last_u)
         return u

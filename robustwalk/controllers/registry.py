@@ -3,7 +3,8 @@ is built (like scipy's ``METHODS``), and :func:`make_controller` is the one plac
 a controller object.
 
 The outer loop is a wrapper (``controllers.outer.OuterLoop``), not a subclass: ``rw+outer`` is
-it around rw, ``rw+outer+re`` around the fsm restricted to RW and RE (App. H.5). On the detailed
+it around rw, ``rw+outer+re`` around the fsm restricted to RW and RE (App. H.5),
+``rw+outer+fsm`` around the whole fsm (``controllers.outer_fsm``). On the detailed
 model every controller walks the App. E / 7.3 modifications (``gamma_vc`` = 2.5 (E.1),
 ``detailed_mods``) and by default the feedforward + PD law (5.6); on the design model the
 gait's law (computed torque).
@@ -18,6 +19,7 @@ from robustwalk.controllers.baseline import Baseline
 from robustwalk.controllers.fsm import FsmWalking
 from robustwalk.controllers.outer import outer_loop_rw
 from robustwalk.controllers.outer_elevation import outer_loop_elevation
+from robustwalk.controllers.outer_fsm import outer_loop_fsm
 from robustwalk.controllers.regular import GAMMA_VC_DETAILED, RegularWalking
 from robustwalk.models import ModelName, MODELS
 
@@ -56,6 +58,9 @@ REGISTRY: dict[str, ControllerKind] = {
                                takes_gain=True),
     "rw+outer+re": ControllerKind(_outer(outer_loop_elevation), "the outer loop around the fsm "
                                   "walking RW and RE alone (App. H.5)", takes_gain=True),
+    "rw+outer+fsm": ControllerKind(_outer(outer_loop_fsm), "the outer loop around the whole fsm "
+                                   "(u(k) added in every step)", takes_gain=True,
+                                   takes_thetas=True),
 }
 #: every name :func:`make_controller` knows
 ALL_CONTROLLERS = tuple(REGISTRY)
