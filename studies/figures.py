@@ -10,14 +10,15 @@ Files named for a thesis figure carry its number (``fig_h5`` ... ``fig_h10``):
   sequences, ``studies.linear_verification``), the shipped design
   ``robustwalk/data/outer_design.json`` and its map;
 * ``appendix_h/``: Fig. H.8 (an H.4 terrain with the robot's hip and toe paths, rw+outer+re
-  walking it), Figs. H.9 (rw, rw+outer) and H.10 (rw, rw+outer, rw+outer+re): failure rates
+  walking it), Figs. H.9 (rw, rw+outer) and H.10 (rw, rw+outer, rw+outer+re and ours,
+  rw+outer+fsm): failure rates
   with Wilson intervals and the causes, from the 150-terrain study of
   ``studies.random_terrain --seed 9000`` at H.4's 1.5-5 cm and at 2-6.5 cm, stored in
   ``appendix_h/study_*`` (resumable: a second run walks only what is not stored there);
 * ``attenuation/``: the nonlinear attenuation figure (``studies.attenuation``, rw and rw+outer
   under 50 random height sequences);
 * ``roughness/``: the failure rate against the riser height (``studies.roughness``, rw,
-  rw+outer, rw+outer+re; studies stored below it, resumable);
+  rw+outer, rw+outer+re, rw+outer+fsm; studies stored below it, resumable);
 * ``walks/``: the stored gait walked on the design model on flat ground, and on the detailed
   model over a blind 7.5 cm step-down and a 7 cm step-up (the panels of Figs. 5.8-5.9);
 * ``courses/``: the blind courses of Chs. V-VII (``studies.courses`` with its default
@@ -51,9 +52,9 @@ WALKS = (
     ("detailed_stepdown_7_5cm", "detailed", "step:-0.075", 8, 5),
     ("detailed_stepup_7cm", "detailed", "step:0.07", 8, 5),
 )
-#: App. H.5's three controllers, and the two ranges their study is drawn at: H.4's and the
-#: rougher ground where the outer loop shows (m)
-H_CONTROLLERS = ("rw", "rw+outer", "rw+outer+re")
+#: App. H.5's three controllers and ours, the loop around the whole fsm, and the two ranges
+#: their study is drawn at: H.4's and the rougher ground where the outer loop shows (m)
+H_CONTROLLERS = ("rw", "rw+outer", "rw+outer+re", "rw+outer+fsm")
 H_RANGES = ((0.015, 0.05), (0.02, 0.065))
 #: the App. H study: terrains, quick terrains, seed of the first; Fig. H.8's terrain
 H_STUDY = (150, 1, 9000)

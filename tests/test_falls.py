@@ -307,3 +307,17 @@ def test_the_figure_legends_hide_no_bar(hand_made_study):
         bars = [p for p in ax.patches if p.get_height() > 0]
         assert bars
         assert not any(box.overlaps(p.get_window_extent(renderer)) for p in bars)
+
+
+def test_the_speed_a_streak_builds_is_read_off_the_survived_steps(hand_made_study):
+    """Survived steps by streak (hand-made runs): none (1.0); drop 1 (1.1, 1.05); drop 2 (1.2,
+    0.9 on the flat that stays in the streak, 1.15); rise 1 (0.8, 0.95); the fall steps' streaks
+    (drop 3, rise 2) have none."""
+    w = falls.analyse(falls.load_runs(hand_made_study, "detailed", "rw")[0])["where"]
+    speed = w["speed_by_streak"]
+    assert speed["none"]["median"] == pytest.approx(1.0)
+    assert speed["drop 1"] == pytest.approx({"n": 2, "median": 1.075, "q1": 1.0625,
+                                             "q3": 1.0875})
+    assert speed["drop 2"]["n"] == 3 and speed["drop 2"]["median"] == pytest.approx(1.15)
+    assert speed["rise 1"]["median"] == pytest.approx(0.875)
+    assert speed["drop 3"]["n"] == 0 and speed["rise 2"]["n"] == 0
