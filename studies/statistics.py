@@ -1,10 +1,13 @@
 """The statistics of failure rates the studies report: the Wilson score interval of one
 controller's rate, the exact McNemar test of two controllers walked on the same terrains (and
-every pair of a study's, :func:`paired`) with its power, and the mean first-passage time."""
+every pair of a study's, :func:`paired`) with its power, the relative change of the failures
+with its interval, and the mean first-passage time."""
 from __future__ import annotations
 from robustwalk.simulator.outcomes import Outcome
 
 import math
+
+import numpy as np
 
 #: z of the two-sided 95 % normal quantile, for the Wilson interval
 Z95 = 1.959963984540054
@@ -135,6 +138,26 @@ def first_passage(steps, fell, confidence: float = 0.95) -> dict:
     return {**out, "p_step": p, "p_step_interval": [p_lo, p_hi],
             "mfpt_steps": (total / falls) if falls else None,
             "mfpt_interval": [1.0 / p_hi, (1.0 / p_lo) if p_lo > 0.0 else None]}
+
+
+def relative_change(a_only: int, b_only: int, both: int, neither: int,
+                    draws: int = 20000, seed: int = 0, confidence: float = 0.95) -> dict:
+    """How much fewer (or more) failures b has than a on the same terrains, from the paired
+    table: ``change`` = F_b / F_a - 1 with F_a = a_only + both, F_b = b_only + both (-0.3:
+    30 % fewer), and its percentile interval from ``draws`` multinomial resamplings of the
+    terrains' four cells (seeded; a resampling with F_a = 0 is left out)."""
+    cells = np.array([a_only, b_only, both, neither], float)
+    n = int(cells.sum())
+    if n == 0 or a_only + both == 0:
+        raise ValueError("a relative change needs a failure of a")
+    rng = np.random.default_rng(seed)
+    sample = rng.multinomial(n, cells / n, size=draws)
+    fa, fb = sample[:, 0] + sample[:, 2], sample[:, 1] + sample[:, 2]
+    ratio = fb[fa > 0] / fa[fa > 0] - 1.0
+    tail = 50.0 * (1.0 - confidence)
+    lo, hi = np.percentile(ratio, [tail, 100.0 - tail])
+    return {"change": (b_only + both) / (a_only + both) - 1.0, "ci": [float(lo), float(hi)],
+            "terrains": n, "draws": draws, "seed": seed}
 
 
 def paired(records: list[dict], controllers: list[str]) -> list[dict]:

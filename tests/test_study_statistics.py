@@ -101,3 +101,21 @@ def test_mfpt_refuses_inconsistent_walks():
     with pytest.raises(ValueError):
         S.first_passage([3, 4], [True])
     assert math.isclose(S.first_passage([], [])["walks"], 0)
+
+
+def test_relative_change_of_the_paired_failures():
+    """The point estimate is the ratio of the two controllers' failures less 1, exactly; the
+    interval holds it, narrows with the terrains, and is the same for the same seed. With no
+    discordant terrain the two fail alike: every resampling gives 0."""
+    from studies.statistics import relative_change
+
+    r = relative_change(a_only=49, b_only=23, both=39, neither=189)
+    assert r["change"] == pytest.approx(62 / 88 - 1)
+    lo, hi = r["ci"]
+    assert lo < r["change"] < hi < 0.0  # 49 / 23 on 300: fewer failures, not by chance
+    assert relative_change(49, 23, 39, 189)["ci"] == r["ci"]
+    wide = relative_change(a_only=5, b_only=2, both=4, neither=19)["ci"]
+    assert wide[1] - wide[0] > hi - lo
+    assert relative_change(0, 0, 10, 90)["ci"] == [0.0, 0.0]
+    with pytest.raises(ValueError, match="failure of a"):
+        relative_change(0, 3, 0, 10)
