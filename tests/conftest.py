@@ -232,3 +232,15 @@ def params():
 def P(params):
     """Packed parameters, leg block 0 = left."""
     return L.pack(params, "left")
+
+
+@pytest.fixture(scope="session")
+def zero_gain():
+    """The shipped outer-loop design with K = 0: the section is read, u is always 0."""
+    import numpy as np
+
+    from robustwalk.controllers.outer_design import OuterDesign
+
+    record = dict(OuterDesign.load().record)
+    record["K"] = np.zeros_like(np.asarray(record["K"], float)).tolist()
+    return OuterDesign.from_record(record)

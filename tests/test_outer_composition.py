@@ -23,14 +23,6 @@ def gait():
     return load_gait()
 
 
-@pytest.fixture(scope="module")
-def zero_gain():
-    """The shipped design with K = 0: the section is read, u is always 0."""
-    record = dict(OuterDesign.load().record)
-    record["K"] = np.zeros_like(np.asarray(record["K"], float)).tolist()
-    return OuterDesign.from_record(record)
-
-
 def _inner(name, gait):
     return {"rw": lambda: make_controller("rw", gait),
             "rw-clamped": lambda: make_controller("rw-clamped", gait),

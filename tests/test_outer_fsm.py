@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 from robustwalk.controllers.fsm_logic import Mode
-from robustwalk.controllers.outer_design import OuterDesign
 from robustwalk.controllers.outer_fsm import REFLEX_STEP_MODES, UPDATE_RULES, outer_loop_fsm
 from robustwalk.controllers.registry import REGISTRY, make_controller
 from robustwalk.gait import load_gait
@@ -18,13 +17,6 @@ from robustwalk.walkspec import WalkSpec, run_walk
 @pytest.fixture(scope="module")
 def gait():
     return load_gait()
-
-
-@pytest.fixture(scope="module")
-def zero_gain():
-    record = dict(OuterDesign.load().record)
-    record["K"] = np.zeros_like(np.asarray(record["K"], float)).tolist()
-    return OuterDesign.from_record(record)
 
 
 def _walk(model, controller, terrain, steps, **kw):
@@ -129,8 +121,7 @@ def test_nu_after_widens_the_saturation_only_in_the_step_after_that_mode(gait):
     assert np.array_equal(plain.q, same.q) and np.array_equal(plain.u, same.u)
     # a factor below 1 narrows it (the shipped design's u after this RE is unsaturated)
     narrow, c3 = walk({Mode.RE: 0.01})
-    ends = [k for k, e in enumerate(c0.inner.elevations)]
-    assert ends, "the terrain elevates"
+    assert c0.inner.elevations, "the terrain elevates"
     re_step = next(t["step"] for t in c0.inner.transitions if t["target"] == Mode.RE)
     nu = float(np.max(c0.nu))
     n = min(len(c0.applied), len(c3.applied))

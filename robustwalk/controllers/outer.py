@@ -161,16 +161,15 @@ class OuterLoop(CompiledController):
         self.applied: list[np.ndarray] = []
         self._step_mode = None  # the mode the current step began in (None: before the walk)
         self._end_mode = None  # the mode the inner was in when the last step ended
-        self._nu_scale = 1.0  # the saturation's factor for the decision being taken
 
-    def outer_law(self, xi, w=None) -> np.ndarray:
+    def outer_law(self, xi, w=None, nu_scale: float = 1.0) -> np.ndarray:
         """u = clip(K T xi, -nu, nu) (rad), or clip(K [T xi; w], -nu, nu) with the landing's
-        estimate w; the inputs K does not move are 0."""
+        estimate w; the inputs K does not move are 0; ``nu_scale`` multiplies nu."""
         z = self.projection @ np.asarray(xi, float)
         if self.landing:
             z = np.append(z, float(w))
         u = np.zeros(N_INPUTS)
-        nu = self._nu_scale * np.broadcast_to(self.nu, (N_INPUTS,))[self.inputs]
+        nu = nu_scale * np.broadcast_to(self.nu, (N_INPUTS,))[self.inputs]
         u[self.inputs] = np.clip(self.K @ z, -nu, nu)
         return u
 
@@ -200,9 +199,7 @@ class OuterLoop(CompiledController):
         """The inner's ``update_policy``: called by ``RegularWalking.start_of_step`` at every
         step's start (after the relabelling and the step's numbers, before the detailed-model
         modifications); None in a step whose mode is not in :attr:`update_modes`."""
-        self._nu_scale = self.nu_after.get(self._end_mode, 1.0)
-        u = self._decide(sensors)
-        self._nu_scale = 1.0
+        u = self._decide(sensors, self.nu_after.get(self._end_mode, 1.0))
         if self.update_modes is not None and self.inner.mode not in self.update_modes:
             u = None
         if self._step_mode in self.skip_after:
@@ -212,7 +209,7 @@ class OuterLoop(CompiledController):
         self.applied.append(self.last_u)
         return u
 
-    def _decide(self, sensors) -> np.ndarray:
+    def _decide(self, sensors, nu_scale: float = 1.0) -> np.ndarray:
         """u(k) for the step that begins (module docstring), the section logged."""
         step = int(sensors.step)
         if self.delay == 0.0:
@@ -221,7 +218,7 @@ class OuterLoop(CompiledController):
             u = np.zeros(N_INPUTS)
             if step > 0:
                 xi = self.xi_of(sensors.q, sensors.dq, self.last_u, d, sensors.stance)
-                u = self.outer_law(xi)
+                u = self.outer_law(xi, nu_scale=nu_scale)
                 self.log.append({"k": step, "xi": xi, "u": u, "applied_in_step": step})
         else:
             snap = self.snapshot() if step > 0 else None
@@ -231,7 +228,7 @@ class OuterLoop(CompiledController):
                 # the section was read in the step that just ended, on the other leg
                 previous = "right" if sensors.stance == "left" else "left"
                 xi = self.xi_of(snap[0], snap[1], self.last_u, self.last_d, previous)
-                u = self.outer_law(xi, d)
+                u = self.outer_law(xi, d, nu_scale)
                 entry = {"k": step - 1, "xi": xi, "u": u, "applied_in_step": step}
                 if self.landing:
                     entry["w"] = d
