@@ -10,6 +10,9 @@ printed and ignored) are places where Ctrl-C must wait (:data:`COMPILED_CODE_CAL
 from __future__ import annotations
 
 import argparse
+import contextlib
+import contextvars
+import sys
 from typing import Callable
 
 from lmi import cli as _lmi_cli
@@ -46,3 +49,43 @@ def run_cli(parser: argparse.ArgumentParser, body: Callable[[argparse.Namespace]
 # The frame of the reflex-optimisation commands (``robustwalk.reflexes.optimise_step_down``,
 # ``robustwalk.reflexes.optimise_recovery``): --write/--check/--maxfev/--json and the summary
 # --------------------------------------------------------------------------------------------
+
+
+#: the corner note a figure saved now carries (``figure_note``) and, per PNG saved, the layout
+#: defects ``robustwalk.figure_check`` found in it (``studies.figures`` reports them)
+_figure_note: contextvars.ContextVar = contextvars.ContextVar("figure_note", default=None)
+FIGURE_DEFECTS: dict[str, list[str]] = {}
+
+
+@contextlib.contextmanager
+def figure_note(text: str | None):
+    """Every figure :func:`save_paper_figure` saves inside the block carries ``text`` in its
+    corner (``figure_style.mark_quick``: "quick: ``text``"); None: no note."""
+    token = _figure_note.set(text)
+    try:
+        yield
+    finally:
+        _figure_note.reset(token)
+
+
+def save_paper_figure(fig, stem) -> list[str]:
+    """``stem``.png (at the paper style's 300 dpi) and ``stem``.pdf (vector) of a figure drawn
+    in ``robustwalk.figure_style``, at its own size (no cropping: a column figure stays a
+    column wide), written atomically; the figure is closed. The note of :func:`figure_note`
+    is added first; the layout rules (``robustwalk.figure_check``) are read off the figure,
+    any breach is written on stderr and kept in :data:`FIGURE_DEFECTS`. Returns the paths."""
+    import matplotlib.pyplot as plt
+
+    from robustwalk.figure_check import layout_defects
+    from robustwalk.figure_style import PNG_DPI, mark_quick
+
+    if _figure_note.get():
+        mark_quick(fig, _figure_note.get())
+    defects = layout_defects(fig)
+    files = [str(save_figure(fig, f"{stem}.{ext}", dpi=PNG_DPI)) for ext in ("png", "pdf")]
+    plt.close(fig)
+    FIGURE_DEFECTS[files[0]] = defects
+    if defects:
+        sys.stderr.write(f"warning: {files[0]}: {len(defects)} layout defects: "
+                         + "; ".join(defects) + "\n")
+    return files
