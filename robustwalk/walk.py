@@ -14,6 +14,7 @@ from pathlib import Path
 
 from robustwalk.cli import (add_gain_argument, UsageError, add_json_argument, emit_json,
                             make_parser, number, output_file, positive_float, run_cli, save_figure)
+from robustwalk.figure_style import PNG_DPI
 from robustwalk.controllers.fsm import THETA_SETS
 from robustwalk.controllers.registry import ALL_CONTROLLERS, OUTER_LOOP_CONTROLLERS, REGISTRY
 from robustwalk.gait import load_gait
@@ -103,7 +104,7 @@ def main(argv=None) -> int:
             fig = done.figure(title=f"{args.model} model, {args.controller}, {args.terrain}: "
                                     f"{result['outcome']} ({result['steps']} steps)")
             for plot in plots:
-                save_figure(fig, plot, dpi=110)
+                save_figure(fig, plot, dpi=PNG_DPI)
             plt.close(fig)
         if args.json is not None:
             emit_json(result, args.json)

@@ -65,7 +65,7 @@ import numpy as np
 
 from robustwalk.cli import (emit_report, add_gain_argument, CommandFailed, UsageError,
                             add_json_argument, make_output_dir, make_parser, number,
-                            output_dir, run_cli, save_figure, write_json, write_text)
+                            output_dir, run_cli, save_paper_figure, write_json, write_text)
 from robustwalk.models import ModelName, MODELS
 from robustwalk.simulator.outcomes import Outcome
 from poincare import rollouts
@@ -365,18 +365,11 @@ def runs_csv(records: list[dict]) -> str:
 
 
 def write_outputs(result: dict, out: Path) -> list[str]:
-    import matplotlib.pyplot as plt
-
+    """attenuation.json, runs.csv and the figure (PNG, PDF)."""
     make_output_dir(out)
     write_json(out / "attenuation.json", result)
     write_text(out / "runs.csv", runs_csv(result["runs"]))
-    fig = attenuation_figure(result)
-    files = []
-    for ext in ("png", "pdf"):
-        save_figure(fig, out / f"attenuation.{ext}", dpi=150, bbox_inches="tight")
-        files.append(str(out / f"attenuation.{ext}"))
-    plt.close(fig)
-    return files
+    return save_paper_figure(attenuation_figure(result), out / "attenuation")
 
 
 def format_table(result: dict) -> str:

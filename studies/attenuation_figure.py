@@ -1,11 +1,16 @@
-"""The attenuation figure of ``studies.attenuation``: each run's ||y||_2/||w||_2 against
-gamma_min, and y(k) of the completed runs as a median with its 10-90 % band."""
+"""The attenuation figure of ``studies.attenuation``, in the paper style: each run's
+||y||_2/||w||_2 against gamma_min, and y(k) of the completed runs as a median with its 10-90 %
+band (or, with fewer than :data:`BAND_MIN_RUNS` runs, each run's own line)."""
 
 from __future__ import annotations
 
 import numpy as np
 
+from robustwalk import figure_style as S
 from robustwalk.simulator.outcomes import Outcome
+
+#: a 10-90 % band is drawn from at least this many runs; fewer are drawn one line each
+BAND_MIN_RUNS = 5
 
 
 def y_band(runs: list[dict], low: float = 10.0, high: float = 90.0):
@@ -24,52 +29,58 @@ def y_band(runs: list[dict], low: float = 10.0, high: float = 90.0):
     return np.arange(n), med, lo, hi, have
 
 
+@S.in_paper_style
 def attenuation_figure(result: dict):
-    """Left: ||y||_2/||w||_2 of each run per controller (falls marked at the axis), gamma_min
-    dashed; right: y(k) of the completed runs per controller, median with its 10-90 % band
-    (one line per run would be a thicket at 50 runs)."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    """Two columns wide. (a) ||y||_2/||w||_2 of each run per controller (falls marked at
+    zero), gamma_min dashed; (b) y(k) of the completed runs per controller: the median with
+    its 10-90 % band (one line per run would be a thicket at 50 runs), or each run's line
+    when there are fewer than :data:`BAND_MIN_RUNS`."""
     from matplotlib.ticker import MaxNLocator
 
     from poincare.regression import GAMMA_UNIT
 
     names = list(result["controllers"])
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 3.8))
-    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    for j, name in enumerate(names):
+    fig = S.paper_figure("two", 2.7)
+    ax1, ax2 = fig.subplots(1, 2)
+    for name in names:
         mine = [r for r in result["runs"] if r["controller"] == name]
-        c = colours[j % len(colours)]
+        c, m = S.controller_colour(name), S.controller_marker(name)
         ok = [(r["sequence"], r["ratio"]) for r in mine
               if r["outcome"] == Outcome.COMPLETED and not r["section_missed"]
               and r["ratio"] is not None]
         if ok:
-            ax1.plot(*zip(*ok), ".", ms=5, color=c, label=f"{name}")
+            ax1.plot(*zip(*ok), m, ms=3, mfc="none", mew=0.7, color=c, label=f"{name}")
         fell = [r["sequence"] for r in mine if r["outcome"] != Outcome.COMPLETED]
         if fell:
-            ax1.plot(fell, [0.0] * len(fell), "x", color=c, label=f"{name}: fell")
+            ax1.plot(fell, [0.0] * len(fell), "x", ms=4, color=c, clip_on=False,
+                     label=f"{name}: fell")
         done = [r for r in mine if r["outcome"] == Outcome.COMPLETED and not r["section_missed"]]
-        if done:
+        if len(done) >= BAND_MIN_RUNS:
             k, med, lo, hi, _ = y_band(done)
             ax2.fill_between(k, lo, hi, color=c, alpha=0.2, lw=0)
-            ax2.plot(k, med, color=c, lw=1.4, marker=".", ms=4,
-                     label=f"{name}: median, 10-90 % of {len(done)} run"
-                           + ("s" if len(done) != 1 else ""))
+            ax2.plot(k, med, color=c, marker=m, ms=2.5,
+                     label=f"{name}: median, 10-90 % of {S.plural(len(done), 'run')}")
+        for j, r in enumerate(done if len(done) < BAND_MIN_RUNS else []):
+            ax2.plot(np.arange(len(r["y"])), r["y"], color=c, marker=m, ms=2.5, lw=0.8,
+                     label=f"{name}: each of {S.plural(len(done), 'run')}" if j == 0 else None)
     if result.get("gamma_min") is not None:
-        ax1.axhline(result["gamma_min"], color="k", ls="--", label=r"$\gamma_{min}$")
+        ax1.axhline(result["gamma_min"], color=S.BLACK, ls="--", lw=0.8,
+                    label=r"$\gamma_{\min}$ of the design")
     ax1.set_ylim(bottom=0.0)
-    ax1.set_xlabel("sequence")
+    ax1.set_xlabel("height sequence (index)")
     ax1.set_ylabel(fr"$\|y\|_2 / \|w\|_2$ ({GAMMA_UNIT})")
-    ax1.set_title(f"{result['model']} model, {result['steps']} steps, "
-                  fr"$\lambda$ = {100 * result['lambda']:g} cm", fontsize=9)
-    ax1.legend(fontsize=7)
-    ax2.axhline(0.0, color="k", lw=0.5)
-    ax2.set_xlabel("step k")
+    ax1.set_title("(a) each run's gain")
+    ax2.axhline(0.0, color=S.BLACK, lw=0.5)
+    ax2.set_xlabel("step $k$ (steps)")
     ax2.set_ylabel(r"$y(k) = \eta(k+1) - \eta^*$ (rad/s)")
-    ax2.set_title("y(k) of the completed runs", fontsize=9)
-    ax2.legend(fontsize=7)
+    ax2.set_title("(b) the output of the completed runs")
     for ax in (ax1, ax2):  # sequences and steps are counted
         ax.xaxis.set_major_locator(MaxNLocator(integer=True, steps=[1, 2, 5, 10]))
-    fig.tight_layout()
+    handles, labels = ax1.get_legend_handles_labels()
+    more = ax2.get_legend_handles_labels()
+    fig.legend(handles + more[0], labels + more[1], loc="outside lower center", ncol=3)
+    runs = len({r["sequence"] for r in result["runs"]})
+    fig.suptitle(f"Attenuation on the robot ({result['model']} model): "
+                 f"{S.plural(runs, 'random height sequence')} of {result['steps']} steps, "
+                 fr"$|w| \leq$ {100 * result['lambda']:g} cm")
     return fig

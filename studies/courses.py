@@ -49,8 +49,8 @@ from pathlib import Path
 
 
 from robustwalk.cli import (emit_report, UsageError, add_json_argument, make_output_dir,
-                            make_parser, number, output_dir, positive_float, run_cli, save_figure,
-                            write_json, write_text)
+                            make_parser, number, output_dir, positive_float, run_cli,
+                            save_paper_figure, write_json, write_text)
 from robustwalk.models import MODELS
 from robustwalk.simulator.analysis import (settled_stance_force, stance_toes, swing_toe_reach,
                                            unloaded_time)
@@ -205,23 +205,16 @@ def flat_reference(controller: str, model: str, sensing: str, dt,
 
 
 def course_figures(traj, gait, ground, record, controller, model, out: Path) -> list[str]:
-    import matplotlib.pyplot as plt
-
     from robustwalk.plotting import course_figure
 
     cause = "" if record["failure"] is None else f" ({record['failure']})"
+    modes = " \u2192 ".join(record["mode_sequence"])
     fig = course_figure(traj, gait.theta_plus, gait.theta_minus, ground,
                         title=f"{record['course']}: {model} model, {controller}: "
-                              f"{record['outcome']}{cause}, {' '.join(record['mode_sequence'])}",
+                              f"{record['outcome']}{cause}; modes walked: {modes}",
                         steps_walked=len(record["modes"]))
-    paths = []
     make_output_dir(out)
-    for ext in ("png", "pdf"):
-        path = out / f"{record['course']}.{ext}"
-        save_figure(fig, path, dpi=110)
-        paths.append(str(path))
-    plt.close(fig)
-    return paths
+    return save_paper_figure(fig, out / record["course"])
 
 
 # --------------------------------------------------------------------------------------------

@@ -40,7 +40,7 @@ from pathlib import Path
 import numpy as np
 
 from robustwalk.cli import (UsageError, add_json_argument, emit_json, make_output_dir, make_parser,
-                            output_dir, run_cli, save_figure, write_text)
+                            output_dir, run_cli, save_paper_figure, write_text)
 from robustwalk.terrain import H4_HEIGHTS, random_spec
 from studies.per_step import ADDED_PER_STEP, PER_STEP_DECIMALS
 from robustwalk.models import MODELS
@@ -379,18 +379,9 @@ def steps_csv(rows: list[dict]) -> str:
 
 def write_outputs(rows: list[dict], analysis: dict, out: Path, title: str = "") -> list[str]:
     """``falls.png``, ``falls.pdf`` and ``falls_steps.csv`` in ``out`` (atomically)."""
-    import matplotlib.pyplot as plt
-
     make_output_dir(out)
     files = [str(write_text(out / "falls_steps.csv", steps_csv(rows)))]
-    fig = falls_figure(rows, analysis, title)
-    try:
-        for ext in ("png", "pdf"):
-            files.append(str(save_figure(fig, out / f"falls.{ext}", dpi=300,
-                                         bbox_inches="tight")))
-    finally:
-        plt.close(fig)
-    return files
+    return files + save_paper_figure(falls_figure(rows, analysis, title), out / "falls")
 
 
 # --------------------------------------------------------------------------------------------

@@ -19,13 +19,17 @@ import numpy as np
 
 from robustwalk.cli import (add_gain_argument, UsageError, add_json_argument, emit_json,
                             make_output_dir, make_parser, number, output_dir, positive_float,
-                            run_cli, save_figure)
+                            run_cli, save_paper_figure)
 from lmi.simulate import l2_ratios, running_l2_ratio, simulate_saturated, uniform_disturbances
 from lmi.record import load_linear_design
 from lmi.system import MapFileError
 from robustwalk.controllers.outer import MAKE_DESIGN, shipped_design
+from robustwalk.figure_style import (BLACK, BLUE, GREEN, ORANGE, PURPLE, in_paper_style,
+                                     paper_figure)
 
 
+#: Fig. H.6 draws inputs this close (deg) at every step as one line: apart they would not show
+EQUAL_INPUTS_DEG = 0.01
 MAX_RUNS = 1_000_000
 MAX_STEPS = 100_000
 #: every run's sequences w, y (closed and open loop) and u are kept: at most this many bytes
@@ -62,56 +66,82 @@ def run_study(g: dict, *, runs: int, steps: int, seed: int, lam: float | None = 
     }
 
 
-def write_figures(res: dict, out: Path, gamma_unit: str | None = None) -> list[str]:
-    """Figs. H.6 and H.7 (PNG and PDF); ``gamma_unit`` the ratio's unit (None: unstated)."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+def _ratio_label(gamma_unit: str | None, running: bool) -> str:
+    to = " up to step $k$" if running else ""
+    return r"$\|y\|_2 / \|w\|_2$" + to + f" ({gamma_unit or 'units of y per unit of w'})"
+
+
+@in_paper_style
+def draw_fig_h6(res: dict, gamma_unit: str | None = None):
+    """Fig. H.6, two columns wide: one run of the saturated linear loop (H.18): (a) the
+    running gain of the closed and the open loop against gamma, (b) the inputs (deg) between
+    their bounds -nu and +nu. Equal inputs (equal rows of K) are one line, named so."""
     from matplotlib.ticker import MaxNLocator
-    unit = f" ({gamma_unit})" if gamma_unit else " (units of y per unit of w)"
-    a = res["_arrays"]
-    gamma = res["gamma"]
-    k = np.arange(res["steps"])
-    make_output_dir(out)
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(6, 5.5), sharex=True)
-    ax1.plot(k, running_l2_ratio(a["y_cl"][:1], a["w"][:1])[0], label="closed loop (saturated)")
-    ax1.plot(k, running_l2_ratio(a["y_ol"][:1], a["w"][:1])[0], label="open loop")
-    ax1.axhline(gamma, color="k", ls="--", label=r"$\gamma$")
-    ax1.set_ylabel(r"$\|y\|_2 / \|w\|_2$ up to step k" + unit, fontsize=8)
-    ax1.legend(fontsize=8)
-    u_deg = np.degrees(a["u_cl"][0])
+
     from robustwalk.plotting import input_style
 
-    for i in range(u_deg.shape[1]):  # equal rows of K: plotting.INPUT_STYLES shows both
-        ax2.step(k, u_deg[:, i], where="post", label=fr"$u_{i + 1}$", **input_style(i))
-    for s in (1, -1):
-        ax2.axhline(s * res["nu_deg"], color="k", ls="--", label=r"$\pm\nu$" if s > 0 else None)
-    ax2.set_ylabel("u (deg)")
-    ax2.set_xlabel("step k")
-    ax2.xaxis.set_major_locator(MaxNLocator(integer=True))
-    # outside the panel: the saturated inputs fill it from -nu to +nu
-    ax2.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
-    fig.suptitle("Saturated linear loop (H.18), one run")
-    files = []
-    for ext in ("png", "pdf"):
-        save_figure(fig, out / f"fig_h6.{ext}", dpi=150, bbox_inches="tight")
-        files.append(str(out / f"fig_h6.{ext}"))
-    plt.close(fig)
-    fig, ax = plt.subplots(figsize=(6, 3.5))
+    a = res["_arrays"]
+    k = np.arange(res["steps"])
+    fig = paper_figure("two", 2.5)
+    ax1, ax2 = fig.subplots(1, 2)
+    ax1.plot(k, running_l2_ratio(a["y_cl"][:1], a["w"][:1])[0], color=BLUE,
+             label="closed loop (saturated)")
+    ax1.plot(k, running_l2_ratio(a["y_ol"][:1], a["w"][:1])[0], color=ORANGE, ls="-.",
+             label="open loop")
+    ax1.axhline(res["gamma"], color=BLACK, ls="--", lw=0.8, label=r"$\gamma$ of the design")
+    ax1.set_ylabel(_ratio_label(gamma_unit, True))
+    ax1.set_title("(a) the running gain")
+    u_deg = np.degrees(a["u_cl"][0])
+    inputs = u_deg.shape[1]
+    # inputs within EQUAL_INPUTS_DEG of each other everywhere cannot be told apart: one line
+    equal = inputs > 1 and bool(np.all(np.abs(u_deg - u_deg[:, :1]) <= EQUAL_INPUTS_DEG))
+    for i in range(1 if equal else inputs):
+        name = (" = ".join(f"$u_{j + 1}$" for j in range(inputs))
+                + f" (within {EQUAL_INPUTS_DEG:g} deg)") if equal else f"$u_{i + 1}$"
+        ax2.step(k, u_deg[:, i], where="post", color=(BLUE, GREEN, PURPLE)[i % 3],
+                 label=name, **input_style(i))
+    for sign in (1, -1):
+        ax2.axhline(sign * res["nu_deg"], color=BLACK, ls="--", lw=0.8,
+                    label=r"$\pm\nu$" if sign > 0 else None)
+    ax2.set_ylabel("input (deg)")
+    ax2.set_title("(b) the inputs")
+    for ax in (ax1, ax2):
+        ax.set_xlabel("step $k$ (steps)")
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    handles, labels = ax1.get_legend_handles_labels()
+    more = ax2.get_legend_handles_labels()
+    fig.legend(handles + more[0], labels + more[1], loc="outside lower center",
+               ncol=len(labels) + len(more[1]))
+    fig.suptitle("Fig. H.6: the saturated linear loop (H.18), one run")
+    return fig
+
+
+@in_paper_style
+def draw_fig_h7(res: dict, gamma_unit: str | None = None):
+    """Fig. H.7, one column wide: each run's gain, closed and open loop, against gamma."""
+    from matplotlib.ticker import MaxNLocator
+
+    a = res["_arrays"]
+    fig = paper_figure("one", 2.8)
+    ax = fig.subplots()
     runs = np.arange(1, res["runs"] + 1)
-    ax.plot(runs, a["r_cl"], ".", ms=3, label="closed loop (saturated)")
-    ax.plot(runs, a["r_ol"], ".", ms=3, label="open loop")
-    ax.axhline(gamma, color="k", ls="--", label=r"$\gamma$")
-    ax.set_xlabel("run")
+    ax.plot(runs, a["r_cl"], "o", ms=2.5, mfc="none", mew=0.6, color=BLUE,
+            label="closed loop (saturated)")
+    ax.plot(runs, a["r_ol"], "^", ms=2.5, mfc="none", mew=0.6, color=ORANGE, label="open loop")
+    ax.axhline(res["gamma"], color=BLACK, ls="--", lw=0.8, label=r"$\gamma$ of the design")
+    ax.set_xlabel("disturbance sequence (index)")
     ax.xaxis.set_major_locator(MaxNLocator(integer=True))
-    ax.set_ylabel(r"$\|y\|_2 / \|w\|_2$" + unit)
-    ax.legend(fontsize=8)
-    ax.set_title(f"{res['runs']} random disturbance sequences")
-    for ext in ("png", "pdf"):
-        save_figure(fig, out / f"fig_h7.{ext}", dpi=150, bbox_inches="tight")
-        files.append(str(out / f"fig_h7.{ext}"))
-    plt.close(fig)
-    return files
+    ax.set_ylabel(_ratio_label(gamma_unit, False))
+    fig.legend(loc="outside lower center", ncol=2)
+    fig.suptitle(f"Fig. H.7: {res['runs']} random disturbance sequences")
+    return fig
+
+
+def write_figures(res: dict, out: Path, gamma_unit: str | None = None) -> list[str]:
+    """Figs. H.6 and H.7 (PNG and PDF); ``gamma_unit`` the ratio's unit (None: unstated)."""
+    make_output_dir(out)
+    return (save_paper_figure(draw_fig_h6(res, gamma_unit), out / "fig_h6")
+            + save_paper_figure(draw_fig_h7(res, gamma_unit), out / "fig_h7"))
 
 
 def build_parser():

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from robustwalk.cli import (UsageError, add_json_argument, emit_report, make_output_dir,
-                            make_parser, number, output_dir, run_cli, save_figure, write_json)
+                            make_parser, number, output_dir, run_cli, write_json)
 from robustwalk.models import MODELS
 from robustwalk.terrain import parse_height_range
 
@@ -87,37 +87,53 @@ def study(levels, *, runs: int = DEFAULT_RUNS, seed: int = DEFAULT_SEED,
     return RoughnessStudy(levels, done)
 
 
-def figure(result: RoughnessStudy, path_stem: Path) -> list[str]:
-    """Failure rate (%) against the level's largest riser (cm), one line per controller, with
-    the Wilson 95 % intervals; PNG and PDF."""
-    import matplotlib
+def draw_figure(result: RoughnessStudy, title: str | None = None):
+    """The roughness figure, one column wide (a matplotlib Figure; the caller saves it): the
+    failure rate (%) at each level, named by its riser range (cm), one colour and marker per
+    controller with its Wilson 95 % interval. At a level the controllers stand side by side
+    (an offset of the drawing only, the legend's title says so) so no marker or whisker hides
+    another; the legend sits under the axes, clear of every point."""
+    import numpy as np
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from robustwalk import figure_style as S
 
     rec = result.record()
-    fig, ax = plt.subplots(figsize=(6.0, 4.0))
-    n = len(rec["curves"])
-    for k, (controller, curve) in enumerate(rec["curves"].items()):
-        # side by side about the level's height, so the intervals do not hide each other
-        x = [100 * p["heights_m"][1] + 0.08 * (k - (n - 1) / 2) for p in curve]
-        y = [100 * p["failure_rate"] for p in curve]
-        lo = [y_i - 100 * p["ci95"][0] for y_i, p in zip(y, curve)]
-        hi = [100 * p["ci95"][1] - y_i for y_i, p in zip(y, curve)]
-        ax.errorbar(x, y, yerr=[lo, hi], marker="o", capsize=3, label=controller)
-    ax.set_xlabel("largest riser of the level (cm)")
-    ax.set_ylabel("failure rate (%), Wilson 95 %")
-    ax.set_title(f"{rec['model']} model, the same seeds at every level")
-    ax.grid(alpha=0.3)
-    ax.legend()
-    fig.tight_layout()
-    files = []
-    for suffix in ("png", "pdf"):
-        path = Path(f"{path_stem}.{suffix}")
-        save_figure(fig, path, dpi=120)
-        files.append(str(path))
-    plt.close(fig)
-    return files
+    with S.paper_style():
+        fig = S.paper_figure("one", 3.1)
+        ax = fig.subplots()
+        n = len(rec["curves"])
+        levels = rec["levels_m"]
+        tops = [0.0]
+        for k, (controller, curve) in enumerate(rec["curves"].items()):
+            x = np.arange(len(curve)) + 0.12 * (k - (n - 1) / 2)
+            y = np.array([100 * p["failure_rate"] for p in curve])
+            lo = np.array([100 * p["ci95"][0] for p in curve])
+            hi = np.array([100 * p["ci95"][1] for p in curve])
+            tops.append(float(hi.max()))
+            ax.errorbar(x, y, yerr=[np.clip(y - lo, 0, None), np.clip(hi - y, 0, None)],
+                        color=S.controller_colour(controller),
+                        marker=S.controller_marker(controller), ms=3.5, lw=0.9, capsize=1.8,
+                        clip_on=False, label=controller)
+        ax.set_xticks(range(len(levels)), [f"{100 * lo:g}-{100 * hi:g}" for lo, hi in levels])
+        ax.set_xlim(-0.5, len(levels) - 0.5)
+        S.percent_axis(ax, max(tops), headroom=1.0)
+        ax.set_xlabel("riser heights of the level (cm)")
+        ax.set_ylabel("failure rate (%)")
+        ax.grid(axis="y", alpha=0.3, lw=0.5)
+        fig.legend(loc="outside lower center", ncol=min(3, max(n, 1)),
+                   title="at each level side by side, left to right:")
+        runs = sorted({len(s.summary["terrains"]) for s in result.studies})
+        many = S.plural(runs[0], "terrain") if len(runs) == 1 else "terrains"
+        fig.suptitle(title or f"Failure rate against roughness ({rec['model']} model, {many} "
+                     f"per level, the same seeds at every level)", wrap=True)
+    return fig
+
+
+def figure(result: RoughnessStudy, path_stem: Path) -> list[str]:
+    """:func:`draw_figure` as PNG and PDF."""
+    from robustwalk.cli import save_paper_figure
+
+    return save_paper_figure(draw_figure(result), path_stem)
 
 
 def format_table(record: dict) -> str:

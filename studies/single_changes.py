@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from robustwalk.cli import (add_gain_argument, add_json_argument, emit_report, make_output_dir,
-                            make_parser, output_dir, run_cli, save_figure)
+                            make_parser, output_dir, run_cli, save_paper_figure)
 
 #: the changes walked by default (m): 2, 3 and 5 cm, down and up
 DEFAULT_CHANGES = (-0.05, -0.03, -0.02, 0.02, 0.03, 0.05)
@@ -150,49 +150,75 @@ def single_change(design: dict, change: float, *, model: str = "detailed",
     return Response(change, ks, robot_u, robot_y, linear_u, linear_y, open_y, str(tr.outcome))
 
 
+#: inputs this close (deg) in every section are drawn as one line: apart they would not show
+EQUAL_INPUTS_DEG = 0.01
+#: how an output of the design is written on an axis
+OUTPUT_SYMBOLS = {"eta": r"$\eta$"}
+
+
+def _inputs_equal(responses) -> bool:
+    return all(r.robot_u.shape[1] > 1
+               and np.all(np.abs(np.degrees(u - u[:, :1])) <= EQUAL_INPUTS_DEG)
+               for r in responses for u in (r.robot_u, r.linear_u))
+
+
 def figure(responses: list[Response], design: dict):
-    """y(k) (one row per output) and u(k) per section, robot against linear loop, one column
-    per change."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from robustwalk.plotting import input_style
+    """Two columns wide: y(k) (one row per output) and u(k) per section, the robot against
+    the linear loop, one column per change; the rows share their scale, labelled on the
+    left. Inputs equal to within :data:`EQUAL_INPUTS_DEG` are one line, named so."""
+    from robustwalk import figure_style as S
 
     outputs = (design.get("variant") or {"outputs": ["eta"]})["outputs"]
-    rows = len(outputs) + 1
-    fig, axes = plt.subplots(rows, len(responses), figsize=(2.6 * len(responses), 2.2 * rows),
-                             sharex=True, squeeze=False)
-    for j, r in enumerate(responses):
-        for i, name in enumerate(outputs):
-            ax = axes[i, j]
-            ax.plot(r.k, r.robot_y[:, i], "o-", label="robot, rw+outer", ms=3)
-            ax.plot(r.k, r.linear_y[:, i], "s--", label="linear loop", ms=3)
-            if r.open_loop_y is not None:
-                ax.plot(r.k[:len(r.open_loop_y)], r.open_loop_y[:, i], ":", color="grey",
-                        label="robot, rw (K = 0)")
-            ax.axhline(0.0, color="k", lw=0.5)
+    rows, cols = len(outputs) + 1, len(responses)
+    with S.paper_style():
+        fig = S.paper_figure("two", 1.5 * rows + 0.9)
+        axes = np.atleast_2d(fig.subplots(rows, cols, sharex=True, sharey="row",
+                                          squeeze=False))
+        equal = _inputs_equal(responses)
+        for j, r in enumerate(responses):
+            for i, name in enumerate(outputs):
+                ax = axes[i, j]
+                ax.plot(r.k, r.robot_y[:, i], "o-", ms=2.5, color=S.BLUE,
+                        label="robot, rw+outer")
+                ax.plot(r.k, r.linear_y[:, i], "s--", ms=2.5, color=S.ORANGE,
+                        label="linear loop")
+                if r.open_loop_y is not None:
+                    ax.plot(r.k[:len(r.open_loop_y)], r.open_loop_y[:, i], ":", color=S.GREY,
+                            label="robot, rw ($K$ = 0)")
+                ax.axhline(0.0, color=S.BLACK, lw=0.5)
+                if j == 0:
+                    ax.set_ylabel(f"{OUTPUT_SYMBOLS.get(name, name)} (rad/s)")
+                if i == 0:
+                    ax.set_title(f"{100 * r.change_m:+g} cm, {r.outcome}", loc="center")
+            ax = axes[-1, j]
+            # robot and linear loop by colour and marker, the inputs by line (equal rows of K:
+            # one line; else u_2 thinner and dashed over u_1, plotting.INPUT_STYLES)
+            for col in range(1 if equal else r.robot_u.shape[1]):
+                name = (" = ".join(f"$u_{c + 1}$" for c in range(r.robot_u.shape[1]))
+                        if equal else f"$u_{col + 1}$")
+                for source, u, colour, marker in (("robot", r.robot_u, S.BLUE, "o"),
+                                                  ("linear", r.linear_u, S.ORANGE, "s")):
+                    ax.plot(r.k, np.degrees(u[:, col]), color=colour, marker=marker,
+                            ms=2.5 if col == 0 else 1.5, label=f"{source} {name}",
+                            **_input_style(col))
+            ax.set_xlabel("section $k$ (steps)")
             if j == 0:
-                ax.set_ylabel(f"y: {name} (rad/s)")
-            if i == 0:
-                ax.set_title(f"{100 * r.change_m:+g} cm ({r.outcome})", fontsize=9)
-        ax = axes[-1, j]
-        # robot and linear loop by colour and marker, the inputs by line (the rows of K may be
-        # equal: u_2 thinner and dashed on top of u_1, plotting.INPUT_STYLES)
-        for col in range(r.robot_u.shape[1]):
-            for source, u, colour, marker in (("robot", r.robot_u, "tab:blue", "o"),
-                                              ("linear", r.linear_u, "tab:orange", "s")):
-                ax.plot(r.k, np.degrees(u[:, col]), color=colour, marker=marker,
-                        ms=3 if col == 0 else 2, label=f"{source} $u_{col + 1}$",
-                        **input_style(col))
-        ax.set_xlabel("section k")
-        if j == 0:
-            ax.set_ylabel("u (deg)")
-    axes[0, 0].legend(fontsize=7)
-    axes[-1, 0].legend(fontsize=6)
-    fig.tight_layout()
+                ax.set_ylabel("input (deg)")
+        for ax in axes.flat:
+            ax.label_outer()
+        handles, labels = axes[0, 0].get_legend_handles_labels()
+        more = axes[-1, 0].get_legend_handles_labels()
+        fig.legend(handles + more[0], labels + more[1], loc="outside lower center",
+                   ncol=len(labels) + len(more[1]))
+        fig.suptitle("The shipped design on the detailed model against its linear loop, "
+                     "after one change of height")
     return fig
+
+
+def _input_style(col: int) -> dict:
+    from robustwalk.plotting import input_style
+
+    return input_style(col)
 
 
 def summary_text(record: dict) -> str:
@@ -257,8 +283,7 @@ def body(args) -> int:
         out = make_output_dir(args.out)
         write_json(out / "single_changes.json", record)
         fig = figure(responses, design)
-        save_figure(fig, out / "single_changes.png", dpi=130)
-        save_figure(fig, out / "single_changes.pdf")
+        save_paper_figure(fig, out / "single_changes")
     emit_report(record, args.json, lambda r: summary_text(r))
     return 0
 

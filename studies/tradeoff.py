@@ -25,12 +25,14 @@ from tqdm import tqdm
 
 from robustwalk.cli import (CommandFailed, UsageError, add_json_argument, add_solver_arguments,
                             emit_json, make_output_dir, make_parser, number, output_dir,
-                            positive_float, positive_int, run_cli, save_figure, write_text)
+                            positive_float, positive_int, run_cli, save_paper_figure,
+                            write_text)
 from lmi.record import design_record
 from lmi.synthesis import Basis, SynthesisError, design
 from lmi.system import LinearMap, MapFileError, example_system_path, load_system_and_disturbance
 from lmi.verify import verify_design
 from robustwalk.controllers.outer import MAKE_DESIGN, shipped_map
+from robustwalk.figure_style import BLUE, VERMILLION, in_paper_style, paper_figure
 
 NU_RANGE_DEG = (0.114, 11.43)
 #: the most points a sweep takes: each is one Theorem H.1 solve and its verification
@@ -84,32 +86,40 @@ def sweep(sys_: LinearMap, lam: float, sigma_w: float, points: int = 30, jobs: i
             if ok else None}
 
 
-def write_outputs(result: dict, out: Path, gamma_unit: str | None = None,
-                  stem: str = "tradeoff") -> list[str]:
-    """Fig. H.5 (``stem``.png/.pdf) and the points' CSV; ``gamma_unit`` labels gamma_min's
-    axis (None: a map of unstated units, "units of y per unit of w")."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+@in_paper_style
+def draw_fig_h5(result: dict, gamma_unit: str | None = None, design_point=None):
+    """Fig. H.5, one column wide: gamma_min against the saturation level nu (log axis, in
+    degrees), the design point ``(nu_deg, gamma)`` (the shipped design's) marked."""
     from matplotlib.ticker import ScalarFormatter
+
     pts = [p for p in result["points"] if p["gamma_min"] is not None]
-    nu = [p["nu_deg"] for p in pts]
-    g = [p["gamma_min"] for p in pts]
-    make_output_dir(out)
-    fig, ax = plt.subplots(figsize=(5, 3.5))
-    ax.plot(nu, g, "o-", ms=3)
+    nu = np.array([p["nu_deg"] for p in pts], float)
+    g = np.array([p["gamma_min"] for p in pts], float)
+    fig = paper_figure("one", 2.6)
+    ax = fig.subplots()
+    ax.plot(nu, g, "o-", ms=3, color=BLUE, label=r"$\gamma_{\min}$ at each $\nu$ (LMI)")
     ax.set_xscale("log")  # the points are log-spaced over a factor of 100
     ax.set_xticks([0.1, 0.2, 0.5, 1, 2, 5, 10])
     ax.xaxis.set_major_formatter(ScalarFormatter())  # degrees as numbers, not powers of ten
+    if design_point is not None:
+        d_nu, d_gamma = design_point
+        ax.plot([d_nu], [d_gamma], "*", ms=8, color=VERMILLION, zorder=3,
+                label=fr"the design: $\nu$ = {d_nu:.3g} deg, $\gamma$ = {d_gamma:.3g}")
     ax.set_xlabel(r"saturation level $\nu$ (deg)")
     ax.set_ylabel(r"$\gamma_{\min}$" + f" ({gamma_unit or 'units of y per unit of w'})")
-    ax.set_title(r"Trade-off of $\nu$ and $\gamma_{\min}$ (Theorem H.1)")
-    ax.grid(True, alpha=0.3)
-    files = []
-    for ext in ("png", "pdf"):
-        save_figure(fig, out / f"{stem}.{ext}", dpi=150, bbox_inches="tight")
-        files.append(str(out / f"{stem}.{ext}"))
-    plt.close(fig)
+    ax.grid(True, alpha=0.3, lw=0.5)
+    fig.legend(loc="outside lower center", ncol=1)
+    fig.suptitle(r"Fig. H.5: the trade-off of $\nu$ and $\gamma_{\min}$ (Theorem H.1)")
+    return fig
+
+
+def write_outputs(result: dict, out: Path, gamma_unit: str | None = None,
+                  stem: str = "tradeoff", design_point=None) -> list[str]:
+    """Fig. H.5 (``stem``.png/.pdf, :func:`draw_fig_h5`) and the points' CSV; ``gamma_unit``
+    labels gamma_min's axis (None: a map of unstated units, "units of y per unit of w");
+    ``design_point``: (nu in deg, gamma) marked on the curve."""
+    make_output_dir(out)
+    files = save_paper_figure(draw_fig_h5(result, gamma_unit, design_point), out / stem)
     buf = io.StringIO()
     w = csv.writer(buf)
     w.writerow(["nu_deg", "gamma_min", "status", "verified", "solve_time_s"])

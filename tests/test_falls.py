@@ -296,17 +296,21 @@ def test_bad_input_exits_2_with_one_line(tmp_path, capsys):
                     "does not exist")
 
 
-def test_the_figure_legends_hide_no_bar(hand_made_study):
+def test_the_figure_legend_hides_no_bar_and_its_layout_is_clean(hand_made_study):
+    from robustwalk.figure_check import layout_defects
+
     runs, _ = falls.load_runs(hand_made_study, "detailed", "rw")
     fig = falls.falls_figure(falls.step_rows(runs), falls.analyse(runs), "hand-made")
     fig.canvas.draw()
     renderer = fig.canvas.get_renderer()
     ax_a, _, ax_c = fig.axes
+    (legend,) = fig.legends  # one, under the panels
+    box = legend.get_window_extent(renderer)
     for ax in (ax_a, ax_c):
-        box = ax.get_legend().get_window_extent(renderer)
         bars = [p for p in ax.patches if p.get_height() > 0]
         assert bars
         assert not any(box.overlaps(p.get_window_extent(renderer)) for p in bars)
+    assert layout_defects(fig) == []
 
 
 def test_the_speed_a_streak_builds_is_read_off_the_survived_steps(hand_made_study):

@@ -1,5 +1,6 @@
-"""The App. H figures and the walk figures, each drawn from tiny inputs: the files exist, every
-axis says its unit, every line has a legend entry, counted axes have integer ticks."""
+"""The figures of the package, each drawn from tiny inputs: what they show, their labels in
+words with units, their legends naming only what is drawn, integer ticks on counted axes.
+(``test_figure_layout`` holds them to the layout rules.)"""
 
 
 import matplotlib
@@ -31,25 +32,36 @@ def _labels(fig):
     return [(ax.get_xlabel(), ax.get_ylabel()) for ax in fig.axes]
 
 
-def test_fig_h9_h10_bars_intervals_and_pies(tmp_path):
+def test_fig_h9_h10_bars_by_cause_and_intervals(tmp_path):
     s = _summary({"rw": (10, 1, 2, 1, 0), "rw+outer": (10, 0, 1, 1, 0),
                   "rw+outer+re": (10, 0, 0, 0, 0)})
     fig = A.failure_figure(s, ["rw", "rw+outer", "rw+outer+re"], "tiny")
     bars = fig.axes[0]
     assert bars.get_ylabel() == "failure rate (%)"
-    assert [t.get_text() for t in bars.get_xticklabels()] == ["rw", "rw+outer", "rw+outer+re"]
+    assert [t.get_text().split("\n") for t in bars.get_xticklabels()] == [
+        ["rw", "40.0 %", "4/10"], ["rw+outer", "20.0 %", "2/10"],
+        ["rw+outer", "+re", "0.0 %", "0/10"]]
+    # the causes that occurred, and the interval: other never occurred
     legend = [t.get_text() for t in fig.legends[0].get_texts()]
-    assert legend == [A.CAUSE_LABELS[c] for c in A.CAUSES] + ["Wilson 95 %"]
+    assert legend == [A.CAUSE_LABELS[c] for c in ("falling_back", "tripping", "slipping")] + [
+        "Wilson 95 % interval"]
     # the stacked bar of rw reaches its failure rate, 40 %
     tops = [p.get_y() + p.get_height() for p in bars.patches]
     assert max(tops) == pytest.approx(40.0)
-    titles = [ax.get_title() for ax in fig.axes[1:]]
-    assert titles[0].startswith("(b) rw") and "no failure" in "".join(
-        t.get_text() for t in fig.axes[3].texts)
+    assert bars.get_ylim()[1] <= 100.0
     from studies.figures import save_both
 
     files = save_both(fig, tmp_path / "fig_h10")
     assert [f[-3:] for f in files] == ["png", "pdf"]
+
+
+def test_fig_h9_without_failures_is_a_line_of_text():
+    fig = A.failure_figure(_summary({"rw": (1, 0, 0, 0, 0), "rw+outer": (1, 0, 0, 0, 0)}),
+                           ["rw", "rw+outer"])
+    (ax,) = fig.axes
+    assert not ax.axison and not fig.legends
+    assert [t.get_text() for t in ax.texts] == [
+        "no failure: rw, rw+outer completed all 1 terrain"]
 
 
 @pytest.fixture(scope="module")
@@ -64,10 +76,10 @@ def test_fig_h8_terrain_hip_and_toes(rough_walk, tmp_path):
 
     run = rough_walk.run
     fig = A.fig_h8(run.trajectory, run.terrain, MabelParams().symmetric(), "tiny")
-    assert _labels(fig) == [("", "height (cm)"), ("x (m)", "height (cm)")]
-    legends = [[t.get_text() for t in ax.get_legend().get_texts()] for ax in fig.axes]
-    assert legends == [["ground", "hip"],
-                       ["ground", "swing toe", "stance toe at each step's start"]]
+    assert _labels(fig) == [("", "hip height (cm)"), ("x (m)", "height (cm)")]
+    (legend,) = fig.legends  # one legend, each entry once
+    assert [t.get_text() for t in legend.get_texts()] == [
+        "hip", "ground", "swing toe", "stance toe at each step's start"]
     from studies.figures import save_both
 
     save_both(fig, tmp_path / "fig_h8")
@@ -88,22 +100,30 @@ def test_walk_strip_spaces_its_stick_figures():
     assert stick_samples(np.zeros(0)) == []
 
 
-def test_walk_figure_panels_leave_room_for_their_labels(rough_walk):
+def test_walk_figure_panels_in_degrees_with_words_and_units(rough_walk):
+    from robustwalk.figure_check import layout_defects
+
     fig = rough_walk.figure(title="tiny")
     panels = fig.axes[1:]
-    assert [ax.get_ylabel() for ax in panels] == ["torso q_T (deg)", "s", "q_Bsp_st (rad)",
-                                                 "F_n stance (N)"]
-    fig.canvas.draw()
-    renderer = fig.canvas.get_renderer()
+    assert [ax.get_ylabel() for ax in panels] == ["torso pitch (deg)", "$s$ (1)",
+                                                 "deflection (deg)", "force (N)"]
+    assert [ax.get_title(loc="left") for ax in panels] == [
+        "(a) torso pitch", "(b) phase variable $s$ (5.4)", "(c) stance spring deflection",
+        "(d) stance toe's normal force"]
+    # the step lines are in the legend; every mode tag of this short walk is written
+    legend = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert legend[-1] == "step start (mode at the top of (a))"
+    assert len(panels[0].texts) == len(rough_walk.summary["modes"])
+    assert layout_defects(fig) == []
 
-    def label_boxes(ax):
-        low, top = ax.get_ylim()
-        return [t.get_window_extent(renderer) for t, v in
-                zip(ax.get_yticklabels(), ax.get_yticks()) if low <= v <= top and t.get_text()]
 
-    for upper, lower in zip(panels, panels[1:]):
-        # the lower panel's highest tick label stays below the upper panel's lowest one
-        assert max(b.y1 for b in label_boxes(lower)) < min(b.y0 for b in label_boxes(upper))
+def test_walk_strip_ends_on_the_last_sample_without_overlap():
+    from robustwalk.plotting import STICK_SPACING, stick_samples
+
+    hip = np.concatenate([np.linspace(0.0, 1.0, 101), np.full(50, 1.0 + 0.1 * STICK_SPACING)])
+    picked = stick_samples(hip)
+    assert picked[-1] == len(hip) - 1
+    assert np.all(np.diff(hip[picked]) >= 0.5 * STICK_SPACING)
 
 
 def test_course_figure_has_a_legend_for_every_line(rough_walk):
@@ -113,45 +133,71 @@ def test_course_figure_has_a_legend_for_every_line(rough_walk):
     fig = course_figure(run.trajectory, run.gait.theta_plus, run.gait.theta_minus, run.terrain,
                         "tiny")
     texts = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
-    assert texts == ["swing-toe path", "torso", "stance leg", "swing leg", "stance toe",
-                     "last sample", "ground"]
+    assert texts == ["torso", "stance leg", "swing leg", "ground", "last sample",
+                     "swing-toe path", "stance toe at a step's start", "step start"]
+    # the torso is drawn in the one torso colour of the walk strips
+    from robustwalk.figure_style import PART_COLOURS
+
+    assert fig.axes[0].get_legend().get_lines()[0].get_color() == PART_COLOURS["torso"]
 
 
-def test_fig_h5_says_gamma_units(tmp_path):
-    from studies.tradeoff import write_outputs
+def test_fig_h5_says_gamma_units_and_marks_the_design(tmp_path):
+    from studies.tradeoff import draw_fig_h5, write_outputs
 
     result = {"points": [{"nu_deg": nu, "gamma_min": g, "status": "optimal", "verified": True,
                           "solve_time_s": 0.1}
                          for nu, g in ((0.2, 50.0), (1.0, 45.0), (5.14, 30.0))]}
+    fig = draw_fig_h5(result, "(rad/s)/m", design_point=(5.14, 29.8))
+    (ax,) = fig.axes
+    assert ax.get_ylabel() == r"$\gamma_{\min}$ ((rad/s)/m)"
+    star = [ln for ln in ax.get_lines() if ln.get_marker() == "*"]
+    assert len(star) == 1 and list(star[0].get_xydata()[0]) == [5.14, 29.8]
     files = write_outputs(result, tmp_path, "(rad/s)/m", stem="fig_h5")
     assert {f.split("/")[-1] for f in files} >= {"fig_h5.png", "fig_h5.pdf"}
 
 
-def test_fig_h6_h7_robot_gain_units_styles_and_integer_runs(tmp_path, monkeypatch):
-    import matplotlib.pyplot as plt
-
+@pytest.fixture(scope="module")
+def linear_runs():
     from lmi.record import load_linear_design
+    from robustwalk.controllers.outer import shipped_design
+    from studies import linear_verification as LV
+
+    return LV.run_study(load_linear_design(str(shipped_design())), runs=3, steps=12, seed=0)
+
+
+def test_fig_h6_h7_robot_gain_units_and_integer_runs(linear_runs, tmp_path):
     from robustwalk.controllers.outer import shipped_design
     from studies import linear_verification as LV
     from studies.tradeoff import gamma_unit_of
 
-    design = shipped_design()
-    g = load_linear_design(str(design))
-    res = LV.run_study(g, runs=3, steps=12, seed=0)
-    unit = gamma_unit_of(design)
+    unit = gamma_unit_of(shipped_design())
     assert unit == "(rad/s)/m"
-    made = []
-    real_close = plt.close
-    monkeypatch.setattr(plt, "close", lambda fig=None: made.append(fig))
-    LV.write_figures(res, tmp_path, unit)
-    h6, h7 = made
-    real_close(h6)
-    real_close(h7)
+    h6, h7 = LV.draw_fig_h6(linear_runs, unit), LV.draw_fig_h7(linear_runs, unit)
     assert unit in h6.axes[0].get_ylabel() and unit in h7.axes[0].get_ylabel()
-    widths = [line.get_linewidth() for line in h6.axes[1].lines[:2]]
-    assert widths[0] > widths[1]  # u1 drawn under a thinner dashed u2: both visible
+    h7.canvas.draw()
     assert all(float(t).is_integer() for t in h7.axes[0].get_xticks())
+    LV.write_figures(linear_runs, tmp_path, unit)
     assert (tmp_path / "fig_h7.pdf").is_file() and (tmp_path / "fig_h6.png").is_file()
+
+
+def test_fig_h6_draws_equal_inputs_as_one_named_line(linear_runs):
+    import copy
+
+    from studies import linear_verification as LV
+
+    # the shipped design's rows of K are equal: u_1 = u_2 at every step, one line
+    u = linear_runs["_arrays"]["u_cl"][0]
+    assert np.all(np.abs(np.degrees(u[:, 0] - u[:, 1])) <= LV.EQUAL_INPUTS_DEG)
+    inputs = [ln for ln in LV.draw_fig_h6(linear_runs).axes[1].get_lines()
+              if ln.get_label().startswith("$u")]
+    assert [ln.get_label() for ln in inputs] == ["$u_1$ = $u_2$ (within 0.01 deg)"]
+    # unequal inputs: two lines, the second thinner and dashed over the first
+    apart = copy.deepcopy(linear_runs)
+    apart["_arrays"]["u_cl"][0][:, 1] *= 0.5
+    inputs = [ln for ln in LV.draw_fig_h6(apart).axes[1].get_lines()
+              if ln.get_label().startswith("$u")]
+    assert [ln.get_label() for ln in inputs] == ["$u_1$", "$u_2$"]
+    assert inputs[0].get_linewidth() > inputs[1].get_linewidth()
 
 
 def test_fig_h8_draws_a_rapid_elevation_in_its_own_colour(rough_walk):
@@ -166,10 +212,12 @@ def test_fig_h8_draws_a_rapid_elevation_in_its_own_colour(rough_walk):
         {"t": t_mid, "kind": "mode", "mode": "RE"}])
     assert A.elevated_steps(traj) == set() and A.elevated_steps(marked) == {k}
     fig = A.fig_h8(marked, rough_walk.run.terrain, MabelParams().symmetric(), "tiny")
-    legend = [t.get_text() for t in fig.axes[1].get_legend().get_texts()]
-    assert legend == ["ground", "swing toe", "swing toe, rapid elevation",
+    legend = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert legend == ["hip", "ground", "swing toe", "swing toe, rapid elevation",
                       "stance toe at each step's start"]
-    purple = [ln for ln in fig.axes[1].get_lines() if ln.get_color() == "tab:purple"]
+    from robustwalk.figure_style import PURPLE
+
+    purple = [ln for ln in fig.axes[1].get_lines() if ln.get_color() == PURPLE]
     assert len(purple) == 1
     assert len(purple[0].get_xdata()) == int(np.sum(traj.step == k))  # step k's path
 
@@ -195,16 +243,22 @@ def test_attenuation_figure_bands_units_and_integer_steps():
     fig = attenuation.attenuation_figure(result)
     left, right = fig.axes
     assert "((rad/s)/m)" in left.get_ylabel() and "(rad/s)" in right.get_ylabel()
-    assert [t.get_text() for t in right.get_legend().get_texts()] == [
-        "rw: median, 10-90 % of 3 runs", "rw+outer: median, 10-90 % of 1 run"]
-    assert "rw+outer: fell" in [t.get_text() for t in left.get_legend().get_texts()]
+    legend = [t.get_text() for t in fig.legends[0].get_texts()]
+    # fewer runs than a band needs: each run drawn
+    assert "rw: each of 3 runs" in legend and "rw+outer: each of 1 run" in legend
+    assert "rw+outer: fell" in legend
+    assert not right.collections
+    many = runs[:3] + [run(i, "rw", list(y[i % 3] + i)) for i in range(3, 8)]
+    fig = attenuation.attenuation_figure({**result, "runs": many})
+    assert "rw: median, 10-90 % of 8 runs" in [t.get_text() for t in fig.legends[0].get_texts()]
+    assert len(fig.axes[1].collections) == 1  # the band
     fig.canvas.draw()
-    for ax in (left, right):
+    for ax in fig.axes:
         ticks = [t for t in ax.get_xticks() if ax.get_xlim()[0] <= t <= ax.get_xlim()[1]]
         assert ticks and all(float(t).is_integer() for t in ticks)
 
 
-def test_single_changes_figure_shows_both_inputs_when_they_are_equal():
+def test_single_changes_figure_draws_equal_inputs_once():
     from studies import single_changes
 
     k = list(range(4))
@@ -214,16 +268,18 @@ def test_single_changes_figure_shows_both_inputs_when_they_are_equal():
                  for h in (-0.03, 0.03)]
     fig = single_changes.figure(responses, {"variant": None})
     axes = np.array(fig.axes).reshape(2, 2)
-    assert axes[0, 0].get_ylabel() == "y: eta (rad/s)" and axes[1, 0].get_ylabel() == "u (deg)"
+    assert axes[0, 0].get_ylabel() == "$\\eta$ (rad/s)" and axes[1, 0].get_ylabel() == "input (deg)"
     for ax in axes[1]:
-        lines = ax.get_lines()
-        assert len(lines) == 4 and len({(ln.get_color(), ln.get_linestyle()) for ln in lines}) == 4
-        by_label = {ln.get_label(): ln for ln in lines}
-        for source in ("robot", "linear"):
-            first, second = by_label[f"{source} $u_1$"], by_label[f"{source} $u_2$"]
-            # u2 lies on u1 here: it is drawn later, thinner and dashed, so both show
-            assert lines.index(second) > lines.index(first)
-            assert second.get_linewidth() < first.get_linewidth()
-            assert second.get_linestyle() == "--" and first.get_linestyle() == "-"
-    assert [t.get_text() for t in axes[1, 0].get_legend().get_texts()] == [
-        "robot $u_1$", "linear $u_1$", "robot $u_2$", "linear $u_2$"]
+        assert [ln.get_label() for ln in ax.get_lines()] == ["robot $u_1$ = $u_2$",
+                                                            "linear $u_1$ = $u_2$"]
+    # unequal inputs: both, the second thinner and dashed over the first
+    apart = [single_changes.Response(h, k, u * [1.0, 0.5], y, 0.9 * u * [1.0, 0.5], 0.8 * y,
+                                     1.2 * y, "completed") for h in (-0.03, 0.03)]
+    fig = single_changes.figure(apart, {"variant": None})
+    lines = np.array(fig.axes).reshape(2, 2)[1, 0].get_lines()
+    by_label = {ln.get_label(): ln for ln in lines}
+    for source in ("robot", "linear"):
+        first, second = by_label[f"{source} $u_1$"], by_label[f"{source} $u_2$"]
+        assert list(lines).index(second) > list(lines).index(first)
+        assert second.get_linewidth() < first.get_linewidth()
+        assert second.get_linestyle() == "--" and first.get_linestyle() == "-"

@@ -142,12 +142,13 @@ def test_the_command_lists_are_the_source():
     assert {m for m in _in("lmi") if _is_command(m)} == LMI_COMMANDS
     assert not [m for m in _in("poincare") if _is_command(m)]
     # the studies' shared library (the rest of the package is commands and their command-line
-    # layer): the per-step record, the statistics, the riser placement, the figure style and
-    # the figures of App. H, the attenuation and the falls
+    # layer): the per-step record, the statistics, the riser placement, the figures of
+    # App. H, the attenuation and the falls, and the figures' index page
     assert [m for m in _in("studies") if m != "studies" and not _is_command(m)
             and m not in CLI_LAYER] == \
         ["studies.appendix_h", "studies.attenuation_figure", "studies.course_placement",
-         "studies.falls_figure", "studies.per_step", "studies.statistics", "studies.style"]
+         "studies.falls_figure", "studies.figure_index", "studies.per_step",
+         "studies.statistics"]
 
 
 def _libraries() -> list[str]:
