@@ -20,6 +20,7 @@ nothing of the robot: ``robustwalk.cli`` adds what the robot's compiled kernels 
 """
 from __future__ import annotations
 
+import contextlib
 import argparse
 import math
 import os
@@ -43,7 +44,7 @@ EXIT_CODES = {
 #: permissions of every file written (before the umask), as a plain ``open`` would give
 FILE_MODE = 0o644
 #: whether a SIGINT arrived while run_cli watched for it
-_state = {"interrupted": False}
+_state = {"interrupted": False, "interrupt_notes": []}
 
 
 class UsageError(Exception):
@@ -306,6 +307,35 @@ def write_text(path: str | os.PathLike, text: str) -> Path:
     return write_bytes(path, text.encode("utf-8"))
 
 
+def write_text_if_changed(path: str | os.PathLike, text: str) -> Path:
+    """:func:`write_text` unless ``path`` holds ``text`` already: a rerun that changes nothing
+    leaves the file, and its time stamp, alone."""
+    try:
+        if Path(path).read_text(encoding="utf-8") == text:
+            return Path(path)
+    except (OSError, UnicodeDecodeError):
+        pass
+    return write_text(path, text)
+
+
+@contextlib.contextmanager
+def interrupt_note(note: Callable[[], str]):
+    """Should Ctrl-C interrupt the block, its one line says more: "interrupted (``note()``)",
+    e.g. what the command kept and what it did not write (``note`` runs at the interrupt)."""
+    try:
+        yield
+    except BaseException:
+        if _state["interrupted"]:
+            _state["interrupt_notes"].append(note())
+        raise
+
+
+def _interrupted_line() -> str:
+    notes = list(_state["interrupt_notes"])
+    _state["interrupt_notes"].clear()
+    return "interrupted" + (f" ({'; '.join(notes)})" if notes else "")
+
+
 def write_json(path: str | os.PathLike, obj: Any) -> Path:
     """Write ``obj`` as JSON (:func:`json_text`) to ``path`` atomically."""
     return write_text(path, json_text(obj))
@@ -368,9 +398,10 @@ def run_cli(parser: argparse.ArgumentParser, body: Callable[[argparse.Namespace]
         # compiled code it may reach us wrapped in another exception, hence the flag
         if not _state["interrupted"]:
             raise
-        return _fail(parser.prog, "interrupted", EXIT_INTERRUPTED)
+        return _fail(parser.prog, _interrupted_line(), EXIT_INTERRUPTED)
     finally:
         _state["interrupted"] = False
+        _state["interrupt_notes"].clear()
         sys.settrace(None)  # a raise still pending
         for signum, handler in previous.items():
             signal.signal(signum, handler)

@@ -20,9 +20,11 @@ from lmi.cli import (EXIT_BAD_INPUT, EXIT_CODES, EXIT_FAILED, EXIT_INTERRUPTED, 
                      EXIT_OK, EXIT_WRITE_FAILED, CommandFailed, OutputError, UsageError,
                      add_json_argument, add_solver_arguments, as_type, cache_directory,
                      check_cache_dir, check_output_dir, check_output_file, emit_json,
-                     emit_report, json_target, json_text, make_output_dir, make_parser, number,
+                     emit_report, interrupt_note, json_target, json_text, make_output_dir,
+                     make_parser, number,
                      output_dir, output_file, positive_float, positive_int, save_figure,
-                     to_jsonable, write_bytes, write_json, write_text)
+                     to_jsonable, write_bytes, write_json, write_text,
+                     write_text_if_changed)
 
 #: module prefixes of the Python code C calls back while a walk's kernels run or compile
 COMPILED_CODE_CALLBACKS = ("numba.core.serialize", "llvmlite.")

@@ -71,7 +71,7 @@ def variant_of(args):
                        landing=landing, rollout_lambda=args.rollout_lambda,
                        u_box=args.u_box)
     except ValueError as exc:
-        raise UsageError(f"--landing/--delay: {exc}") from None
+        raise UsageError(f"argument --landing/--delay: {exc}") from None
 
 
 def build_parser():

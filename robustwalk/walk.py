@@ -77,7 +77,7 @@ def main(argv=None) -> int:
 
         if args.thetas is not None and not REGISTRY[args.controller].takes_thetas:
             with_thetas = ", ".join(n for n, k in REGISTRY.items() if k.takes_thetas)
-            raise UsageError(f"--thetas goes with --controller {with_thetas}, not "
+            raise UsageError(f"argument --thetas: goes with --controller {with_thetas}, not "
                              f"{args.controller}")
         if args.gain is not None and args.controller not in OUTER_LOOP_CONTROLLERS:
             raise UsageError(f"gain not supported by controller {args.controller}: --gain goes "
@@ -85,7 +85,8 @@ def main(argv=None) -> int:
         plots = args.plot or []
         for plot in plots:
             if Path(plot).suffix.lower() not in (".png", ".pdf", ".svg"):
-                raise UsageError(f"--plot needs a .png, .pdf or .svg file name, not {plot!r}")
+                raise UsageError(f"argument --plot: needs a .png, .pdf or .svg file name, "
+                                 f"not {plot!r}")
         try:
             spec = WalkSpec(model=args.model, controller=args.controller, terrain=args.terrain,
                             steps=args.steps, sensing=args.sensing, law=args.law, gait=args.gait,

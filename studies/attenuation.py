@@ -455,7 +455,7 @@ def body(args) -> int:
         if design is not None:
             _ = design.gamma_min  # a positive number, if there is one
     except DesignFileError as exc:
-        raise UsageError(str(exc)) from None
+        raise UsageError(f"argument --gain: {exc}") from None
     # y(k) is read at the design's own section unless told otherwise: one owner of the delay
     delay = args.delay if args.delay is not None else (
         design.delay if design is not None else rollouts.DESIGN_DELAY)

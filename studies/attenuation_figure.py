@@ -64,7 +64,7 @@ def attenuation_figure(result: dict):
             ax2.plot(np.arange(len(r["y"])), r["y"], color=c, marker=m, ms=2.5, lw=0.8,
                      label=f"{name}: each of {S.plural(len(done), 'run')}" if j == 0 else None)
     if result.get("gamma_min") is not None:
-        ax1.axhline(result["gamma_min"], color=S.BLACK, ls="--", lw=0.8,
+        ax1.axhline(result["gamma_min"], color=S.GREY, ls="--", lw=0.8,
                     label=r"$\gamma_{\min}$ of the design")
     ax1.set_ylim(bottom=0.0)
     ax1.set_xlabel("height sequence (index)")

@@ -143,10 +143,10 @@ def _heights(text: str) -> tuple[float, ...]:
     try:
         values = tuple(float(v) for v in text.split(","))
     except ValueError:
-        raise UsageError(f"--heights: comma-separated numbers (m), not {text!r}") from None
+        raise UsageError(f"argument --heights: comma-separated numbers (m), not {text!r}") from None
     if not all(0.0 < v <= 0.5 for v in values):
-        raise UsageError(f"--heights: each must be in (0, 0.5] m (a riser is at most half a "
-                         f"leg), got {text}")
+        raise UsageError(f"argument --heights: each must be in (0, 0.5] m (a riser is at most "
+                         f"half a leg), got {text}")
     return values
 
 
@@ -154,9 +154,9 @@ def _risers(text: str) -> tuple[float, float, float]:
     try:
         lo, hi, dx = (float(v) for v in text.split(":"))
     except ValueError:
-        raise UsageError(f"--risers: FIRST:LAST:STEP in m, not {text!r}") from None
+        raise UsageError(f"argument --risers: FIRST:LAST:STEP in m, not {text!r}") from None
     if not (0.3 <= lo <= hi <= 5.0 and dx > 0.0 and (hi - lo) / dx <= 1000):
-        raise UsageError(f"--risers: 0.3 <= FIRST <= LAST <= 5 m, STEP > 0, at most 1000 "
+        raise UsageError(f"argument --risers: 0.3 <= FIRST <= LAST <= 5 m, STEP > 0, at most 1000 "
                          f"positions, got {text}")
     return lo, hi, dx
 

@@ -129,10 +129,10 @@ def _factor(text: str) -> int:
     try:
         value = int(text)
     except ValueError:
-        raise UsageError(f"--factors: not an integer: {text!r}") from None
+        raise UsageError(f"argument --factors: not an integer: {text!r}") from None
     if not 1 <= value <= 64:
-        raise UsageError(f"--factors: each must be 1-64 (a finer step is hours per walk), got "
-                         f"{value}")
+        raise UsageError(f"argument --factors: each must be 1-64 (a finer step is hours per "
+                         f"walk), got {value}")
     return value
 
 
@@ -158,7 +158,7 @@ def main(argv=None) -> int:
                 raise UsageError(str(exc)) from None
         factors = [_factor(f) for f in args.factors.split(",") if f.strip()]
         if not factors or factors[0] != 1:
-            raise UsageError("--factors must start with 1 (the default step)")
+            raise UsageError("argument --factors: must start with 1 (the default step)")
         result = convergence(terrains, factors, args.steps, args.jobs)
         emit_report(result, args.json, lambda _: format_table(result))
         return 0

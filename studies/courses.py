@@ -386,7 +386,7 @@ def body(args) -> int:
         raise UsageError(f"unknown controller {args.controller!r}: expected one of "
                          f"{', '.join(ALL_CONTROLLERS)}")
     if args.thetas is not None and args.controller != "fsm":
-        raise UsageError(f"--thetas goes with --controller fsm, not {args.controller}")
+        raise UsageError(f"argument --thetas: goes with --controller fsm, not {args.controller}")
     try:  # a --dt that does not divide the sample period: exit 2
         SimOptions().with_step(args.model, args.dt)
     except ValueError as exc:

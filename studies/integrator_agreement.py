@@ -174,7 +174,9 @@ def run_study(set_name: str, *, out: Path, runs: int | None = None, seed: int | 
     if todo:
         results = Parallel(n_jobs=jobs, return_as="generator_unordered")(
             delayed(_task)(set_name, *task) for task in todo)
-        with tqdm(total=len(tasks), initial=len(tasks) - len(todo), desc="agreement",
+        before = len(tasks) - len(todo)  # the bar counts this invocation's walks only
+        with tqdm(total=len(todo), desc="agreement" + (f" ({before} stored before)"
+                                                       if before else ""),
                   unit="walk", file=sys.stderr, disable=not progress) as bar:
             for label, s, c, record in results:
                 storage.store_run(out / label, record)
@@ -243,7 +245,7 @@ def main(argv=None) -> int:
         integrators = parse_names(args.integrators, "--integrators", "integrator", INTEGRATORS)
         controllers = parse_controllers(args.controllers)
         if args.set == "convergence" and controllers != ["rw"]:
-            raise UsageError("--set convergence walks rw only")
+            raise UsageError("argument --set: convergence walks rw only")
         summary = run_study(args.set, out=Path(args.out), runs=args.runs, seed=args.seed,
                             controllers=controllers, integrators=integrators, jobs=args.jobs,
                             progress=not args.no_progress,

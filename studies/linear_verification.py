@@ -24,7 +24,7 @@ from lmi.simulate import l2_ratios, running_l2_ratio, simulate_saturated, unifor
 from lmi.record import load_linear_design
 from lmi.system import MapFileError
 from robustwalk.controllers.outer import MAKE_DESIGN, shipped_design
-from robustwalk.figure_style import (BLACK, BLUE, GREEN, ORANGE, PURPLE, in_paper_style,
+from robustwalk.figure_style import (BLACK, BLUE, GREEN, GREY, PURPLE, in_paper_style,
                                      paper_figure)
 
 
@@ -86,9 +86,9 @@ def draw_fig_h6(res: dict, gamma_unit: str | None = None):
     ax1, ax2 = fig.subplots(1, 2)
     ax1.plot(k, running_l2_ratio(a["y_cl"][:1], a["w"][:1])[0], color=BLUE,
              label="closed loop (saturated)")
-    ax1.plot(k, running_l2_ratio(a["y_ol"][:1], a["w"][:1])[0], color=ORANGE, ls="-.",
-             label="open loop")
-    ax1.axhline(res["gamma"], color=BLACK, ls="--", lw=0.8, label=r"$\gamma$ of the design")
+    ax1.plot(k, running_l2_ratio(a["y_ol"][:1], a["w"][:1])[0], color=BLACK, ls="-.",
+             label="open loop (rw)")
+    ax1.axhline(res["gamma"], color=GREY, ls="--", lw=0.8, label=r"$\gamma$ of the design")
     ax1.set_ylabel(_ratio_label(gamma_unit, True))
     ax1.set_title("(a) the running gain")
     u_deg = np.degrees(a["u_cl"][0])
@@ -101,7 +101,7 @@ def draw_fig_h6(res: dict, gamma_unit: str | None = None):
         ax2.step(k, u_deg[:, i], where="post", color=(BLUE, GREEN, PURPLE)[i % 3],
                  label=name, **input_style(i))
     for sign in (1, -1):
-        ax2.axhline(sign * res["nu_deg"], color=BLACK, ls="--", lw=0.8,
+        ax2.axhline(sign * res["nu_deg"], color=GREY, ls="--", lw=0.8,
                     label=r"$\pm\nu$" if sign > 0 else None)
     ax2.set_ylabel("input (deg)")
     ax2.set_title("(b) the inputs")
@@ -127,8 +127,9 @@ def draw_fig_h7(res: dict, gamma_unit: str | None = None):
     runs = np.arange(1, res["runs"] + 1)
     ax.plot(runs, a["r_cl"], "o", ms=2.5, mfc="none", mew=0.6, color=BLUE,
             label="closed loop (saturated)")
-    ax.plot(runs, a["r_ol"], "^", ms=2.5, mfc="none", mew=0.6, color=ORANGE, label="open loop")
-    ax.axhline(res["gamma"], color=BLACK, ls="--", lw=0.8, label=r"$\gamma$ of the design")
+    ax.plot(runs, a["r_ol"], "^", ms=2.5, mfc="none", mew=0.6, color=BLACK,
+            label="open loop (rw)")
+    ax.axhline(res["gamma"], color=GREY, ls="--", lw=0.8, label=r"$\gamma$ of the design")
     ax.set_xlabel("disturbance sequence (index)")
     ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_ylabel(_ratio_label(gamma_unit, False))
@@ -179,7 +180,7 @@ def body(args) -> int:
         raise UsageError(str(exc)) from None
     need = sequence_bytes(g, args.runs, args.steps)
     if need > MAX_BYTES:
-        raise UsageError(f"--runs {args.runs} x --steps {args.steps} would keep "
+        raise UsageError(f"argument --runs/--steps: {args.runs} x {args.steps} would keep "
                          f"{need / 2**30:.3g} GiB of sequences in memory; at most "
                          f"{MAX_BYTES // 2**20} MiB")
     res = run_study(g, runs=args.runs, steps=args.steps, seed=args.seed, lam=args.lam)

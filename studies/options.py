@@ -17,13 +17,13 @@ def parse_names(text: str, option: str, noun: str, known) -> list[str]:
     comma-separated (UsageError otherwise; ``noun`` names one in the message)."""
     names = [c.strip() for c in text.split(",")]
     if any(not c for c in names):
-        raise UsageError(f"{option}: a comma-separated list of names, got {text!r}")
+        raise UsageError(f"argument {option}: a comma-separated list of names, got {text!r}")
     for c in names:
         if c not in known:
-            raise UsageError(f"{option}: unknown {noun} {c!r}: expected one of "
+            raise UsageError(f"argument {option}: unknown {noun} {c!r}: expected one of "
                              f"{', '.join(known)}")
     if len(set(names)) != len(names):
-        raise UsageError(f"{option}: each {noun} once, got {text!r}")
+        raise UsageError(f"argument {option}: each {noun} once, got {text!r}")
     return names
 
 
@@ -51,7 +51,7 @@ def check_gain(path: str) -> None:
     try:
         OuterDesign.load(path)
     except DesignFileError as exc:
-        raise UsageError(f"--gain: {exc}") from None
+        raise UsageError(f"argument --gain: {exc}") from None
 
 
 def add_walk_arguments(ap) -> None:

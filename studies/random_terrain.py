@@ -19,8 +19,11 @@ height change it made, speed and torso, the touchdown's bounces and impact inten
 walks only the runs not stored yet (a stored run made under another protocol, e.g. a changed
 gait, is walked again; a change of the simulator's or a controller's code is not detected: give
 such a study a new DIR). ``DIR/runs.csv`` and ``DIR/summary.json`` are rebuilt
-from the stored runs in run order after every invocation, so they do not depend on ``--jobs``,
-on the order in which walks finished, or on interruptions.
+from the stored runs in run order when an invocation finishes, so they do not depend on
+``--jobs``, on the order in which walks finished, or on interruptions; they hold nothing of
+the invocation itself (its wall time is in the report), so a rerun that walks nothing leaves
+them byte for byte as they were. An interrupted invocation (Ctrl-C) keeps the walks it stored
+and does not rebuild the two files; it says so, with how many walks are stored.
 
 Paired comparison. Every controller walks the same terrains, so with two or more controllers
 ``summary.json`` has a ``paired`` section: for each pair (a, b), in the order of
@@ -40,15 +43,15 @@ from pathlib import Path
 
 import numpy as np
 
-from robustwalk.cli import (emit_report, UsageError, add_json_argument,
-                            make_output_dir, make_parser, number, output_dir, run_cli,
-                            write_json, write_text)
+from robustwalk.cli import (emit_report, UsageError, add_json_argument, interrupt_note,
+                            json_text, make_output_dir, make_parser, number, output_dir,
+                            run_cli, write_text_if_changed)
 from robustwalk.simulator.analysis import stance_toe_x
 from robustwalk.terrain import H4_HEIGHTS, random_spec
 from studies.per_step import ADDED_PER_STEP, PER_STEP_DECIMALS, step_records  # noqa: F401
 from studies.per_step import post_impact_states
 from studies.storage import design_digest, gait_digest, reflex_digest  # noqa: F401  (the study API)
-from studies.statistics import paired, wilson_interval  # noqa: F401  (paired: the study API)
+from studies.statistics import paired, paired_sentence, wilson_interval  # noqa: F401  (the API)
 # summary.json's causes: ``other`` there counts the simulator's other, stalled and numerical
 # (each also reported on its own, so none is hidden)
 from robustwalk.simulator.outcomes import SUMMARY_CAUSES, FailureCause, Outcome, summary_cause
@@ -375,8 +378,14 @@ def run_study(runs: int, *, seed: int, controllers: list[str], model: str, out: 
                                   heights=heights, gain=gain, sensing=sensing,
                                   integrator=integrator)
                 for i, s, c in todo)
-            with tqdm(total=len(tasks), initial=len(tasks) - len(todo), desc="random terrain",
-                      unit="walk", file=sys.stderr, disable=not progress) as bar:
+            # the bar counts this invocation's walks only: its rate and time left are real
+            done_before = len(tasks) - len(todo)
+            desc = "random terrain" + (f" ({done_before} stored before)" if done_before else "")
+            with (tqdm(total=len(todo), desc=desc, unit="walk", file=sys.stderr,
+                       disable=not progress) as bar,
+                  interrupt_note(lambda: f"{len(stored)} of {len(tasks)} walks stored in {out}; "
+                                         "runs.csv and summary.json not rebuilt; the same "
+                                         "command again walks the rest")):
                 for record in results:
                     store_run(out, record)
                     stored[(record["terrain_seed"], record["controller"])] = record
@@ -386,7 +395,7 @@ def run_study(runs: int, *, seed: int, controllers: list[str], model: str, out: 
         record = dict(stored[(s, c)])
         record["run"] = i
         records.append(record)
-    write_text(out / "runs.csv", runs_csv(records))
+    write_text_if_changed(out / "runs.csv", runs_csv(records))
     summary = {
         "model": model, "sensing": sensing, "controllers": summarise(records, controllers),
         "runs": runs, "seed": seed, "terrain_seeds": seeds,
@@ -395,23 +404,15 @@ def run_study(runs: int, *, seed: int, controllers: list[str], model: str, out: 
         "other_includes": ["other", "stalled", "numerical"],
         "interval": "Wilson score, 95 %",
         "gait_sha256": gait_digest(),
-        "timing": {"wall_s": time.perf_counter() - t0, "walked_now": len(todo),
-                   "stored_before": len(tasks) - len(todo),
-                   "walks_wall_s_total": float(sum(r["wall_s"] for r in records)), "jobs": jobs,
-                   "backend": backend_name},
+        "walks_wall_s_total": float(sum(r["wall_s"] for r in records)),
     }
     if len(controllers) >= 2:
         summary["paired"] = paired(records, controllers)
-    write_json(out / "summary.json", summary)
-    return TerrainStudy(summary, Path(out))
+    write_text_if_changed(out / "summary.json", json_text(summary))
+    timing = {"wall_s": time.perf_counter() - t0, "walked_now": len(todo),
+              "stored_before": len(tasks) - len(todo), "jobs": jobs, "backend": backend_name}
+    return TerrainStudy({**summary, "timing": timing}, Path(out))
 
-
-def _power_text(p: dict) -> str:
-    if p.get("power_at_observed") is None:
-        return ""
-    need = p.get("terrains_for_80pct_power")
-    return (f"; power at the observed rates {100 * p['power_at_observed']:.0f} %"
-            + (f" (80 % needs {need} terrains)" if need is not None else ""))
 
 
 def format_table(summary: dict) -> str:
@@ -424,11 +425,7 @@ def format_table(summary: dict) -> str:
         causes = "".join(f"{100 * e[c]:>12.1f} %" if e[c] is not None else f"{'n/a':>14}"
                          for c in SUMMARY_CAUSES)
         lines.append(f"{name:<12}{e['counts']['runs']:>6}{rate:>30}{causes}")
-    for p in summary.get("paired", []):
-        lines.append(f"paired {p['a']} vs {p['b']} on {p['terrains']} terrains: {p['a']} fails "
-                     f"and {p['b']} survives {p['a_fails_b_survives']}, the reverse "
-                     f"{p['b_fails_a_survives']}; exact McNemar p = {p['mcnemar_exact_p']:.4g}"
-                     + _power_text(p))
+    lines += [paired_sentence(p) for p in summary.get("paired", [])]
     t = summary["timing"]
     terrains = summary.get("terrains") or [f"random:{summary['seed']}",
                                             f"random:{summary['seed'] + summary['runs'] - 1}"]

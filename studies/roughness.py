@@ -137,6 +137,8 @@ def figure(result: RoughnessStudy, path_stem: Path) -> list[str]:
 
 
 def format_table(record: dict) -> str:
+    from studies.statistics import paired_sentence
+
     lines = [f"{'level (m)':16s}" + "".join(f"{c:>26s}" for c in record["curves"])]
     for i, level in enumerate(record["levels_m"]):
         cells = []
@@ -145,11 +147,7 @@ def format_table(record: dict) -> str:
             lo, hi = p["ci95"]
             cells.append(f"{100 * p['failure_rate']:7.1f} % ({100 * lo:4.1f}-{100 * hi:4.1f})")
         lines.append(f"{level[0]:g}:{level[1]:g}".ljust(16) + "".join(f"{c:>26s}" for c in cells))
-        for pair in record["paired"][i]["pairs"]:
-            lines.append(f"{'':16s}{pair['a']} fails and {pair['b']} survives "
-                         f"{pair['a_fails_b_survives']}, the reverse "
-                         f"{pair['b_fails_a_survives']}; exact McNemar p = "
-                         f"{pair['mcnemar_exact_p']:.4g}")
+        lines += [f"{'':16s}{paired_sentence(pair)}" for pair in record["paired"][i]["pairs"]]
     return "\n".join(lines)
 
 
@@ -157,9 +155,9 @@ def _levels(text: str) -> list[tuple[float, float]]:
     try:
         levels = [parse_height_range(part) for part in text.split(",") if part.strip()]
     except ValueError as exc:
-        raise UsageError(f"--levels: {exc}") from None
+        raise UsageError(f"argument --levels: {exc}") from None
     if not levels:
-        raise UsageError("--levels: give at least one HMIN:HMAX")
+        raise UsageError("argument --levels: give at least one HMIN:HMAX")
     return levels
 
 

@@ -178,13 +178,13 @@ def figure(responses: list[Response], design: dict):
         for j, r in enumerate(responses):
             for i, name in enumerate(outputs):
                 ax = axes[i, j]
-                ax.plot(r.k, r.robot_y[:, i], "o-", ms=2.5, color=S.BLUE,
+                ax.plot(r.k, r.robot_y[:, i], "o-", ms=2.5, color=S.controller_colour("rw+outer"),
                         label="robot, rw+outer")
-                ax.plot(r.k, r.linear_y[:, i], "s--", ms=2.5, color=S.ORANGE,
+                ax.plot(r.k, r.linear_y[:, i], "s--", ms=2.5, color=S.SKY,
                         label="linear loop")
                 if r.open_loop_y is not None:
-                    ax.plot(r.k[:len(r.open_loop_y)], r.open_loop_y[:, i], ":", color=S.GREY,
-                            label="robot, rw ($K$ = 0)")
+                    ax.plot(r.k[:len(r.open_loop_y)], r.open_loop_y[:, i], ":",
+                            color=S.controller_colour("rw"), label="robot, rw ($K$ = 0)")
                 ax.axhline(0.0, color=S.BLACK, lw=0.5)
                 if j == 0:
                     ax.set_ylabel(f"{OUTPUT_SYMBOLS.get(name, name)} (rad/s)")
@@ -197,7 +197,7 @@ def figure(responses: list[Response], design: dict):
                 name = (" = ".join(f"$u_{c + 1}$" for c in range(r.robot_u.shape[1]))
                         if equal else f"$u_{col + 1}$")
                 for source, u, colour, marker in (("robot", r.robot_u, S.BLUE, "o"),
-                                                  ("linear", r.linear_u, S.ORANGE, "s")):
+                                                  ("linear", r.linear_u, S.SKY, "s")):
                     ax.plot(r.k, np.degrees(u[:, col]), color=colour, marker=marker,
                             ms=2.5 if col == 0 else 1.5, label=f"{source} {name}",
                             **_input_style(col))
@@ -276,7 +276,7 @@ def body(args) -> int:
     try:
         design = OuterDesign.load(args.gain).record
     except DesignFileError as exc:
-        raise UsageError(f"--gain: {exc}") from None
+        raise UsageError(f"argument --gain: {exc}") from None
     record, responses = study(design, changes=args.changes, model=args.model,
                               open_loop=not args.no_open_loop)
     if args.out is not None:

@@ -186,3 +186,32 @@ def paired(records: list[dict], controllers: list[str]) -> list[dict]:
                         "power_at_observed": mcnemar_power(n, *rates) if n else None,
                         "terrains_for_80pct_power": runs_for_power(*rates) if n else None})
     return out
+
+
+def paired_sentence(p: dict, alpha: float = 0.05) -> str:
+    """One entry of :func:`paired` in words, with its counts: on how many terrains each
+    controller failed where the other did not, on how many both or neither failed, what the
+    exact McNemar test says at level ``alpha``, and how likely a study this size was to find
+    a difference as large as the one seen."""
+    a, b, n = p["a"], p["b"], p["terrains"]
+    ab, ba = p["a_fails_b_survives"], p["b_fails_a_survives"]
+    counts = (f"on the same {n} terrain{'s' if n != 1 else ''}, {a} failed where {b} did not "
+              f"on {ab}, {b} where {a} did not on {ba}, both failed on {p['both_fail']} and "
+              f"neither on {p['both_survive']}")
+    if ab + ba == 0:
+        return f"paired: {counts}; no terrain tells them apart (exact McNemar p = 1)."
+    pv = p["mcnemar_exact_p"]
+    if pv < alpha:
+        verdict = (f"{b if ab > ba else a} fails less often (exact McNemar p = {pv:.2g}, "
+                   f"below {alpha:g})")
+    else:
+        verdict = (f"no significant difference at the {100 * alpha:g} % level (exact McNemar "
+                   f"p = {pv:.2g})")
+    power, need = p.get("power_at_observed"), p.get("terrains_for_80pct_power")
+    chance = ""
+    if power is not None and ab != ba:
+        chance = (f"; were the observed rates the true ones, {n} terrains would find the "
+                  f"difference with probability {100 * power:.0f} %")
+        if need is not None and power < 0.8:
+            chance += f", {need} would find it with 80 %"
+    return f"paired: {counts}; {verdict}{chance}."

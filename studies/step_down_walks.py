@@ -141,9 +141,9 @@ def _list(text: str, option: str, kind=str) -> list:
     try:
         values = [kind(v) for v in text.split(",") if v]
     except ValueError:
-        raise UsageError(f"{option}: comma-separated values, not {text!r}") from None
+        raise UsageError(f"argument {option}: comma-separated values, not {text!r}") from None
     if not values:
-        raise UsageError(f"{option}: give at least one value")
+        raise UsageError(f"argument {option}: give at least one value")
     return values
 
 
@@ -192,11 +192,11 @@ def main(argv: list[str] | None = None) -> int:
 
         factors = _list(args.factor, "--factor", int)
         if not all(1 <= f <= 64 for f in factors):
-            raise UsageError(f"--factor: each must be 1 to 64, got {args.factor}")
+            raise UsageError(f"argument --factor: each must be 1 to 64, got {args.factor}")
         controllers = _list(args.controllers, "--controllers")
         unknown = [c for c in controllers if c != "rw" and c not in CONTROLLERS]
         if unknown:
-            raise UsageError(f"--controllers: unknown {', '.join(unknown)}; of rw, "
+            raise UsageError(f"argument --controllers: unknown {', '.join(unknown)}; of rw, "
                              f"{', '.join(CONTROLLERS)}")
         terrains = _list(args.terrain, "--terrain")
         for t in terrains:
@@ -211,7 +211,7 @@ def main(argv: list[str] | None = None) -> int:
                 h4 = [int(v) for v in args.h4.split(":")]
                 assert len(h4) == 2 and h4[0] >= 0 and 1 <= h4[1] <= 10_000
             except (ValueError, AssertionError):
-                raise UsageError(f"--h4: SEED:COUNT (SEED >= 0, COUNT 1 to 10000), not "
+                raise UsageError(f"argument --h4: SEED:COUNT (SEED >= 0, COUNT 1 to 10000), not "
                                  f"{args.h4!r}") from None
         announce_compilation()
         result = (h4_study(h4[0], h4[1], factors, args.steps) if h4 is not None

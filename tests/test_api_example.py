@@ -18,8 +18,11 @@ def test_the_api_example_runs(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     exec(compile(_example(), "docs/api.md", "exec"), {"__name__": "api_example"})
     out = capsys.readouterr().out.splitlines()
-    assert out[0].startswith("completed ") and out[1].startswith("gamma_min 2.7187")
-    assert "verified True" in out[2] and out[3].startswith("rw fails on")
+    assert out[0].startswith("rw on the design model down a 3 cm step: completed, 4 steps, ")
+    assert out[1].startswith("gamma_min at nu = 5.14 deg: 2.7187")
+    assert "verified True" in out[2]
+    assert re.fullmatch(r"rw fails on \d of 2 App\. H\.4 terrains \(Wilson 95 %: \d+-\d+ %\)"
+                        r"(; [a-z ]+ \d(, [a-z ]+ \d)*)?", out[3]), out[3]
 
 
 def test_every_name_the_api_table_gives_exists():

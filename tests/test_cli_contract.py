@@ -307,13 +307,14 @@ BOUNDS = [
     ("walk", ["--steps", "100000"], "<= 1000"),
     ("walk", ["--integrator", "euler"], "invalid choice: 'euler'"),
     ("integrator_agreement", ["--integrators", "euler"], "unknown integrator 'euler'"),
-    ("walk", ["--thetas", "thesis"], "--thetas goes with --controller fsm"),
+    ("walk", ["--thetas", "thesis"], "argument --thetas: goes with --controller fsm"),
     ("walk", ["--controller", "fsm", "--thetas", "best"], "invalid choice: 'best'"),
     ("courses", ["--controller", "rw", "--thetas", "thesis"],
-     "--thetas goes with --controller fsm"),
+     "argument --thetas: goes with --controller fsm"),
     ("optimise_step_up", ["--maxfev", "2"], "maxfev"),
     ("optimise_recovery", ["--protocol", "detailed-landing"], "invalid choice"),
-    ("optimise_step_down", ["--protocol", "detailed-landing"], "--check reads the design file"),
+    ("optimise_step_down", ["--protocol", "detailed-landing"],
+     "argument --check: reads the design file"),
     ("random_terrain", ["--runs", "100000"], "<= 10000"),
     ("random_terrain", ["--heights", "0.05:0.02"], "need 0 <= HMIN <= HMAX <= 0.5 m"),
     ("random_terrain", ["--heights", "0.02"], "expected HMIN:HMAX in metres"),
@@ -335,6 +336,26 @@ def test_counts_and_magnitudes_are_bounded(name, extra, words, inputs, capsys):
     code, out, err = _run(main, argv, capsys)
     _one_line_error(code, out, err)
     assert words in err
+    # an option named at the start is named in argparse's form: "error: argument --X: ..."
+    assert not re.search(r": error: --", err), err
+
+
+def test_no_command_words_a_usage_error_its_own_way():
+    """Every UsageError that names an option says "argument --X: ...", as argparse does."""
+    import ast
+
+    odd = []
+    for path in sorted(p for pkg in ("robustwalk", "studies", "lmi", "poincare")
+                       for p in (ROOT / pkg).rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if (isinstance(node, ast.Call) and getattr(node.func, "id", None) == "UsageError"
+                    and node.args):
+                first = node.args[0]
+                head = first.values[0] if isinstance(first, ast.JoinedStr) else first
+                text = head.value if isinstance(head, ast.Constant) else ""
+                if isinstance(text, str) and text.startswith("--"):
+                    odd.append(f"{path.relative_to(ROOT)}:{node.lineno}")
+    assert odd == []
 
 
 @pytest.mark.parametrize("maxiter", ["0", "5"])
@@ -403,6 +424,20 @@ def _check_figures(report, tmp_path):
         assert f"{stem}.png" in names and f"{stem}.pdf" in names
     for p in report["figures"]:
         assert Path(p).stat().st_size > 1000
+    # every figure is one or two paper columns wide at 300 dpi, and passes the layout rules
+    import struct
+
+    for p in (p for p in report["figures"] if p.endswith(".png")):
+        with open(p, "rb") as fh:
+            width_px = struct.unpack(">I", fh.read(24)[16:20])[0]
+        assert width_px in (1050, 2148), p
+    assert report["layout_defects"] == {}
+    # the index shows every figure, each with its command and its quick note's source
+    page = Path(report["index"]).read_text()
+    for p in (p for p in report["figures"] if p.endswith(".png")):
+        assert f'src="{Path(p).relative_to(report["out"]).as_posix()}"' in page
+    assert page.count("<figure ") == len([p for p in report["figures"] if p.endswith(".png")])
+    assert "python -m studies.random_terrain --runs 1 --seed 9000" in page
 
 
 def _check_walk(report, _tmp):
@@ -572,7 +607,11 @@ def test_ctrl_c_is_one_line_exit_130_and_leaves_no_partial_file(name, args, read
     code, out, err = _interrupt([a.format(d=tmp_path) for a in args], ROOT, ready)
     lines = [seg for seg in re.split(r"[\r\n]", err) if seg.strip() and not PROGRESS.search(seg)]
     assert code == 130, err
-    assert "Traceback" not in err and lines[-1] == f"python -m {args[0]}: interrupted", err
+    # one line: "interrupted", and in parentheses what was kept and what was not written
+    assert "Traceback" not in err and re.fullmatch(
+        rf"python -m {re.escape(args[0])}: interrupted( \(.+\))?", lines[-1]), err
+    if name == "random_terrain":
+        assert "runs.csv and summary.json not rebuilt" in lines[-1], err
     if name != "figures":  # whose sub-commands report on stderr what they finished
         assert len(lines) == 1, err
     assert out == ""

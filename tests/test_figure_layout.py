@@ -277,3 +277,20 @@ def test_units_and_categories():
         ax.set_xticks([0, 1], ["rw", "rw+outer"])  # categories: no label needed
         ax.set_ylabel("failures (runs)")
     assert_clean(fig)
+
+
+def test_the_index_page_shows_every_figure_with_its_caption_command_data_and_check():
+    from studies.figure_index import Entry, index_html
+
+    page = index_html([Entry("a/fig.png", "a/fig.pdf", "Fig. A: <the> caption", "python -m x",
+                             ("a/data.json",)),
+                       Entry("b/g.png", "b/g.pdf", "Fig. B", "python -m y", (),
+                             ("x label 'time' has no unit",))],
+                      title="every figure", made_by="python -m studies.figures --out D",
+                      failed=[{"figure": "courses", "error": "boom"}])
+    assert page.count("<figure ") == 2
+    assert '<img src="a/fig.png"' in page and '<a href="a/fig.pdf">' in page
+    assert "Fig. A: &lt;the&gt; caption" in page  # escaped
+    assert "<code>python -m x</code>" in page and '<a href="a/data.json">' in page
+    assert "no layout defect" in page and "x label &#x27;time&#x27; has no unit" in page
+    assert "courses: boom" in page

@@ -14,6 +14,14 @@ from studies import appendix_h as A
 from studies.statistics import wilson_interval
 
 
+@pytest.fixture(autouse=True)
+def _close_figures():
+    yield
+    import matplotlib.pyplot as plt
+
+    plt.close("all")
+
+
 def _summary(counts_by_controller: dict) -> dict:
     """A ``studies.random_terrain`` summary with these counts (runs, falls by cause)."""
     out = {}

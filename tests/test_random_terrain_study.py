@@ -30,14 +30,22 @@ def _run(argv, capsys):
 
 
 def _study(out: Path, runs: int, capsys, *extra) -> dict:
-    code, _, err = _run(["--runs", str(runs), "--seed", "9000", "--model", "design",
-                         "--no-progress", "--out", str(out), *extra], capsys)
+    """The study's report (``--json -``: summary.json's content, the invocation's timing and
+    where it is stored); summary.json holds the report less those two."""
+    code, report, err = _run(["--runs", str(runs), "--seed", "9000", "--model", "design",
+                              "--no-progress", "--out", str(out), "--json", "-", *extra],
+                             capsys)
     assert code == 0, err
-    return json.loads((out / "summary.json").read_text())
+    report = json.loads(report)
+    stored = json.loads((out / "summary.json").read_text())
+    assert stored == {k: v for k, v in report.items() if k not in ("timing", "out")}
+    return report
 
 
 def _without_timing(summary: dict) -> dict:
-    return {k: v for k, v in summary.items() if k != "timing"}
+    """What two studies of the same runs share: not the invocation's timing, where they are
+    stored, or the stored walks' own wall times."""
+    return {k: v for k, v in summary.items() if k not in ("timing", "out", "walks_wall_s_total")}
 
 
 # --------------------------------------------------------------------------------------------
@@ -212,9 +220,13 @@ def test_a_study_killed_by_ctrl_c_and_run_again_equals_one_straight_through(tmp_
         time.sleep(0.02)
     assert proc.poll() is None, err.decode()
     proc.send_signal(signal.SIGINT)
-    proc.communicate(timeout=60)
+    os.set_blocking(proc.stderr.fileno(), True)
+    err += proc.communicate(timeout=60)[1] or b""
     assert proc.returncode == 130
     stored = list((killed / "runs" / "design" / "rw").glob("*.json"))
+    # it says what it kept, and that it did not rebuild the summary
+    assert (f"({len(stored)} of 60 walks stored in {killed}; runs.csv and summary.json not "
+            "rebuilt; the same command again walks the rest)").encode() in err, err.decode()
     assert 1 <= len(stored) < 60 and not (killed / "summary.json").exists()
     assert not [p for p in killed.rglob("*") if p.name.startswith(".")]  # no temporaries
 
@@ -223,6 +235,16 @@ def test_a_study_killed_by_ctrl_c_and_run_again_equals_one_straight_through(tmp_
     straight = _study(tmp_path / "straight", 60, capsys)
     assert _without_timing(resumed) == _without_timing(straight)
     assert (killed / "runs.csv").read_text() == (tmp_path / "straight" / "runs.csv").read_text()
+
+
+def test_a_rerun_that_walks_nothing_leaves_the_files_byte_for_byte(tmp_path, capsys):
+    _study(tmp_path, 2, capsys)
+    files = [tmp_path / "summary.json", tmp_path / "runs.csv"]
+    before = [(f.read_bytes(), f.stat().st_mtime_ns) for f in files]
+    again = _study(tmp_path, 2, capsys, "--jobs", "1")
+    assert again["timing"]["walked_now"] == 0 and again["timing"]["stored_before"] == 2
+    assert [(f.read_bytes(), f.stat().st_mtime_ns) for f in files] == before
+    assert "timing" not in json.loads(files[0].read_text())
 
 
 def test_a_run_stored_under_another_protocol_is_walked_again(tmp_path, capsys):
@@ -433,8 +455,23 @@ def test_paired_counts_discordant_terrains_and_the_table_shows_them():
     summary = {"controllers": {}, "paired": [p], "model": "design", "seed": 0, "runs": 10,
                "timing": {"walked_now": 0, "stored_before": 20, "wall_s": 0.0}}
     table = study.format_table(summary)
-    assert "paired a vs b on 10 terrains" in table and "p = 0.07031" in table
-    assert "power at the observed rates 48 % (80 % needs 18 terrains)" in table
+    assert ("paired: on the same 10 terrains, a failed where b did not on 7, b where a did not "
+            "on 1, both failed on 1 and neither on 1; no significant difference at the 5 % "
+            "level (exact McNemar p = 0.07); were the observed rates the true ones, 10 "
+            "terrains would find the difference with probability 48 %, 18 would find it with "
+            "80 %.") in table
+    # significant, and the one tie a single terrain gives
+    strong = {**p, "terrains": 30, "both_survive": 21, "mcnemar_exact_p": 0.01,
+              "power_at_observed": 0.9}
+    assert "b fails less often (exact McNemar p = 0.01, below 0.05); were" in \
+        stats.paired_sentence(strong)
+    tie = {"a": "rw", "b": "rw+outer", "terrains": 1, "a_fails_b_survives": 0,
+           "b_fails_a_survives": 0, "both_fail": 1, "both_survive": 0, "mcnemar_exact_p": 1.0,
+           "power_at_observed": 0.0, "terrains_for_80pct_power": None}
+    assert stats.paired_sentence(tie) == (
+        "paired: on the same 1 terrain, rw failed where rw+outer did not on 0, rw+outer where "
+        "rw did not on 0, both failed on 1 and neither on 0; no terrain tells them apart "
+        "(exact McNemar p = 1).")
 
 
 def test_a_two_controller_study_has_the_paired_section(tmp_path, capsys):

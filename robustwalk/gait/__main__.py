@@ -51,7 +51,7 @@ def main(argv=None) -> int:
     def body(args) -> int:
         if args.check:
             if args.out is not None or args.overwrite_packaged:
-                raise UsageError("--out and --overwrite-packaged go with --optimize")
+                raise UsageError("argument --out/--overwrite-packaged: go with --optimize")
             try:
                 gait = load_gait(args.gait)
             except GaitFileError as exc:
@@ -60,11 +60,12 @@ def main(argv=None) -> int:
             result = check(gait)
         else:
             if args.gait is not None:
-                raise UsageError("--gait goes with --check (--optimize starts from its own "
-                                 "hand-designed gait)")
+                raise UsageError("argument --gait: goes with --check (--optimize starts from "
+                                 "its own hand-designed gait)")
             if (args.out is None) == (not args.overwrite_packaged):
-                raise UsageError("--optimize writes the new gait to --out FILE, or over the "
-                                 "stored gait with --overwrite-packaged (one of the two)")
+                raise UsageError("argument --optimize: writes the new gait to --out FILE, or "
+                                 "over the stored gait with --overwrite-packaged (one of the "
+                                 "two)")
             announce_compilation()
             try:
                 g = optimize(maxiter=args.maxiter, verbose=True)

@@ -37,7 +37,7 @@ def write(gait, args) -> dict:
 def check(gait, args) -> dict:
     theta = stored(load_theta)
     if args.protocol is not None:
-        raise UsageError("--check reads the design file's protocol from it; --protocol "
+        raise UsageError("argument --check: reads the design file's protocol from it; --protocol "
                          "detailed checks the detailed file")
     protocol = stored_protocol()
     result = S.report(gait, theta, S.make_drop(gait, protocol))
