@@ -133,16 +133,18 @@ def _outer_loop(ol: Path, quick: bool) -> list[dict]:
         _entry(ol / "fig_h5", "Fig. H.5 on the robot: the least gain bound gamma_min of "
                "Theorem H.1 against the saturation level nu, on the shipped design's regressed "
                "map; the star is the shipped design.",
-               f"python -m studies.tradeoff --system {robot_map} --points {points}",
+               f"python -m studies.tradeoff --system {robot_map} --points {points} --out {ol}",
                [ol / "fig_h5.json", ol / "tradeoff.csv"]),
         _entry(ol / "fig_h6", "Fig. H.6 on the robot: one run of the shipped design in the "
                "saturated linear loop (H.18): (a) the running gain against gamma, (b) the "
-               "inputs between -nu and +nu.",
-               "python -m studies.linear_verification --runs 1 --steps 100 --seed 0",
+               "inputs between -nu and +nu (the first of the sequences of Fig. H.7).",
+               f"python -m studies.linear_verification --runs {runs} --steps 100 --seed 0 "
+               f"--out {ol}",
                [ol / "fig_h6_h7.json"]),
         _entry(ol / "fig_h7", f"Fig. H.7 on the robot: the gain of each of {runs} random "
                "disturbance sequences, closed and open loop, against gamma.",
-               f"python -m studies.linear_verification --runs {runs} --steps 100 --seed 0",
+               f"python -m studies.linear_verification --runs {runs} --steps 100 --seed 0 "
+               f"--out {ol}",
                [ol / "fig_h6_h7.json"]),
     ]
 
