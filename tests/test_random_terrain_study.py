@@ -247,6 +247,14 @@ def test_a_rerun_that_walks_nothing_leaves_the_files_byte_for_byte(tmp_path, cap
     assert "timing" not in json.loads(files[0].read_text())
 
 
+def test_the_progress_bar_counts_this_invocations_walks_only(tmp_path, capsys):
+    _study(tmp_path, 2, capsys)
+    code, _, err = _run(["--runs", "3", "--seed", "9000", "--model", "design", "--out",
+                         str(tmp_path)], capsys)
+    assert code == 0, err
+    assert "random terrain (2 stored before)" in err and "1/1 " in err and "/3 " not in err
+
+
 def test_a_run_stored_under_another_protocol_is_walked_again(tmp_path, capsys):
     _study(tmp_path, 1, capsys)
     path = tmp_path / "runs" / "design" / "rw" / "9000.json"
