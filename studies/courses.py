@@ -204,14 +204,22 @@ def flat_reference(controller: str, model: str, sensing: str, dt,
             "impact_intensity_window_Ns": summary([r["window_Ns"] for r in landings])}
 
 
-def course_figures(traj, gait, ground, record, controller, model, out: Path) -> list[str]:
-    from robustwalk.plotting import course_figure
+def course_title(record: dict, controller: str, model: str) -> str:
+    """A course figure's title: the course, the walk's outcome and the modes it walked; a long
+    course's modes run over several lines (a two-column figure holds about 100 characters)."""
+    import textwrap
 
     cause = "" if record["failure"] is None else f" ({record['failure']})"
     modes = " \u2192 ".join(record["mode_sequence"])
+    return textwrap.fill(f"{record['course']}: {model} model, {controller}: "
+                         f"{record['outcome']}{cause}; modes walked: {modes}", width=100)
+
+
+def course_figures(traj, gait, ground, record, controller, model, out: Path) -> list[str]:
+    from robustwalk.plotting import course_figure
+
     fig = course_figure(traj, gait.theta_plus, gait.theta_minus, ground,
-                        title=f"{record['course']}: {model} model, {controller}: "
-                              f"{record['outcome']}{cause}; modes walked: {modes}",
+                        title=course_title(record, controller, model),
                         steps_walked=len(record["modes"]))
     make_output_dir(out)
     return save_paper_figure(fig, out / record["course"])

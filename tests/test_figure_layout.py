@@ -128,11 +128,15 @@ def design_walk(request):
 def test_walk_strip_course_and_fig_h8_layout(design_walk):
     from robustwalk.params import MabelParams
     from robustwalk.plotting import course_figure
+    from studies.courses import course_title
 
+    # the longest title a course gives: its modes, many of them, over several lines
+    long_course = {"course": "two_up_one_down", "failure": "tripping", "outcome": "fell",
+                   "mode_sequence": ["RW", "SU", "RW", "RE", "RL", "RC", "SD", "SD->RW"] * 3}
     run = design_walk.run
     figures = [design_walk.figure(title="design model, rw: a walk strip"),
                course_figure(run.trajectory, run.gait.theta_plus, run.gait.theta_minus,
-                             run.terrain, "course: modes walked RW"),
+                             run.terrain, course_title(long_course, "fsm", "detailed")),
                A.fig_h8(run.trajectory, run.terrain, MabelParams().symmetric(), "Fig. H.8")]
     for fig in figures:
         assert_paper_size(fig)
