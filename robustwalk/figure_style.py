@@ -116,9 +116,11 @@ def paper_figure(width: str = "one", height_in: float | None = None):
 
 
 def percent_axis(ax, top: float, axis: str = "y", headroom: float = 1.12) -> float:
-    """A percentage axis from 0 to ``headroom`` times ``top`` (at least 5 %), never past 100;
-    returns its upper limit."""
+    """A percentage axis from 0 to ``headroom`` times ``top`` (at least 5 %), never past 100,
+    and 100 itself once past 90 (a top tick of 100 rather than a bare 95); returns its upper
+    limit."""
     limit = min(100.0, max(5.0, headroom * float(top)))
+    limit = 100.0 if limit > 90.0 else limit
     (ax.set_ylim if axis == "y" else ax.set_xlim)(0.0, limit)
     return limit
 
