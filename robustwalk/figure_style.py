@@ -135,9 +135,8 @@ def mark_quick(fig, what: str) -> None:
     upright along the right edge from the bottom corner, in a strip the layout leaves free
     (titles and legends outside the axes are centred on the figure, so only the right edge
     is free at every size)."""
-    note = fig.text(0.999, 0.004, f"quick: {what}", ha="right", va="bottom", rotation=90,
-                    fontsize=NOTE_PT, color=GREY)
-    note.set_gid("quick-note")
+    fig.text(0.999, 0.004, f"quick: {what}", ha="right", va="bottom", rotation=90,
+             fontsize=NOTE_PT, color=GREY)
     engine = fig.get_layout_engine()
     if engine is not None and hasattr(engine, "set"):
         strip = 1.7 * NOTE_PT / 72.0 / fig.get_figwidth()

@@ -91,11 +91,6 @@ def _figure(label: str, make, *args, **kw) -> tuple[dict, list[dict]]:
     return {"figure": label, "ok": True, "error": None}, entries
 
 
-def save_both(fig, stem: Path) -> list[str]:
-    """``stem``.png and ``stem``.pdf of a paper figure; the figure is closed."""
-    return save_paper_figure(fig, stem)
-
-
 def _quick(quick: bool, what: str):
     return figure_note(what if quick else None)
 
@@ -162,7 +157,7 @@ def _appendix_h(h_dir: Path, quick: bool, jobs: int) -> list[dict]:
     run = done.run
     write_json(h_dir / "fig_h8.json", done.summary)
     with _quick(quick, f"{steps} steps"):
-        save_both(appendix_h.fig_h8(
+        save_paper_figure(appendix_h.fig_h8(
             run.trajectory, run.terrain, MabelParams().symmetric(),
             f"Fig. H.8 on the robot: {H8_TERRAIN} (App. H.4), rw+outer+re on the detailed "
             f"model: {done.outcome} ({done.summary['steps']} steps)"), h_dir / "fig_h8")
@@ -185,7 +180,7 @@ def _appendix_h(h_dir: Path, quick: bool, jobs: int) -> list[dict]:
                    f"--out {study}")
         with _quick(quick, f"{n} terrain{'s' if n != 1 else ''} per controller"):
             for fig_n, names in (("9", H_CONTROLLERS[:2]), ("10", H_CONTROLLERS)):
-                save_both(appendix_h.failure_figure(
+                save_paper_figure(appendix_h.failure_figure(
                     result.summary, names, f"Fig. H.{fig_n} on the robot: {where}"),
                     h_dir / f"fig_h{fig_n}_{tag}")
                 entries.append(_entry(
@@ -247,7 +242,7 @@ def _walk(walks: Path, stem: str, model: str, terrain: str, steps: int,
     r = done.summary
     write_json(walks / f"{stem}.json", r)
     with _quick(quick, f"{steps} steps"):
-        save_both(done.figure(title=f"{model} model, rw, {terrain}: {r['outcome']} "
+        save_paper_figure(done.figure(title=f"{model} model, rw, {terrain}: {r['outcome']} "
                                     f"({r['steps']} steps)"), walks / stem)
     return [_entry(walks / stem, f"A walk of rw on the {model} model over {terrain} (the "
                    "panels of Figs. 5.8-5.9): the robot to scale, then the torso's pitch, the "
@@ -314,7 +309,7 @@ def _single_changes(sc_dir: Path, quick: bool) -> list[dict]:
     steps = 8 if quick else single_changes.DEFAULT_STEPS
     record, responses = single_changes.study(design, changes=changes, steps=steps)
     with _quick(quick, f"{len(changes)} changes, {steps} steps"):
-        save_both(single_changes.figure(responses, design), sc_dir / "single_changes")
+        save_paper_figure(single_changes.figure(responses, design), sc_dir / "single_changes")
     write_json(sc_dir / "single_changes.json", record)
     spec = ",".join(f"{c:g}" for c in changes)
     return [_entry(sc_dir / "single_changes", "The shipped design on the detailed model "

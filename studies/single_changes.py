@@ -152,8 +152,6 @@ def single_change(design: dict, change: float, *, model: str = "detailed",
 
 #: inputs this close (deg) in every section are drawn as one line: apart they would not show
 EQUAL_INPUTS_DEG = 0.01
-#: how an output of the design is written on an axis
-OUTPUT_SYMBOLS = {"eta": r"$\eta$"}
 
 
 def _inputs_equal(responses) -> bool:
@@ -167,6 +165,7 @@ def figure(responses: list[Response], design: dict):
     the linear loop, one column per change; the rows share their scale, labelled on the
     left. Inputs equal to within :data:`EQUAL_INPUTS_DEG` are one line, named so."""
     from robustwalk import figure_style as S
+    from robustwalk.plotting import input_style
 
     outputs = (design.get("variant") or {"outputs": ["eta"]})["outputs"]
     rows, cols = len(outputs) + 1, len(responses)
@@ -187,7 +186,7 @@ def figure(responses: list[Response], design: dict):
                             color=S.controller_colour("rw"), label="robot, rw ($K$ = 0)")
                 ax.axhline(0.0, color=S.BLACK, lw=0.5)
                 if j == 0:
-                    ax.set_ylabel(f"{OUTPUT_SYMBOLS.get(name, name)} (rad/s)")
+                    ax.set_ylabel(f"{S.SYMBOLS.get(name, name)} (rad/s)")
                 if i == 0:
                     ax.set_title(f"{100 * r.change_m:+g} cm, {r.outcome}", loc="center")
             ax = axes[-1, j]
@@ -200,7 +199,7 @@ def figure(responses: list[Response], design: dict):
                                                   ("linear", r.linear_u, S.SKY, "s")):
                     ax.plot(r.k, np.degrees(u[:, col]), color=colour, marker=marker,
                             ms=2.5 if col == 0 else 1.5, label=f"{source} {name}",
-                            **_input_style(col))
+                            **input_style(col))
             ax.set_xlabel("section $k$ (steps)")
             if j == 0:
                 ax.set_ylabel("input (deg)")
@@ -213,12 +212,6 @@ def figure(responses: list[Response], design: dict):
         fig.suptitle("The shipped design on the detailed model against its linear loop, "
                      "after one change of height")
     return fig
-
-
-def _input_style(col: int) -> dict:
-    from robustwalk.plotting import input_style
-
-    return input_style(col)
 
 
 def summary_text(record: dict) -> str:

@@ -244,3 +244,26 @@ def zero_gain():
     record = dict(OuterDesign.load().record)
     record["K"] = np.zeros_like(np.asarray(record["K"], float)).tolist()
     return OuterDesign.from_record(record)
+
+
+def _study_summary(counts_by_controller: dict) -> dict:
+    from studies.statistics import wilson_interval
+
+    out = {}
+    for name, (runs, fb, tr, sl, other) in counts_by_controller.items():
+        fails = fb + tr + sl + other
+        counts = {"runs": runs, "completed": runs - fails, "failures": fails,
+                  "falling_back": fb, "tripping": tr, "slipping": sl, "other": other,
+                  "stalled": 0, "numerical": 0}
+        out[name] = {"failure_rate": fails / runs, "falling_back": fb / runs,
+                     "tripping": tr / runs, "slipping": sl / runs, "other": other / runs,
+                     "ci95": {"failure_rate": wilson_interval(fails, runs)}, "counts": counts}
+    return {"controllers": out, "terrains": [f"random:{i}" for i in range(
+        max(c[0] for c in counts_by_controller.values()))], "model": "detailed"}
+
+
+@pytest.fixture(scope="session")
+def study_summary():
+    """A maker of ``studies.random_terrain`` summaries for the figures:
+    ``study_summary({name: (runs, falling back, tripping, slipping, other)})``."""
+    return _study_summary

@@ -14,24 +14,8 @@ import pytest
 from robustwalk import figure_style as S
 from robustwalk.figure_check import has_unit, layout_defects
 from studies import appendix_h as A
-from studies.statistics import wilson_interval
 
 CONTROLLERS = ("rw", "rw+outer", "rw+outer+re", "rw+outer+fsm")
-
-
-def summary(counts_by_controller: dict) -> dict:
-    """A ``studies.random_terrain`` summary with these counts (runs, falls by cause)."""
-    out = {}
-    for name, (runs, fb, tr, sl, other) in counts_by_controller.items():
-        fails = fb + tr + sl + other
-        counts = {"runs": runs, "completed": runs - fails, "failures": fails,
-                  "falling_back": fb, "tripping": tr, "slipping": sl, "other": other,
-                  "stalled": 0, "numerical": 0}
-        out[name] = {"failure_rate": fails / runs, "falling_back": fb / runs,
-                     "tripping": tr / runs, "slipping": sl / runs, "other": other / runs,
-                     "ci95": {"failure_rate": wilson_interval(fails, runs)}, "counts": counts}
-    return {"controllers": out, "terrains": [f"random:{i}" for i in range(
-        max(c[0] for c in counts_by_controller.values()))], "model": "detailed"}
 
 
 #: the study summaries every study figure is drawn from: nothing failed, one terrain each,
@@ -60,8 +44,8 @@ def assert_paper_size(fig):
 
 @pytest.mark.parametrize("case", SUMMARIES)
 @pytest.mark.parametrize("controllers", [CONTROLLERS[:2], CONTROLLERS], ids=["H.9", "H.10"])
-def test_failure_figure_layout(case, controllers):
-    s = summary(SUMMARIES[case])
+def test_failure_figure_layout(case, controllers, study_summary):
+    s = study_summary(SUMMARIES[case])
     fig = A.failure_figure(s, controllers, "Fig. H.10 on the robot: risers 2-6.5 cm")
     assert_paper_size(fig)
     legend = [t.get_text() for leg in fig.legends for t in leg.get_texts()]
@@ -72,11 +56,11 @@ def test_failure_figure_layout(case, controllers):
 
 
 @pytest.mark.parametrize("case", SUMMARIES)
-def test_roughness_figure_layout(case, tmp_path):
+def test_roughness_figure_layout(case, tmp_path, study_summary):
     from studies.random_terrain import TerrainStudy
     from studies.roughness import DEFAULT_LEVELS, RoughnessStudy, draw_figure
 
-    s = summary(SUMMARIES[case])
+    s = study_summary(SUMMARIES[case])
     result = RoughnessStudy(list(DEFAULT_LEVELS), [TerrainStudy(s, tmp_path)] * 4)
     fig = draw_figure(result)
     assert_paper_size(fig)
@@ -218,10 +202,10 @@ def test_falls_figure_layout(runs, failures):
     assert_clean(fig)
 
 
-def test_a_quick_note_keeps_the_layout_clean():
+def test_a_quick_note_keeps_the_layout_clean(study_summary):
     from robustwalk.figure_style import mark_quick
 
-    fig = A.failure_figure(summary(SUMMARIES["2000 terrains"]), CONTROLLERS, "Fig. H.10")
+    fig = A.failure_figure(study_summary(SUMMARIES["2000 terrains"]), CONTROLLERS, "Fig. H.10")
     mark_quick(fig, "1 terrain per controller")
     assert "quick: 1 terrain per controller" in [t.get_text() for t in fig.texts]
     assert_clean(fig)

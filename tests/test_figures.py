@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 
 from studies import appendix_h as A
-from studies.statistics import wilson_interval
 
 
 @pytest.fixture(autouse=True)
@@ -22,26 +21,12 @@ def _close_figures():
     plt.close("all")
 
 
-def _summary(counts_by_controller: dict) -> dict:
-    """A ``studies.random_terrain`` summary with these counts (runs, falls by cause)."""
-    out = {}
-    for name, (runs, fb, tr, sl, other) in counts_by_controller.items():
-        fails = fb + tr + sl + other
-        counts = {"runs": runs, "completed": runs - fails, "failures": fails,
-                  "falling_back": fb, "tripping": tr, "slipping": sl, "other": other,
-                  "stalled": 0, "numerical": 0}
-        out[name] = {"failure_rate": fails / runs, "falling_back": fb / runs,
-                     "tripping": tr / runs, "slipping": sl / runs, "other": other / runs,
-                     "ci95": {"failure_rate": wilson_interval(fails, runs)}, "counts": counts}
-    return {"controllers": out}
-
-
 def _labels(fig):
     return [(ax.get_xlabel(), ax.get_ylabel()) for ax in fig.axes]
 
 
-def test_fig_h9_h10_bars_by_cause_and_intervals(tmp_path):
-    s = _summary({"rw": (10, 1, 2, 1, 0), "rw+outer": (10, 0, 1, 1, 0),
+def test_fig_h9_h10_bars_by_cause_and_intervals(tmp_path, study_summary):
+    s = study_summary({"rw": (10, 1, 2, 1, 0), "rw+outer": (10, 0, 1, 1, 0),
                   "rw+outer+re": (10, 0, 0, 0, 0)})
     fig = A.failure_figure(s, ["rw", "rw+outer", "rw+outer+re"], "tiny")
     bars = fig.axes[0]
@@ -57,14 +42,14 @@ def test_fig_h9_h10_bars_by_cause_and_intervals(tmp_path):
     tops = [p.get_y() + p.get_height() for p in bars.patches]
     assert max(tops) == pytest.approx(40.0)
     assert bars.get_ylim()[1] <= 100.0
-    from studies.figures import save_both
+    from robustwalk.cli import save_paper_figure
 
-    files = save_both(fig, tmp_path / "fig_h10")
+    files = save_paper_figure(fig, tmp_path / "fig_h10")
     assert [f[-3:] for f in files] == ["png", "pdf"]
 
 
-def test_fig_h9_without_failures_is_a_line_of_text():
-    fig = A.failure_figure(_summary({"rw": (1, 0, 0, 0, 0), "rw+outer": (1, 0, 0, 0, 0)}),
+def test_fig_h9_without_failures_is_a_line_of_text(study_summary):
+    fig = A.failure_figure(study_summary({"rw": (1, 0, 0, 0, 0), "rw+outer": (1, 0, 0, 0, 0)}),
                            ["rw", "rw+outer"])
     (ax,) = fig.axes
     assert not ax.axison and not fig.legends
@@ -88,9 +73,9 @@ def test_fig_h8_terrain_hip_and_toes(rough_walk, tmp_path):
     (legend,) = fig.legends  # one legend, each entry once
     assert [t.get_text() for t in legend.get_texts()] == [
         "hip", "ground", "swing toe", "stance toe at each step's start"]
-    from studies.figures import save_both
+    from robustwalk.cli import save_paper_figure
 
-    save_both(fig, tmp_path / "fig_h8")
+    save_paper_figure(fig, tmp_path / "fig_h8")
     assert (tmp_path / "fig_h8.pdf").stat().st_size > 1000
 
 
